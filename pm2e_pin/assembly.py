@@ -1,0 +1,320 @@
+"""Assembly: given the end-effector pose(s), solve every joint so that all loops close.
+
+This is the thesis's leg-by-leg inverse kinematics, generalised: the unknowns are the
+joints of every chain (and the floating joints of bodies that are not end-effectors), the
+equations are the loop closures (6D welds, or ``x y rz`` for planar loops). They are solved
+by damped Gauss-Newton steps on Pinocchio's forward kinematics and frame Jacobians, with
+scipy's least-squares solver for each step.
+
+The assembly branch is deterministic: the home configuration is solved once from the joint
+seeds of the model file, and every other pose is reached from it by continuation along the
+straight path in pose space (a pose that carries its own joint seeds starts from those).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import pinocchio as pin
+from scipy import linalg
+
+from .errors import ModelError, PoseError
+from .mechanism import Mechanism, wrap_angle
+from .poses import Pose, named_pose
+
+POSITION_TOL = 1e-9  # m: a loop that does not close better than this is not closed
+ROTATION_TOL = 1e-9  # rad
+NEWTON_TOL = 1e-13
+
+
+@dataclass(frozen=True, eq=False)
+class Configuration:
+    """What depends on the pose: joint coordinates, EE placements, reference points."""
+
+    q: np.ndarray
+    ee: dict  # ee name -> pin.SE3 (world)
+    reference_local: dict  # ee name -> reference point in the EE link frame
+    residual: float  # largest loop-closure position error, m
+    residual_rotation: float  # largest loop-closure rotation error, rad
+    pose_name: str | None = None
+    data: pin.Data = field(default=None, repr=False)
+
+    def reference_point(self, ee_name: str) -> np.ndarray:
+        """The EE reference point in world coordinates."""
+        return self.ee[ee_name].act(self.reference_local[ee_name])
+
+    def joint_value(self, mech: Mechanism, name: str) -> float:
+        jid = mech.model.getJointId(name)
+        return float(self.q[mech.model.idx_qs[jid]])
+
+
+# ----------------------------------------------------------------------------- residuals
+
+
+@dataclass(frozen=True)
+class _Closure:
+    """One closure equation: frame ``tip`` meets frame ``to`` (or a world target)."""
+
+    name: str
+    tip: int
+    to: int | None  # None: the target is an EE placement (serial arm)
+    ee: str | None
+    rows: tuple  # which of [x y z rx ry rz] are enforced
+
+
+def _closures(mech: Mechanism) -> list[_Closure]:
+    out = []
+    ee_by_link = {e.link: e.name for e in mech.end_effectors.values()}
+    for c in mech.chains:
+        rows = (0, 1, 5) if (c.loop is not None and c.loop.kind == "planar") else tuple(range(6))
+        out.append(_Closure(c.name, c.tip_frame, c.end_frame, None if c.end_frame is not None else ee_by_link[c.end],
+                            rows))
+    return out
+
+
+def _unknown_v(mech: Mechanism) -> np.ndarray:
+    """Velocity indices solved by assembly: chain joints and non-EE floating bodies."""
+    idx = [j.idx_v for c in mech.chains for j in c.joints]
+    for b in mech.bodies.values():
+        if not b.is_base and b.end_effector is None:
+            s = mech.model.idx_vs[b.joint_id]
+            idx += list(range(s, s + 6))
+    return np.array(sorted(idx), dtype=int)
+
+
+def _errors(mech, data, closures, targets) -> list[np.ndarray]:
+    """Per closure: 6-vector [position error (world); rotation error log3(R1 R2^T)]."""
+    out = []
+    for cl in closures:
+        M1 = data.oMf[cl.tip]
+        M2 = data.oMf[cl.to] if cl.to is not None else targets[cl.ee]
+        e = np.concatenate((M1.translation - M2.translation, pin.log3(M1.rotation @ M2.rotation.T)))
+        out.append(e)
+    return out
+
+
+def _residual_and_jacobian(mech, data, q, closures, targets, unknown):
+    model = mech.model
+    pin.computeJointJacobians(model, data, q)
+    pin.updateFramePlacements(model, data)
+    errs = _errors(mech, data, closures, targets)
+    rows_r, rows_J = [], []
+    for cl, e in zip(closures, errs):
+        M2 = data.oMf[cl.to] if cl.to is not None else targets[cl.ee]
+        R = data.oMf[cl.tip].rotation @ M2.rotation.T
+        J = pin.getFrameJacobian(model, data, cl.tip, pin.LOCAL_WORLD_ALIGNED).copy()
+        if cl.to is not None:
+            J2 = pin.getFrameJacobian(model, data, cl.to, pin.LOCAL_WORLD_ALIGNED)
+            J[:3] -= J2[:3]
+            J[3:] -= R @ J2[3:]
+        J[3:] = pin.Jlog3(R) @ R.T @ J[3:]  # d log3(R1 R2^T) = Jlog3(R) R^T (w1 - R w2)
+        rows_r.append(e[list(cl.rows)])
+        rows_J.append(J[list(cl.rows)][:, unknown])
+    return np.concatenate(rows_r), np.vstack(rows_J), errs
+
+
+def _set_ee(mech: Mechanism, q: np.ndarray, targets: dict) -> None:
+    for name, M in targets.items():
+        body = mech.body_of_ee(mech.end_effectors[name])
+        if body is not None:
+            s = mech.model.idx_qs[body.joint_id]
+            q[s:s + 7] = pin.SE3ToXYZQUAT(M)
+
+
+def _newton(mech, q, targets, closures, unknown, max_iter=40):
+    """Damped Gauss-Newton on the closure equations; returns (q, |residual|_inf)."""
+    model, data = mech.model, mech.model.createData()
+    q = q.copy()
+    _set_ee(mech, q, targets)
+    r, A, _ = _residual_and_jacobian(mech, data, q, closures, targets, unknown)
+    norm = np.linalg.norm(r)
+    for _ in range(max_iter):
+        if np.abs(r).max(initial=0.0) < NEWTON_TOL:
+            break
+        dx = np.zeros(model.nv)
+        dx[unknown] = -linalg.lstsq(A, r, lapack_driver="gelsy", check_finite=False)[0]
+        step, improved = 1.0, False
+        for _ in range(12):
+            q_try = pin.integrate(model, q, step * dx)
+            r_try, A_try, _ = _residual_and_jacobian(mech, data, q_try, closures, targets, unknown)
+            if np.linalg.norm(r_try) < norm:
+                q, r, A, norm, improved = q_try, r_try, A_try, np.linalg.norm(r_try), True
+                break
+            step *= 0.5
+        if not improved:
+            break
+    return q, float(np.abs(r).max(initial=0.0))
+
+
+def _ee_placements_from_q(mech, q) -> dict:
+    data = mech.model.createData()
+    pin.framesForwardKinematics(mech.model, data, q)
+    return {name: data.oMf[mech.model.getFrameId(e.link, pin.BODY)].copy() for name, e in mech.end_effectors.items()}
+
+
+def _path_steps(start: dict, target: dict, size: float) -> int:
+    """Continuation steps: about 0.2 rad and a tenth of the mechanism size per step."""
+    n = 1
+    for name, M in target.items():
+        d = start[name].actInv(M)
+        n = max(n, int(np.ceil(np.linalg.norm(pin.log3(d.rotation)) / 0.2)),
+                int(np.ceil(np.linalg.norm(M.translation - start[name].translation) / (0.1 * size))))
+    return n
+
+
+def _interpolate(start: dict, target: dict, s: float) -> dict:
+    return {name: pin.SE3.Interpolate(start[name], M, s) for name, M in target.items()}
+
+
+def _mechanism_size(mech, q) -> float:
+    data = mech.model.createData()
+    pin.framesForwardKinematics(mech.model, data, q)
+    pts = [data.oMf[c.tip_frame].translation for c in mech.chains]
+    pts += [data.oMi[c.base_joint.joint_id].translation for c in mech.chains]
+    pts = np.array(pts)
+    return max(float(np.ptp(pts, axis=0).max()), 1e-3)
+
+
+# ----------------------------------------------------------------------------- public
+
+
+def seed_q(mech: Mechanism, pose: Pose | None = None) -> np.ndarray:
+    """Neutral configuration with the joint seeds of the model file and of the pose."""
+    q = pin.neutral(mech.model)
+    for c in mech.chains:
+        for j in c.joints:
+            if j.role is not None and j.role.seed is not None:
+                q[j.idx_q] = j.role.seed
+    if pose is not None:
+        for name, value in pose.joints.items():
+            q[mech.model.idx_qs[mech.model.getJointId(name)]] = value
+    return q
+
+
+def assemble_from_seeds(mech: Mechanism, pose: Pose | str | None) -> Configuration:
+    """Solve ``pose`` directly from the seeds (used for the home pose)."""
+    if pose is None and not mech.loops:
+        pose = Pose({})  # a serial arm: its seeds (default zero) are a configuration
+    if pose is None:
+        raise PoseError(mech.files, None, "the model has no named pose to start assembly from; "
+                        "add a <pm2e:pose> (or give one with home=)")
+    if isinstance(pose, str):
+        pose = named_pose(mech, pose)
+    q = seed_q(mech, pose)
+    return _solve(mech, pose, q, steps=1)
+
+
+def assemble(mech: Mechanism, pose: Pose | str, start: Configuration | None = None,
+             reference: dict | None = None) -> Configuration:
+    """Assemble the mechanism at ``pose`` (a :class:`Pose` or a pose name).
+
+    Starts from ``start`` if given (e.g. a nearby configuration), from the pose's own joint
+    seeds if it has any, and otherwise from the home configuration, following the straight
+    path in pose space. ``reference`` overrides the EE reference points (EE-frame
+    coordinates), e.g. to keep a reference point fixed on the body while perturbing.
+    """
+    if isinstance(pose, str):
+        pose = named_pose(mech, pose)
+    if start is None and pose.joints:
+        return assemble_from_seeds(mech, pose) if reference is None else \
+            _solve(mech, pose, seed_q(mech, pose), 1, reference)
+    if start is None:
+        start = mech.home_configuration
+    targets = _complete_targets(mech, pose, start.q)
+    pose = Pose(targets, pose.name, pose.joints)
+    steps = _path_steps(start.ee, targets, _mechanism_size(mech, start.q))
+    return _solve(mech, pose, start.q, steps, reference, start.ee)
+
+
+def _complete_targets(mech, pose: Pose, q) -> dict:
+    missing = [n for n in mech.end_effectors if n not in pose.ee]
+    if not missing:
+        return dict(pose.ee)
+    # an EE without a placement: forward kinematics of its chain from the seeds (serial arm)
+    from_q = _ee_placements_from_q(mech, q)
+    out = dict(pose.ee)
+    for n in missing:
+        if mech.body_of_ee(mech.end_effectors[n]) is not None:
+            raise PoseError(mech.files, pose.label, f"gives no placement for end-effector '{n}'")
+        out[n] = from_q[n]
+    return out
+
+
+def _solve(mech, pose: Pose, q0, steps, reference=None, start_ee=None) -> Configuration:
+    closures = _closures(mech)
+    unknown = _unknown_v(mech)
+    targets = _complete_targets(mech, pose, q0)
+    q = q0.copy()
+    if start_ee is None:
+        q, res = _newton(mech, q, targets, closures, unknown)
+    else:
+        q, res = _continuation(mech, q, start_ee, targets, closures, unknown, steps)
+    return _finish(mech, pose, q, targets, closures, res, reference)
+
+
+def _continuation(mech, q, start_ee, targets, closures, unknown, steps):
+    s, res = 0.0, 0.0
+    ds = 1.0 / steps
+    while s < 1.0 - 1e-12:
+        s_next = min(1.0, s + ds)
+        q_next, res = _newton(mech, q, _interpolate(start_ee, targets, s_next), closures, unknown)
+        if res < POSITION_TOL:
+            q, s = q_next, s_next
+            ds = min(ds * 2, 1.0 / steps)
+        elif ds > 1.0 / (steps * 64):
+            ds /= 2
+        else:
+            return q_next, res
+    return q, res
+
+
+def _finish(mech, pose, q, targets, closures, res, reference) -> Configuration:
+    model = mech.model
+    data = model.createData()
+    _set_ee(mech, q, targets)
+    pin.forwardKinematics(model, data, q)
+    pin.updateFramePlacements(model, data)
+    errs = _errors(mech, data, closures, targets)
+    pos = max((np.linalg.norm(e[:3]) for e in errs), default=0.0)
+    rot = max((np.linalg.norm(e[3:]) for e in errs), default=0.0)
+    enforced = max((np.abs(e[list(cl.rows)]).max() for cl, e in zip(closures, errs)), default=0.0)
+    if enforced > POSITION_TOL or not np.isfinite(enforced):
+        worst = max(zip(closures, errs), key=lambda ce: np.abs(ce[1][list(ce[0].rows)]).max())
+        raise PoseError(mech.files, pose.label,
+                        f"unreachable: loop '{worst[0].name}' cannot close "
+                        f"(residual {np.linalg.norm(worst[1][:3]):.3g} m, {np.linalg.norm(worst[1][3:]):.3g} rad)")
+    if pos > POSITION_TOL or rot > ROTATION_TOL:
+        cl, e = max(zip(closures, errs), key=lambda ce: np.abs(ce[1]).max())
+        raise ModelError(mech.files, f"loop '{cl.name}'",
+                         f"is planar but closes only in x, y, rz: out-of-plane error {np.abs(e).max():.3g} "
+                         "(check that the chain and the end-effector lie in the same plane)")
+    q = _wrap_and_check_limits(mech, q, pose)
+    pin.computeJointJacobians(model, data, q)
+    pin.updateFramePlacements(model, data)
+    ee = {n: targets[n].copy() for n in mech.end_effectors}
+    ref_local = {}
+    for n, e in mech.end_effectors.items():
+        if reference is not None and n in reference:
+            ref_local[n] = np.asarray(reference[n], dtype=float)
+        elif e.reference_world is not None:
+            ref_local[n] = ee[n].actInv(np.asarray(e.reference_world, dtype=float))
+        else:
+            ref_local[n] = np.asarray(e.reference, dtype=float)
+    return Configuration(q, ee, ref_local, float(pos), float(rot), pose.name, data)
+
+
+def _wrap_and_check_limits(mech, q, pose) -> np.ndarray:
+    q = q.copy()
+    for c in mech.chains:
+        for j in c.joints:
+            lo, hi = mech.limits(j.joint_id)
+            v = q[j.idx_q]
+            if j.kind == "revolute":
+                v = wrap_angle(v, lo, hi)
+                q[j.idx_q] = v
+            if v < lo - 1e-9 or v > hi + 1e-9:
+                unit = "rad" if j.kind == "revolute" else "m"
+                raise PoseError(mech.files, pose.label,
+                                f"unreachable: joint '{j.name}' of chain '{c.name}' would be at {v:.6g} {unit}, "
+                                f"outside its limits [{lo:.6g}, {hi:.6g}]")
+    return q

@@ -1,0 +1,37 @@
+"""The exact check: K by central finite differences of the assembled equilibrium wrench.
+
+The end-effector is displaced by +-h along each axis of the analysis space (a rotation
+about, or a translation of, its reference point, which stays fixed on the EE body), every
+chain is re-assembled, and the net wrench the chains apply is evaluated about the displaced
+reference point with world axes. ``K[:, j] = -(W(+h e_j) - W(-h e_j)) / 2h`` (Eq. 2.23).
+No Jacobian derivative enters, so this is independent of :mod:`pm2e_pin.stiffness`; it
+agrees with ``loading="exact"``.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .assembly import Configuration, assemble
+from .labelled import LabelledMatrix
+from .mechanism import Mechanism
+from .poses import Pose, displaced
+from .screws import analysis_rows
+from .stiffness import net_wrench
+
+
+def stiffness_fd(mech: Mechanism, cfg: Configuration, step: float = 1e-5) -> LabelledMatrix:
+    """K by central differences of the re-assembled net wrench (steps: ``step`` rad or m)."""
+    ee = mech.end_effector.name
+    rows = analysis_rows(mech.planar)
+    r = cfg.reference_point(ee)
+    K = np.zeros((mech.dim, mech.dim))
+    for col, axis in enumerate(rows):
+        sides = []
+        for sign in (1.0, -1.0):
+            twist = np.zeros(6)
+            twist[axis] = sign * step
+            pose = Pose({ee: displaced(cfg.ee[ee], twist, r)}, cfg.pose_name)
+            moved = assemble(mech, pose, start=cfg, reference=cfg.reference_local)
+            sides.append(net_wrench(mech, moved).values)
+        K[:, col] = -(sides[0] - sides[1]) / (2 * step)
+    return LabelledMatrix(K, mech.axes, mech.axes)

@@ -1,0 +1,173 @@
+"""The screw layer of Ch. 2: twists of permission, wrenches of actuation, J_i^-1 and J_e,i^-1.
+
+For chain i at a configuration, Pinocchio's WORLD joint Jacobian of the chain's last joint
+gives the joint twists at the world origin; :func:`chain_screws` converts them (once) to
+the thesis's order and expresses them at the end-effector reference point: these are the
+twists of permission of Eq. 2.3. The full inverse Jacobian J_i^-1 (Eqs. 2.6, 3.3, 4.12,
+4.28) is the matrix whose rows are the wrenches reciprocal to all twists but one, i.e.
+the inverse of the twist matrix; J_e,i^-1 keeps the rows of the elastic joints (Eq. 2.17).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import math
+
+import numpy as np
+import pinocchio as pin
+
+from .assembly import Configuration
+from .errors import ModelError, SingularityError
+from .mechanism import Mechanism
+from .screws import analysis_rows, from_pinocchio, twists_at
+from .topology import Chain
+
+SINGULAR_CONDITION = 1e8
+
+
+@dataclass(frozen=True, eq=False)
+class ChainScrews:
+    """Screws of one chain at one configuration, in the analysis space of the mechanism.
+
+    ``spatial`` are the twists of permission at the world origin (6 x C, thesis order);
+    ``permission`` the same at the reference point, restricted to the analysis rows;
+    ``inverse_jacobian`` is J_i^-1 (rows: real joints, base to tip), whose rows are the
+    unit wrenches of actuation scaled so that each does unit work on its own twist.
+    """
+
+    chain: Chain
+    reference: np.ndarray  # world coordinates of the EE reference point
+    spatial: np.ndarray
+    permission: np.ndarray
+    inverse_jacobian: np.ndarray
+    rows: tuple[int, ...]
+
+    @property
+    def wrenches_of_actuation(self) -> np.ndarray:
+        """Rows of J_i^-1 (each reciprocal to all twists of permission but its own)."""
+        return self.inverse_jacobian
+
+    @property
+    def elastic(self) -> list[int]:
+        """Indices of the joints with a non-zero stiffness (the rows of J_e,i^-1)."""
+        return [k for k, j in enumerate(self.chain.joints) if j.role.elastic]
+
+    @property
+    def elastic_inverse_jacobian(self) -> np.ndarray:
+        """J_e,i^-1: J_i^-1 without the rows of zero-stiffness joints (Eq. 2.17)."""
+        return self.inverse_jacobian[self.elastic]
+
+
+def spatial_twists(mech: Mechanism, cfg: Configuration, chain: Chain) -> np.ndarray:
+    """Joint twists of the chain at the world origin, thesis order (6 x C)."""
+    J = pin.getJointJacobian(mech.model, cfg.data, chain.tip_joint, pin.WORLD)
+    return from_pinocchio(J[:, chain.idx_v])
+
+
+def spatial_twist_derivatives(mech: Mechanism, data: pin.Data, chain: Chain) -> np.ndarray:
+    """``D[:, j, k] = d S_j / d q_k`` of the world-origin twists (6 x C x C), from Pinocchio.
+
+    Needs ``pin.computeJointKinematicHessians`` on ``data``. (For a serial chain this is the
+    Lie bracket [S_k, S_j] for k < j and zero otherwise; a test checks it.)
+    """
+    nv = mech.model.nv
+    H = np.asarray(pin.getJointKinematicHessian(mech.model, data, chain.tip_joint, pin.WORLD))
+    H = H.ravel("C").reshape((6, nv, nv), order="F")  # the binding's strides are scrambled
+    idx = chain.idx_v
+    return from_pinocchio(H[:, idx][:, :, idx])
+
+
+def chain_screws(mech: Mechanism, cfg: Configuration, chain: Chain, ee: str | None = None) -> ChainScrews:
+    """Twists of permission at the reference point and J_i^-1 for ``chain`` (Eqs. 2.3-2.6)."""
+    ee = ee or mech.end_effector.name
+    rows = tuple(analysis_rows(mech.planar))
+    if chain.connectivity != len(rows):
+        raise ModelError(mech.files, f"chain '{chain.name}'",
+                         f"has {chain.connectivity} joints for a {len(rows)}-dimensional analysis; "
+                         "chains with fewer joints need twists of restriction (virtual joints), "
+                         "which this version does not support yet")
+    r = cfg.reference_point(ee)
+    S = spatial_twists(mech, cfg, chain)
+    T = twists_at(S, r)[list(rows)]
+    return ChainScrews(chain, r, S, T, checked_inverse(mech, cfg, chain, T), rows)
+
+
+def checked_inverse(mech: Mechanism, cfg: Configuration, chain: Chain, T: np.ndarray) -> np.ndarray:
+    """T^-1, or :class:`SingularityError` if the chain's twists are (nearly) dependent.
+
+    The fast test is the Frobenius condition number ||S||_F ||S^-1||_F (an upper bound of
+    the 2-norm one) of S = T with its linear rows divided by the chain's length, so that it
+    does not depend on the unit of length; the message gives the 2-norm one.
+    """
+    scale = _row_scale(mech, cfg, chain)
+    try:
+        Tinv = np.linalg.inv(T)
+        cond = np.linalg.norm(T * scale[:, None]) * np.linalg.norm(Tinv / scale[None, :])
+    except np.linalg.LinAlgError:
+        cond = np.inf
+    if not cond <= SINGULAR_CONDITION:
+        where = f"pose '{cfg.pose_name}'" if cfg.pose_name else "the given pose"
+        raise SingularityError(mech.files, f"chain '{chain.name}'",
+                               f"its twists of permission are linearly dependent at {where} (singular "
+                               f"configuration, condition number {condition_number(mech, cfg, chain, T):.3g})")
+    return Tinv
+
+
+def condition_number(mech: Mechanism, cfg: Configuration, chain: Chain, T: np.ndarray) -> float:
+    """2-norm condition number of a twist matrix, linear rows divided by the chain's length."""
+    s = np.linalg.svd(T * _row_scale(mech, cfg, chain)[:, None], compute_uv=False)
+    return float(s[0] / s[-1]) if s[-1] > 0 else float("inf")
+
+
+_LINEAR_ROWS = {True: np.array([False, True, True]), False: np.array([False] * 3 + [True] * 3)}
+
+
+def _row_scale(mech: Mechanism, cfg: Configuration, chain: Chain) -> np.ndarray:
+    """1 for rotational rows, 1/L for linear rows of the analysis space (L: the chain's length)."""
+    a = cfg.data.oMi[chain.base_joint.joint_id].translation
+    b = cfg.data.oMf[chain.tip_frame].translation
+    L = max(math.dist(a, b), 1e-3)
+    return np.where(_LINEAR_ROWS[mech.planar], 1.0 / L, 1.0)
+
+
+def inverse_jacobian(screws: list[ChainScrews]) -> np.ndarray:
+    """J^-1 of the PM: the chains' J_i^-1 stacked (Eq. 2.8)."""
+    return np.vstack([s.inverse_jacobian for s in screws])
+
+
+def elastic_inverse_jacobian(screws: list[ChainScrews]) -> np.ndarray:
+    """J_e^-1 of the PM: the chains' J_e,i^-1 stacked (Eqs. 2.17, 2.21)."""
+    return np.vstack([s.elastic_inverse_jacobian for s in screws])
+
+
+@dataclass(frozen=True)
+class Mobility:
+    """Instantaneous mobility of the end-effector and the count of redundant constraints."""
+
+    dof: int  # F: dimension of the EE twists all chains permit
+    constraints: int  # sum over chains of (dim - C_i): wrenches of constraint
+    redundant: int  # constraints that are linearly dependent (overconstraint)
+
+    @property
+    def overconstrained(self) -> bool:
+        return self.redundant > 0
+
+
+def wrenches_of_constraint(T: np.ndarray, tol: float = 1e-9) -> np.ndarray:
+    """Basis (rows) of the wrenches reciprocal to every twist (column) of ``T``."""
+    u, s, vt = np.linalg.svd(T.T) if T.size else (None, np.array([]), np.eye(T.shape[0]))
+    rank = int((s > tol * max(s.max(initial=0.0), 1.0)).sum())
+    return vt[rank:]
+
+
+def mobility(mech: Mechanism, cfg: Configuration, ee: str | None = None) -> Mobility:
+    """F = dim - rank(all wrenches of constraint) for a PM at ``cfg``."""
+    ee = ee or mech.end_effector.name
+    rows = list(analysis_rows(mech.planar))
+    r = cfg.reference_point(ee)
+    constraints = [wrenches_of_constraint(twists_at(spatial_twists(mech, cfg, c), r)[rows])
+                   for c in mech.chains]
+    total = sum(len(w) for w in constraints)
+    stacked = np.vstack(constraints) if total else np.zeros((0, len(rows)))
+    rank = int(np.linalg.matrix_rank(stacked)) if total else 0
+    return Mobility(len(rows) - rank, total, total - rank)

@@ -1,0 +1,84 @@
+"""Matrices and vectors that carry their axis labels and SI units.
+
+Every matrix the package returns or prints is one of these: a stiffness matrix never
+travels without its ``rz x y`` (or ``e1.rx ... e2.z``) labels.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .screws import is_rotational, unit_of, wrench_unit
+
+
+@dataclass(frozen=True)
+class LabelledMatrix:
+    values: np.ndarray
+    rows: tuple[str, ...]
+    cols: tuple[str, ...]
+
+    def __post_init__(self):
+        if self.values.shape != (len(self.rows), len(self.cols)):
+            raise ValueError(f"shape {self.values.shape} does not match the labels")
+
+    def __getitem__(self, key: tuple[str, str]) -> float:
+        r, c = key
+        return float(self.values[self.rows.index(r), self.cols.index(c)])
+
+    def __array__(self, dtype=None, copy=None):
+        return np.asarray(self.values, dtype=dtype)
+
+    @property
+    def T(self) -> "LabelledMatrix":
+        return LabelledMatrix(self.values.T.copy(), self.cols, self.rows)
+
+    def units(self) -> list[list[str]]:
+        return [[unit_of(r, c) for c in self.cols] for r in self.rows]
+
+    def to_text(self, title: str = "", digits: int = 4) -> str:
+        """Aligned table with row and column labels, then the unit of each block.
+
+        Entries below 1e-12 of the largest are printed as 0 (round-off).
+        """
+        scale = float(np.abs(self.values).max(initial=0.0))
+        cells = [[_fmt(v, scale, digits) for v in row] for row in self.values]
+        width = max([len(c) for row in cells for c in row] + [len(c) for c in self.cols]) + 2
+        label_w = max(len(r) for r in self.rows) + 2
+        lines = [title] if title else []
+        lines.append(" " * label_w + "".join(c.rjust(width) for c in self.cols))
+        for r, row in zip(self.rows, cells):
+            lines.append(r.ljust(label_w) + "".join(c.rjust(width) for c in row))
+        units = []
+        for r in ("rotation", "translation"):
+            for c in ("rotation", "translation"):
+                if any(is_rotational(a) == (r == "rotation") for a in self.rows) and \
+                        any(is_rotational(a) == (c == "rotation") for a in self.cols):
+                    u = unit_of("r" if r == "rotation" else "x", "r" if c == "rotation" else "x")
+                    units.append(f"{r} rows x {c} columns: {u}")
+        lines.append("units: " + "; ".join(units))
+        return "\n".join(lines)
+
+
+def _fmt(v: float, scale: float, digits: int) -> str:
+    return "0" if abs(v) <= 1e-12 * scale else f"{v:.{digits}g}"
+
+
+@dataclass(frozen=True)
+class LabelledVector:
+    values: np.ndarray
+    axes: tuple[str, ...]
+
+    def __getitem__(self, axis: str) -> float:
+        return float(self.values[self.axes.index(axis)])
+
+    def __array__(self, dtype=None, copy=None):
+        return np.asarray(self.values, dtype=dtype)
+
+    def to_text(self, title: str = "", digits: int = 6) -> str:
+        scale = float(np.abs(self.values).max(initial=0.0))
+        parts = [f"{a}={_fmt(v, scale, digits)} {wrench_unit(a)}" for a, v in zip(self.axes, self.values)]
+        return (title + " " if title else "") + "  ".join(parts)
+
+    def as_dict(self) -> dict:
+        return {a: float(v) for a, v in zip(self.axes, self.values)}

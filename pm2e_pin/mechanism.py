@@ -1,0 +1,163 @@
+"""The immutable mechanism description: Pinocchio model, pm2e extension and topology.
+
+Like Pinocchio's ``Model``, a :class:`Mechanism` never changes once built; everything that
+depends on a pose lives in a :class:`~pm2e_pin.assembly.Configuration`, and the analyses
+are plain functions of the two.
+"""
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, replace
+from functools import cached_property
+
+import numpy as np
+import pinocchio as pin
+
+from .errors import ModelError
+from .model_format import EndEffector, JointRole, ModelSource, read_model_source
+from .screws import axes_for
+from .topology import Body, Chain, find_bodies, find_chains
+
+
+@dataclass(frozen=True, eq=False)
+class Mechanism:
+    """A parsed mechanism. Build it with :func:`load_mechanism`."""
+
+    source: ModelSource
+    model: pin.Model
+    bodies: dict  # link name -> Body
+    chains: tuple  # Chain, in file order
+    end_effectors: dict  # name -> EndEffector
+
+    # ------------------------------------------------------------------ description
+    @property
+    def name(self) -> str:
+        return self.source.tree.name
+
+    @property
+    def file(self) -> str:
+        return self.source.urdf_path
+
+    @property
+    def files(self) -> str:
+        """The file(s) the mechanism was read from, for messages."""
+        return " + ".join(self.source.files)
+
+    @property
+    def planar(self) -> bool:
+        return self.source.extension.planar
+
+    @property
+    def poses(self) -> dict:
+        return self.source.extension.poses
+
+    @property
+    def loops(self) -> tuple:
+        return self.source.extension.loops
+
+    @property
+    def axes(self) -> tuple[str, ...]:
+        """Labels of the analysis space (``rz x y`` or ``rx ry rz x y z``)."""
+        return axes_for(self.planar)
+
+    @property
+    def dim(self) -> int:
+        return 3 if self.planar else 6
+
+    def chain(self, name: str) -> Chain:
+        for c in self.chains:
+            if c.name == name:
+                return c
+        raise KeyError(name)
+
+    def body_of_ee(self, ee: EndEffector) -> Body | None:
+        return self.bodies.get(ee.link)
+
+    @cached_property
+    def end_effector(self) -> EndEffector:
+        """The single end-effector of a parallel (or serial) manipulator."""
+        if len(self.end_effectors) != 1:
+            raise ModelError(self.files, None, f"this analysis needs exactly one end-effector, "
+                             f"the model has {len(self.end_effectors)}")
+        return next(iter(self.end_effectors.values()))
+
+    @cached_property
+    def home_pose(self) -> str | None:
+        """The named pose from which assembly starts (``home=``, else the first pose)."""
+        ext = self.source.extension
+        return ext.home or next(iter(ext.poses), None)
+
+    # ------------------------------------------------------------------ checks
+    def check_parallel(self) -> None:
+        """Raise unless every chain runs from the base to the one end-effector (a PM)."""
+        ee = self.end_effector
+        base = self.source.tree.root
+        for c in self.chains:
+            end_ok = c.end == ee.link
+            if c.start != base or not end_ok:
+                raise ModelError(self.files, f"chain '{c.name}'",
+                                 f"runs from '{c.start}' to '{c.end}'; a parallel manipulator's chains "
+                                 f"run from the base '{base}' to the end-effector '{ee.link}'")
+        if not self.chains:
+            raise ModelError(self.files, None, "no chain: add <pm2e:loop> elements or an end-effector on a chain")
+
+    def limits(self, joint_id: int) -> tuple[float, float]:
+        i = self.model.idx_qs[joint_id]
+        return float(self.model.lowerPositionLimit[i]), float(self.model.upperPositionLimit[i])
+
+    @cached_property
+    def home_configuration(self):
+        """The assembled home pose: where every continuation starts (see :mod:`.assembly`)."""
+        from .assembly import assemble_from_seeds
+        return assemble_from_seeds(self, self.home_pose)
+
+
+def load_mechanism(path: str | os.PathLike, extension: str | os.PathLike | None = None,
+                   joint_stiffness: dict[str, JointRole] | None = None,
+                   end_effector_link: str | None = None) -> Mechanism:
+    """Read a model file (URDF with pm2e elements, or a sidecar) into a :class:`Mechanism`.
+
+    ``joint_stiffness`` gives or overrides joint roles (key ``*``: every chain joint that has
+    no role) and ``end_effector_link`` names the end-effector of a model that declares none,
+    e.g. to analyse a plain serial arm from example-robot-data.
+    """
+    source = read_model_source(path, extension)
+    if end_effector_link is not None:
+        source = _with_end_effector(source, end_effector_link)
+    try:
+        model = pin.buildModelFromXML(source.urdf_xml)
+    except (RuntimeError, ValueError) as exc:
+        raise ModelError(source.urdf_path, None, f"Pinocchio cannot build the tree: {exc}") from None
+    ext = source.extension
+    bodies = find_bodies(model, source.tree, ext, source.urdf_path)
+    files = " + ".join(source.files)
+    chains = find_chains(model, ext, bodies, files, joint_stiffness)
+    if not ext.end_effectors:
+        raise ModelError(files, None, "no <pm2e:end_effector>")
+    ee = {e.name: e for e in ext.end_effectors}
+    for pose in ext.poses.values():
+        for name in pose.ee:
+            if name not in ee:
+                raise ModelError(files, pose.where, f"unknown end-effector '{name}'")
+        for jname in pose.joints:
+            if not model.existJointName(jname):
+                raise ModelError(files, pose.where, f"unknown joint '{jname}'")
+    return Mechanism(source, model, bodies, tuple(chains), ee)
+
+
+def _with_end_effector(source: ModelSource, link: str) -> ModelSource:
+    ext = source.extension
+    if ext.end_effectors:
+        raise ModelError(" + ".join(source.files), ext.end_effectors[0].where,
+                         "the model already declares its end-effector(s)")
+    ee = EndEffector(link, link, where="--ee-link")
+    return replace(source, extension=replace(ext, end_effectors=(ee,)))
+
+
+def wrap_angle(value: float, lower: float = -np.pi, upper: float = np.pi) -> float:
+    """A revolute joint value moved by whole turns into [lower, upper] when possible, else into (-pi, pi]."""
+    v = float(np.arctan2(np.sin(value), np.cos(value)))
+    for candidate in (v, v + 2 * np.pi, v - 2 * np.pi):
+        if lower - 1e-12 <= candidate <= upper + 1e-12:
+            return candidate
+    return v

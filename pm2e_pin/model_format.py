@@ -1,0 +1,491 @@
+"""The pm2e model format: a URDF tree plus namespaced mechanism elements.
+
+URDF has no loops, so a mechanism file is a URDF whose tree holds every serial chain as a
+branch, plus elements in the ``pm2e`` namespace (:data:`NS`) that plain URDF parsers
+(Pinocchio, yourdfpy, check_urdf) skip: loop closures, joint roles with stiffness and
+rest value, end-effectors and their reference points, the planar flag and named poses.
+The same elements may instead live in a sidecar file whose root is
+``<pm2e:extension urdf="...">`` next to an unmodified URDF (e.g. a robot from
+example-robot-data). See ``docs/model-format.md``.
+
+This module only reads and checks the XML; :mod:`pm2e_pin.mechanism` ties it to the
+Pinocchio model. The parser is lxml with entity resolution and network access off.
+"""
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from lxml import etree
+
+from .errors import ModelError
+
+NS = "https://pm2e-pin.github.io/ns/mechanism/1"
+ROLES = ("actuated", "passive_compliant", "zero_stiffness")
+LOOP_TYPES = ("weld", "planar")
+MOVABLE_TYPES = ("revolute", "continuous", "prismatic", "floating", "planar")
+URDF_JOINT_TYPES = MOVABLE_TYPES + ("fixed",)
+
+
+# ----------------------------------------------------------------------------- data
+
+
+@dataclass(frozen=True)
+class JointRole:
+    """Role of one real joint (Sect. 2.2.3): actuated, passive compliant or zero stiffness."""
+
+    name: str
+    role: str
+    stiffness: float | None = None  # N/m or N m/rad
+    rest: float | None = None  # m or rad
+    seed: float | None = None  # starting value for the first assembly
+    where: str = ""
+
+    @property
+    def elastic(self) -> bool:
+        return self.role != "zero_stiffness"
+
+
+@dataclass(frozen=True)
+class Loop:
+    """A loop closure: frame ``link`` (end of a chain) coincides with frame ``to``."""
+
+    name: str
+    kind: str  # "weld" (6D) or "planar" (x, y, rz)
+    link: str
+    to: str
+    where: str = ""
+
+
+@dataclass(frozen=True)
+class EndEffector:
+    """An end-effector body and its reference point.
+
+    ``reference`` is a point fixed on the EE body, in the EE link frame. When
+    ``reference_world`` is given instead, the reference point is the EE point that
+    coincides with that world point at the analysed pose (Sect. 4.2.1, App. E.2).
+    """
+
+    name: str
+    link: str
+    reference: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    reference_world: tuple[float, float, float] | None = None
+    where: str = ""
+
+
+@dataclass(frozen=True)
+class NamedPose:
+    """A named pose: EE placements (xyz, rpy in the world) and optional joint values."""
+
+    name: str
+    ee: dict = field(default_factory=dict)  # ee name -> (xyz, rpy)
+    joints: dict = field(default_factory=dict)  # joint name -> value (seeds)
+    where: str = ""
+
+
+@dataclass(frozen=True)
+class Extension:
+    """Everything the pm2e namespace says about a mechanism."""
+
+    planar: bool = False
+    home: str | None = None
+    end_effectors: tuple[EndEffector, ...] = ()
+    loops: tuple[Loop, ...] = ()
+    joints: dict = field(default_factory=dict)  # name -> JointRole
+    poses: dict = field(default_factory=dict)  # name -> NamedPose (file order)
+    description: str = ""
+
+
+@dataclass(frozen=True)
+class UrdfJoint:
+    name: str
+    type: str
+    parent: str
+    child: str
+    lower: float | None
+    upper: float | None
+    where: str
+
+
+@dataclass(frozen=True)
+class UrdfTree:
+    """The checked URDF tree: links, joints and the root."""
+
+    name: str
+    links: tuple[str, ...]
+    joints: dict  # name -> UrdfJoint
+    root: str
+    parent_joint: dict  # link -> joint name
+
+
+# ----------------------------------------------------------------------------- XML
+
+
+def _parser() -> etree.XMLParser:
+    return etree.XMLParser(resolve_entities=False, no_network=True, remove_comments=True,
+                           huge_tree=False)
+
+
+def read_xml(path: str | os.PathLike) -> etree._ElementTree:
+    """Parse an XML file safely; a malformed file raises :class:`ModelError`."""
+    path = str(path)
+    if not os.path.isfile(path):
+        raise ModelError(path, None, "file not found")
+    try:
+        return etree.parse(path, _parser())
+    except etree.XMLSyntaxError as exc:
+        raise ModelError(path, f"line {exc.lineno}", f"not well-formed XML ({exc.msg})") from None
+
+
+def describe(el: etree._Element) -> str:
+    """``line N: <tag name="...">`` for error messages."""
+    tag = etree.QName(el).localname
+    prefix = "pm2e:" if etree.QName(el).namespace == NS else ""
+    name = el.get("name")
+    label = f'<{prefix}{tag} name="{name}">' if name is not None else f"<{prefix}{tag}>"
+    return f"line {el.sourceline}: {label}"
+
+
+def _floats(text: str | None, n: int, file: str, el, attr: str) -> tuple[float, ...]:
+    if text is None:
+        raise ModelError(file, describe(el), f"missing attribute '{attr}'")
+    try:
+        values = tuple(float(v) for v in text.split())
+    except ValueError:
+        raise ModelError(file, describe(el), f"attribute {attr}='{text}' is not numeric") from None
+    if len(values) != n:
+        raise ModelError(file, describe(el), f"attribute {attr}='{text}' needs {n} numbers")
+    if not all(np.isfinite(values)):
+        raise ModelError(file, describe(el), f"attribute {attr}='{text}' is not finite")
+    return values
+
+
+def _float(el, attr: str, file: str, required: bool = False) -> float | None:
+    text = el.get(attr)
+    if text is None:
+        if required:
+            raise ModelError(file, describe(el), f"missing attribute '{attr}'")
+        return None
+    return _floats(text, 1, file, el, attr)[0]
+
+
+def _required(el, attr: str, file: str) -> str:
+    value = el.get(attr)
+    if value is None or value == "":
+        raise ModelError(file, describe(el), f"missing attribute '{attr}'")
+    return value
+
+
+def _check_attributes(el, allowed: set[str], file: str) -> None:
+    for attr in el.attrib:
+        if etree.QName(attr).localname not in allowed:
+            raise ModelError(file, describe(el), f"unknown attribute '{attr}'")
+
+
+# ----------------------------------------------------------------------------- URDF tree
+
+
+def read_urdf_tree(root: etree._Element, file: str) -> UrdfTree:
+    """Check the URDF tree: unique links, known parents and children, one parent per link."""
+    if root.tag != "robot":
+        raise ModelError(file, describe(root), "the root element must be <robot>")
+    links = []
+    for el in root.findall("link"):
+        name = _required(el, "name", file)
+        if name in links:
+            raise ModelError(file, describe(el), f"link '{name}' is defined twice")
+        links.append(name)
+    if not links:
+        raise ModelError(file, describe(root), "the URDF has no <link>")
+    joints: dict[str, UrdfJoint] = {}
+    parent_joint: dict[str, str] = {}
+    for el in root.findall("joint"):
+        name = _required(el, "name", file)
+        if name in joints:
+            raise ModelError(file, describe(el), f"joint '{name}' is defined twice")
+        jtype = _required(el, "type", file)
+        if jtype not in URDF_JOINT_TYPES:
+            raise ModelError(file, describe(el), f"unknown joint type '{jtype}'")
+        parent_el, child_el = el.find("parent"), el.find("child")
+        if parent_el is None or child_el is None:
+            raise ModelError(file, describe(el), "a joint needs <parent link=...> and <child link=...>")
+        parent, child = _required(parent_el, "link", file), _required(child_el, "link", file)
+        for role, link in (("parent", parent), ("child", child)):
+            if link not in links:
+                raise ModelError(file, describe(el), f"{role} link '{link}' does not exist")
+        if child in parent_joint:
+            raise ModelError(file, f"<link name=\"{child}\">",
+                             f"has two parent joints, '{parent_joint[child]}' and '{name}' "
+                             "(write a closed loop as a <pm2e:loop>, not as a second parent)")
+        limit = el.find("limit")
+        lower = upper = None
+        if limit is not None and jtype in ("revolute", "prismatic"):
+            lower, upper = _float(limit, "lower", file), _float(limit, "upper", file)
+        joints[name] = UrdfJoint(name, jtype, parent, child, lower, upper, describe(el))
+        parent_joint[child] = name
+    roots = [link for link in links if link not in parent_joint]
+    if len(roots) != 1:
+        raise ModelError(file, describe(root), f"the tree must have exactly one root link, found {roots}")
+    # cycles: every link must reach the root
+    for link in links:
+        seen = set()
+        while link in parent_joint:
+            if link in seen:
+                raise ModelError(file, f"<link name=\"{link}\">", "the joints form a cycle")
+            seen.add(link)
+            link = joints[parent_joint[link]].parent
+    return UrdfTree(root.get("name", ""), tuple(links), joints, roots[0], parent_joint)
+
+
+# ----------------------------------------------------------------------------- extension
+
+
+def _pm2e(el) -> str | None:
+    q = etree.QName(el)
+    return q.localname if q.namespace == NS else None
+
+
+def read_extension(container: etree._Element, file: str) -> Extension:
+    """Read every ``pm2e:`` element directly below ``container`` (a <robot> or <pm2e:extension>)."""
+    planar, home, description = False, None, ""
+    end_effectors: list[EndEffector] = []
+    loops: list[Loop] = []
+    joints: dict[str, JointRole] = {}
+    poses: dict[str, NamedPose] = {}
+    seen_mechanism = False
+    for el in container:
+        if not isinstance(el.tag, str):
+            continue
+        if el.prefix == "pm2e" and etree.QName(el).namespace != NS:
+            raise ModelError(file, describe(el), f"the pm2e prefix is bound to '{etree.QName(el).namespace}'; "
+                             f"the pm2e namespace is {NS}")
+        tag = _pm2e(el)
+        if tag is None:
+            continue
+        if tag == "mechanism":
+            if seen_mechanism:
+                raise ModelError(file, describe(el), "only one <pm2e:mechanism> is allowed")
+            seen_mechanism = True
+            _check_attributes(el, {"planar", "home", "description"}, file)
+            planar_text = el.get("planar", "false")
+            if planar_text not in ("true", "false"):
+                raise ModelError(file, describe(el), f"planar='{planar_text}' must be 'true' or 'false'")
+            planar = planar_text == "true"
+            home = el.get("home")
+            description = el.get("description", "")
+        elif tag == "end_effector":
+            end_effectors.append(_read_end_effector(el, file))
+        elif tag == "loop":
+            _check_attributes(el, {"name", "type", "link", "to"}, file)
+            kind = el.get("type", "weld")
+            if kind not in LOOP_TYPES:
+                raise ModelError(file, describe(el), f"loop type '{kind}' is not one of {LOOP_TYPES}")
+            loops.append(Loop(_required(el, "name", file), kind, _required(el, "link", file),
+                              _required(el, "to", file), describe(el)))
+        elif tag == "joint":
+            role = _read_joint_role(el, file)
+            if role.name in joints:
+                raise ModelError(file, describe(el), f"joint '{role.name}' has two <pm2e:joint> entries")
+            joints[role.name] = role
+        elif tag == "pose":
+            pose = _read_pose(el, file)
+            if pose.name in poses:
+                raise ModelError(file, describe(el), f"pose '{pose.name}' is defined twice")
+            poses[pose.name] = pose
+        else:
+            raise ModelError(file, describe(el), f"unknown element <pm2e:{tag}>")
+    for kind, names in (("end-effector", [e.name for e in end_effectors]), ("loop", [lp.name for lp in loops])):
+        dup = {n for n in names if names.count(n) > 1}
+        if dup:
+            raise ModelError(file, None, f"{kind} name(s) {sorted(dup)} used twice")
+    if home is not None and home not in poses:
+        raise ModelError(file, "<pm2e:mechanism>", f"home pose '{home}' is not a named pose")
+    return Extension(planar, home, tuple(end_effectors), tuple(loops), joints, poses, description)
+
+
+def _read_end_effector(el, file: str) -> EndEffector:
+    _check_attributes(el, {"name", "link"}, file)
+    name, link = _required(el, "name", file), _required(el, "link", file)
+    reference, reference_world = (0.0, 0.0, 0.0), None
+    refs = [c for c in el if isinstance(c.tag, str)]
+    for child in refs:
+        if _pm2e(child) != "reference":
+            raise ModelError(file, describe(child), "only <pm2e:reference> may appear in <pm2e:end_effector>")
+    if len(refs) > 1:
+        raise ModelError(file, describe(el), "give at most one <pm2e:reference>")
+    if refs:
+        ref = refs[0]
+        _check_attributes(ref, {"xyz", "world"}, file)
+        if (ref.get("xyz") is None) == (ref.get("world") is None):
+            raise ModelError(file, describe(ref), "give exactly one of xyz= (on the EE body) or world=")
+        if ref.get("xyz") is not None:
+            reference = _floats(ref.get("xyz"), 3, file, ref, "xyz")
+        else:
+            reference_world = _floats(ref.get("world"), 3, file, ref, "world")
+    return EndEffector(name, link, reference, reference_world, describe(el))
+
+
+def _read_joint_role(el, file: str) -> JointRole:
+    _check_attributes(el, {"name", "role", "stiffness", "rest", "seed"}, file)
+    name = _required(el, "name", file)
+    role = el.get("role")
+    if role is None:
+        raise ModelError(file, describe(el), f"joint has no role (one of {', '.join(ROLES)})")
+    if role not in ROLES:
+        raise ModelError(file, describe(el), f"role '{role}' is not one of {', '.join(ROLES)}")
+    stiffness, rest, seed = _float(el, "stiffness", file), _float(el, "rest", file), _float(el, "seed", file)
+    if role == "zero_stiffness":
+        if stiffness not in (None, 0.0) or rest is not None:
+            raise ModelError(file, describe(el), "a zero_stiffness joint takes no stiffness or rest value")
+        stiffness = None
+    else:
+        if stiffness is None:
+            raise ModelError(file, describe(el), f"{role} joint needs a stiffness (N/m or N m/rad)")
+        if stiffness < 0:
+            raise ModelError(file, describe(el), f"negative stiffness {stiffness:g}")
+        if stiffness == 0:
+            raise ModelError(file, describe(el), "stiffness 0: use role=\"zero_stiffness\"")
+        if rest is None:
+            raise ModelError(file, describe(el), f"{role} joint needs a rest value (m or rad)")
+    return JointRole(name, role, stiffness, rest, seed, describe(el))
+
+
+def _read_pose(el, file: str) -> NamedPose:
+    _check_attributes(el, {"name"}, file)
+    name = _required(el, "name", file)
+    ee, joints = {}, {}
+    for child in el:
+        if not isinstance(child.tag, str):
+            continue
+        tag = _pm2e(child)
+        if tag == "ee":
+            _check_attributes(child, {"name", "xyz", "rpy"}, file)
+            ee_name = _required(child, "name", file)
+            if ee_name in ee:
+                raise ModelError(file, describe(child), f"end-effector '{ee_name}' given twice in pose '{name}'")
+            xyz = _floats(child.get("xyz", "0 0 0"), 3, file, child, "xyz")
+            rpy = _floats(child.get("rpy", "0 0 0"), 3, file, child, "rpy")
+            ee[ee_name] = (xyz, rpy)
+        elif tag == "joint":
+            _check_attributes(child, {"name", "value"}, file)
+            joints[_required(child, "name", file)] = _float(child, "value", file, required=True)
+        else:
+            raise ModelError(file, describe(child), "a <pm2e:pose> holds <pm2e:ee> and <pm2e:joint> elements")
+    return NamedPose(name, ee, joints, describe(el))
+
+
+# ----------------------------------------------------------------------------- files
+
+
+@dataclass(frozen=True)
+class ModelSource:
+    """A model as read from disk: the URDF text and tree, and the extension."""
+
+    urdf_path: str
+    urdf_xml: str
+    tree: UrdfTree
+    extension: Extension
+    files: tuple[str, ...]  # the files that were read, for messages
+    package_dirs: tuple[str, ...] = ()
+
+
+def package_dirs_for(path: str) -> list[str]:
+    """Directories in which ``package://NAME/...`` is looked up.
+
+    The directory of the file and its parents, ROS_PACKAGE_PATH, and the robots folder of
+    example-robot-data (installed as a dependency).
+    """
+    dirs = []
+    here = Path(path).resolve().parent
+    dirs += [str(here), str(here.parent)]
+    dirs += [d for d in os.environ.get("ROS_PACKAGE_PATH", "").split(os.pathsep) if d]
+    erd = example_robot_data_dir()
+    if erd:
+        dirs.append(erd)
+    return dirs
+
+
+def example_robot_data_dir() -> str | None:
+    """The ``robots`` folder shipped by the example-robot-data wheel, if installed."""
+    try:
+        from importlib.metadata import PackageNotFoundError, files
+        for f in files("example-robot-data") or ():
+            parts = Path(str(f)).parts
+            if "robots" in parts and parts[-1].endswith(".urdf"):
+                p = Path(str(f.locate()))
+                i = parts.index("robots")
+                return str(p.parents[len(parts) - i - 2])
+    except (PackageNotFoundError, ImportError):  # pragma: no cover - dependency missing
+        return None
+    return None
+
+
+def resolve_package_uri(uri: str, base_file: str) -> str:
+    """Resolve ``package://pkg/rel``, an absolute or a relative path (to ``base_file``)."""
+    if uri.startswith("package://"):
+        rel = uri[len("package://"):]
+        for d in package_dirs_for(base_file):
+            candidate = Path(d) / rel
+            if candidate.is_file():
+                return str(candidate)
+        raise ModelError(base_file, None, f"cannot find '{uri}' (searched the file's folder, "
+                         "ROS_PACKAGE_PATH and example-robot-data)")
+    p = Path(uri)
+    if not p.is_absolute():
+        p = Path(base_file).resolve().parent / p
+    return str(p)
+
+
+def read_model_source(path: str | os.PathLike, extension: str | os.PathLike | None = None) -> ModelSource:
+    """Read a model: a URDF with pm2e elements, a sidecar ``<pm2e:extension>``, or a URDF plus sidecar."""
+    path = str(path)
+    doc = read_xml(path)
+    root = doc.getroot()
+    files = [path]
+    ext_root = None
+    if _pm2e(root) == "extension":
+        if extension is not None:
+            raise ModelError(path, describe(root), "is itself an extension file; pass the URDF instead")
+        _check_attributes(root, {"urdf"}, path)
+        ext_file, ext_root = path, root
+        path = resolve_package_uri(_required(root, "urdf", path), path)
+        doc = read_xml(path)
+        root = doc.getroot()
+        files.insert(0, path)
+    elif extension is not None:
+        ext_file = str(extension)
+        ext_root = read_xml(ext_file).getroot()
+        if _pm2e(ext_root) != "extension":
+            raise ModelError(ext_file, describe(ext_root), "an extension file's root must be <pm2e:extension>")
+        files.append(ext_file)
+    tree = read_urdf_tree(root, path)
+    ext = read_extension(root, path)
+    if ext_root is not None:
+        ext = merge_extensions(ext, read_extension(ext_root, ext_file), ext_file)
+    xml = etree.tostring(root, encoding="unicode")
+    return ModelSource(path, xml, tree, ext, tuple(files), tuple(package_dirs_for(path)))
+
+
+def merge_extensions(base: Extension, extra: Extension, file: str) -> Extension:
+    """Add a sidecar's elements to those of the URDF; a name given twice is an error."""
+    joints = dict(base.joints)
+    for name, role in extra.joints.items():
+        if name in joints:
+            raise ModelError(file, role.where, f"joint '{name}' already has a role in the URDF")
+        joints[name] = role
+    poses = dict(base.poses)
+    for name, pose in extra.poses.items():
+        if name in poses:
+            raise ModelError(file, pose.where, f"pose '{name}' is already defined in the URDF")
+        poses[name] = pose
+    return Extension(
+        planar=base.planar or extra.planar,
+        home=extra.home or base.home,
+        end_effectors=base.end_effectors + extra.end_effectors,
+        loops=base.loops + extra.loops,
+        joints=joints,
+        poses=poses,
+        description=extra.description or base.description,
+    )

@@ -1,0 +1,98 @@
+"""Screws in the thesis's convention, and the one conversion from Pinocchio's.
+
+Inside pm2e-pin every twist is ``[dphi; dp]`` (rotation first, then the velocity of a
+named point) and every wrench is ``[m; f]`` (moment about that point first, then force),
+as in Sect. 2.2 of the thesis. Pinocchio orders motions ``[linear; angular]``;
+:func:`from_pinocchio` is the only place where that order is converted.
+
+The reciprocal product of a wrench ``w`` and a twist ``t`` is ``w @ t`` (work), so a
+matrix whose rows are wrenches reciprocal to the columns of a twist matrix is simply its
+inverse (Eqs. 2.4-2.6).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+SPATIAL_AXES = ("rx", "ry", "rz", "x", "y", "z")
+PLANAR_AXES = ("rz", "x", "y")
+#: rows of a spatial screw kept by a planar analysis (the thesis drops entries 1, 2, 6)
+PLANAR_ROWS = (2, 3, 4)
+
+
+def from_pinocchio(motion: np.ndarray) -> np.ndarray:
+    """Reorder Pinocchio ``[linear; angular]`` rows (first axis) into ``[angular; linear]``."""
+    motion = np.asarray(motion)
+    return np.concatenate((motion[3:6], motion[0:3]), axis=0)
+
+
+def skew(v: np.ndarray) -> np.ndarray:
+    """Cross-product matrix: ``skew(a) @ b == cross(a, b)``."""
+    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
+
+
+def twist_shift(d: np.ndarray) -> np.ndarray:
+    """6x6 map of a twist at point A to the same twist at point A + d.
+
+    ``v(A + d) = v(A) + w x d``; world axes are kept.
+    """
+    X = np.eye(6)
+    X[3:, :3] = -skew(d)
+    return X
+
+
+def wrench_shift(d: np.ndarray) -> np.ndarray:
+    """6x6 map of a wrench about point A to the same wrench about A + d: ``m' = m - d x f``.
+
+    It is ``inv(twist_shift(d)).T``, so work is unchanged.
+    """
+    X = np.eye(6)
+    X[:3, 3:] = -skew(d)
+    return X
+
+
+def twists_at(twists: np.ndarray, d: np.ndarray) -> np.ndarray:
+    """Twists (thesis order, 6 x ...) given at a point A, expressed at A + d.
+
+    The same as ``twist_shift(d) @ twists`` for a matrix, and works on any trailing shape.
+    """
+    out = np.array(twists, dtype=float)
+    w = out[:3].reshape(3, -1)
+    out[3:] -= (skew(d) @ w).reshape(out[3:].shape)  # v += w x d = -d x w
+    return out
+
+
+def lie_bracket(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Lie bracket ``[a, b]`` of two twists at the same point, thesis order."""
+    wa, va = a[:3], a[3:]
+    wb, vb = b[:3], b[3:]
+    return np.concatenate((np.cross(wa, wb), np.cross(wa, vb) - np.cross(wb, va)))
+
+
+def axes_for(planar: bool, prefix: str = "") -> tuple[str, ...]:
+    """Axis labels of the analysis space, optionally prefixed (``e1.``)."""
+    axes = PLANAR_AXES if planar else SPATIAL_AXES
+    return tuple(prefix + a for a in axes)
+
+
+def analysis_rows(planar: bool) -> list[int]:
+    """Indices of the spatial screw rows kept by the analysis."""
+    return list(PLANAR_ROWS) if planar else list(range(6))
+
+
+def is_rotational(axis: str) -> bool:
+    return axis.split(".")[-1].startswith("r")
+
+
+def unit_of(row_axis: str, col_axis: str) -> str:
+    """SI unit of a stiffness entry ``K[row, col]`` (moment/force per rad/m)."""
+    num = "N m" if is_rotational(row_axis) else "N"
+    den = "rad" if is_rotational(col_axis) else "m"
+    return f"{num}/{den}"
+
+
+def wrench_unit(axis: str) -> str:
+    return "N m" if is_rotational(axis) else "N"
+
+
+def twist_unit(axis: str) -> str:
+    return "rad" if is_rotational(axis) else "m"

@@ -1,0 +1,204 @@
+"""Bodies and serial chains of a mechanism, found from the tree and its loops (Fig. 5.3).
+
+Bodies are the root link (the inertial base) and every link attached to it by a
+``floating`` joint (the end-effectors and, for a PM2E, the terminal links). A serial chain
+is a branch of 1-DoF joints that starts on one body and ends on another: either its last
+frame is welded to a frame of that body by a ``<pm2e:loop>``, or, for a serial arm, its
+last link is itself the end-effector.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import pinocchio as pin
+
+from .errors import ModelError
+from .model_format import Extension, JointRole, Loop, UrdfTree
+
+CHAIN_JOINT_KINDS = {"revolute", "prismatic"}
+
+
+@dataclass(frozen=True)
+class Body:
+    """A body of the mechanism graph: the base or a link with its own floating joint."""
+
+    name: str
+    joint_id: int  # Pinocchio joint id of its floating joint; 0 for the base
+    frame_id: int
+    end_effector: str | None = None
+
+    @property
+    def is_base(self) -> bool:
+        return self.joint_id == 0
+
+
+@dataclass(frozen=True)
+class ChainJoint:
+    name: str
+    kind: str  # "revolute" or "prismatic"
+    joint_id: int
+    idx_q: int
+    idx_v: int
+    role: JointRole | None
+
+
+@dataclass(frozen=True)
+class Chain:
+    """A serial chain (leg or internal chain) from ``start`` body to ``end`` body.
+
+    ``tip_frame`` is the chain's last frame (on its last link, the thesis's attachment
+    point, e.g. the centre of the leg's last joint); ``end_frame`` is the frame of the end
+    body it is welded to, or ``None`` when the chain's last link is the end-effector.
+    """
+
+    name: str
+    joints: tuple[ChainJoint, ...]
+    start: str
+    end: str
+    tip_frame: int
+    tip_joint: int
+    end_frame: int | None
+    loop: Loop | None
+
+    @property
+    def connectivity(self) -> int:
+        """C_i: the number of 1-DoF joints (Sect. 2.2.1)."""
+        return len(self.joints)
+
+    @property
+    def idx_v(self) -> list[int]:
+        return [j.idx_v for j in self.joints]
+
+    @property
+    def idx_q(self) -> list[int]:
+        return [j.idx_q for j in self.joints]
+
+    @property
+    def base_joint(self) -> ChainJoint:
+        return self.joints[0]
+
+
+def _joint_kind(model: pin.Model, jid: int) -> str:
+    short = model.joints[jid].shortname()
+    if short == "JointModelFreeFlyer":
+        return "floating"
+    if short.startswith("JointModelR") and "UB" not in short:
+        return "revolute"
+    if short.startswith("JointModelP") and short != "JointModelPlanar":
+        return "prismatic"
+    return short
+
+
+def find_bodies(model: pin.Model, tree: UrdfTree, ext: Extension, file: str) -> dict[str, Body]:
+    """The base and every child of a floating joint, keyed by link name."""
+    ee_of_link = {ee.link: ee.name for ee in ext.end_effectors}
+    bodies = {tree.root: Body(tree.root, 0, model.getFrameId(tree.root, pin.BODY), ee_of_link.get(tree.root))}
+    for jid in range(1, model.njoints):
+        kind = _joint_kind(model, jid)
+        if kind == "floating":
+            link = tree.joints[model.names[jid]].child
+            bodies[link] = Body(link, jid, model.getFrameId(link, pin.BODY), ee_of_link.get(link))
+        elif kind not in CHAIN_JOINT_KINDS:
+            raise ModelError(file, tree.joints[model.names[jid]].where,
+                             f"joint type {kind} is not supported: use revolute, prismatic, fixed, "
+                             "or floating (for a body)")
+    return bodies
+
+
+def _walk(model: pin.Model, frame_id: int, bodies: dict[str, Body]) -> tuple[list[int], str]:
+    """Joints from the frame up to the first body, tip first, and that body's name."""
+    body_of_joint = {b.joint_id: b.name for b in bodies.values()}
+    jid = model.frames[frame_id].parentJoint
+    joints = []
+    while jid not in body_of_joint:
+        joints.append(jid)
+        jid = model.parents[jid]
+    return joints, body_of_joint[jid]
+
+
+def _frame(model: pin.Model, link: str, file: str, where: str, what: str) -> int:
+    if not model.existFrame(link, pin.BODY):
+        raise ModelError(file, where, f"{what} '{link}' is not a link of the URDF")
+    return model.getFrameId(link, pin.BODY)
+
+
+def find_chains(model: pin.Model, ext: Extension, bodies: dict[str, Body], file: str,
+                overrides: dict[str, JointRole] | None = None) -> list[Chain]:
+    """One chain per loop, plus the chain of an end-effector that is not a body (serial arm).
+
+    ``overrides`` (e.g. from the command line) replace the roles of the named joints; the
+    key ``*`` gives a role to every chain joint that has none.
+    """
+    overrides = overrides or {}
+    chains: list[Chain] = []
+    for loop in ext.loops:
+        f1 = _frame(model, loop.link, file, loop.where, "link")
+        f2 = _frame(model, loop.to, file, loop.where, "to")
+        j1, b1 = _walk(model, f1, bodies)
+        j2, b2 = _walk(model, f2, bodies)
+        if j1 and j2:
+            raise ModelError(file, loop.where, f"both '{loop.link}' and '{loop.to}' sit behind moving joints; "
+                             "'to' must be rigidly on a body (the base, an end-effector or a floating link)")
+        if not j1 and not j2:
+            raise ModelError(file, loop.where, f"no joint between '{loop.link}' and '{loop.to}': nothing to close")
+        if j2:  # the chain is on the 'to' side: swap so that the chain side comes first
+            f1, f2, j1, b1, b2 = f2, f1, j2, b2, b1
+        if b1 == b2:
+            raise ModelError(file, loop.where, f"the chain starts and ends on the same body '{b1}'")
+        chains.append(_chain(model, ext, overrides, loop.name, j1, b1, b2, f1, f2, loop, file))
+    for ee in ext.end_effectors:
+        if not model.existFrame(ee.link, pin.BODY):
+            raise ModelError(file, ee.where, f"link '{ee.link}' is not a link of the URDF")
+        if ee.link in bodies:
+            continue
+        fid = model.getFrameId(ee.link, pin.BODY)
+        joints, start = _walk(model, fid, bodies)
+        if not joints:
+            raise ModelError(file, ee.where, f"link '{ee.link}' is rigidly fixed to body '{start}'")
+        chains.append(_chain(model, ext, overrides, ee.name, joints, start, ee.link, fid, None, None, file))
+    for name, role in overrides.items():
+        if name != "*" and not model.existJointName(name):
+            raise ModelError(file, role.where or None, f"joint '{name}' is not a joint of the URDF")
+    _check_shared_joints(model, chains, file)
+    _check_roles(model, ext, chains, file)
+    return chains
+
+
+def _chain(model, ext, overrides, name, joints_tip_first, start, end, tip_frame, end_frame, loop, file) -> Chain:
+    joints = []
+    for jid in reversed(joints_tip_first):
+        jname = model.names[jid]
+        kind = _joint_kind(model, jid)
+        if kind not in CHAIN_JOINT_KINDS:
+            raise ModelError(file, f'<joint name="{jname}">',
+                             f"chain '{name}' passes a {kind} joint; chains take revolute and prismatic joints")
+        role = overrides.get(jname) or ext.joints.get(jname) or overrides.get("*")
+        joints.append(ChainJoint(jname, kind, jid, model.idx_qs[jid], model.idx_vs[jid], role))
+    return Chain(name, tuple(joints), start, end, tip_frame, joints_tip_first[0], end_frame, loop)
+
+
+def _check_shared_joints(model: pin.Model, chains: list[Chain], file: str) -> None:
+    owner: dict[str, str] = {}
+    for chain in chains:
+        for j in chain.joints:
+            if j.name in owner:
+                raise ModelError(file, f'<joint name="{j.name}">',
+                                 f"is shared by chains '{owner[j.name]}' and '{chain.name}'; "
+                                 "write each chain as its own branch")
+            owner[j.name] = chain.name
+
+
+def _check_roles(model: pin.Model, ext: Extension, chains: list[Chain], file: str) -> None:
+    in_chain = {j.name for c in chains for j in c.joints}
+    for name, role in ext.joints.items():
+        if not model.existJointName(name):
+            raise ModelError(file, role.where, f"joint '{name}' is not a joint of the URDF")
+        if name not in in_chain:
+            raise ModelError(file, role.where, f"joint '{name}' is not in any chain (loop)")
+    for chain in chains:
+        for j in chain.joints:
+            if j.role is None:
+                raise ModelError(file, f'<joint name="{j.name}">',
+                                 f"joint of chain '{chain.name}' has no role: add "
+                                 f'<pm2e:joint name="{j.name}" role="..."/> (actuated, passive_compliant '
+                                 "or zero_stiffness)")

@@ -1,0 +1,35 @@
+"""Shared fixtures: the bundled models, loaded once per test session."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+import pm2e_pin
+
+ROOT = Path(__file__).resolve().parents[1]
+MODELS = ROOT / "models"
+
+
+def model_path(name: str) -> Path:
+    return MODELS / name
+
+
+@pytest.fixture(scope="session")
+def mech_I():
+    return pm2e_pin.load_mechanism(model_path("mechanism_I.urdf"))
+
+
+@pytest.fixture(scope="session")
+def gd_3rpr():
+    return pm2e_pin.load_mechanism(model_path("griffis_duffy_3rpr.urdf"))
+
+
+@pytest.fixture(scope="session")
+def gd_6ups():
+    return pm2e_pin.load_mechanism(model_path("griffis_duffy_6ups.urdf"))
+
+
+@pytest.fixture(scope="session")
+def ur10():
+    return pm2e_pin.load_mechanism(model_path("ur10.pm2e.xml"))

@@ -1,0 +1,136 @@
+"""Assembly against the closed-form inverse kinematics of the thesis (test oracles only)."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+import pm2e_pin
+from pm2e_pin.poses import Pose, parse_pose_text
+
+TABLE_3_1 = {  # pose: theta [rad], p_x [m], p_y [m]
+    "I-a": (0.0, 0.180, 0.147), "I-b": (0.0, 0.180, 0.180), "I-c": (0.0, 0.150, 0.150),
+    "I-d": (math.pi / 4, 0.180, 0.140), "I-e": (-math.pi / 2, 0.200, 0.160),
+    "I-f": (0.0, 0.210, 0.170), "I-g": (-math.pi / 4, 0.140, 0.140), "I-h": (0.0, 0.170, 0.190),
+}
+
+
+def app_a_inverse_kinematics(theta, px, py):
+    """App. A.1 with Table A.1 (|a_i| = 38 mm): (q_i1, q_i2, q_i3) per leg."""
+    a = 0.038
+    A = [(px - a * math.cos(theta), py - a * math.sin(theta)),
+         (px + a * math.sin(theta), py - a * math.cos(theta)),
+         (px + a * math.cos(theta), py + a * math.sin(theta))]
+    B = [(-0.0075, 0.1800), (0.1800, -0.0075), (0.3675, 0.1800)]
+    out = []
+    for (ax, ay), (bx, by) in zip(A, B):
+        q1 = math.atan2(ay - by, ax - bx)
+        q2 = math.hypot(ax - bx, ay - by)
+        q3 = 2 * math.pi + theta - q1
+        out.append((q1, q2, q3))
+    return out
+
+
+def same_angle(a, b, tol):
+    return abs(math.remainder(a - b, 2 * math.pi)) < tol
+
+
+def joint_values(mech, cfg, chain):
+    return [float(cfg.q[j.idx_q]) for j in mech.chain(chain).joints]
+
+
+@pytest.mark.parametrize("pose", sorted(TABLE_3_1))
+def test_mechanism_I_joints_equal_appendix_A_inverse_kinematics(mech_I, pose):
+    cfg = pm2e_pin.assemble(mech_I, pose)
+    assert cfg.residual < 1e-12
+    for i, (q1, q2, q3) in enumerate(app_a_inverse_kinematics(*TABLE_3_1[pose]), start=1):
+        r1, p, r2 = joint_values(mech_I, cfg, f"leg{i}")
+        assert same_angle(r1, q1, 1e-4) and abs(p - q2) < 1e-4 and same_angle(r2, q3, 1e-4), (pose, i)
+
+
+def test_griffis_duffy_3rpr_joints_equal_sect_4_3_1(gd_3rpr):
+    cfg = pm2e_pin.assemble(gd_3rpr, "GD")
+    printed = {"leg1": (0.9273, 0.5000), "leg2": (0.9037, 0.5992), "leg3": (1.1323, 0.5199)}
+    for leg, (q1, q2) in printed.items():
+        r1, p, _ = joint_values(gd_3rpr, cfg, leg)
+        assert same_angle(r1, q1, 1e-4) and abs(p - q2) < 1e-4, leg
+
+
+def test_griffis_duffy_6ups_joints_equal_sect_4_3_2(gd_6ups):
+    cfg = pm2e_pin.assemble(gd_6ups, "GD")
+    q1 = [0.5201, 0.8516, 0.1419, 5.8571, 5.9760, 0.3805]
+    q2 = [5.5021, 5.3001, 5.1427, 5.3443, 5.2291, 5.4438]
+    q3 = [0.2278, 0.1928, 0.1815, 0.2044, 0.1380, 0.1612]
+    for i in range(6):
+        u1, u2, p, *_ = joint_values(gd_6ups, cfg, f"leg{i + 1}")
+        assert same_angle(u1, q1[i], 1e-4) and same_angle(u2, q2[i], 1e-4) and abs(p - q3[i]) < 1e-4, i
+
+
+def test_griffis_duffy_6ups_platform_points(gd_6ups):
+    """The assembled attachment points are p + R a_i with R = Rz(pi/2) Rx(3pi/4) Rz(0.9553) (ZXZ)."""
+    cfg = pm2e_pin.assemble(gd_6ups, "GD")
+    c, s = math.cos, math.sin
+
+    def rz(t):
+        return np.array([[c(t), -s(t), 0], [s(t), c(t), 0], [0, 0, 1]])
+
+    def rx(t):
+        return np.array([[1, 0, 0], [0, c(t), -s(t)], [0, s(t), c(t)]])
+
+    R = rz(math.pi / 2) @ rx(3 * math.pi / 4) @ rz(0.9553)
+    p = np.array([0.10, 0.04, 0.12])
+    u = 0.07
+    a = [(u, 0, 0), (u, 0, 0), (u / 2, u * math.sqrt(3) / 2, 0), (u / 2, u * math.sqrt(3) / 2, 0), (0, 0, 0),
+         (0, 0, 0)]
+    for i, ai in enumerate(a):
+        tip = cfg.data.oMf[gd_6ups.chain(f"leg{i + 1}").tip_frame].translation
+        assert np.allclose(tip, p + R @ np.array(ai), atol=1e-12)
+
+
+def test_assembly_is_deterministic_and_path_independent(mech_I):
+    """The branch does not depend on what was solved before: the same pose gives the same q."""
+    first = pm2e_pin.assemble(mech_I, "I-e").q
+    pm2e_pin.assemble(mech_I, "I-g")
+    again = pm2e_pin.assemble(mech_I, "I-e").q
+    assert np.array_equal(first, again)
+
+
+def test_explicit_pose_equals_named_pose(mech_I):
+    named = pm2e_pin.assemble(mech_I, "I-d")
+    explicit = pm2e_pin.assemble(mech_I, Pose({"ee": parse_pose_text(f"x=0.18,y=0.14,rz={math.pi / 4}", True)}))
+    assert np.allclose(named.q, explicit.q, atol=1e-12)
+
+
+def test_unreachable_pose_is_an_error_naming_the_joint(mech_I):
+    pose = Pose({"ee": parse_pose_text("x=0.6,y=0.147,rz=0", True)}, name="far")
+    with pytest.raises(pm2e_pin.PoseError, match=r"pose 'far'.*unreachable.*leg\d_p"):
+        pm2e_pin.assemble(mech_I, pose)
+
+
+def test_unreachable_spatial_pose_is_an_error(gd_6ups):
+    pose = Pose({"ee": parse_pose_text("x=0.1,y=0.04,z=2.0", False)})
+    with pytest.raises(pm2e_pin.PoseError, match="unreachable"):
+        pm2e_pin.assemble(gd_6ups, pose)
+
+
+def test_unknown_pose_name_lists_the_known_ones(mech_I):
+    with pytest.raises(pm2e_pin.PoseError, match="unknown pose name.*I-a"):
+        pm2e_pin.assemble(mech_I, "I-z")
+
+
+@pytest.mark.parametrize("text, message", [
+    ("x=0.1,q=2", "unknown coordinate 'q'"),
+    ("x=0.1,x=0.2", "given twice"),
+    ("x=abc", "not a number"),
+    ("x", "not name=value"),
+])
+def test_bad_pose_text(text, message):
+    with pytest.raises(pm2e_pin.PoseError, match=message):
+        parse_pose_text(text, planar=True)
+
+
+def test_serial_arm_pose_from_joint_values_has_zero_residual(ur10):
+    cfg = pm2e_pin.assemble(ur10, "loaded")
+    assert cfg.residual == 0.0
+    assert math.isclose(cfg.joint_value(ur10, "elbow_joint"), 1.515, abs_tol=1e-12)

@@ -1,0 +1,120 @@
+"""The ``pm2e`` command as a user runs it: output, JSON contract, and bad input."""
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from conftest import MODELS
+from test_model_format import MINI
+
+PM2E = Path(sys.executable).parent / "pm2e"
+COMMAND = [str(PM2E)] if PM2E.exists() else [sys.executable, "-m", "pm2e_pin"]
+
+
+def run(*args, check=True):
+    out = subprocess.run(COMMAND + [str(a) for a in args], capture_output=True, text=True)
+    if check:
+        assert out.returncode == 0, out.stderr
+    return out
+
+
+def test_info_lists_bodies_chains_roles_mobility_loops_and_poses():
+    out = run("info", MODELS / "mechanism_I.urdf").stdout
+    for text in ("bodies:", "platform (floating, end-effector 'ee')", "leg2: base -> platform, C = 3",
+                 "leg2_p", "passive_compliant, k = 114.2 N/m, rest 0.092 m", "zero_stiffness",
+                 "mobility: 3", "loops: leg1 (planar)", "I-e: ee: x=0.2,y=0.16,rz=-1.5708"):
+        assert text in out, text
+
+
+def test_stiffness_text_is_labelled_with_units():
+    out = run("stiffness", MODELS / "mechanism_I.urdf", "--pose", "I-a").stdout
+    assert "rz        x        y" in " ".join(out.split("\n")[4:5]) or "rz" in out
+    assert "0.1755" in out and "246" in out and "N m/rad" in out and "N/m" in out
+    assert "loading: thesis" in out
+
+
+def test_stiffness_json_contract():
+    data = json.loads(run("stiffness", MODELS / "mechanism_I.urdf", "--pose", "I-a", "--json").stdout)
+    for key in ("axes", "K", "wrench", "loading", "pose", "residual"):
+        assert key in data
+    assert data["axes"] == ["rz", "x", "y"]
+    assert data["loading"] == "thesis"
+    assert round(data["K"][1][1]) == 246
+    assert data["pose"] == {"ee": {"x": 0.18, "y": 0.147, "rz": 0.0}}
+    assert data["residual"] < 1e-9
+    assert len(data["wrench"]) == 3
+
+
+def test_explicit_pose_gives_the_named_result():
+    named = json.loads(run("stiffness", MODELS / "mechanism_I.urdf", "--pose", "I-d", "--json").stdout)
+    explicit = json.loads(run("stiffness", MODELS / "mechanism_I.urdf", "--ee",
+                              f"x=0.18,y=0.14,rz={math.pi / 4!r}", "--json").stdout)
+    assert explicit["pose_name"] is None
+    for a, b in zip(sum(named["K"], []), sum(explicit["K"], [])):
+        assert math.isclose(a, b, rel_tol=1e-9, abs_tol=1e-9)
+
+
+def test_spatial_explicit_pose_and_loading_options():
+    data = json.loads(run("stiffness", MODELS / "griffis_duffy_6ups.urdf", "--pose", "GD", "--loading", "thesis",
+                          "--moment-arm", "base", "--json").stdout)
+    assert data["axes"] == ["rx", "ry", "rz", "x", "y", "z"] and data["moment_arm"] == "base"
+    assert round(data["K"][1][0]) == -17  # Eq. 4.35
+    exact = json.loads(run("stiffness", MODELS / "griffis_duffy_6ups.urdf", "--ee",
+                           "x=0.1,y=0.04,z=0.12,roll=2.6,pitch=-0.6,yaw=0.8", "--loading", "exact",
+                           "--finite-differences", "--json").stdout)
+    K, K_fd = sum(exact["K"], []), sum(exact["K_fd"], [])
+    assert max(abs(a - b) for a, b in zip(K, K_fd)) < 1e-6 * max(map(abs, K))
+
+
+def test_serial_arm_on_the_command_line_only():
+    from pm2e_pin.model_format import example_robot_data_dir
+    urdf = f"{example_robot_data_dir()}/ur_description/urdf/ur10_robot.urdf"
+    data = json.loads(run("stiffness", urdf, "--ee-link", "tool0", "--joint-stiffness", "*=1e5",
+                          "--joints", "shoulder_lift_joint=-1.2,elbow_joint=1.5,wrist_2_joint=-1.5",
+                          "--loading", "exact", "--json").stdout)
+    assert len(data["K"]) == 6 and data["wrench"] == [0.0] * 6
+
+
+def _write(tmp_path, name, text):
+    p = tmp_path / name
+    p.write_text(text)
+    return p
+
+
+BAD_CLI = [
+    ("not XML", lambda t: ["stiffness", _write(t, "bad.urdf", "<robot><link>"), "--pose", "x"],
+     "bad.urdf: line 1: not well-formed XML"),
+    ("loop naming a missing link", lambda t: ["info", _write(t, "m.urdf", MINI.replace('to="ee_a"', 'to="nope"'))],
+     "m.urdf: line"),
+    ("link with two parent joints", lambda t: ["info", _write(t, "m.urdf", MINI.replace(
+        "<pm2e:mechanism",
+        '<joint name="x" type="fixed"><parent link="ee"/><child link="tip"/></joint><pm2e:mechanism'))],
+     'm.urdf: <link name="tip">: has two parent joints'),
+    ("joint with no role", lambda t: ["info", _write(t, "m.urdf", MINI.replace(
+        '<pm2e:joint name="j1" role="zero_stiffness"/>', ""))], 'm.urdf: <joint name="j1">: joint of chain'),
+    ("negative stiffness", lambda t: ["info", _write(t, "m.urdf", MINI.replace('stiffness="100"', 'stiffness="-1"'))],
+     'm.urdf: line 18: <pm2e:joint name="j2">: negative stiffness -1'),
+    ("unreachable pose", lambda t: ["stiffness", MODELS / "mechanism_I.urdf", "--ee", "x=0.9,y=0.1"],
+     "mechanism_I.urdf: the given pose: unreachable"),
+    ("singular leg configuration", lambda t: ["stiffness", MODELS / "ur10.pm2e.xml", "--pose", "wrist-singular"],
+     "ur10.pm2e.xml: chain 'tool': its twists of permission are linearly dependent at pose 'wrist-singular'"),
+    ("unknown pose", lambda t: ["stiffness", MODELS / "mechanism_I.urdf", "--pose", "I-z"],
+     "mechanism_I.urdf: pose 'I-z': unknown pose name"),
+    ("bad coordinate", lambda t: ["stiffness", MODELS / "mechanism_I.urdf", "--ee", "x=0.18,z=1"],
+     "--ee: unknown coordinate 'z'"),
+]
+
+
+@pytest.mark.parametrize("case, make, text", BAD_CLI, ids=[b[0] for b in BAD_CLI])
+def test_bad_input_is_one_line_with_nonzero_exit(tmp_path, case, make, text):
+    out = run(*make(tmp_path), check=False)
+    assert out.returncode != 0
+    lines = out.stderr.strip().splitlines()
+    assert len(lines) == 1, out.stderr
+    assert "Traceback" not in out.stderr
+    assert lines[0].startswith("pm2e: error: ") and text in lines[0], lines[0]

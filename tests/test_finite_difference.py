@@ -1,0 +1,66 @@
+"""``exact`` against central finite differences of the assembled equilibrium wrench."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import pm2e_pin
+from pm2e_pin.finite_difference import stiffness_fd
+from pm2e_pin.poses import Pose, displaced
+from pm2e_pin.stiffness import stiffness
+
+from test_stiffness import MECH_I_POSES
+
+
+def assert_fd_agrees(mech, cfg, rtol=1e-6):
+    K = stiffness(mech, cfg, "exact").K.values
+    K_fd = stiffness_fd(mech, cfg).values
+    err = np.abs(K - K_fd).max() / np.abs(K).max()
+    assert err < rtol, f"relative error {err:.2e}"
+
+
+@pytest.mark.parametrize("pose", MECH_I_POSES)
+def test_exact_equals_finite_differences_mechanism_I_table_3_1(mech_I, pose):
+    assert_fd_agrees(mech_I, pm2e_pin.assemble(mech_I, pose))
+
+
+def random_reachable(mech, home: str, n: int, rot: float, trans: float, seed: int):
+    """n configurations at random poses around ``home`` (uniform in a box of twists)."""
+    rng = np.random.default_rng(seed)
+    base = pm2e_pin.assemble(mech, home)
+    rows = [2, 3, 4] if mech.planar else list(range(6))
+    out, tries = [], 0
+    while len(out) < n:
+        tries += 1
+        assert tries < 5 * n, "too few reachable random poses"
+        twist = np.zeros(6)
+        for k in rows:
+            twist[k] = rng.uniform(-1, 1) * (rot if k < 3 else trans)
+        pose = Pose({"ee": displaced(base.ee["ee"], twist, base.reference_point("ee"))})
+        try:
+            out.append(pm2e_pin.assemble(mech, pose, start=base))
+        except (pm2e_pin.PoseError, pm2e_pin.SingularityError):
+            continue
+    return out
+
+
+def test_exact_equals_finite_differences_mechanism_I_50_random_poses(mech_I):
+    for cfg in random_reachable(mech_I, "I-a", 50, rot=0.6, trans=0.04, seed=1):
+        assert_fd_agrees(mech_I, cfg)
+
+
+def test_exact_equals_finite_differences_6ups_50_random_poses(gd_6ups):
+    for cfg in random_reachable(gd_6ups, "GD", 50, rot=0.3, trans=0.03, seed=2):
+        assert_fd_agrees(gd_6ups, cfg)
+
+
+def test_exact_equals_finite_differences_griffis_duffy_3rpr(gd_3rpr):
+    assert_fd_agrees(gd_3rpr, pm2e_pin.assemble(gd_3rpr, "GD"))
+
+
+def test_thesis_differs_from_finite_differences_where_loaded(mech_I):
+    """The thesis's term is not the derivative of the equilibrium wrench (DESIGN.md)."""
+    cfg = pm2e_pin.assemble(mech_I, "I-a")
+    K_fd = stiffness_fd(mech_I, cfg)
+    K_thesis = stiffness(mech_I, cfg, "thesis").K
+    assert round(K_fd["rz", "rz"], 4) == 0.7997 and round(K_thesis["rz", "rz"], 4) == 0.1755

@@ -1,0 +1,133 @@
+"""The model format: bundled files load everywhere, and bad files give one clear line."""
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import pinocchio as pin
+import pytest
+import yourdfpy
+from lxml import etree
+
+import pm2e_pin
+from pm2e_pin.model_format import NS
+
+from conftest import MODELS, ROOT
+
+URDFS = sorted(MODELS.glob("*.urdf"))
+MINI = f"""<?xml version="1.0"?>
+<robot name="mini" xmlns:pm2e="{NS}">
+  <link name="base"/>
+  <link name="ee"/>
+  <link name="ee_a"/>
+  <link name="l1"/>
+  <link name="tip"/>
+  <joint name="ee_free" type="floating"><parent link="base"/><child link="ee"/></joint>
+  <joint name="ee_a_fixed" type="fixed"><parent link="ee"/><child link="ee_a"/><origin xyz="0.1 0 0"/></joint>
+  <joint name="j1" type="revolute"><parent link="base"/><child link="l1"/><axis xyz="0 0 1"/>
+    <limit lower="-7" upper="7" effort="1" velocity="1"/></joint>
+  <joint name="j2" type="prismatic"><parent link="l1"/><child link="tip"/><axis xyz="1 0 0"/>
+    <limit lower="0" upper="1" effort="1" velocity="1"/></joint>
+  <pm2e:mechanism planar="true"/>
+  <pm2e:end_effector name="ee" link="ee"/>
+  <pm2e:loop name="leg" type="planar" link="tip" to="ee_a"/>
+  <pm2e:joint name="j1" role="zero_stiffness"/>
+  <pm2e:joint name="j2" role="passive_compliant" stiffness="100" rest="0.05"/>
+</robot>
+"""
+
+
+def test_bundled_models_are_generated_from_their_parameters():
+    out = subprocess.run([sys.executable, str(ROOT / "scripts" / "generate_models.py"), "--check"],
+                         capture_output=True, text=True)
+    assert out.returncode == 0, out.stdout + out.stderr
+
+
+@pytest.mark.parametrize("path", URDFS, ids=lambda p: p.name)
+def test_bundled_model_loads_in_plain_pinocchio_and_yourdfpy(path):
+    model = pin.buildModelFromUrdf(str(path))
+    assert model.njoints > 1
+    robot = yourdfpy.URDF.load(str(path), build_scene_graph=False, load_meshes=False)
+    assert len(robot.robot.joints) == len(etree.parse(str(path)).getroot().findall("joint"))
+    mech = pm2e_pin.load_mechanism(path)
+    assert mech.chains and mech.poses
+
+
+def test_bundled_models_are_at_least_three():
+    assert {p.name for p in URDFS} >= {"mechanism_I.urdf", "griffis_duffy_3rpr.urdf", "griffis_duffy_6ups.urdf"}
+
+
+def test_named_poses_of_the_bundled_models(mech_I, gd_3rpr, gd_6ups):
+    assert list(mech_I.poses) == ["I-a", "I-b", "I-c", "I-d", "I-e", "I-f", "I-g", "I-h"]
+    assert list(gd_3rpr.poses) == ["GD"] and list(gd_6ups.poses) == ["GD"]
+
+
+def test_extension_is_read(tmp_path):
+    f = tmp_path / "mini.urdf"
+    f.write_text(MINI)
+    mech = pm2e_pin.load_mechanism(f)
+    assert mech.planar
+    (chain,) = mech.chains
+    assert [j.name for j in chain.joints] == ["j1", "j2"]
+    assert chain.joints[1].role.stiffness == 100 and chain.joints[1].role.rest == 0.05
+    assert chain.start == "base" and chain.end == "ee"
+
+
+def _write(path, text):
+    path.write_text(text)
+    return path
+
+
+def _broken(tmp_path, old, new, name="broken.urdf"):
+    assert old in MINI
+    f = tmp_path / name
+    f.write_text(MINI.replace(old, new))
+    return f
+
+
+BAD = [
+    ("not xml", lambda t: _write(t / "x.urdf", "<robot><link name='a'></robot>"),
+     r"x\.urdf: line \d+: not well-formed XML"),
+    ("loop to a missing link", lambda t: _broken(t, 'to="ee_a"', 'to="nowhere"'),
+     r"broken\.urdf: line \d+: <pm2e:loop name=\"leg\">: to 'nowhere' is not a link"),
+    ("two parent joints", lambda t: _broken(t, '<pm2e:mechanism', '<joint name="extra" type="fixed"><parent '
+                                            'link="ee"/><child link="tip"/></joint>\n  <pm2e:mechanism'),
+     r"broken\.urdf: <link name=\"tip\">: has two parent joints"),
+    ("joint with no role", lambda t: _broken(t, '<pm2e:joint name="j1" role="zero_stiffness"/>', ""),
+     r"<joint name=\"j1\">: joint of chain 'leg' has no role"),
+    ("role attribute missing", lambda t: _broken(t, 'name="j1" role="zero_stiffness"', 'name="j1"'),
+     r"<pm2e:joint name=\"j1\">: joint has no role"),
+    ("negative stiffness", lambda t: _broken(t, 'stiffness="100"', 'stiffness="-3"'),
+     r"<pm2e:joint name=\"j2\">: negative stiffness -3"),
+    ("missing stiffness", lambda t: _broken(t, 'stiffness="100" ', ''),
+     r"<pm2e:joint name=\"j2\">: passive_compliant joint needs a stiffness"),
+    ("unknown role", lambda t: _broken(t, 'role="zero_stiffness"', 'role="floppy"'),
+     r"role 'floppy' is not one of"),
+    ("unknown element", lambda t: _broken(t, '<pm2e:mechanism planar="true"/>', '<pm2e:mechanisms/>'),
+     r"unknown element <pm2e:mechanisms>"),
+    ("role for a missing joint", lambda t: _broken(t, 'name="j1" role', 'name="j9" role'),
+     r"joint 'j9' is not a joint of the URDF"),
+    ("wrong namespace", lambda t: _broken(t, NS, "http://example.com/other"),
+     r"the pm2e prefix is bound to 'http://example.com/other'"),
+    ("missing file", lambda t: t / "absent.urdf", r"absent\.urdf: file not found"),
+]
+
+
+@pytest.mark.parametrize("case, make, message", BAD, ids=[b[0] for b in BAD])
+def test_bad_model_raises_a_model_error_naming_file_and_element(tmp_path, case, make, message):
+    path = make(tmp_path)
+    with pytest.raises(pm2e_pin.ModelError, match=message):
+        pm2e_pin.load_mechanism(path)
+
+
+def test_entities_are_not_resolved(tmp_path):
+    secret = tmp_path / "secret.txt"
+    secret.write_text("SECRET")
+    f = tmp_path / "xxe.urdf"
+    f.write_text(f'<?xml version="1.0"?><!DOCTYPE r [<!ENTITY x SYSTEM "file://{secret}">]>'
+                 + MINI.split("?>", 1)[1].replace('name="mini"', 'name="&x;"'))
+    try:
+        mech = pm2e_pin.load_mechanism(f)
+    except pm2e_pin.ModelError:
+        return
+    assert "SECRET" not in mech.name

@@ -1,0 +1,57 @@
+"""The screw conventions and the Pinocchio layer they rest on."""
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+
+import pm2e_pin
+from pm2e_pin.jacobians import spatial_twist_derivatives, spatial_twists
+from pm2e_pin.screws import from_pinocchio, lie_bracket, twist_shift, twists_at, wrench_shift
+
+
+def test_from_pinocchio_puts_rotation_first():
+    m = np.arange(6.0)
+    assert list(from_pinocchio(m)) == [3, 4, 5, 0, 1, 2]
+
+
+def test_shifts_preserve_work():
+    rng = np.random.default_rng(0)
+    t, w, d = rng.normal(size=6), rng.normal(size=6), rng.normal(size=3)
+    assert np.isclose(w @ t, (wrench_shift(d) @ w) @ (twist_shift(d) @ t))
+    assert np.allclose(wrench_shift(d), np.linalg.inv(twist_shift(d)).T)
+
+
+def test_twist_at_a_point_is_the_velocity_of_that_point():
+    w, v0 = np.array([0.0, 0.0, 2.0]), np.array([1.0, 0.0, 0.0])
+    p = np.array([0.0, 1.0, 0.0])
+    t = twists_at(np.concatenate((w, v0))[:, None], p)[:, 0]
+    assert np.allclose(t[3:], v0 + np.cross(w, p))
+
+
+def test_world_twists_at_the_tip_equal_pinocchio_local_world_aligned_frame_jacobian(gd_6ups):
+    cfg = pm2e_pin.assemble(gd_6ups, "GD")
+    for chain in gd_6ups.chains:
+        S = spatial_twists(gd_6ups, cfg, chain)
+        tip = cfg.data.oMf[chain.tip_frame].translation
+        J = pin.getFrameJacobian(gd_6ups.model, cfg.data, chain.tip_frame, pin.LOCAL_WORLD_ALIGNED)
+        assert np.allclose(twists_at(S, tip), from_pinocchio(J[:, chain.idx_v]), atol=1e-12)
+
+
+def test_pinocchio_kinematic_hessian_is_the_lie_bracket(gd_6ups):
+    """dS_j/dq_k = [S_k, S_j] for k < j, 0 otherwise: the Pinocchio binding read correctly."""
+    cfg = pm2e_pin.assemble(gd_6ups, "GD")
+    pin.computeJointKinematicHessians(gd_6ups.model, cfg.data, cfg.q)
+    chain = gd_6ups.chain("leg3")
+    S = spatial_twists(gd_6ups, cfg, chain)
+    D = spatial_twist_derivatives(gd_6ups, cfg.data, chain)
+    C = chain.connectivity
+    for j in range(C):
+        for k in range(C):
+            expected = lie_bracket(S[:, k], S[:, j]) if k < j else np.zeros(6)
+            assert np.allclose(D[:, j, k], expected, atol=1e-12), (j, k)
+
+
+def test_twists_at_equals_the_shift_matrix_on_any_shape():
+    rng = np.random.default_rng(3)
+    T, d = rng.normal(size=(6, 4, 2)), rng.normal(size=3)
+    assert np.allclose(twists_at(T, d), np.einsum("ab,bjk->ajk", twist_shift(d), T))

@@ -1,0 +1,275 @@
+"""Eq. 2.43 and its loading variants against the published matrices and against physics."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from lxml import etree
+
+import pm2e_pin
+from pm2e_pin.stiffness import joint_torques, stiffness
+from pm2e_pin.screws import skew, twist_shift
+
+from conftest import model_path
+from printed import assert_printed
+
+MECH_I_POSES = ["I-a", "I-b", "I-c", "I-d", "I-e", "I-f", "I-g", "I-h"]
+
+
+# ----------------------------------------------------------------------------- published matrices
+
+
+def test_eq_3_27_mechanism_I_benchmark_pose_I_a(mech_I):
+    K = stiffness(mech_I, pm2e_pin.assemble(mech_I, "I-a"), "none").K
+    assert K.rows == ("rz", "x", "y")
+    assert_printed(K.values, """
+        0.02 1.83 0
+        1.83 218  0
+        0    0    125""")
+
+
+def test_eq_3_28_mechanism_I_loaded_pose_I_a(mech_I):
+    K = stiffness(mech_I, pm2e_pin.assemble(mech_I, "I-a"), "thesis").K
+    assert_printed(K.values, """
+        0.18 2.01 0
+        2.01 246  0
+        0    0    212""")
+
+
+def test_eq_4_32_griffis_duffy_3rpr_symmetric(gd_3rpr):
+    K = stiffness(gd_3rpr, pm2e_pin.assemble(gd_3rpr, "GD"), "thesis").K
+    assert_printed(K.values, """
+        757.5   -1029.2  838.0
+        -1029.2 2533.6   301.3
+        838.0   301.3    2795.3""")
+
+
+def test_eq_4_33_griffis_duffy_3rpr_base_moment_arm(gd_3rpr):
+    K = stiffness(gd_3rpr, pm2e_pin.assemble(gd_3rpr, "GD"), "thesis", moment_arm="base").K
+    assert_printed(K.values, """
+        47.0    13.3     143.8
+        -1029.2 2533.6   301.3
+        838.0   301.3    2795.3""")
+
+
+def test_eq_4_34_griffis_duffy_6ups_symmetric(gd_6ups):
+    K = stiffness(gd_6ups, pm2e_pin.assemble(gd_6ups, "GD"), "thesis").K
+    assert K.rows == ("rx", "ry", "rz", "x", "y", "z")
+    assert_printed(K.values, """
+        114 -29  -90  207  -581 467
+        -29 170  -12  304  5    -837
+        -90 -12  85   -240 517  -212
+        207 304  -240 8000 521  7556
+        -581 5   517  521  3932 521
+        467 -837 -212 7556 521  15061""")
+
+
+def test_eq_4_35_griffis_duffy_6ups_base_moment_arm(gd_6ups):
+    K = stiffness(gd_6ups, pm2e_pin.assemble(gd_6ups, "GD"), "thesis", moment_arm="base").K
+    assert_printed(K.values, """
+        21  -21  -15  207  -75  407
+        -17 41   6    -202 5    -532
+        -39 -3   33   -180 212  -212
+        207 304  -240 8000 521  7556
+        -581 5   517  521  3932 521
+        467 -837 -212 7556 521  15061""")
+
+
+def test_sect_3_3_1_minimum_diagonal_and_thresholds(mech_I):
+    """Sect. 3.3.1: k_phi,min = 0.180 (computed 0.1755, THESIS-NOTES), k_p,min = 1.9e2,
+    thresholds 0.0027 N m and 0.117 N by Eqs. 3.24-3.25 with the resolutions of 3.20-3.21."""
+    diags = [np.diag(stiffness(mech_I, pm2e_pin.assemble(mech_I, p), "thesis").K.values) for p in MECH_I_POSES]
+    k_phi = min(d[0] for d in diags)
+    k_p = min(min(d[1:]) for d in diags)
+    assert round(k_phi, 4) == 0.1755
+    assert round(k_p, 1) == 194.1 and round(k_p, -1) == 190
+    assert round(k_phi / 80 + 2 / 4000, 4) == 0.0027
+    assert round(k_p / 2000 + 2 / 100, 3) == 0.117
+
+
+# ----------------------------------------------------------------------------- physics
+
+
+@pytest.mark.parametrize("pose", MECH_I_POSES)
+def test_unloaded_K_is_symmetric_positive_semidefinite(mech_I, pose):
+    K = stiffness(mech_I, pm2e_pin.assemble(mech_I, pose), "none").K.values
+    assert np.allclose(K, K.T, rtol=0, atol=1e-12 * np.abs(K).max())
+    assert np.linalg.eigvalsh(K).min() > -1e-9 * np.abs(K).max()
+
+
+def test_unloaded_K_of_6ups_is_symmetric_positive_definite(gd_6ups):
+    K = stiffness(gd_6ups, pm2e_pin.assemble(gd_6ups, "GD"), "none").K.values
+    assert np.allclose(K, K.T, rtol=0, atol=1e-12 * np.abs(K).max())
+    assert np.linalg.eigvalsh(K).min() > 0
+
+
+def test_thesis_K_of_mechanism_I_is_symmetric_at_every_pose(mech_I):
+    """Sect. 3.4: all loaded matrices of Ch. 3 come out symmetric."""
+    for pose in MECH_I_POSES:
+        K = stiffness(mech_I, pm2e_pin.assemble(mech_I, pose), "thesis").K.values
+        assert np.allclose(K, K.T, rtol=0, atol=1e-9 * np.abs(K).max()), pose
+
+
+def _with_reference(path, xyz, tmp_path):
+    doc = etree.parse(str(path))
+    ns = {"pm2e": pm2e_pin.model_format.NS}
+    ref = doc.find(".//pm2e:end_effector/pm2e:reference", ns)
+    for attr in list(ref.attrib):
+        del ref.attrib[attr]
+    ref.set("xyz", " ".join(map(str, xyz)))
+    out = tmp_path / path.name
+    doc.write(str(out))
+    return out
+
+
+@pytest.mark.parametrize("model, pose, offset", [
+    ("mechanism_I.urdf", "I-d", (0.03, -0.02, 0.0)),
+    ("griffis_duffy_6ups.urdf", "GD", (0.01, 0.02, -0.015)),
+])
+def test_moving_the_reference_point_transforms_unloaded_K_by_the_adjoint(tmp_path, model, pose, offset):
+    base = pm2e_pin.load_mechanism(model_path(model))
+    cfg1 = pm2e_pin.assemble(base, pose)
+    r1_local = cfg1.reference_local["ee"]
+    moved = pm2e_pin.load_mechanism(_with_reference(model_path(model), r1_local + np.array(offset), tmp_path))
+    cfg2 = pm2e_pin.assemble(moved, pose)
+    K1 = stiffness(base, cfg1, "none").K.values
+    K2 = stiffness(moved, cfg2, "none").K.values
+    d = cfg2.reference_point("ee") - cfg1.reference_point("ee")
+    Ad = np.linalg.inv(twist_shift(d))  # twists at r2 -> twists at r1
+    rows = [2, 3, 4] if base.planar else list(range(6))
+    Ad = Ad[np.ix_(rows, rows)]
+    assert np.allclose(K2, Ad.T @ K1 @ Ad, rtol=1e-9, atol=1e-9 * np.abs(K1).max())
+
+
+def _reversed_legs(path, tmp_path):
+    """The same model with the loops, joints and links written in reverse order."""
+    doc = etree.parse(str(path))
+    root = doc.getroot()
+    for tag in ("link", "joint", f"{{{pm2e_pin.model_format.NS}}}loop", f"{{{pm2e_pin.model_format.NS}}}joint"):
+        els = root.findall(tag)
+        for el in els:
+            root.remove(el)
+        for el in reversed(els):
+            root.append(el)
+    out = tmp_path / ("reversed_" + path.name)
+    doc.write(str(out))
+    return out
+
+
+@pytest.mark.parametrize("model, pose", [("mechanism_I.urdf", "I-d"), ("griffis_duffy_6ups.urdf", "GD")])
+@pytest.mark.parametrize("loading", ["thesis", "exact", "none"])
+def test_K_does_not_depend_on_the_order_of_the_legs(tmp_path, model, pose, loading):
+    a = pm2e_pin.load_mechanism(model_path(model))
+    b = pm2e_pin.load_mechanism(_reversed_legs(model_path(model), tmp_path))
+    assert [c.name for c in b.chains] == list(reversed([c.name for c in a.chains]))
+    Ka = stiffness(a, pm2e_pin.assemble(a, pose), loading).K.values
+    Kb = stiffness(b, pm2e_pin.assemble(b, pose), loading).K.values
+    assert np.allclose(Ka, Kb, rtol=1e-9, atol=1e-9 * np.abs(Ka).max())
+
+
+def _moment_arm_term(mech, cfg, result):
+    """sum_i [(F_i . a_i) I - a_i F_i^T] in the rotational block (DESIGN.md), in analysis axes."""
+    r = cfg.reference_point("ee")
+    M = np.zeros((3, 3))
+    for chain in mech.chains:
+        W = np.zeros(6)
+        rows = [2, 3, 4] if mech.planar else list(range(6))
+        W[rows] = result.chain_wrenches[chain.name].values
+        F = W[3:]
+        a = cfg.data.oMf[chain.tip_frame].translation - r
+        M += np.dot(F, a) * np.eye(3) - np.outer(a, F)
+    return M[2, 2] if mech.planar else M
+
+
+@pytest.mark.parametrize("pose", MECH_I_POSES)
+def test_thesis_and_exact_differ_by_the_moment_arm_term_planar(mech_I, pose):
+    cfg = pm2e_pin.assemble(mech_I, pose)
+    thesis, exact = stiffness(mech_I, cfg, "thesis"), stiffness(mech_I, cfg, "exact")
+    diff = exact.K.values - thesis.K.values
+    expected = np.zeros((3, 3))
+    expected[0, 0] = _moment_arm_term(mech_I, cfg, thesis)
+    assert np.allclose(diff, expected, rtol=0, atol=1e-9 * np.abs(thesis.K.values).max())
+
+
+def test_thesis_and_exact_differ_by_the_moment_arm_term_spatial(gd_6ups):
+    cfg = pm2e_pin.assemble(gd_6ups, "GD")
+    thesis, exact = stiffness(gd_6ups, cfg, "thesis"), stiffness(gd_6ups, cfg, "exact")
+    diff = exact.K.values - thesis.K.values
+    expected = np.zeros((6, 6))
+    expected[:3, :3] = _moment_arm_term(gd_6ups, cfg, thesis)
+    assert np.allclose(diff, expected, rtol=0, atol=1e-9 * np.abs(thesis.K.values).max())
+    assert not np.allclose(exact.K.values[:3, :3], exact.K.values[:3, :3].T)  # loaded: not symmetric
+
+
+def test_design_md_figures_for_the_rotational_entry(mech_I, gd_3rpr):
+    """DESIGN.md: I-a thesis 0.176 / exact 0.80 N m/rad; Griffis-Duffy 3-RPR 757.5 / 47.0."""
+    cfg = pm2e_pin.assemble(mech_I, "I-a")
+    assert round(stiffness(mech_I, cfg, "exact").K["rz", "rz"], 2) == 0.80
+    cfg = pm2e_pin.assemble(gd_3rpr, "GD")
+    assert round(stiffness(gd_3rpr, cfg, "exact").K["rz", "rz"], 1) == 47.0
+
+
+def test_net_wrench_is_the_sum_of_the_spring_forces(mech_I):
+    """The net wrench equals the springs' forces -k (q - q0) along each leg, summed at p."""
+    cfg = pm2e_pin.assemble(mech_I, "I-c")
+    result = stiffness(mech_I, cfg, "none")
+    total = np.zeros(3)
+    p = cfg.reference_point("ee")
+    for chain in mech_I.chains:
+        tau = joint_torques(cfg, chain)[1]
+        A = cfg.data.oMf[chain.tip_frame].translation
+        B = cfg.data.oMi[chain.base_joint.joint_id].translation
+        s = (A - B) / np.linalg.norm(A - B)
+        f = tau * s
+        m = np.cross(A - p, f)
+        total += np.array([m[2], f[0], f[1]])
+    assert np.allclose(result.wrench.values, total, atol=1e-12)
+
+
+def test_spring_at_its_free_length_gives_no_loading(tmp_path):
+    """With every spring at rest length the loading term vanishes for every variant."""
+    mech = pm2e_pin.load_mechanism(model_path("mechanism_I.urdf"))
+    cfg = pm2e_pin.assemble(mech, "I-b")
+    lengths = {c.name: cfg.q[c.joints[1].idx_q] for c in mech.chains}
+    doc = etree.parse(str(model_path("mechanism_I.urdf")))
+    for el in doc.getroot().iter(f"{{{pm2e_pin.model_format.NS}}}joint"):
+        if el.get("role") == "passive_compliant":
+            el.set("rest", repr(float(lengths[el.get("name").split("_")[0]])))
+    out = tmp_path / "rest.urdf"
+    doc.write(str(out))
+    rest = pm2e_pin.load_mechanism(out)
+    cfg = pm2e_pin.assemble(rest, "I-b")
+    for loading in ("thesis", "exact"):
+        r = stiffness(rest, cfg, loading)
+        assert np.allclose(r.loading_part.values, 0, atol=1e-12)
+        assert np.allclose(r.wrench.values, 0, atol=1e-12)
+
+
+def test_stiffness_rejects_unknown_options(mech_I):
+    cfg = pm2e_pin.assemble(mech_I, "I-a")
+    with pytest.raises(pm2e_pin.StiffnessError, match="loading"):
+        stiffness(mech_I, cfg, "bogus")
+    with pytest.raises(pm2e_pin.StiffnessError, match="base-point"):
+        stiffness(mech_I, cfg, "exact", moment_arm="base")
+
+
+def test_skew_is_the_cross_product():
+    a, b = np.array([1.0, -2.0, 0.5]), np.array([0.3, 0.1, -4.0])
+    assert np.allclose(skew(a) @ b, np.cross(a, b))
+
+
+def test_exact_K_is_symmetric_at_an_equilibrium(gd_6ups):
+    """Away from equilibrium the exact rotational block is not symmetric; where the net
+    wrench vanishes (found by Newton steps dx = K^-1 W) it is."""
+    from pm2e_pin.poses import Pose, displaced
+
+    cfg = pm2e_pin.assemble(gd_6ups, "GD")
+    for _ in range(12):
+        res = stiffness(gd_6ups, cfg, "exact")
+        if np.abs(res.wrench.values).max() < 1e-8:
+            break
+        dx = np.linalg.solve(res.K.values, res.wrench.values)
+        pose = Pose({"ee": displaced(cfg.ee["ee"], dx, cfg.reference_point("ee"))})
+        cfg = pm2e_pin.assemble(gd_6ups, pose, start=cfg, reference=cfg.reference_local)
+    K = stiffness(gd_6ups, cfg, "exact").K.values
+    assert np.abs(stiffness(gd_6ups, cfg, "exact").wrench.values).max() < 1e-8  # N, from ~1e3
+    assert np.allclose(K, K.T, rtol=0, atol=1e-8 * np.abs(K).max())
