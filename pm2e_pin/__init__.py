@@ -12,7 +12,7 @@ from .errors import ModelError, Pm2eError, PoseError, SingularityError, Stiffnes
 from .finite_difference import stiffness_fd  # noqa: E402
 from .mechanism import Mechanism, load_mechanism  # noqa: E402
 from .poses import Pose, named_pose  # noqa: E402
-from .stiffness import StiffnessResult, stiffness  # noqa: E402
+from .cartesian_stiffness import StiffnessResult, stiffness  # noqa: E402
 from . import cli  # noqa: E402,F401
 
 __all__ = ["Configuration", "Mechanism", "ModelError", "Pm2eError", "Pose", "PoseError", "SingularityError",

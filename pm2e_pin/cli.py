@@ -21,7 +21,7 @@ from .jacobians import mobility
 from .mechanism import Mechanism, load_mechanism
 from .model_format import JointRole
 from .poses import Pose, named_pose, parse_pose_text, pose_dict, pose_text
-from .stiffness import LOADINGS, MOMENT_ARMS, stiffness
+from .cartesian_stiffness import LOADINGS, MOMENT_ARMS, stiffness
 
 LOADING_HELP = {
     "thesis": "Jacobian-derivative term as in the thesis (attachment vectors a_i held constant)",

@@ -16,7 +16,7 @@ from .labelled import LabelledMatrix
 from .mechanism import Mechanism
 from .poses import Pose, displaced
 from .screws import analysis_rows
-from .stiffness import net_wrench
+from .cartesian_stiffness import net_wrench
 
 
 def stiffness_fd(mech: Mechanism, cfg: Configuration, step: float = 1e-5) -> LabelledMatrix:

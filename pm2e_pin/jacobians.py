@@ -61,7 +61,7 @@ class ChainScrews:
 def spatial_twists(mech: Mechanism, cfg: Configuration, chain: Chain) -> np.ndarray:
     """Joint twists of the chain at the world origin, thesis order (6 x C)."""
     J = pin.getJointJacobian(mech.model, cfg.data, chain.tip_joint, pin.WORLD)
-    return from_pinocchio(J[:, chain.idx_v])
+    return from_pinocchio(J, chain.idx_v)
 
 
 def spatial_twist_derivatives(mech: Mechanism, data: pin.Data, chain: Chain) -> np.ndarray:
@@ -73,8 +73,7 @@ def spatial_twist_derivatives(mech: Mechanism, data: pin.Data, chain: Chain) -> 
     nv = mech.model.nv
     H = np.asarray(pin.getJointKinematicHessian(mech.model, data, chain.tip_joint, pin.WORLD))
     H = H.ravel("C").reshape((6, nv, nv), order="F")  # the binding's strides are scrambled
-    idx = chain.idx_v
-    return from_pinocchio(H[:, idx][:, :, idx])
+    return from_pinocchio(H, chain.idx_v)
 
 
 def chain_screws(mech: Mechanism, cfg: Configuration, chain: Chain, ee: str | None = None) -> ChainScrews:

@@ -19,10 +19,19 @@ PLANAR_AXES = ("rz", "x", "y")
 PLANAR_ROWS = (2, 3, 4)
 
 
-def from_pinocchio(motion: np.ndarray) -> np.ndarray:
-    """Reorder Pinocchio ``[linear; angular]`` rows (first axis) into ``[angular; linear]``."""
+_THESIS_ORDER = np.array([3, 4, 5, 0, 1, 2])
+
+
+def from_pinocchio(motion: np.ndarray, columns=None) -> np.ndarray:
+    """Reorder Pinocchio ``[linear; angular]`` rows (first axis) into ``[angular; linear]``.
+
+    ``columns`` optionally selects the same indices along every further axis (the chain's
+    velocity indices of a Jacobian, or of both derivative axes of a kinematic Hessian).
+    """
     motion = np.asarray(motion)
-    return np.concatenate((motion[3:6], motion[0:3]), axis=0)
+    if columns is None:
+        return motion[_THESIS_ORDER]
+    return motion[np.ix_(_THESIS_ORDER, *[columns] * (motion.ndim - 1))]
 
 
 def skew(v: np.ndarray) -> np.ndarray:

@@ -22,7 +22,7 @@ sys.path.insert(0, str(ROOT))
 
 import pm2e_pin  # noqa: E402
 from pm2e_pin.finite_difference import stiffness_fd  # noqa: E402
-from pm2e_pin.stiffness import stiffness  # noqa: E402
+from pm2e_pin.cartesian_stiffness import stiffness  # noqa: E402
 
 CASES = {
     "mechanism_I": ("mechanism_I.urdf", "I-a"),

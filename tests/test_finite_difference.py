@@ -7,9 +7,9 @@ import pytest
 import pm2e_pin
 from pm2e_pin.finite_difference import stiffness_fd
 from pm2e_pin.poses import Pose, displaced
-from pm2e_pin.stiffness import stiffness
+from pm2e_pin.cartesian_stiffness import stiffness
 
-from test_stiffness import MECH_I_POSES
+from test_cartesian_stiffness import MECH_I_POSES
 
 
 def assert_fd_agrees(mech, cfg, rtol=1e-6):

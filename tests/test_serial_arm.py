@@ -7,7 +7,7 @@ import pytest
 import pm2e_pin
 from pm2e_pin.finite_difference import stiffness_fd
 from pm2e_pin.model_format import example_robot_data_dir
-from pm2e_pin.stiffness import stiffness
+from pm2e_pin.cartesian_stiffness import stiffness
 
 UR10_URDF = f"{example_robot_data_dir()}/ur_description/urdf/ur10_robot.urdf"
 

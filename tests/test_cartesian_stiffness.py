@@ -6,7 +6,7 @@ import pytest
 from lxml import etree
 
 import pm2e_pin
-from pm2e_pin.stiffness import joint_torques, stiffness
+from pm2e_pin.cartesian_stiffness import joint_torques, stiffness
 from pm2e_pin.screws import skew, twist_shift
 
 from conftest import model_path
