@@ -31,22 +31,22 @@
     <parent link="base"/>
     <child link="leg1_link1"/>
     <origin xyz="0 0 0" rpy="0 0 0"/>
-    <axis xyz="0 0 1"/>
-    <limit lower="-6.28318530718" upper="6.28318530718" effort="100" velocity="1"/>
+    <axis xyz="0 0 1.0"/>
+    <limit lower="-6.283185307179586" upper="6.283185307179586" effort="100" velocity="1"/>
   </joint>
   <joint name="leg1_p" type="prismatic">
     <parent link="leg1_link1"/>
     <child link="leg1_link2"/>
     <origin xyz="0 0 0" rpy="0 0 0"/>
-    <axis xyz="1 0 0"/>
-    <limit lower="0.05" upper="1" effort="100" velocity="1"/>
+    <axis xyz="1.0 0 0"/>
+    <limit lower="0.05" upper="1.0" effort="100" velocity="1"/>
   </joint>
   <joint name="leg1_r2" type="revolute">
     <parent link="leg1_link2"/>
     <child link="leg1_tip"/>
     <origin xyz="0 0 0" rpy="0 0 0"/>
-    <axis xyz="0 0 1"/>
-    <limit lower="-6.28318530718" upper="6.28318530718" effort="100" velocity="1"/>
+    <axis xyz="0 0 1.0"/>
+    <limit lower="-6.283185307179586" upper="6.283185307179586" effort="100" velocity="1"/>
   </joint>
   <joint name="platform_a2_fixed" type="fixed">
     <parent link="platform"/>
@@ -57,22 +57,22 @@
     <parent link="base"/>
     <child link="leg2_link1"/>
     <origin xyz="0 0 0" rpy="0 0 0"/>
-    <axis xyz="0 0 1"/>
-    <limit lower="-6.28318530718" upper="6.28318530718" effort="100" velocity="1"/>
+    <axis xyz="0 0 1.0"/>
+    <limit lower="-6.283185307179586" upper="6.283185307179586" effort="100" velocity="1"/>
   </joint>
   <joint name="leg2_p" type="prismatic">
     <parent link="leg2_link1"/>
     <child link="leg2_link2"/>
     <origin xyz="0 0 0" rpy="0 0 0"/>
-    <axis xyz="1 0 0"/>
-    <limit lower="0.05" upper="1" effort="100" velocity="1"/>
+    <axis xyz="1.0 0 0"/>
+    <limit lower="0.05" upper="1.0" effort="100" velocity="1"/>
   </joint>
   <joint name="leg2_r2" type="revolute">
     <parent link="leg2_link2"/>
     <child link="leg2_tip"/>
     <origin xyz="0 0 0" rpy="0 0 0"/>
-    <axis xyz="0 0 1"/>
-    <limit lower="-6.28318530718" upper="6.28318530718" effort="100" velocity="1"/>
+    <axis xyz="0 0 1.0"/>
+    <limit lower="-6.283185307179586" upper="6.283185307179586" effort="100" velocity="1"/>
   </joint>
   <joint name="platform_a3_fixed" type="fixed">
     <parent link="platform"/>
@@ -83,22 +83,22 @@
     <parent link="base"/>
     <child link="leg3_link1"/>
     <origin xyz="0.15 0 0" rpy="0 0 0"/>
-    <axis xyz="0 0 1"/>
-    <limit lower="-6.28318530718" upper="6.28318530718" effort="100" velocity="1"/>
+    <axis xyz="0 0 1.0"/>
+    <limit lower="-6.283185307179586" upper="6.283185307179586" effort="100" velocity="1"/>
   </joint>
   <joint name="leg3_p" type="prismatic">
     <parent link="leg3_link1"/>
     <child link="leg3_link2"/>
     <origin xyz="0 0 0" rpy="0 0 0"/>
-    <axis xyz="1 0 0"/>
-    <limit lower="0.05" upper="1" effort="100" velocity="1"/>
+    <axis xyz="1.0 0 0"/>
+    <limit lower="0.05" upper="1.0" effort="100" velocity="1"/>
   </joint>
   <joint name="leg3_r2" type="revolute">
     <parent link="leg3_link2"/>
     <child link="leg3_tip"/>
     <origin xyz="0 0 0" rpy="0 0 0"/>
-    <axis xyz="0 0 1"/>
-    <limit lower="-6.28318530718" upper="6.28318530718" effort="100" velocity="1"/>
+    <axis xyz="0 0 1.0"/>
+    <limit lower="-6.283185307179586" upper="6.283185307179586" effort="100" velocity="1"/>
   </joint>
   <pm2e:loop name="leg1" type="planar" link="leg1_tip" to="platform_a1"/>
   <pm2e:loop name="leg2" type="planar" link="leg2_tip" to="platform_a2"/>
@@ -107,15 +107,15 @@
     <pm2e:reference world="0 0 0"/>
   </pm2e:end_effector>
   <pm2e:joint name="leg1_r1" role="zero_stiffness" seed="0.93"/>
-  <pm2e:joint name="leg1_p" role="passive_compliant" stiffness="1000" rest="0.12" seed="0.5"/>
+  <pm2e:joint name="leg1_p" role="passive_compliant" stiffness="1000.0" rest="0.12" seed="0.5"/>
   <pm2e:joint name="leg1_r2" role="zero_stiffness" seed="-0.14"/>
   <pm2e:joint name="leg2_r1" role="zero_stiffness" seed="0.9"/>
-  <pm2e:joint name="leg2_p" role="passive_compliant" stiffness="1000" rest="0.12" seed="0.6"/>
+  <pm2e:joint name="leg2_p" role="passive_compliant" stiffness="1000.0" rest="0.12" seed="0.6"/>
   <pm2e:joint name="leg2_r2" role="zero_stiffness" seed="-0.12"/>
   <pm2e:joint name="leg3_r1" role="zero_stiffness" seed="1.13"/>
-  <pm2e:joint name="leg3_p" role="passive_compliant" stiffness="1000" rest="0.12" seed="0.52"/>
+  <pm2e:joint name="leg3_p" role="passive_compliant" stiffness="1000.0" rest="0.12" seed="0.52"/>
   <pm2e:joint name="leg3_r2" role="zero_stiffness" seed="-0.35"/>
   <pm2e:pose name="GD">
-    <pm2e:ee name="ee" xyz="0.3 0.4 0" rpy="0 0 0.785398163397"/>
+    <pm2e:ee name="ee" xyz="0.3 0.4 0" rpy="0 0 0.7853981633974483"/>
   </pm2e:pose>
 </robot>

@@ -55,284 +55,284 @@
   <joint name="platform_a1_fixed" type="fixed">
     <parent link="platform"/>
     <child link="platform_a1"/>
-    <origin xyz="0.07 0 0" rpy="-2.78178826296 0.0621077887854 0.254064293336"/>
+    <origin xyz="0.07 0 0" rpy="-2.781788262961526 0.06210778878540939 0.25406429333597647"/>
   </joint>
   <joint name="leg1_u1" type="revolute">
     <parent link="base"/>
     <child link="leg1_link1"/>
     <origin xyz="0 0 0" rpy="0 0 0"/>
-    <axis xyz="0 0 1"/>
-    <limit lower="-6.28318530718" upper="6.28318530718" effort="100" velocity="1"/>
+    <axis xyz="0 0 1.0"/>
+    <limit lower="-6.283185307179586" upper="6.283185307179586" effort="100" velocity="1"/>
   </joint>
   <joint name="leg1_u2" type="revolute">
     <parent link="leg1_link1"/>
     <child link="leg1_link2"/>
     <origin xyz="0 0 0" rpy="0 0 0"/>
-    <axis xyz="0 1 0"/>
-    <limit lower="-6.28318530718" upper="6.28318530718" effort="100" velocity="1"/>
+    <axis xyz="0 1.0 0"/>
+    <limit lower="-6.283185307179586" upper="6.283185307179586" effort="100" velocity="1"/>
   </joint>
   <joint name="leg1_p" type="prismatic">
     <parent link="leg1_link2"/>
     <child link="leg1_link3"/>
     <origin xyz="0 0 0" rpy="0 0 0"/>
-    <axis xyz="1 0 0"/>
+    <axis xyz="1.0 0 0"/>
     <limit lower="0.05" upper="0.5" effort="100" velocity="1"/>
   </joint>
   <joint name="leg1_s1" type="revolute">
     <parent link="leg1_link3"/>
     <child link="leg1_link4"/>
     <origin xyz="0 0 0" rpy="0 0 0"/>
-    <axis xyz="1 0 0"/>
-    <limit lower="-6.28318530718" upper="6.28318530718" effort="100" velocity="1"/>
+    <axis xyz="1.0 0 0"/>
+    <limit lower="-6.283185307179586" upper="6.283185307179586" effort="100" velocity="1"/>
   </joint>
   <joint name="leg1_s2" type="revolute">
     <parent link="leg1_link4"/>
     <child link="leg1_link5"/>
     <origin xyz="0 0 0" rpy="0 0 0"/>
-    <axis xyz="0 1 0"/>
-    <limit lower="-6.28318530718" upper="6.28318530718" effort="100" velocity="1"/>
+    <axis xyz="0 1.0 0"/>
+    <limit lower="-6.283185307179586" upper="6.283185307179586" effort="100" velocity="1"/>
   </joint>
   <joint name="leg1_s3" type="revolute">
     <parent link="leg1_link5"/>
     <child link="leg1_tip"/>
     <origin xyz="0 0 0" rpy="0 0 0"/>
-    <axis xyz="0 0 1"/>
-    <limit lower="-6.28318530718" upper="6.28318530718" effort="100" velocity="1"/>
+    <axis xyz="0 0 1.0"/>
+    <limit lower="-6.283185307179586" upper="6.283185307179586" effort="100" velocity="1"/>
   </joint>
   <joint name="platform_a2_fixed" type="fixed">
     <parent link="platform"/>
     <child link="platform_a2"/>
-    <origin xyz="0.07 0 0" rpy="-2.54287141437 0.336457049034 0.157720926505"/>
+    <origin xyz="0.07 0 0" rpy="-2.542871414374279 0.33645704903448137 0.1577209265047294"/>
   </joint>
   <joint name="leg2_u1" type="revolute">
     <parent link="base"/>
     <child link="leg2_link1"/>
     <origin xyz="0.07 0 0" rpy="0 0 0"/>
-    <axis xyz="0 0 1"/>
-    <limit lower="-6.28318530718" upper="6.28318530718" effort="100" velocity="1"/>
+    <axis xyz="0 0 1.0"/>
+    <limit lower="-6.283185307179586" upper="6.283185307179586" effort="100" velocity="1"/>
   </joint>
   <joint name="leg2_u2" type="revolute">
     <parent link="leg2_link1"/>
     <child link="leg2_link2"/>
     <origin xyz="0 0 0" rpy="0 0 0"/>
-    <axis xyz="0 1 0"/>
-    <limit lower="-6.28318530718" upper="6.28318530718" effort="100" velocity="1"/>
+    <axis xyz="0 1.0 0"/>
+    <limit lower="-6.283185307179586" upper="6.283185307179586" effort="100" velocity="1"/>
   </joint>
   <joint name="leg2_p" type="prismatic">
     <parent link="leg2_link2"/>
     <child link="leg2_link3"/>
     <origin xyz="0 0 0" rpy="0 0 0"/>
-    <axis xyz="1 0 0"/>
+    <axis xyz="1.0 0 0"/>
     <limit lower="0.05" upper="0.5" effort="100" velocity="1"/>
   </joint>
   <joint name="leg2_s1" type="revolute">
     <parent link="leg2_link3"/>
     <child link="leg2_link4"/>
     <origin xyz="0 0 0" rpy="0 0 0"/>
-    <axis xyz="1 0 0"/>
-    <limit lower="-6.28318530718" upper="6.28318530718" effort="100" velocity="1"/>
+    <axis xyz="1.0 0 0"/>
+    <limit lower="-6.283185307179586" upper="6.283185307179586" effort="100" velocity="1"/>
   </joint>
   <joint name="leg2_s2" type="revolute">
     <parent link="leg2_link4"/>
     <child link="leg2_link5"/>
     <origin xyz="0 0 0" rpy="0 0 0"/>
-    <axis xyz="0 1 0"/>
-    <limit lower="-6.28318530718" upper="6.28318530718" effort="100" velocity="1"/>
+    <axis xyz="0 1.0 0"/>
+    <limit lower="-6.283185307179586" upper="6.283185307179586" effort="100" velocity="1"/>
   </joint>
   <joint name="leg2_s3" type="revolute">
     <parent link="leg2_link5"/>
     <child link="leg2_tip"/>
     <origin xyz="0 0 0" rpy="0 0 0"/>
-    <axis xyz="0 0 1"/>
-    <limit lower="-6.28318530718" upper="6.28318530718" effort="100" velocity="1"/>
+    <axis xyz="0 0 1.0"/>
+    <limit lower="-6.283185307179586" upper="6.283185307179586" effort="100" velocity="1"/>
   </joint>
   <joint name="platform_a3_fixed" type="fixed">
     <parent link="platform"/>
     <child link="platform_a3"/>
-    <origin xyz="0.035 0.0606217782649 0" rpy="-3.03458257016 0.358236652292 0.55244281304"/>
+    <origin xyz="0.03500000000000001 0.060621778264910706 0" rpy="-3.0345825701645617 0.35823665229235563 0.5524428130395233"/>
   </joint>
   <joint name="leg3_u1" type="revolute">
     <parent link="base"/>
     <child link="leg3_link1"/>
     <origin xyz="0.07 0 0" rpy="0 0 0"/>
-    <axis xyz="0 0 1"/>
-    <limit lower="-6.28318530718" upper="6.28318530718" effort="100" velocity="1"/>
+    <axis xyz="0 0 1.0"/>
+    <limit lower="-6.283185307179586" upper="6.283185307179586" effort="100" velocity="1"/>
   </joint>
   <joint name="leg3_u2" type="revolute">
     <parent link="leg3_link1"/>
     <child link="leg3_link2"/>
     <origin xyz="0 0 0" rpy="0 0 0"/>
-    <axis xyz="0 1 0"/>
-    <limit lower="-6.28318530718" upper="6.28318530718" effort="100" velocity="1"/>
+    <axis xyz="0 1.0 0"/>
+    <limit lower="-6.283185307179586" upper="6.283185307179586" effort="100" velocity="1"/>
   </joint>
   <joint name="leg3_p" type="prismatic">
     <parent link="leg3_link2"/>
     <child link="leg3_link3"/>
     <origin xyz="0 0 0" rpy="0 0 0"/>
-    <axis xyz="1 0 0"/>
+    <axis xyz="1.0 0 0"/>
     <limit lower="0.05" upper="0.5" effort="100" velocity="1"/>
   </joint>
   <joint name="leg3_s1" type="revolute">
     <parent link="leg3_link3"/>
     <child link="leg3_link4"/>
     <origin xyz="0 0 0" rpy="0 0 0"/>
-    <axis xyz="1 0 0"/>
-    <limit lower="-6.28318530718" upper="6.28318530718" effort="100" velocity="1"/>
+    <axis xyz="1.0 0 0"/>
+    <limit lower="-6.283185307179586" upper="6.283185307179586" effort="100" velocity="1"/>
   </joint>
   <joint name="leg3_s2" type="revolute">
     <parent link="leg3_link4"/>
     <child link="leg3_link5"/>
     <origin xyz="0 0 0" rpy="0 0 0"/>
-    <axis xyz="0 1 0"/>
-    <limit lower="-6.28318530718" upper="6.28318530718" effort="100" velocity="1"/>
+    <axis xyz="0 1.0 0"/>
+    <limit lower="-6.283185307179586" upper="6.283185307179586" effort="100" velocity="1"/>
   </joint>
   <joint name="leg3_s3" type="revolute">
     <parent link="leg3_link5"/>
     <child link="leg3_tip"/>
     <origin xyz="0 0 0" rpy="0 0 0"/>
-    <axis xyz="0 0 1"/>
-    <limit lower="-6.28318530718" upper="6.28318530718" effort="100" velocity="1"/>
+    <axis xyz="0 0 1.0"/>
+    <limit lower="-6.283185307179586" upper="6.283185307179586" effort="100" velocity="1"/>
   </joint>
   <joint name="platform_a4_fixed" type="fixed">
     <parent link="platform"/>
     <child link="platform_a4"/>
-    <origin xyz="0.035 0.0606217782649 0" rpy="2.83931550043 0.191406478554 0.866812237152"/>
+    <origin xyz="0.03500000000000001 0.060621778264910706 0" rpy="2.839315500428853 0.19140647855423243 0.8668122371524716"/>
   </joint>
   <joint name="leg4_u1" type="revolute">
     <parent link="base"/>
     <child link="leg4_link1"/>
     <origin xyz="0.035 0.06062 0" rpy="0 0 0"/>
-    <axis xyz="0 0 1"/>
-    <limit lower="-6.28318530718" upper="6.28318530718" effort="100" velocity="1"/>
+    <axis xyz="0 0 1.0"/>
+    <limit lower="-6.283185307179586" upper="6.283185307179586" effort="100" velocity="1"/>
   </joint>
   <joint name="leg4_u2" type="revolute">
     <parent link="leg4_link1"/>
     <child link="leg4_link2"/>
     <origin xyz="0 0 0" rpy="0 0 0"/>
-    <axis xyz="0 1 0"/>
-    <limit lower="-6.28318530718" upper="6.28318530718" effort="100" velocity="1"/>
+    <axis xyz="0 1.0 0"/>
+    <limit lower="-6.283185307179586" upper="6.283185307179586" effort="100" velocity="1"/>
   </joint>
   <joint name="leg4_p" type="prismatic">
     <parent link="leg4_link2"/>
     <child link="leg4_link3"/>
     <origin xyz="0 0 0" rpy="0 0 0"/>
-    <axis xyz="1 0 0"/>
+    <axis xyz="1.0 0 0"/>
     <limit lower="0.05" upper="0.5" effort="100" velocity="1"/>
   </joint>
   <joint name="leg4_s1" type="revolute">
     <parent link="leg4_link3"/>
     <child link="leg4_link4"/>
     <origin xyz="0 0 0" rpy="0 0 0"/>
-    <axis xyz="1 0 0"/>
-    <limit lower="-6.28318530718" upper="6.28318530718" effort="100" velocity="1"/>
+    <axis xyz="1.0 0 0"/>
+    <limit lower="-6.283185307179586" upper="6.283185307179586" effort="100" velocity="1"/>
   </joint>
   <joint name="leg4_s2" type="revolute">
     <parent link="leg4_link4"/>
     <child link="leg4_link5"/>
     <origin xyz="0 0 0" rpy="0 0 0"/>
-    <axis xyz="0 1 0"/>
-    <limit lower="-6.28318530718" upper="6.28318530718" effort="100" velocity="1"/>
+    <axis xyz="0 1.0 0"/>
+    <limit lower="-6.283185307179586" upper="6.283185307179586" effort="100" velocity="1"/>
   </joint>
   <joint name="leg4_s3" type="revolute">
     <parent link="leg4_link5"/>
     <child link="leg4_tip"/>
     <origin xyz="0 0 0" rpy="0 0 0"/>
-    <axis xyz="0 0 1"/>
-    <limit lower="-6.28318530718" upper="6.28318530718" effort="100" velocity="1"/>
+    <axis xyz="0 0 1.0"/>
+    <limit lower="-6.283185307179586" upper="6.283185307179586" effort="100" velocity="1"/>
   </joint>
   <joint name="platform_a5_fixed" type="fixed">
     <parent link="platform"/>
     <child link="platform_a5"/>
-    <origin xyz="0 0 0" rpy="2.91686121408 0.285640620016 0.771837436288"/>
+    <origin xyz="0 0 0" rpy="2.916861214078605 0.28564062001591484 0.7718374362877298"/>
   </joint>
   <joint name="leg5_u1" type="revolute">
     <parent link="base"/>
     <child link="leg5_link1"/>
     <origin xyz="0.035 0.06062 0" rpy="0 0 0"/>
-    <axis xyz="0 0 1"/>
-    <limit lower="-6.28318530718" upper="6.28318530718" effort="100" velocity="1"/>
+    <axis xyz="0 0 1.0"/>
+    <limit lower="-6.283185307179586" upper="6.283185307179586" effort="100" velocity="1"/>
   </joint>
   <joint name="leg5_u2" type="revolute">
     <parent link="leg5_link1"/>
     <child link="leg5_link2"/>
     <origin xyz="0 0 0" rpy="0 0 0"/>
-    <axis xyz="0 1 0"/>
-    <limit lower="-6.28318530718" upper="6.28318530718" effort="100" velocity="1"/>
+    <axis xyz="0 1.0 0"/>
+    <limit lower="-6.283185307179586" upper="6.283185307179586" effort="100" velocity="1"/>
   </joint>
   <joint name="leg5_p" type="prismatic">
     <parent link="leg5_link2"/>
     <child link="leg5_link3"/>
     <origin xyz="0 0 0" rpy="0 0 0"/>
-    <axis xyz="1 0 0"/>
+    <axis xyz="1.0 0 0"/>
     <limit lower="0.05" upper="0.5" effort="100" velocity="1"/>
   </joint>
   <joint name="leg5_s1" type="revolute">
     <parent link="leg5_link3"/>
     <child link="leg5_link4"/>
     <origin xyz="0 0 0" rpy="0 0 0"/>
-    <axis xyz="1 0 0"/>
-    <limit lower="-6.28318530718" upper="6.28318530718" effort="100" velocity="1"/>
+    <axis xyz="1.0 0 0"/>
+    <limit lower="-6.283185307179586" upper="6.283185307179586" effort="100" velocity="1"/>
   </joint>
   <joint name="leg5_s2" type="revolute">
     <parent link="leg5_link4"/>
     <child link="leg5_link5"/>
     <origin xyz="0 0 0" rpy="0 0 0"/>
-    <axis xyz="0 1 0"/>
-    <limit lower="-6.28318530718" upper="6.28318530718" effort="100" velocity="1"/>
+    <axis xyz="0 1.0 0"/>
+    <limit lower="-6.283185307179586" upper="6.283185307179586" effort="100" velocity="1"/>
   </joint>
   <joint name="leg5_s3" type="revolute">
     <parent link="leg5_link5"/>
     <child link="leg5_tip"/>
     <origin xyz="0 0 0" rpy="0 0 0"/>
-    <axis xyz="0 0 1"/>
-    <limit lower="-6.28318530718" upper="6.28318530718" effort="100" velocity="1"/>
+    <axis xyz="0 0 1.0"/>
+    <limit lower="-6.283185307179586" upper="6.283185307179586" effort="100" velocity="1"/>
   </joint>
   <joint name="platform_a6_fixed" type="fixed">
     <parent link="platform"/>
     <child link="platform_a6"/>
-    <origin xyz="0 0 0" rpy="-2.87481051489 0.087818636285 0.363818659975"/>
+    <origin xyz="0 0 0" rpy="-2.8748105148910157 0.08781863628500064 0.3638186599751225"/>
   </joint>
   <joint name="leg6_u1" type="revolute">
     <parent link="base"/>
     <child link="leg6_link1"/>
     <origin xyz="0 0 0" rpy="0 0 0"/>
-    <axis xyz="0 0 1"/>
-    <limit lower="-6.28318530718" upper="6.28318530718" effort="100" velocity="1"/>
+    <axis xyz="0 0 1.0"/>
+    <limit lower="-6.283185307179586" upper="6.283185307179586" effort="100" velocity="1"/>
   </joint>
   <joint name="leg6_u2" type="revolute">
     <parent link="leg6_link1"/>
     <child link="leg6_link2"/>
     <origin xyz="0 0 0" rpy="0 0 0"/>
-    <axis xyz="0 1 0"/>
-    <limit lower="-6.28318530718" upper="6.28318530718" effort="100" velocity="1"/>
+    <axis xyz="0 1.0 0"/>
+    <limit lower="-6.283185307179586" upper="6.283185307179586" effort="100" velocity="1"/>
   </joint>
   <joint name="leg6_p" type="prismatic">
     <parent link="leg6_link2"/>
     <child link="leg6_link3"/>
     <origin xyz="0 0 0" rpy="0 0 0"/>
-    <axis xyz="1 0 0"/>
+    <axis xyz="1.0 0 0"/>
     <limit lower="0.05" upper="0.5" effort="100" velocity="1"/>
   </joint>
   <joint name="leg6_s1" type="revolute">
     <parent link="leg6_link3"/>
     <child link="leg6_link4"/>
     <origin xyz="0 0 0" rpy="0 0 0"/>
-    <axis xyz="1 0 0"/>
-    <limit lower="-6.28318530718" upper="6.28318530718" effort="100" velocity="1"/>
+    <axis xyz="1.0 0 0"/>
+    <limit lower="-6.283185307179586" upper="6.283185307179586" effort="100" velocity="1"/>
   </joint>
   <joint name="leg6_s2" type="revolute">
     <parent link="leg6_link4"/>
     <child link="leg6_link5"/>
     <origin xyz="0 0 0" rpy="0 0 0"/>
-    <axis xyz="0 1 0"/>
-    <limit lower="-6.28318530718" upper="6.28318530718" effort="100" velocity="1"/>
+    <axis xyz="0 1.0 0"/>
+    <limit lower="-6.283185307179586" upper="6.283185307179586" effort="100" velocity="1"/>
   </joint>
   <joint name="leg6_s3" type="revolute">
     <parent link="leg6_link5"/>
     <child link="leg6_tip"/>
     <origin xyz="0 0 0" rpy="0 0 0"/>
-    <axis xyz="0 0 1"/>
-    <limit lower="-6.28318530718" upper="6.28318530718" effort="100" velocity="1"/>
+    <axis xyz="0 0 1.0"/>
+    <limit lower="-6.283185307179586" upper="6.283185307179586" effort="100" velocity="1"/>
   </joint>
   <pm2e:loop name="leg1" type="weld" link="leg1_tip" to="platform_a1"/>
   <pm2e:loop name="leg2" type="weld" link="leg2_tip" to="platform_a2"/>
@@ -345,41 +345,41 @@
   </pm2e:end_effector>
   <pm2e:joint name="leg1_u1" role="zero_stiffness" seed="0.52"/>
   <pm2e:joint name="leg1_u2" role="zero_stiffness" seed="-0.78"/>
-  <pm2e:joint name="leg1_p" role="passive_compliant" stiffness="1000" rest="0.11" seed="0.23"/>
+  <pm2e:joint name="leg1_p" role="passive_compliant" stiffness="1000.0" rest="0.11" seed="0.23"/>
   <pm2e:joint name="leg1_s1" role="zero_stiffness" seed="0"/>
   <pm2e:joint name="leg1_s2" role="zero_stiffness" seed="0"/>
   <pm2e:joint name="leg1_s3" role="zero_stiffness" seed="0"/>
   <pm2e:joint name="leg2_u1" role="zero_stiffness" seed="0.85"/>
   <pm2e:joint name="leg2_u2" role="zero_stiffness" seed="-0.98"/>
-  <pm2e:joint name="leg2_p" role="passive_compliant" stiffness="2000" rest="0.12" seed="0.19"/>
+  <pm2e:joint name="leg2_p" role="passive_compliant" stiffness="2000.0" rest="0.12" seed="0.19"/>
   <pm2e:joint name="leg2_s1" role="zero_stiffness" seed="0"/>
   <pm2e:joint name="leg2_s2" role="zero_stiffness" seed="0"/>
   <pm2e:joint name="leg2_s3" role="zero_stiffness" seed="0"/>
   <pm2e:joint name="leg3_u1" role="zero_stiffness" seed="0.14"/>
   <pm2e:joint name="leg3_u2" role="zero_stiffness" seed="-1.14"/>
-  <pm2e:joint name="leg3_p" role="passive_compliant" stiffness="3000" rest="0.13" seed="0.18"/>
+  <pm2e:joint name="leg3_p" role="passive_compliant" stiffness="3000.0" rest="0.13" seed="0.18"/>
   <pm2e:joint name="leg3_s1" role="zero_stiffness" seed="0"/>
   <pm2e:joint name="leg3_s2" role="zero_stiffness" seed="0"/>
   <pm2e:joint name="leg3_s3" role="zero_stiffness" seed="0"/>
   <pm2e:joint name="leg4_u1" role="zero_stiffness" seed="-0.43"/>
   <pm2e:joint name="leg4_u2" role="zero_stiffness" seed="-0.94"/>
-  <pm2e:joint name="leg4_p" role="passive_compliant" stiffness="4000" rest="0.14" seed="0.2"/>
+  <pm2e:joint name="leg4_p" role="passive_compliant" stiffness="4000.0" rest="0.14" seed="0.2"/>
   <pm2e:joint name="leg4_s1" role="zero_stiffness" seed="0"/>
   <pm2e:joint name="leg4_s2" role="zero_stiffness" seed="0"/>
   <pm2e:joint name="leg4_s3" role="zero_stiffness" seed="0"/>
   <pm2e:joint name="leg5_u1" role="zero_stiffness" seed="-0.31"/>
   <pm2e:joint name="leg5_u2" role="zero_stiffness" seed="-1.05"/>
-  <pm2e:joint name="leg5_p" role="passive_compliant" stiffness="5000" rest="0.15" seed="0.14"/>
+  <pm2e:joint name="leg5_p" role="passive_compliant" stiffness="5000.0" rest="0.15" seed="0.14"/>
   <pm2e:joint name="leg5_s1" role="zero_stiffness" seed="0"/>
   <pm2e:joint name="leg5_s2" role="zero_stiffness" seed="0"/>
   <pm2e:joint name="leg5_s3" role="zero_stiffness" seed="0"/>
   <pm2e:joint name="leg6_u1" role="zero_stiffness" seed="0.38"/>
   <pm2e:joint name="leg6_u2" role="zero_stiffness" seed="-0.84"/>
-  <pm2e:joint name="leg6_p" role="passive_compliant" stiffness="6000" rest="0.16" seed="0.16"/>
+  <pm2e:joint name="leg6_p" role="passive_compliant" stiffness="6000.0" rest="0.16" seed="0.16"/>
   <pm2e:joint name="leg6_s1" role="zero_stiffness" seed="0"/>
   <pm2e:joint name="leg6_s2" role="zero_stiffness" seed="0"/>
   <pm2e:joint name="leg6_s3" role="zero_stiffness" seed="0"/>
   <pm2e:pose name="GD">
-    <pm2e:ee name="ee" xyz="0.1 0.04 0.12" rpy="2.61798370163 -0.615471399535 0.785415789477"/>
+    <pm2e:ee name="ee" xyz="0.1 0.04 0.12" rpy="2.617983701629693 -0.615471399534905 0.7854157894766846"/>
   </pm2e:pose>
 </robot>

@@ -31,22 +31,22 @@
     <parent link="base"/>
     <child link="leg1_link1"/>
     <origin xyz="-0.0075 0.18 0" rpy="0 0 0"/>
-    <axis xyz="0 0 1"/>
-    <limit lower="-6.28318530718" upper="6.28318530718" effort="100" velocity="1"/>
+    <axis xyz="0 0 1.0"/>
+    <limit lower="-6.283185307179586" upper="6.283185307179586" effort="100" velocity="1"/>
   </joint>
   <joint name="leg1_p" type="prismatic">
     <parent link="leg1_link1"/>
     <child link="leg1_link2"/>
     <origin xyz="0 0 0" rpy="0 0 0"/>
-    <axis xyz="1 0 0"/>
+    <axis xyz="1.0 0 0"/>
     <limit lower="0.04" upper="0.3" effort="100" velocity="1"/>
   </joint>
   <joint name="leg1_r2" type="revolute">
     <parent link="leg1_link2"/>
     <child link="leg1_tip"/>
     <origin xyz="0 0 0" rpy="0 0 0"/>
-    <axis xyz="0 0 1"/>
-    <limit lower="-6.28318530718" upper="6.28318530718" effort="100" velocity="1"/>
+    <axis xyz="0 0 1.0"/>
+    <limit lower="-6.283185307179586" upper="6.283185307179586" effort="100" velocity="1"/>
   </joint>
   <joint name="platform_a2_fixed" type="fixed">
     <parent link="platform"/>
@@ -57,22 +57,22 @@
     <parent link="base"/>
     <child link="leg2_link1"/>
     <origin xyz="0.18 -0.0075 0" rpy="0 0 0"/>
-    <axis xyz="0 0 1"/>
-    <limit lower="-6.28318530718" upper="6.28318530718" effort="100" velocity="1"/>
+    <axis xyz="0 0 1.0"/>
+    <limit lower="-6.283185307179586" upper="6.283185307179586" effort="100" velocity="1"/>
   </joint>
   <joint name="leg2_p" type="prismatic">
     <parent link="leg2_link1"/>
     <child link="leg2_link2"/>
     <origin xyz="0 0 0" rpy="0 0 0"/>
-    <axis xyz="1 0 0"/>
+    <axis xyz="1.0 0 0"/>
     <limit lower="0.04" upper="0.3" effort="100" velocity="1"/>
   </joint>
   <joint name="leg2_r2" type="revolute">
     <parent link="leg2_link2"/>
     <child link="leg2_tip"/>
     <origin xyz="0 0 0" rpy="0 0 0"/>
-    <axis xyz="0 0 1"/>
-    <limit lower="-6.28318530718" upper="6.28318530718" effort="100" velocity="1"/>
+    <axis xyz="0 0 1.0"/>
+    <limit lower="-6.283185307179586" upper="6.283185307179586" effort="100" velocity="1"/>
   </joint>
   <joint name="platform_a3_fixed" type="fixed">
     <parent link="platform"/>
@@ -83,22 +83,22 @@
     <parent link="base"/>
     <child link="leg3_link1"/>
     <origin xyz="0.3675 0.18 0" rpy="0 0 0"/>
-    <axis xyz="0 0 1"/>
-    <limit lower="-6.28318530718" upper="6.28318530718" effort="100" velocity="1"/>
+    <axis xyz="0 0 1.0"/>
+    <limit lower="-6.283185307179586" upper="6.283185307179586" effort="100" velocity="1"/>
   </joint>
   <joint name="leg3_p" type="prismatic">
     <parent link="leg3_link1"/>
     <child link="leg3_link2"/>
     <origin xyz="0 0 0" rpy="0 0 0"/>
-    <axis xyz="1 0 0"/>
+    <axis xyz="1.0 0 0"/>
     <limit lower="0.04" upper="0.3" effort="100" velocity="1"/>
   </joint>
   <joint name="leg3_r2" type="revolute">
     <parent link="leg3_link2"/>
     <child link="leg3_tip"/>
     <origin xyz="0 0 0" rpy="0 0 0"/>
-    <axis xyz="0 0 1"/>
-    <limit lower="-6.28318530718" upper="6.28318530718" effort="100" velocity="1"/>
+    <axis xyz="0 0 1.0"/>
+    <limit lower="-6.283185307179586" upper="6.283185307179586" effort="100" velocity="1"/>
   </joint>
   <pm2e:loop name="leg1" type="planar" link="leg1_tip" to="platform_a1"/>
   <pm2e:loop name="leg2" type="planar" link="leg2_tip" to="platform_a2"/>
@@ -125,16 +125,16 @@
     <pm2e:ee name="ee" xyz="0.15 0.15 0" rpy="0 0 0"/>
   </pm2e:pose>
   <pm2e:pose name="I-d">
-    <pm2e:ee name="ee" xyz="0.18 0.14 0" rpy="0 0 0.785398163397"/>
+    <pm2e:ee name="ee" xyz="0.18 0.14 0" rpy="0 0 0.7853981633974483"/>
   </pm2e:pose>
   <pm2e:pose name="I-e">
-    <pm2e:ee name="ee" xyz="0.2 0.16 0" rpy="0 0 -1.57079632679"/>
+    <pm2e:ee name="ee" xyz="0.2 0.16 0" rpy="0 0 -1.5707963267948966"/>
   </pm2e:pose>
   <pm2e:pose name="I-f">
     <pm2e:ee name="ee" xyz="0.21 0.17 0" rpy="0 0 0"/>
   </pm2e:pose>
   <pm2e:pose name="I-g">
-    <pm2e:ee name="ee" xyz="0.14 0.14 0" rpy="0 0 -0.785398163397"/>
+    <pm2e:ee name="ee" xyz="0.14 0.14 0" rpy="0 0 -0.7853981633974483"/>
   </pm2e:pose>
   <pm2e:pose name="I-h">
     <pm2e:ee name="ee" xyz="0.17 0.19 0" rpy="0 0 0"/>

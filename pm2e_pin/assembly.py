@@ -310,7 +310,8 @@ def _wrap_and_check_limits(mech, q, pose) -> np.ndarray:
             lo, hi = mech.limits(j.joint_id)
             v = q[j.idx_q]
             if j.kind == "revolute":
-                v = wrap_angle(v, lo, hi)
+                rest = j.role.rest if (j.role.elastic and j.role.rest is not None) else 0.0
+                v = wrap_angle(v, lo, hi, rest)
                 q[j.idx_q] = v
             if v < lo - 1e-9 or v > hi + 1e-9:
                 unit = "rad" if j.kind == "revolute" else "m"

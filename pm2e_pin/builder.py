@@ -11,8 +11,14 @@ from xml.sax.saxutils import quoteattr
 from .model_format import NS
 
 
+def _n(value) -> str:
+    """The shortest text that reads back as the same float (no rounding in model files)."""
+    v = float(value)
+    return "0" if v == 0 else repr(v)
+
+
 def _v(values) -> str:
-    return " ".join(f"{float(v):.12g}" for v in values)
+    return " ".join(_n(v) for v in values)
 
 
 class ModelBuilder:
@@ -47,17 +53,17 @@ class ModelBuilder:
         if axis is not None:
             lines.append(f'    <axis xyz="{_v(axis)}"/>')
         if limits is not None:
-            lines.append(f'    <limit lower="{limits[0]:.12g}" upper="{limits[1]:.12g}" effort="100" velocity="1"/>')
+            lines.append(f'    <limit lower="{_n(limits[0])}" upper="{_n(limits[1])}" effort="100" velocity="1"/>')
         lines.append("  </joint>")
         self._joints.append("\n".join(lines))
         if role is not None:
             attrs = f'name={quoteattr(name)} role="{role}"'
             if stiffness is not None:
-                attrs += f' stiffness="{stiffness:.12g}"'
+                attrs += f' stiffness="{_n(stiffness)}"'
             if rest is not None:
-                attrs += f' rest="{rest:.12g}"'
+                attrs += f' rest="{_n(rest)}"'
             if seed is not None:
-                attrs += f' seed="{seed:.12g}"'
+                attrs += f' seed="{_n(seed)}"'
             self._roles.append(f"  <pm2e:joint {attrs}/>")
         return self
 
@@ -81,13 +87,45 @@ class ModelBuilder:
         self._ext.append("  </pm2e:end_effector>")
         return self
 
+    def beam(self, name: str, link: str, length: float, b: float, h: float, E: float, G: float | None = None,
+             nu: float | None = None, torsion: str = "saint-venant", xyz=(0, 0, 0), rpy=(0, 0, 0)) -> "ModelBuilder":
+        """A rectangular beam (Eq. 3.12) whose compliance frame is at ``xyz, rpy`` on ``link``."""
+        moduli = f'E="{_n(E)}" ' + (f'G="{_n(G)}"' if G is not None else f'nu="{_n(nu)}"')
+        self._ext.append(f'  <pm2e:beam name={quoteattr(name)} link={quoteattr(link)} length="{_n(length)}" '
+                         f'b="{_n(b)}" h="{_n(h)}" {moduli} torsion="{torsion}">')
+        self._ext.append(f'    <pm2e:origin xyz="{_v(xyz)}" rpy="{_v(rpy)}"/>')
+        self._ext.append("  </pm2e:beam>")
+        return self
+
+    def cross_flexure(self, name: str, joint: str, w: float, t: float, L: float, E: float,
+                      G: float | None = None, nu: float | None = None) -> "ModelBuilder":
+        """A Trease cross flexure realising ``joint`` (Eqs. 3.10, 3.13)."""
+        moduli = f'E="{_n(E)}" ' + (f'G="{_n(G)}"' if G is not None else f'nu="{_n(nu)}"')
+        self._ext.append(f'  <pm2e:cross_flexure name={quoteattr(name)} joint={quoteattr(joint)} '
+                         f'w="{_n(w)}" t="{_n(t)}" L="{_n(L)}" {moduli}/>')
+        return self
+
+    def compliance(self, name: str, link: str, matrix, xyz=(0, 0, 0), rpy=(0, 0, 0)) -> "ModelBuilder":
+        """An explicit 6x6 compliance (thesis order, SI) in a frame on ``link``."""
+        values = " ".join(_n(v) for row in matrix for v in row)
+        self._ext.append(f'  <pm2e:compliance name={quoteattr(name)} link={quoteattr(link)} values="{values}">')
+        self._ext.append(f'    <pm2e:origin xyz="{_v(xyz)}" rpy="{_v(rpy)}"/>')
+        self._ext.append("  </pm2e:compliance>")
+        return self
+
+    def restriction(self, chain: str, twists) -> "ModelBuilder":
+        """Twists of restriction of ``chain`` (thesis order, at the reference point, EE axes)."""
+        text = "; ".join(_v(t) for t in twists)
+        self._ext.append(f'  <pm2e:restriction chain={quoteattr(chain)} twists="{text}"/>')
+        return self
+
     def pose(self, name: str, ee: dict, joints: dict | None = None) -> "ModelBuilder":
         """``ee``: end-effector name -> (xyz, rpy)."""
         lines = [f"  <pm2e:pose name={quoteattr(name)}>"]
         for ee_name, (xyz, rpy) in ee.items():
             lines.append(f'    <pm2e:ee name={quoteattr(ee_name)} xyz="{_v(xyz)}" rpy="{_v(rpy)}"/>')
         for jname, value in (joints or {}).items():
-            lines.append(f'    <pm2e:joint name={quoteattr(jname)} value="{value:.12g}"/>')
+            lines.append(f'    <pm2e:joint name={quoteattr(jname)} value="{_n(value)}"/>')
         lines.append("  </pm2e:pose>")
         self._poses.append("\n".join(lines))
         return self

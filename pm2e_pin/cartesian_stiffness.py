@@ -36,6 +36,8 @@ from .errors import StiffnessError
 from .jacobians import ChainScrews, chain_screws, spatial_twist_derivatives
 from .labelled import LabelledMatrix, LabelledVector
 from .mechanism import Mechanism
+from .model_format import TORSION_RULES
+from .structural import chain_compliance
 from .screws import twists_at
 from .topology import Chain
 
@@ -60,9 +62,53 @@ def joint_torques(cfg: Configuration, chain: Chain) -> np.ndarray:
     return tau
 
 
-def elastic_stiffness(chain: Chain) -> np.ndarray:
-    """K_qe,i: diagonal stiffness of the chain's elastic joints (Eq. 3.6; Eq. 2.35 per leg)."""
-    return np.diag([j.role.stiffness for j in chain.joints if j.role.elastic])
+def chain_torques(cfg: Configuration, screws: ChainScrews) -> np.ndarray:
+    """tau_i of all the chain's joint coordinates, real then virtual (Eq. 2.14).
+
+    The virtual joints carry no torque: tau_c = 0, the thesis's assumption that the legs are
+    not loaded in their constrained directions (Sect. 2.3). The constraint wrenches of an
+    overconstrained mechanism are statically indeterminate; the loading term ignores them.
+    """
+    tau = np.zeros(len(screws.rows))
+    tau[:screws.connectivity] = joint_torques(cfg, screws.chain)
+    return tau
+
+
+def kinematic_compliance(screws: ChainScrews) -> np.ndarray:
+    """K_qe,k,i^-1: 1/k of the elastic real joints, 0 for the virtual (locked) joints (Eq. 2.58)."""
+    real = [1.0 / j.role.stiffness for j in screws.chain.joints if j.role.elastic]
+    return np.diag(real + [0.0] * (len(screws.rows) - screws.connectivity))
+
+
+def elastic_joint_stiffness(mech: Mechanism, cfg: Configuration, screws: ChainScrews, structural: bool = True,
+                            torsion: str | None = None) -> np.ndarray:
+    """K_qe,i: the chain's stiffness in elastic joint space.
+
+    ``structural=False``: the joint stiffnesses, and zero in the virtual joints (Eq. 3.18:
+    the constrained directions carry nothing). ``structural=True``: the inverse of the
+    kinematic compliance plus the chain's structural compliance mapped to elastic joint space,
+    K_qe,i^-1 = K_qe,k,i^-1 + J_e,i^-1 C_s,i J_e,i^-T (Eqs. 2.36-2.39), inverted numerically.
+    """
+    chain = screws.chain
+    n_virtual = len(screws.rows) - screws.connectivity
+    elements = mech.elements_of(chain) if structural else ()
+    if not elements:
+        if n_virtual and structural:
+            raise StiffnessError(mech.files, f"chain '{chain.name}'",
+                                 f"has {n_virtual} constrained direction(s) but no structural compliance "
+                                 "(<pm2e:beam>, <pm2e:cross_flexure>, <pm2e:compliance>): its stiffness there "
+                                 "is infinite; add the elements, or analyse without structural compliance "
+                                 "(zero stiffness in the constrained directions, Eq. 3.18)")
+        return np.diag([j.role.stiffness for j in chain.joints if j.role.elastic] + [0.0] * n_virtual)
+    rows = list(screws.rows)
+    Cs = chain_compliance(mech.model, cfg.data, elements, screws.reference, torsion)[np.ix_(rows, rows)]
+    Je = screws.elastic_inverse_jacobian
+    Cq = kinematic_compliance(screws) + Je @ Cs @ Je.T  # Eq. 2.39
+    try:
+        return np.linalg.inv(Cq)
+    except np.linalg.LinAlgError:
+        raise StiffnessError(mech.files, f"chain '{chain.name}'", "its compliance in elastic joint space is "
+                             "singular: some constrained direction has no structural compliance") from None
 
 
 # ----------------------------------------------------------------------------- loading term
@@ -86,21 +132,47 @@ def chain_loading_term(mech: Mechanism, cfg: Configuration, screws: ChainScrews,
                        anchor: str) -> np.ndarray:
     """The chain's share of the first term of Eq. 2.43: J_i^-T G_i J_i^-1.
 
-    ``G[j, k] = W_i . d t_j / d q_k`` with t_j the twists at the reference point and W_i =
-    J_i^-T tau_i; d t_j / d q_k = X(r) dS_j/dq_k + [0; w_j x dP/dq_k] where P is the anchor.
+    ``G[j, k] = W_i . d t_j / d q_k`` over every column j of the twist matrix and every real
+    joint k (the virtual coordinates do not move the screws), with W_i = J_i^-T tau_i. For
+    the real twists d t_j / d q_k = X(r) dS_j/dq_k + [0; w_j x dP/dq_k], P the anchor. The
+    twists of restriction are held constant by ``thesis`` (as Eqs. 2.53-2.55 are), and turn
+    with the chain's last link for ``exact`` (locked joints after the last real one).
     """
+    C = screws.connectivity
     D = spatial_twist_derivatives(mech, cfg.data, screws.chain)  # (6, C, C)
-    dT = twists_at(D, screws.reference)
-    w = screws.spatial[:3, :, None]  # joint rotation axes, (3, C, 1): index j
-    dP = anchor_rates(screws, anchor, cfg, mech)[:, None, :]  # (3, 1, C): index k
-    dT[3] += w[1] * dP[2] - w[2] * dP[1]  # w_j x dP_k
-    dT[4] += w[2] * dP[0] - w[0] * dP[2]
-    dT[5] += w[0] * dP[1] - w[1] * dP[0]
-    rows = list(screws.rows)
+    dP = anchor_rates(screws, anchor, cfg, mech)  # (3, C)
+    dT = _with_anchor_motion(twists_at(D, screws.reference), screws.spatial[:3], dP)
+    if screws.restriction.shape[1]:
+        dT = np.concatenate((dT, _restriction_derivatives(screws, anchor, dP)), axis=1)
     Jinv = screws.inverse_jacobian
     W = Jinv.T @ tau
-    G = np.einsum("ajk,a->jk", dT[rows], W)
-    return Jinv.T @ G @ Jinv
+    G = np.einsum("ajk,a->jk", dT[list(screws.rows)], W)
+    return Jinv.T @ G @ Jinv[:C]
+
+
+def _with_anchor_motion(dT: np.ndarray, w: np.ndarray, dP: np.ndarray) -> np.ndarray:
+    """Add [0; w_j x dP_k] to dT[:, j, k] (w: 3 x n rotation parts, dP: 3 x C anchor rates)."""
+    w, dP = w[:, :, None], dP[:, None, :]
+    dT[3] += w[1] * dP[2] - w[2] * dP[1]
+    dT[4] += w[2] * dP[0] - w[0] * dP[2]
+    dT[5] += w[0] * dP[1] - w[1] * dP[0]
+    return dT
+
+
+def _restriction_derivatives(screws: ChainScrews, anchor: str, dP: np.ndarray) -> np.ndarray:
+    """d t_c / d q_k of the twists of restriction at the reference point (6 x (dim - C) x C)."""
+    n, C = screws.restriction.shape[1], screws.connectivity
+    if anchor != "exact":
+        return np.zeros((6, n, C))
+    Tc = np.zeros((6, n))
+    Tc[list(screws.rows)] = screws.restriction
+    at_origin = twists_at(Tc, -screws.reference)
+    S = screws.spatial
+    # body-fixed on the chain's last link: d t_c/dq_k = [S_k, t_c] (world origin), then shifted
+    wS, vS = S[:3, None, :], S[3:, None, :]
+    wc, vc = at_origin[:3, :, None], at_origin[3:, :, None]
+    bracket = np.concatenate((np.cross(wS, wc, axis=0), np.cross(wS, vc, axis=0) - np.cross(wc, vS, axis=0)))
+    return _with_anchor_motion(twists_at(bracket, screws.reference), Tc[:3], dP)
 
 
 # ----------------------------------------------------------------------------- results
@@ -118,13 +190,17 @@ class StiffnessResult:
     moment_arm: str
     configuration: Configuration
     chain_wrenches: dict  # chain name -> LabelledVector
+    structural: bool = True
+    torsion: str | None = None
 
     @property
     def axes(self) -> tuple[str, ...]:
         return self.K.rows
 
 
-def _check_options(loading: str, moment_arm: str) -> None:
+def _check_options(loading: str, moment_arm: str, torsion: str | None = None) -> None:
+    if torsion is not None and torsion not in TORSION_RULES:
+        raise StiffnessError(None, "torsion", f"'{torsion}' is not one of {', '.join(TORSION_RULES)}")
     if loading not in LOADINGS:
         raise StiffnessError(None, "loading", f"'{loading}' is not one of {', '.join(LOADINGS)}")
     if moment_arm not in MOMENT_ARMS:
@@ -134,14 +210,16 @@ def _check_options(loading: str, moment_arm: str) -> None:
                              "only (Sect. 4.2.3)")
 
 
-def stiffness(mech: Mechanism, cfg: Configuration, loading: str = "thesis",
-              moment_arm: str = "ee") -> StiffnessResult:
+def stiffness(mech: Mechanism, cfg: Configuration, loading: str = "thesis", moment_arm: str = "ee",
+              structural: bool = True, torsion: str | None = None) -> StiffnessResult:
     """Cartesian stiffness matrix K of a parallel (or serial) manipulator at ``cfg`` (Eq. 2.43).
 
-    Twists and wrenches are at the end-effector reference point, world axes. Returns K, the
-    net wrench of the chains and the two terms of Eq. 2.43, all labelled.
+    Twists and wrenches are at the end-effector reference point, world axes. ``structural``
+    selects the structural compliance of links and flexures (Eqs. 2.36-2.39; off: Eq. 3.18);
+    ``torsion`` (``polar`` or ``saint-venant``) overrides the beams' torsion rule. Returns K,
+    the net wrench of the chains and the two terms of Eq. 2.43, all labelled.
     """
-    _check_options(loading, moment_arm)
+    _check_options(loading, moment_arm, torsion)
     mech.check_parallel()
     ee = mech.end_effector.name
     if loading != "none":
@@ -152,9 +230,9 @@ def stiffness(mech: Mechanism, cfg: Configuration, loading: str = "thesis",
     chain_wrenches = {}
     for chain in mech.chains:
         screws = chain_screws(mech, cfg, chain, ee)
-        tau = joint_torques(cfg, chain)
+        tau = chain_torques(cfg, screws)
         Je = screws.elastic_inverse_jacobian
-        elastic += Je.T @ elastic_stiffness(chain) @ Je  # Eq. 2.59 per chain
+        elastic += Je.T @ elastic_joint_stiffness(mech, cfg, screws, structural, torsion) @ Je  # Eq. 2.59
         W = screws.inverse_jacobian.T @ tau  # Eq. 2.12 (= J_e,i^-T tau_e,i, Eq. 2.15)
         wrench += W
         chain_wrenches[chain.name] = LabelledVector(W, mech.axes)
@@ -166,7 +244,8 @@ def stiffness(mech: Mechanism, cfg: Configuration, loading: str = "thesis",
         wrench=LabelledVector(wrench, axes),
         elastic_part=LabelledMatrix(elastic, axes, axes),
         loading_part=LabelledMatrix(load, axes, axes),
-        loading=loading, moment_arm=moment_arm, configuration=cfg, chain_wrenches=chain_wrenches)
+        loading=loading, moment_arm=moment_arm, configuration=cfg, chain_wrenches=chain_wrenches,
+        structural=structural, torsion=torsion)
 
 
 def net_wrench(mech: Mechanism, cfg: Configuration) -> LabelledVector:
@@ -174,5 +253,6 @@ def net_wrench(mech: Mechanism, cfg: Configuration) -> LabelledVector:
     ee = mech.end_effector.name
     total = np.zeros(mech.dim)
     for chain in mech.chains:
-        total += chain_screws(mech, cfg, chain, ee).inverse_jacobian.T @ joint_torques(cfg, chain)
+        screws = chain_screws(mech, cfg, chain, ee)
+        total += screws.inverse_jacobian.T @ chain_torques(cfg, screws)
     return LabelledVector(total, mech.axes)

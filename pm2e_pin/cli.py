@@ -17,11 +17,13 @@ from . import __version__
 from .assembly import assemble
 from .errors import Pm2eError, PoseError
 from .finite_difference import stiffness_fd
-from .jacobians import mobility
+from .jacobians import chain_screws, mobility
 from .mechanism import Mechanism, load_mechanism
 from .model_format import JointRole
 from .poses import Pose, named_pose, parse_pose_text, pose_dict, pose_text
+from .structural import flexure_stiffness
 from .cartesian_stiffness import LOADINGS, MOMENT_ARMS, stiffness
+from .model_format import TORSION_RULES
 
 LOADING_HELP = {
     "thesis": "Jacobian-derivative term as in the thesis (attachment vectors a_i held constant)",
@@ -109,12 +111,16 @@ def info_text(mech: Mechanism) -> str:
         lines.append(f"  {c.name}: {c.start} -> {c.end}, C = {c.connectivity}, {closure}")
         for j in c.joints:
             lines.append(f"    {j.name:<24} {j.kind:<9} {_role_text(j)}")
+        for el in mech.elements_of(c):
+            lines.append(f"    structural: {el.name} ({_element_text(el)})")
     lines.append("loops: " + (", ".join(f"{lp.name} ({lp.kind})" for lp in mech.loops) or "none"))
     try:
         cfg = mech.home_configuration
         mob = mobility(mech, cfg)
-        over = f", overconstrained by {mob.redundant}" if mob.overconstrained else ", not overconstrained"
+        over = (f", overconstrained: {mob.constraints} wrenches of constraint, {mob.redundant} redundant"
+                if mob.overconstrained else ", not overconstrained")
         lines.append(f"mobility: {mob.dof} (at pose '{cfg.pose_name}'{over})")
+        lines += _screws_text(mech, cfg)
     except Pm2eError as exc:
         lines.append(f"mobility: not computed ({exc})")
     lines.append("named poses:")
@@ -124,6 +130,41 @@ def info_text(mech: Mechanism) -> str:
         home = "  (home)" if p.name == mech.home_pose else ""
         lines.append(f"  {p.name}: {coords or 'joint values only'}{home}")
     return "\n".join(lines)
+
+
+def _element_text(el) -> str:
+    spec = el.spec
+    if el.kind == "beam":
+        return (f"beam on {spec.link}: L = {spec.length:g} m, {spec.b * 1e3:g} x {spec.h * 1e3:g} mm, "
+                f"E = {spec.E:.3g} Pa, G = {spec.G:.3g} Pa, torsion {spec.torsion}")
+    if el.kind == "cross_flexure":
+        return (f"cross flexure on joint {spec.joint}: w = {spec.w * 1e3:g} mm, t = {spec.t * 1e3:g} mm, "
+                f"L = {spec.L * 1e3:g} mm, k = {flexure_stiffness(spec):.4g} N m/rad (Eq. 3.10)")
+    return f"6x6 compliance on {spec.link}"
+
+
+def _screws_text(mech: Mechanism, cfg) -> list[str]:
+    """Twists of permission and restriction, wrenches of actuation and constraint per chain."""
+    axes = " ".join(f"{a:>9}" for a in mech.axes)
+    lines = [f"screws at pose '{cfg.pose_name}', at the reference point, world axes "
+             "(twists [rad, m], wrenches [N m, N] scaled to unit work on their own twist):",
+             f"  {'':<34}{axes}"]
+    for c in mech.chains:
+        s = chain_screws(mech, cfg, c)
+        rule = {"model": " (from the model file)", "complement": " (default rule: orthogonal complement)"}
+        lines.append(f"  {c.name}:{rule.get(s.restriction_rule, '')}")
+        names = [j.name for j in c.joints] + [f"virtual {k + 1}" for k in range(s.restriction.shape[1])]
+        for k, name in enumerate(names):
+            kind = "permission" if k < c.connectivity else "restriction"
+            lines.append(f"    twist of {kind:<11} {name:<12}" + _vec(s.twists[:, k]))
+        for k, name in enumerate(names):
+            kind = "actuation" if k < c.connectivity else "constraint"
+            lines.append(f"    wrench of {kind:<10} {name:<12}" + _vec(s.inverse_jacobian[k]))
+    return lines
+
+
+def _vec(v) -> str:
+    return " ".join(f"{0.0 if abs(x) < 1e-12 else x:>9.4g}" for x in v)
 
 
 def _pose_coords(xyz, rpy, planar):
@@ -168,6 +209,8 @@ def stiffness_json(mech, result, fd=None) -> dict:
         "wrench": result.wrench.values.tolist(),
         "loading": result.loading,
         "moment_arm": result.moment_arm,
+        "structural": result.structural,
+        "torsion": result.torsion,
         "reference_point": cfg.reference_point(ee).tolist(),
         "residual": cfg.residual,
         "joints": {j.name: float(cfg.q[j.idx_q]) for c in mech.chains for j in c.joints},
@@ -182,6 +225,9 @@ def stiffness_text(mech, result, fd=None) -> str:
     ee = mech.end_effector.name
     name = f"pose '{cfg.pose_name}'" if cfg.pose_name else "pose"
     arm = ", moment arm from the base point (Sect. 4.2.3)" if result.moment_arm == "base" else ""
+    if mech.elements:
+        arm += ("; structural compliance on" + (f" (torsion: {result.torsion})" if result.torsion else "")
+                if result.structural else "; no structural compliance (Eq. 3.18)")
     lines = [
         f"{mech.name}  {name}: {pose_text(cfg.ee[ee], mech.planar)}  (loop residual {cfg.residual:.2g} m)",
         f"loading: {result.loading}: {LOADING_HELP[result.loading]}{arm}",
@@ -197,7 +243,7 @@ def stiffness_text(mech, result, fd=None) -> str:
 def cmd_stiffness(args) -> int:
     mech = _load(args)
     cfg = assemble(mech, _pose(mech, args))
-    result = stiffness(mech, cfg, args.loading, args.moment_arm)
+    result = stiffness(mech, cfg, args.loading, args.moment_arm, args.structural, args.torsion)
     fd = stiffness_fd(mech, cfg) if args.finite_differences else None
     if args.json:
         print(json.dumps(stiffness_json(mech, result, fd), indent=2))
@@ -236,6 +282,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--loading", choices=LOADINGS, default="thesis", help="loading term (default: thesis)")
     p.add_argument("--moment-arm", choices=MOMENT_ARMS, default="ee",
                    help="'base': spring moment arm from the base point (Griffis-Duffy, Sect. 4.2.3)")
+    p.add_argument("--structural", action=argparse.BooleanOptionalAction, default=True,
+                   help="structural compliance of links and flexures (default on; off: zero stiffness in the "
+                        "constrained directions, Eq. 3.18)")
+    p.add_argument("--torsion", choices=TORSION_RULES, help="override the beams' torsion rule: 'polar' "
+                   "(Eq. 3.12 as printed) or 'saint-venant' (the rectangle's torsion constant)")
     p.add_argument("--finite-differences", action="store_true",
                    help="also give K by central finite differences of the assembled equilibrium wrench")
     p.add_argument("--json", action="store_true", help="one JSON object instead of text")

@@ -29,28 +29,48 @@ SINGULAR_CONDITION = 1e8
 class ChainScrews:
     """Screws of one chain at one configuration, in the analysis space of the mechanism.
 
-    ``spatial`` are the twists of permission at the world origin (6 x C, thesis order);
-    ``permission`` the same at the reference point, restricted to the analysis rows;
-    ``inverse_jacobian`` is J_i^-1 (rows: real joints, base to tip), whose rows are the
-    unit wrenches of actuation scaled so that each does unit work on its own twist.
+    ``spatial``: the twists of permission at the world origin (6 x C, thesis order);
+    ``permission``: the same at the reference point, analysis rows (dim x C);
+    ``restriction``: the twists of restriction at the reference point (dim x (dim - C)), the
+    virtual locked joints of the constrained directions (Eq. 2.3);
+    ``inverse_jacobian``: J_i^-1 (Eq. 2.6), rows = real joints (base to tip), then virtual
+    joints; its rows are the wrenches of actuation and of constraint, each reciprocal to all
+    twists but its own and doing unit work on it.
     """
 
     chain: Chain
     reference: np.ndarray  # world coordinates of the EE reference point
     spatial: np.ndarray
     permission: np.ndarray
+    restriction: np.ndarray
     inverse_jacobian: np.ndarray
     rows: tuple[int, ...]
+    restriction_rule: str  # "model" (given in the file) or "complement" (the default rule)
+
+    @property
+    def connectivity(self) -> int:
+        return self.chain.connectivity
+
+    @property
+    def twists(self) -> np.ndarray:
+        """[permission, restriction]: the chain's full twist matrix T_i = (J_i^-1)^-1."""
+        return np.hstack((self.permission, self.restriction))
 
     @property
     def wrenches_of_actuation(self) -> np.ndarray:
-        """Rows of J_i^-1 (each reciprocal to all twists of permission but its own)."""
-        return self.inverse_jacobian
+        """Rows of J_i^-1 of the real joints."""
+        return self.inverse_jacobian[:self.connectivity]
+
+    @property
+    def wrenches_of_constraint(self) -> np.ndarray:
+        """Rows of J_i^-1 of the virtual joints (the constrained directions)."""
+        return self.inverse_jacobian[self.connectivity:]
 
     @property
     def elastic(self) -> list[int]:
-        """Indices of the joints with a non-zero stiffness (the rows of J_e,i^-1)."""
-        return [k for k, j in enumerate(self.chain.joints) if j.role.elastic]
+        """Rows of J_e,i^-1: the real joints with a non-zero stiffness, then the virtual joints."""
+        real = [k for k, j in enumerate(self.chain.joints) if j.role.elastic]
+        return real + list(range(self.connectivity, len(self.rows)))
 
     @property
     def elastic_inverse_jacobian(self) -> np.ndarray:
@@ -77,18 +97,46 @@ def spatial_twist_derivatives(mech: Mechanism, data: pin.Data, chain: Chain) -> 
 
 
 def chain_screws(mech: Mechanism, cfg: Configuration, chain: Chain, ee: str | None = None) -> ChainScrews:
-    """Twists of permission at the reference point and J_i^-1 for ``chain`` (Eqs. 2.3-2.6)."""
+    """Twists of permission and restriction at the reference point, and J_i^-1 (Eqs. 2.3-2.6)."""
     ee = ee or mech.end_effector.name
     rows = tuple(analysis_rows(mech.planar))
-    if chain.connectivity != len(rows):
+    dim, C = len(rows), chain.connectivity
+    if C > dim:
         raise ModelError(mech.files, f"chain '{chain.name}'",
-                         f"has {chain.connectivity} joints for a {len(rows)}-dimensional analysis; "
-                         "chains with fewer joints need twists of restriction (virtual joints), "
-                         "which this version does not support yet")
+                         f"has {C} joints for a {dim}-dimensional analysis: a redundant chain, which the "
+                         "method does not cover (Sect. 2.2.1)")
     r = cfg.reference_point(ee)
     S = spatial_twists(mech, cfg, chain)
-    T = twists_at(S, r)[list(rows)]
-    return ChainScrews(chain, r, S, T, checked_inverse(mech, cfg, chain, T), rows)
+    Tp = twists_at(S, r)[list(rows)]
+    if C < dim and condition_number(mech, cfg, chain, Tp) > SINGULAR_CONDITION:
+        _raise_singular(mech, cfg, chain, "its twists of permission are linearly dependent",
+                        condition_number(mech, cfg, chain, Tp))
+    Tc, rule = twists_of_restriction(mech, cfg, chain, Tp, ee)
+    T = np.hstack((Tp, Tc))
+    return ChainScrews(chain, r, S, Tp, Tc, checked_inverse(mech, cfg, chain, T), rows, rule)
+
+
+def twists_of_restriction(mech: Mechanism, cfg: Configuration, chain: Chain, Tp: np.ndarray,
+                          ee: str) -> tuple[np.ndarray, str]:
+    """The dim - C twists of restriction of a chain, at the reference point (analysis rows).
+
+    Given in the model file (``<pm2e:restriction>``, EE-frame axes): those, turned to world
+    axes. Otherwise the default rule: an orthonormal basis of the orthogonal complement of the
+    twists of permission, i.e. the wrenches of constraint read as twists (for Mechanism II
+    these span Eqs. 2.53-2.55). With it the wrenches of actuation are the Moore-Penrose
+    pseudo-inverse of the twists of permission.
+    """
+    dim, C = Tp.shape
+    if C == dim:
+        return np.zeros((dim, 0)), "none"
+    spec = mech.restrictions.get(chain.name)
+    if spec is not None:
+        R = cfg.ee[ee].rotation
+        tw = np.array(spec.twists, dtype=float).T  # 6 x (dim - C), EE axes
+        tw = np.vstack((R @ tw[:3], R @ tw[3:]))
+        return tw[list(analysis_rows(mech.planar))], "model"
+    u, _, _ = np.linalg.svd(Tp)
+    return u[:, C:], "complement"
 
 
 def checked_inverse(mech: Mechanism, cfg: Configuration, chain: Chain, T: np.ndarray) -> np.ndarray:
@@ -105,11 +153,16 @@ def checked_inverse(mech: Mechanism, cfg: Configuration, chain: Chain, T: np.nda
     except np.linalg.LinAlgError:
         cond = np.inf
     if not cond <= SINGULAR_CONDITION:
-        where = f"pose '{cfg.pose_name}'" if cfg.pose_name else "the given pose"
-        raise SingularityError(mech.files, f"chain '{chain.name}'",
-                               f"its twists of permission are linearly dependent at {where} (singular "
-                               f"configuration, condition number {condition_number(mech, cfg, chain, T):.3g})")
+        what = ("its twists of permission are linearly dependent" if T.shape[1] == chain.connectivity else
+                "its twists of restriction are not independent of its twists of permission")
+        _raise_singular(mech, cfg, chain, what, condition_number(mech, cfg, chain, T))
     return Tinv
+
+
+def _raise_singular(mech: Mechanism, cfg: Configuration, chain: Chain, what: str, cond: float):
+    where = f"pose '{cfg.pose_name}'" if cfg.pose_name else "the given pose"
+    raise SingularityError(mech.files, f"chain '{chain.name}'",
+                           f"{what} at {where} (singular configuration, condition number {cond:.3g})")
 
 
 def condition_number(mech: Mechanism, cfg: Configuration, chain: Chain, T: np.ndarray) -> float:

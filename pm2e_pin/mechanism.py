@@ -7,7 +7,7 @@ are plain functions of the two.
 from __future__ import annotations
 
 import os
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from functools import cached_property
 
 import numpy as np
@@ -16,6 +16,7 @@ import pinocchio as pin
 from .errors import ModelError
 from .model_format import EndEffector, JointRole, ModelSource, read_model_source
 from .screws import axes_for
+from .structural import flexure_stiffness, place_elements
 from .topology import Body, Chain, find_bodies, find_chains
 
 
@@ -28,6 +29,8 @@ class Mechanism:
     bodies: dict  # link name -> Body
     chains: tuple  # Chain, in file order
     end_effectors: dict  # name -> EndEffector
+    elements: tuple = ()  # StructuralElement, per chain (see structural.py)
+    restrictions: dict = field(default_factory=dict)  # chain name -> Restriction
 
     # ------------------------------------------------------------------ description
     @property
@@ -63,6 +66,9 @@ class Mechanism:
     @property
     def dim(self) -> int:
         return 3 if self.planar else 6
+
+    def elements_of(self, chain: Chain) -> tuple:
+        return tuple(e for e in self.elements if e.chain == chain.name)
 
     def chain(self, name: str) -> Chain:
         for c in self.chains:
@@ -128,10 +134,17 @@ def load_mechanism(path: str | os.PathLike, extension: str | os.PathLike | None 
         model = pin.buildModelFromXML(source.urdf_xml)
     except (RuntimeError, ValueError) as exc:
         raise ModelError(source.urdf_path, None, f"Pinocchio cannot build the tree: {exc}") from None
-    ext = source.extension
-    bodies = find_bodies(model, source.tree, ext, source.urdf_path)
     files = " + ".join(source.files)
+    ext = _with_flexure_stiffness(source.extension, files)
+    bodies = find_bodies(model, source.tree, ext, source.urdf_path)
     chains = find_chains(model, ext, bodies, files, joint_stiffness)
+    for c in chains:
+        for j in c.joints:
+            if j.role.elastic and j.role.stiffness is None:
+                raise ModelError(files, j.role.where, f"{j.role.role} joint needs a stiffness (N/m or N m/rad) "
+                                 "or a <pm2e:cross_flexure> that realises it")
+    elements = place_elements(model, source.tree, ext, chains, files)
+    restrictions = _restrictions(ext, chains, 3 if ext.planar else 6, files)
     if not ext.end_effectors:
         raise ModelError(files, None, "no <pm2e:end_effector>")
     ee = {e.name: e for e in ext.end_effectors}
@@ -142,7 +155,38 @@ def load_mechanism(path: str | os.PathLike, extension: str | os.PathLike | None 
         for jname in pose.joints:
             if not model.existJointName(jname):
                 raise ModelError(files, pose.where, f"unknown joint '{jname}'")
-    return Mechanism(source, model, bodies, tuple(chains), ee)
+    return Mechanism(replace(source, extension=ext), model, bodies, tuple(chains), ee, elements, restrictions)
+
+
+def _with_flexure_stiffness(ext, files: str):
+    """Give each joint realised by a cross flexure its kinematic stiffness (Eq. 3.10)."""
+    joints = dict(ext.joints)
+    for fl in ext.flexures:
+        role = joints.get(fl.joint)
+        if role is None or role.role != "passive_compliant":
+            raise ModelError(files, fl.where, f"joint '{fl.joint}' must have role passive_compliant "
+                             "to be realised by a cross flexure")
+        if role.stiffness is not None:
+            raise ModelError(files, fl.where, f"joint '{fl.joint}' has stiffness={role.stiffness:g} and a cross "
+                             "flexure: give the stiffness once")
+        joints[fl.joint] = replace(role, stiffness=flexure_stiffness(fl))
+    return replace(ext, joints=joints)
+
+
+def _restrictions(ext, chains, dim: int, files: str) -> dict:
+    by_name = {c.name: c for c in chains}
+    out = {}
+    for r in ext.restrictions:
+        chain = by_name.get(r.chain)
+        if chain is None:
+            raise ModelError(files, r.where, f"no chain '{r.chain}'")
+        if r.chain in out:
+            raise ModelError(files, r.where, f"chain '{r.chain}' has two <pm2e:restriction> elements")
+        if len(r.twists) != dim - chain.connectivity:
+            raise ModelError(files, r.where, f"chain '{r.chain}' has {chain.connectivity} joints, so it needs "
+                             f"{dim - chain.connectivity} twists of restriction, not {len(r.twists)}")
+        out[r.chain] = r
+    return out
 
 
 def _with_end_effector(source: ModelSource, link: str) -> ModelSource:
@@ -154,10 +198,14 @@ def _with_end_effector(source: ModelSource, link: str) -> ModelSource:
     return replace(source, extension=replace(ext, end_effectors=(ee,)))
 
 
-def wrap_angle(value: float, lower: float = -np.pi, upper: float = np.pi) -> float:
-    """A revolute joint value moved by whole turns into [lower, upper] when possible, else into (-pi, pi]."""
-    v = float(np.arctan2(np.sin(value), np.cos(value)))
-    for candidate in (v, v + 2 * np.pi, v - 2 * np.pi):
-        if lower - 1e-12 <= candidate <= upper + 1e-12:
-            return candidate
-    return v
+def wrap_angle(value: float, lower: float = -np.pi, upper: float = np.pi, center: float = 0.0) -> float:
+    """A revolute joint value moved by whole turns to the representative nearest ``center``
+    within [lower, upper] (if none lies within, the one nearest ``center``).
+
+    ``center`` is the rest value of a spring joint (so that q - rest is the spring's deflection)
+    and 0 otherwise, giving values in (-pi, pi] where the limits allow.
+    """
+    v = center + float(np.arctan2(np.sin(value - center), np.cos(value - center)))
+    inside = [c for c in (v, v - 2 * np.pi, v + 2 * np.pi, v - 4 * np.pi, v + 4 * np.pi)
+              if lower - 1e-12 <= c <= upper + 1e-12]
+    return min(inside, key=lambda c: abs(c - center)) if inside else v

@@ -85,6 +85,73 @@ class NamedPose:
     where: str = ""
 
 
+TORSION_RULES = ("polar", "saint-venant")
+
+
+@dataclass(frozen=True)
+class Beam:
+    """A rectangular beam link (Eq. 3.12): compliance of its frame's origin relative to its root.
+
+    The frame sits on ``link`` at ``origin`` (xyz, rpy in the link frame): at the beam's
+    distal end, x along the beam from its proximal end, the side ``b`` along y and ``h``
+    along z. ``torsion`` is ``polar`` (the thesis's I_x = bh(b^2+h^2)/12) or
+    ``saint-venant`` (the torsion constant of a rectangle).
+    """
+
+    name: str
+    link: str
+    xyz: tuple
+    rpy: tuple
+    length: float
+    b: float
+    h: float
+    E: float
+    G: float
+    torsion: str
+    where: str = ""
+
+
+@dataclass(frozen=True)
+class CrossFlexure:
+    """A Trease cross-axis flexure realising revolute ``joint`` (Eqs. 3.10, 3.13).
+
+    Its kinematic stiffness (Eq. 3.10) is the joint's stiffness; its structural compliance
+    (the reciprocals of the stiffnesses Eq. 3.13 lists, zero about the joint axis) sits in
+    the joint frame with y along the joint axis.
+    """
+
+    name: str
+    joint: str
+    w: float
+    t: float
+    L: float
+    E: float
+    G: float
+    where: str = ""
+
+
+@dataclass(frozen=True)
+class ComplianceMatrix:
+    """An explicit 6x6 compliance (thesis order, wrench [m; f] -> twist [dphi; dp], SI) in a
+    frame on ``link``."""
+
+    name: str
+    link: str
+    xyz: tuple
+    rpy: tuple
+    matrix: tuple  # 36 numbers, row-major
+    where: str = ""
+
+
+@dataclass(frozen=True)
+class Restriction:
+    """Twists of restriction of one chain, at the reference point in EE-frame axes (Eq. 2.3)."""
+
+    chain: str
+    twists: tuple  # of 6-tuples, thesis order [rx ry rz x y z]
+    where: str = ""
+
+
 @dataclass(frozen=True)
 class Extension:
     """Everything the pm2e namespace says about a mechanism."""
@@ -96,6 +163,14 @@ class Extension:
     joints: dict = field(default_factory=dict)  # name -> JointRole
     poses: dict = field(default_factory=dict)  # name -> NamedPose (file order)
     description: str = ""
+    beams: tuple = ()
+    flexures: tuple = ()
+    compliances: tuple = ()
+    restrictions: tuple = ()
+
+    @property
+    def structural_elements(self) -> tuple:
+        return self.beams + self.flexures + self.compliances
 
 
 @dataclass(frozen=True)
@@ -107,6 +182,7 @@ class UrdfJoint:
     lower: float | None
     upper: float | None
     where: str
+    axis: tuple[float, float, float] = (1.0, 0.0, 0.0)
 
 
 @dataclass(frozen=True)
@@ -223,7 +299,9 @@ def read_urdf_tree(root: etree._Element, file: str) -> UrdfTree:
         lower = upper = None
         if limit is not None and jtype in ("revolute", "prismatic"):
             lower, upper = _float(limit, "lower", file), _float(limit, "upper", file)
-        joints[name] = UrdfJoint(name, jtype, parent, child, lower, upper, describe(el))
+        axis_el = el.find("axis")
+        axis = _floats(axis_el.get("xyz", "1 0 0"), 3, file, axis_el, "xyz") if axis_el is not None else (1.0, 0.0, 0.0)
+        joints[name] = UrdfJoint(name, jtype, parent, child, lower, upper, describe(el), axis)
         parent_joint[child] = name
     roots = [link for link in links if link not in parent_joint]
     if len(roots) != 1:
@@ -254,6 +332,7 @@ def read_extension(container: etree._Element, file: str) -> Extension:
     loops: list[Loop] = []
     joints: dict[str, JointRole] = {}
     poses: dict[str, NamedPose] = {}
+    beams, flexures, compliances, restrictions = [], [], [], []
     seen_mechanism = False
     for el in container:
         if not isinstance(el.tag, str):
@@ -294,15 +373,108 @@ def read_extension(container: etree._Element, file: str) -> Extension:
             if pose.name in poses:
                 raise ModelError(file, describe(el), f"pose '{pose.name}' is defined twice")
             poses[pose.name] = pose
+        elif tag == "beam":
+            beams.append(_read_beam(el, file))
+        elif tag == "cross_flexure":
+            flexures.append(_read_flexure(el, file))
+        elif tag == "compliance":
+            compliances.append(_read_compliance(el, file))
+        elif tag == "restriction":
+            restrictions.append(_read_restriction(el, file))
         else:
             raise ModelError(file, describe(el), f"unknown element <pm2e:{tag}>")
+    elements = [e.name for e in beams + flexures + compliances]
+    dup = {n for n in elements if elements.count(n) > 1}
+    if dup:
+        raise ModelError(file, None, f"structural element name(s) {sorted(dup)} used twice")
     for kind, names in (("end-effector", [e.name for e in end_effectors]), ("loop", [lp.name for lp in loops])):
         dup = {n for n in names if names.count(n) > 1}
         if dup:
             raise ModelError(file, None, f"{kind} name(s) {sorted(dup)} used twice")
     if home is not None and home not in poses:
         raise ModelError(file, "<pm2e:mechanism>", f"home pose '{home}' is not a named pose")
-    return Extension(planar, home, tuple(end_effectors), tuple(loops), joints, poses, description)
+    return Extension(planar, home, tuple(end_effectors), tuple(loops), joints, poses, description,
+                     tuple(beams), tuple(flexures), tuple(compliances), tuple(restrictions))
+
+
+def _positive(el, attr: str, file: str) -> float:
+    value = _float(el, attr, file, required=True)
+    if not value > 0:
+        raise ModelError(file, describe(el), f"{attr}={value:g} must be positive")
+    return value
+
+
+def _origin(el, file: str) -> tuple[tuple, tuple]:
+    children = [c for c in el if isinstance(c.tag, str)]
+    origins = [c for c in children if _pm2e(c) == "origin"]
+    for c in children:
+        if _pm2e(c) != "origin":
+            raise ModelError(file, describe(c), f"only <pm2e:origin> may appear in {describe(el)}")
+    if len(origins) > 1:
+        raise ModelError(file, describe(el), "give at most one <pm2e:origin>")
+    if not origins:
+        return (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)
+    o = origins[0]
+    _check_attributes(o, {"xyz", "rpy"}, file)
+    return (_floats(o.get("xyz", "0 0 0"), 3, file, o, "xyz"), _floats(o.get("rpy", "0 0 0"), 3, file, o, "rpy"))
+
+
+def _moduli(el, file: str) -> tuple[float, float]:
+    """E, and G given directly or from Poisson's ratio nu (G = E / (2 + 2 nu))."""
+    E = _positive(el, "E", file)
+    if (el.get("G") is None) == (el.get("nu") is None):
+        raise ModelError(file, describe(el), "give exactly one of G= (shear modulus) or nu= (Poisson's ratio)")
+    if el.get("G") is not None:
+        return E, _positive(el, "G", file)
+    nu = _float(el, "nu", file, required=True)
+    if not -1.0 < nu < 0.5:
+        raise ModelError(file, describe(el), f"Poisson's ratio nu={nu:g} must lie in (-1, 0.5)")
+    return E, E / (2 + 2 * nu)
+
+
+def _read_beam(el, file: str) -> Beam:
+    _check_attributes(el, {"name", "link", "length", "b", "h", "E", "G", "nu", "torsion"}, file)
+    torsion = el.get("torsion", "saint-venant")
+    if torsion not in TORSION_RULES:
+        raise ModelError(file, describe(el), f"torsion='{torsion}' is not one of {', '.join(TORSION_RULES)}")
+    xyz, rpy = _origin(el, file)
+    E, G = _moduli(el, file)
+    return Beam(_required(el, "name", file), _required(el, "link", file), xyz, rpy, _positive(el, "length", file),
+                _positive(el, "b", file), _positive(el, "h", file), E, G, torsion, describe(el))
+
+
+def _read_flexure(el, file: str) -> CrossFlexure:
+    _check_attributes(el, {"name", "joint", "w", "t", "L", "E", "G", "nu"}, file)
+    E, G = _moduli(el, file)
+    w, t = _positive(el, "w", file), _positive(el, "t", file)
+    if w / t <= 0.373:
+        raise ModelError(file, describe(el), f"w/t = {w / t:g} gives no positive stiffness in Eq. 3.10 (needs > 0.373)")
+    return CrossFlexure(_required(el, "name", file), _required(el, "joint", file), w, t, _positive(el, "L", file),
+                        E, G, describe(el))
+
+
+def _read_compliance(el, file: str) -> ComplianceMatrix:
+    _check_attributes(el, {"name", "link", "values"}, file)
+    values = _floats(el.get("values"), 36, file, el, "values")
+    C = np.array(values).reshape(6, 6)
+    if not np.allclose(C, C.T, rtol=1e-9, atol=1e-12 * np.abs(C).max()):
+        raise ModelError(file, describe(el), "the compliance matrix is not symmetric")
+    eig = np.linalg.eigvalsh(C)
+    if not eig.min() > 0:
+        raise ModelError(file, describe(el), f"the compliance matrix is not positive definite "
+                         f"(smallest eigenvalue {eig.min():.3g})")
+    xyz, rpy = _origin(el, file)
+    return ComplianceMatrix(_required(el, "name", file), _required(el, "link", file), xyz, rpy, values, describe(el))
+
+
+def _read_restriction(el, file: str) -> Restriction:
+    _check_attributes(el, {"chain", "twists"}, file)
+    rows = [r for r in _required(el, "twists", file).split(";") if r.strip()]
+    twists = tuple(_floats(r, 6, file, el, "twists") for r in rows)
+    for t in twists:
+        if not np.linalg.norm(t) > 0:
+            raise ModelError(file, describe(el), "a twist of restriction is zero")
+    return Restriction(_required(el, "chain", file), twists, describe(el))
 
 
 def _read_end_effector(el, file: str) -> EndEffector:
@@ -341,9 +513,11 @@ def _read_joint_role(el, file: str) -> JointRole:
             raise ModelError(file, describe(el), "a zero_stiffness joint takes no stiffness or rest value")
         stiffness = None
     else:
-        if stiffness is None:
+        # a passive compliant joint may leave its stiffness to a <pm2e:cross_flexure> (checked
+        # when the mechanism is built)
+        if stiffness is None and role == "actuated":
             raise ModelError(file, describe(el), f"{role} joint needs a stiffness (N/m or N m/rad)")
-        if stiffness < 0:
+        if stiffness is not None and stiffness < 0:
             raise ModelError(file, describe(el), f"negative stiffness {stiffness:g}")
         if stiffness == 0:
             raise ModelError(file, describe(el), "stiffness 0: use role=\"zero_stiffness\"")
@@ -488,4 +662,8 @@ def merge_extensions(base: Extension, extra: Extension, file: str) -> Extension:
         joints=joints,
         poses=poses,
         description=extra.description or base.description,
+        beams=base.beams + extra.beams,
+        flexures=base.flexures + extra.flexures,
+        compliances=base.compliances + extra.compliances,
+        restrictions=base.restrictions + extra.restrictions,
     )

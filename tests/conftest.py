@@ -33,3 +33,13 @@ def gd_6ups():
 @pytest.fixture(scope="session")
 def ur10():
     return pm2e_pin.load_mechanism(model_path("ur10.pm2e.xml"))
+
+
+@pytest.fixture(scope="session")
+def mech_II():
+    return pm2e_pin.load_mechanism(model_path("mechanism_II.urdf"))
+
+
+@pytest.fixture(scope="session")
+def rrr():
+    return pm2e_pin.load_mechanism(model_path("rrr_1dof.urdf"))

@@ -134,3 +134,23 @@ def test_serial_arm_pose_from_joint_values_has_zero_residual(ur10):
     cfg = pm2e_pin.assemble(ur10, "loaded")
     assert cfg.residual == 0.0
     assert math.isclose(cfg.joint_value(ur10, "elbow_joint"), 1.515, abs_tol=1e-12)
+
+
+@pytest.mark.parametrize("pose, p_z", [("II-a", 0.197), ("II-b", 0.170), ("II-c", 0.180), ("II-d", 0.190),
+                                       ("II-e", 0.210), ("II-f", 0.220)])
+def test_mechanism_II_joints_equal_appendix_B_inverse_kinematics(mech_II, pose, p_z):
+    from frame_model import app_b_joint_angles
+
+    cfg = pm2e_pin.assemble(mech_II, pose)
+    assert cfg.residual < 1e-12
+    expected = app_b_joint_angles(p_z)
+    for leg in ("leg1", "leg2", "leg3"):
+        for got, want in zip(joint_values(mech_II, cfg, leg), expected):
+            assert same_angle(got, want, 1e-4), (leg, got, want)
+    # the spring's rest value 3 pi / 2 and its joint value are on the same turn
+    assert abs(joint_values(mech_II, cfg, "leg1")[1] - 1.5 * math.pi) < 0.5
+
+
+def test_mechanism_II_off_its_one_degree_of_freedom_is_unreachable(mech_II):
+    with pytest.raises(pm2e_pin.PoseError, match="unreachable: loop 'leg\\d' cannot close"):
+        pm2e_pin.assemble(mech_II, Pose({"ee": parse_pose_text("x=0.01,z=0.197", False)}))

@@ -273,3 +273,87 @@ def test_exact_K_is_symmetric_at_an_equilibrium(gd_6ups):
     K = stiffness(gd_6ups, cfg, "exact").K.values
     assert np.abs(stiffness(gd_6ups, cfg, "exact").wrench.values).max() < 1e-8  # N, from ~1e3
     assert np.allclose(K, K.T, rtol=0, atol=1e-8 * np.abs(K).max())
+
+
+# ----------------------------------------------------------------------------- Mechanism II (Ch. 3)
+
+MECH_II_POSES = ["II-a", "II-b", "II-c", "II-d", "II-e", "II-f"]
+# THESIS-NOTES: these three entries of Eq. 3.29 come out 98.447 and 78.826 (printed 98.5, 78.9);
+# no single printed parameter explains it without breaking Eq. 3.30, which matches in all 36.
+EQ_3_29_MISPRINTS = {(4, 4): 98.447, (4, 5): 78.826, (5, 4): 78.826}
+
+
+def test_eq_3_29_mechanism_II_loading_without_structural_compliance(mech_II):
+    K = stiffness(mech_II, pm2e_pin.assemble(mech_II, "II-a"), "thesis", structural=False).K
+    assert K.rows == ("rx", "ry", "rz", "x", "y", "z")
+    assert_printed(K.values, """
+        0.01 0    0 0     0.88 0.71
+        0    0.02 0 -1.77 0    0
+        0    0    0 0     0    0
+        0   -1.77 0 197   0    0
+        0.88 0    0 0     98.5 78.9
+        0.71 0    0 0     78.9 189""", skip=EQ_3_29_MISPRINTS)
+    for (i, j), value in EQ_3_29_MISPRINTS.items():
+        assert round(K.values[i, j], 3) == value
+
+
+def test_eq_3_30_mechanism_II_loading_and_structural_compliance(mech_II):
+    K = stiffness(mech_II, pm2e_pin.assemble(mech_II, "II-a"), "thesis", structural=True).K
+    assert_printed(K.values, """
+        2.74 0     0     0     21.1 0.66
+        0    1.38  -1.16 -11.8 0    0
+        0    -1.16 5.77  13.0  0    0
+        0    -11.8 13.0  296   0    0
+        21.1 0     0     0     319  73.0
+        0.66 0     0     0     73.0 175""")
+
+
+def test_sect_3_3_2_minimum_diagonal_and_thresholds(mech_II):
+    """k_phi,min 0.95 and k_p,min 76 over Table 3.2 (THESIS-NOTES: 0.953, 76.5); thresholds
+    0.0124 N m and 0.058 N (Eqs. 3.24-3.25)."""
+    diags = [np.diag(stiffness(mech_II, pm2e_pin.assemble(mech_II, p), "thesis").K.values) for p in MECH_II_POSES]
+    k_phi, k_p = min(min(d[:3]) for d in diags), min(min(d[3:]) for d in diags)
+    assert round(k_phi, 3) == 0.953 and round(k_phi, 2) == 0.95
+    assert round(k_p, 1) == 76.5 and int(k_p) == 76  # 76.50: the thesis prints the truncation, 76
+    assert round(0.95 / 80 + 2 / 4000, 4) == 0.0124 and round(76 / 2000 + 2 / 100, 3) == 0.058
+    assert round(k_phi / 80 + 2 / 4000, 4) == 0.0124 and round(k_p / 2000 + 2 / 100, 3) == 0.058
+
+
+def test_mechanism_II_K_is_full_rank_although_each_leg_is_singular(mech_II):
+    """Sect. 3.4: Eq. 3.30 is full rank; each leg's stiffness is singular (zero-stiffness joints)."""
+    from pm2e_pin.cartesian_stiffness import elastic_joint_stiffness
+    from pm2e_pin.jacobians import chain_screws
+
+    cfg = pm2e_pin.assemble(mech_II, "II-a")
+    for loading in ("thesis", "none"):
+        K = stiffness(mech_II, cfg, loading, structural=True).K.values
+        assert np.linalg.matrix_rank(K) == 6
+    for chain in mech_II.chains:
+        s = chain_screws(mech_II, cfg, chain)
+        Je = s.elastic_inverse_jacobian
+        K_leg = Je.T @ elastic_joint_stiffness(mech_II, cfg, s, True) @ Je
+        assert np.linalg.matrix_rank(K_leg, tol=1e-9 * np.abs(K_leg).max()) == 4  # 6 - Z_i, Z_i = 2
+
+
+@pytest.mark.parametrize("pose", MECH_II_POSES)
+def test_mechanism_II_unloaded_K_is_symmetric_positive_definite(mech_II, pose):
+    K = stiffness(mech_II, pm2e_pin.assemble(mech_II, pose), "none", structural=True).K.values
+    assert np.allclose(K, K.T, rtol=0, atol=1e-12 * np.abs(K).max())
+    assert np.linalg.eigvalsh(K).min() > 0
+
+
+def test_rrr_1dof_of_sect_2_3(rrr):
+    """The 3-RRR of Sect. 2.3: actuated, compliant and zero-stiffness joint per leg, Z_i = 1,
+    five elastic coordinates per leg (Eq. 2.58), a full-rank K with structural compliance."""
+    from pm2e_pin.jacobians import chain_screws, mobility
+
+    cfg = pm2e_pin.assemble(rrr, "low")
+    for chain in rrr.chains:
+        s = chain_screws(rrr, cfg, chain)
+        assert s.elastic == [0, 1, 3, 4, 5]
+    mob = mobility(rrr, cfg)
+    assert mob.dof == 1 and mob.overconstrained
+    K = stiffness(rrr, cfg, "thesis").K.values
+    assert np.linalg.matrix_rank(K) == 6
+    K0 = stiffness(rrr, cfg, "none").K.values
+    assert np.allclose(K0, K0.T, atol=1e-10 * np.abs(K0).max()) and np.linalg.eigvalsh(K0).min() > 0

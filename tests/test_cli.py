@@ -118,3 +118,22 @@ def test_bad_input_is_one_line_with_nonzero_exit(tmp_path, case, make, text):
     assert len(lines) == 1, out.stderr
     assert "Traceback" not in out.stderr
     assert lines[0].startswith("pm2e: error: ") and text in lines[0], lines[0]
+
+
+def test_info_shows_screws_and_overconstraint_of_lower_mobility_chains():
+    out = run("info", MODELS / "mechanism_II.urdf").stdout
+    for text in ("mobility: 1", "overconstrained: 9 wrenches of constraint, 4 redundant",
+                 "twist of permission  leg2_r1", "twist of restriction virtual 1",
+                 "wrench of actuation  leg3_r2", "wrench of constraint virtual 3", "(from the model file)",
+                 "cross flexure on joint leg1_r2", "k = 1.629 N m/rad (Eq. 3.10)", "torsion polar"):
+        assert text in out, text
+    assert "(default rule: orthogonal complement)" in run("info", MODELS / "rrr_1dof.urdf").stdout
+
+
+def test_structural_flags_select_eqs_3_29_and_3_30():
+    base = ["stiffness", MODELS / "mechanism_II.urdf", "--pose", "II-a", "--json"]
+    with_sc = json.loads(run(*base).stdout)
+    without = json.loads(run(*base, "--no-structural").stdout)
+    sv = json.loads(run(*base, "--torsion", "saint-venant").stdout)
+    assert with_sc["structural"] is True and without["structural"] is False and sv["torsion"] == "saint-venant"
+    assert round(with_sc["K"][4][4]) == 319 and round(without["K"][3][3]) == 197 and round(sv["K"][4][4]) == 218

@@ -75,3 +75,119 @@ def test_singular_chain_is_reported(ur10):
     cfg = pm2e_pin.assemble(ur10, "wrist-singular")
     with pytest.raises(pm2e_pin.SingularityError, match=r"chain 'tool'.*linearly dependent.*'wrist-singular'"):
         chain_screws(ur10, cfg, ur10.chains[0])
+
+
+# ----------------------------------------------------------------------------- virtual joints (Sect. 2.2.2)
+
+import re  # noqa: E402
+
+from pm2e_pin.cartesian_stiffness import stiffness  # noqa: E402
+from conftest import model_path  # noqa: E402
+
+
+def _mech_II_with(tmp_path, restriction=None, name="m2.urdf"):
+    """Mechanism II with its <pm2e:restriction> elements removed or replaced."""
+    src = re.sub(r"\s*<pm2e:restriction [^>]*/>", "", model_path("mechanism_II.urdf").read_text())
+    if restriction:
+        src = src.replace("</robot>", "".join(restriction) + "</robot>")
+    f = tmp_path / name
+    f.write_text(src)
+    return pm2e_pin.load_mechanism(f)
+
+
+def test_mechanism_II_has_one_dof_and_is_overconstrained(mech_II):
+    mob = mobility(mech_II, pm2e_pin.assemble(mech_II, "II-a"))
+    assert (mob.dof, mob.constraints, mob.redundant) == (1, 9, 4)
+
+
+def test_mechanism_II_wrenches_of_actuation_equal_eqs_2_50_to_2_52(mech_II):
+    """Rows of J_i^-1 = w_j / (w_j . t_j) with the unit wrenches of Eqs. 2.50-2.52: forces along
+    link 2 (through J2 and A), along B-A, and along link 1 (through B and J2)."""
+    cfg = pm2e_pin.assemble(mech_II, "II-c")
+    r = cfg.reference_point("ee")
+    for chain in mech_II.chains:
+        s = chain_screws(mech_II, cfg, chain)
+        B = cfg.data.oMi[chain.joints[0].joint_id].translation
+        J2 = cfg.data.oMi[chain.joints[1].joint_id].translation
+        A = cfg.data.oMf[chain.tip_frame].translation
+        r1, r2, f2 = ((Q - P) / np.linalg.norm(Q - P) for P, Q in ((B, J2), (J2, A), (B, A)))
+        a = A - r
+        unit = [np.r_[np.cross(a, r2), r2], np.r_[np.cross(a, f2), f2], np.r_[np.cross(J2 - r, r1), r1]]
+        for j, w in enumerate(unit):
+            assert np.allclose(s.wrenches_of_actuation[j], w / (w @ s.permission[:, j]), atol=1e-9), (chain.name, j)
+            assert np.allclose(s.wrenches_of_actuation[j] @ s.restriction, 0, atol=1e-12)
+
+
+def test_default_restriction_rule_reproduces_eqs_2_53_to_2_55(mech_II, tmp_path):
+    """Without <pm2e:restriction>, the orthogonal complement of the twists of permission spans
+    the same twists as Eqs. 2.53-2.55, and every K comes out the same."""
+    default = _mech_II_with(tmp_path)
+    cfg_t, cfg_d = pm2e_pin.assemble(mech_II, "II-a"), pm2e_pin.assemble(default, "II-a")
+    for chain in mech_II.chains:
+        Tt = chain_screws(mech_II, cfg_t, chain).restriction
+        s = chain_screws(default, cfg_d, default.chain(chain.name))
+        assert s.restriction_rule == "complement"
+        assert np.linalg.matrix_rank(np.hstack((Tt, s.restriction)), tol=1e-9) == 3
+    for loading in ("thesis", "exact", "none"):
+        for structural in (True, False):
+            Kt = stiffness(mech_II, cfg_t, loading, structural=structural).K.values
+            Kd = stiffness(default, cfg_d, loading, structural=structural).K.values
+            assert np.allclose(Kt, Kd, rtol=1e-9, atol=1e-9 * np.abs(Kt).max()), (loading, structural)
+
+
+def test_unloaded_K_does_not_depend_on_the_twists_of_restriction_but_the_loading_term_may(mech_II, tmp_path):
+    """Another choice, mixing a twist of permission ([s; 0] at O') into the first virtual joint:
+    J_e^-T K_qe J_e^-1 with structural compliance is unchanged (Eq. 2.39 is invariant); the
+    loading term changes, and so does Eq. 3.18's zero stiffness in the 'constrained' directions."""
+    e3 = np.array([0.0, 0.0, 1.0])
+    restriction = []
+    for i, s in enumerate(([0, -1, 0], [1, 0, 0], [0, 1, 0]), start=1):
+        s = np.array(s, dtype=float)
+        tw = [np.r_[s, s], np.r_[e3, 0, 0, 0], np.r_[np.cross(e3, s), 0, 0, 0]]
+        text = "; ".join(" ".join(f"{v:g}" for v in t) for t in tw)
+        restriction.append(f'<pm2e:restriction chain="leg{i}" twists="{text}"/>\n')
+    other = _mech_II_with(tmp_path, restriction, "other.urdf")
+    cfg_t, cfg_o = pm2e_pin.assemble(mech_II, "II-a"), pm2e_pin.assemble(other, "II-a")
+
+    def K(m, c, loading, structural):
+        return stiffness(m, c, loading, structural=structural)
+
+    a, b = K(mech_II, cfg_t, "none", True).K.values, K(other, cfg_o, "none", True).K.values
+    assert np.allclose(a, b, rtol=1e-9, atol=1e-9 * np.abs(a).max())
+    a, b = K(mech_II, cfg_t, "thesis", True).loading_part.values, K(other, cfg_o, "thesis", True).loading_part.values
+    assert not np.allclose(a, b, rtol=1e-3, atol=1e-3 * np.abs(a).max())
+    a, b = K(mech_II, cfg_t, "none", False).K.values, K(other, cfg_o, "none", False).K.values
+    assert not np.allclose(a, b, rtol=1e-3, atol=1e-3 * np.abs(a).max())
+
+
+def test_wrong_number_of_twists_of_restriction_is_an_error(tmp_path):
+    with pytest.raises(pm2e_pin.ModelError, match="needs 3 twists of restriction, not 1"):
+        _mech_II_with(tmp_path, ['<pm2e:restriction chain="leg1" twists="0 0 0 0 1 0"/>'])
+
+
+def test_dependent_twists_of_restriction_are_a_singularity(tmp_path):
+    bad = ['<pm2e:restriction chain="leg1" twists="0 0 1 0 0 0; 0 0 1 0 0 0; 1 0 0 0 0 0"/>']
+    m = _mech_II_with(tmp_path, bad)
+    with pytest.raises(pm2e_pin.SingularityError, match="twists of restriction are not independent"):
+        stiffness(m, pm2e_pin.assemble(m, "II-a"))
+
+
+def test_straight_leg_is_a_singularity_naming_chain_and_pose(tmp_path):
+    """A leg with its three joint centres on a line: dependent twists of permission."""
+    import math
+    from pm2e_pin.poses import Pose, parse_pose_text
+
+    src = model_path("mechanism_II.urdf").read_text()
+    src = re.sub(r'lower="3\.71[0-9]*" upper="5\.71[0-9]*"', 'lower="-6.3" upper="6.3"', src)
+    f = tmp_path / "wide.urdf"
+    f.write_text(src)
+    m = pm2e_pin.load_mechanism(f)
+    bz = math.sqrt(0.285 ** 2 - 0.1575 ** 2)
+    q1 = math.pi + math.atan2(bz, 0.1575)
+    joints = {}
+    for i in (1, 2, 3):
+        joints.update({f"leg{i}_r1": q1, f"leg{i}_r2": 0.0, f"leg{i}_r3": 1.5 * math.pi - q1})
+    cfg = pm2e_pin.assemble(m, Pose({"ee": parse_pose_text(f"z={0.071 + bz}", False)}, "straight", joints))
+    with pytest.raises(pm2e_pin.SingularityError,
+                       match=r"chain 'leg1': its twists of permission are linearly dependent at pose 'straight'"):
+        stiffness(m, cfg)

@@ -131,3 +131,55 @@ def test_entities_are_not_resolved(tmp_path):
     except pm2e_pin.ModelError:
         return
     assert "SECRET" not in mech.name
+
+
+# ----------------------------------------------------------------------------- structural elements
+
+RRR = (MODELS / "rrr_1dof.urdf").read_text()
+MECH_II = (MODELS / "mechanism_II.urdf").read_text()
+BEAM = '<pm2e:beam name="leg1_link1_beam" link="leg1_link1" length="0.135" b="0.004"'
+BEARING = ('values="0.005 0 0 0 0 0 0 1e-06 0 0 0 0 0 0 0.005 0 0 0 0 0 0 2e-06 0 0 0 0 0 0 2e-06 0 0 0 0 0 '
+           '0 2e-06"')
+FLEX = '<pm2e:cross_flexure name="leg1_flexure" joint="leg1_r2"'
+
+BAD_STRUCTURAL = [
+    ("beam with zero length", RRR, BEAM, BEAM.replace('length="0.135"', 'length="0"'),
+     r'<pm2e:beam name="leg1_link1_beam">: length=0 must be positive'),
+    ("beam with negative side", RRR, BEAM, BEAM.replace('b="0.004"', 'b="-0.004"'),
+     r'<pm2e:beam name="leg1_link1_beam">: b=-0.004 must be positive'),
+    ("beam with zero modulus", RRR, 'E="70000000000.0" nu="0.33" torsion="saint-venant">\n    <pm2e:origin xyz="0.135',
+     'E="0" nu="0.33" torsion="saint-venant">\n    <pm2e:origin xyz="0.135', r"E=0 must be positive"),
+    ("beam with G and nu", RRR, 'nu="0.33"', 'nu="0.33" G="1e9"', r"give exactly one of G= .* or nu="),
+    ("unknown torsion rule", RRR, 'torsion="saint-venant"', 'torsion="warping"', r"torsion='warping' is not one of"),
+    ("compliance not symmetric", RRR, BEARING, BEARING.replace('values="0.005 0 ', 'values="0.005 1e-4 '),
+     r'<pm2e:compliance name="leg1_joint2_bearing">: the compliance matrix is not symmetric'),
+    ("compliance not positive definite", RRR, BEARING, BEARING.replace('values="0.005 ', 'values="-0.005 '),
+     r'<pm2e:compliance name="leg1_joint2_bearing">: the compliance matrix is not positive definite'),
+    ("compliance with 35 numbers", RRR, BEARING, BEARING.replace(' 2e-06"', '"'), r"needs 36 numbers"),
+    ("element on the end-effector", RRR, 'link="leg1_link1" values=', 'link="platform" values=',
+     r"link 'platform' is not a link of a chain"),
+    ("flexure on a joint with a stiffness", MECH_II, 'name="leg1_r2" role="passive_compliant" rest=',
+     'name="leg1_r2" role="passive_compliant" stiffness="2" rest=', r"has stiffness=2 and a cross flexure"),
+    ("flexure on a missing joint", MECH_II, FLEX, FLEX.replace('joint="leg1_r2"', 'joint="leg9_r2"'),
+     r"joint 'leg9_r2' must have role passive_compliant"),
+    ("unknown structural element", MECH_II, FLEX, FLEX.replace("cross_flexure", "cross_flexure_x"),
+     r"unknown element <pm2e:cross_flexure_x>"),
+]
+
+
+@pytest.mark.parametrize("case, text, old, new, message", BAD_STRUCTURAL, ids=[b[0] for b in BAD_STRUCTURAL])
+def test_bad_structural_element_names_the_element(tmp_path, case, text, old, new, message):
+    assert old in text, old
+    f = tmp_path / "bad.urdf"
+    f.write_text(text.replace(old, new, 1))
+    with pytest.raises(pm2e_pin.ModelError, match=message):
+        pm2e_pin.load_mechanism(f)
+
+
+def test_compliant_joint_needs_a_stiffness_or_a_flexure(tmp_path):
+    import re
+    f = tmp_path / "noflex.urdf"
+    f.write_text(re.sub(r'\s*<pm2e:cross_flexure name="leg1_flexure"[^>]*/>', "", MECH_II))
+    with pytest.raises(pm2e_pin.ModelError, match=r'<pm2e:joint name="leg1_r2">: passive_compliant joint needs a '
+                                                  r'stiffness .* or a <pm2e:cross_flexure>'):
+        pm2e_pin.load_mechanism(f)
