@@ -5,27 +5,22 @@
   <pm2e:mechanism planar="false" home="II-a" description="Mechanism II (Hoevenaars 2016, Sect. 3.2.3, App. B): passive spatial 1-DoF 3-RRR with cross-flexure joints and compliant links"/>
   <link name="base"/>
   <link name="platform"/>
-  <link name="platform_a1"/>
   <link name="leg1_link1"/>
   <link name="leg1_link2"/>
   <link name="leg1_tip"/>
-  <link name="platform_a2"/>
+  <link name="platform_a1"/>
   <link name="leg2_link1"/>
   <link name="leg2_link2"/>
   <link name="leg2_tip"/>
-  <link name="platform_a3"/>
+  <link name="platform_a2"/>
   <link name="leg3_link1"/>
   <link name="leg3_link2"/>
   <link name="leg3_tip"/>
+  <link name="platform_a3"/>
   <joint name="platform_free" type="floating">
     <parent link="base"/>
     <child link="platform"/>
     <origin xyz="0 0 0" rpy="0 0 0"/>
-  </joint>
-  <joint name="platform_a1_fixed" type="fixed">
-    <parent link="platform"/>
-    <child link="platform_a1"/>
-    <origin xyz="-0.03 0 -0.047" rpy="3.141592653589793 -1.5707963267948963 0"/>
   </joint>
   <joint name="leg1_r1" type="revolute">
     <parent link="base"/>
@@ -48,10 +43,10 @@
     <axis xyz="0 1.0 0"/>
     <limit lower="-6.283185307179586" upper="6.283185307179586" effort="100" velocity="1"/>
   </joint>
-  <joint name="platform_a2_fixed" type="fixed">
+  <joint name="platform_a1_fixed" type="fixed">
     <parent link="platform"/>
-    <child link="platform_a2"/>
-    <origin xyz="0 -0.03 -0.047" rpy="3.141592653589793 -1.5707963267948963 1.5707963267948966"/>
+    <child link="platform_a1"/>
+    <origin xyz="-0.03 0 -0.047" rpy="3.141592653589793 -1.5707963267948963 0"/>
   </joint>
   <joint name="leg2_r1" type="revolute">
     <parent link="base"/>
@@ -74,10 +69,10 @@
     <axis xyz="0 1.0 0"/>
     <limit lower="-6.283185307179586" upper="6.283185307179586" effort="100" velocity="1"/>
   </joint>
-  <joint name="platform_a3_fixed" type="fixed">
+  <joint name="platform_a2_fixed" type="fixed">
     <parent link="platform"/>
-    <child link="platform_a3"/>
-    <origin xyz="0.03 0 -0.047" rpy="3.141592653589793 -1.5707963267948963 3.141592653589793"/>
+    <child link="platform_a2"/>
+    <origin xyz="0 -0.03 -0.047" rpy="3.141592653589793 -1.5707963267948963 1.5707963267948966"/>
   </joint>
   <joint name="leg3_r1" type="revolute">
     <parent link="base"/>
@@ -99,6 +94,11 @@
     <origin xyz="0.15 0 0" rpy="0 0 0"/>
     <axis xyz="0 1.0 0"/>
     <limit lower="-6.283185307179586" upper="6.283185307179586" effort="100" velocity="1"/>
+  </joint>
+  <joint name="platform_a3_fixed" type="fixed">
+    <parent link="platform"/>
+    <child link="platform_a3"/>
+    <origin xyz="0.03 0 -0.047" rpy="3.141592653589793 -1.5707963267948963 3.141592653589793"/>
   </joint>
   <pm2e:loop name="leg1" type="weld" link="leg1_tip" to="platform_a1"/>
   <pm2e:beam name="leg1_link1_beam" link="leg1_link1" length="0.135" b="0.003" h="0.016" E="1950000000.0" G="740000000.0" torsion="polar">

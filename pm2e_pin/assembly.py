@@ -117,8 +117,7 @@ def _set_ee(mech: Mechanism, q: np.ndarray, targets: dict) -> None:
     for name, M in targets.items():
         body = mech.body_of_ee(mech.end_effectors[name])
         if body is not None:
-            s = mech.model.idx_qs[body.joint_id]
-            q[s:s + 7] = pin.SE3ToXYZQUAT(M)
+            _place(mech, q, body.name, M)
 
 
 def _newton(mech, q, targets, closures, unknown, max_iter=40):
@@ -201,7 +200,40 @@ def assemble_from_seeds(mech: Mechanism, pose: Pose | str | None) -> Configurati
     if isinstance(pose, str):
         pose = named_pose(mech, pose)
     q = seed_q(mech, pose)
+    _seed_bodies(mech, q, _complete_targets(mech, pose, q))
     return _solve(mech, pose, q, steps=1)
+
+
+def _seed_bodies(mech: Mechanism, q: np.ndarray, targets: dict) -> None:
+    """Place the bodies that are not end-effectors (terminal links of a PM2E) from the joint
+    seeds: follow the chains outwards from the base and the end-effectors, by forward
+    kinematics, so that the first Newton step starts near a closed configuration."""
+    model = mech.model
+    _set_ee(mech, q, targets)
+    known = {b.name for b in mech.bodies.values() if b.is_base or b.end_effector is not None}
+    data = model.createData()
+    progress = True
+    while progress and len(known) < len(mech.bodies):
+        progress = False
+        for c in mech.chains:
+            if c.end_frame is None or (c.start in known) == (c.end in known):
+                continue
+            pin.framesForwardKinematics(model, data, q)
+            in_body = model.frames[c.end_frame].placement  # the weld frame in its body's frame
+            if c.start in known:  # body at the chain's end: M_end = M_tip * in_body^-1
+                _place(mech, q, c.end, data.oMf[c.tip_frame] * in_body.inverse())
+                known.add(c.end)
+            else:  # body at the chain's start: move it so that the tip meets the known weld frame
+                start = mech.bodies[c.start]
+                rel = data.oMi[start.joint_id].inverse() * data.oMf[c.tip_frame]
+                _place(mech, q, c.start, data.oMf[c.end_frame] * rel.inverse())
+                known.add(c.start)
+            progress = True
+
+
+def _place(mech: Mechanism, q: np.ndarray, body: str, M: pin.SE3) -> None:
+    s = mech.model.idx_qs[mech.bodies[body].joint_id]
+    q[s:s + 7] = pin.SE3ToXYZQUAT(M)
 
 
 def assemble(mech: Mechanism, pose: Pose | str, start: Configuration | None = None,

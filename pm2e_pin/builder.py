@@ -78,20 +78,26 @@ class ModelBuilder:
                          f'link={quoteattr(link)} to={quoteattr(to)}/>')
         return self
 
-    def end_effector(self, name: str, link: str, reference=None, reference_world=None) -> "ModelBuilder":
+    def end_effector(self, name: str, link: str, reference=None, reference_world=None,
+                     measurement=None) -> "ModelBuilder":
+        """An end-effector; ``measurement``: xyz of its measurement frame in the EE link frame."""
         self._ext.append(f'  <pm2e:end_effector name={quoteattr(name)} link={quoteattr(link)}>')
         if reference_world is not None:
             self._ext.append(f'    <pm2e:reference world="{_v(reference_world)}"/>')
         else:
             self._ext.append(f'    <pm2e:reference xyz="{_v(reference if reference is not None else (0, 0, 0))}"/>')
+        if measurement is not None:
+            self._ext.append(f'    <pm2e:measurement xyz="{_v(measurement)}"/>')
         self._ext.append("  </pm2e:end_effector>")
         return self
 
     def beam(self, name: str, link: str, length: float, b: float, h: float, E: float, G: float | None = None,
-             nu: float | None = None, torsion: str = "saint-venant", xyz=(0, 0, 0), rpy=(0, 0, 0)) -> "ModelBuilder":
+             nu: float | None = None, torsion: str = "saint-venant", xyz=(0, 0, 0), rpy=(0, 0, 0),
+             chain: str | None = None) -> "ModelBuilder":
         """A rectangular beam (Eq. 3.12) whose compliance frame is at ``xyz, rpy`` on ``link``."""
         moduli = f'E="{_n(E)}" ' + (f'G="{_n(G)}"' if G is not None else f'nu="{_n(nu)}"')
-        self._ext.append(f'  <pm2e:beam name={quoteattr(name)} link={quoteattr(link)} length="{_n(length)}" '
+        on_chain = f" chain={quoteattr(chain)}" if chain else ""
+        self._ext.append(f'  <pm2e:beam name={quoteattr(name)} link={quoteattr(link)}{on_chain} length="{_n(length)}" '
                          f'b="{_n(b)}" h="{_n(h)}" {moduli} torsion="{torsion}">')
         self._ext.append(f'    <pm2e:origin xyz="{_v(xyz)}" rpy="{_v(rpy)}"/>')
         self._ext.append("  </pm2e:beam>")

@@ -29,16 +29,15 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import pinocchio as pin
 
 from .assembly import Configuration
 from .errors import StiffnessError
-from .jacobians import ChainScrews, chain_screws, spatial_twist_derivatives
+from .jacobians import ChainScrews, chain_screws
 from .labelled import LabelledMatrix, LabelledVector
 from .mechanism import Mechanism
 from .model_format import TORSION_RULES
-from .structural import chain_compliance
-from .screws import twists_at
+from .structural import chain_compliance, chain_items, deformation_shares, element_compliances
+from .screws import brackets, cross, serial_twist_derivatives, twists_at
 from .topology import Chain
 
 LOADINGS = ("thesis", "exact", "none")
@@ -114,65 +113,141 @@ def elastic_joint_stiffness(mech: Mechanism, cfg: Configuration, screws: ChainSc
 # ----------------------------------------------------------------------------- loading term
 
 
-def anchor_rates(screws: ChainScrews, anchor: str, cfg: Configuration, mech: Mechanism) -> np.ndarray:
-    """Velocity of the point at which the twists are differentiated, per joint (3 x C).
+@dataclass(frozen=True)
+class DerivativeRule:
+    """How the loading term differentiates a chain's twists (see the module docstring).
 
-    ``exact``: the reference point, moving with the chain's last body; ``thesis``: the
-    attachment point A_i (the chain's last frame), moving with it; ``base``: the base point
-    B_i, fixed in space.
+    ``anchor``: the point at which the twists are differentiated before they are shifted to
+    the reference point by a constant vector: ``reference`` (the reference point, fixed on the
+    end-effector), ``attachment`` (the chain's last frame, the thesis's a_i) or ``fixed`` (a
+    point fixed in space). ``restriction``: ``constant`` holds the twists of restriction
+    constant (as Eqs. 2.53-2.55 are); ``follow`` differentiates them as they are defined: twists
+    given in the model file turn with the chain's last link (locked joints after its last real
+    joint), those of the default rule stay the orthogonal complement of the twists of permission.
     """
-    C = screws.chain.connectivity
-    if anchor == "base":
-        return np.zeros((3, C))
-    point = screws.reference if anchor == "exact" else cfg.data.oMf[screws.chain.tip_frame].translation
+
+    anchor: str
+    restriction: str
+
+
+THESIS = DerivativeRule("attachment", "constant")
+THESIS_BASE_ARM = DerivativeRule("fixed", "constant")  # Sect. 4.2.3: the moment arm from the base point b_i
+EXACT = DerivativeRule("reference", "follow")
+SPATIAL = DerivativeRule("fixed", "follow")  # world-origin twists: the exact derivative in spatial form
+
+
+def anchor_rates(screws: ChainScrews, rule: DerivativeRule, cfg: Configuration) -> np.ndarray:
+    """Velocity of the rule's anchor point due to each real joint (3 x C)."""
+    if rule.anchor == "fixed":
+        return np.zeros((3, screws.connectivity))
+    point = screws.reference if rule.anchor == "reference" else cfg.data.oMf[screws.chain.tip_frame].translation
     return twists_at(screws.spatial, point)[3:]
 
 
-def chain_loading_term(mech: Mechanism, cfg: Configuration, screws: ChainScrews, tau: np.ndarray,
-                       anchor: str) -> np.ndarray:
-    """The chain's share of the first term of Eq. 2.43: J_i^-T G_i J_i^-1.
+def twist_derivatives(S: np.ndarray, Tc: np.ndarray, rows: list, r: np.ndarray, dP: np.ndarray,
+                      restriction: str) -> np.ndarray:
+    """``dT[:, j, k]``: derivative of column j of a chain's twist matrix at point r (analysis rows)
+    with respect to its real joint k (dim x n x C).
 
-    ``G[j, k] = W_i . d t_j / d q_k`` over every column j of the twist matrix and every real
-    joint k (the virtual coordinates do not move the screws), with W_i = J_i^-T tau_i. For
-    the real twists d t_j / d q_k = X(r) dS_j/dq_k + [0; w_j x dP/dq_k], P the anchor. The
-    twists of restriction are held constant by ``thesis`` (as Eqs. 2.53-2.55 are), and turn
-    with the chain's last link for ``exact`` (locked joints after the last real one).
+    S: world-origin twists of the real joints in chain order (6 x C); Tc: the twists of
+    restriction at r (dim x (n - C)); dP: anchor rates (3 x C). Real twists:
+    d t_j / d q_k = X(r) [S_k, S_j] (k before j) + [0; w_j x dP_k]. Twists of restriction by
+    ``restriction``: ``constant`` (zero), ``turning`` (fixed on the chain's last link:
+    X(r) [S_k, t_c] + [0; w_c x dP_k]) or ``complement`` (the orthogonal complement of the twists
+    of permission, turned as little as possible: dTc = -Tp (Tp^T Tp)^-1 dTp^T Tc).
     """
-    C = screws.connectivity
-    D = spatial_twist_derivatives(mech, cfg.data, screws.chain)  # (6, C, C)
-    dP = anchor_rates(screws, anchor, cfg, mech)  # (3, C)
-    dT = _with_anchor_motion(twists_at(D, screws.reference), screws.spatial[:3], dP)
-    if screws.restriction.shape[1]:
-        dT = np.concatenate((dT, _restriction_derivatives(screws, anchor, dP)), axis=1)
-    Jinv = screws.inverse_jacobian
-    W = Jinv.T @ tau
-    G = np.einsum("ajk,a->jk", dT[list(screws.rows)], W)
-    return Jinv.T @ G @ Jinv[:C]
+    dTp = _with_anchor_motion(twists_at(serial_twist_derivatives(S), r), S[:3], dP)[rows]
+    if not Tc.shape[1]:
+        return dTp
+    if restriction == "constant":
+        dTc = np.zeros((len(rows), Tc.shape[1], S.shape[1]))
+    elif restriction == "turning":
+        Tc6 = np.zeros((6, Tc.shape[1]))
+        Tc6[rows] = Tc
+        dTc = _with_anchor_motion(twists_at(brackets(S, twists_at(Tc6, -r)), r), Tc6[:3], dP)[rows]
+    else:
+        dTc = complement_derivative(twists_at(S, r)[rows], Tc, dTp)
+    return np.concatenate((dTp, dTc), axis=1)
+
+
+def complement_derivative(Tp: np.ndarray, Tc: np.ndarray, dTp: np.ndarray) -> np.ndarray:
+    """Derivative of an orthonormal basis Tc of the orthogonal complement of span(Tp), for the
+    derivatives dTp[:, :, k] of Tp (the basis turned as little as possible)."""
+    G = np.linalg.solve(Tp.T @ Tp, np.eye(Tp.shape[1]))
+    return -np.einsum("ab,bc,jck,jd->adk", Tp, G, dTp, Tc)
 
 
 def _with_anchor_motion(dT: np.ndarray, w: np.ndarray, dP: np.ndarray) -> np.ndarray:
     """Add [0; w_j x dP_k] to dT[:, j, k] (w: 3 x n rotation parts, dP: 3 x C anchor rates)."""
-    w, dP = w[:, :, None], dP[:, None, :]
-    dT[3] += w[1] * dP[2] - w[2] * dP[1]
-    dT[4] += w[2] * dP[0] - w[0] * dP[2]
-    dT[5] += w[0] * dP[1] - w[1] * dP[0]
+    dT[3:] += cross(w[:, :, None], dP[:, None, :])
     return dT
 
 
-def _restriction_derivatives(screws: ChainScrews, anchor: str, dP: np.ndarray) -> np.ndarray:
-    """d t_c / d q_k of the twists of restriction at the reference point (6 x (dim - C) x C)."""
-    n, C = screws.restriction.shape[1], screws.connectivity
-    if anchor != "exact":
-        return np.zeros((6, n, C))
-    Tc = np.zeros((6, n))
-    Tc[list(screws.rows)] = screws.restriction
-    at_origin = twists_at(Tc, -screws.reference)
+def restriction_mode(screws: ChainScrews, rule: DerivativeRule) -> str:
+    if rule.restriction == "constant":
+        return "constant"
+    return "turning" if screws.restriction_rule == "model" else "complement"
+
+
+def chain_loading_term(mech: Mechanism, cfg: Configuration, screws: ChainScrews, tau: np.ndarray,
+                       rule: DerivativeRule) -> np.ndarray:
+    """The chain's share of the first term of Eq. 2.43: J_i^-T G_i J_i^-1.
+
+    ``G[j, k] = W_i . d t_j / d q_k`` over every column j of the twist matrix and every real
+    joint k (the virtual coordinates do not move the screws), with W_i = J_i^-T tau_i.
+    """
+    dP = anchor_rates(screws, rule, cfg)
+    mode = restriction_mode(screws, rule)
+    dT = twist_derivatives(screws.spatial, screws.restriction, list(screws.rows), screws.reference, dP, mode)
+    Jinv = screws.inverse_jacobian
+    n_coords = screws.connectivity
+    if rule.restriction == "follow":
+        dTv = deformation_derivatives(mech, cfg, screws, rule, mode)
+        if dTv is not None:
+            dT = np.concatenate((dT, dTv), axis=2)
+            n_coords = Jinv.shape[0]
+    W = Jinv.T @ tau
+    G = np.einsum("ajk,a->jk", dT, W)
+    return Jinv.T @ G @ Jinv[:n_coords]
+
+
+def deformation_derivatives(mech: Mechanism, cfg: Configuration, screws: ChainScrews, rule: DerivativeRule,
+                            mode: str) -> np.ndarray | None:
+    """For ``exact``: derivatives of the chain's twists with respect to its virtual coordinates
+    (dim x n x (n - C)), or None if it has none or no structural elements.
+
+    The constrained motion of a chain is the deformation of its structural elements; it splits
+    over them as springs in series (Eq. 5.46 per element) and moves every joint downstream of
+    an element with it: d t_j / d q_c = X(r) [delta_j,c, S_j] + [0; w_j x dP_c], delta_j the
+    deformation twist of the elements before joint j. (The thesis and the 'thesis' variant put
+    all of it after the chain's last joint, where it moves nothing.)
+    """
+    elements = mech.elements_of(screws.chain)
+    C, n = screws.connectivity, len(screws.rows)
+    if n == C or not elements:
+        return None
+    rows, r = list(screws.rows), screws.reference
+    Wc = screws.inverse_jacobian[C:]
+    comps = [c[np.ix_(rows, rows)] for c in element_compliances(mech.model, cfg.data, elements, r)]
+    Tc6 = np.zeros((6, n - C))
+    Tc6[rows] = screws.restriction
+    D = {el.name: twists_at(Tc6 @ share, -r) for el, share in zip(elements, deformation_shares(comps, Wc))}
+    upstream = np.zeros((6, n - C))
     S = screws.spatial
-    # body-fixed on the chain's last link: d t_c/dq_k = [S_k, t_c] (world origin), then shifted
-    wS, vS = S[:3, None, :], S[3:, None, :]
-    wc, vc = at_origin[:3, :, None], at_origin[3:, :, None]
-    bracket = np.concatenate((np.cross(wS, wc, axis=0), np.cross(wS, vc, axis=0) - np.cross(wc, vS, axis=0)))
-    return _with_anchor_motion(twists_at(bracket, screws.reference), Tc[:3], dP)
+    dTp = np.zeros((6, C, n - C))
+    for kind, item in chain_items(mech.model, screws.chain, elements):
+        if kind == "element":
+            upstream = upstream + D[item.name]
+        else:
+            dTp[:, item, :] = brackets(upstream, S[:, item:item + 1])[:, 0, :]
+    dP = np.zeros((3, n - C)) if rule.anchor == "fixed" else Tc6[3:]  # the tip moves by the virtual twist
+    dTp = _with_anchor_motion(twists_at(dTp, r), S[:3], dP)[rows]
+    if mode == "complement":
+        dTc = complement_derivative(twists_at(S, r)[rows], screws.restriction, dTp)
+    else:  # turning: the twists of restriction ride on the tip, which moves with the whole deformation
+        Tc0 = twists_at(Tc6, -r)
+        dTc = _with_anchor_motion(twists_at(brackets(Tc0, Tc0), r), Tc6[:3], dP)[rows]
+    return np.concatenate((dTp, dTc), axis=1)
 
 
 # ----------------------------------------------------------------------------- results
@@ -211,20 +286,28 @@ def _check_options(loading: str, moment_arm: str, torsion: str | None = None) ->
 
 
 def stiffness(mech: Mechanism, cfg: Configuration, loading: str = "thesis", moment_arm: str = "ee",
-              structural: bool = True, torsion: str | None = None) -> StiffnessResult:
+              structural: bool = True, torsion: str | None = None, frame: str = "ee") -> StiffnessResult:
     """Cartesian stiffness matrix K of a parallel (or serial) manipulator at ``cfg`` (Eq. 2.43).
 
     Twists and wrenches are at the end-effector reference point, world axes. ``structural``
     selects the structural compliance of links and flexures (Eqs. 2.36-2.39; off: Eq. 3.18);
     ``torsion`` (``polar`` or ``saint-venant``) overrides the beams' torsion rule. Returns K,
-    the net wrench of the chains and the two terms of Eq. 2.43, all labelled.
+    the net wrench of the chains and the two terms of Eq. 2.43, all labelled. A model with two
+    end-effectors gets the PM2E analysis (:func:`pm2e_pin.pm2e.pm2e_stiffness`, ``frame``
+    ``ee``, ``measurement`` or ``world``).
     """
+    if mech.is_pm2e:
+        from .pm2e import pm2e_stiffness
+        if moment_arm != "ee":
+            raise StiffnessError(None, "moment arm", "the base-point moment arm is for single end-effector PMs")
+        return pm2e_stiffness(mech, cfg, loading, structural, torsion, frame)
+    if frame != "ee":
+        raise StiffnessError(None, "frame", f"frame '{frame}' needs a model with two end-effectors and "
+                             "measurement frames; a PM's K is at its reference point")
     _check_options(loading, moment_arm, torsion)
     mech.check_parallel()
     ee = mech.end_effector.name
-    if loading != "none":
-        pin.computeJointKinematicHessians(mech.model, cfg.data, cfg.q)
-    anchor = {"thesis": "base" if moment_arm == "base" else "attachment", "exact": "exact"}.get(loading)
+    rule = {"thesis": THESIS_BASE_ARM if moment_arm == "base" else THESIS, "exact": EXACT}.get(loading)
     n = mech.dim
     elastic, load, wrench = np.zeros((n, n)), np.zeros((n, n)), np.zeros(n)
     chain_wrenches = {}
@@ -236,8 +319,8 @@ def stiffness(mech: Mechanism, cfg: Configuration, loading: str = "thesis", mome
         W = screws.inverse_jacobian.T @ tau  # Eq. 2.12 (= J_e,i^-T tau_e,i, Eq. 2.15)
         wrench += W
         chain_wrenches[chain.name] = LabelledVector(W, mech.axes)
-        if anchor is not None:
-            load += chain_loading_term(mech, cfg, screws, tau, anchor)
+        if rule is not None:
+            load += chain_loading_term(mech, cfg, screws, tau, rule)
     axes = mech.axes
     return StiffnessResult(
         K=LabelledMatrix(load + elastic, axes, axes),
@@ -249,7 +332,11 @@ def stiffness(mech: Mechanism, cfg: Configuration, loading: str = "thesis", mome
 
 
 def net_wrench(mech: Mechanism, cfg: Configuration) -> LabelledVector:
-    """The net wrench the chains apply on the end-effector at its reference point (Eq. 2.20)."""
+    """The net wrench the chains apply on the end-effector at its reference point (Eq. 2.20);
+    for a PM2E the wrenches on both end-effectors at their reference points (Eq. 5.62)."""
+    if mech.is_pm2e:
+        from .pm2e import static_wrenches
+        return static_wrenches(mech, cfg, "ee")
     ee = mech.end_effector.name
     total = np.zeros(mech.dim)
     for chain in mech.chains:

@@ -20,18 +20,28 @@ from .cartesian_stiffness import net_wrench
 
 
 def stiffness_fd(mech: Mechanism, cfg: Configuration, step: float = 1e-5) -> LabelledMatrix:
-    """K by central differences of the re-assembled net wrench (steps: ``step`` rad or m)."""
-    ee = mech.end_effector.name
+    """K by central differences of the re-assembled net wrench (steps: ``step`` rad or m).
+
+    For a PM2E each end-effector is displaced in turn, about its own reference point, and the
+    wrenches on both are taken at their (moved) reference points.
+    """
     rows = analysis_rows(mech.planar)
-    r = cfg.reference_point(ee)
-    K = np.zeros((mech.dim, mech.dim))
-    for col, axis in enumerate(rows):
-        sides = []
-        for sign in (1.0, -1.0):
-            twist = np.zeros(6)
-            twist[axis] = sign * step
-            pose = Pose({ee: displaced(cfg.ee[ee], twist, r)}, cfg.pose_name)
-            moved = assemble(mech, pose, start=cfg, reference=cfg.reference_local)
-            sides.append(net_wrench(mech, moved).values)
-        K[:, col] = -(sides[0] - sides[1]) / (2 * step)
-    return LabelledMatrix(K, mech.axes, mech.axes)
+    names = list(mech.end_effectors)
+    n = len(rows) * len(names)
+    K = np.zeros((n, n))
+    col = 0
+    for ee in names:
+        r = cfg.reference_point(ee)
+        for axis in rows:
+            sides = []
+            for sign in (1.0, -1.0):
+                twist = np.zeros(6)
+                twist[axis] = sign * step
+                placements = dict(cfg.ee)
+                placements[ee] = displaced(cfg.ee[ee], twist, r)
+                moved = assemble(mech, Pose(placements, cfg.pose_name), start=cfg, reference=cfg.reference_local)
+                sides.append(net_wrench(mech, moved).values)
+            K[:, col] = -(sides[0] - sides[1]) / (2 * step)
+            col += 1
+    axes = net_wrench(mech, cfg).axes
+    return LabelledMatrix(K, axes, axes)

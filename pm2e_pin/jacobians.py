@@ -84,54 +84,53 @@ def spatial_twists(mech: Mechanism, cfg: Configuration, chain: Chain) -> np.ndar
     return from_pinocchio(J, chain.idx_v)
 
 
-def spatial_twist_derivatives(mech: Mechanism, data: pin.Data, chain: Chain) -> np.ndarray:
-    """``D[:, j, k] = d S_j / d q_k`` of the world-origin twists (6 x C x C), from Pinocchio.
+def chain_screws(mech: Mechanism, cfg: Configuration, chain: Chain, ee: str | None = None,
+                 reference: np.ndarray | None = None) -> ChainScrews:
+    """Twists of permission and restriction at the reference point, and J_i^-1 (Eqs. 2.3-2.6).
 
-    Needs ``pin.computeJointKinematicHessians`` on ``data``. (For a serial chain this is the
-    Lie bracket [S_k, S_j] for k < j and zero otherwise; a test checks it.)
+    The point is the reference point of end-effector ``ee`` (default: the mechanism's one
+    end-effector), or the world point ``reference`` (a PM2E's screws are all at the world
+    origin, App. E.2).
     """
-    nv = mech.model.nv
-    H = np.asarray(pin.getJointKinematicHessian(mech.model, data, chain.tip_joint, pin.WORLD))
-    H = H.ravel("C").reshape((6, nv, nv), order="F")  # the binding's strides are scrambled
-    return from_pinocchio(H, chain.idx_v)
-
-
-def chain_screws(mech: Mechanism, cfg: Configuration, chain: Chain, ee: str | None = None) -> ChainScrews:
-    """Twists of permission and restriction at the reference point, and J_i^-1 (Eqs. 2.3-2.6)."""
-    ee = ee or mech.end_effector.name
     rows = tuple(analysis_rows(mech.planar))
     dim, C = len(rows), chain.connectivity
     if C > dim:
         raise ModelError(mech.files, f"chain '{chain.name}'",
                          f"has {C} joints for a {dim}-dimensional analysis: a redundant chain, which the "
                          "method does not cover (Sect. 2.2.1)")
-    r = cfg.reference_point(ee)
+    if reference is None:
+        ee = ee or mech.end_effector.name
+        r = cfg.reference_point(ee)
+        R = cfg.ee[ee].rotation
+    else:
+        r, R = np.asarray(reference, dtype=float), np.eye(3)
     S = spatial_twists(mech, cfg, chain)
     Tp = twists_at(S, r)[list(rows)]
-    if C < dim and condition_number(mech, cfg, chain, Tp) > SINGULAR_CONDITION:
-        _raise_singular(mech, cfg, chain, "its twists of permission are linearly dependent",
-                        condition_number(mech, cfg, chain, Tp))
-    Tc, rule = twists_of_restriction(mech, cfg, chain, Tp, ee)
+    length = chain_length(cfg, chain)
+    if C < dim and condition_number(mech, Tp, length) > SINGULAR_CONDITION:
+        _raise_singular(mech, cfg, f"chain '{chain.name}'", "its twists of permission are linearly dependent",
+                        condition_number(mech, Tp, length))
+    Tc, rule = twists_of_restriction(mech, chain, Tp, R)
     T = np.hstack((Tp, Tc))
-    return ChainScrews(chain, r, S, Tp, Tc, checked_inverse(mech, cfg, chain, T), rows, rule)
+    return ChainScrews(chain, r, S, Tp, Tc, checked_inverse(mech, cfg, f"chain '{chain.name}'", T, length, C),
+                       rows, rule)
 
 
-def twists_of_restriction(mech: Mechanism, cfg: Configuration, chain: Chain, Tp: np.ndarray,
-                          ee: str) -> tuple[np.ndarray, str]:
+def twists_of_restriction(mech: Mechanism, chain: Chain | None, Tp: np.ndarray,
+                          R: np.ndarray) -> tuple[np.ndarray, str]:
     """The dim - C twists of restriction of a chain, at the reference point (analysis rows).
 
-    Given in the model file (``<pm2e:restriction>``, EE-frame axes): those, turned to world
-    axes. Otherwise the default rule: an orthonormal basis of the orthogonal complement of the
-    twists of permission, i.e. the wrenches of constraint read as twists (for Mechanism II
+    Given in the model file (``<pm2e:restriction>``, in the axes ``R`` of the EE frame):
+    those, turned to world axes. Otherwise the default rule: an orthonormal basis of the
+    orthogonal complement of the twists of permission, i.e. the wrenches of constraint read as twists (for Mechanism II
     these span Eqs. 2.53-2.55). With it the wrenches of actuation are the Moore-Penrose
     pseudo-inverse of the twists of permission.
     """
     dim, C = Tp.shape
     if C == dim:
         return np.zeros((dim, 0)), "none"
-    spec = mech.restrictions.get(chain.name)
+    spec = mech.restrictions.get(chain.name) if chain is not None else None
     if spec is not None:
-        R = cfg.ee[ee].rotation
         tw = np.array(spec.twists, dtype=float).T  # 6 x (dim - C), EE axes
         tw = np.vstack((R @ tw[:3], R @ tw[3:]))
         return tw[list(analysis_rows(mech.planar))], "model"
@@ -139,47 +138,52 @@ def twists_of_restriction(mech: Mechanism, cfg: Configuration, chain: Chain, Tp:
     return u[:, C:], "complement"
 
 
-def checked_inverse(mech: Mechanism, cfg: Configuration, chain: Chain, T: np.ndarray) -> np.ndarray:
-    """T^-1, or :class:`SingularityError` if the chain's twists are (nearly) dependent.
+def checked_inverse(mech: Mechanism, cfg: Configuration, what: str, T: np.ndarray, length: float,
+                    n_real: int) -> np.ndarray:
+    """T^-1, or :class:`SingularityError` naming ``what`` if the twists are (nearly) dependent.
 
     The fast test is the Frobenius condition number ||S||_F ||S^-1||_F (an upper bound of
-    the 2-norm one) of S = T with its linear rows divided by the chain's length, so that it
-    does not depend on the unit of length; the message gives the 2-norm one.
+    the 2-norm one) of S = T with its linear rows divided by ``length`` (the chain's size), so
+    that it does not depend on the unit of length; the message gives the 2-norm one.
     """
-    scale = _row_scale(mech, cfg, chain)
+    scale = _row_scale(mech, length)
     try:
         Tinv = np.linalg.inv(T)
         cond = np.linalg.norm(T * scale[:, None]) * np.linalg.norm(Tinv / scale[None, :])
     except np.linalg.LinAlgError:
         cond = np.inf
     if not cond <= SINGULAR_CONDITION:
-        what = ("its twists of permission are linearly dependent" if T.shape[1] == chain.connectivity else
-                "its twists of restriction are not independent of its twists of permission")
-        _raise_singular(mech, cfg, chain, what, condition_number(mech, cfg, chain, T))
+        problem = ("its twists of permission are linearly dependent" if T.shape[1] == n_real else
+                   "its twists of restriction are not independent of its twists of permission")
+        _raise_singular(mech, cfg, what, problem, condition_number(mech, T, length))
     return Tinv
 
 
-def _raise_singular(mech: Mechanism, cfg: Configuration, chain: Chain, what: str, cond: float):
+def _raise_singular(mech: Mechanism, cfg: Configuration, what: str, problem: str, cond: float):
     where = f"pose '{cfg.pose_name}'" if cfg.pose_name else "the given pose"
-    raise SingularityError(mech.files, f"chain '{chain.name}'",
-                           f"{what} at {where} (singular configuration, condition number {cond:.3g})")
+    raise SingularityError(mech.files, what, f"{problem} at {where} (singular configuration, "
+                           f"condition number {cond:.3g})")
 
 
-def condition_number(mech: Mechanism, cfg: Configuration, chain: Chain, T: np.ndarray) -> float:
-    """2-norm condition number of a twist matrix, linear rows divided by the chain's length."""
-    s = np.linalg.svd(T * _row_scale(mech, cfg, chain)[:, None], compute_uv=False)
+def condition_number(mech: Mechanism, T: np.ndarray, length: float) -> float:
+    """2-norm condition number of a twist matrix, linear rows divided by ``length``."""
+    s = np.linalg.svd(T * _row_scale(mech, length)[:, None], compute_uv=False)
     return float(s[0] / s[-1]) if s[-1] > 0 else float("inf")
 
 
 _LINEAR_ROWS = {True: np.array([False, True, True]), False: np.array([False] * 3 + [True] * 3)}
 
 
-def _row_scale(mech: Mechanism, cfg: Configuration, chain: Chain) -> np.ndarray:
-    """1 for rotational rows, 1/L for linear rows of the analysis space (L: the chain's length)."""
+def _row_scale(mech: Mechanism, length: float) -> np.ndarray:
+    """1 for rotational rows, 1/length for linear rows of the analysis space."""
+    return np.where(_LINEAR_ROWS[mech.planar], 1.0 / max(length, 1e-3), 1.0)
+
+
+def chain_length(cfg: Configuration, chain: Chain) -> float:
+    """Distance from the chain's first joint to its last frame (its size, for conditioning)."""
     a = cfg.data.oMi[chain.base_joint.joint_id].translation
     b = cfg.data.oMf[chain.tip_frame].translation
-    L = max(math.dist(a, b), 1e-3)
-    return np.where(_LINEAR_ROWS[mech.planar], 1.0 / L, 1.0)
+    return math.dist(a, b)
 
 
 def inverse_jacobian(screws: list[ChainScrews]) -> np.ndarray:

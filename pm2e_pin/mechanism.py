@@ -79,12 +79,17 @@ class Mechanism:
     def body_of_ee(self, ee: EndEffector) -> Body | None:
         return self.bodies.get(ee.link)
 
+    @property
+    def is_pm2e(self) -> bool:
+        """Two end-effectors: a parallel manipulator with two end-effectors (Ch. 5, 6)."""
+        return len(self.end_effectors) == 2
+
     @cached_property
     def end_effector(self) -> EndEffector:
         """The single end-effector of a parallel (or serial) manipulator."""
         if len(self.end_effectors) != 1:
             raise ModelError(self.files, None, f"this analysis needs exactly one end-effector, "
-                             f"the model has {len(self.end_effectors)}")
+                             f"the model has {len(self.end_effectors)} (a PM2E: use the two-end-effector analysis)")
         return next(iter(self.end_effectors.values()))
 
     @cached_property

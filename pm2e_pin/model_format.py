@@ -73,6 +73,7 @@ class EndEffector:
     reference: tuple[float, float, float] = (0.0, 0.0, 0.0)
     reference_world: tuple[float, float, float] | None = None
     where: str = ""
+    measurement: tuple | None = None  # (xyz, rpy) of the measurement frame in the EE link frame
 
 
 @dataclass(frozen=True)
@@ -109,6 +110,7 @@ class Beam:
     G: float
     torsion: str
     where: str = ""
+    chain: str | None = None  # for an element on a terminal link: the internal chain it belongs to
 
 
 @dataclass(frozen=True)
@@ -141,6 +143,7 @@ class ComplianceMatrix:
     rpy: tuple
     matrix: tuple  # 36 numbers, row-major
     where: str = ""
+    chain: str | None = None
 
 
 @dataclass(frozen=True)
@@ -433,14 +436,14 @@ def _moduli(el, file: str) -> tuple[float, float]:
 
 
 def _read_beam(el, file: str) -> Beam:
-    _check_attributes(el, {"name", "link", "length", "b", "h", "E", "G", "nu", "torsion"}, file)
+    _check_attributes(el, {"name", "link", "length", "b", "h", "E", "G", "nu", "torsion", "chain"}, file)
     torsion = el.get("torsion", "saint-venant")
     if torsion not in TORSION_RULES:
         raise ModelError(file, describe(el), f"torsion='{torsion}' is not one of {', '.join(TORSION_RULES)}")
     xyz, rpy = _origin(el, file)
     E, G = _moduli(el, file)
     return Beam(_required(el, "name", file), _required(el, "link", file), xyz, rpy, _positive(el, "length", file),
-                _positive(el, "b", file), _positive(el, "h", file), E, G, torsion, describe(el))
+                _positive(el, "b", file), _positive(el, "h", file), E, G, torsion, describe(el), el.get("chain"))
 
 
 def _read_flexure(el, file: str) -> CrossFlexure:
@@ -454,7 +457,7 @@ def _read_flexure(el, file: str) -> CrossFlexure:
 
 
 def _read_compliance(el, file: str) -> ComplianceMatrix:
-    _check_attributes(el, {"name", "link", "values"}, file)
+    _check_attributes(el, {"name", "link", "values", "chain"}, file)
     values = _floats(el.get("values"), 36, file, el, "values")
     C = np.array(values).reshape(6, 6)
     if not np.allclose(C, C.T, rtol=1e-9, atol=1e-12 * np.abs(C).max()):
@@ -464,7 +467,8 @@ def _read_compliance(el, file: str) -> ComplianceMatrix:
         raise ModelError(file, describe(el), f"the compliance matrix is not positive definite "
                          f"(smallest eigenvalue {eig.min():.3g})")
     xyz, rpy = _origin(el, file)
-    return ComplianceMatrix(_required(el, "name", file), _required(el, "link", file), xyz, rpy, values, describe(el))
+    return ComplianceMatrix(_required(el, "name", file), _required(el, "link", file), xyz, rpy, values, describe(el),
+                            el.get("chain"))
 
 
 def _read_restriction(el, file: str) -> Restriction:
@@ -480,13 +484,20 @@ def _read_restriction(el, file: str) -> Restriction:
 def _read_end_effector(el, file: str) -> EndEffector:
     _check_attributes(el, {"name", "link"}, file)
     name, link = _required(el, "name", file), _required(el, "link", file)
-    reference, reference_world = (0.0, 0.0, 0.0), None
-    refs = [c for c in el if isinstance(c.tag, str)]
-    for child in refs:
-        if _pm2e(child) != "reference":
-            raise ModelError(file, describe(child), "only <pm2e:reference> may appear in <pm2e:end_effector>")
-    if len(refs) > 1:
-        raise ModelError(file, describe(el), "give at most one <pm2e:reference>")
+    reference, reference_world, measurement = (0.0, 0.0, 0.0), None, None
+    children = [c for c in el if isinstance(c.tag, str)]
+    for child in children:
+        if _pm2e(child) not in ("reference", "measurement"):
+            raise ModelError(file, describe(child), "only <pm2e:reference> and <pm2e:measurement> may appear in "
+                             "<pm2e:end_effector>")
+    refs = [c for c in children if _pm2e(c) == "reference"]
+    meas = [c for c in children if _pm2e(c) == "measurement"]
+    if len(refs) > 1 or len(meas) > 1:
+        raise ModelError(file, describe(el), "give at most one <pm2e:reference> and one <pm2e:measurement>")
+    if meas:
+        _check_attributes(meas[0], {"xyz", "rpy"}, file)
+        measurement = (_floats(meas[0].get("xyz", "0 0 0"), 3, file, meas[0], "xyz"),
+                       _floats(meas[0].get("rpy", "0 0 0"), 3, file, meas[0], "rpy"))
     if refs:
         ref = refs[0]
         _check_attributes(ref, {"xyz", "world"}, file)
@@ -496,7 +507,7 @@ def _read_end_effector(el, file: str) -> EndEffector:
             reference = _floats(ref.get("xyz"), 3, file, ref, "xyz")
         else:
             reference_world = _floats(ref.get("world"), 3, file, ref, "world")
-    return EndEffector(name, link, reference, reference_world, describe(el))
+    return EndEffector(name, link, reference, reference_world, describe(el), measurement)
 
 
 def _read_joint_role(el, file: str) -> JointRole:

@@ -77,6 +77,32 @@ def lie_bracket(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.concatenate((np.cross(wa, wb), np.cross(wa, vb) - np.cross(wb, va)))
 
 
+def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Cross product along the first axis, broadcasting the others (faster than np.cross here)."""
+    return np.stack((a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]))
+
+
+def brackets(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """All Lie brackets [a_i, b_j] of two twist matrices (6 x n, 6 x m): result[:, j, i] (6 x m x n)."""
+    wa, va = a[:3, None, :], a[3:, None, :]
+    wb, vb = b[:3, :, None], b[3:, :, None]
+    return np.concatenate((cross(wa, wb), cross(wa, vb) - cross(wb, va)))
+
+
+def serial_twist_derivatives(S: np.ndarray) -> np.ndarray:
+    """``D[:, j, i] = d S_j / d q_i`` for the world-origin twists of a serial chain (6 x C x C).
+
+    For joint twists ordered from the chain's base, a joint moves every joint after it:
+    d S_j / d q_i = [S_i, S_j] for i < j, and 0 otherwise (product of exponentials). A test
+    checks it against Pinocchio's kinematic Hessian.
+    """
+    D = brackets(S, S)
+    C = S.shape[1]
+    j, i = np.triu_indices(C)  # j <= i: joint j is not moved by joint i
+    D[:, j, i] = 0.0
+    return D
+
+
 def axes_for(planar: bool, prefix: str = "") -> tuple[str, ...]:
     """Axis labels of the analysis space, optionally prefixed (``e1.``)."""
     axes = PLANAR_AXES if planar else SPATIAL_AXES

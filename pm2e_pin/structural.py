@@ -118,12 +118,9 @@ def place_elements(model: pin.Model, tree, ext: Extension, chains, file: str) ->
         kind = "beam" if isinstance(spec, Beam) else "compliance"
         if not model.existFrame(spec.link, pin.BODY):
             raise ModelError(file, spec.where, f"link '{spec.link}' is not a link of the URDF")
-        if spec.link not in link_chain:
-            raise ModelError(file, spec.where, f"link '{spec.link}' is not a link of a chain (the base and the "
-                             "end-effectors are rigid, Sect. 2.2.1)")
+        chain = _element_chain(spec, link_chain, chains, tree, file)
         M = pin.SE3(pin.rpy.rpyToMatrix(*spec.rpy), np.array(spec.xyz))
-        out.append(StructuralElement(spec.name, kind, link_chain[spec.link], M, spec,
-                                     frame_id=model.getFrameId(spec.link, pin.BODY)))
+        out.append(StructuralElement(spec.name, kind, chain, M, spec, frame_id=model.getFrameId(spec.link, pin.BODY)))
     for fl in ext.flexures:
         if fl.joint not in tree.joints:
             raise ModelError(file, fl.where, f"joint '{fl.joint}' is not a joint of the URDF")
@@ -135,6 +132,39 @@ def place_elements(model: pin.Model, tree, ext: Extension, chains, file: str) ->
         M = model.jointPlacements[jid] * pin.SE3(_rotation_y_to(tree.joints[fl.joint].axis), np.zeros(3))
         out.append(StructuralElement(fl.name, "cross_flexure", joint_chain[fl.joint], M, fl, joint_id=jid))
     return tuple(out)
+
+
+def _element_chain(spec, link_chain: dict, chains, tree, file: str) -> str:
+    """The chain an element on ``spec.link`` belongs to.
+
+    On a chain link: that chain (``chain=`` may repeat it). On a terminal link of a PM2E (a
+    body), ``chain=`` must name an internal chain that starts or ends on that body: e.g. the
+    compliant part of a terminal link between its leg's attachment and the next joint of the
+    loop (Mechanism IV, Sect. 5.5).
+    """
+    if spec.link in link_chain:
+        if spec.chain is not None and spec.chain != link_chain[spec.link]:
+            raise ModelError(file, spec.where, f"link '{spec.link}' belongs to chain '{link_chain[spec.link]}', "
+                             f"not '{spec.chain}'")
+        return link_chain[spec.link]
+    body = _body_of_link(spec.link, tree, {c.start for c in chains} | {c.end for c in chains})
+    touching = [c.name for c in chains if body in (c.start, c.end) and body != tree.root
+                and tree.root not in (c.start, c.end)]
+    if spec.chain is None or spec.chain not in touching:
+        hint = f" (give chain= one of {touching})" if touching else ""
+        raise ModelError(file, spec.where, f"link '{spec.link}' is not a link of a chain: the base and the "
+                         f"end-effectors are rigid (Sect. 2.2.1){hint}")
+    return spec.chain
+
+
+def _body_of_link(link: str, tree, bodies: set) -> str | None:
+    """The body a link is rigidly part of (following fixed joints up)."""
+    while link not in bodies and link in tree.parent_joint:
+        joint = tree.joints[tree.parent_joint[link]]
+        if joint.type != "fixed":
+            return None
+        link = joint.parent
+    return link if link in bodies else None
 
 
 def element_placement(model: pin.Model, data: pin.Data, el: StructuralElement) -> pin.SE3:
@@ -155,11 +185,54 @@ def adjoint_to(M: pin.SE3, r: np.ndarray) -> np.ndarray:
     return Ad
 
 
+def element_compliances(model: pin.Model, data: pin.Data, elements, r: np.ndarray,
+                        torsion: str | None = None) -> list[np.ndarray]:
+    """Each element's compliance mapped to the point r, world axes: Ad C_l Ad^T."""
+    out = []
+    for el in elements:
+        Ad = adjoint_to(element_placement(model, data, el), r)
+        out.append(Ad @ el.compliance(torsion) @ Ad.T)
+    return out
+
+
 def chain_compliance(model: pin.Model, data: pin.Data, elements, r: np.ndarray,
                      torsion: str | None = None) -> np.ndarray:
     """Eq. 2.37: sum of Ad C_l Ad^T over the chain's elements, at the reference point r."""
-    C = np.zeros((6, 6))
+    return sum(element_compliances(model, data, elements, r, torsion), np.zeros((6, 6)))
+
+
+# ----------------------------------------------------------------------------- where elements sit
+
+
+def chain_items(model: pin.Model, chain, elements) -> list[tuple]:
+    """The chain's joints and its elements in order from its start body: ("joint", k) for its
+    k-th joint, ("element", el) for an element, placed after the joints upstream of its carrier
+    (a flexure's frame sits on its joint's parent side, i.e. just before that joint)."""
+    ids = [j.joint_id for j in chain.joints]
+    before = {k: [] for k in range(len(ids) + 1)}  # elements just before joint k (len: at the end)
     for el in elements:
-        Ad = adjoint_to(element_placement(model, data, el), r)
-        C += Ad @ el.compliance(torsion) @ Ad.T
-    return C
+        if el.joint_id is not None:
+            before[ids.index(el.joint_id)].append(el)
+            continue
+        parent = model.frames[el.frame_id].parentJoint
+        before[ids.index(parent) + 1 if parent in ids else (0 if _on_start(model, chain, parent) else len(ids))
+               ].append(el)
+    items = []
+    for k in range(len(ids)):
+        items += [("element", el) for el in before[k]]
+        items.append(("joint", k))
+    return items + [("element", el) for el in before[len(ids)]]
+
+
+def _on_start(model: pin.Model, chain, joint_id: int) -> bool:
+    """Is ``joint_id`` (the carrier of an element that is not on a chain link) the chain's start?"""
+    first = chain.joints[0].joint_id
+    return model.parents[first] == joint_id
+
+
+def deformation_shares(compliances: list[np.ndarray], Wc: np.ndarray) -> list[np.ndarray]:
+    """How a chain's constrained motion q_c splits over its elements in series (Eq. 5.46 per
+    element): share_e = C'_e (sum C')^-1 with C'_e = W_c C_e W_c^T; the shares sum to I."""
+    Cp = [Wc @ C @ Wc.T for C in compliances]
+    inv_total = np.linalg.inv(sum(Cp))
+    return [C @ inv_total for C in Cp]

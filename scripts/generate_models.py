@@ -52,6 +52,23 @@ def _seed(x):
     return round(float(x), 2)
 
 
+def rpr_leg(b, i, B, A, body_angle, attach_link, k, q0, prismatic_limits, kind="planar"):
+    """A planar RPR leg from base point B to A, on the frame ``attach_link`` (rotation body_angle).
+
+    Revolute (zero stiffness) at B about z, spring prismatic along the leg measuring |A - B|,
+    revolute (zero stiffness) at A; the leg's last frame sits at A with the body's orientation.
+    """
+    d = np.asarray(A, dtype=float)[:2] - np.asarray(B, dtype=float)[:2]
+    q1 = math.atan2(d[1], d[0])
+    b.joint(f"leg{i}_r1", "revolute", "base", f"leg{i}_link1", xyz=(B[0], B[1], 0), axis=(0, 0, 1),
+            limits=REVOLUTE_LIMITS, role="zero_stiffness", seed=_seed(q1))
+    b.joint(f"leg{i}_p", "prismatic", f"leg{i}_link1", f"leg{i}_link2", axis=(1, 0, 0),
+            limits=prismatic_limits, role="passive_compliant", stiffness=k, rest=q0, seed=_seed(np.linalg.norm(d)))
+    b.joint(f"leg{i}_r2", "revolute", f"leg{i}_link2", f"leg{i}_tip", axis=(0, 0, 1),
+            limits=REVOLUTE_LIMITS, role="zero_stiffness", seed=_seed(body_angle - q1))
+    b.loop(f"leg{i}", f"leg{i}_tip", attach_link, kind=kind)
+
+
 def planar_rpr(name, description, k, q0, bases, attachments, poses, home, prismatic_limits,
                reference=None, reference_world=None):
     """A planar 3-RPR: revolute (zero stiffness) - spring prismatic - revolute (zero stiffness).
@@ -65,16 +82,7 @@ def planar_rpr(name, description, k, q0, bases, attachments, poses, home, prisma
     for i, (B, a) in enumerate(zip(bases, attachments), start=1):
         b.fixed(f"platform_a{i}_fixed", "platform", f"platform_a{i}", xyz=(a[0], a[1], 0))
         A = np.array([px, py]) + _rz(theta)[:2, :2] @ np.array(a)
-        d = A - np.array(B)
-        q1 = math.atan2(d[1], d[0])
-        b.joint(f"leg{i}_r1", "revolute", "base", f"leg{i}_link1", xyz=(B[0], B[1], 0), axis=(0, 0, 1),
-                limits=REVOLUTE_LIMITS, role="zero_stiffness", seed=_seed(q1))
-        b.joint(f"leg{i}_p", "prismatic", f"leg{i}_link1", f"leg{i}_link2", axis=(1, 0, 0),
-                limits=prismatic_limits, role="passive_compliant", stiffness=k[i - 1], rest=q0[i - 1],
-                seed=_seed(np.linalg.norm(d)))
-        b.joint(f"leg{i}_r2", "revolute", f"leg{i}_link2", f"leg{i}_tip", axis=(0, 0, 1),
-                limits=REVOLUTE_LIMITS, role="zero_stiffness", seed=_seed(theta - q1))
-        b.loop(f"leg{i}", f"leg{i}_tip", f"platform_a{i}", kind="planar")
+        rpr_leg(b, i, B, A, theta, f"platform_a{i}", k[i - 1], q0[i - 1], prismatic_limits)
     b.end_effector("ee", "platform", reference=reference, reference_world=reference_world)
     for pname, (th, x, y) in poses.items():
         b.pose(pname, {"ee": ((x, y, 0.0), (0.0, 0.0, th))})
@@ -180,11 +188,10 @@ def _leg_frame(s):
     return np.column_stack((u, s, E3)), u
 
 
-def _rrr_seeds(p_z, u, s, l1, l2, L_B, L_A, h_B, h_E):
-    """Rough joint values at a pose (for the first assembly): elbow with link 1 the direction
-    B -> A rotated by +alpha towards +z."""
-    B = L_B * u + h_B * E3
-    A = L_A * u + (p_z - h_E) * E3
+def _rrr_seeds(B, A, u, s, l1, l2):
+    """Rough joint values of a 3-revolute leg in the plane of u and e3 (axes s) reaching A from B
+    (for the first assembly): elbow with link 1 the direction B -> A rotated by +alpha towards
+    +z; angles about s as in App. B (q_1 from u_i, q_2 and q_3 relative, sum 3 pi / 2)."""
     BA = A - B
     d = np.linalg.norm(BA)
     alpha = math.acos((l1 ** 2 - l2 ** 2 + d ** 2) / (2 * l1 * d))
@@ -198,6 +205,26 @@ def _rrr_seeds(p_z, u, s, l1, l2, L_B, L_A, h_B, h_E):
     return q1, q2, q3
 
 
+L1, L2 = 0.135, 0.150  # the links of a Mechanism II leg (App. B)
+
+
+def rrr_leg(b, i, s, B, A, roles, last_child):
+    """The three revolutes of a Mechanism II leg from B (joint 1) to A (joint 3), axes s, in the
+    vertical plane of u = s x e3; joint 2 has the flexure's limits (3 pi / 2 +- 1 rad).
+    ``roles(i, seeds)`` gives the role keywords of the three joints. Returns the leg frame
+    [u, s, e3] of joint 1 (joint angles about s as in App. B)."""
+    Rb, u = _leg_frame(s)
+    q1, q2, q3 = _rrr_seeds(np.asarray(B, dtype=float), np.asarray(A, dtype=float), u, s, L1, L2)
+    r1, r2, r3 = roles(i, (q1, q2, q3))
+    b.joint(f"leg{i}_r1", "revolute", "base", f"leg{i}_link1", xyz=B, rpy=_rpy(Rb), axis=(0, 1, 0),
+            limits=REVOLUTE_LIMITS, seed=_seed(q1), **r1)
+    b.joint(f"leg{i}_r2", "revolute", f"leg{i}_link1", f"leg{i}_link2", xyz=(L1, 0, 0), axis=(0, 1, 0),
+            limits=(1.5 * math.pi - 1.0, 1.5 * math.pi + 1.0), seed=_seed(q2), **r2)
+    b.joint(f"leg{i}_r3", "revolute", f"leg{i}_link2", last_child, xyz=(L2, 0, 0), axis=(0, 1, 0),
+            limits=REVOLUTE_LIMITS, seed=_seed(q3), **r3)
+    return Rb
+
+
 def spatial_3rrr(name, description, poses, home, roles, structure, restriction=None):
     """The 1-DoF 3-RRR of Sect. 2.3 / Mechanism II (App. B): geometry of THESIS-NOTES.md.
 
@@ -208,23 +235,16 @@ def spatial_3rrr(name, description, poses, home, roles, structure, restriction=N
     l_1 = 135 mm, l_2 = 150 mm. Joint angles are measured about s_i as in App. B: q_i1 from
     u_i, q_i2 and q_i3 relative; q_i1 + q_i2 + q_i3 = 7 pi / 2.
     """
-    l1, l2, L_B, L_A, h_B, h_E = 0.135, 0.150, 0.1875, 0.030, 0.024, 0.047
+    L_B, L_A, h_B, h_E = 0.1875, 0.030, 0.024, 0.047
     b = ModelBuilder(name, planar=False, description=description, home=home)
     b.link("base").floating("platform_free", "base", "platform")
     for i, s in enumerate(MECH_II_LEG_AXES, start=1):
-        Rb, u = _leg_frame(s)
-        q1, q2, q3 = _rrr_seeds(poses[home], u, s, l1, l2, L_B, L_A, h_B, h_E)
+        u = np.cross(s, E3)
+        Rb = rrr_leg(b, i, s, L_B * u + h_B * E3, L_A * u + (poses[home] - h_E) * E3, roles, f"leg{i}_tip")
         b.fixed(f"platform_a{i}_fixed", "platform", f"platform_a{i}", xyz=L_A * u - h_E * E3,
                 rpy=_rpy(Rb @ _ry(1.5 * math.pi)))
-        r1, r2, r3 = roles(i, (q1, q2, q3))
-        b.joint(f"leg{i}_r1", "revolute", "base", f"leg{i}_link1", xyz=L_B * u + h_B * E3, rpy=_rpy(Rb),
-                axis=(0, 1, 0), limits=REVOLUTE_LIMITS, seed=_seed(q1), **r1)
-        b.joint(f"leg{i}_r2", "revolute", f"leg{i}_link1", f"leg{i}_link2", xyz=(l1, 0, 0), axis=(0, 1, 0),
-                limits=(1.5 * math.pi - 1.0, 1.5 * math.pi + 1.0), seed=_seed(q2), **r2)
-        b.joint(f"leg{i}_r3", "revolute", f"leg{i}_link2", f"leg{i}_tip", xyz=(l2, 0, 0), axis=(0, 1, 0),
-                limits=REVOLUTE_LIMITS, seed=_seed(q3), **r3)
         b.loop(f"leg{i}", f"leg{i}_tip", f"platform_a{i}", kind="weld")
-        structure(b, i, l1, l2)
+        structure(b, i, L1, L2)
         if restriction is not None:
             b.restriction(f"leg{i}", restriction(s))
     b.end_effector("ee", "platform", reference=(0.0, 0.0, -0.014))  # O' = E - 14 mm e3
@@ -293,12 +313,200 @@ def rrr_1dof() -> ModelBuilder:
     return b
 
 
+def _revolute_z(b, name, parent, child, xyz=(0, 0, 0), seed=None):
+    b.joint(name, "revolute", parent, child, xyz=xyz, axis=(0, 0, 1), limits=REVOLUTE_LIMITS,
+            role="zero_stiffness", seed=None if seed is None else _seed(seed))
+
+
+def mechanism_III() -> ModelBuilder:
+    """Mechanism III, Sect. 6.2.2, App. D: planar 4-DoF PM2E, four RPR spring legs, rhombic loop.
+
+    The loop is EE1 (p_e1) -> a2 -> EE2 (p_e2) -> a4 -> EE1 with links l_o = 120 mm; legs 1..4
+    reach a1 = p_e1, a2, a3 = p_e2, a4 (THESIS-NOTES.md). Terminal links: n1 = EE1, n2 = the link
+    a2 -> p_e2, n3 = EE2, n4 = the link a4 -> p_e2 (the second links of the two end-effector
+    serial chains). Internal chains: loop12 (EE1 -> n2: revolutes at p_e1, a2), loop23 (n2 -> EE2:
+    revolute at p_e2), loop34 (EE2 -> n4: revolute at p_e2), loop41 (n4 -> EE1: revolutes at a4, p_e1).
+    """
+    l_o, k, q0 = 0.120, 221.0, 0.0715  # Eq. 6.5
+    bases = [(-0.0075, 0.1800), (0.1800, -0.0075), (0.3675, 0.1800), (0.1800, 0.3675)]  # App. D
+    poses = {  # Table 6.1: p_x,e1, p_y,e1, p_x,e2, p_y,e2 [m]
+        "III-a": (0.1000, 0.1800, 0.2600, 0.1800), "III-b": (0.1100, 0.1900, 0.2500, 0.1700),
+        "III-c": (0.1100, 0.1700, 0.2700, 0.1600), "III-d": (0.0900, 0.2000, 0.2500, 0.1800),
+        "III-e": (0.0900, 0.1700, 0.2700, 0.1900),
+    }
+    home = "III-a"
+    e1, e2 = np.array(poses[home][:2]), np.array(poses[home][2:])
+    phi = math.atan2(*(e2 - e1)[::-1])
+    xi = math.acos(np.linalg.norm(e2 - e1) / (2 * l_o))
+    a2 = e1 + l_o * np.array([math.cos(xi - phi), -math.sin(xi - phi)])
+    a4 = e2 - (a2 - e1)
+    ang_n2, ang_n4 = math.atan2(*(e2 - a2)[::-1]), math.atan2(*(e2 - a4)[::-1])
+    b = ModelBuilder("mechanism_III", planar=True, home=home,
+                     description="Mechanism III (Hoevenaars 2016, Sect. 6.2.2, App. D): passive planar PM2E with "
+                                 "four RPR spring legs and a rhombic internal loop")
+    b.comment("Generated by scripts/generate_models.py: do not edit by hand.")
+    b.comment("Mechanism III: k = 221 N/m, q0 = 0.0715 m (Eq. 6.5), l_o = 120 mm, bases b1..b4 of App. D. "
+              "EE frames at p_e1, p_e2; the measurement frames coincide with them (h_s = 0, Sect. 6.3.2). "
+              "Prismatic limits 0.03-0.30 m are an assumption.")
+    b.link("base")
+    for body in ("ee1", "ee2", "n2", "n4"):
+        b.floating(f"{body}_free", "base", body)
+    # internal loop (joint seeds at pose III-a, rounded)
+    _revolute_z(b, "loop12_r1", "ee1", "loop12_link", seed=phi - xi)
+    _revolute_z(b, "loop12_r2", "loop12_link", "loop12_tip", xyz=(l_o, 0, 0), seed=ang_n2 - (phi - xi))
+    b.loop("loop12", "loop12_tip", "n2", kind="planar")
+    _revolute_z(b, "loop23_r1", "n2", "loop23_tip", xyz=(l_o, 0, 0), seed=-ang_n2)
+    b.loop("loop23", "loop23_tip", "ee2", kind="planar")
+    _revolute_z(b, "loop34_r1", "ee2", "loop34_link", seed=ang_n4)
+    b.fixed("loop34_tip_fixed", "loop34_link", "loop34_tip", xyz=(-l_o, 0, 0))
+    b.loop("loop34", "loop34_tip", "n4", kind="planar")
+    ang_41 = math.atan2(*(e1 - a4)[::-1])
+    _revolute_z(b, "loop41_r1", "n4", "loop41_link", seed=ang_41 - ang_n4)
+    _revolute_z(b, "loop41_r2", "loop41_link", "loop41_tip", xyz=(l_o, 0, 0), seed=-ang_41)
+    b.loop("loop41", "loop41_tip", "ee1", kind="planar")
+    # legs
+    for i, (body, A, angle) in enumerate((("ee1", e1, 0.0), ("n2", a2, ang_n2), ("ee2", e2, 0.0), ("n4", a4, ang_n4)),
+                                         start=1):
+        b.fixed(f"{body}_leg{i}_fixed", body, f"{body}_leg{i}")
+        rpr_leg(b, i, bases[i - 1], A, angle, f"{body}_leg{i}", k, q0, (0.03, 0.30))
+    b.end_effector("ee1", "ee1", measurement=(0, 0, 0))
+    b.end_effector("ee2", "ee2", measurement=(0, 0, 0))
+    for name, (x1, y1, x2, y2) in poses.items():
+        b.pose(name, {"ee1": ((x1, y1, 0.0), (0.0, 0.0, 0.0)), "ee2": ((x2, y2, 0.0), (0.0, 0.0, 0.0))})
+    return b
+
+
+MECH_IV_POST = 0.0425  # l_3, never printed: 42.5 mm makes pose a0 torque-free for legs 1 and 3 (THESIS-NOTES)
+
+
+def mechanism_IV(post: float = MECH_IV_POST, vertex_link: str = "ee2") -> ModelBuilder:
+    """Mechanism IV, Sects. 5.5, 6.2.3, App. E: spatial 2-DoF PM2E with THESIS-NOTES.md's reconstruction.
+
+    Legs 1 and 3 are Mechanism II legs (bases (-+187.5, 0, 24) mm) whose joint 3 sits a post
+    l_3 below its end-effector point p_e = (p_x, 0, p_z); leg 2 is RRRR (axes e1, e1, e1, e3) from
+    (0, -242.5, 24) mm to the loop vertex a2 (post l_3 above its joint 3). The loop is a horizontal
+    rhombus p_e1 -> a2 (y < 0) -> p_e2 -> a4 (y > 0) with links l_o = 120 mm and vertical axes.
+    Terminal links: n1 = EE1, n2 = the link a2 -> p_e2 with leg 2's post, n3 = EE2. Internal
+    chains: loop12 (EE1 -> n2: revolutes at p_e1, a2), loop23 (n2 -> EE2: revolute at p_e2; the
+    link a2 -> p_e2 is its compliant part), loop31 (EE2 -> EE1: revolutes at p_e2, a4, p_e1).
+    ``vertex_link="ee1"`` makes leg 2's post part of the other loop link (a2 -> p_e1) instead: the
+    same mechanism, which a test uses to show that K does not depend on that choice.
+    """
+    l_o, h_s = 0.120, 0.0426
+    E, G = 1.95e9, 740e6
+    table_5_1 = {  # p_x,e1, p_z,e1, p_x,e2, p_z,e2 [m]
+        "a0": (-0.0525, 0.2165, 0.0525, 0.2165), "a1": (-0.0575, 0.2165, 0.0575, 0.2165),
+        "a2": (-0.0525, 0.2215, 0.0525, 0.2215), "b0": (-0.070, 0.2165, 0.070, 0.2165),
+        "b1": (-0.075, 0.2165, 0.075, 0.2165), "b2": (-0.070, 0.2215, 0.070, 0.2215),
+        "c0": (-0.065, 0.200, 0.065, 0.200), "c1": (-0.070, 0.200, 0.070, 0.200),
+        "c2": (-0.065, 0.205, 0.065, 0.205), "d0": (-0.055, 0.205, 0.055, 0.205),
+        "d1": (-0.060, 0.205, 0.060, 0.205), "d2": (-0.055, 0.210, 0.055, 0.210),
+        "e0": (-0.055, 0.190, 0.055, 0.190), "e1": (-0.060, 0.190, 0.060, 0.190),
+        "e2": (-0.055, 0.195, 0.055, 0.195), "f0": (-0.060, 0.220, 0.060, 0.220),
+        "f1": (-0.065, 0.220, 0.065, 0.220), "f2": (-0.060, 0.225, 0.060, 0.225),
+    }
+    table_6_2 = {
+        "IV-a": (-0.0525, 0.2165, 0.0525, 0.2165), "IV-b": (-0.0700, 0.2165, 0.0700, 0.2165),
+        "IV-c": (-0.0650, 0.2000, 0.0650, 0.2000), "IV-d": (-0.0550, 0.2050, 0.0550, 0.2050),
+        "IV-e": (-0.0550, 0.1900, 0.0550, 0.1900), "IV-f": (-0.0600, 0.2200, 0.0600, 0.2200),
+    }
+    home = "a0"
+    x1, z1, x2, z2 = table_5_1[home]
+    p1, p2 = np.array([x1, 0.0, z1]), np.array([x2, 0.0, z2])
+    half = math.sqrt(l_o ** 2 - ((x2 - x1) / 2) ** 2)
+    a2 = np.array([(x1 + x2) / 2, -half, z1])
+    a4 = np.array([(x1 + x2) / 2, half, z1])
+
+    def heading(v):
+        return math.atan2(v[1], v[0])
+
+    b = ModelBuilder("mechanism_IV", planar=False, home=home,
+                     description="Mechanism IV (Hoevenaars 2016, Sects. 5.5, 6.2.3, App. E): passive spatial 2-DoF "
+                                 "PM2E with cross-flexure legs and a compliant rhombic loop")
+    b.comment("Generated by scripts/generate_models.py: do not edit by hand.")
+    b.comment(f"Mechanism IV as reconstructed in THESIS-NOTES.md. Unprinted dimension: the post l_3 = {post * 1e3:g} "
+              "mm (the value that makes pose a0 torque-free for legs 1 and 3). Legs: Mechanism II's links, "
+              "flexures and torsion rule ('polar', Eq. 3.12); loop links 3 x 16 mm with the 3 mm side along the "
+              "(vertical) joint axis (unverified), L_o = 120 mm (Eq. 5.60). Measurement frames 42.6 mm above the "
+              "EE frames (Eq. 5.69). Twists of restriction: the default rule (for the loop it gives Eqs. "
+              "E.42-E.44 and their reciprocal wrenches; leg 2's differ from Eqs. E.29-E.30, which depend on the "
+              "pose).")
+    b.link("base")
+    for body in ("ee1", "ee2", "n2"):
+        b.floating(f"{body}_free", "base", body)
+
+    def flexure_roles(i, seeds, n_joints=3):
+        zero = {"role": "zero_stiffness"}
+        return zero, {"role": "passive_compliant", "rest": 1.5 * math.pi}, zero  # Eqs. 5.66-5.68
+
+    def leg_structure(i):
+        b.beam(f"leg{i}_link1_beam", f"leg{i}_link1", L1, b=0.003, h=0.016, E=E, G=G, torsion="polar",
+               xyz=(L1, 0, 0))
+        b.cross_flexure(f"leg{i}_flexure", f"leg{i}_r2", w=0.009, t=0.002, L=0.040, E=E, G=G)
+        b.beam(f"leg{i}_link2_beam", f"leg{i}_link2", L2, b=0.003, h=0.016, E=E, G=G, torsion="polar",
+               xyz=(L2, 0, 0))
+
+    # legs 1 and 3: Mechanism II legs with a post up to the end-effector point
+    for i, s, p in ((1, -E2, p1), (3, E2, p2)):
+        u = np.cross(s, E3)
+        Rb = rrr_leg(b, i, s, 0.1875 * u + 0.024 * E3, p - post * E3, flexure_roles, f"leg{i}_link3")
+        b.fixed(f"leg{i}_post", f"leg{i}_link3", f"leg{i}_tip", xyz=(post, 0, 0))  # joint-3 frame x = e3
+        ee = "ee1" if i == 1 else "ee2"
+        b.fixed(f"{ee}_leg{i}_fixed", ee, f"{ee}_leg{i}", rpy=_rpy(Rb @ _ry(1.5 * math.pi)))
+        b.loop(f"leg{i}", f"leg{i}_tip", f"{ee}_leg{i}", kind="weld")
+        leg_structure(i)
+    # leg 2: RRRR to the vertex a2 on n2
+    s = E1
+    Rb = rrr_leg(b, 2, s, np.array([a2[0], -0.2425, 0.024]), a2 - post * E3, flexure_roles, "leg2_link3")
+    b.joint("leg2_r4", "revolute", "leg2_link3", "leg2_link4", axis=(1, 0, 0), limits=REVOLUTE_LIMITS,
+            role="zero_stiffness", seed=0.0)  # vertical: the joint-3 frame's x is e3
+    b.fixed("leg2_post", "leg2_link4", "leg2_tip", xyz=(post, 0, 0))
+    h12, h2, h24, h41 = heading(a2 - p1), heading(p2 - a2), heading(a4 - p2), heading(p1 - a4)
+    R_n2 = _rz(h2 if vertex_link == "ee2" else h12)
+    b.fixed("n2_leg2_fixed", "n2", "n2_leg2", rpy=_rpy(R_n2.T @ Rb @ _ry(1.5 * math.pi)))
+    b.loop("leg2", "leg2_tip", "n2_leg2", kind="weld")
+    leg_structure(2)
+    # the loop; beam frames: x along the link, y = the (vertical) joint axis
+    beam = {"b": 0.003, "h": 0.016, "E": E, "G": G, "torsion": "polar", "xyz": (l_o, 0, 0),
+            "rpy": (math.pi / 2, 0, 0)}
+    if vertex_link == "ee2":  # n2 = the link a2 -> p_e2 (frame at a2, x towards p_e2)
+        _revolute_z(b, "loop12_r1", "ee1", "loop12_link", seed=h12)
+        _revolute_z(b, "loop12_r2", "loop12_link", "loop12_tip", xyz=(l_o, 0, 0), seed=h2 - h12)
+        b.loop("loop12", "loop12_tip", "n2")
+        b.beam("loop12_link_beam", "loop12_link", l_o, **beam)
+        _revolute_z(b, "loop23_r1", "n2", "loop23_tip", xyz=(l_o, 0, 0), seed=-h2)
+        b.loop("loop23", "loop23_tip", "ee2")
+        b.beam("loop23_link_beam", "n2", l_o, chain="loop23", **beam)
+    else:  # n2 = the link p_e1 -> a2 (frame at a2, x along p_e1 -> a2)
+        _revolute_z(b, "loop12_r1", "ee1", "loop12_link", seed=h12)
+        b.fixed("loop12_tip_fixed", "loop12_link", "loop12_tip", xyz=(l_o, 0, 0))
+        b.loop("loop12", "loop12_tip", "n2")
+        b.beam("loop12_link_beam", "n2", l_o, chain="loop12", **{**beam, "xyz": (0, 0, 0)})
+        _revolute_z(b, "loop23_r1", "n2", "loop23_link", seed=h2 - h12)
+        _revolute_z(b, "loop23_r2", "loop23_link", "loop23_tip", xyz=(l_o, 0, 0), seed=-h2)
+        b.loop("loop23", "loop23_tip", "ee2")
+        b.beam("loop23_link_beam", "loop23_link", l_o, **beam)
+    _revolute_z(b, "loop31_r1", "ee2", "loop31_link1", seed=h24)
+    _revolute_z(b, "loop31_r2", "loop31_link1", "loop31_link2", xyz=(l_o, 0, 0), seed=h41 - h24)
+    _revolute_z(b, "loop31_r3", "loop31_link2", "loop31_tip", xyz=(l_o, 0, 0), seed=-h41)
+    b.loop("loop31", "loop31_tip", "ee1")
+    b.beam("loop31_link1_beam", "loop31_link1", l_o, **beam)
+    b.beam("loop31_link2_beam", "loop31_link2", l_o, **beam)
+    b.end_effector("ee1", "ee1", measurement=(0, 0, h_s))
+    b.end_effector("ee2", "ee2", measurement=(0, 0, h_s))
+    for name, (x1, z1, x2, z2) in {**table_5_1, **table_6_2}.items():
+        b.pose(name, {"ee1": ((x1, 0.0, z1), (0.0, 0.0, 0.0)), "ee2": ((x2, 0.0, z2), (0.0, 0.0, 0.0))})
+    return b
+
+
 GENERATORS = {
     "mechanism_I.urdf": mechanism_I,
     "griffis_duffy_3rpr.urdf": griffis_duffy_3rpr,
     "griffis_duffy_6ups.urdf": griffis_duffy_6ups,
     "mechanism_II.urdf": mechanism_II,
     "rrr_1dof.urdf": rrr_1dof,
+    "mechanism_III.urdf": mechanism_III,
+    "mechanism_IV.urdf": mechanism_IV,
 }
 
 

@@ -120,7 +120,9 @@ def test_mechanism_II_wrenches_of_actuation_equal_eqs_2_50_to_2_52(mech_II):
 
 def test_default_restriction_rule_reproduces_eqs_2_53_to_2_55(mech_II, tmp_path):
     """Without <pm2e:restriction>, the orthogonal complement of the twists of permission spans
-    the same twists as Eqs. 2.53-2.55, and every K comes out the same."""
+    the same twists as Eqs. 2.53-2.55, and K comes out the same with 'thesis' (which holds them
+    constant) and 'none'. ('exact' differentiates each rule as defined: twists given in the file
+    turn with the end-effector, the complement follows the twists of permission.)"""
     default = _mech_II_with(tmp_path)
     cfg_t, cfg_d = pm2e_pin.assemble(mech_II, "II-a"), pm2e_pin.assemble(default, "II-a")
     for chain in mech_II.chains:
@@ -128,7 +130,7 @@ def test_default_restriction_rule_reproduces_eqs_2_53_to_2_55(mech_II, tmp_path)
         s = chain_screws(default, cfg_d, default.chain(chain.name))
         assert s.restriction_rule == "complement"
         assert np.linalg.matrix_rank(np.hstack((Tt, s.restriction)), tol=1e-9) == 3
-    for loading in ("thesis", "exact", "none"):
+    for loading in ("thesis", "none"):
         for structural in (True, False):
             Kt = stiffness(mech_II, cfg_t, loading, structural=structural).K.values
             Kd = stiffness(default, cfg_d, loading, structural=structural).K.values

@@ -5,8 +5,9 @@ import numpy as np
 import pinocchio as pin
 
 import pm2e_pin
-from pm2e_pin.jacobians import spatial_twist_derivatives, spatial_twists
-from pm2e_pin.screws import from_pinocchio, lie_bracket, twist_shift, twists_at, wrench_shift
+from pm2e_pin.jacobians import spatial_twists
+from pm2e_pin.screws import from_pinocchio, lie_bracket, serial_twist_derivatives, twist_shift, twists_at, \
+    wrench_shift
 
 
 def test_from_pinocchio_puts_rotation_first():
@@ -38,17 +39,20 @@ def test_world_twists_at_the_tip_equal_pinocchio_local_world_aligned_frame_jacob
 
 
 def test_pinocchio_kinematic_hessian_is_the_lie_bracket(gd_6ups):
-    """dS_j/dq_k = [S_k, S_j] for k < j, 0 otherwise: the Pinocchio binding read correctly."""
+    """serial_twist_derivatives (dS_j/dq_k = [S_k, S_j], k < j) equals Pinocchio's WORLD
+    kinematic Hessian: the derivative the loading term uses, checked on Pinocchio."""
     cfg = pm2e_pin.assemble(gd_6ups, "GD")
-    pin.computeJointKinematicHessians(gd_6ups.model, cfg.data, cfg.q)
-    chain = gd_6ups.chain("leg3")
-    S = spatial_twists(gd_6ups, cfg, chain)
-    D = spatial_twist_derivatives(gd_6ups, cfg.data, chain)
-    C = chain.connectivity
-    for j in range(C):
-        for k in range(C):
-            expected = lie_bracket(S[:, k], S[:, j]) if k < j else np.zeros(6)
-            assert np.allclose(D[:, j, k], expected, atol=1e-12), (j, k)
+    model, data = gd_6ups.model, cfg.data
+    pin.computeJointKinematicHessians(model, data, cfg.q)
+    for chain in gd_6ups.chains:
+        H = np.asarray(pin.getJointKinematicHessian(model, data, chain.tip_joint, pin.WORLD))
+        H = H.ravel("C").reshape((6, model.nv, model.nv), order="F")  # the binding's strides are scrambled
+        S = spatial_twists(gd_6ups, cfg, chain)
+        assert np.allclose(serial_twist_derivatives(S), from_pinocchio(H, chain.idx_v), atol=1e-12)
+        for j in range(chain.connectivity):
+            for k in range(chain.connectivity):
+                expected = lie_bracket(S[:, k], S[:, j]) if k < j else np.zeros(6)
+                assert np.allclose(serial_twist_derivatives(S)[:, j, k], expected, atol=1e-12)
 
 
 def test_twists_at_equals_the_shift_matrix_on_any_shape():

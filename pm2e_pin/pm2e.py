@@ -1,0 +1,540 @@
+"""Parallel manipulators with two end-effectors: Jacobian (Ch. 5), statics and stiffness (Ch. 6).
+
+All twists and wrenches of a PM2E analysis are first taken at the world origin O, world axes
+(App. E.2: every body's screws at the point that coincides with O), so that the twists of
+different bodies can be added. The two end-effector twists x = [t_e1; t_e2] map onto the
+twist of every terminal link b,
+
+    t_b = (I - P_b) t_e1 + P_b t_e2,     P_b = T_k S_b T_k^-1              (Eqs. 5.47-5.50)
+
+where T_k is the full twist matrix of the end-effector serial chain k that passes b (its
+joints' twists of permission, then its twists of restriction), and S_b selects the joints of
+k between EE1 and b and, in the constrained directions of k, the share the internal chains
+before b take by their compliance ratios (Eqs. 5.38-5.46, generalised to any number of
+internal chains in series: q_cm,l = C_l (sum_m C_m)^-1 q_c). M_t stacks [(I - P_b), P_b] over
+the terminal links (EE1: [I, 0], EE2: [0, I]); J^-1 = J_n^-1 M_t (Eq. 5.52).
+
+Statics: [W_e1; W_e2] = M_t^T W_n with W_n the legs' wrenches on the terminal links (Eq. 5.62).
+Stiffness (Eq. 6.2): K = (loading) + sum over legs of B_b^T (J_e^-T K_qe J_e^-1)_leg B_b + sum over
+internal chains of their stiffness in the multiply constrained directions (Eqs. 6.17, 6.22, 6.23).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from .assembly import Configuration
+from .cartesian_stiffness import (SPATIAL, THESIS, DerivativeRule, _check_options, chain_loading_term,
+                                  chain_torques, complement_derivative, elastic_joint_stiffness, twist_derivatives)
+from .errors import StiffnessError
+from .graph import EndEffectorChain, Pm2eGraph, pm2e_graph
+from .jacobians import chain_screws, checked_inverse, spatial_twists, twists_of_restriction
+from .labelled import LabelledMatrix, LabelledVector
+from .mechanism import Mechanism
+from .screws import analysis_rows, axes_for, brackets, skew, twists_at
+from .structural import adjoint_to, chain_compliance, chain_items, deformation_shares, element_compliances
+
+FRAMES = ("ee", "measurement", "world")
+ORIGIN = np.zeros(3)
+
+
+def pm2e_axes(mech: Mechanism, graph: Pm2eGraph) -> tuple[str, ...]:
+    """``e1.rx ... e2.z`` (planar ``e1.rz e1.x e1.y e2.rz e2.x e2.y``)."""
+    return axes_for(mech.planar, "e1.") + axes_for(mech.planar, "e2.")
+
+
+# ----------------------------------------------------------------------------- end-effector chains
+
+
+@dataclass(frozen=True, eq=False)
+class EndEffectorChainScrews:
+    """An end-effector serial chain at a configuration, at the world origin (Eq. 5.11)."""
+
+    chain: EndEffectorChain
+    spatial: np.ndarray  # 6 x C: signed world-origin twists of its joints, EE1 to EE2
+    twists: np.ndarray  # dim x dim: [permission, restriction] in the analysis rows
+    inverse_jacobian: np.ndarray  # J_ok^-1: rows = joints (actuation), then virtual joints (constraint)
+    joint_chain: tuple  # for each joint (path order): index of its PathStep
+    anchor: np.ndarray  # the chain's end on EE2 (the thesis holds its twists there, THESIS-NOTES)
+    compliance_ratios: tuple  # per step: M_q,l ((dim - C) x (dim - C)), empty if no constrained directions
+    constrained_compliance: tuple  # per step: C_l = W_c C_s,l W_c^T (Eq. 5.58), or None
+
+    @property
+    def connectivity(self) -> int:
+        return self.spatial.shape[1]
+
+    @property
+    def wrenches_of_constraint(self) -> np.ndarray:
+        return self.inverse_jacobian[self.connectivity:]
+
+    def selector(self, upto_step: int) -> np.ndarray:
+        """S_b for a terminal link after the first ``upto_step`` steps of the path."""
+        dim = self.twists.shape[0]
+        S = np.zeros((dim, dim))
+        for j, step in enumerate(self.joint_chain):
+            if step < upto_step:
+                S[j, j] = 1.0
+        C = self.connectivity
+        if dim > C:
+            S[C:, C:] = sum(self.compliance_ratios[:upto_step])
+        return S
+
+
+def ee_chain_screws(mech: Mechanism, cfg: Configuration, chain: EndEffectorChain, torsion=None,
+                    ) -> EndEffectorChainScrews:
+    """Twists, J_ok^-1 and compliance ratios of an end-effector serial chain (Eqs. 5.11-5.46)."""
+    rows = list(analysis_rows(mech.planar))
+    cols, owner = [], []
+    for n, step in enumerate(chain.steps):
+        S = spatial_twists(mech, cfg, step.chain)
+        cols.append(S if step.forward else -S[:, ::-1])
+        owner += [n] * step.chain.connectivity
+    S6 = np.hstack(cols)
+    Tp = S6[rows]
+    dim, C = Tp.shape
+    if C > dim:
+        raise StiffnessError(mech.files, f"end-effector serial chain {chain.name}",
+                             f"has {C} joints for a {dim}-dimensional analysis (redundant)")
+    Tc, _ = twists_of_restriction(mech, None, Tp, np.eye(3))
+    T = np.hstack((Tp, Tc))
+    length = float(np.linalg.norm(cfg.ee[_ee_names(mech)[0]].translation - cfg.ee[_ee_names(mech)[1]].translation))
+    Jinv = checked_inverse(mech, cfg, f"end-effector serial chain {chain.name}", T, length, C)
+    last = chain.steps[-1]
+    anchor = (cfg.data.oMf[last.chain.tip_frame].translation if last.forward
+              else cfg.data.oMi[last.chain.base_joint.joint_id].translation)
+    ratios, compliances = _compliance_ratios(mech, cfg, chain, Jinv[C:], rows, torsion)
+    return EndEffectorChainScrews(chain, S6, T, Jinv, tuple(owner), anchor, ratios, compliances)
+
+
+def _ee_names(mech: Mechanism) -> list[str]:
+    return list(mech.end_effectors)
+
+
+def _compliance_ratios(mech, cfg, chain: EndEffectorChain, Wc: np.ndarray, rows, torsion):
+    """Eq. 5.46 for any number of internal chains in series: M_q,l = C_l (sum_m C_m)^-1, with
+    C_l = W_c C_s,l W_c^T the compliance of internal chain l in the chain's constrained directions
+    (Eqs. 5.58, 5.59). No constrained directions: no ratios."""
+    if not Wc.shape[0]:
+        return tuple(np.zeros((0, 0)) for _ in chain.steps), tuple(None for _ in chain.steps)
+    compliances = []
+    for step in chain.steps:
+        elements = mech.elements_of(step.chain)
+        Cs = chain_compliance(mech.model, cfg.data, elements, ORIGIN, torsion)[np.ix_(rows, rows)]
+        compliances.append(Wc @ Cs @ Wc.T)
+    total = sum(compliances)
+    try:
+        inv_total = np.linalg.inv(total)
+    except np.linalg.LinAlgError:
+        raise StiffnessError(mech.files, f"end-effector serial chain {chain.name}",
+                             f"its {Wc.shape[0]} constrained direction(s) need structural compliance in its "
+                             "internal chains (<pm2e:beam>, ...) for the compliance ratios of Eq. 5.46") from None
+    return tuple(Cl @ inv_total for Cl in compliances), tuple(compliances)
+
+
+# ----------------------------------------------------------------------------- twist mapping
+
+
+@dataclass(frozen=True, eq=False)
+class Pm2eJacobian:
+    """Everything of Ch. 5 at one configuration (all at the world origin)."""
+
+    graph: Pm2eGraph
+    legs: dict  # leg chain name -> ChainScrews (at the origin)
+    ee_chains: tuple  # EndEffectorChainScrews
+    P: dict  # terminal link -> P_b (dim x dim)
+    position: dict  # intermediate terminal link -> (ee chain index, steps before it)
+
+    def B(self, link: str) -> np.ndarray:
+        """The block row of M_t for a terminal link: t_b = B_b [t_e1; t_e2]."""
+        P = self.P[link]
+        return np.hstack((np.eye(P.shape[0]) - P, P))
+
+    @property
+    def M_t(self) -> np.ndarray:
+        """Eq. 5.50: the terminal link twists [t_1; ...; t_N] = M_t [t_e1; t_e2]."""
+        return np.vstack([self.B(b) for b in self.graph.terminal_links])
+
+
+def pm2e_jacobian(mech: Mechanism, cfg: Configuration, torsion=None) -> Pm2eJacobian:
+    """The PM2E Jacobian analysis of Ch. 5 at ``cfg``."""
+    graph = pm2e_graph(mech)
+    dim = mech.dim
+    legs = {c.name: chain_screws(mech, cfg, c, reference=ORIGIN) for t in graph.terminal_links
+            for c in graph.legs[t]}
+    ee_chains = tuple(ee_chain_screws(mech, cfg, k, torsion) for k in graph.ee_chains)
+    P = {graph.ee_links[0]: np.zeros((dim, dim)), graph.ee_links[1]: np.eye(dim)}
+    position = {}
+    for n, (k, screws) in enumerate(zip(graph.ee_chains, ee_chains)):
+        for p, link in enumerate(k.intermediate_links, start=1):
+            P[link] = screws.twists @ screws.selector(p) @ screws.inverse_jacobian  # Eqs. 5.47-5.49
+            position[link] = (n, p)
+    return Pm2eJacobian(graph, legs, ee_chains, P, position)
+
+
+def inverse_jacobian(mech: Mechanism, cfg: Configuration) -> LabelledMatrix:
+    """J^-1 = J_n^-1 M_t (Eq. 5.52): every joint rate, real and virtual, of the legs and of the
+    internal chains from the two end-effector twists (at the world origin)."""
+    jac = pm2e_jacobian(mech, cfg)
+    rows, labels = [], []
+    for t in jac.graph.terminal_links:
+        for c in jac.graph.legs[t]:
+            s = jac.legs[c.name]
+            rows.append(s.inverse_jacobian @ jac.B(t))
+            labels += _row_labels(c, s.inverse_jacobian.shape[0])
+    for k, ks in zip(jac.graph.ee_chains, jac.ee_chains):
+        for n, step in enumerate(k.steps):
+            rel = jac.B(step.exit) - jac.B(step.entry)
+            own = [j for j, owner in enumerate(ks.joint_chain) if owner == n]
+            other = [j for j, owner in enumerate(ks.joint_chain) if owner != n]
+            order = own + other + list(range(ks.connectivity, ks.twists.shape[0]))
+            rows.append(ks.inverse_jacobian[order] @ rel)  # the internal chain's J^-1 (App. D, E)
+            labels += [j.name for j in (step.chain.joints if step.forward else step.chain.joints[::-1])]
+            labels += [f"{step.chain.name}.constrained{m + 1}" for m in range(len(order) - len(own))]
+    axes = pm2e_axes(mech, jac.graph)
+    return LabelledMatrix(np.vstack(rows), tuple(labels), axes)
+
+
+def _row_labels(chain, n: int) -> list[str]:
+    return [j.name for j in chain.joints] + [f"{chain.name}.virtual{m + 1}" for m in range(n - chain.connectivity)]
+
+
+# ----------------------------------------------------------------------------- statics
+
+
+def leg_wrenches(cfg: Configuration, jac: Pm2eJacobian) -> dict:
+    """W_b: the sum of the wrenches the legs apply on each terminal link (at the origin)."""
+    out = {}
+    for t in jac.graph.terminal_links:
+        W = np.zeros(jac.P[t].shape[0])
+        for c in jac.graph.legs[t]:
+            s = jac.legs[c.name]
+            W += s.inverse_jacobian.T @ chain_torques(cfg, s)
+        out[t] = W
+    return out
+
+
+def ee_wrenches_at_origin(jac: Pm2eJacobian, W_n: dict) -> np.ndarray:
+    """Eq. 5.62: [W_e1; W_e2] = M_t^T W_n (the wrenches on the end-effectors, about O)."""
+    return sum(jac.B(t).T @ W for t, W in W_n.items())
+
+
+# ----------------------------------------------------------------------------- frames
+
+
+def frame_points(mech: Mechanism, cfg: Configuration, frame: str) -> list[pin.SE3]:
+    """Per end-effector, the frame (world placement) K and the wrenches are expressed in.
+
+    ``world``: the points coinciding with O, world axes (the thesis's K^O). ``ee``: the EE
+    reference points, world axes. ``measurement``: the measurement frames of the model
+    (Eq. 5.69, 6.26; Mechanism IV: 42.6 mm above the EE frames), their own axes.
+    """
+    out = []
+    for name, ee in mech.end_effectors.items():
+        if frame == "world":
+            out.append(pin.SE3.Identity())
+        elif frame == "ee":
+            out.append(pin.SE3(np.eye(3), cfg.reference_point(name)))
+        else:
+            if ee.measurement is None:
+                raise StiffnessError(mech.files, ee.where, "has no <pm2e:measurement> frame")
+            xyz, rpy = ee.measurement
+            out.append(cfg.ee[name] * pin.SE3(pin.rpy.rpyToMatrix(*rpy), np.array(xyz)))
+    return out
+
+
+def frame_adjoint(mech: Mechanism, frames: list[pin.SE3]) -> np.ndarray:
+    """Block-diagonal Ad of Eq. 6.26: twists in the frames -> twists at the origin (2 dim square)."""
+    rows = list(analysis_rows(mech.planar))
+    blocks = [adjoint_to(M, ORIGIN)[np.ix_(rows, rows)] for M in frames]
+    dim = len(rows)
+    Ad = np.zeros((2 * dim, 2 * dim))
+    Ad[:dim, :dim], Ad[dim:, dim:] = blocks
+    return Ad
+
+
+def moment_arm_term(mech: Mechanism, frames: list[pin.SE3], W_origin: np.ndarray) -> np.ndarray:
+    """The change of a wrench's moment as its body-fixed reference point moves with the body:
+    -skew(f) in the rotation rows and translation columns of each end-effector, in the frame's
+    axes. Zero for the thesis's mapping (Eq. 6.26 holds the points fixed in space)."""
+    rows = list(analysis_rows(mech.planar))
+    dim = len(rows)
+    out = np.zeros((2 * dim, 2 * dim))
+    for i, M in enumerate(frames):
+        w = np.zeros(6)
+        w[rows] = W_origin[i * dim:(i + 1) * dim]
+        R = M.rotation
+        block = np.zeros((6, 6))
+        block[:3, 3:] = R.T @ (-skew(w[3:])) @ R
+        out[i * dim:(i + 1) * dim, i * dim:(i + 1) * dim] = block[np.ix_(rows, rows)]
+    return out
+
+
+def static_wrenches(mech: Mechanism, cfg: Configuration, frame: str = "ee") -> LabelledVector:
+    """The wrenches the mechanism applies on both end-effectors (Eq. 5.62), in ``frame`` (Eq. 5.69)."""
+    jac = pm2e_jacobian(mech, cfg)
+    W0 = ee_wrenches_at_origin(jac, leg_wrenches(cfg, jac))
+    return LabelledVector(frame_adjoint(mech, frame_points(mech, cfg, frame)).T @ W0, pm2e_axes(mech, jac.graph))
+
+
+def differential_wrench(mech: Mechanism, before: Configuration, after: Configuration,
+                        frame: str = "measurement") -> LabelledVector:
+    """Eq. 6.29: the change of the end-effector wrenches from ``before`` to ``after``, both in
+    the frames of ``before`` (the measurement frames before the displacement, Sect. 6.3.3)."""
+    frames = frame_points(mech, before, frame)
+    Ad = frame_adjoint(mech, frames)
+    W = [ee_wrenches_at_origin(j, leg_wrenches(c, j)) for c, j in
+         ((before, pm2e_jacobian(mech, before)), (after, pm2e_jacobian(mech, after)))]
+    return LabelledVector(Ad.T @ (W[1] - W[0]), pm2e_axes(mech, pm2e_graph(mech)))
+
+
+# ----------------------------------------------------------------------------- stiffness
+
+
+@dataclass(frozen=True)
+class Pm2eStiffness:
+    """The 6x6 (planar) or 12x12 K of a PM2E, labelled ``e1.* e2.*``, in ``frame``."""
+
+    K: LabelledMatrix
+    wrench: LabelledVector  # the wrenches the mechanism applies on both end-effectors (Eq. 5.62)
+    elastic_part: LabelledMatrix
+    loading_part: LabelledMatrix
+    loading: str
+    frame: str
+    configuration: Configuration
+    structural: bool = True
+    torsion: str | None = None
+    moment_arm: str = "ee"
+
+    @property
+    def axes(self) -> tuple[str, ...]:
+        return self.K.rows
+
+
+def pm2e_stiffness(mech: Mechanism, cfg: Configuration, loading: str = "thesis", structural: bool = True,
+                   torsion: str | None = None, frame: str = "ee") -> Pm2eStiffness:
+    """K of Eq. 6.2 for a PM2E, mapped to ``frame`` (Eq. 6.26).
+
+    ``thesis``: the twists of each leg are differentiated at its attachment point and those of
+    each end-effector serial chain at its end on EE2 (held constant, as the thesis does), the
+    result mapped by the congruence of Eq. 6.26. ``exact``: the derivative of the equilibrium
+    wrenches of Eq. 5.62 with the reference points fixed on the end-effectors (world-origin
+    twists, the end-effector serial chains moving with EE1, then the moment-arm term of the
+    body-fixed points); the compliance ratios are held at their current value.
+    """
+    _check_options(loading, "ee", torsion)
+    if frame not in FRAMES:
+        raise StiffnessError(None, "frame", f"'{frame}' is not one of {', '.join(FRAMES)}")
+    jac = pm2e_jacobian(mech, cfg, torsion)
+    n = 2 * mech.dim
+    elastic = _elastic_part(mech, cfg, jac, structural, torsion)
+    W_n = leg_wrenches(cfg, jac)
+    W0 = ee_wrenches_at_origin(jac, W_n)
+    load = np.zeros((n, n))
+    if loading != "none":
+        rule = THESIS if loading == "thesis" else SPATIAL
+        load = _leg_loading(mech, cfg, jac, rule) + _ee_chain_loading(mech, cfg, jac, W_n, loading == "exact",
+                                                                      torsion)
+    frames = frame_points(mech, cfg, frame)
+    Ad = frame_adjoint(mech, frames)
+    K_el = Ad.T @ elastic @ Ad
+    K_ld = Ad.T @ load @ Ad
+    if loading == "exact":
+        K_ld = K_ld + moment_arm_term(mech, frames, W0)
+    axes = pm2e_axes(mech, jac.graph)
+    return Pm2eStiffness(LabelledMatrix(K_el + K_ld, axes, axes), LabelledVector(Ad.T @ W0, axes),
+                         LabelledMatrix(K_el, axes, axes), LabelledMatrix(K_ld, axes, axes), loading, frame, cfg,
+                         structural, torsion)
+
+
+def _elastic_part(mech, cfg, jac: Pm2eJacobian, structural: bool, torsion) -> np.ndarray:
+    """J_e^-T K_qe J_e^-1 with J_e^-1 = J_n,e^-1 M_t (Eqs. 6.10, 6.19, 6.22)."""
+    n = 2 * mech.dim
+    K = np.zeros((n, n))
+    for t in jac.graph.terminal_links:
+        B = jac.B(t)
+        for c in jac.graph.legs[t]:
+            s = jac.legs[c.name]
+            Je = s.elastic_inverse_jacobian @ B
+            K += Je.T @ elastic_joint_stiffness(mech, cfg, s, structural, torsion) @ Je
+    if not structural:
+        return K
+    for k, ks in zip(jac.graph.ee_chains, jac.ee_chains):
+        if ks.wrenches_of_constraint.shape[0] == 0:
+            continue
+        for step, Cl in zip(k.steps, ks.constrained_compliance):
+            Je = ks.wrenches_of_constraint @ (jac.B(step.exit) - jac.B(step.entry))  # Eq. 6.17
+            K += Je.T @ np.linalg.inv(Cl) @ Je  # Eqs. 5.58, 6.23
+    return K
+
+
+def _leg_loading(mech, cfg, jac: Pm2eJacobian, rule: DerivativeRule) -> np.ndarray:
+    """Each leg's loading term (Eq. 2.43 for the leg alone) mapped by its terminal link's B_b."""
+    n = 2 * mech.dim
+    K = np.zeros((n, n))
+    for t in jac.graph.terminal_links:
+        B = jac.B(t)
+        for c in jac.graph.legs[t]:
+            s = jac.legs[c.name]
+            K += B.T @ chain_loading_term(mech, cfg, s, chain_torques(cfg, s), rule) @ B
+    return K
+
+
+def _ee_chain_loading(mech, cfg, jac: Pm2eJacobian, W_n: dict, exact: bool, torsion=None) -> np.ndarray:
+    """-d(M_t^T)/dx W_n: the change of M_t as the end-effector serial chains move.
+
+    For each of the 2 dim basis displacements x_m of the end-effectors: dT_k (the chain's twist
+    matrix), Y = dT_k T_k^-1 and dP_b = Y P_b - P_b Y + T_k dS_b T_k^-1. thesis: dS_b = 0 (the
+    compliance ratios held constant). exact: the compliance ratios change as the wrenches of
+    constraint turn and the elements move.
+    """
+    dim = mech.dim
+    rows = list(analysis_rows(mech.planar))
+    n = 2 * dim
+    K = np.zeros((n, n))
+    for idx, ks in enumerate(jac.ee_chains):
+        links = [(b, p) for b, (k, p) in jac.position.items() if k == idx]
+        if not links:
+            continue
+        if exact:
+            dT, dS = _ee_chain_exact_rates(mech, cfg, jac, ks, rows, torsion)
+        else:
+            dT, dS = _ee_chain_thesis_rates(ks, rows), None
+        T, Tinv = ks.twists, ks.inverse_jacobian
+        for m in range(n):
+            Y = dT[:, :, m] @ Tinv
+            col = np.zeros(n)
+            for b, p in links:
+                P = jac.P[b]
+                dP = Y @ P - P @ Y
+                if dS is not None:
+                    dP = dP + T @ dS[p][:, :, m] @ Tinv
+                g = dP.T @ W_n[b]
+                col[:dim] -= g
+                col[dim:] += g
+            K[:, m] -= col
+    return K
+
+
+def _ee_chain_thesis_rates(ks: EndEffectorChainScrews, rows) -> np.ndarray:
+    """thesis: d T_k / d x_m (dim x dim x 2 dim) through the chain's joint angles only,
+    dq = J_ok^-1 (t_e2 - t_e1) (the angles of M_t, THESIS-NOTES), its twists at the origin
+    differentiated at its end on EE2 (held constant), its twists of restriction constant."""
+    dim, C = len(rows), ks.connectivity
+    x = np.eye(2 * dim)
+    dq = ks.inverse_jacobian[:C] @ (x[dim:] - x[:dim])
+    dTq = twist_derivatives(ks.spatial, ks.twists[:, C:], rows, ORIGIN, twists_at(ks.spatial, ks.anchor)[3:],
+                            "constant")
+    return np.einsum("ajk,km->ajm", dTq, dq)
+
+
+def _path_items(mech, ks: EndEffectorChainScrews) -> list[tuple]:
+    """Joints (by path column) and elements of an end-effector serial chain in path order."""
+    items, offset = [], 0
+    for step in ks.chain.steps:
+        c = step.chain
+        seq = chain_items(mech.model, c, mech.elements_of(c))
+        if not step.forward:
+            seq = seq[::-1]
+        for kind, item in seq:
+            if kind == "joint":
+                items.append(("joint", offset + (item if step.forward else c.connectivity - 1 - item)))
+            else:
+                items.append(("element", item))
+        offset += c.connectivity
+    return items
+
+
+def _ee_chain_exact_rates(mech, cfg, jac: Pm2eJacobian, ks: EndEffectorChainScrews, rows, torsion):
+    """exact: d T_k / d x_m (dim x dim x 2 dim) and dS_b / d x_m (for the terminal links after p
+    steps) of an end-effector serial chain.
+
+    Walking the chain from EE1, every joint axis moves with the link that carries it: EE1's
+    motion, the joints before it, and the deformation of the structural elements before it (the
+    chain's constrained motion q_c = W_c (t_e2 - t_e1) split over its elements as springs in
+    series, the compliance ratios of Eq. 5.46 per element). The twists of restriction stay the
+    orthogonal complement of the twists of permission. The compliance ratios change as the
+    wrenches of constraint turn and the elements move (each with the mean motion of its two
+    ends, so that the result does not depend on which end-effector the chain starts from).
+    """
+    dim, C = len(rows), ks.connectivity
+    n = 2 * dim
+    nc = dim - C
+    x = np.eye(n)
+    rel = x[dim:] - x[:dim]
+    Tinv = ks.inverse_jacobian
+    dq, dqc = Tinv[:C] @ rel, Tinv[C:] @ rel
+    S = ks.spatial
+    Tc6 = np.zeros((6, nc))
+    Tc6[rows] = ks.twists[:, C:]
+    items = _path_items(mech, ks)
+    elements = [item for kind, item in items if kind == "element"]
+    comps = element_compliances(mech.model, cfg.data, elements, ORIGIN, torsion)
+    comps_r = [c[np.ix_(rows, rows)] for c in comps]
+    Wc = Tinv[C:]
+    shares = deformation_shares(comps_r, Wc) if nc and elements else [np.zeros((nc, nc)) for _ in elements]
+    motion = np.zeros((6, n))
+    motion[rows] = x[:dim]  # EE1's twist at the origin
+    dTp6 = np.zeros((6, C, n))
+    carriers = []
+    e = 0
+    for kind, item in items:
+        if kind == "joint":
+            dTp6[:, item, :] = brackets(motion, S[:, item:item + 1])[:, 0, :]
+            motion = motion + np.outer(S[:, item], dq[item])
+        else:  # an element moves with the mean of its two ends (it takes its own deformation)
+            own = Tc6 @ shares[e] @ dqc
+            carriers.append(motion + 0.5 * own)
+            motion = motion + own
+            e += 1
+    dTp = dTp6[rows]
+    dT = np.concatenate((dTp, complement_derivative(ks.twists[:, :C], ks.twists[:, C:], dTp)), axis=1)
+    return dT, _compliance_ratio_rates(ks, dT, elements, comps, carriers, rows)
+
+
+def _compliance_ratio_rates(ks: EndEffectorChainScrews, dT, elements, comps, carriers, rows) -> dict:
+    """dS_b / dx_m for the terminal links after p steps: the derivative of the compliance ratios
+    M_q,l = C_l (sum C)^-1 (Eq. 5.46) with C_l = W_c C_s,l W_c^T. Returns {p: (dim, dim, n)}."""
+    dim, C = len(rows), ks.connectivity
+    n = dT.shape[2]
+    steps = len(ks.chain.steps)
+    out = {p: np.zeros((dim, dim, n)) for p in range(1, steps)}
+    if dim == C:
+        return out
+    Tinv = ks.inverse_jacobian
+    Wc = Tinv[C:]
+    dWc = -np.einsum("ab,bcm,cd->adm", Tinv, dT, Tinv)[C:]  # rows of d(T^-1)
+    step_of = {el.name: next(i for i, st in enumerate(ks.chain.steps) if el.chain == st.chain.name)
+               for el in elements}
+    Cl = [np.zeros((dim - C, dim - C)) for _ in range(steps)]
+    dCl = [np.zeros((dim - C, dim - C, n)) for _ in range(steps)]
+    for el, Ce, V in zip(elements, comps, carriers):
+        adC = np.einsum("abm,bc->acm", _ad(V), Ce)
+        dCe = (adC + adC.transpose(1, 0, 2))[np.ix_(rows, rows)]
+        Ce = Ce[np.ix_(rows, rows)]
+        i = step_of[el.name]
+        Cl[i] = Cl[i] + Wc @ Ce @ Wc.T
+        dCl[i] = dCl[i] + (np.einsum("adm,de,fe->afm", dWc, Ce, Wc) + np.einsum("ad,dem,fe->afm", Wc, dCe, Wc)
+                           + np.einsum("ad,de,fem->afm", Wc, Ce, dWc))
+    inv_tot = np.linalg.inv(sum(Cl))
+    d_tot = sum(dCl)
+    cum = np.zeros((dim - C, dim - C, n))
+    for p in range(1, steps):
+        i = p - 1
+        cum = cum + np.einsum("abm,bc->acm", dCl[i], inv_tot) - np.einsum("ab,bc,cdm,de->aem", Cl[i], inv_tot,
+                                                                         d_tot, inv_tot)
+        out[p][C:, C:] = cum
+    return out
+
+
+def _ad(V: np.ndarray) -> np.ndarray:
+    """ad of twists V (6 x n), thesis order: [[w x, 0], [v x, w x]] (6 x 6 x n)."""
+    n = V.shape[1]
+    out = np.zeros((6, 6, n))
+    for m in range(n):
+        w, v = skew(V[:3, m]), skew(V[3:, m])
+        out[:3, :3, m] = w
+        out[3:, 3:, m] = w
+        out[3:, :3, m] = v
+    return out
