@@ -19,7 +19,7 @@ from .screws import analysis_rows
 from .cartesian_stiffness import net_wrench
 
 
-def stiffness_fd(mech: Mechanism, cfg: Configuration, step: float = 1e-5) -> LabelledMatrix:
+def stiffness_fd(mech: Mechanism, cfg: Configuration, step: float = 1e-6) -> LabelledMatrix:
     """K by central differences of the re-assembled net wrench (steps: ``step`` rad or m).
 
     For a PM2E each end-effector is displaced in turn, about its own reference point, and the
