@@ -3,6 +3,7 @@
     pm2e info MODEL
     pm2e stiffness MODEL --pose NAME [--loading thesis|exact|none] [--moment-arm ee|base] [--json]
     pm2e stiffness MODEL --ee x=0.18,y=0.147,rz=0
+    pm2e view MODEL --pose NAME [--wrench fx=..,fy=..,mz=..] [--scale S] [--chain CHAIN] [--html OUT.html]
 
 Bad input prints one line ``pm2e: error: FILE: ELEMENT: PROBLEM`` and exits with status 2.
 """
@@ -252,6 +253,36 @@ def cmd_stiffness(args) -> int:
     return 0
 
 
+# ----------------------------------------------------------------------------- view
+
+
+def cmd_view(args) -> int:
+    """``pm2e view``: a live meshcat viewer on 127.0.0.1, or with ``--html`` a static page.
+
+    Messages (an unknown pose, a bad wrench, a singular K) go to stderr; the scene still shows
+    the undeformed mechanism, and errors give exit status 2 after the page is written.
+    """
+    import signal
+    import time
+    from . import viz  # meshcat is imported for this command only
+    mech = _load(args)
+    v = viz.view(mech, args.pose, args.wrench, (args.ee1_wrench, args.ee2_wrench), args.scale, args.loading,
+                 args.structural, args.chain)
+    for m in v.messages:
+        print(f"pm2e: {m.level}: {m.text}", file=sys.stderr)
+    if v.deflection is not None:
+        print(f"dx = K^-1 w at the reference point, world axes (drawn x {v.scale:.3g}): {v.deflection.text()}")
+    if args.html:
+        v.write_html(args.html)
+        print(f"wrote {args.html}")
+        return 2 if v.errors else 0
+    vis = v.show()
+    print(f"meshcat viewer: {vis.url()} (listening on 127.0.0.1 only; Ctrl-C to stop)", flush=True)
+    signal.signal(signal.SIGTERM, lambda *_: sys.exit(0))  # so that the server is stopped at exit
+    while True:
+        time.sleep(3600)
+
+
 # ----------------------------------------------------------------------------- main
 
 
@@ -291,6 +322,21 @@ def build_parser() -> argparse.ArgumentParser:
                    help="also give K by central finite differences of the assembled equilibrium wrench")
     p.add_argument("--json", action="store_true", help="one JSON object instead of text")
     p.set_defaults(func=cmd_stiffness)
+    p = sub.add_parser("view", help="meshcat scene: the mechanism, screws, a load, its deflection, ellipsoids")
+    _model_args(p)
+    p.add_argument("--pose", help="named pose of the model (default: the home pose)")
+    p.add_argument("--wrench", metavar="SPEC", help="external wrench on the end-effector at its reference point, "
+                   "world axes: fx,fy,fz (N), mx,my,mz (N m); planar models take fx, fy, mz")
+    p.add_argument("--ee1-wrench", metavar="SPEC", help="wrench on the first end-effector of a PM2E")
+    p.add_argument("--ee2-wrench", metavar="SPEC", help="wrench on the second end-effector of a PM2E")
+    p.add_argument("--scale", type=float, help="amplification of the drawn deflection (default: the largest "
+                   "displacement drawn as a tenth of the mechanism's size)")
+    p.add_argument("--loading", choices=LOADINGS, default="thesis", help="loading term (default: thesis)")
+    p.add_argument("--structural", action=argparse.BooleanOptionalAction, default=True,
+                   help="structural compliance of links and flexures (default on)")
+    p.add_argument("--chain", metavar="CHAIN", help="draw this chain's twists and wrenches")
+    p.add_argument("--html", metavar="OUT.html", help="write a self-contained page and exit")
+    p.set_defaults(func=cmd_view)
     return ap
 
 

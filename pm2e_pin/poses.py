@@ -49,25 +49,34 @@ def parse_pose_text(text: str, planar: bool, where: str = "--ee") -> pin.SE3:
     Omitted coordinates are zero; unknown or repeated names are errors.
     """
     keys = PLANAR_KEYS if planar else SPATIAL_KEYS
-    values: dict[str, float] = {}
-    for item in filter(None, (s.strip() for s in text.split(","))):
-        if "=" not in item:
-            raise PoseError(None, where, f"'{item}' is not name=value (names: {', '.join(keys)})")
-        k, v = (s.strip() for s in item.split("=", 1))
-        if k not in keys:
-            raise PoseError(None, where, f"unknown coordinate '{k}' (names: {', '.join(keys)})")
-        if k in values:
-            raise PoseError(None, where, f"coordinate '{k}' given twice")
-        try:
-            values[k] = float(v)
-        except ValueError:
-            raise PoseError(None, where, f"'{v}' is not a number") from None
-        if not np.isfinite(values[k]):
-            raise PoseError(None, where, f"'{v}' is not finite")
+    values = parse_assignments(text, keys, where, "coordinate", PoseError)
     if planar:
         return placement((values.get("x", 0.0), values.get("y", 0.0), 0.0), (0.0, 0.0, values.get("rz", 0.0)))
     return placement([values.get(k, 0.0) for k in ("x", "y", "z")],
                      [values.get(k, 0.0) for k in ("roll", "pitch", "yaw")])
+
+
+def parse_assignments(text: str, keys, where: str, what: str, error=PoseError) -> dict[str, float]:
+    """``name=value,...`` with names from ``keys`` into a dict of finite floats.
+
+    Unknown or repeated names and values that are not finite numbers raise ``error``.
+    """
+    values: dict[str, float] = {}
+    for item in filter(None, (s.strip() for s in text.split(","))):
+        if "=" not in item:
+            raise error(None, where, f"'{item}' is not name=value (names: {', '.join(keys)})")
+        k, v = (s.strip() for s in item.split("=", 1))
+        if k not in keys:
+            raise error(None, where, f"unknown {what} '{k}' (names: {', '.join(keys)})")
+        if k in values:
+            raise error(None, where, f"{what} '{k}' given twice")
+        try:
+            values[k] = float(v)
+        except ValueError:
+            raise error(None, where, f"'{v}' is not a number") from None
+        if not np.isfinite(values[k]):
+            raise error(None, where, f"'{v}' is not finite")
+    return values
 
 
 def pose_dict(M: pin.SE3, planar: bool) -> dict:

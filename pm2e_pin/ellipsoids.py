@@ -1,0 +1,50 @@
+"""Translational and rotational stiffness ellipsoids of an end-effector.
+
+For the translational (rotational) block of K at an end-effector's reference point, the
+ellipsoid has a semi-axis along each eigenvector of the block's symmetric part, of length
+the eigenvalue: the force (moment) per unit translation (rotation) in that direction with
+the other coordinates held. Drawn, long axes are stiff directions. A planar analysis gives a
+flat ellipse in the plane (``x y`` block) and a needle along z (``rz``). A negative
+eigenvalue (possible with a loading term) is kept as ``values`` and drawn with its magnitude.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .labelled import LabelledMatrix
+
+ROTATION_AXES = ("rx", "ry", "rz")
+TRANSLATION_AXES = ("x", "y", "z")
+
+
+@dataclass(frozen=True)
+class StiffnessEllipsoid:
+    kind: str  # "translational" or "rotational"
+    axes: np.ndarray  # 3x3, columns the unit directions (world), a right-handed rotation
+    values: np.ndarray  # eigenvalues of the block's symmetric part (0 for directions outside the analysis)
+    unit: str  # N/m or N m/rad
+
+    @property
+    def radii(self) -> np.ndarray:
+        return np.abs(self.values)
+
+
+def block_ellipsoid(K: LabelledMatrix, names: tuple[str, ...], kind: str, unit: str,
+                    prefix: str = "") -> StiffnessEllipsoid:
+    """The ellipsoid of the block of K on the axes ``names`` present in K (others get 0)."""
+    present = [k for k, n in enumerate(names) if prefix + n in K.rows]
+    idx = [K.rows.index(prefix + names[k]) for k in present]
+    B = np.zeros((3, 3))
+    B[np.ix_(present, present)] = K.values[np.ix_(idx, idx)]
+    values, vectors = np.linalg.eigh((B + B.T) / 2)
+    if np.linalg.det(vectors) < 0:
+        vectors[:, 0] *= -1
+    return StiffnessEllipsoid(kind, vectors, values, unit)
+
+
+def stiffness_ellipsoids(K: LabelledMatrix, prefix: str = "") -> tuple[StiffnessEllipsoid, StiffnessEllipsoid]:
+    """(translational, rotational) ellipsoids of one end-effector (axis prefix ``e1.``...)."""
+    return (block_ellipsoid(K, TRANSLATION_AXES, "translational", "N/m", prefix),
+            block_ellipsoid(K, ROTATION_AXES, "rotational", "N m/rad", prefix))
