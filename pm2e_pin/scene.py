@@ -81,6 +81,10 @@ class Scene:
     def has_object(self, path: str) -> bool:
         return path in self._nodes and self._nodes[path].object is not None
 
+    def object(self, path: str) -> mg.Mesh:
+        """The meshcat object at ``path`` (``.geometry``, ``.material``)."""
+        return self._nodes[path].object
+
     def animated(self) -> list[str]:
         return list(self._clips)
 
