@@ -533,7 +533,7 @@ def set_camera(scene: Scene, mech: Mechanism, size: float, centre: np.ndarray) -
     scene.set_transform("/meshcat", homogeneous(None, -centre))
     scene.set_transform("/Axes", homogeneous(None, -centre))
     scene.set_transform("/Grid", homogeneous(None, -centre))
-    offset = np.array([0.0, -0.4, 1.2]) if mech.planar else np.array([0.9, -1.1, 0.7])
+    offset = np.array([0.0, -0.3, 0.95]) if mech.planar else np.array([0.9, -1.1, 0.7])
     x, y, z = offset * size
     scene.set_property(CAMERA, "position", [float(x), float(z), float(-y)])  # the camera's frame is y-up
     scene.set_property("/Background", "top_color", [1.0, 1.0, 1.0])

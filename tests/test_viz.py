@@ -148,3 +148,18 @@ def test_pm2e_view_html_prints_the_deflection(tmp_path):
     mech = pm2e_pin.load_mechanism(MODELS / "mechanism_I.urdf")
     K = pm2e_pin.stiffness(mech, pm2e_pin.assemble(mech, "I-a")).K
     assert f"y={1 / K['y', 'y']:.4g} m" in res.stdout
+
+
+def test_readme_viewer_example_runs(tmp_path):
+    import os
+    from test_docs import code_blocks
+    from conftest import ROOT
+    (code,) = code_blocks("README.md", "py")
+    cwd = os.getcwd()
+    os.chdir(ROOT)
+    try:
+        ns = {}
+        exec(compile(code.replace('"I-a.html"', repr(str(tmp_path / "I-a.html"))), "README.md", "exec"), ns)
+    finally:
+        os.chdir(cwd)
+    assert ns["v"].deflection.twist["y"] > 0 and (tmp_path / "I-a.html").stat().st_size > 100_000

@@ -1,0 +1,102 @@
+"""The ``pm2e view --html`` page in headless Chromium: it loads without JavaScript errors, the
+mechanism is drawn (screenshot not uniform and changed by hiding the mechanism, scene tree
+with the expected node names) and the browser's deflected end-effector is K^-1 w.
+
+Needs Debian's ``chromium``; without it these tests are skipped, except where
+``PM2E_REQUIRE_CHROMIUM`` is set (``.ci/run`` installs chromium and sets it): there a
+missing browser is a failure. ``PM2E_SCREENSHOT_DIR=docs`` also writes the screenshots
+shown in the README (``docs/viewer-<model>.png``).
+"""
+from __future__ import annotations
+
+import io
+import json
+import os
+import shutil
+
+import numpy as np
+import pytest
+from PIL import Image
+
+import pm2e_pin
+from pm2e_pin import viz
+from pm2e_pin.deflection import displaced_pose, parse_wrench
+from pm2e_pin.labelled import LabelledVector
+
+from chromium import SCENE_PATHS_JS, Chromium, find_chromium, node_matrix_js, set_visible_js
+from conftest import MODELS
+from test_cli import run
+
+R = viz.ROOT
+
+
+@pytest.fixture(scope="module")
+def browser():
+    exe = find_chromium()
+    if exe is None:
+        if os.environ.get("PM2E_REQUIRE_CHROMIUM"):
+            pytest.fail("PM2E_REQUIRE_CHROMIUM is set but no chromium was found (apt-get install chromium)")
+        pytest.skip("headless Chromium not installed (apt-get install chromium); .ci/run installs it")
+    with Chromium(exe, width=1200, height=800) as b:
+        yield b
+
+
+def image(png: bytes) -> np.ndarray:
+    return np.asarray(Image.open(io.BytesIO(png)).convert("RGB"), dtype=int)
+
+
+PAGES = [("mechanism_I.urdf", "I-a", "fx=1,fy=0.5", "1.5"),
+         ("griffis_duffy_6ups.urdf", "GD", "fz=-20,fx=5", "0.005")]
+
+
+@pytest.mark.parametrize("model, pose, wrench, scale", PAGES, ids=[p[0] for p in PAGES])
+def test_html_page_renders_in_headless_chromium(browser, tmp_path, model, pose, wrench, scale):
+    page = tmp_path / "view.html"
+    run("view", MODELS / model, "--pose", pose, "--wrench", wrench, "--scale", scale, "--html", page)
+    browser.events.clear()
+    browser.open(page.as_uri())
+    assert browser.errors() == []
+
+    mech = pm2e_pin.load_mechanism(MODELS / model)
+    paths = set(browser.evaluate(SCENE_PATHS_JS))
+    expected = {f"{R}/mechanism/joints/{j.name}" for c in mech.chains for j in c.joints}
+    expected |= {f"{R}/mechanism/chains/{c.name}" for c in mech.chains}
+    expected |= {f"{R}/mechanism/ee/ee", f"{R}/deflected/ee/ee", f"{R}/load/ee/force",
+                 f"{R}/ellipsoids/ee/translational", f"{R}/ellipsoids/ee/rotational",
+                 "/Cameras/default/rotated/<object>/pm2e-legend"}
+    assert expected <= paths, sorted(expected - paths)
+
+    shot = browser.screenshot()
+    pixels = image(shot)
+    assert len(np.unique(pixels.reshape(-1, 3), axis=0)) > 100  # not uniform
+    browser.evaluate(set_visible_js(R, False))
+    browser.next_frames()
+    hidden = image(browser.screenshot())
+    browser.evaluate(set_visible_js(R, True))
+    changed = np.abs(pixels - hidden).sum(axis=2) > 30
+    assert changed.mean() > 0.01, changed.mean()  # the mechanism covers part of the view
+
+    # the deflected end-effector in the browser is the EE moved by scale * K^-1 w
+    data = json.loads(run("stiffness", MODELS / model, "--pose", pose, "--json").stdout)
+    dx = np.linalg.solve(np.array(data["K"]), parse_wrench(mech, wrench).values)
+    cfg = pm2e_pin.assemble(mech, pose)
+    M = displaced_pose(mech, cfg, LabelledVector(dx, mech.axes), float(scale)).ee["ee"]
+    drawn = np.array(browser.evaluate(node_matrix_js(f"{R}/deflected/ee/ee"))).reshape(4, 4).T
+    np.testing.assert_allclose(drawn, M.homogeneous, atol=1e-6)  # float32 in the browser
+    assert browser.errors() == []
+
+    out = os.environ.get("PM2E_SCREENSHOT_DIR")
+    if out:
+        (tmp_path / "shot.png").write_bytes(shot)
+        shutil.copy(tmp_path / "shot.png", os.path.join(out, f"viewer-{model.split('.')[0]}.png"))
+
+
+def test_page_with_bad_input_still_draws_the_undeformed_mechanism(browser, tmp_path):
+    page = tmp_path / "bad.html"
+    res = run("view", MODELS / "mechanism_I.urdf", "--pose", "I-z", "--html", page, check=False)
+    assert res.returncode == 2 and "unknown pose name" in res.stderr
+    browser.events.clear()
+    browser.open(page.as_uri())
+    assert browser.errors() == []
+    paths = set(browser.evaluate(SCENE_PATHS_JS))
+    assert f"{R}/mechanism/chains/leg1/link0" in paths and f"{R}/deflected" not in paths
