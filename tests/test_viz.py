@@ -120,7 +120,7 @@ def test_unknown_pose_shows_the_home_pose_with_a_message(mech_I):
     assert v.configuration.pose_name == mech_I.home_pose
     assert v.scene.has_object(f"{R}/mechanism/chains/leg1/link0")
     assert v.result is None and v.deflection is None and not v.scene.paths(f"{R}/deflected")
-    assert any("unknown pose name" in t for t, _ in viz.legend_lines(v))
+    assert "unknown pose name" in " ".join(t for t, _ in viz.legend_lines(v))  # wrapped over lines
 
 
 def test_bad_wrench_and_unknown_chain_keep_the_undeformed_mechanism(mech_I):
