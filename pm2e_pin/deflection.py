@@ -127,7 +127,8 @@ def deflection(mech: Mechanism, result: StiffnessResult, wrench: LabelledVector)
     dx = S @ np.linalg.pinv(S @ K.values @ S, rcond=1.0 / SINGULAR_CONDITION) @ S @ w
     rank = int((s > s[0] / SINGULAR_CONDITION).sum())
     unbalanced = w - K.values @ dx
-    ignored = [f"{a}={u:.3g}" for a, u in zip(K.rows, unbalanced) if abs(u) > 1e-9 * max(np.abs(w).max(), 1e-300)]
+    tol = 1e-9 * max(np.abs(w).max(), 1e-300)
+    ignored = [f"{a}={u:.3g}" for a, u in zip(K.rows, unbalanced) if abs(u) > tol]
     warning = (f"K is singular (rank {rank} of {len(s)}, condition number {cond:.3g}): the deflection uses the "
                "pseudo-inverse, no displacement in the directions K does not resist"
                + (f", and the part of the wrench K cannot balance ({', '.join(ignored)}) is ignored" if ignored else ""))

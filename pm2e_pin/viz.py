@@ -38,8 +38,9 @@ import pinocchio as pin
 
 from .assembly import Configuration, assemble
 from .cartesian_stiffness import StiffnessResult, stiffness
-from .deflection import WRENCH_NAMES, Deflection, applied_wrench, deflected_configurations, deflection, ee_prefix, ee_screw
-from .ellipsoids import StiffnessEllipsoid, stiffness_ellipsoids
+from .deflection import (WRENCH_NAMES, Deflection, applied_wrench, deflected_configurations, deflection, ee_prefix,
+                         ee_screw)
+from .ellipsoids import stiffness_ellipsoids
 from .errors import Pm2eError
 from .jacobians import chain_screws, spatial_twists
 from .labelled import LabelledVector

@@ -57,7 +57,8 @@ def test_drawn_deflection_equals_K_inverse_w_from_pm2e_stiffness(model, pose, wr
     rows = [("rx", "ry", "rz", "x", "y", "z").index(a) for a in data["axes"]]
     twist = drawn_twist(v, "ee")
     np.testing.assert_allclose(twist[rows], expected, rtol=1e-9, atol=1e-12 * np.abs(expected).max())
-    assert np.abs(np.delete(twist, rows)).max(initial=0.0) <= 1e-12 * np.abs(expected).max()  # planar: stays in the plane
+    # a planar deflection stays in the plane
+    assert np.abs(np.delete(twist, rows)).max(initial=0.0) <= 1e-12 * np.abs(expected).max()
     np.testing.assert_allclose(v.deflection.twist.values, expected, rtol=1e-9, atol=1e-15)
 
 
