@@ -130,8 +130,9 @@ def deflection(mech: Mechanism, result: StiffnessResult, wrench: LabelledVector)
     tol = 1e-9 * max(np.abs(w).max(), 1e-300)
     ignored = [f"{a}={u:.3g}" for a, u in zip(K.rows, unbalanced) if abs(u) > tol]
     warning = (f"K is singular (rank {rank} of {len(s)}, condition number {cond:.3g}): the deflection uses the "
-               "pseudo-inverse, no displacement in the directions K does not resist"
-               + (f", and the part of the wrench K cannot balance ({', '.join(ignored)}) is ignored" if ignored else ""))
+               "pseudo-inverse, no displacement in the directions K does not resist")
+    if ignored:
+        warning += f", and the part of the wrench K cannot balance ({', '.join(ignored)}) is ignored"
     return Deflection(wrench, LabelledVector(dx, K.cols), cond, True, warning)
 
 
