@@ -23,7 +23,10 @@ from .mechanism import Mechanism, load_mechanism
 from .model_format import JointRole
 from .poses import Pose, named_pose, parse_pose_text, pose_dict, pose_text
 from .structural import flexure_stiffness
-from .cartesian_stiffness import LOADINGS, MOMENT_ARMS, stiffness
+from .cartesian_stiffness import LOADINGS, MOMENT_ARMS, net_wrench, stiffness
+from .labelled import LabelledVector
+from .graph import pm2e_graph
+from .pm2e import FRAMES, differential_wrench, frame_points, static_wrenches
 from .model_format import TORSION_RULES
 
 LOADING_HELP = {
@@ -73,18 +76,38 @@ def parse_joint_values(mech: Mechanism, text: str) -> dict[str, float]:
     return values
 
 
-def _pose(mech: Mechanism, args) -> Pose:
-    if args.pose and (args.ee or args.joints):
-        raise PoseError(None, "--pose", "give a pose name, or an explicit --ee / --joints pose, not both")
-    if args.pose:
-        return named_pose(mech, args.pose)
-    if args.ee or args.joints:
-        ee = {mech.end_effector.name: parse_pose_text(args.ee, mech.planar)} if args.ee else {}
-        joints = parse_joint_values(mech, args.joints) if args.joints else {}
-        return Pose(ee, None, joints)
+def _pose(mech: Mechanism, args, option: str = "pose") -> Pose:
+    """The pose of the command line: a name, or explicit EE placements (--ee, or --ee1 and --ee2
+    for a PM2E) and joint values."""
+    name = getattr(args, option)
+    explicit = {k: getattr(args, k, None) for k in ("ee", "ee1", "ee2", "joints")}
+    if name and option == "pose" and any(explicit.values()):
+        raise PoseError(None, "--pose", "give a pose name, or an explicit --ee / --ee1 --ee2 / --joints pose, "
+                        "not both")
+    if name:
+        return named_pose(mech, name)
+    if any(explicit.values()):
+        return Pose(_explicit_ee(mech, explicit), None,
+                    parse_joint_values(mech, explicit["joints"]) if explicit["joints"] else {})
     if mech.home_pose is None:
         raise PoseError(mech.files, None, "no pose given (--pose NAME or --ee ...) and the model has no named pose")
     return named_pose(mech, mech.home_pose)
+
+
+def _explicit_ee(mech: Mechanism, explicit: dict) -> dict:
+    names = list(mech.end_effectors)
+    if mech.is_pm2e:
+        if explicit["ee"]:
+            raise PoseError(None, "--ee", "this model has two end-effectors: give --ee1 and --ee2")
+        if bool(explicit["ee1"]) != bool(explicit["ee2"]):
+            raise PoseError(None, "--ee1/--ee2", "give both end-effector poses")
+        if not explicit["ee1"]:
+            return {}
+        return {names[0]: parse_pose_text(explicit["ee1"], mech.planar, "--ee1"),
+                names[1]: parse_pose_text(explicit["ee2"], mech.planar, "--ee2")}
+    if explicit["ee1"] or explicit["ee2"]:
+        raise PoseError(None, "--ee1/--ee2", "this model has one end-effector: give --ee")
+    return {mech.end_effector.name: parse_pose_text(explicit["ee"], mech.planar)} if explicit["ee"] else {}
 
 
 # ----------------------------------------------------------------------------- info
@@ -115,13 +138,19 @@ def info_text(mech: Mechanism) -> str:
         for el in mech.elements_of(c):
             lines.append(f"    structural: {el.name} ({_element_text(el)})")
     lines.append("loops: " + (", ".join(f"{lp.name} ({lp.kind})" for lp in mech.loops) or "none"))
+    if mech.is_pm2e:
+        lines += _pm2e_text(mech)
     try:
         cfg = mech.home_configuration
+        if mech.is_pm2e:
+            raise _SkipMobility
         mob = mobility(mech, cfg)
         over = (f", overconstrained: {mob.constraints} wrenches of constraint, {mob.redundant} redundant"
                 if mob.overconstrained else ", not overconstrained")
         lines.append(f"mobility: {mob.dof} (at pose '{cfg.pose_name}'{over})")
         lines += _screws_text(mech, cfg)
+    except _SkipMobility:
+        pass
     except Pm2eError as exc:
         lines.append(f"mobility: not computed ({exc})")
     lines.append("named poses:")
@@ -131,6 +160,26 @@ def info_text(mech: Mechanism) -> str:
         home = "  (home)" if p.name == mech.home_pose else ""
         lines.append(f"  {p.name}: {coords or 'joint values only'}{home}")
     return "\n".join(lines)
+
+
+class _SkipMobility(Exception):
+    """A PM2E: the mobility count of a single end-effector does not apply."""
+
+
+def _pm2e_text(mech: Mechanism) -> list[str]:
+    """The graph of Fig. 5.3: terminal links, legs, the internal loop, the end-effector serial chains."""
+    g = pm2e_graph(mech)
+    lines = ["PM2E graph (Fig. 5.3):",
+             f"  end-effectors: {g.ee1} on '{g.ee_links[0]}', {g.ee2} on '{g.ee_links[1]}'",
+             "  terminal links: " + ", ".join(f"{t} (legs: {', '.join(c.name for c in g.legs[t]) or 'none'})"
+                                             for t in g.terminal_links),
+             "  internal loop: " + " -> ".join(f"{c.name} ({c.start} -> {c.end})" for c in g.internal)]
+    for k in g.ee_chains:
+        steps = ", ".join(f"{s.chain.name}{'' if s.forward else ' (reversed)'}" for s in k.steps)
+        passes = ", ".join(k.intermediate_links) or "no terminal link"
+        lines.append(f"  end-effector serial chain {k.name}: {steps}; C = {k.connectivity}, "
+                     f"{mech.dim - k.connectivity} constrained direction(s); passes {passes}")
+    return lines
 
 
 def _element_text(el) -> str:
@@ -199,7 +248,6 @@ def cmd_info(args) -> int:
 
 def stiffness_json(mech, result, fd=None) -> dict:
     cfg = result.configuration
-    ee = mech.end_effector.name
     out = {
         "model": mech.files,
         "pose_name": cfg.pose_name,
@@ -212,7 +260,8 @@ def stiffness_json(mech, result, fd=None) -> dict:
         "moment_arm": result.moment_arm,
         "structural": result.structural,
         "torsion": result.torsion,
-        "reference_point": cfg.reference_point(ee).tolist(),
+        "frame": getattr(result, "frame", "ee"),
+        "reference_point": _points_json(mech, cfg, getattr(result, "frame", "ee")),
         "residual": cfg.residual,
         "joints": {j.name: float(cfg.q[j.idx_q]) for c in mech.chains for j in c.joints},
     }
@@ -221,20 +270,41 @@ def stiffness_json(mech, result, fd=None) -> dict:
     return out
 
 
+def _points_json(mech, cfg, frame):
+    """The reference point(s) the matrix refers to: one list (PM) or one per end-effector (PM2E)."""
+    if not mech.is_pm2e:
+        return cfg.reference_point(mech.end_effector.name).tolist()
+    return {name: M.translation.tolist() for name, M in zip(mech.end_effectors, frame_points(mech, cfg, frame))}
+
+
+def _pose_line(mech, cfg) -> str:
+    name = f"pose '{cfg.pose_name}'" if cfg.pose_name else "pose"
+    coords = "; ".join(f"{ee}: {pose_text(M, mech.planar)}" for ee, M in cfg.ee.items())
+    return f"{mech.name}  {name}: {coords}  (loop residual {cfg.residual:.2g} m)"
+
+
+def _frame_line(mech, cfg, frame: str) -> str:
+    if not mech.is_pm2e:
+        return f"reference point: ({_v(cfg.reference_point(mech.end_effector.name))}) m, world axes"
+    what = {"ee": "end-effector reference points, world axes", "world": "the points that coincide with the "
+            "world origin, world axes (the thesis's K^O)", "measurement": "measurement frames (Eq. 6.26)"}[frame]
+    points = "; ".join(f"{n}: ({_v(M.translation)}) m" for n, M in zip(mech.end_effectors,
+                                                                       frame_points(mech, cfg, frame)))
+    return f"frame: {frame}, {what}: {points}"
+
+
 def stiffness_text(mech, result, fd=None) -> str:
     cfg = result.configuration
-    ee = mech.end_effector.name
-    name = f"pose '{cfg.pose_name}'" if cfg.pose_name else "pose"
     arm = ", moment arm from the base point (Sect. 4.2.3)" if result.moment_arm == "base" else ""
     if mech.elements:
         arm += ("; structural compliance on" + (f" (torsion: {result.torsion})" if result.torsion else "")
                 if result.structural else "; no structural compliance (Eq. 3.18)")
     lines = [
-        f"{mech.name}  {name}: {pose_text(cfg.ee[ee], mech.planar)}  (loop residual {cfg.residual:.2g} m)",
+        _pose_line(mech, cfg),
         f"loading: {result.loading}: {LOADING_HELP[result.loading]}{arm}",
-        f"reference point: ({_v(cfg.reference_point(ee))}) m, world axes",
-        result.K.to_text(f"K = -dW/dx, twists [{' '.join(result.axes)}] at the reference point:"),
-        result.wrench.to_text("net wrench of the chains (J_e^-T tau_e):"),
+        _frame_line(mech, cfg, getattr(result, "frame", "ee")),
+        result.K.to_text(f"K = -dW/dx, twists [{' '.join(result.axes)}]:"),
+        result.wrench.to_text("wrench the mechanism applies (J_e^-T tau_e):"),
     ]
     if fd is not None:
         lines.append(fd.to_text("K by central finite differences of the assembled equilibrium wrench:"))
@@ -244,12 +314,47 @@ def stiffness_text(mech, result, fd=None) -> str:
 def cmd_stiffness(args) -> int:
     mech = _load(args)
     cfg = assemble(mech, _pose(mech, args))
-    result = stiffness(mech, cfg, args.loading, args.moment_arm, args.structural, args.torsion)
+    result = stiffness(mech, cfg, args.loading, args.moment_arm, args.structural, args.torsion, args.frame)
+    if args.finite_differences and args.frame != "ee":
+        raise PoseError(None, "--finite-differences", "finite differences are taken at the EE reference points "
+                        "(--frame ee)")
     fd = stiffness_fd(mech, cfg) if args.finite_differences else None
     if args.json:
         print(json.dumps(stiffness_json(mech, result, fd), indent=2))
     else:
         print(stiffness_text(mech, result, fd))
+    return 0
+
+
+# ----------------------------------------------------------------------------- wrench
+
+
+def cmd_wrench(args) -> int:
+    """``pm2e wrench``: the wrench(es) the mechanism applies on its end-effector(s) at a pose
+    (Eqs. 2.20, 5.62, 5.69), or their change from ``--relative-to`` (Eq. 6.29)."""
+    mech = _load(args)
+    cfg = assemble(mech, _pose(mech, args))
+    before = assemble(mech, named_pose(mech, args.relative_to)) if args.relative_to else None
+    if mech.is_pm2e:
+        W = (differential_wrench(mech, before, cfg, args.frame) if before is not None
+             else static_wrenches(mech, cfg, args.frame))
+    else:
+        if args.frame != "ee":
+            raise PoseError(None, "--frame", "a single end-effector's wrench is at its reference point (--frame ee)")
+        W = net_wrench(mech, cfg)
+        if before is not None:
+            W = LabelledVector(W.values - net_wrench(mech, before).values, W.axes)
+    title = (f"change of the wrench from pose '{args.relative_to}' (Eq. 6.29)" if before is not None
+             else "wrench the mechanism applies")
+    if args.json:
+        print(json.dumps({"model": mech.files, "pose_name": cfg.pose_name,
+                          "pose": {n: pose_dict(M, mech.planar) for n, M in cfg.ee.items()},
+                          "axes": list(W.axes), "wrench": W.values.tolist(), "frame": args.frame,
+                          "relative_to": args.relative_to, "residual": cfg.residual,
+                          "reference_point": _points_json(mech, before or cfg, args.frame)}, indent=2))
+    else:
+        print("\n".join([_pose_line(mech, cfg), _frame_line(mech, before or cfg, args.frame),
+                         W.to_text(title + ":")]))
     return 0
 
 
@@ -295,6 +400,19 @@ def _model_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--ee-link", metavar="LINK", help="end-effector link, for a model that declares none")
 
 
+def _pose_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--pose", help="named pose of the model")
+    p.add_argument("--ee", help="explicit EE pose: planar x=..,y=..,rz=..; spatial x,y,z (m), roll,pitch,yaw "
+                   "(rad, URDF rpy); omitted coordinates are 0")
+    p.add_argument("--ee1", help="explicit pose of the first end-effector of a PM2E (as --ee)")
+    p.add_argument("--ee2", help="explicit pose of the second end-effector of a PM2E (as --ee)")
+    p.add_argument("--joints", metavar="SPEC", help="NAME=VALUE,... joint values: the pose of a serial arm, "
+                   "or assembly seeds that pick the branch of a parallel one")
+    p.add_argument("--frame", choices=FRAMES, default="ee", help="PM2E: matrices and wrenches at the EE "
+                   "reference points (ee, default), in the measurement frames (measurement, Eq. 6.26) or at the "
+                   "points coinciding with the world origin (world)")
+
+
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="pm2e", description="Cartesian stiffness of parallel manipulators "
                                  "(Hoevenaars 2016) with Pinocchio.")
@@ -303,13 +421,9 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("info", help="bodies, chains, joints, mobility, loops and named poses")
     _model_args(p)
     p.set_defaults(func=cmd_info)
-    p = sub.add_parser("stiffness", help="Cartesian stiffness matrix K at a pose (Eq. 2.43)")
+    p = sub.add_parser("stiffness", help="Cartesian stiffness matrix K at a pose (Eqs. 2.43, 6.2)")
     _model_args(p)
-    p.add_argument("--pose", help="named pose of the model")
-    p.add_argument("--ee", help="explicit EE pose: planar x=..,y=..,rz=..; spatial x,y,z (m), roll,pitch,yaw "
-                   "(rad, URDF rpy); omitted coordinates are 0")
-    p.add_argument("--joints", metavar="SPEC", help="NAME=VALUE,... joint values: the pose of a serial arm, "
-                   "or assembly seeds that pick the branch of a parallel one")
+    _pose_args(p)
     p.add_argument("--loading", choices=LOADINGS, default="thesis", help="loading term (default: thesis)")
     p.add_argument("--moment-arm", choices=MOMENT_ARMS, default="ee",
                    help="'base': spring moment arm from the base point (Griffis-Duffy, Sect. 4.2.3)")
@@ -322,6 +436,13 @@ def build_parser() -> argparse.ArgumentParser:
                    help="also give K by central finite differences of the assembled equilibrium wrench")
     p.add_argument("--json", action="store_true", help="one JSON object instead of text")
     p.set_defaults(func=cmd_stiffness)
+    p = sub.add_parser("wrench", help="static wrenches on the end-effector(s) (Eqs. 2.20, 5.62, 5.69, 6.29)")
+    _model_args(p)
+    _pose_args(p)
+    p.add_argument("--relative-to", metavar="POSE", help="the change from this named pose (Eq. 6.29), in its "
+                   "frames")
+    p.add_argument("--json", action="store_true", help="one JSON object instead of text")
+    p.set_defaults(func=cmd_wrench)
     p = sub.add_parser("view", help="meshcat scene: the mechanism, screws, a load, its deflection, ellipsoids")
     _model_args(p)
     p.add_argument("--pose", help="named pose of the model (default: the home pose)")

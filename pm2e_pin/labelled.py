@@ -39,7 +39,7 @@ class LabelledMatrix:
     def to_text(self, title: str = "", digits: int = 4) -> str:
         """Aligned table with row and column labels, then the unit of each block.
 
-        Entries below 1e-12 of the largest are printed as 0 (round-off).
+        Entries below 1e-10 of the largest are printed as 0 (round-off).
         """
         scale = float(np.abs(self.values).max(initial=0.0))
         cells = [[_fmt(v, scale, digits) for v in row] for row in self.values]
@@ -61,7 +61,7 @@ class LabelledMatrix:
 
 
 def _fmt(v: float, scale: float, digits: int) -> str:
-    return "0" if abs(v) <= 1e-12 * scale else f"{v:.{digits}g}"
+    return "0" if abs(v) <= 1e-10 * scale else f"{v:.{digits}g}"
 
 
 @dataclass(frozen=True)

@@ -11,7 +11,9 @@ def parse_printed(text: str) -> list[list[str]]:
 
 
 def assert_printed(K, text: str, skip=()):
-    """Each entry of K, rounded to as many decimals as the printed entry, equals it.
+    """Each entry of K is within half a unit of the last printed digit of the thesis's entry
+    (the printed number is the rounding of the true value; at an exact tie, 110.5 printed as 111,
+    either rounding is accepted).
 
     ``skip`` lists (row, col) entries to leave out (checked elsewhere, e.g. known misprints).
     """
@@ -24,9 +26,7 @@ def assert_printed(K, text: str, skip=()):
             if (i, j) in skip:
                 continue
             decimals = max(0, -Decimal(s).as_tuple().exponent)
-            value = round(float(K[i, j]), decimals)
-            if value == 0.0:
-                value = 0.0  # -0.0 prints as 0
-            if abs(value - float(s)) > 10 ** (-decimals) * 1e-6:
-                bad.append(f"K[{i},{j}] = {K[i, j]:.6g} prints as {value:.{decimals}f}, thesis {s}")
+            half = 0.5 * 10 ** (-decimals)
+            if abs(float(K[i, j]) - float(s)) > half * (1 + 1e-9):
+                bad.append(f"K[{i},{j}] = {K[i, j]:.6g} is not {s} to the printed digits")
     assert not bad, "\n".join(bad)
