@@ -506,7 +506,7 @@ def pm2e_five_legs() -> ModelBuilder:
     c, R = np.array([0.20, 0.20]), 0.06  # regular hexagon: side = R
     H = [c + R * np.array([math.cos(math.radians(90 + 60 * k)), math.sin(math.radians(90 + 60 * k))])
          for k in range(6)]  # H1 ... H6
-    l = R
+    side = R
     bodies = {"ee1": (5, 0), "n2": (1, 2), "ee2": (2, 3), "n4": (3, 4), "n5": (4, 5)}  # link H_a -> H_b
     b = ModelBuilder("pm2e_five_legs", planar=True, home="home",
                      description="A made-up planar PM2E: hexagonal internal loop, five RPR spring legs "
@@ -522,17 +522,17 @@ def pm2e_five_legs() -> ModelBuilder:
         angle[name] = math.atan2(*(H[j] - H[i])[::-1])
     # internal chains, around the loop: ee1 -> n2 -> ee2 -> n4 -> n5 -> ee1
     a12 = math.atan2(*(H[1] - H[0])[::-1])
-    _revolute_z(b, "loop12_r1", "ee1", "loop12_link", xyz=(l, 0, 0), seed=a12 - angle["ee1"])
-    _revolute_z(b, "loop12_r2", "loop12_link", "loop12_tip", xyz=(l, 0, 0), seed=angle["n2"] - a12)
+    _revolute_z(b, "loop12_r1", "ee1", "loop12_link", xyz=(side, 0, 0), seed=a12 - angle["ee1"])
+    _revolute_z(b, "loop12_r2", "loop12_link", "loop12_tip", xyz=(side, 0, 0), seed=angle["n2"] - a12)
     b.loop("loop12", "loop12_tip", "n2", kind="planar")
     for name, start, end in (("loop23", "n2", "ee2"), ("loop34", "ee2", "n4"), ("loop45", "n4", "n5"),
                              ("loop56", "n5", "ee1")):
-        _revolute_z(b, f"{name}_r1", start, f"{name}_tip", xyz=(l, 0, 0), seed=angle[end] - angle[start])
+        _revolute_z(b, f"{name}_r1", start, f"{name}_tip", xyz=(side, 0, 0), seed=angle[end] - angle[start])
         b.loop(name, f"{name}_tip", end, kind="planar")
     for i, (name, (a, j)) in enumerate(bodies.items(), start=1):
         mid = (H[a] + H[j]) / 2
         base = c + (mid - c) / np.linalg.norm(mid - c) * 0.20
-        b.fixed(f"{name}_leg{i}_fixed", name, f"{name}_leg{i}", xyz=(l / 2, 0, 0))
+        b.fixed(f"{name}_leg{i}_fixed", name, f"{name}_leg{i}", xyz=(side / 2, 0, 0))
         rpr_leg(b, i, base, mid, angle[name], f"{name}_leg{i}", 200.0, 0.12, (0.03, 0.30))
     b.end_effector("ee1", "ee1")
     b.end_effector("ee2", "ee2")
