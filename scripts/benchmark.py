@@ -6,11 +6,13 @@
 
 Each K is computed at an already assembled configuration (the assembly of the pose itself
 is timed separately as ``assemble``); ``fd`` is K by central finite differences of the
-re-assembled equilibrium wrench (2 assemblies per axis of the analysis space; only where the
-mechanism can move along every axis, so not for the 1-DoF Mechanism II, whose constrained
-directions move only by structural deformation). ``thesis_no_structural`` is Eq. 3.29's
-model for a mechanism with structural elements (the variants above include them). The best of
-several rounds is reported, to filter out the other load on the machine.
+re-assembled equilibrium wrench (2 assemblies per axis of the analysis space) where the
+mechanism can move along every axis. Mechanisms II and IV move in their constrained directions
+only by structural deformation, which a rigid re-assembly cannot follow: there ``fd_estimate``
+is the time of the central-difference columns along their degrees of freedom, scaled to all the
+columns of K (a lower bound of what finite differences would cost). ``thesis_no_structural`` is
+Eq. 3.29's model for a mechanism with structural elements (the variants above include them).
+The best of several rounds is reported, to filter out the other load on the machine.
 """
 from __future__ import annotations
 
@@ -20,18 +22,23 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
+
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 import pm2e_pin  # noqa: E402
 from pm2e_pin.finite_difference import stiffness_fd  # noqa: E402
-from pm2e_pin.jacobians import mobility  # noqa: E402
-from pm2e_pin.cartesian_stiffness import stiffness  # noqa: E402
+from pm2e_pin.cartesian_stiffness import net_wrench, stiffness  # noqa: E402
+from pm2e_pin.poses import Pose, displaced  # noqa: E402
 
-CASES = {
-    "mechanism_I": ("mechanism_I.urdf", "I-a"),
-    "griffis_duffy_6ups": ("griffis_duffy_6ups.urdf", "GD"),
-    "mechanism_II": ("mechanism_II.urdf", "II-a"),
+CASES = {  # model, pose, and for a mechanism that cannot move along every axis its DoF directions
+    "mechanism_I": ("mechanism_I.urdf", "I-a", None),
+    "griffis_duffy_6ups": ("griffis_duffy_6ups.urdf", "GD", None),
+    "mechanism_II": ("mechanism_II.urdf", "II-a", [[0, 0, 0, 0, 0, 1]]),
+    "mechanism_III": ("mechanism_III.urdf", "III-a", None),
+    "mechanism_IV": ("mechanism_IV.urdf", "IV-a", [[0, 0, 0, -1, 0, 0, 0, 0, 0, 1, 0, 0],
+                                                   [0, 0, 0, 0, 0, 1, 0, 0, 0, 0, 0, 1]]),
 }
 
 
@@ -45,16 +52,35 @@ def best_ms(fn, repeat: int, rounds: int = 5) -> float:
     return best * 1e3
 
 
+def fd_column(mech, cfg, direction, h=1e-6):
+    """One central-difference column of K along ``direction`` (twists of the EEs, stacked)."""
+    d = np.asarray(direction, dtype=float)
+    d /= np.linalg.norm(d)
+    sides = []
+    for sign in (1.0, -1.0):
+        placements = {}
+        for i, ee in enumerate(mech.end_effectors):
+            step = d[6 * i:6 * i + 6] * sign * h
+            placements[ee] = displaced(cfg.ee[ee], step, cfg.reference_point(ee))
+        moved = pm2e_pin.assemble(mech, Pose(placements), start=cfg, reference=cfg.reference_local)
+        sides.append(net_wrench(mech, moved).values)
+    return -(sides[0] - sides[1]) / (2 * h)
+
+
 def run(repeat: int) -> dict:
     out = {}
-    for name, (file, pose) in CASES.items():
+    for name, (file, pose, dofs) in CASES.items():
         mech = pm2e_pin.load_mechanism(ROOT / "models" / file)
         cfg = pm2e_pin.assemble(mech, pose)
         row = {v: best_ms(lambda v=v: stiffness(mech, cfg, v), repeat) for v in ("thesis", "exact", "none")}
         if mech.elements:
             row["thesis_no_structural"] = best_ms(lambda: stiffness(mech, cfg, "thesis", structural=False), repeat)
-        if mobility(mech, cfg).dof == mech.dim:  # finite differences need every direction to be movable
+        if dofs is None:
             row["fd"] = best_ms(lambda: stiffness_fd(mech, cfg), max(1, repeat // 20))
+        else:
+            n = len(dofs[0])
+            per_column = best_ms(lambda: [fd_column(mech, cfg, d) for d in dofs], max(1, repeat // 20)) / len(dofs)
+            row["fd_estimate"] = per_column * n
         row["assemble"] = best_ms(lambda: pm2e_pin.assemble(mech, pose), max(1, repeat // 20))
         out[name] = row
     return out
@@ -72,7 +98,7 @@ def main(argv=None) -> int:
     print(f"{'model':<20} {'variant':<22} {'ms per K':>10}")
     for m, row in results.items():
         for v, t in row.items():
-            extra = f"   fd / thesis = {row['fd'] / row['thesis']:.0f}x" if v == "fd" else ""
+            extra = f"   {v} / thesis = {t / row['thesis']:.0f}x" if v.startswith("fd") else ""
             print(f"{m:<20} {v:<22} {t:>10.3f}{extra}")
     return 0
 

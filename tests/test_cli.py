@@ -137,3 +137,53 @@ def test_structural_flags_select_eqs_3_29_and_3_30():
     sv = json.loads(run(*base, "--torsion", "saint-venant").stdout)
     assert with_sc["structural"] is True and without["structural"] is False and sv["torsion"] == "saint-venant"
     assert round(with_sc["K"][4][4]) == 319 and round(without["K"][3][3]) == 197 and round(sv["K"][4][4]) == 218
+
+
+# ----------------------------------------------------------------------------- PM2E
+
+
+def test_pm2e_stiffness_json_contract():
+    data = json.loads(run("stiffness", MODELS / "mechanism_III.urdf", "--pose", "III-a", "--frame", "measurement",
+                          "--json").stdout)
+    assert data["axes"] == ["e1.rz", "e1.x", "e1.y", "e2.rz", "e2.x", "e2.y"]
+    assert data["frame"] == "measurement" and data["loading"] == "thesis"
+    assert round(data["K"][1][1]) == 366 and round(data["K"][4][1]) == -85  # Eq. 6.34
+    assert set(data["pose"]) == {"ee1", "ee2"} and set(data["reference_point"]) == {"ee1", "ee2"}
+    assert len(data["wrench"]) == 6 and data["residual"] < 1e-9
+
+
+def test_pm2e_explicit_poses_and_the_12x12_of_mechanism_IV():
+    named = json.loads(run("stiffness", MODELS / "mechanism_IV.urdf", "--pose", "IV-b", "--json").stdout)
+    explicit = json.loads(run("stiffness", MODELS / "mechanism_IV.urdf", "--ee1", "x=-0.07,z=0.2165",
+                              "--ee2", "x=0.07,z=0.2165", "--json").stdout)
+    assert len(named["K"]) == 12 and named["axes"][0] == "e1.rx" and named["axes"][-1] == "e2.z"
+    for a, b in zip(sum(named["K"], []), sum(explicit["K"], [])):
+        assert math.isclose(a, b, rel_tol=1e-9, abs_tol=1e-9)
+
+
+def test_pm2e_wrench_command():
+    out = run("wrench", MODELS / "mechanism_IV.urdf", "--pose", "b0", "--frame", "measurement").stdout
+    assert "frame: measurement" in out and "e1.x=1.33092 N" in out
+    data = json.loads(run("wrench", MODELS / "mechanism_IV.urdf", "--pose", "b0", "--relative-to", "a0",
+                          "--frame", "measurement", "--json").stdout)
+    assert data["relative_to"] == "a0" and len(data["wrench"]) == 12
+    pm = json.loads(run("wrench", MODELS / "mechanism_I.urdf", "--pose", "I-c", "--json").stdout)
+    assert pm["axes"] == ["rz", "x", "y"] and len(pm["wrench"]) == 3
+
+
+BAD_PM2E = [
+    ("--ee on a PM2E", ["stiffness", MODELS / "mechanism_III.urdf", "--ee", "x=0.1"], "give --ee1 and --ee2"),
+    ("only --ee1", ["stiffness", MODELS / "mechanism_III.urdf", "--ee1", "x=0.1"], "give both end-effector poses"),
+    ("unreachable pair", ["stiffness", MODELS / "mechanism_III.urdf", "--ee1", "x=0.02,y=0.18", "--ee2",
+                          "x=0.34,y=0.18"], "mechanism_III.urdf: the given pose: unreachable"),
+    ("--ee1 on a PM", ["stiffness", MODELS / "mechanism_I.urdf", "--ee1", "x=0.1"], "give --ee"),
+    ("no measurement frames", ["stiffness", MODELS / "pm2e_five_legs.urdf", "--frame", "measurement"],
+     "has no <pm2e:measurement> frame"),
+]
+
+
+@pytest.mark.parametrize("case, args, text", BAD_PM2E, ids=[b[0] for b in BAD_PM2E])
+def test_pm2e_bad_input_is_one_line(case, args, text):
+    out = run(*args, check=False)
+    lines = out.stderr.strip().splitlines()
+    assert out.returncode != 0 and len(lines) == 1 and text in lines[0], out.stderr

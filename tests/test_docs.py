@@ -5,6 +5,7 @@ import os
 import re
 
 import numpy as np
+import pytest
 
 import pm2e_pin
 
@@ -25,12 +26,13 @@ def test_model_format_example_is_a_valid_model(tmp_path):
     assert np.linalg.matrix_rank(K, tol=1e-9 * np.abs(K).max()) == 1  # one spring, as the text says
 
 
-def test_readme_python_example_runs(capsys):
-    (code,) = code_blocks("README.md", "python")
+@pytest.mark.parametrize("index", range(len(code_blocks("README.md", "python"))))
+def test_readme_python_examples_run(capsys, index):
+    code = code_blocks("README.md", "python")[index]
     cwd = os.getcwd()
     os.chdir(ROOT)
     try:
         exec(compile(code, "README.md", "exec"), {})
     finally:
         os.chdir(cwd)
-    assert "rx" in capsys.readouterr().out
+    assert capsys.readouterr().out.strip()
