@@ -357,3 +357,47 @@ def test_rrr_1dof_of_sect_2_3(rrr):
     assert np.linalg.matrix_rank(K) == 6
     K0 = stiffness(rrr, cfg, "none").K.values
     assert np.allclose(K0, K0.T, atol=1e-10 * np.abs(K0).max()) and np.linalg.eigvalsh(K0).min() > 0
+
+
+def test_complement_derivative_follows_the_orthogonal_complement():
+    """d(Tc Tc^T) of the orthonormal complement equals its finite-difference derivative."""
+    from pm2e_pin.cartesian_stiffness import complement_derivative
+
+    rng = np.random.default_rng(4)
+    Tp, dTp = rng.normal(size=(6, 3)), rng.normal(size=(6, 3))
+
+    def projector(A):
+        u = np.linalg.svd(A)[0][:, A.shape[1]:]
+        return u @ u.T
+
+    Tc = np.linalg.svd(Tp)[0][:, 3:]
+    dTc = complement_derivative(Tp, Tc, dTp[:, :, None])[:, :, 0]
+    h = 1e-6
+    fd = (projector(Tp + h * dTp) - projector(Tp - h * dTp)) / (2 * h)
+    assert np.allclose(dTc @ Tc.T + Tc @ dTc.T, fd, atol=1e-7)
+    assert np.allclose(Tp.T @ dTc + dTp.T @ Tc, 0, atol=1e-12)  # stays orthogonal to Tp
+
+
+@pytest.mark.parametrize("model, pose", [("mechanism_II.urdf", "II-c"), ("griffis_duffy_6ups.urdf", "GD")])
+def test_exact_at_the_reference_point_equals_exact_in_spatial_form(model, pose):
+    """Two forms of the exact derivative agree: at the body-fixed reference point directly, and
+    with world-origin twists mapped to the point with the moment-arm term -skew(f). (Not with the
+    default rule for twists of restriction: an orthogonal complement depends on the point at
+    which it is taken, docs/structural-compliance.md.)"""
+    from pm2e_pin.cartesian_stiffness import SPATIAL, chain_loading_term, chain_torques
+    from pm2e_pin.jacobians import chain_screws
+    from pm2e_pin.screws import skew
+
+    mech = pm2e_pin.load_mechanism(model_path(model))
+    cfg = pm2e_pin.assemble(mech, pose)
+    res = stiffness(mech, cfg, "exact")
+    r = cfg.reference_point("ee")
+    K0 = np.zeros((6, 6))
+    for chain in mech.chains:
+        s = chain_screws(mech, cfg, chain, reference=np.zeros(3))
+        K0 += chain_loading_term(mech, cfg, s, chain_torques(cfg, s), SPATIAL)
+    X = np.linalg.inv(twist_shift(r))  # twists at r -> twists at the origin
+    f = res.wrench.values[3:]
+    arm = np.zeros((6, 6))
+    arm[:3, 3:] = -skew(f)
+    assert np.allclose(res.loading_part.values, X.T @ K0 @ X + arm, atol=1e-9 * np.abs(res.K.values).max())
