@@ -37,7 +37,7 @@ from .labelled import LabelledMatrix, LabelledVector
 from .mechanism import Mechanism
 from .model_format import TORSION_RULES
 from .structural import chain_compliance, chain_items, deformation_shares, element_compliances
-from .screws import brackets, cross, serial_twist_derivatives, twists_at
+from .screws import brackets, cross, serial_loading_form, serial_twist_derivatives, skew, twists_at
 from .topology import Chain
 
 LOADINGS = ("thesis", "exact", "none")
@@ -141,7 +141,7 @@ def anchor_rates(screws: ChainScrews, rule: DerivativeRule, cfg: Configuration) 
     if rule.anchor == "fixed":
         return np.zeros((3, screws.connectivity))
     point = screws.reference if rule.anchor == "reference" else cfg.data.oMf[screws.chain.tip_frame].translation
-    return twists_at(screws.spatial, point)[3:]
+    return screws.spatial[3:] - skew(point) @ screws.spatial[:3]  # v(p) = v(O) + w x p
 
 
 def twist_derivatives(S: np.ndarray, Tc: np.ndarray, rows: list, r: np.ndarray, dP: np.ndarray,
@@ -198,17 +198,34 @@ def chain_loading_term(mech: Mechanism, cfg: Configuration, screws: ChainScrews,
     """
     dP = anchor_rates(screws, rule, cfg)
     mode = restriction_mode(screws, rule)
-    dT = twist_derivatives(screws.spatial, screws.restriction, list(screws.rows), screws.reference, dP, mode)
     Jinv = screws.inverse_jacobian
+    W = Jinv.T @ tau
+    rows, r, S = list(screws.rows), screws.reference, screws.spatial
+    if mode == "constant" or not screws.restriction.shape[1]:  # closed form; restriction columns are zero
+        W6 = np.zeros(6)
+        W6[rows] = W
+        G = np.zeros((len(rows), screws.connectivity))
+        G[:screws.connectivity] = loading_form(S, W6, r, dP)
+    else:
+        G = np.einsum("ajk,a->jk", twist_derivatives(S, screws.restriction, rows, r, dP, mode), W)
     n_coords = screws.connectivity
     if rule.restriction == "follow":
         dTv = deformation_derivatives(mech, cfg, screws, rule, mode)
         if dTv is not None:
-            dT = np.concatenate((dT, dTv), axis=2)
+            G = np.hstack((G, np.einsum("ajk,a->jk", dTv, W)))
             n_coords = Jinv.shape[0]
-    W = Jinv.T @ tau
-    G = np.einsum("ajk,a->jk", dT, W)
     return Jinv.T @ G @ Jinv[:n_coords]
+
+
+def loading_form(S: np.ndarray, W: np.ndarray, r: np.ndarray, dP: np.ndarray) -> np.ndarray:
+    """``G[j, k] = W . d t_j / d q_k`` over the real joints of a chain (C x C), in closed form.
+
+    W: the chain's wrench at r (6, thesis order); the derivative is that of
+    :func:`twist_derivatives`: W . X(r) [S_k, S_j] (k before j) + f . (w_j x dP_k).
+    """
+    W0 = W.copy()
+    W0[:3] += cross(r, W[3:])  # the same wrench about the world origin
+    return serial_loading_form(S, W0) - S[:3].T @ skew(W[3:]) @ dP
 
 
 def deformation_derivatives(mech: Mechanism, cfg: Configuration, screws: ChainScrews, rule: DerivativeRule,

@@ -10,6 +10,7 @@ the inverse of the twist matrix; J_e,i^-1 keeps the rows of the elastic joints (
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import math
 
@@ -66,13 +67,12 @@ class ChainScrews:
         """Rows of J_i^-1 of the virtual joints (the constrained directions)."""
         return self.inverse_jacobian[self.connectivity:]
 
-    @property
+    @cached_property
     def elastic(self) -> list[int]:
         """Rows of J_e,i^-1: the real joints with a non-zero stiffness, then the virtual joints."""
-        real = [k for k, j in enumerate(self.chain.joints) if j.role.elastic]
-        return real + list(range(self.connectivity, len(self.rows)))
+        return self.chain.elastic + list(range(self.connectivity, len(self.rows)))
 
-    @property
+    @cached_property
     def elastic_inverse_jacobian(self) -> np.ndarray:
         """J_e,i^-1: J_i^-1 without the rows of zero-stiffness joints (Eq. 2.17)."""
         return self.inverse_jacobian[self.elastic]
@@ -149,7 +149,8 @@ def checked_inverse(mech: Mechanism, cfg: Configuration, what: str, T: np.ndarra
     scale = _row_scale(mech, length)
     try:
         Tinv = np.linalg.inv(T)
-        cond = np.linalg.norm(T * scale[:, None]) * np.linalg.norm(Tinv / scale[None, :])
+        Ts, Tis = T * scale[:, None], Tinv / scale
+        cond = math.sqrt(np.vdot(Ts, Ts) * np.vdot(Tis, Tis))
     except np.linalg.LinAlgError:
         cond = np.inf
     if not cond <= SINGULAR_CONDITION:
@@ -181,9 +182,8 @@ def _row_scale(mech: Mechanism, length: float) -> np.ndarray:
 
 def chain_length(cfg: Configuration, chain: Chain) -> float:
     """Distance from the chain's first joint to its last frame (its size, for conditioning)."""
-    a = cfg.data.oMi[chain.base_joint.joint_id].translation
-    b = cfg.data.oMf[chain.tip_frame].translation
-    return math.dist(a, b)
+    d = cfg.data.oMi[chain.base_joint.joint_id].translation - cfg.data.oMf[chain.tip_frame].translation
+    return math.sqrt(d @ d)
 
 
 def inverse_jacobian(screws: list[ChainScrews]) -> np.ndarray:

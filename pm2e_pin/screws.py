@@ -31,6 +31,8 @@ def from_pinocchio(motion: np.ndarray, columns=None) -> np.ndarray:
     motion = np.asarray(motion)
     if columns is None:
         return motion[_THESIS_ORDER]
+    if motion.ndim == 2:
+        return motion[:, columns][_THESIS_ORDER]
     return motion[np.ix_(_THESIS_ORDER, *[columns] * (motion.ndim - 1))]
 
 
@@ -79,7 +81,11 @@ def lie_bracket(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Cross product along the first axis, broadcasting the others (faster than np.cross here)."""
-    return np.stack((a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]))
+    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
+    out[0] = a[1] * b[2] - a[2] * b[1]
+    out[1] = a[2] * b[0] - a[0] * b[2]
+    out[2] = a[0] * b[1] - a[1] * b[0]
+    return out
 
 
 def brackets(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -87,6 +93,42 @@ def brackets(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     wa, va = a[:3, None, :], a[3:, None, :]
     wb, vb = b[:3, :, None], b[3:, :, None]
     return np.concatenate((cross(wa, wb), cross(wa, vb) - cross(wb, va)))
+
+
+def bracket_form(wrench: np.ndarray) -> np.ndarray:
+    """6x6 matrix M with ``wrench . [a, b] == a @ M @ b`` for twists a, b at the wrench's point.
+
+    With wrench = [m; f]: m . (wa x wb) + f . (wa x vb - wb x va), so
+    M = [[-[m]x, -[f]x], [-[f]x, 0]] (antisymmetric, as the bracket is). It turns the loading
+    term's contraction W . d t_j / d q_k of a serial chain into one matrix product.
+    """
+    m, f = wrench[:3], wrench[3:]
+    return np.array([[0.0, m[2], -m[1], 0.0, f[2], -f[1]],
+                     [-m[2], 0.0, m[0], -f[2], 0.0, f[0]],
+                     [m[1], -m[0], 0.0, f[1], -f[0], 0.0],
+                     [0.0, f[2], -f[1], 0.0, 0.0, 0.0],
+                     [-f[2], 0.0, f[0], 0.0, 0.0, 0.0],
+                     [f[1], -f[0], 0.0, 0.0, 0.0, 0.0]])
+
+
+_LOWER: dict[int, np.ndarray] = {}
+
+
+def _strictly_lower(C: int) -> np.ndarray:
+    """0/1 mask of (j, k) with k before j in a chain of C joints."""
+    if C not in _LOWER:
+        _LOWER[C] = np.tril(np.ones((C, C)), -1)
+    return _LOWER[C]
+
+
+def serial_loading_form(S: np.ndarray, wrench0: np.ndarray) -> np.ndarray:
+    """``G[j, k] = wrench0 . d S_j / d q_k`` for world-origin twists S of a serial chain (C x C).
+
+    The same contraction as with :func:`serial_twist_derivatives`, in closed form:
+    wrench0 . [S_k, S_j] = S_k^T M S_j (:func:`bracket_form`) for k before j; ``wrench0`` is at
+    the world origin.
+    """
+    return (S.T @ bracket_form(wrench0) @ S) * -_strictly_lower(S.shape[1])  # [j, k] = S_k M S_j = -S_j M S_k
 
 
 def serial_twist_derivatives(S: np.ndarray) -> np.ndarray:
@@ -97,9 +139,7 @@ def serial_twist_derivatives(S: np.ndarray) -> np.ndarray:
     checks it against Pinocchio's kinematic Hessian.
     """
     D = brackets(S, S)
-    C = S.shape[1]
-    j, i = np.triu_indices(C)  # j <= i: joint j is not moved by joint i
-    D[:, j, i] = 0.0
+    D *= _strictly_lower(S.shape[1])  # joint j is not moved by joint k at or after it
     return D
 
 

@@ -9,7 +9,9 @@ last link is itself the end-effector.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
+import numpy as np
 import pinocchio as pin
 
 from .errors import ModelError
@@ -65,13 +67,19 @@ class Chain:
         """C_i: the number of 1-DoF joints (Sect. 2.2.1)."""
         return len(self.joints)
 
-    @property
-    def idx_v(self) -> list[int]:
-        return [j.idx_v for j in self.joints]
+    @cached_property
+    def idx_v(self) -> np.ndarray:
+        """Velocity indices of the chain's joints, base to tip."""
+        return np.array([j.idx_v for j in self.joints], dtype=int)
 
-    @property
-    def idx_q(self) -> list[int]:
-        return [j.idx_q for j in self.joints]
+    @cached_property
+    def idx_q(self) -> np.ndarray:
+        return np.array([j.idx_q for j in self.joints], dtype=int)
+
+    @cached_property
+    def elastic(self) -> list[int]:
+        """Positions (in the chain) of the joints with a non-zero stiffness."""
+        return [k for k, j in enumerate(self.joints) if j.role.elastic]
 
     @property
     def base_joint(self) -> ChainJoint:

@@ -401,3 +401,20 @@ def test_exact_at_the_reference_point_equals_exact_in_spatial_form(model, pose):
     arm = np.zeros((6, 6))
     arm[:3, 3:] = -skew(f)
     assert np.allclose(res.loading_part.values, X.T @ K0 @ X + arm, atol=1e-9 * np.abs(res.K.values).max())
+
+
+@pytest.mark.parametrize("rule_name", ["THESIS", "THESIS_BASE_ARM", "EXACT"])
+def test_closed_form_loading_matrix_equals_the_contracted_twist_derivatives(gd_6ups, rule_name):
+    """loading_form (the fast path of the loading term) is W . d t_j / d q_k of twist_derivatives."""
+    from pm2e_pin import cartesian_stiffness as cs
+    from pm2e_pin.jacobians import chain_screws
+    rule = getattr(cs, rule_name)
+    cfg = pm2e_pin.assemble(gd_6ups, "GD")
+    for chain in gd_6ups.chains:
+        s = chain_screws(gd_6ups, cfg, chain)
+        W = s.inverse_jacobian.T @ cs.chain_torques(cfg, s)
+        dP = cs.anchor_rates(s, rule, cfg)
+        dT = cs.twist_derivatives(s.spatial, s.restriction, list(s.rows), s.reference, dP, "constant")
+        assert np.abs(W).max() > 1.0  # the legs are loaded
+        assert np.allclose(cs.loading_form(s.spatial, W, s.reference, dP), np.einsum("ajk,a->jk", dT, W),
+                           atol=1e-12)

@@ -6,8 +6,8 @@ import pinocchio as pin
 
 import pm2e_pin
 from pm2e_pin.jacobians import spatial_twists
-from pm2e_pin.screws import from_pinocchio, lie_bracket, serial_twist_derivatives, twist_shift, twists_at, \
-    wrench_shift
+from pm2e_pin.screws import bracket_form, from_pinocchio, lie_bracket, serial_loading_form, \
+    serial_twist_derivatives, twist_shift, twists_at, wrench_shift
 
 
 def test_from_pinocchio_puts_rotation_first():
@@ -59,3 +59,17 @@ def test_twists_at_equals_the_shift_matrix_on_any_shape():
     rng = np.random.default_rng(3)
     T, d = rng.normal(size=(6, 4, 2)), rng.normal(size=3)
     assert np.allclose(twists_at(T, d), np.einsum("ab,bjk->ajk", twist_shift(d), T))
+
+
+def test_bracket_form_is_the_work_of_a_wrench_on_a_lie_bracket():
+    rng = np.random.default_rng(5)
+    W, a, b = rng.normal(size=6), rng.normal(size=6), rng.normal(size=6)
+    assert np.isclose(W @ lie_bracket(a, b), a @ bracket_form(W) @ b)
+    assert np.allclose(bracket_form(W), -bracket_form(W).T)
+
+
+def test_serial_loading_form_is_the_wrench_contracted_with_the_twist_derivatives():
+    """The closed form the loading term uses equals W . dS_j/dq_k of the tensor Pinocchio checks."""
+    rng = np.random.default_rng(6)
+    S, W = rng.normal(size=(6, 5)), rng.normal(size=6)
+    assert np.allclose(serial_loading_form(S, W), np.einsum("ajk,a->jk", serial_twist_derivatives(S), W))
