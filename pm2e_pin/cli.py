@@ -3,6 +3,7 @@
     pm2e info MODEL
     pm2e stiffness MODEL --pose NAME [--loading thesis|exact|none] [--moment-arm ee|base] [--json]
     pm2e stiffness MODEL --ee x=0.18,y=0.147,rz=0
+    pm2e check MODEL... [--expect FILE] [--update] [--junit-xml OUT.xml] [--json]
 
 Bad input prints one line ``pm2e: error: FILE: ELEMENT: PROBLEM`` and exits with status 2.
 """
@@ -23,6 +24,7 @@ from .model_format import JointRole
 from .poses import Pose, named_pose, parse_pose_text, pose_dict, pose_text
 from .structural import flexure_stiffness
 from .cartesian_stiffness import LOADINGS, MOMENT_ARMS, stiffness
+from .check import add_check_arguments
 from .model_format import TORSION_RULES
 
 LOADING_HELP = {
@@ -252,6 +254,14 @@ def cmd_stiffness(args) -> int:
     return 0
 
 
+# ----------------------------------------------------------------------------- check
+
+
+def cmd_check(args) -> int:
+    from .check import run_check
+    return run_check(args)
+
+
 # ----------------------------------------------------------------------------- main
 
 
@@ -291,6 +301,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="also give K by central finite differences of the assembled equilibrium wrench")
     p.add_argument("--json", action="store_true", help="one JSON object instead of text")
     p.set_defaults(func=cmd_stiffness)
+    p = sub.add_parser("check", help="validate models and compare them with their expectation files (for CI)")
+    add_check_arguments(p)
+    p.set_defaults(func=cmd_check)
     return ap
 
 
