@@ -17,6 +17,7 @@ these. One model's problems never stop the others from being checked.
 from __future__ import annotations
 
 import json
+import math
 import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -43,6 +44,7 @@ POSE_CHECKS = {"assembly": (), "mobility analysis": ("assembly",), "stiffness": 
 #: the step whose result each quantity is measured from
 SOURCE = {"mobility": "mobility analysis", "overconstraint": "mobility analysis", "singular": "assembly"}
 SYMMETRY_TOL = 1e-9  # relative to the largest |K| entry, for the unloaded K
+ROUND_OFF = 1e-10  # relative to the largest value of a kind: what round-off may reach (--update)
 
 
 def expectation_path(model) -> Path:
@@ -182,6 +184,8 @@ def _unloaded_eigenvalues(mech: Mechanism, cfg, settings: dict) -> np.ndarray:
 def block_eigenvalues(K: LabelledMatrix, block: str) -> list[float]:
     """Ascending eigenvalues of the symmetric part of K's rotation or translation diagonal block."""
     idx = [i for i, a in enumerate(K.rows) if is_rotational(a) == (block == "rotation")]
+    if not idx:
+        raise ExpectationError(None, None, f"K has no {block} axes (axes: {' '.join(K.rows)})")
     sub = K.values[np.ix_(idx, idx)]
     return [float(v) for v in np.linalg.eigvalsh((sub + sub.T) / 2)]
 
@@ -375,7 +379,7 @@ def _expectation_outcome(model: str, a: PoseAnalysis, e) -> Outcome:
         return Outcome(model, a.pose, q.key, SKIP, f"not checked (needs {source})")
     try:
         actual = measure(a, q)
-    except Pm2eError as exc:
+    except Exception as exc:  # noqa: BLE001 - a Pm2eError, or a bug reported as one line
         return Outcome(model, a.pose, q.key, FAIL, problem_text(exc, model, a.pose))
     u = unit(q)
     values = {"expected": e.value, "min": e.minimum, "max": e.maximum, "actual": actual, "unit": u}
@@ -431,29 +435,43 @@ def signed_values(a: PoseAnalysis) -> dict | None:
             values[q.key] = measure(a, q)
         except Pm2eError:
             continue  # e.g. a deflection where K is singular: not written
-    return _without_round_off(values)
+    return _signed_entries(values, a.settings)
 
 
-def _without_round_off(values: dict) -> dict:
-    """Entries below 1e-12 of the largest of their kind (K, wrench, deflection, a list) become 0.0."""
-    def kind(key):
-        return key.split("[")[0]
+def _signed_entries(values: dict, settings: dict) -> dict:
+    """The entries ``--update`` writes. A value whose tolerance max(atol, rtol |v|) lies below the
+    round-off of its kind (ROUND_OFF of the largest |value| of K, of the wrench, of the deflection,
+    or of one list) is written with that round-off as its own atol, and as 0.0 if it is no larger,
+    so that the file also passes where the last digits come out differently."""
+    def family(key):
+        return key if isinstance(values[key], list) else key.split("[")[0]
     scale = {}
     for key, v in values.items():
-        if isinstance(v, float):
-            scale[kind(key)] = max(scale.get(kind(key), 0.0), abs(v))
-
-    def clean(v, s):
-        return 0.0 if abs(v) <= 1e-12 * s else v
+        scale[family(key)] = max([scale.get(family(key), 0.0)] + [abs(x) for x in _elements(v)])
     out = {}
     for key, v in values.items():
-        if isinstance(v, list):
-            out[key] = [clean(x, max(map(abs, v))) for x in v]
-        elif isinstance(v, float):
-            out[key] = clean(v, scale[kind(key)])
-        else:
+        elements = _elements(v)
+        noise = ROUND_OFF * scale[family(key)]
+        if not elements or noise <= max(settings["atol"], settings["rtol"] * min(abs(x) for x in elements)):
             out[key] = v
+            continue
+        atol = _round_up(noise)
+        clean = [0.0 if abs(x) <= atol else x for x in elements]
+        out[key] = {"value": clean if isinstance(v, list) else clean[0], "atol": atol}
     return out
+
+
+def _elements(v) -> list:
+    """The real numbers of a value (none for integers and booleans)."""
+    if isinstance(v, (bool, int)):
+        return []
+    return list(v) if isinstance(v, list) else [v]
+
+
+def _round_up(x: float) -> float:
+    """``x`` rounded up to one significant digit (2.46e-8 -> 3e-8)."""
+    e = math.floor(math.log10(x))
+    return math.ceil(x / 10 ** e) * 10.0 ** e
 
 
 def _write_update(report: ModelReport, mech: Mechanism, old: ExpectationFile, analyses, path: Path):
@@ -468,8 +486,11 @@ def _write_update(report: ModelReport, mech: Mechanism, old: ExpectationFile, an
               f"Written by `pm2e check --update` (pm2e-pin {__version__}): the values computed now, for sign-off.",
               "Review the differences, then commit. Format: docs/ci-checks.md."]
     header += [f"Pose '{p}' is not written: it did not assemble or K was not computable." for p in missing]
-    text = signed_off(old, values, header)
-    path.write_text(text)
+    try:
+        path.write_text(signed_off(old, values, header))
+    except OSError as exc:
+        report.add(None, "expectation file", FAIL, f"{path}: cannot write it ({exc.strerror})")
+        return empty_file()
     report.written = str(path)
     report.expectation_file = str(path)
     return read_expectations(path)  # what a later check reads: the writer must round-trip

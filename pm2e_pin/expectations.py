@@ -266,7 +266,8 @@ def _is_number(v) -> bool:
 
 
 def signed_off(old: ExpectationFile, values: dict, header: list[str]) -> str:
-    """The text of an expectation file holding ``values`` (pose -> quantity key -> value).
+    """The text of an expectation file holding ``values`` (pose -> quantity key -> a value, or
+    a table ``{value = ..., atol = ...}``).
 
     The settings of ``old`` (file-wide and per pose) are kept, and so is the form of its
     entries: an entry with its own tolerance keeps it (with the new value), an entry with
@@ -283,7 +284,7 @@ def signed_off(old: ExpectationFile, values: dict, header: list[str]) -> str:
             if e is not None and e.value is None:
                 table[key] = e.own
             elif e is not None and e.own:
-                table[key] = {"value": value, **e.own}
+                table[key] = {"value": value["value"] if isinstance(value, dict) else value, **e.own}
             else:
                 table[key] = value
         poses[pose] = table
