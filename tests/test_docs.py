@@ -1,14 +1,19 @@
 """The examples in the README and docs/ run as printed."""
 from __future__ import annotations
 
+pytest_plugins = ["pytester"]
+
 import os
 import re
+import shutil
 
 import numpy as np
 
 import pm2e_pin
+from pm2e_pin.expectations import FILE_SETTINGS, LABELLED, SCALARS, parse_expectations, tomllib
 
 from conftest import ROOT
+from test_pytest_plugin import plugin_args
 
 
 def code_blocks(path, lang):
@@ -34,3 +39,21 @@ def test_readme_python_example_runs(capsys):
     finally:
         os.chdir(cwd)
     assert "rx" in capsys.readouterr().out
+
+
+def test_ci_checks_guide_documents_every_key_and_its_toml_examples_are_valid():
+    blocks = code_blocks("docs/ci-checks.md", "toml")
+    assert blocks
+    for block in blocks:
+        parse_expectations(tomllib.loads(block), "docs/ci-checks.md")
+    guide = (ROOT / "docs" / "ci-checks.md").read_text()
+    for key in list(FILE_SETTINGS) + list(SCALARS) + [f"`{k}[" for k in LABELLED]:
+        assert key in guide, key
+
+
+def test_ci_checks_guide_fixture_example_runs_as_a_pytest_test(pytester):
+    (code,) = code_blocks("docs/ci-checks.md", "python")
+    shutil.copytree(ROOT / "models", pytester.path / "models")
+    pytester.makeini("[pytest]\n")
+    pytester.makepyfile(test_guide=code)
+    pytester.runpytest(*plugin_args(), "test_guide.py").assert_outcomes(passed=1)
