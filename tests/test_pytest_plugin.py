@@ -4,6 +4,9 @@ from __future__ import annotations
 import shutil
 from importlib.metadata import entry_points
 
+import yourdfpy  # noqa: F401 - imported before pytester snapshots sys.modules: pytester drops the modules a
+#                 test imported, and trimesh's nanobind extension (via yourdfpy) aborts if imported twice
+
 import pm2e_pin
 from pm2e_pin.check import check_model
 from pm2e_pin.expectations import tomllib
