@@ -3,9 +3,13 @@ from __future__ import annotations
 
 pytest_plugins = ["pytester"]
 
+import glob
 import os
 import re
+import shlex
 import shutil
+import subprocess
+import sys
 
 import numpy as np
 
@@ -57,3 +61,22 @@ def test_ci_checks_guide_fixture_example_runs_as_a_pytest_test(pytester):
     pytester.makeini("[pytest]\n")
     pytester.makepyfile(test_guide=code)
     pytester.runpytest(*plugin_args(), "test_guide.py").assert_outcomes(passed=1)
+
+
+def test_example_workflow_commands_pass_on_a_copy_of_the_bundled_models(tmp_path):
+    workflow = (ROOT / "examples" / "ci" / "github-workflow.yml").read_text()
+    runs = [line.split("run:", 1)[1].strip() for line in workflow.splitlines() if line.strip().startswith("run:")]
+    assert any(r.startswith("python -m pip install pm2e-pin") for r in runs)
+    commands = [shlex.split(r) for r in runs if r.startswith(("pm2e check", "python -m pytest"))]
+    assert len(commands) == 2
+    shutil.copytree(ROOT / "models", tmp_path / "models")
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    for cmd in commands:
+        args = [a for arg in cmd[1:] for a in (sorted(glob.glob(arg, root_dir=tmp_path)) or [arg])]
+        if cmd[0] == "pm2e":
+            args = ["-m", "pm2e_pin", *args]
+        else:
+            args = args + plugin_args() + ["-p", "no:cacheprovider"]
+        out = subprocess.run([sys.executable, *args], cwd=tmp_path, env=env, capture_output=True, text=True)
+        assert out.returncode == 0, out.stdout[-2000:] + out.stderr[-2000:]
+    assert (tmp_path / "pm2e-check.xml").is_file()
