@@ -30,9 +30,10 @@ from .cartesian_stiffness import stiffness
 from .errors import ModelError, Pm2eError, PoseError, SingularityError, StiffnessError
 from .expectations import (BLOCKS, ExpectationError, ExpectationFile, Quantity, empty_file, read_expectations,
                            signed_off)
-from .jacobians import chain_screws, condition_number, mobility
+from .jacobians import chain_length, chain_screws, condition_number, mobility
 from .labelled import LabelledMatrix, LabelledVector
 from .mechanism import Mechanism, load_mechanism
+from .pm2e import pm2e_jacobian, pm2e_stiffness
 from .screws import is_rotational, twist_unit, unit_of, wrench_unit
 
 MODEL_SUFFIXES = (".urdf", ".xml")
@@ -127,9 +128,10 @@ class PoseAnalysis:
     results: dict = field(default_factory=dict)
     errors: dict = field(default_factory=dict)
     seconds: dict = field(default_factory=dict)
+    not_covered: dict = field(default_factory=dict)  # step -> why the model kind has no such analysis
 
     def run(self, step: str, fn) -> None:
-        if any(n not in self.results for n in POSE_CHECKS.get(step, ())):
+        if any(n not in self.results for n in POSE_CHECKS.get(step, ())) or step in self.not_covered:
             return
         t0 = time.perf_counter()
         try:
@@ -145,6 +147,8 @@ class PoseAnalysis:
 
 def analyse_pose(mech: Mechanism, pose: str, settings: dict, residual_tol: float) -> PoseAnalysis:
     a = PoseAnalysis(pose, settings)
+    if _two_end_effectors(mech):
+        a.not_covered["mobility analysis"] = "pm2e-pin has no mobility analysis of a PM2E yet"
     a.run("assembly", lambda: _assembled(mech, pose, residual_tol))
     a.run("mobility analysis", lambda: mobility(mech, a.results["assembly"]))
     a.run("stiffness", lambda: _stiffness(mech, a.results["assembly"], settings))
@@ -160,14 +164,36 @@ def _assembled(mech: Mechanism, pose: str, tol: float):
     return cfg
 
 
+def _two_end_effectors(mech: Mechanism) -> bool:
+    return len(mech.end_effectors) > 1
+
+
+def _analysis(mech: Mechanism):
+    """The stiffness function for the model's kind: a PM (or serial arm), or a PM2E (Ch. 6)."""
+    return pm2e_stiffness if _two_end_effectors(mech) else stiffness
+
+
+def _conditions(mech: Mechanism, cfg) -> dict:
+    """Chain name -> condition number of its twist matrix, as the analysis forms it."""
+    if not _two_end_effectors(mech):
+        return {c.name: condition_number(mech, chain_screws(mech, cfg, c).twists, chain_length(cfg, c))
+                for c in mech.chains}
+    jac = pm2e_jacobian(mech, cfg)
+    out = {name: condition_number(mech, s.twists, chain_length(cfg, s.chain)) for name, s in jac.legs.items()}
+    e1, e2 = (cfg.ee[name].translation for name in mech.end_effectors)
+    for ks in jac.ee_chains:  # at the scale of the end-effectors' distance, as pm2e.ee_chain_screws does
+        out[ks.chain.name] = condition_number(mech, ks.twists, float(np.linalg.norm(e1 - e2)))
+    return out
+
+
 def _stiffness(mech: Mechanism, cfg, settings: dict) -> Stiffness:
-    conditions = {c.name: condition_number(mech, cfg, c, chain_screws(mech, cfg, c).twists) for c in mech.chains}
-    return Stiffness(stiffness(mech, cfg, settings["loading"], structural=settings["structural"]), conditions)
+    conditions = _conditions(mech, cfg)
+    return Stiffness(_analysis(mech)(mech, cfg, settings["loading"], structural=settings["structural"]), conditions)
 
 
 def _unloaded_eigenvalues(mech: Mechanism, cfg, settings: dict) -> np.ndarray:
     """Eigenvalues of K with ``loading="none"``; raises unless it is symmetric PSD."""
-    K = stiffness(mech, cfg, "none", structural=settings["structural"]).K.values
+    K = _analysis(mech)(mech, cfg, "none", structural=settings["structural"]).K.values
     scale = max(float(np.abs(K).max(initial=0.0)), np.finfo(float).tiny)
     asymmetry = float(np.abs(K - K.T).max(initial=0.0)) / scale
     if asymmetry > SYMMETRY_TOL:
@@ -349,7 +375,8 @@ def _step_outcome(model: str, a: PoseAnalysis, step: str, expects_singular: bool
             return Outcome(model, a.pose, step, PASS, f"singular, as expected ({text})", seconds=seconds)
         return Outcome(model, a.pose, step, FAIL, text, seconds=seconds)
     if step not in a.results:
-        why = "the pose is singular" if a.singular else f"needs {', '.join(POSE_CHECKS[step])}"
+        why = a.not_covered.get(step) or (
+            "the pose is singular" if a.singular else f"needs {', '.join(POSE_CHECKS[step])}")
         return Outcome(model, a.pose, step, SKIP, f"not checked ({why})")
     detail, warning = _step_summary(step, a.results[step], a.settings, near_singular)
     return Outcome(model, a.pose, step, PASS, detail, warning=warning, seconds=seconds)
@@ -426,11 +453,13 @@ def signed_values(a: PoseAnalysis) -> dict | None:
     """Quantity key -> current value at the pose, for sign-off (None: the pose did not compute)."""
     if a.singular:
         return {"singular": True}
-    if "stiffness" not in a.results or "mobility analysis" not in a.results:
+    if "stiffness" not in a.results or a.errors.get("mobility analysis"):
         return None
     axes = a.results["stiffness"].result.K.rows
     values = {}
     for q in all_quantities(axes, bool(a.settings["load"])):
+        if SOURCE.get(q.kind, "stiffness") not in a.results:
+            continue  # e.g. the mobility of a model kind that has no mobility analysis
         try:
             values[q.key] = measure(a, q)
         except Pm2eError:
@@ -527,7 +556,7 @@ def _tagged(status: str, text: str, warning: str = "") -> str:
 
 
 def _pose_line(model: str, pose: str, outcomes: list) -> str:
-    parts = [o.detail for o in outcomes if o.check in POSE_CHECKS and o.status == PASS]
+    parts = [o.detail if o.status == PASS else f"{o.check} not checked" for o in outcomes if o.check in POSE_CHECKS]
     n = sum(1 for o in outcomes if o.check not in POSE_CHECKS)
     parts.append(f"{n} expectation{'' if n == 1 else 's'} met" if n else "no expectations")
     warnings = "; ".join(o.warning for o in outcomes if o.warning)
