@@ -27,6 +27,7 @@ import numpy as np
 from . import __version__
 from .assembly import assemble
 from .cartesian_stiffness import stiffness
+from .deflection import deflection
 from .errors import ModelError, Pm2eError, PoseError, SingularityError, StiffnessError
 from .expectations import (BLOCKS, ExpectationError, ExpectationFile, Quantity, empty_file, read_expectations,
                            signed_off)
@@ -123,6 +124,7 @@ class Stiffness:
 class PoseAnalysis:
     """What was computed at one pose: a result or an error per step."""
 
+    mech: Mechanism
     pose: str
     settings: dict
     results: dict = field(default_factory=dict)
@@ -146,7 +148,7 @@ class PoseAnalysis:
 
 
 def analyse_pose(mech: Mechanism, pose: str, settings: dict, residual_tol: float) -> PoseAnalysis:
-    a = PoseAnalysis(pose, settings)
+    a = PoseAnalysis(mech, pose, settings)
     if _two_end_effectors(mech):
         a.not_covered["mobility analysis"] = "pm2e-pin has no mobility analysis of a PM2E yet"
     a.run("assembly", lambda: _assembled(mech, pose, residual_tol))
@@ -216,17 +218,18 @@ def block_eigenvalues(K: LabelledMatrix, block: str) -> list[float]:
     return [float(v) for v in np.linalg.eigvalsh((sub + sub.T) / 2)]
 
 
-def deflection(K: LabelledMatrix, load: dict | None) -> LabelledVector:
-    """The twist ``K^-1 w`` (rad, m at the reference point) of a small external wrench ``w``."""
+def deflection_under_load(mech: Mechanism, result, load: dict | None) -> LabelledVector:
+    """The twist ``K^-1 w`` (rad, m at the reference point) of a small external wrench ``w``
+    (:func:`pm2e_pin.deflection.deflection`); a singular K is a problem here, not a warning."""
     if not load:
         raise ExpectationError(None, None, "a deflection needs a load: add load = { AXIS = VALUE, ... } (N, N m) "
                                "to the pose's table or the top of the file")
-    _known_axes(load, K.rows)
-    w = np.array([float(load.get(a, 0.0)) for a in K.rows])
-    rank = int(np.linalg.matrix_rank(K.values))
-    if rank < len(K.rows):
-        raise StiffnessError(None, None, f"K is singular (rank {rank} of {len(K.rows)}): no unique deflection")
-    return LabelledVector(np.linalg.solve(K.values, w), K.rows)
+    axes = result.K.rows
+    _known_axes(load, axes)
+    d = deflection(mech, result, LabelledVector(np.array([float(load.get(a, 0.0)) for a in axes]), axes))
+    if d.pseudo_inverse:
+        raise StiffnessError(None, None, f"no unique deflection: {d.warning}")
+    return d.twist
 
 
 def _known_axes(labels, axes) -> None:
@@ -257,7 +260,7 @@ def measure(a: PoseAnalysis, q: Quantity):
         return K[q.labels]
     if q.kind == "wrench":
         return st.result.wrench[q.labels[0]]
-    return deflection(K, a.settings["load"])[q.labels[0]]
+    return deflection_under_load(a.mech, st.result, a.settings["load"])[q.labels[0]]
 
 
 def unit(q: Quantity) -> str:

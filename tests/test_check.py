@@ -292,3 +292,18 @@ def test_a_pm2e_is_checked_with_its_own_stiffness_analysis_and_labels(tmp_path):
     skipped = {o.check for o in report.outcomes if o.status == "skip"}
     assert skipped == {"mobility analysis"}
     assert check_model(model).ok
+
+
+def test_a_deflection_where_K_is_singular_is_a_failing_check_and_is_not_signed_off(tmp_path):
+    model = copy_model(tmp_path, with_expectations=False)
+    mech = pm2e_pin.load_mechanism(model)
+    K = pm2e_pin.stiffness(mech, pm2e_pin.assemble(mech, "I-a"), "none").K.values
+    assert np.linalg.matrix_rank(K) < 3  # the unloaded K of Mechanism I at I-a is singular
+    expectation_path(model).write_text('[pose.I-a]\nloading = "none"\nload = { y = -1.0 }\n"deflection[y]" = 0.0\n')
+    (o,) = [o for o in check_model(model).outcomes if o.check == "deflection[y]"]
+    assert o.status == "fail" and o.detail.startswith("no unique deflection: K is singular")
+    signed = tmp_path / "signed.expect.toml"
+    signed.write_text('[pose.I-a]\nloading = "none"\nload = { y = -1.0 }\n')
+    assert check_model(model, signed, update=True).ok
+    keys = {e.quantity.key for e in read_expectations(signed).for_pose("I-a").expectations}
+    assert "K[y,y]" in keys and not any(k.startswith("deflection") for k in keys)
