@@ -34,7 +34,7 @@ from .expectations import (BLOCKS, ExpectationError, ExpectationFile, Quantity, 
 from .jacobians import chain_length, chain_screws, condition_number, mobility
 from .labelled import LabelledMatrix, LabelledVector
 from .mechanism import Mechanism, load_mechanism
-from .pm2e import pm2e_jacobian, pm2e_stiffness
+from .pm2e import pm2e_jacobian
 from .screws import is_rotational, twist_unit, unit_of, wrench_unit
 
 MODEL_SUFFIXES = (".urdf", ".xml")
@@ -149,7 +149,7 @@ class PoseAnalysis:
 
 def analyse_pose(mech: Mechanism, pose: str, settings: dict, residual_tol: float) -> PoseAnalysis:
     a = PoseAnalysis(mech, pose, settings)
-    if _two_end_effectors(mech):
+    if mech.is_pm2e:
         a.not_covered["mobility analysis"] = "pm2e-pin has no mobility analysis of a PM2E yet"
     a.run("assembly", lambda: _assembled(mech, pose, residual_tol))
     a.run("mobility analysis", lambda: mobility(mech, a.results["assembly"]))
@@ -166,18 +166,9 @@ def _assembled(mech: Mechanism, pose: str, tol: float):
     return cfg
 
 
-def _two_end_effectors(mech: Mechanism) -> bool:
-    return len(mech.end_effectors) > 1
-
-
-def _analysis(mech: Mechanism):
-    """The stiffness function for the model's kind: a PM (or serial arm), or a PM2E (Ch. 6)."""
-    return pm2e_stiffness if _two_end_effectors(mech) else stiffness
-
-
 def _conditions(mech: Mechanism, cfg) -> dict:
     """Chain name -> condition number of its twist matrix, as the analysis forms it."""
-    if not _two_end_effectors(mech):
+    if not mech.is_pm2e:
         return {c.name: condition_number(mech, chain_screws(mech, cfg, c).twists, chain_length(cfg, c))
                 for c in mech.chains}
     jac = pm2e_jacobian(mech, cfg)
@@ -190,12 +181,12 @@ def _conditions(mech: Mechanism, cfg) -> dict:
 
 def _stiffness(mech: Mechanism, cfg, settings: dict) -> Stiffness:
     conditions = _conditions(mech, cfg)
-    return Stiffness(_analysis(mech)(mech, cfg, settings["loading"], structural=settings["structural"]), conditions)
+    return Stiffness(stiffness(mech, cfg, settings["loading"], structural=settings["structural"]), conditions)
 
 
 def _unloaded_eigenvalues(mech: Mechanism, cfg, settings: dict) -> np.ndarray:
     """Eigenvalues of K with ``loading="none"``; raises unless it is symmetric PSD."""
-    K = _analysis(mech)(mech, cfg, "none", structural=settings["structural"]).K.values
+    K = stiffness(mech, cfg, "none", structural=settings["structural"]).K.values
     scale = max(float(np.abs(K).max(initial=0.0)), np.finfo(float).tiny)
     asymmetry = float(np.abs(K - K.T).max(initial=0.0)) / scale
     if asymmetry > SYMMETRY_TOL:
