@@ -4,6 +4,7 @@
     pm2e stiffness MODEL --pose NAME [--loading thesis|exact|none] [--moment-arm ee|base] [--json]
     pm2e stiffness MODEL --ee x=0.18,y=0.147,rz=0
     pm2e view MODEL --pose NAME [--wrench fx=..,fy=..,mz=..] [--scale S] [--chain CHAIN] [--html OUT.html]
+    pm2e check MODEL... [--expect FILE] [--update] [--junit-xml OUT.xml] [--json]
 
 Bad input prints one line ``pm2e: error: FILE: ELEMENT: PROBLEM`` and exits with status 2.
 """
@@ -24,6 +25,7 @@ from .model_format import JointRole
 from .poses import Pose, named_pose, parse_pose_text, pose_dict, pose_text
 from .structural import flexure_stiffness
 from .cartesian_stiffness import LOADINGS, MOMENT_ARMS, net_wrench, stiffness
+from .check import add_check_arguments
 from .labelled import LabelledVector
 from .graph import pm2e_graph
 from .pm2e import FRAMES, differential_wrench, frame_points, static_wrenches
@@ -388,6 +390,14 @@ def cmd_view(args) -> int:
         time.sleep(3600)
 
 
+# ----------------------------------------------------------------------------- check
+
+
+def cmd_check(args) -> int:
+    from .check import run_check
+    return run_check(args)
+
+
 # ----------------------------------------------------------------------------- main
 
 
@@ -458,6 +468,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--chain", metavar="CHAIN", help="draw this chain's twists and wrenches")
     p.add_argument("--html", metavar="OUT.html", help="write a self-contained page and exit")
     p.set_defaults(func=cmd_view)
+    p = sub.add_parser("check", help="validate models and compare them with their expectation files (for CI)")
+    add_check_arguments(p)
+    p.set_defaults(func=cmd_check)
     return ap
 
 

@@ -1,15 +1,24 @@
 """The examples in the README and docs/ run as printed."""
 from __future__ import annotations
 
+pytest_plugins = ["pytester"]
+
+import glob
 import os
 import re
+import shlex
+import shutil
+import subprocess
+import sys
 
 import numpy as np
 import pytest
 
 import pm2e_pin
+from pm2e_pin.expectations import FILE_SETTINGS, LABELLED, SCALARS, parse_expectations, tomllib
 
 from conftest import ROOT
+from test_pytest_plugin import plugin_args
 
 
 def code_blocks(path, lang):
@@ -36,3 +45,40 @@ def test_readme_python_examples_run(capsys, index):
     finally:
         os.chdir(cwd)
     assert capsys.readouterr().out.strip()
+
+
+def test_ci_checks_guide_documents_every_key_and_its_toml_examples_are_valid():
+    blocks = code_blocks("docs/ci-checks.md", "toml")
+    assert blocks
+    for block in blocks:
+        parse_expectations(tomllib.loads(block), "docs/ci-checks.md")
+    guide = (ROOT / "docs" / "ci-checks.md").read_text()
+    for key in list(FILE_SETTINGS) + list(SCALARS) + [f"`{k}[" for k in LABELLED]:
+        assert key in guide, key
+
+
+def test_ci_checks_guide_fixture_example_runs_as_a_pytest_test(pytester):
+    (code,) = code_blocks("docs/ci-checks.md", "python")
+    shutil.copytree(ROOT / "models", pytester.path / "models")
+    pytester.makeini("[pytest]\n")
+    pytester.makepyfile(test_guide=code)
+    pytester.runpytest(*plugin_args(), "test_guide.py").assert_outcomes(passed=1)
+
+
+def test_example_workflow_commands_pass_on_a_copy_of_the_bundled_models(tmp_path):
+    workflow = (ROOT / "examples" / "ci" / "github-workflow.yml").read_text()
+    runs = [line.split("run:", 1)[1].strip() for line in workflow.splitlines() if line.strip().startswith("run:")]
+    assert any(r.startswith("python -m pip install pm2e-pin") for r in runs)
+    commands = [shlex.split(r) for r in runs if r.startswith(("pm2e check", "python -m pytest"))]
+    assert len(commands) == 2
+    shutil.copytree(ROOT / "models", tmp_path / "models")
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    for cmd in commands:
+        args = [a for arg in cmd[1:] for a in (sorted(glob.glob(arg, root_dir=tmp_path)) or [arg])]
+        if cmd[0] == "pm2e":
+            args = ["-m", "pm2e_pin", *args]
+        else:
+            args = args + plugin_args() + ["-p", "no:cacheprovider"]
+        out = subprocess.run([sys.executable, *args], cwd=tmp_path, env=env, capture_output=True, text=True)
+        assert out.returncode == 0, out.stdout[-2000:] + out.stderr[-2000:]
+    assert (tmp_path / "pm2e-check.xml").is_file()
