@@ -130,10 +130,9 @@ class PoseAnalysis:
     results: dict = field(default_factory=dict)
     errors: dict = field(default_factory=dict)
     seconds: dict = field(default_factory=dict)
-    not_covered: dict = field(default_factory=dict)  # step -> why the model kind has no such analysis
 
     def run(self, step: str, fn) -> None:
-        if any(n not in self.results for n in POSE_CHECKS.get(step, ())) or step in self.not_covered:
+        if any(n not in self.results for n in POSE_CHECKS.get(step, ())):
             return
         t0 = time.perf_counter()
         try:
@@ -149,8 +148,6 @@ class PoseAnalysis:
 
 def analyse_pose(mech: Mechanism, pose: str, settings: dict, residual_tol: float) -> PoseAnalysis:
     a = PoseAnalysis(mech, pose, settings)
-    if mech.is_pm2e:
-        a.not_covered["mobility analysis"] = "pm2e-pin has no mobility analysis of a PM2E yet"
     a.run("assembly", lambda: _assembled(mech, pose, residual_tol))
     a.run("mobility analysis", lambda: mobility(mech, a.results["assembly"]))
     a.run("stiffness", lambda: _stiffness(mech, a.results["assembly"], settings))
@@ -369,8 +366,7 @@ def _step_outcome(model: str, a: PoseAnalysis, step: str, expects_singular: bool
             return Outcome(model, a.pose, step, PASS, f"singular, as expected ({text})", seconds=seconds)
         return Outcome(model, a.pose, step, FAIL, text, seconds=seconds)
     if step not in a.results:
-        why = a.not_covered.get(step) or (
-            "the pose is singular" if a.singular else f"needs {', '.join(POSE_CHECKS[step])}")
+        why = "the pose is singular" if a.singular else f"needs {', '.join(POSE_CHECKS[step])}"
         return Outcome(model, a.pose, step, SKIP, f"not checked ({why})")
     detail, warning = _step_summary(step, a.results[step], a.settings, near_singular)
     return Outcome(model, a.pose, step, PASS, detail, warning=warning, seconds=seconds)

@@ -14,6 +14,7 @@ import argparse
 import json
 import sys
 
+import numpy as np
 
 from . import __version__
 from .assembly import assemble
@@ -28,7 +29,7 @@ from .cartesian_stiffness import LOADINGS, MOMENT_ARMS, net_wrench, stiffness
 from .check import add_check_arguments
 from .labelled import LabelledVector
 from .graph import pm2e_graph
-from .pm2e import FRAMES, differential_wrench, frame_points, static_wrenches
+from .pm2e import FRAMES, differential_wrench, frame_points, pm2e_axes, static_wrenches
 from .model_format import TORSION_RULES
 
 LOADING_HELP = {
@@ -144,15 +145,11 @@ def info_text(mech: Mechanism) -> str:
         lines += _pm2e_text(mech)
     try:
         cfg = mech.home_configuration
-        if mech.is_pm2e:
-            raise _SkipMobility
         mob = mobility(mech, cfg)
         over = (f", overconstrained: {mob.constraints} wrenches of constraint, {mob.redundant} redundant"
                 if mob.overconstrained else ", not overconstrained")
         lines.append(f"mobility: {mob.dof} (at pose '{cfg.pose_name}'{over})")
-        lines += _screws_text(mech, cfg)
-    except _SkipMobility:
-        pass
+        lines += _pm2e_motions_text(mech, mob) if mech.is_pm2e else _screws_text(mech, cfg)
     except Pm2eError as exc:
         lines.append(f"mobility: not computed ({exc})")
     lines.append("named poses:")
@@ -164,8 +161,33 @@ def info_text(mech: Mechanism) -> str:
     return "\n".join(lines)
 
 
-class _SkipMobility(Exception):
-    """A PM2E: the mobility count of a single end-effector does not apply."""
+def _pm2e_motions_text(mech: Mechanism, mob) -> list[str]:
+    """The end-effector motions a PM2E permits: a basis of twists of both, at the world origin."""
+    axes = pm2e_axes(mech, pm2e_graph(mech))
+    lines = ["  permitted end-effector twists (a basis, pivots = 1; at the world origin, rad/s and m/s):",
+             "    " + " ".join(f"{a:>7}" for a in axes)]
+    for t in _echelon(mob.twists.T):
+        lines.append("    " + " ".join(f"{v:7.3f}" if abs(v) > 5e-4 else f"{0:7.0f}" for v in t))
+    return lines
+
+
+def _echelon(rows: np.ndarray, tol: float = 1e-9) -> np.ndarray:
+    """The reduced row echelon form of a basis (rows): a 1 at each pivot, the leftmost first,
+    so that a basis prints as readable motions (e.g. ``e1.x = 1, e2.x = -1``: gripping)."""
+    R = np.array(rows, dtype=float)
+    pivot_row = 0
+    for col in range(R.shape[1]):
+        if pivot_row == len(R):
+            break
+        best = pivot_row + int(np.argmax(np.abs(R[pivot_row:, col])))
+        if abs(R[best, col]) < tol:
+            continue
+        R[[pivot_row, best]] = R[[best, pivot_row]]
+        R[pivot_row] /= R[pivot_row, col]
+        others = np.arange(len(R)) != pivot_row
+        R[others] -= np.outer(R[others, col], R[pivot_row])
+        pivot_row += 1
+    return R
 
 
 def _pm2e_text(mech: Mechanism) -> list[str]:

@@ -16,6 +16,7 @@ import math
 
 import numpy as np
 import pinocchio as pin
+from scipy.linalg import null_space
 
 from .assembly import Configuration
 from .errors import ModelError, SingularityError
@@ -203,6 +204,8 @@ class Mobility:
     dof: int  # F: dimension of the EE twists all chains permit
     constraints: int  # sum over chains of (dim - C_i): wrenches of constraint
     redundant: int  # constraints that are linearly dependent (overconstraint)
+    twists: np.ndarray | None = None  # orthonormal basis (columns) of those EE twists, at the world
+    #                                  origin, analysis rows, end-effectors stacked in model order
 
     @property
     def overconstrained(self) -> bool:
@@ -217,13 +220,34 @@ def wrenches_of_constraint(T: np.ndarray, tol: float = 1e-9) -> np.ndarray:
 
 
 def mobility(mech: Mechanism, cfg: Configuration, ee: str | None = None) -> Mobility:
-    """F = dim - rank(all wrenches of constraint) for a PM at ``cfg``."""
-    ee = ee or mech.end_effector.name
+    """F: the dimension of the end-effector twists the chains permit at ``cfg``.
+
+    Every moving body (end-effector or intermediate link) has a twist; chain i from body A to
+    body B permits t_B - t_A in the span of its twists of permission, so each of its wrenches
+    of constraint w gives one row w . (t_B - t_A) = 0. For a PM (one body) F = dim - rank of
+    the stacked wrenches; for a PM2E F is the rank of the end-effectors' part of the solution
+    space (intermediate bodies left free), e.g. 4 for Mechanism III and 2 for Mechanism IV.
+    The redundant rows are the overconstraint. ``ee`` is kept for a model whose chains end on a
+    single end-effector.
+    """
     rows = list(analysis_rows(mech.planar))
-    r = cfg.reference_point(ee)
-    constraints = [wrenches_of_constraint(twists_at(spatial_twists(mech, cfg, c), r)[rows])
-                   for c in mech.chains]
-    total = sum(len(w) for w in constraints)
-    stacked = np.vstack(constraints) if total else np.zeros((0, len(rows)))
-    rank = int(np.linalg.matrix_rank(stacked)) if total else 0
-    return Mobility(len(rows) - rank, total, total - rank)
+    dim, root = len(rows), mech.source.tree.root
+    ee_links = [mech.end_effectors[ee].link] if ee else [e.link for e in mech.end_effectors.values()]
+    others = sorted({b for c in mech.chains for b in (c.start, c.end)} - {root} - set(ee_links))
+    bodies = ee_links + others
+    column = {b: dim * i for i, b in enumerate(bodies)}
+    blocks = []
+    for c in mech.chains:
+        w = wrenches_of_constraint(spatial_twists(mech, cfg, c)[rows])  # at the world origin
+        block = np.zeros((len(w), dim * len(bodies)))
+        for body, sign in ((c.end, 1.0), (c.start, -1.0)):
+            if body != root:
+                block[:, column[body]:column[body] + dim] += sign * w
+        blocks.append(block)
+    A = np.vstack(blocks) if blocks else np.zeros((0, dim * len(bodies)))
+    rank = int(np.linalg.matrix_rank(A)) if len(A) else 0
+    n_ee = dim * len(ee_links)
+    free = null_space(A) if len(A) else np.eye(A.shape[1])
+    u, sv, _ = np.linalg.svd(free[:n_ee], full_matrices=False)
+    dof = int((sv > 1e-9).sum())
+    return Mobility(dof, len(A), len(A) - rank, u[:, :dof])

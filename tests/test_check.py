@@ -288,9 +288,9 @@ def test_a_pm2e_is_checked_with_its_own_stiffness_analysis_and_labels(tmp_path):
     ef = read_expectations(expectation_path(model))
     assert set(ef.poses) == set(mech.poses)
     keys = {e.quantity.key for e in ef.for_pose(next(iter(mech.poses))).expectations}
-    assert {"K[e1.x,e2.x]", "wrench[e2.rz]", "min_translational_stiffness"} <= keys and "mobility" not in keys
-    skipped = {o.check for o in report.outcomes if o.status == "skip"}
-    assert skipped == {"mobility analysis"}
+    assert {"K[e1.x,e2.x]", "wrench[e2.rz]", "min_translational_stiffness", "mobility"} <= keys
+    assert all(e.value == 6 for p in ef.poses for e in ef.for_pose(p).expectations if e.quantity.key == "mobility")
+    assert not [o for o in report.outcomes if o.status == "skip"]
     assert check_model(model).ok
 
 

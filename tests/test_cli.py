@@ -187,3 +187,13 @@ def test_pm2e_bad_input_is_one_line(case, args, text):
     out = run(*args, check=False)
     lines = out.stderr.strip().splitlines()
     assert out.returncode != 0 and len(lines) == 1 and text in lines[0], out.stderr
+
+
+def test_info_of_a_pm2e_shows_its_graph_mobility_and_the_motions_it_permits():
+    out = run("info", MODELS / "mechanism_IV.urdf").stdout
+    for text in ("PM2E graph (Fig. 5.3):", "mobility: 2 (at pose 'a0', overconstrained"):
+        assert text in out, text
+    rows = out.split("permitted end-effector twists")[1].splitlines()[2:4]
+    grip, lift = ([float(v) for v in r.split()] for r in rows)
+    assert grip[3] == 1.0 and grip[9] == -1.0 and sum(map(abs, grip)) == 2.0  # e1.x = -e2.x: gripping
+    assert lift[5] == 1.0 and lift[11] == 1.0 and sum(map(abs, lift)) == 2.0  # e1.z = e2.z: shared Z

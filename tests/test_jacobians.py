@@ -193,3 +193,26 @@ def test_straight_leg_is_a_singularity_naming_chain_and_pose(tmp_path):
     with pytest.raises(pm2e_pin.SingularityError,
                        match=r"chain 'leg1': its twists of permission are linearly dependent at pose 'straight'"):
         stiffness(m, cfg)
+
+
+def test_pm2e_mobility_mechanism_IV_grips_and_moves_along_z(mech_IV):
+    """Sect. 6.2.3: a 2-DoF overconstrained PM2E: gripping (relative x of the jaws) and a
+    shared motion along Z, at every named pose."""
+    grip = np.zeros(12)
+    grip[[3, 9]] = -1.0, 1.0
+    lift = np.zeros(12)
+    lift[[5, 11]] = 1.0
+    for pose in mech_IV.poses:
+        mob = mobility(mech_IV, pm2e_pin.assemble(mech_IV, pose))
+        assert mob.dof == 2 and mob.redundant > 0
+        for t in (grip, lift):  # translations: the same twist at the origin as at the jaws
+            t = t / np.linalg.norm(t)
+            assert np.allclose(mob.twists @ (mob.twists.T @ t), t, atol=1e-9)
+
+
+def test_pm2e_mobility_mechanism_III_is_every_planar_motion_of_the_jaws(mech_III):
+    """Sect. 6.2.2 calls it 4-DoF with the jaws kept parallel: the four translations; the two
+    rotations are free too (no moment reaches the jaws), so the jaws' twists span all six."""
+    for pose in mech_III.poses:
+        mob = mobility(mech_III, pm2e_pin.assemble(mech_III, pose))
+        assert (mob.dof, mob.constraints, mob.redundant) == (6, 6, 0)
