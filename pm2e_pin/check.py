@@ -577,7 +577,8 @@ def add_check_arguments(p) -> None:
                    "MODEL.expect.toml beside each model, where there is one")
     p.add_argument("--update", action="store_true", help="write the current values into the expectation file "
                    "(keeping its settings, tolerances and bounds) for sign-off, then check against it")
-    p.add_argument("--junit-xml", metavar="OUT.xml", help="also write JUnit XML: one test case per model x pose x check")
+    p.add_argument("--junit-xml", metavar="OUT.xml",
+                   help="also write JUnit XML: one test case per model x pose x check")
     p.add_argument("--json", action="store_true", help="one JSON object instead of the summary")
 
 

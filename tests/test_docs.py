@@ -1,8 +1,6 @@
 """The examples in the README and docs/ run as printed."""
 from __future__ import annotations
 
-pytest_plugins = ["pytester"]
-
 import glob
 import os
 import re
@@ -19,6 +17,8 @@ from pm2e_pin.expectations import FILE_SETTINGS, LABELLED, SCALARS, parse_expect
 
 from conftest import ROOT
 from test_pytest_plugin import plugin_args
+
+pytest_plugins = ["pytester"]
 
 
 def code_blocks(path, lang):
