@@ -52,11 +52,12 @@ class Deflection:
     pseudo_inverse: bool
     warning: str | None = None
 
-    def text(self) -> str:
-        """``rz=0.0115 rad  x=0.00397 m  y=0 m``: entries below 1e-12 of the largest print as 0."""
+    def text(self, prefix: str = "") -> str:
+        """``rz=0.0115 rad  x=0.00397 m  y=0 m``: entries below 1e-12 of the largest print as 0.
+        ``prefix`` (``e1.``, ``e2.``): that end-effector's entries only."""
         top = float(np.abs(self.twist.values).max(initial=0.0))
         return "  ".join(f"{a}={0.0 if abs(v) <= 1e-12 * top else v:.4g} {twist_unit(a)}"
-                         for a, v in zip(self.twist.axes, self.twist.values))
+                         for a, v in zip(self.twist.axes, self.twist.values) if a.startswith(prefix))
 
 
 # ----------------------------------------------------------------------------- input
@@ -119,21 +120,56 @@ def deflection(mech: Mechanism, result: StiffnessResult, wrench: LabelledVector)
         raise WrenchError(None, "wrench", f"axes {' '.join(wrench.axes)} do not match K's {' '.join(K.cols)}")
     length = _mechanism_size(mech, result.configuration.q)
     S = np.diag([1.0 if is_rotational(a) else length for a in K.rows])  # K' = S K S, all in N m
-    s = np.linalg.svd(S @ K.values @ S, compute_uv=False)
+    Ks = S @ K.values @ S
+    s = np.linalg.svd(Ks, compute_uv=False)
     cond = float(s[0] / s[-1]) if s[-1] > 0 else float("inf")
     w = np.asarray(wrench.values, dtype=float)
     if cond <= SINGULAR_CONDITION:
         return Deflection(wrench, LabelledVector(np.linalg.solve(K.values, w), K.cols), cond, False)
-    dx = S @ np.linalg.pinv(S @ K.values @ S, rcond=1.0 / SINGULAR_CONDITION) @ S @ w
     rank = int((s > s[0] / SINGULAR_CONDITION).sum())
+    y = np.linalg.pinv(Ks, rcond=1.0 / SINGULAR_CONDITION) @ S @ w
+    y[np.abs(y) <= 1e-12 * np.linalg.norm(S @ w) / s[rank - 1]] = 0.0  # rounding noise of the pseudo-inverse
+    dx = S @ y
+    return Deflection(wrench, LabelledVector(dx, K.cols), cond, True,
+                      singular_warning(mech, K, Ks, S, w, dx, rank, cond))
+
+
+def singular_warning(mech: Mechanism, K, Ks: np.ndarray, S: np.ndarray, w: np.ndarray, dx: np.ndarray, rank: int,
+                     cond: float) -> str:
+    """What a singular K means for the deflection: its free directions and the wrench it cannot balance."""
+    free = free_directions(mech, Ks, S, K.cols, rank)
+    listed = free[0] if len(free) == 1 else f"{', '.join(free[:-1])} and {free[-1]}"
+    warning = (f"K is singular (rank {rank} of {len(K.cols)}, condition number {cond:.3g}): no stiffness along "
+               f"{listed}; the deflection uses the pseudo-inverse, no displacement along "
+               f"{'it' if len(free) == 1 else 'these'}")
     unbalanced = w - K.values @ dx
     tol = 1e-9 * max(np.abs(w).max(), 1e-300)
     ignored = [f"{a}={u:.3g}" for a, u in zip(K.rows, unbalanced) if abs(u) > tol]
-    warning = (f"K is singular (rank {rank} of {len(s)}, condition number {cond:.3g}): the deflection uses the "
-               "pseudo-inverse, no displacement in the directions K does not resist")
     if ignored:
         warning += f", and the part of the wrench K cannot balance ({', '.join(ignored)}) is ignored"
-    return Deflection(wrench, LabelledVector(dx, K.cols), cond, True, warning)
+    return warning
+
+
+def free_directions(mech: Mechanism, Ks: np.ndarray, S: np.ndarray, axes: tuple, rank: int) -> list[str]:
+    """The null space of K (lengths scaled, ``Ks = S K S``) in words: each axis that lies in it
+    (``e2.rz (ee2's rotation is free)``), then the rest as twists (rad, m), largest entry 1."""
+    N = np.linalg.svd(Ks)[2][rank:].T  # orthonormal basis of the null space, scaled coordinates
+    inside = [k for k in range(len(axes)) if np.linalg.norm(N[k]) > 1 - 1e-6]
+    out = [f"{axes[k]} ({axis_end_effector(mech, axes[k])}'s "
+           f"{'rotation' if is_rotational(axes[k]) else 'translation'} is free)" for k in inside]
+    E = np.eye(len(axes))[:, inside]
+    u, sv, _ = np.linalg.svd(N - E @ (E.T @ N), full_matrices=False)  # what the axes found do not span
+    for v in (S @ u[:, sv > 1e-6]).T:
+        v = v / v[np.argmax(np.abs(v))]
+        terms = [f"{'-' if c < 0 else '+'} {abs(c):.3g} {a}" for c, a in zip(v, axes) if abs(c) > 1e-3]
+        out.append(" ".join(terms).removeprefix("+ "))
+    return out
+
+
+def axis_end_effector(mech: Mechanism, axis: str) -> str:
+    """The end-effector an axis label belongs to: ``e2.rz`` -> the second, ``rz`` -> the only one."""
+    prefix = axis[:axis.rindex(".") + 1] if "." in axis else ""
+    return next(ee for ee in mech.end_effectors if ee_prefix(mech, ee) == prefix)
 
 
 def ee_screw(mech: Mechanism, vector: LabelledVector, ee: str) -> np.ndarray:

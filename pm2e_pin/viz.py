@@ -56,11 +56,13 @@ CAMERA = "/Cameras/default/rotated/<object>"
 ROLE_COLORS = {"actuated": 0xD62728, "passive_compliant": 0xFF7F0E, "zero_stiffness": 0x9A9A9A}
 ROLE_TEXT = {"actuated": "actuated joint", "passive_compliant": "passive compliant joint",
              "zero_stiffness": "zero-stiffness joint"}
-LINK, BASE, EE, DEFLECTED = 0x4A6B8A, 0x3A3A3A, 0xD4A017, 0xC000C0
+LINK, INTERNAL, BASE, BODY, EE, DEFLECTED = 0x4A6B8A, 0x2CA02C, 0x3A3A3A, 0x6B6B3A, 0xD4A017, 0xC000C0
 FORCE, MOMENT = 0x111111, 0x8C564B
 SCREW_COLORS = {"permission": 0x17BECF, "restriction": 0x7F7FBF, "actuation": 0xBCBD22, "constraint": 0xE377C2}
 ELLIPSOID_COLORS = {"translational": 0x1F77B4, "rotational": 0x9467BD}
 FRAMES = 20  # animation key frames from no load to full load
+WRAP = 64  # legend characters per line
+LEGEND_HEIGHT = 0.72  # of the camera's view at distance 1 (about 1.5 high)
 
 
 @dataclass(frozen=True)
@@ -81,6 +83,7 @@ class View:
     scale: float | None = None
     deflected: list = field(default_factory=list)  # re-assembled configurations, frame by frame
     messages: list = field(default_factory=list)
+    ellipsoids: dict = field(default_factory=dict)  # ee name -> (translational, rotational) StiffnessEllipsoid
 
     @property
     def errors(self) -> list[Message]:
@@ -137,7 +140,8 @@ def view(mech: Mechanism, pose: str | Pose | None = None, wrench: str | Labelled
         v.result = _guard(messages, lambda: stiffness(mech, cfg, loading, structural=structural))
         w = _guard(messages, lambda: _wrench(mech, wrench, ee_wrenches))
         if v.result is not None:
-            draw_ellipsoids(v.scene, f"{ROOT}/ellipsoids", mech, cfg, v.result, size)
+            v.ellipsoids = {ee: stiffness_ellipsoids(v.result.K, ee_prefix(mech, ee), size) for ee in mech.end_effectors}
+            draw_ellipsoids(v.scene, f"{ROOT}/ellipsoids", cfg, v.ellipsoids, size)
             if w is not None:
                 _deflect(v, w, scale, size, frames)
     draw_legend(v)
@@ -190,10 +194,17 @@ def _deflect(v: View, w: LabelledVector, scale: float | None, size: float, frame
     try:
         v.deflected = deflected_configurations(mech, cfg, d.twist, v.scale, frames)
     except Pm2eError as exc:
-        v.messages.append(Message("warning", f"legs not re-assembled at the deflected pose ({exc.problem}): "
-                                  "the deflection includes directions only structural deformation allows; "
-                                  "showing the displaced end-effector"))
+        v.messages.append(Message("warning", not_reassembled_text(mech, exc.problem)))
     draw_deflected(v.scene, f"{ROOT}/deflected", mech, cfg, d, v.scale, v.deflected, size, frames)
+
+
+def not_reassembled_text(mech: Mechanism, problem: str) -> str:
+    """Why the deflected chains are missing: the joints cannot reach the displaced pose(s)."""
+    several = len(mech.end_effectors) > 1
+    chains = "legs and internal chains" if any(not is_leg(mech, c) for c in mech.chains) else "legs"
+    return (f"{chains} not re-assembled at the deflected pose{'s' if several else ''} ({problem}): the deflection "
+            "includes directions only structural deformation allows; showing the displaced end-effector"
+            f"{'s' if several else ''} alone")
 
 
 def auto_scale(mech: Mechanism, twist: LabelledVector, size: float) -> float:
@@ -244,37 +255,48 @@ def joint_marker(joint, axis: np.ndarray, centre: np.ndarray, size: float, color
 def mechanism_parts(mech: Mechanism, cfg: Configuration, size: float, color: int | None = None,
                     opacity: float = 1.0, skip_links: frozenset = frozenset(),
                     segments: dict | None = None) -> dict[str, Part]:
-    """The stick figure of the mechanism at ``cfg``: chain links, joints, base, EE bodies.
+    """The stick figure of the mechanism at ``cfg``: chain links, joints, base, bodies, EE bodies.
 
-    ``color`` None: links, base and EE in their own colours and joints by role; otherwise
-    everything in ``color`` (the deflected ghost). ``skip_links``: joint ids whose child link
-    has URDF visuals. ``segments``: which chain segments to draw (default: the non-degenerate
-    ones at ``cfg``), so that the deflected frames keep the same nodes.
+    ``color`` None: legs, internal chains, base, bodies and EE in their own colours and joints
+    by role; otherwise everything in ``color`` (the deflected ghost). ``skip_links``: joint ids
+    whose child link has URDF visuals. ``segments``: which chain segments to draw (default: the
+    non-degenerate ones at ``cfg``), so that the deflected frames keep the same nodes.
     """
     import meshcat.geometry as mg
     r = (0.011 if color is None else 0.006) * size
     parts: dict[str, Part] = {}
-    link_mat = material(color or LINK, opacity)
     segments = segments or drawn_segments(mech, cfg, size)
     for chain in mech.chains:
         pts = chain_points(cfg, chain)
         S = spatial_twists(mech, cfg, chain)
+        link_mat = material(color or (LINK if is_leg(mech, chain) else INTERNAL), opacity)
         for k, j in enumerate(chain.joints):
             if k in segments[chain.name] and j.joint_id not in skip_links:
                 parts[f"chains/{chain.name}/link{k}"] = Part(unit_segment(r), link_mat,
                                                              segment_transform(pts[k], pts[k + 1]))
             axis = S[:3, k] if j.kind == "revolute" else S[3:, k]
-            centre = pts[k]
-            if j.kind == "prismatic":
-                M_parent = cfg.data.oMi[mech.model.parents[j.joint_id]] * mech.model.jointPlacements[j.joint_id]
-                centre = (M_parent.translation + pts[k]) / 2
+            centre = (joint_origin(mech, cfg, j) + pts[k]) / 2 if j.kind == "prismatic" else pts[k]
             parts[f"joints/{j.name}"] = (joint_marker(j, axis, centre, size, ROLE_COLORS[j.role.role]) if color is None
                                          else Part(mg.Sphere(0.012 * size), link_mat, homogeneous(None, centre)))
     if 0 not in skip_links:
         parts.update(base_parts(mech, cfg, size, color or BASE, opacity))
+    for body in terminal_links(mech):
+        parts.update(body_parts(mech, cfg, body.name, f"bodies/{body.name}", cfg.data.oMf[body.frame_id], size,
+                                color or BODY, opacity))
     for ee in mech.end_effectors.values():
         parts.update(ee_parts(mech, cfg, ee, size, color or EE, opacity))
     return parts
+
+
+def is_leg(mech: Mechanism, chain) -> bool:
+    """A chain from the base (a leg); the others are internal chains between two bodies (PM2E)."""
+    return chain.start == mech.source.tree.root
+
+
+def terminal_links(mech: Mechanism) -> list:
+    """The floating bodies that are not end-effectors (a PM2E's intermediate terminal links)."""
+    ee_links = {ee.link for ee in mech.end_effectors.values()}
+    return [b for b in mech.bodies.values() if not b.is_base and b.name not in ee_links]
 
 
 def drawn_segments(mech: Mechanism, cfg: Configuration, size: float) -> dict[str, list[int]]:
@@ -282,6 +304,23 @@ def drawn_segments(mech: Mechanism, cfg: Configuration, size: float) -> dict[str
     for chain in mech.chains:
         pts = chain_points(cfg, chain)
         out[chain.name] = [i for i in range(len(pts) - 1) if np.linalg.norm(pts[i + 1] - pts[i]) > 1e-6 * size]
+    return out
+
+
+def joint_origin(mech: Mechanism, cfg: Configuration, joint) -> np.ndarray:
+    """Where a joint sits on its parent link (world): fixed on the parent, also for a prismatic."""
+    return (cfg.data.oMi[mech.model.parents[joint.joint_id]] * mech.model.jointPlacements[joint.joint_id]).translation
+
+
+def attachment_points(mech: Mechanism, cfg: Configuration, link: str, size: float) -> list[np.ndarray]:
+    """Where chains meet a body (world): the tips of those that end on it, the first joints of
+    those that start on it, in chain order, each point once (closer than 1e-6 size: the same)."""
+    pts = [cfg.data.oMf[c.tip_frame].translation.copy() for c in mech.chains if c.end == link]
+    pts += [joint_origin(mech, cfg, c.base_joint).copy() for c in mech.chains if c.start == link]
+    out: list[np.ndarray] = []
+    for p in pts:
+        if all(np.linalg.norm(p - q) > 1e-6 * size for q in out):
+            out.append(p)
     return out
 
 
@@ -294,33 +333,52 @@ def _ring(points: list[np.ndarray]) -> list[tuple[np.ndarray, np.ndarray]]:
 
 
 def base_parts(mech: Mechanism, cfg: Configuration, size: float, color: int, opacity: float) -> dict[str, Part]:
-    """The base as a ring through the chains' first joint centres (fixed)."""
+    """The base as a ring through the legs' first joints (fixed)."""
     import meshcat.geometry as mg
-    root = mech.source.tree.root
-    pts = [cfg.data.oMi[c.base_joint.joint_id].translation.copy() for c in mech.chains if c.start == root]
+    pts = attachment_points(mech, cfg, mech.source.tree.root, size)
     mat = material(color, opacity)
     parts = {f"base/edge{k}": Part(unit_segment(0.008 * size), mat, segment_transform(a, b), moves=False)
-             for k, (a, b) in enumerate(_ring(pts)) if np.linalg.norm(b - a) > 1e-6 * size}
+             for k, (a, b) in enumerate(_ring(pts))}
     for k, p in enumerate(pts):
         parts[f"base/mount{k}"] = Part(mg.Box((0.05 * size,) * 3), mat, homogeneous(None, p), moves=False)
     return parts
 
 
-def ee_parts(mech: Mechanism, cfg: Configuration, ee, size: float, color: int, opacity: float) -> dict[str, Part]:
-    """An end-effector body: a group at its placement holding its outline, frame and reference point."""
-    import meshcat.geometry as mg
-    M = cfg.ee[ee.name]
-    base = f"ee/{ee.name}"
-    parts = {base: Part(None, None, M.homogeneous)}
-    local = [M.actInv(cfg.data.oMf[c.tip_frame].translation) for c in mech.chains if c.end == ee.link]
+def body_parts(mech: Mechanism, cfg: Configuration, link: str, path: str, M: pin.SE3, size: float, color: int,
+               opacity: float) -> dict[str, Part]:
+    """A body: a group placed at ``M`` holding its outline through its attachment points at ``cfg``
+    (``M`` is its placement at ``cfg``, or that placement moved: the displaced end-effector)."""
+    parts = {path: Part(None, None, M.homogeneous)}
+    own = cfg.data.oMf[mech.model.getFrameId(link)]
+    local = [own.actInv(p) for p in attachment_points(mech, cfg, link, size)]
     mat = material(color, opacity)
     for k, (a, b) in enumerate(_ring(local)):
-        parts[f"{base}/edge{k}"] = Part(unit_segment(0.014 * size), mat, segment_transform(a, b), moves=False)
+        parts[f"{path}/edge{k}"] = Part(unit_segment(0.014 * size), mat, segment_transform(a, b), moves=False)
+    return parts
+
+
+def frame_parts(path: str, length: float, radius: float, opacity: float) -> dict[str, Part]:
+    """A coordinate frame: x, y, z arrows in red, green, blue (fixed in its group)."""
+    parts = {}
     for k, (axis, rgb) in enumerate(zip(np.eye(3), (0xE41A1C, 0x4DAF4A, 0x377EB8))):
-        for name, geom, T in arrow_parts(np.zeros(3), axis, 0.15 * size, 0.005 * size):
-            parts[f"{base}/frame/{'xyz'[k]}_{name}"] = Part(geom, material(rgb, opacity), T, moves=False)
-    parts[f"{base}/reference"] = Part(mg.Sphere(0.02 * size), mat, homogeneous(None, cfg.reference_local[ee.name]),
-                                      moves=False)
+        for name, geom, T in arrow_parts(np.zeros(3), axis, length, radius):
+            parts[f"{path}/{'xyz'[k]}_{name}"] = Part(geom, material(rgb, opacity), T, moves=False)
+    return parts
+
+
+def ee_parts(mech: Mechanism, cfg: Configuration, ee, size: float, color: int, opacity: float) -> dict[str, Part]:
+    """An end-effector body: a group at its placement holding its outline, frame, reference point
+    and, where the model has one, its measurement frame (``measurement``, a group in the EE frame)."""
+    import meshcat.geometry as mg
+    base = f"ee/{ee.name}"
+    parts = body_parts(mech, cfg, ee.link, base, cfg.ee[ee.name], size, color, opacity)
+    parts.update(frame_parts(f"{base}/frame", 0.15 * size, 0.005 * size, opacity))
+    parts[f"{base}/reference"] = Part(mg.Sphere(0.02 * size), material(color, opacity),
+                                      homogeneous(None, cfg.reference_local[ee.name]), moves=False)
+    if ee.measurement is not None:
+        xyz, rpy = ee.measurement
+        parts[f"{base}/measurement"] = Part(None, None, homogeneous(pin.rpy.rpyToMatrix(*rpy), xyz), moves=False)
+        parts.update(frame_parts(f"{base}/measurement", 0.1 * size, 0.0025 * size, opacity))
     return parts
 
 
@@ -475,12 +533,14 @@ def draw_deflected(scene: Scene, root: str, mech: Mechanism, cfg: Configuration,
                 scene.animate(f"{root}/{name}", k, part.transform)
 
 
-def draw_ellipsoids(scene: Scene, root: str, mech: Mechanism, cfg: Configuration, result: StiffnessResult,
-                    size: float) -> None:
-    """Translational and rotational stiffness ellipsoids at each reference point, largest semi-axis size/6."""
+def draw_ellipsoids(scene: Scene, root: str, cfg: Configuration, ellipsoids: dict, size: float) -> None:
+    """Translational and rotational stiffness ellipsoids at each reference point, largest semi-axis size/6.
+
+    ``ellipsoids``: per end-effector, from its diagonal block of K (``ellipsoids.py``).
+    """
     import meshcat.geometry as mg
-    for ee in mech.end_effectors:
-        for e in stiffness_ellipsoids(result.K, ee_prefix(mech, ee)):
+    for ee, pair in ellipsoids.items():
+        for e in pair:
             radii = e.radii * (size / 6 / e.radii.max()) if e.radii.max() > 0 else np.zeros(3)
             radii = np.maximum(radii, 0.004 * size)
             scene.add(f"{root}/{ee}/{e.kind}", mg.Ellipsoid(radii), material(ELLIPSOID_COLORS[e.kind], 0.25),
@@ -496,11 +556,17 @@ def legend_lines(v: View) -> list[tuple[str, int | None]]:
     lines: list[tuple[str, int | None]] = [(f"{mech.name}, {pose}", None)]
     roles = sorted({j.role.role for c in mech.chains for j in c.joints}, key=list(ROLE_COLORS).index)
     lines += [(ROLE_TEXT[r], ROLE_COLORS[r]) for r in roles]
+    if not all(is_leg(mech, c) for c in mech.chains):
+        lines.append(("internal chains (the loop between terminal links)", INTERNAL))
+    lines.append(("end-effector frames (x, y, z: red, green, blue), reference points", EE))
+    if any(ee.measurement is not None for ee in mech.end_effectors.values()):
+        lines.append(("thin frames: measurement frames", None))
     if v.scene.paths(f"{ROOT}/screws/"):
         chain = v.scene.paths(f"{ROOT}/screws/")[0].split("/")[4]
         lines += [(f"{kind} of {chain}", SCREW_COLORS[label]) for kind, label in
                   (("twists of permission", "permission"), ("twists of restriction", "restriction"),
                    ("wrenches of actuation", "actuation"), ("wrenches of constraint", "constraint"))]
+    several = len(mech.end_effectors) > 1
     if v.deflection is not None:
         names = {a: n for n, a in WRENCH_NAMES.items()}
         w = v.deflection.wrench
@@ -508,22 +574,24 @@ def legend_lines(v: View) -> list[tuple[str, int | None]]:
                             for a, x in zip(w.axes, w.values) if x)
         lines.append((f"applied wrench (N m, N): {applied or 'zero'}", FORCE))
         lines.append((f"deflected, amplified x {v.scale:.3g}: dx = K^-1 w", DEFLECTED))
-        lines += [(text, None) for text in textwrap.wrap(f"dx: {v.deflection.text()}", 60)]
-    if v.result is not None:
-        for e in stiffness_ellipsoids(v.result.K, ee_prefix(mech, next(iter(mech.end_effectors)))):
-            values = ", ".join(f"{x:.4g}" for x in e.values if x != 0)
-            lines.append((f"{e.kind} stiffness ellipsoid: {values} {e.unit}", ELLIPSOID_COLORS[e.kind]))
+        for ee in mech.end_effectors:
+            lines += [(text, None) for text in textwrap.wrap(f"dx: {v.deflection.text(ee_prefix(mech, ee))}", WRAP)]
+    for ee, pair in v.ellipsoids.items():
+        for e in pair:
+            values = ", ".join(f"{x:.4g}" for x in e.values if x != 0) or "0"
+            lines.append((f"{e.kind} stiffness ellipsoid{' of ' + ee if several else ''}: {values} {e.unit}",
+                          ELLIPSOID_COLORS[e.kind]))
     for m in v.messages:
         color = 0xD62728 if m.level == "error" else 0xFF7F0E
-        for k, text in enumerate(textwrap.wrap(f"{m.level}: {m.text}", 78)):
+        for k, text in enumerate(textwrap.wrap(f"{m.level}: {m.text}", WRAP)):
             lines.append((text, color if k == 0 else None))
     return lines
 
 
 def draw_legend(v: View) -> None:
-    """The legend as a panel fixed in the camera view (top left)."""
+    """The legend as a panel fixed in the camera view (top left), at most LEGEND_HEIGHT tall."""
     lines = legend_lines(v)
-    height = 0.045 * len(lines)
+    height = min(0.045 * len(lines), LEGEND_HEIGHT)
     geometry, mat = text_panel(lines, height)
     T = homogeneous(None, (-1.05 + geometry.width / 2, 0.68 - height / 2, -1.0))
     v.scene.add(f"{CAMERA}/pm2e-legend", geometry, mat, T)
