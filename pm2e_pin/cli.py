@@ -3,7 +3,8 @@
     pm2e info MODEL
     pm2e stiffness MODEL --pose NAME [--loading thesis|exact|none] [--moment-arm ee|base] [--json]
     pm2e stiffness MODEL --ee x=0.18,y=0.147,rz=0
-    pm2e view MODEL --pose NAME [--wrench fx=..,fy=..,mz=..] [--scale S] [--chain CHAIN] [--html OUT.html]
+    pm2e view MODEL --pose NAME [--wrench fx=..,fy=..,mz=.. | --ee1-wrench .. --ee2-wrench ..] [--scale S]
+              [--chain CHAIN] [--html OUT.html]
     pm2e check MODEL... [--expect FILE] [--update] [--junit-xml OUT.xml] [--json]
 
 Bad input prints one line ``pm2e: error: FILE: ELEMENT: PROBLEM`` and exits with status 2.
@@ -372,13 +373,16 @@ def cmd_view(args) -> int:
     import signal
     import time
     from . import viz  # meshcat is imported for this command only
+    from .deflection import ee_prefix
     mech = _load(args)
     v = viz.view(mech, args.pose, args.wrench, (args.ee1_wrench, args.ee2_wrench), args.scale, args.loading,
                  args.structural, args.chain)
     for m in v.messages:
         print(f"pm2e: {m.level}: {m.text}", file=sys.stderr)
     if v.deflection is not None:
-        print(f"dx = K^-1 w at the reference point, world axes (drawn x {v.scale:.3g}): {v.deflection.text()}")
+        several = len(mech.end_effectors) > 1
+        print(f"dx = K^-1 w at the reference point{'s' if several else ''}, world axes (drawn x {v.scale:.3g}): "
+              + "; ".join(v.deflection.text(ee_prefix(mech, ee)) for ee in mech.end_effectors))
     if args.html:
         v.write_html(args.html)
         print(f"wrote {args.html}")
@@ -458,8 +462,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--pose", help="named pose of the model (default: the home pose)")
     p.add_argument("--wrench", metavar="SPEC", help="external wrench on the end-effector at its reference point, "
                    "world axes: fx,fy,fz (N), mx,my,mz (N m); planar models take fx, fy, mz")
-    p.add_argument("--ee1-wrench", metavar="SPEC", help="wrench on the first end-effector of a PM2E")
-    p.add_argument("--ee2-wrench", metavar="SPEC", help="wrench on the second end-effector of a PM2E")
+    p.add_argument("--ee1-wrench", metavar="SPEC", help="a PM2E: wrench on the first end-effector at its reference "
+                   "point (components as --wrench; omitted: zero)")
+    p.add_argument("--ee2-wrench", metavar="SPEC", help="a PM2E: wrench on the second end-effector (as --ee1-wrench)")
     p.add_argument("--scale", type=float, help="amplification of the drawn deflection (default: the largest "
                    "displacement drawn as a tenth of the mechanism's size)")
     p.add_argument("--loading", choices=LOADINGS, default="thesis", help="loading term (default: thesis)")

@@ -8,18 +8,26 @@
     v.write_html("I-a.html")    # a self-contained page
     v.show()                    # a live meshcat viewer on 127.0.0.1; v.notebook() for a notebook cell
 
+    pm2e = pm.load_mechanism("models/mechanism_IV.urdf")   # two end-effectors: one wrench each
+    v = viz.view(pm2e, "IV-a", ee_wrenches=("fz=-1", "fz=-1"))
+    v.deflection.twist          # dx = K^-1 w with the 12x12 K, labelled e1.rx ... e2.z
+
 The scene (all under ``/meshcat/pm2e``, world coordinates of the model):
 
 - ``mechanism/``: the assembled mechanism: URDF visuals where the model has them, otherwise
-  cylinders between joint centres (``chains/<chain>/link<k>``), the base (``base/``), each
-  end-effector body as a group placed at its pose (``ee/<name>``, with its frame and reference
-  point), and every joint coloured by role (``joints/<joint>``);
+  cylinders between joint centres (``chains/<chain>/link<k>``: legs, and a PM2E's internal
+  chains in their own colour), the base (``base/``), each end-effector body as a group placed
+  at its pose (``ee/<name>``, with its outline through the chains' attachment points, its frame,
+  reference point and measurement frame ``measurement`` if the model has one), a PM2E's other
+  terminal links likewise (``bodies/<link>``), and every joint coloured by role
+  (``joints/<joint>``);
 - ``screws/<chain>/``: optionally one chain's twists of permission and restriction and its
   wrenches of actuation and constraint, as screw axes through their points;
-- ``load/<ee>/force`` and ``moment``: the applied wrench at the reference point;
+- ``load/<ee>/force`` and ``moment``: the applied wrench at each reference point;
 - ``deflected/``: the end-effector(s) moved by ``scale`` times dx = K^-1 w and, where the
   joints can reach that pose, the re-assembled chains; animated from no load to full load;
-- ``ellipsoids/<ee>/translational`` and ``rotational``: the stiffness ellipsoids;
+- ``ellipsoids/<ee>/translational`` and ``rotational``: the stiffness ellipsoids of each
+  end-effector (from its diagonal block of K, ``ellipsoids.py``);
 - a legend panel fixed in the camera view: colours, the amplification, messages.
 
 Bad input (an unknown pose, a malformed wrench, a singular K) becomes a :class:`Message`;
@@ -125,7 +133,8 @@ def view(mech: Mechanism, pose: str | Pose | None = None, wrench: str | Labelled
     """Build the scene of ``mech`` at ``pose`` (a name, a :class:`Pose`, default the home pose).
 
     ``wrench``: the external wrench on the end-effector, ``"fx=..,fy=..,mz=.."`` (N, N m) or a
-    labelled vector on K's axes; ``ee_wrenches``: one text per end-effector of a PM2E.
+    labelled vector on K's axes (``e1.* e2.*`` for a PM2E); ``ee_wrenches``: a PM2E's
+    ``(ee1 text, ee2 text)``, each as ``wrench`` (None or empty: zero).
     ``scale``: the amplification of the drawn deflection (default: its largest displacement
     drawn as a tenth of the mechanism's size). ``chain``: the chain whose screws are drawn.
     """
@@ -140,7 +149,8 @@ def view(mech: Mechanism, pose: str | Pose | None = None, wrench: str | Labelled
         v.result = _guard(messages, lambda: stiffness(mech, cfg, loading, structural=structural))
         w = _guard(messages, lambda: _wrench(mech, wrench, ee_wrenches))
         if v.result is not None:
-            v.ellipsoids = {ee: stiffness_ellipsoids(v.result.K, ee_prefix(mech, ee), size) for ee in mech.end_effectors}
+            v.ellipsoids = {ee: stiffness_ellipsoids(v.result.K, ee_prefix(mech, ee), size)
+                            for ee in mech.end_effectors}
             draw_ellipsoids(v.scene, f"{ROOT}/ellipsoids", cfg, v.ellipsoids, size)
             if w is not None:
                 _deflect(v, w, scale, size, frames)
