@@ -43,3 +43,18 @@ def mech_II():
 @pytest.fixture(scope="session")
 def rrr():
     return pm2e_pin.load_mechanism(model_path("rrr_1dof.urdf"))
+
+
+@pytest.fixture(scope="session")
+def mech_III():
+    return pm2e_pin.load_mechanism(model_path("mechanism_III.urdf"))
+
+
+@pytest.fixture(scope="session")
+def mech_IV():
+    return pm2e_pin.load_mechanism(model_path("mechanism_IV.urdf"))
+
+
+@pytest.fixture(scope="session")
+def five():
+    return pm2e_pin.load_mechanism(model_path("pm2e_five_legs.urdf"))

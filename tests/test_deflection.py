@@ -151,7 +151,130 @@ def test_lower_mobility_deflection_shows_the_displaced_end_effector_without_legs
     assert not v.deflection.pseudo_inverse and not v.deflected
     assert any("legs not re-assembled" in m.text and "structural deformation" in m.text for m in v.messages)
     assert not v.scene.paths(f"{viz.ROOT}/deflected/chains")
+    edges = v.scene.paths(DEFLECTED_EE + "ee/edge")
+    assert len(edges) == 3  # the platform's outline moves with it, rigidly
+    for path in edges:
+        np.testing.assert_allclose(v.scene.transform(path), v.scene.transform(path.replace("deflected", "mechanism")))
     data, w = K_and_w_from_the_cli("mechanism_II.urdf", "II-a", "fz=1,mx=0.1")
     np.testing.assert_allclose(drawn_twist(v, "ee"), np.linalg.solve(np.array(data["K"]), w), rtol=1e-8)
     with pytest.raises(PoseError, match="unreachable"):
         deflected_configurations(mech_II, v.configuration, v.deflection.twist, v.scale)
+
+
+# ----------------------------------------------------------------------------- two end-effectors
+
+
+def pm2e_K_and_w(model: str, pose: str, ee_wrenches: tuple, *flags) -> tuple[dict, np.ndarray]:
+    """K (12x12 or 6x6, ``e1.* e2.*``) from ``pm2e stiffness --json`` and the wrench on its axes."""
+    data = json.loads(run("stiffness", MODELS / model, "--pose", pose, "--json", *flags).stdout)
+    mech = pm2e_pin.load_mechanism(MODELS / model)
+    w = applied_wrench(mech, None, ee_wrenches)
+    assert list(w.axes) == data["axes"]
+    return data, w.values
+
+
+def assert_drawn_deflection_of_each_end_effector(v: viz.View, axes: list, expected: np.ndarray) -> None:
+    """Each EE's drawn twist (from the scene's transforms) is its part of ``expected``."""
+    for n, ee in enumerate(v.mechanism.end_effectors):
+        mine = [k for k, a in enumerate(axes) if a.startswith(f"e{n + 1}.")]
+        rows = [("rx", "ry", "rz", "x", "y", "z").index(axes[k].split(".")[1]) for k in mine]
+        twist = drawn_twist(v, ee)
+        top = np.abs(expected).max()
+        np.testing.assert_allclose(twist[rows], expected[mine], rtol=1e-9, atol=1e-12 * top)
+        assert np.abs(np.delete(twist, rows)).max(initial=0.0) <= 1e-12 * top  # planar: stays in the plane
+
+
+PM2E_CASES = [("mechanism_IV.urdf", "IV-a", ("fz=-1", "fz=-1")),
+              ("mechanism_IV.urdf", "IV-c", ("fx=0.5,my=0.01", "fy=-0.3,mz=0.002")),
+              ("pm2e_five_legs.urdf", "home", ("fx=1", "fy=-0.5,mz=0.002")),
+              ("pm2e_five_legs.urdf", "home", (None, "fx=-2"))]
+
+
+@pytest.mark.parametrize("model, pose, wrenches", PM2E_CASES, ids=[f"{c[0]}-{c[1]}-{k}" for k, c in
+                                                                   enumerate(PM2E_CASES)])
+def test_drawn_deflection_of_both_end_effectors_equals_K_inverse_w_from_pm2e_stiffness(model, pose, wrenches):
+    data, w = pm2e_K_and_w(model, pose, wrenches)
+    assert len(data["axes"]) in (6, 12)
+    expected = np.linalg.solve(np.array(data["K"]), w)
+    v = viz.view(pm2e_pin.load_mechanism(MODELS / model), pose, ee_wrenches=wrenches)
+    assert not v.errors and not v.deflection.pseudo_inverse
+    assert_drawn_deflection_of_each_end_effector(v, data["axes"], expected)
+    np.testing.assert_allclose(v.deflection.twist.values, expected, rtol=1e-9, atol=1e-15)
+
+
+@pytest.mark.parametrize("loading, free", [("thesis", ["e2.rz"]), ("none", ["e1.rz", "e2.rz"])])
+def test_mechanism_III_end_effector_rotations_are_free_pseudo_inverse_with_a_clear_warning(loading, free):
+    """Mechanism III: the chains meet each end-effector in zero-stiffness revolutes through its
+    reference point, so K has no stiffness in e1.rz, e2.rz (thesis: the loading term gives e1.rz
+    some, Eq. 6.34). The deflection is the minimum-norm one, K^+ w."""
+    wrenches = ("fx=1,fy=0.2", "fx=-1")
+    data, w = pm2e_K_and_w("mechanism_III.urdf", "III-b", wrenches, "--loading", loading)
+    K = np.array(data["K"])
+    expected = np.linalg.lstsq(K, w, rcond=1e-10)[0]  # free directions are axes: the same for any length scaling
+    np.testing.assert_allclose(K @ expected, w, atol=1e-9)  # w is balanced (no moment on a free rotation)
+    v = viz.view(pm2e_pin.load_mechanism(MODELS / "mechanism_III.urdf"), "III-b", ee_wrenches=wrenches,
+                 loading=loading)
+    assert v.deflection.pseudo_inverse and not v.errors
+    (warning,) = [m.text for m in v.messages if "singular" in m.text]
+    listed = " and ".join(f"{a} (ee{a[1]}'s rotation is free)" for a in free)
+    assert f"no stiffness along {listed}; the deflection uses the pseudo-inverse" in warning, warning
+    assert "cannot balance" not in warning
+    for a in free:
+        assert v.deflection.twist[a] == 0.0
+    assert_drawn_deflection_of_each_end_effector(v, data["axes"], expected)
+    assert v.deflected  # the legs and the loop follow: the free rotations are mechanism motions
+
+
+def test_a_moment_on_a_free_rotation_is_reported_as_not_balanced(mech_III):
+    v = viz.view(mech_III, "III-a", ee_wrenches=(None, "mz=0.01"))
+    (warning,) = [m.text for m in v.messages if "singular" in m.text]
+    assert "the part of the wrench K cannot balance (e2.rz=0.01) is ignored" in warning
+    assert not np.any(v.deflection.twist.values) and v.scale == 1.0  # no displacement, no noise amplified
+
+
+@pytest.mark.parametrize("model, pose, wrenches", [("mechanism_III.urdf", "III-c", ("fx=1", "fy=-1")),
+                                                   ("pm2e_five_legs.urdf", "home", ("fx=1", "fy=-0.5"))])
+def test_legs_and_internal_loop_are_re_assembled_on_the_drawn_displaced_bodies(model, pose, wrenches):
+    mech = pm2e_pin.load_mechanism(MODELS / model)
+    v = viz.view(mech, pose, ee_wrenches=wrenches, frames=4)
+    assert len(v.deflected) == 4 and not [m for m in v.messages if "re-assembled" in m.text]
+    last, cfg = v.deflected[-1], v.configuration
+
+    def drawn(link: str) -> str:
+        ee = next((n for n, e in mech.end_effectors.items() if e.link == link), None)
+        return DEFLECTED_EE + ee if ee else f"{viz.ROOT}/deflected/bodies/{link}"
+
+    internal = [c for c in mech.chains if not viz.is_leg(mech, c)]
+    assert len(internal) >= 4
+    for chain in mech.chains:  # each chain's tip and start sit where the drawn displaced bodies carry them
+        ends = [(chain.end, cfg.data.oMf[chain.tip_frame].translation, last.data.oMf[chain.tip_frame].translation)]
+        if chain in internal:
+            ends.append((chain.start, viz.joint_origin(mech, cfg, chain.base_joint),
+                         viz.joint_origin(mech, last, chain.base_joint)))
+        for link, before, after in ends:
+            own = cfg.data.oMf[mech.model.getFrameId(link)]
+            T = v.scene.transform(drawn(link))
+            np.testing.assert_allclose(T[:3, :3] @ own.actInv(before) + T[:3, 3], after, atol=1e-9)
+    for chain in internal:  # the loop is drawn re-assembled, and animated
+        for k in viz.drawn_segments(mech, cfg, 1.0)[chain.name]:
+            path = f"{viz.ROOT}/deflected/chains/{chain.name}/link{k}"
+            seg = v.scene.transform(path)
+            pts = viz.chain_points(last, chain)
+            np.testing.assert_allclose(seg[:3, 3] - seg[:3, 1] / 2, pts[k], atol=1e-12)
+            assert path in v.scene.animated()
+
+
+def test_mechanism_IV_constrained_directions_move_by_deformation_only_the_end_effectors_are_drawn(mech_IV):
+    v = viz.view(mech_IV, "IV-a", ee_wrenches=("fz=-1", "fz=-1"))
+    assert not v.deflection.pseudo_inverse and not v.deflected
+    (m,) = v.messages
+    assert m.level == "warning" and m.text.startswith("legs and internal chains not re-assembled at the deflected "
+                                                      "poses (unreachable")
+    assert "only structural deformation allows; showing the displaced end-effectors alone" in m.text
+    assert not v.scene.paths(f"{viz.ROOT}/deflected/chains") and not v.scene.paths(f"{viz.ROOT}/deflected/bodies")
+    for ee in mech_IV.end_effectors:
+        assert v.scene.has_object(DEFLECTED_EE + ee + "/reference")
+        assert v.scene.has_object(DEFLECTED_EE + ee + "/measurement/z_shaft")
+        assert len(v.scene.key_frames(DEFLECTED_EE + ee)) == viz.FRAMES + 1
+    with pytest.raises(PoseError, match="unreachable"):
+        deflected_configurations(mech_IV, v.configuration, v.deflection.twist, v.scale)

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 import pm2e_pin
 from pm2e_pin.ellipsoids import stiffness_ellipsoids
@@ -33,3 +34,28 @@ def test_spatial_ellipsoids_rebuild_the_symmetric_part_of_each_block(gd_6ups):
         np.testing.assert_allclose(e.axes @ np.diag(e.values) @ e.axes.T, (B + B.T) / 2, atol=1e-9 * abs(B).max())
         np.testing.assert_allclose(np.linalg.det(e.axes), 1.0)
         np.testing.assert_allclose(e.radii, np.abs(e.values))
+
+
+def test_pm2e_ellipsoids_come_from_each_end_effectors_diagonal_block(mech_IV):
+    K = pm2e_pin.stiffness(mech_IV, pm2e_pin.assemble(mech_IV, "IV-c")).K  # 12x12, e1.* e2.*
+    for prefix in ("e1.", "e2."):
+        for e, names in zip(stiffness_ellipsoids(K, prefix), (("x", "y", "z"), ("rx", "ry", "rz"))):
+            B = block(K, [prefix + n for n in names])
+            np.testing.assert_allclose(e.axes @ np.diag(e.values) @ e.axes.T, (B + B.T) / 2,
+                                       atol=1e-9 * abs(B).max())
+    other = block(K, ["e1.x", "e2.x"])
+    assert abs(other[0, 1]) > 0  # the coupling block exists, and is not part of either ellipsoid
+
+
+def test_with_the_mechanism_size_rounding_noise_is_zero(mech_III):
+    """Mechanism III's ee2 rotation is free (K's e2.rz row and column are rounding noise)."""
+    K = pm2e_pin.stiffness(mech_III, pm2e_pin.assemble(mech_III, "III-a")).K
+    assert 0 < abs(K["e2.rz", "e2.rz"]) < 1e-12
+    _, rot = stiffness_ellipsoids(K, "e2.")
+    assert rot.values[rot.values != 0].size == 1  # noise kept without the size
+    _, rot = stiffness_ellipsoids(K, "e2.", length=0.2)
+    assert not np.any(rot.values)
+    trans, rot1 = stiffness_ellipsoids(K, "e1.", length=0.2)
+    assert rot1.values[rot1.values != 0] == pytest.approx([K["e1.rz", "e1.rz"]])
+    np.testing.assert_allclose(sorted(trans.values[trans.values != 0]),
+                               np.linalg.eigvalsh(block(K, ["e1.x", "e1.y"])))

@@ -22,21 +22,6 @@ TABLE_5_1 = ["a0", "a1", "a2", "b0", "b1", "b2", "c0", "c1", "c2", "d0", "d1", "
 TABLE_6_2 = ["IV-a", "IV-b", "IV-c", "IV-d", "IV-e", "IV-f"]
 
 
-@pytest.fixture(scope="module")
-def mech_III():
-    return pm2e_pin.load_mechanism(model_path("mechanism_III.urdf"))
-
-
-@pytest.fixture(scope="module")
-def mech_IV():
-    return pm2e_pin.load_mechanism(model_path("mechanism_IV.urdf"))
-
-
-@pytest.fixture(scope="module")
-def five():
-    return pm2e_pin.load_mechanism(model_path("pm2e_five_legs.urdf"))
-
-
 def K_of(mech, pose, loading, **kw):
     return pm2e_pin.stiffness(mech, pm2e_pin.assemble(mech, pose), loading, **kw).K
 

@@ -163,3 +163,126 @@ def test_readme_viewer_example_runs(tmp_path):
     finally:
         os.chdir(cwd)
     assert ns["v"].deflection.twist["y"] > 0 and (tmp_path / "I-a.html").stat().st_size > 100_000
+
+
+# ----------------------------------------------------------------------------- two end-effectors
+
+
+def test_pm2e_scene_legs_internal_chains_and_joints_by_role(mech_IV):
+    v = viz.view(mech_IV, "IV-a")
+    assert v.result is not None and not v.messages
+    cfg = v.configuration
+    internal = [c for c in mech_IV.chains if not viz.is_leg(mech_IV, c)]
+    assert [c.name for c in internal] == ["loop12", "loop23", "loop31"]
+    for chain in mech_IV.chains:
+        for j in chain.joints:
+            assert v.scene.object(f"{R}/mechanism/joints/{j.name}").material.color == viz.ROLE_COLORS[j.role.role]
+        pts = viz.chain_points(cfg, chain)
+        for path in v.scene.paths(f"{R}/mechanism/chains/{chain.name}/"):  # cylinders between joint centres
+            k = int(path.rsplit("link", 1)[1])
+            T = v.scene.transform(path)
+            np.testing.assert_allclose(T[:3, 3] - T[:3, 1] / 2, pts[k], atol=1e-12)
+            np.testing.assert_allclose(T[:3, 3] + T[:3, 1] / 2, pts[k + 1], atol=1e-12)
+            color = viz.INTERNAL if chain in internal else viz.LINK
+            assert v.scene.object(path).material.color == color
+    assert v.scene.has_object(f"{R}/mechanism/chains/loop12/link0")
+    assert v.scene.has_object(f"{R}/mechanism/chains/loop31/link1")
+    assert any("internal chains" in t for t, c in viz.legend_lines(v) if c == viz.INTERNAL)
+
+
+def test_pm2e_terminal_link_is_outlined_through_its_attachments(mech_IV):
+    """Body n2 carries leg2's and loop12's tips and loop23's joint: its outline joins them."""
+    v = viz.view(mech_IV, "IV-a")
+    cfg = v.configuration
+    M = cfg.data.oMf[mech_IV.model.getFrameId("n2")]
+    np.testing.assert_allclose(v.scene.transform(f"{R}/mechanism/bodies/n2"), M.homogeneous)
+    (edge,) = v.scene.paths(f"{R}/mechanism/bodies/n2/")
+    T = M.homogeneous @ v.scene.transform(edge)
+    a, b = T[:3, 3] - T[:3, 1] / 2, T[:3, 3] + T[:3, 1] / 2
+    tip = cfg.data.oMf[mech_IV.chain("loop12").tip_frame].translation
+    joint = viz.joint_origin(mech_IV, cfg, mech_IV.chain("loop23").base_joint)
+    np.testing.assert_allclose(cfg.data.oMf[mech_IV.chain("leg2").tip_frame].translation, tip, atol=1e-9)
+    gap = min(np.linalg.norm(a - tip) + np.linalg.norm(b - joint), np.linalg.norm(a - joint) + np.linalg.norm(b - tip))
+    assert gap < 1e-9 and np.linalg.norm(tip - joint) > 0.05
+
+
+def test_pm2e_both_end_effector_frames_reference_points_and_measurement_frames(mech_IV):
+    from pm2e_pin.pm2e import frame_points
+    v = viz.view(mech_IV, "IV-b")
+    cfg = v.configuration
+    for ee, M in zip(mech_IV.end_effectors, frame_points(mech_IV, cfg, "measurement")):
+        T = v.scene.transform(f"{R}/mechanism/ee/{ee}")
+        np.testing.assert_allclose(T, cfg.ee[ee].homogeneous)
+        ref = T[:3, :3] @ v.scene.transform(f"{R}/mechanism/ee/{ee}/reference")[:3, 3] + T[:3, 3]
+        np.testing.assert_allclose(ref, cfg.reference_point(ee), atol=1e-12)
+        assert v.scene.has_object(f"{R}/mechanism/ee/{ee}/frame/z_shaft")
+        measurement = T @ v.scene.transform(f"{R}/mechanism/ee/{ee}/measurement")
+        np.testing.assert_allclose(measurement, M.homogeneous, atol=1e-12)  # 42.6 mm above the EE frame
+        assert measurement[2, 3] - T[2, 3] == pytest.approx(0.0426)
+        assert v.scene.has_object(f"{R}/mechanism/ee/{ee}/measurement/x_head0")
+    assert ("thin frames: measurement frames", None) in viz.legend_lines(v)
+
+
+def test_pm2e_load_arrows_and_ellipsoids_at_both_end_effectors(mech_IV):
+    v = viz.view(mech_IV, "IV-a", ee_wrenches=("fz=-1", "fx=2,my=0.01"))
+    cfg, K = v.configuration, v.result.K
+    assert K.rows[0] == "e1.rx" and len(K.rows) == 12
+    for ee, force in (("ee1", [0, 0, -1]), ("ee2", [1, 0, 0])):
+        shaft = v.scene.transform(f"{R}/load/{ee}/force/shaft")
+        np.testing.assert_allclose(shaft[:3, 3] - shaft[:3, 1] / 2, cfg.reference_point(ee), atol=1e-12)
+        np.testing.assert_allclose(v.scene.transform(f"{R}/load/{ee}/force/head0")[:3, 1], force, atol=1e-12)
+    assert v.scene.has_object(f"{R}/load/ee2/moment/head1") and not v.scene.paths(f"{R}/load/ee1/moment")
+    for n, ee in enumerate(mech_IV.end_effectors, start=1):  # from the EE's diagonal block of K
+        for kind, names in (("translational", ("x", "y", "z")), ("rotational", ("rx", "ry", "rz"))):
+            B = np.array([[K[f"e{n}.{a}", f"e{n}.{b}"] for b in names] for a in names])
+            e = {x.kind: x for x in v.ellipsoids[ee]}[kind]
+            np.testing.assert_allclose(sorted(e.values), np.linalg.eigvalsh((B + B.T) / 2), rtol=1e-9)
+            T = v.scene.transform(f"{R}/ellipsoids/{ee}/{kind}")
+            np.testing.assert_allclose(T[:3, 3], cfg.reference_point(ee))
+            np.testing.assert_allclose(T[:3, :3], e.axes)
+    text = " ".join(t for t, _ in viz.legend_lines(v))
+    assert "applied wrench (N m, N): e1.fz=-1, e2.my=0.01, e2.fx=2" in text
+    assert "translational stiffness ellipsoid of ee1" in text and "rotational stiffness ellipsoid of ee2" in text
+
+
+def test_a_free_end_effector_rotation_shows_a_zero_ellipsoid(mech_III):
+    v = viz.view(mech_III, "III-a")
+    assert any(t == "rotational stiffness ellipsoid of ee2: 0 N m/rad" for t, _ in viz.legend_lines(v))
+
+
+def test_pm2e_view_from_python_with_a_labelled_wrench_is_the_same(five):
+    from pm2e_pin.deflection import applied_wrench
+    w = applied_wrench(five, None, ("fx=1", "mz=0.01"))
+    a = viz.view(five, "home", ee_wrenches=("fx=1", "mz=0.01"))
+    b = viz.view(five, "home", wrench=w)
+    np.testing.assert_allclose(a.deflection.twist.values, b.deflection.twist.values)
+    assert a.deflection.twist.axes == ("e1.rz", "e1.x", "e1.y", "e2.rz", "e2.x", "e2.y")
+    np.testing.assert_allclose(a.scene.transform(f"{R}/deflected/ee/ee2"), b.scene.transform(f"{R}/deflected/ee/ee2"))
+
+
+def test_pm2e_view_html_end_to_end(tmp_path):
+    out = tmp_path / "iv.html"
+    res = run("view", MODELS / "mechanism_IV.urdf", "--pose", "IV-a", "--ee1-wrench", "fz=-1", "--ee2-wrench", "fz=-1",
+              "--html", out)
+    assert res.stdout.startswith("dx = K^-1 w at the reference points, world axes (drawn x ")
+    assert "e1.z=" in res.stdout and "; e2.rx=" in res.stdout and f"wrote {out}" in res.stdout
+    assert "pm2e: warning: legs and internal chains not re-assembled" in res.stderr
+    assert out.stat().st_size > 100_000
+    res = run("view", MODELS / "mechanism_III.urdf", "--pose", "III-a", "--ee1-wrench", "fx=1,fy=0.5,mz=0",
+              "--ee2-wrench", "fx=-1", "--html", out)
+    assert "pm2e: warning: K is singular" in res.stderr and "(ee2's rotation is free)" in res.stderr
+
+
+@pytest.mark.parametrize("model, args, message", [
+    ("mechanism_IV.urdf", ["--pose", "IV-a", "--wrench", "fz=-1"],
+     "{file}: --wrench: the model has 2 end-effectors: give --ee1-wrench and --ee2-wrench"),
+    ("mechanism_I.urdf", ["--pose", "I-a", "--ee1-wrench", "fx=1"],
+     "{file}: --ee1-wrench/--ee2-wrench: needs a model with two end-effectors (this one has 1): use --wrench"),
+    ("pm2e_five_legs.urdf", ["--ee2-wrench", "fz=1"],
+     "--ee2-wrench: unknown wrench component 'fz' (names: mz, fx, fy)"),
+], ids=["wrench-on-a-pm2e", "ee1-wrench-on-a-pm", "spatial-name-on-a-planar-pm2e"])
+def test_the_wrong_wrench_option_names_the_one_to_use(tmp_path, model, args, message):
+    out = tmp_path / "v.html"
+    res = run("view", MODELS / model, *args, "--html", out, check=False)
+    assert res.returncode == 2 and res.stderr.strip() == "pm2e: error: " + message.format(file=MODELS / model)
+    assert "pm2eCommands" in out.read_text()  # the undeformed mechanism is still drawn
