@@ -1,6 +1,7 @@
-"""The ``pm2e view --html`` page in headless Chromium: it loads without JavaScript errors, the
-mechanism is drawn (screenshot not uniform and changed by hiding the mechanism, scene tree
-with the expected node names) and the browser's deflected end-effector is K^-1 w.
+"""The ``pm2e view --html`` page in headless Chromium (Mechanism I, the 6-UPS and, with two
+end-effectors, Mechanism IV): it loads without JavaScript errors, the mechanism is drawn
+(screenshot not uniform and changed by hiding the mechanism, scene tree with the expected node
+names) and the browser's deflected end-effector(s) are K^-1 w.
 
 Needs Debian's ``chromium``; without it these tests are skipped, except where
 ``PM2E_REQUIRE_CHROMIUM`` is set (``.ci/run`` installs chromium and sets it): there a
@@ -20,7 +21,7 @@ from PIL import Image
 
 import pm2e_pin
 from pm2e_pin import viz
-from pm2e_pin.deflection import displaced_pose, parse_wrench
+from pm2e_pin.deflection import applied_wrench, displaced_pose
 from pm2e_pin.labelled import LabelledVector
 
 from chromium import SCENE_PATHS_JS, Chromium, find_chromium, node_matrix_js, set_visible_js
@@ -45,26 +46,41 @@ def image(png: bytes) -> np.ndarray:
     return np.asarray(Image.open(io.BytesIO(png)).convert("RGB"), dtype=int)
 
 
-PAGES = [("mechanism_I.urdf", "I-a", "fx=1,fy=0.5", "1.5"),
-         ("griffis_duffy_6ups.urdf", "GD", "fz=-20,fx=5", "0.005")]
+PAGES = [("mechanism_I.urdf", "I-a", ["--wrench", "fx=1,fy=0.5"], "1.5"),
+         ("griffis_duffy_6ups.urdf", "GD", ["--wrench", "fz=-20,fx=5"], "0.005"),
+         ("mechanism_IV.urdf", "IV-a", ["--ee1-wrench", "fz=-1", "--ee2-wrench", "fz=-1"], "0.2")]
+
+
+def expected_nodes(mech) -> set[str]:
+    """Every joint, every chain with a link to draw, each EE (undeformed, deflected, load,
+    ellipsoids, measurement frame), each other terminal link, and the legend."""
+    cfg = mech.home_configuration
+    paths = {f"{R}/mechanism/joints/{j.name}" for c in mech.chains for j in c.joints}
+    paths |= {f"{R}/mechanism/chains/{c.name}" for c in mech.chains
+              if any(np.linalg.norm(b - a) > 0 for a, b in zip(viz.chain_points(cfg, c), viz.chain_points(cfg, c)[1:]))}
+    paths |= {f"{R}/mechanism/bodies/{b.name}" for b in viz.terminal_links(mech)}
+    for name, ee in mech.end_effectors.items():
+        paths |= {f"{R}/mechanism/ee/{name}", f"{R}/deflected/ee/{name}", f"{R}/load/{name}/force",
+                  f"{R}/ellipsoids/{name}/translational", f"{R}/ellipsoids/{name}/rotational"}
+        if ee.measurement is not None:
+            paths.add(f"{R}/mechanism/ee/{name}/measurement")
+    return paths | {"/Cameras/default/rotated/<object>/pm2e-legend"}
 
 
 @pytest.mark.parametrize("model, pose, wrench, scale", PAGES, ids=[p[0] for p in PAGES])
 def test_html_page_renders_in_headless_chromium(browser, tmp_path, model, pose, wrench, scale):
     page = tmp_path / "view.html"
-    run("view", MODELS / model, "--pose", pose, "--wrench", wrench, "--scale", scale, "--html", page)
+    run("view", MODELS / model, "--pose", pose, *wrench, "--scale", scale, "--html", page)
     browser.events.clear()
     browser.open(page.as_uri())
     assert browser.errors() == []
 
     mech = pm2e_pin.load_mechanism(MODELS / model)
     paths = set(browser.evaluate(SCENE_PATHS_JS))
-    expected = {f"{R}/mechanism/joints/{j.name}" for c in mech.chains for j in c.joints}
-    expected |= {f"{R}/mechanism/chains/{c.name}" for c in mech.chains}
-    expected |= {f"{R}/mechanism/ee/ee", f"{R}/deflected/ee/ee", f"{R}/load/ee/force",
-                 f"{R}/ellipsoids/ee/translational", f"{R}/ellipsoids/ee/rotational",
-                 "/Cameras/default/rotated/<object>/pm2e-legend"}
+    expected = expected_nodes(mech)
     assert expected <= paths, sorted(expected - paths)
+    if mech.is_pm2e:
+        assert {f"{R}/mechanism/chains/loop12", f"{R}/mechanism/bodies/n2", f"{R}/load/ee2/force"} <= expected
 
     shot = browser.screenshot()
     pixels = image(shot)
@@ -76,19 +92,28 @@ def test_html_page_renders_in_headless_chromium(browser, tmp_path, model, pose, 
     changed = np.abs(pixels - hidden).sum(axis=2) > 30
     assert changed.mean() > 0.01, changed.mean()  # the mechanism covers part of the view
 
-    # the deflected end-effector in the browser is the EE moved by scale * K^-1 w
+    # each deflected end-effector in the browser is its EE moved by scale * K^-1 w
     data = json.loads(run("stiffness", MODELS / model, "--pose", pose, "--json").stdout)
-    dx = np.linalg.solve(np.array(data["K"]), parse_wrench(mech, wrench).values)
+    w = applied_wrench(mech, *wrench_texts(wrench))
+    assert list(w.axes) == data["axes"]
+    dx = np.linalg.solve(np.array(data["K"]), w.values)
     cfg = pm2e_pin.assemble(mech, pose)
-    M = displaced_pose(mech, cfg, LabelledVector(dx, mech.axes), float(scale)).ee["ee"]
-    drawn = np.array(browser.evaluate(node_matrix_js(f"{R}/deflected/ee/ee"))).reshape(4, 4).T
-    np.testing.assert_allclose(drawn, M.homogeneous, atol=1e-6)  # float32 in the browser
+    displaced = displaced_pose(mech, cfg, LabelledVector(dx, w.axes), float(scale))
+    for ee, M in displaced.ee.items():
+        drawn = np.array(browser.evaluate(node_matrix_js(f"{R}/deflected/ee/{ee}"))).reshape(4, 4).T
+        np.testing.assert_allclose(drawn, M.homogeneous, atol=1e-6)  # float32 in the browser
     assert browser.errors() == []
 
     out = os.environ.get("PM2E_SCREENSHOT_DIR")
     if out:
         (tmp_path / "shot.png").write_bytes(shot)
         shutil.copy(tmp_path / "shot.png", os.path.join(out, f"viewer-{model.split('.')[0]}.png"))
+
+
+def wrench_texts(args: list[str]) -> tuple[str | None, tuple]:
+    """(--wrench, (--ee1-wrench, --ee2-wrench)) of a command line."""
+    given = dict(zip(args[::2], args[1::2]))
+    return given.get("--wrench"), (given.get("--ee1-wrench"), given.get("--ee2-wrench"))
 
 
 def test_page_with_bad_input_still_draws_the_undeformed_mechanism(browser, tmp_path):

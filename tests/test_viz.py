@@ -163,6 +163,7 @@ def test_readme_viewer_example_runs(tmp_path):
     finally:
         os.chdir(cwd)
     assert ns["v"].deflection.twist["y"] > 0 and (tmp_path / "I-a.html").stat().st_size > 100_000
+    assert ns["g"].deflection.twist["e2.z"] < 0 and len(ns["g"].result.K.rows) == 12
 
 
 # ----------------------------------------------------------------------------- two end-effectors
