@@ -198,22 +198,20 @@ def chain_loading_term(mech: Mechanism, cfg: Configuration, screws: ChainScrews,
     """
     dP = anchor_rates(screws, rule, cfg)
     mode = restriction_mode(screws, rule)
-    Jinv = screws.inverse_jacobian
+    Jinv, C = screws.inverse_jacobian, screws.connectivity
     W = Jinv.T @ tau
     rows, r, S = list(screws.rows), screws.reference, screws.spatial
-    if mode == "constant" or not screws.restriction.shape[1]:  # closed form; restriction columns are zero
+    if mode == "constant" or not screws.restriction.shape[1]:
+        # the real columns in closed form; those of the twists of restriction are zero (or absent)
         W6 = np.zeros(6)
         W6[rows] = W
-        G = np.zeros((len(rows), screws.connectivity))
-        G[:screws.connectivity] = loading_form(S, W6, r, dP)
-    else:
-        G = np.einsum("ajk,a->jk", twist_derivatives(S, screws.restriction, rows, r, dP, mode), W)
-    n_coords = screws.connectivity
-    if rule.restriction == "follow":
-        dTv = deformation_derivatives(mech, cfg, screws, rule, mode)
-        if dTv is not None:
-            G = np.hstack((G, np.einsum("ajk,a->jk", dTv, W)))
-            n_coords = Jinv.shape[0]
+        return Jinv[:C].T @ loading_form(S, W6, r, dP) @ Jinv[:C]
+    G = np.einsum("ajk,a->jk", twist_derivatives(S, screws.restriction, rows, r, dP, mode), W)
+    n_coords = C
+    dTv = deformation_derivatives(mech, cfg, screws, rule, mode)
+    if dTv is not None:
+        G = np.hstack((G, np.einsum("ajk,a->jk", dTv, W)))
+        n_coords = Jinv.shape[0]
     return Jinv.T @ G @ Jinv[:n_coords]
 
 
