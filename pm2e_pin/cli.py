@@ -409,9 +409,10 @@ def cmd_view(args) -> int:
         v.write_html(args.html)
         print(f"wrote {args.html}")
         return 2 if v.errors else 0
+    # before the server starts: a SIGTERM at any later moment exits through atexit, which stops it
+    signal.signal(signal.SIGTERM, lambda *_: sys.exit(0))
     vis = v.show()
     print(f"meshcat viewer: {vis.url()} (listening on 127.0.0.1 only; Ctrl-C to stop)", flush=True)
-    signal.signal(signal.SIGTERM, lambda *_: sys.exit(0))  # so that the server is stopped at exit
     while True:
         time.sleep(3600)
 

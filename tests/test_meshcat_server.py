@@ -50,8 +50,12 @@ def test_server_listens_on_loopback_only_and_receives_the_scene(mech_I):
 
 
 @needs_proc
-def test_pm2e_view_prints_the_url_and_stops_its_server_on_sigterm():
-    p = subprocess.Popen(COMMAND + ["view", str(MODELS / "mechanism_I.urdf"), "--pose", "I-a", "--wrench", "fy=1"],
+@pytest.mark.parametrize("model, args", [
+    ("mechanism_I.urdf", ["--pose", "I-a", "--wrench", "fy=1"]),
+    ("mechanism_IV.urdf", ["--pose", "IV-a", "--ee1-wrench", "fz=-1", "--ee2-wrench", "fz=-1"]),  # a PM2E
+])
+def test_pm2e_view_prints_the_url_and_stops_its_server_on_sigterm(model, args):
+    p = subprocess.Popen(COMMAND + ["view", str(MODELS / model)] + args,
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         lines = [p.stdout.readline() for _ in range(2)]
