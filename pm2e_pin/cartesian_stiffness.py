@@ -141,7 +141,7 @@ def anchor_rates(screws: ChainScrews, rule: DerivativeRule, cfg: Configuration) 
     if rule.anchor == "fixed":
         return np.zeros((3, screws.connectivity))
     point = screws.reference if rule.anchor == "reference" else cfg.data.oMf[screws.chain.tip_frame].translation
-    return screws.spatial[3:] - skew(point) @ screws.spatial[:3]  # v(p) = v(O) + w x p
+    return twists_at(screws.spatial, point)[3:]
 
 
 def twist_derivatives(S: np.ndarray, Tc: np.ndarray, rows: list, r: np.ndarray, dP: np.ndarray,

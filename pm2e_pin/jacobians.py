@@ -245,9 +245,9 @@ def mobility(mech: Mechanism, cfg: Configuration, ee: str | None = None) -> Mobi
                 block[:, column[body]:column[body] + dim] += sign * w
         blocks.append(block)
     A = np.vstack(blocks) if blocks else np.zeros((0, dim * len(bodies)))
-    rank = int(np.linalg.matrix_rank(A)) if len(A) else 0
+    free = null_space(A) if len(A) else np.eye(A.shape[1])  # the body twists all chains permit
+    rank = A.shape[1] - free.shape[1]
     n_ee = dim * len(ee_links)
-    free = null_space(A) if len(A) else np.eye(A.shape[1])
     u, sv, _ = np.linalg.svd(free[:n_ee], full_matrices=False)
     dof = int((sv > 1e-9).sum())
     return Mobility(dof, len(A), len(A) - rank, u[:, :dof])

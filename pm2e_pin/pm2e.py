@@ -151,6 +151,13 @@ class Pm2eJacobian:
         P = self.P[link]
         return np.hstack((np.eye(P.shape[0]) - P, P))
 
+    def leg_items(self):
+        """(leg chain, its ChainScrews, B_b of its terminal link) for every leg."""
+        for t in self.graph.terminal_links:
+            B = self.B(t)
+            for c in self.graph.legs[t]:
+                yield c, self.legs[c.name], B
+
     @property
     def M_t(self) -> np.ndarray:
         """Eq. 5.50: the terminal link twists [t_1; ...; t_N] = M_t [t_e1; t_e2]."""
@@ -178,11 +185,9 @@ def inverse_jacobian(mech: Mechanism, cfg: Configuration) -> LabelledMatrix:
     internal chains from the two end-effector twists (at the world origin)."""
     jac = pm2e_jacobian(mech, cfg)
     rows, labels = [], []
-    for t in jac.graph.terminal_links:
-        for c in jac.graph.legs[t]:
-            s = jac.legs[c.name]
-            rows.append(s.inverse_jacobian @ jac.B(t))
-            labels += _row_labels(c, s.inverse_jacobian.shape[0])
+    for c, s, B in jac.leg_items():
+        rows.append(s.inverse_jacobian @ B)
+        labels += _row_labels(c, s.inverse_jacobian.shape[0])
     for k, ks in zip(jac.graph.ee_chains, jac.ee_chains):
         for n, step in enumerate(k.steps):
             rel = jac.B(step.exit) - jac.B(step.entry)
@@ -352,12 +357,9 @@ def _elastic_part(mech, cfg, jac: Pm2eJacobian, structural: bool, torsion) -> np
     """J_e^-T K_qe J_e^-1 with J_e^-1 = J_n,e^-1 M_t (Eqs. 6.10, 6.19, 6.22)."""
     n = 2 * mech.dim
     K = np.zeros((n, n))
-    for t in jac.graph.terminal_links:
-        B = jac.B(t)
-        for c in jac.graph.legs[t]:
-            s = jac.legs[c.name]
-            Je = s.elastic_inverse_jacobian @ B
-            K += Je.T @ elastic_joint_stiffness(mech, cfg, s, structural, torsion) @ Je
+    for _, s, B in jac.leg_items():
+        Je = s.elastic_inverse_jacobian @ B
+        K += Je.T @ elastic_joint_stiffness(mech, cfg, s, structural, torsion) @ Je
     if not structural:
         return K
     for k, ks in zip(jac.graph.ee_chains, jac.ee_chains):
@@ -373,11 +375,8 @@ def _leg_loading(mech, cfg, jac: Pm2eJacobian, rule: DerivativeRule) -> np.ndarr
     """Each leg's loading term (Eq. 2.43 for the leg alone) mapped by its terminal link's B_b."""
     n = 2 * mech.dim
     K = np.zeros((n, n))
-    for t in jac.graph.terminal_links:
-        B = jac.B(t)
-        for c in jac.graph.legs[t]:
-            s = jac.legs[c.name]
-            K += B.T @ chain_loading_term(mech, cfg, s, chain_torques(cfg, s), rule) @ B
+    for _, s, B in jac.leg_items():
+        K += B.T @ chain_loading_term(mech, cfg, s, chain_torques(cfg, s), rule) @ B
     return K
 
 

@@ -11,6 +11,8 @@ inverse (Eqs. 2.4-2.6).
 """
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 
 SPATIAL_AXES = ("rx", "ry", "rz", "x", "y", "z")
@@ -111,14 +113,10 @@ def bracket_form(wrench: np.ndarray) -> np.ndarray:
                      [f[1], -f[0], 0.0, 0.0, 0.0, 0.0]])
 
 
-_LOWER: dict[int, np.ndarray] = {}
-
-
+@lru_cache
 def _strictly_lower(C: int) -> np.ndarray:
     """0/1 mask of (j, k) with k before j in a chain of C joints."""
-    if C not in _LOWER:
-        _LOWER[C] = np.tril(np.ones((C, C)), -1)
-    return _LOWER[C]
+    return np.tril(np.ones((C, C)), -1)
 
 
 def serial_loading_form(S: np.ndarray, wrench0: np.ndarray) -> np.ndarray:
