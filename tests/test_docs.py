@@ -35,6 +35,19 @@ def test_model_format_example_is_a_valid_model(tmp_path):
     assert np.linalg.matrix_rank(K, tol=1e-9 * np.abs(K).max()) == 1  # one spring, as the text says
 
 
+def test_readme_shows_what_the_main_job_prints():
+    """The output block after the set-up commands is the main job's output, line by line (a
+    line the README shortens with '...' matches up to there)."""
+    text = (ROOT / "README.md").read_text()
+    shown = re.search(r"The first prints Eq. 3.28 of the thesis:\n\n```\n(.*?)```", text, re.S).group(1)
+    out = subprocess.run([sys.executable, "-m", "pm2e_pin", "stiffness", str(ROOT / "models/mechanism_I.urdf"),
+                          "--pose", "I-a"], capture_output=True, text=True, check=True).stdout
+    printed = out.splitlines()
+    assert len(shown.splitlines()) == len(printed)
+    for want, got in zip(shown.splitlines(), printed):
+        assert got.startswith(want[:-3]) if want.endswith("...") else got == want, (want, got)
+
+
 @pytest.mark.parametrize("index", range(len(code_blocks("README.md", "python"))))
 def test_readme_python_examples_run(capsys, index):
     code = code_blocks("README.md", "python")[index]
