@@ -4,17 +4,61 @@
     mech = pm.load_mechanism("models/mechanism_I.urdf")
     cfg = pm.assemble(mech, "I-a")
     K = pm.stiffness(mech, cfg, loading="thesis").K      # labelled 3x3, rz x y
+
+The package follows the data flow of the method, one subpackage per stage (each stage imports
+only the stages below it; ``docs/architecture.md``):
+
+    model       the model file, the mechanism (immutable), its topology, graph and poses
+    formats     importers of other model formats
+    kinematics  screws, assembly (loop closure), the chains' Jacobians, mobility
+    statics     wrenches and stiffness: Eq. 2.43 and its parts, PM2Es (Ch. 5, 6), deflection
+    studies     many poses and designs: maps, sweeps, validation, reproduction
+    viz, check  the meshcat viewer; ``pm2e check`` and its pytest plugin
+    cli         the ``pm2e`` command
+
+The names below are imported when first used, so that ``import pm2e_pin`` is fast.
 """
+from __future__ import annotations
+
+import importlib
+
+from . import compat
+
 __version__ = "0.1.0"
 
-from .assembly import Configuration, assemble  # noqa: E402
-from .errors import ModelError, Pm2eError, PoseError, SingularityError, StiffnessError  # noqa: E402
-from .finite_difference import stiffness_fd  # noqa: E402
-from .mechanism import Mechanism, load_mechanism  # noqa: E402
-from .poses import Pose, named_pose  # noqa: E402
-from .cartesian_stiffness import StiffnessResult, stiffness  # noqa: E402
-from . import cli  # noqa: E402,F401
+#: the top-level API: name -> module that defines it
+API = {
+    "Configuration": "kinematics.assembly",
+    "assemble": "kinematics.assembly",
+    "Mechanism": "model.mechanism",
+    "load_mechanism": "model.mechanism",
+    "Pose": "model.poses",
+    "named_pose": "model.poses",
+    "parse_pose_text": "model.poses",
+    "stiffness": "statics.cartesian",
+    "net_wrench": "statics.cartesian",
+    "StiffnessResult": "statics.pm",
+    "stiffness_fd": "statics.finite_difference",
+    "ModelError": "errors",
+    "Pm2eError": "errors",
+    "PoseError": "errors",
+    "SingularityError": "errors",
+    "StiffnessError": "errors",
+}
+__all__ = sorted(API)
 
-__all__ = ["Configuration", "Mechanism", "ModelError", "Pm2eError", "Pose", "PoseError", "SingularityError",
-           "StiffnessError", "StiffnessResult", "assemble", "load_mechanism", "named_pose", "stiffness",
-           "stiffness_fd"]
+compat.install()
+
+
+def __getattr__(name: str):
+    if name in API:
+        value = getattr(importlib.import_module(f"{__name__}.{API[name]}"), name)
+        globals()[name] = value
+        return value
+    if name in compat.MOVED:  # an old module path used as an attribute: pm2e_pin.poses
+        return importlib.import_module(f"{__name__}.{name}")
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def __dir__():
+    return sorted(set(globals()) | set(API))

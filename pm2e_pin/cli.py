@@ -18,20 +18,21 @@ import sys
 import numpy as np
 
 from . import __version__
-from .assembly import assemble
+from .check.checks import add_check_arguments
 from .errors import Pm2eError, PoseError
-from .finite_difference import stiffness_fd
-from .jacobians import chain_screws, mobility
-from .mechanism import Mechanism, load_mechanism
-from .model_format import JointRole
-from .poses import Pose, named_pose, parse_pose_text, pose_dict, pose_text
-from .structural import flexure_stiffness
-from .cartesian_stiffness import LOADINGS, MOMENT_ARMS, net_wrench, stiffness
-from .check import add_check_arguments
+from .kinematics.assembly import assemble, home_configuration
+from .kinematics.jacobians import chain_screws, mobility
 from .labelled import LabelledVector
-from .graph import pm2e_graph
-from .pm2e import FRAMES, differential_wrench, frame_points, pm2e_axes, static_wrenches
-from .model_format import TORSION_RULES
+from .model.elements import flexure_stiffness
+from .model.file_format import TORSION_RULES, JointRole
+from .model.graph import pm2e_graph
+from .model.mechanism import Mechanism, load_mechanism
+from .model.poses import Pose, named_pose, parse_pose_text, pose_dict, pose_text
+from .statics.cartesian import net_wrench, stiffness
+from .statics.finite_difference import stiffness_fd
+from .statics.loading import LOADINGS, MOMENT_ARMS
+from .statics.pm2e import FRAMES, differential_wrench, frame_points, static_wrenches
+from .statics.pm2e_jacobian import pm2e_axes
 
 LOADING_HELP = {
     "thesis": "Jacobian-derivative term as in the thesis (attachment vectors a_i held constant)",
@@ -145,7 +146,7 @@ def info_text(mech: Mechanism) -> str:
     if mech.is_pm2e:
         lines += _pm2e_text(mech)
     try:
-        cfg = mech.home_configuration
+        cfg = home_configuration(mech)
         mob = mobility(mech, cfg)
         over = (f", overconstrained: {mob.constraints} wrenches of constraint, {mob.redundant} redundant"
                 if mob.overconstrained else ", not overconstrained")
@@ -394,8 +395,9 @@ def cmd_view(args) -> int:
     """
     import signal
     import time
+
     from . import viz  # meshcat is imported for this command only
-    from .deflection import ee_prefix
+    from .statics.deflection import ee_prefix
     mech = _load(args)
     v = viz.view(mech, args.pose, args.wrench, (args.ee1_wrench, args.ee2_wrench), args.scale, args.loading,
                  args.structural, args.chain)
@@ -421,7 +423,7 @@ def cmd_view(args) -> int:
 
 
 def cmd_check(args) -> int:
-    from .check import run_check
+    from .check.checks import run_check
     return run_check(args)
 
 

@@ -1,7 +1,10 @@
-"""Matrices and vectors that carry their axis labels and SI units.
+"""Axis labels, SI units, and matrices and vectors that carry them.
 
-Every matrix the package returns or prints is one of these: a stiffness matrix never
-travels without its ``rz x y`` (or ``e1.rx ... e2.z``) labels.
+The analysis space of a mechanism is spatial (``rx ry rz x y z``) or planar (``rz x y``,
+the rows the thesis keeps, Sect. 2.2); a PM2E prefixes each end-effector's axes (``e1.``,
+``e2.``). Every matrix the package returns or prints is a :class:`LabelledMatrix`: a
+stiffness matrix never travels without its labels, and its units follow from them.
+Serves every stage of the package; imports nothing of it but this.
 """
 from __future__ import annotations
 
@@ -9,7 +12,40 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .screws import is_rotational, unit_of, wrench_unit
+SPATIAL_AXES = ("rx", "ry", "rz", "x", "y", "z")
+PLANAR_AXES = ("rz", "x", "y")
+#: rows of a spatial screw kept by a planar analysis (the thesis drops entries 1, 2, 6)
+PLANAR_ROWS = (2, 3, 4)
+
+
+def axes_for(planar: bool, prefix: str = "") -> tuple[str, ...]:
+    """Axis labels of the analysis space, optionally prefixed (``e1.``)."""
+    axes = PLANAR_AXES if planar else SPATIAL_AXES
+    return tuple(prefix + a for a in axes)
+
+
+def analysis_rows(planar: bool) -> list[int]:
+    """Indices of the spatial screw rows kept by the analysis."""
+    return list(PLANAR_ROWS) if planar else list(range(6))
+
+
+def is_rotational(axis: str) -> bool:
+    return axis.split(".")[-1].startswith("r")
+
+
+def unit_of(row_axis: str, col_axis: str) -> str:
+    """SI unit of a stiffness entry ``K[row, col]`` (moment/force per rad/m)."""
+    num = "N m" if is_rotational(row_axis) else "N"
+    den = "rad" if is_rotational(col_axis) else "m"
+    return f"{num}/{den}"
+
+
+def wrench_unit(axis: str) -> str:
+    return "N m" if is_rotational(axis) else "N"
+
+
+def twist_unit(axis: str) -> str:
+    return "rad" if is_rotational(axis) else "m"
 
 
 @dataclass(frozen=True)

@@ -28,9 +28,9 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 import pm2e_pin  # noqa: E402
-from pm2e_pin.finite_difference import stiffness_fd  # noqa: E402
-from pm2e_pin.cartesian_stiffness import net_wrench, stiffness  # noqa: E402
-from pm2e_pin.poses import Pose, displaced  # noqa: E402
+from pm2e_pin.model.poses import Pose, displaced  # noqa: E402
+from pm2e_pin.statics.cartesian import net_wrench, stiffness  # noqa: E402
+from pm2e_pin.statics.finite_difference import stiffness_fd  # noqa: E402
 
 CASES = {  # model, pose, and for a mechanism that cannot move along every axis its DoF directions
     "mechanism_I": ("mechanism_I.urdf", "I-a", None),

@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-from pm2e_pin.builder import ModelBuilder  # noqa: E402
+from pm2e_pin.model.builder import ModelBuilder  # noqa: E402
 
 MODELS = Path(__file__).resolve().parents[1] / "models"
 TWO_PI = 2 * math.pi

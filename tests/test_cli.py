@@ -3,24 +3,10 @@ from __future__ import annotations
 
 import json
 import math
-import subprocess
-import sys
-from pathlib import Path
 
 import pytest
-
 from conftest import MODELS
-from test_model_format import MINI
-
-PM2E = Path(sys.executable).parent / "pm2e"
-COMMAND = [str(PM2E)] if PM2E.exists() else [sys.executable, "-m", "pm2e_pin"]
-
-
-def run(*args, check=True):
-    out = subprocess.run(COMMAND + [str(a) for a in args], capture_output=True, text=True)
-    if check:
-        assert out.returncode == 0, out.stderr
-    return out
+from support import MINI, run
 
 
 def test_info_lists_bodies_chains_roles_mobility_loops_and_poses():
@@ -72,7 +58,7 @@ def test_spatial_explicit_pose_and_loading_options():
 
 
 def test_serial_arm_on_the_command_line_only():
-    from pm2e_pin.model_format import example_robot_data_dir
+    from pm2e_pin.model.file_format import example_robot_data_dir
     urdf = f"{example_robot_data_dir()}/ur_description/urdf/ur10_robot.urdf"
     data = json.loads(run("stiffness", urdf, "--ee-link", "tool0", "--joint-stiffness", "*=1e5",
                           "--joints", "shoulder_lift_joint=-1.2,elbow_joint=1.5,wrist_2_joint=-1.5",

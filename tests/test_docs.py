@@ -4,6 +4,7 @@ from __future__ import annotations
 import glob
 import os
 import re
+import warnings
 import shlex
 import shutil
 import subprocess
@@ -11,18 +12,13 @@ import sys
 
 import numpy as np
 import pytest
+from conftest import ROOT
+from support import code_blocks, plugin_args
 
 import pm2e_pin
-from pm2e_pin.expectations import FILE_SETTINGS, LABELLED, SCALARS, parse_expectations, tomllib
-
-from conftest import ROOT
-from test_pytest_plugin import plugin_args
+from pm2e_pin.check.expectations import FILE_SETTINGS, LABELLED, SCALARS, parse_expectations, tomllib
 
 pytest_plugins = ["pytester"]
-
-
-def code_blocks(path, lang):
-    return re.findall(rf"```{lang}\n(.*?)```", (ROOT / path).read_text(), re.S)
 
 
 def test_model_format_example_is_a_valid_model(tmp_path):
@@ -54,7 +50,9 @@ def test_readme_python_examples_run(capsys, index):
     cwd = os.getcwd()
     os.chdir(ROOT)
     try:
-        exec(compile(code, "README.md", "exec"), {})
+        with warnings.catch_warnings():  # the README shows the current module paths, not deprecated ones
+            warnings.filterwarnings("error", message="pm2e_pin", category=DeprecationWarning)
+            exec(compile(code, "README.md", "exec"), {})
     finally:
         os.chdir(cwd)
     assert capsys.readouterr().out.strip()

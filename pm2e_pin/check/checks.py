@@ -24,22 +24,20 @@ from pathlib import Path
 
 import numpy as np
 
-from . import __version__
-from .assembly import assemble
-from .cartesian_stiffness import stiffness
-from .deflection import deflection
-from .errors import ModelError, Pm2eError, PoseError, SingularityError, StiffnessError
-from .expectations import (BLOCKS, ExpectationError, ExpectationFile, Quantity, empty_file, read_expectations,
-                           signed_off)
-from .jacobians import chain_length, chain_screws, condition_number, mobility
-from .labelled import LabelledMatrix, LabelledVector
-from .mechanism import Mechanism, load_mechanism
-from .pm2e import pm2e_jacobian
-from .screws import is_rotational, twist_unit, unit_of, wrench_unit
+from .. import __version__
+from ..errors import ModelError, Pm2eError, PoseError, SingularityError, StiffnessError
+from ..kinematics.assembly import assemble
+from ..kinematics.jacobians import chain_length, chain_screws, condition_number, mobility
+from ..labelled import LabelledMatrix, LabelledVector, is_rotational, twist_unit, unit_of, wrench_unit
+from ..model.mechanism import Mechanism, load_mechanism
+from ..statics.cartesian import stiffness
+from ..statics.deflection import deflection
+from ..statics.pm2e_jacobian import pm2e_jacobian
+from .expectations import BLOCKS, ExpectationError, ExpectationFile, Quantity, empty_file, read_expectations, signed_off
+from .outcome import FAIL, PASS, SKIP, ModelReport, Outcome
 
 MODEL_SUFFIXES = (".urdf", ".xml")
 EXPECTATION_SUFFIX = ".expect.toml"
-PASS, FAIL, SKIP = "pass", "fail", "skip"
 #: per-pose checks and the steps each needs to have succeeded
 POSE_CHECKS = {"assembly": (), "mobility analysis": ("assembly",), "stiffness": ("assembly",),
                "unloaded K": ("stiffness",)}
@@ -53,49 +51,6 @@ def expectation_path(model) -> Path:
     """The expectation file beside a model: ``m.urdf`` -> ``m.expect.toml``,
     ``ur10.pm2e.xml`` -> ``ur10.pm2e.expect.toml``."""
     return Path(model).with_suffix(EXPECTATION_SUFFIX)
-
-
-# ----------------------------------------------------------------------------- outcomes
-
-
-@dataclass(frozen=True)
-class Outcome:
-    """The result of one check: a model, a pose (None for the model itself), a check name."""
-
-    model: str
-    pose: str | None
-    check: str  # "model", "expectation file", one of POSE_CHECKS, or a quantity key such as "K[x,x]"
-    status: str  # PASS, FAIL or SKIP
-    detail: str  # what was found (PASS), the problem (FAIL) or why it was not checked (SKIP)
-    warning: str = ""
-    values: dict = field(default_factory=dict)  # expected, actual, tolerance, unit (expectations)
-    seconds: float = 0.0
-
-    @property
-    def name(self) -> str:
-        """``I-a::K[x,x]``, or ``model``: the test name in JUnit XML and pytest."""
-        return self.check if self.pose is None else f"{self.pose}::{self.check}"
-
-    @property
-    def line(self) -> str:
-        """One line naming the model, the pose, the check and the detail."""
-        where = self.model if self.pose is None else f"{self.model}: pose '{self.pose}'"
-        return f"{where}: {self.detail}" if self.check == "model" else f"{where}: {self.check}: {self.detail}"
-
-
-@dataclass
-class ModelReport:
-    model: str
-    expectation_file: str | None = None
-    outcomes: list = field(default_factory=list)
-    written: str | None = None  # the expectation file --update wrote
-
-    @property
-    def ok(self) -> bool:
-        return all(o.status != FAIL for o in self.outcomes)
-
-    def add(self, *args, **kwargs) -> None:
-        self.outcomes.append(Outcome(self.model, *args, **kwargs))
 
 
 def problem_text(exc: BaseException, model: str, pose: str | None = None) -> str:

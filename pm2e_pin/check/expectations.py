@@ -24,8 +24,8 @@ import re
 import sys
 from dataclasses import dataclass, field
 
-from .cartesian_stiffness import LOADINGS
-from .errors import Pm2eError
+from ..errors import Pm2eError
+from ..statics.loading import LOADINGS
 
 if sys.version_info >= (3, 11):
     import tomllib

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import xml.etree.ElementTree as ET
 
-from .check import FAIL, SKIP
+from .outcome import FAIL, SKIP
 
 
 def _counts(outcomes) -> dict:

@@ -22,7 +22,8 @@ from pathlib import Path
 
 import pytest
 
-from .check import FAIL, MODEL_SUFFIXES, SKIP, Outcome, check_model, expectation_path
+from .checks import MODEL_SUFFIXES, check_model, expectation_path
+from .outcome import FAIL, SKIP, Outcome
 
 
 class Pm2eCheckWarning(UserWarning):
@@ -101,7 +102,7 @@ class CheckItem(pytest.Item):
 @pytest.fixture(scope="session")
 def pm2e_model(request):
     """``pm2e_model(path)``: the Mechanism of a model file (relative paths: to the rootdir)."""
-    from .mechanism import load_mechanism
+    from ..model.mechanism import load_mechanism
     cache = {}
 
     def load(path):
@@ -117,7 +118,7 @@ def pm2e_model(request):
 def pm2e_pose(pm2e_model):
     """``pm2e_pose(model, pose)``: the assembled Configuration of a named pose (or a Pose);
     ``model`` is a Mechanism or a model path."""
-    from .assembly import assemble
+    from ..kinematics.assembly import assemble
     cache = {}
 
     def pose(model, name):

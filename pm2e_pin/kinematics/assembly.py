@@ -12,15 +12,16 @@ straight path in pose space (a pose that carries its own joint seeds starts from
 """
 from __future__ import annotations
 
+import weakref
 from dataclasses import dataclass, field
 
 import numpy as np
 import pinocchio as pin
 from scipy import linalg
 
-from .errors import ModelError, PoseError
-from .mechanism import Mechanism, wrap_angle
-from .poses import Pose, named_pose
+from ..errors import ModelError, PoseError
+from ..model.mechanism import Mechanism, wrap_angle
+from ..model.poses import Pose, named_pose
 
 POSITION_TOL = 1e-9  # m: a loop that does not close better than this is not closed
 ROTATION_TOL = 1e-9  # rad
@@ -165,7 +166,8 @@ def _interpolate(start: dict, target: dict, s: float) -> dict:
     return {name: pin.SE3.Interpolate(start[name], M, s) for name, M in target.items()}
 
 
-def _mechanism_size(mech, q) -> float:
+def mechanism_size(mech, q) -> float:
+    """The largest extent (m) of the chains' first joints and last frames at ``q``: the mechanism's size."""
     data = mech.model.createData()
     pin.framesForwardKinematics(mech.model, data, q)
     pts = [data.oMf[c.tip_frame].translation for c in mech.chains]
@@ -188,6 +190,16 @@ def seed_q(mech: Mechanism, pose: Pose | None = None) -> np.ndarray:
         for name, value in pose.joints.items():
             q[mech.model.idx_qs[mech.model.getJointId(name)]] = value
     return q
+
+
+_HOME: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def home_configuration(mech: Mechanism) -> Configuration:
+    """The assembled home pose of ``mech``, solved once: where every continuation starts."""
+    if mech not in _HOME:
+        _HOME[mech] = assemble_from_seeds(mech, mech.home_pose)
+    return _HOME[mech]
 
 
 def assemble_from_seeds(mech: Mechanism, pose: Pose | str | None) -> Configuration:
@@ -251,10 +263,10 @@ def assemble(mech: Mechanism, pose: Pose | str, start: Configuration | None = No
         return assemble_from_seeds(mech, pose) if reference is None else \
             _solve(mech, pose, seed_q(mech, pose), 1, reference)
     if start is None:
-        start = mech.home_configuration
+        start = home_configuration(mech)
     targets = _complete_targets(mech, pose, start.q)
     pose = Pose(targets, pose.name, pose.joints)
-    steps = _path_steps(start.ee, targets, _mechanism_size(mech, start.q))
+    steps = _path_steps(start.ee, targets, mechanism_size(mech, start.q))
     return _solve(mech, pose, start.q, steps, reference, start.ee)
 
 

@@ -9,20 +9,20 @@ the inverse of the twist matrix; J_e,i^-1 keeps the rows of the elastic joints (
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from functools import cached_property
-
-import math
 
 import numpy as np
 import pinocchio as pin
 from scipy.linalg import null_space
 
+from ..errors import ModelError, SingularityError
+from ..labelled import analysis_rows
+from ..model.mechanism import Mechanism
+from ..model.topology import Chain
 from .assembly import Configuration
-from .errors import ModelError, SingularityError
-from .mechanism import Mechanism
-from .screws import analysis_rows, from_pinocchio, twists_at
-from .topology import Chain
+from .screws import from_pinocchio, twists_at
 
 SINGULAR_CONDITION = 1e8
 

@@ -14,12 +14,7 @@ from __future__ import annotations
 from functools import lru_cache
 
 import numpy as np
-
-SPATIAL_AXES = ("rx", "ry", "rz", "x", "y", "z")
-PLANAR_AXES = ("rz", "x", "y")
-#: rows of a spatial screw kept by a planar analysis (the thesis drops entries 1, 2, 6)
-PLANAR_ROWS = (2, 3, 4)
-
+import pinocchio as pin
 
 _THESIS_ORDER = np.array([3, 4, 5, 0, 1, 2])
 
@@ -141,31 +136,12 @@ def serial_twist_derivatives(S: np.ndarray) -> np.ndarray:
     return D
 
 
-def axes_for(planar: bool, prefix: str = "") -> tuple[str, ...]:
-    """Axis labels of the analysis space, optionally prefixed (``e1.``)."""
-    axes = PLANAR_AXES if planar else SPATIAL_AXES
-    return tuple(prefix + a for a in axes)
-
-
-def analysis_rows(planar: bool) -> list[int]:
-    """Indices of the spatial screw rows kept by the analysis."""
-    return list(PLANAR_ROWS) if planar else list(range(6))
-
-
-def is_rotational(axis: str) -> bool:
-    return axis.split(".")[-1].startswith("r")
-
-
-def unit_of(row_axis: str, col_axis: str) -> str:
-    """SI unit of a stiffness entry ``K[row, col]`` (moment/force per rad/m)."""
-    num = "N m" if is_rotational(row_axis) else "N"
-    den = "rad" if is_rotational(col_axis) else "m"
-    return f"{num}/{den}"
-
-
-def wrench_unit(axis: str) -> str:
-    return "N m" if is_rotational(axis) else "N"
-
-
-def twist_unit(axis: str) -> str:
-    return "rad" if is_rotational(axis) else "m"
+def adjoint_to(M: pin.SE3, r: np.ndarray) -> np.ndarray:
+    """6x6 map of twists in frame M (at its origin, its axes) to twists at world point r, world
+    axes, thesis order: the Ad of Eq. 2.37."""
+    R, p = M.rotation, M.translation
+    Ad = np.zeros((6, 6))
+    Ad[:3, :3] = R
+    Ad[3:, 3:] = R
+    Ad[3:, :3] = -skew(r - p) @ R  # v(r) = v(p) + w x (r - p)
+    return Ad

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from xml.sax.saxutils import quoteattr
 
-from .model_format import NS
+from .file_format import NS
 
 
 def _n(value) -> str:

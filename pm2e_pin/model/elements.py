@@ -1,10 +1,10 @@
-"""Structural compliance of links and flexures (Eqs. 2.36-2.39, 3.10, 3.12, 3.13).
+"""Structural elements of links and flexures (Eqs. 3.10, 3.12, 3.13) and where they sit.
 
 Each element's 6x6 compliance (thesis order: wrench ``[m; f]`` -> twist ``[dphi; dp]``, SI)
-is written in a frame on its body; :func:`chain_compliance` maps every element of a chain to
-the end-effector reference point with the adjoint and sums them (Eq. 2.37): the chain's
-compliance with all its joints locked. :mod:`.cartesian_stiffness` maps it to elastic joint
-space (Eq. 2.38) and adds the joints' kinematic compliance (Eq. 2.36).
+is written in a frame on its body; :func:`place_elements` attaches every element of the model
+file to the chain that carries it, and :func:`chain_items` orders a chain's joints and
+elements from its start body. :mod:`pm2e_pin.statics.structural` maps them to a point at a
+configuration (Eqs. 2.36-2.39).
 """
 from __future__ import annotations
 
@@ -14,10 +14,8 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from .errors import ModelError
-from .model_format import Beam, CrossFlexure, Extension, TORSION_RULES
-from .screws import skew
-
+from ..errors import ModelError
+from .file_format import TORSION_RULES, Beam, CrossFlexure, Extension
 
 # ----------------------------------------------------------------------------- element models
 
@@ -167,40 +165,6 @@ def _body_of_link(link: str, tree, bodies: set) -> str | None:
     return link if link in bodies else None
 
 
-def element_placement(model: pin.Model, data: pin.Data, el: StructuralElement) -> pin.SE3:
-    """World placement of the element's compliance frame (kinematics must be up to date)."""
-    if el.frame_id is not None:
-        return data.oMf[el.frame_id] * el.placement
-    return data.oMi[model.parents[el.joint_id]] * el.placement
-
-
-def adjoint_to(M: pin.SE3, r: np.ndarray) -> np.ndarray:
-    """6x6 map of twists in frame M (at its origin, its axes) to twists at world point r, world
-    axes, thesis order: the Ad of Eq. 2.37."""
-    R, p = M.rotation, M.translation
-    Ad = np.zeros((6, 6))
-    Ad[:3, :3] = R
-    Ad[3:, 3:] = R
-    Ad[3:, :3] = -skew(r - p) @ R  # v(r) = v(p) + w x (r - p)
-    return Ad
-
-
-def element_compliances(model: pin.Model, data: pin.Data, elements, r: np.ndarray,
-                        torsion: str | None = None) -> list[np.ndarray]:
-    """Each element's compliance mapped to the point r, world axes: Ad C_l Ad^T."""
-    out = []
-    for el in elements:
-        Ad = adjoint_to(element_placement(model, data, el), r)
-        out.append(Ad @ el.compliance(torsion) @ Ad.T)
-    return out
-
-
-def chain_compliance(model: pin.Model, data: pin.Data, elements, r: np.ndarray,
-                     torsion: str | None = None) -> np.ndarray:
-    """Eq. 2.37: sum of Ad C_l Ad^T over the chain's elements, at the reference point r."""
-    return sum(element_compliances(model, data, elements, r, torsion), np.zeros((6, 6)))
-
-
 # ----------------------------------------------------------------------------- where elements sit
 
 
@@ -230,9 +194,3 @@ def _on_start(model: pin.Model, chain, joint_id: int) -> bool:
     return model.parents[first] == joint_id
 
 
-def deformation_shares(compliances: list[np.ndarray], Wc: np.ndarray) -> list[np.ndarray]:
-    """How a chain's constrained motion q_c splits over its elements in series (Eq. 5.46 per
-    element): share_e = C'_e (sum C')^-1 with C'_e = W_c C_e W_c^T; the shares sum to I."""
-    Cp = [Wc @ C @ Wc.T for C in compliances]
-    inv_total = np.linalg.inv(sum(Cp))
-    return [C @ inv_total for C in Cp]

@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 from lxml import etree
 
-from .errors import ModelError
+from ..errors import ModelError
 
 NS = "https://pm2e-pin.github.io/ns/mechanism/1"
 ROLES = ("actuated", "passive_compliant", "zero_stiffness")

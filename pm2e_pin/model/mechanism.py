@@ -13,10 +13,10 @@ from functools import cached_property
 import numpy as np
 import pinocchio as pin
 
-from .errors import ModelError
-from .model_format import EndEffector, JointRole, ModelSource, read_model_source
-from .screws import axes_for
-from .structural import flexure_stiffness, place_elements
+from ..errors import ModelError
+from ..labelled import axes_for
+from .elements import flexure_stiffness, place_elements
+from .file_format import EndEffector, JointRole, ModelSource, read_model_source
 from .topology import Body, Chain, find_bodies, find_chains
 
 
@@ -115,12 +115,6 @@ class Mechanism:
     def limits(self, joint_id: int) -> tuple[float, float]:
         i = self.model.idx_qs[joint_id]
         return float(self.model.lowerPositionLimit[i]), float(self.model.upperPositionLimit[i])
-
-    @cached_property
-    def home_configuration(self):
-        """The assembled home pose: where every continuation starts (see :mod:`.assembly`)."""
-        from .assembly import assemble_from_seeds
-        return assemble_from_seeds(self, self.home_pose)
 
 
 def load_mechanism(path: str | os.PathLike, extension: str | os.PathLike | None = None,

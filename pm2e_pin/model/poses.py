@@ -11,7 +11,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import pinocchio as pin
 
-from .errors import PoseError
+from ..errors import PoseError
 
 SPATIAL_KEYS = ("x", "y", "z", "roll", "pitch", "yaw")
 PLANAR_KEYS = ("x", "y", "rz")

@@ -14,8 +14,8 @@ from functools import cached_property
 import numpy as np
 import pinocchio as pin
 
-from .errors import ModelError
-from .model_format import Extension, JointRole, Loop, UrdfTree
+from ..errors import ModelError
+from .file_format import Extension, JointRole, Loop, UrdfTree
 
 CHAIN_JOINT_KINDS = {"revolute", "prismatic"}
 

@@ -25,13 +25,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .assembly import Configuration, _mechanism_size, assemble
-from .errors import Pm2eError
-from .labelled import LabelledVector
-from .mechanism import Mechanism
-from .poses import Pose, displaced, parse_assignments
-from .screws import SPATIAL_AXES, axes_for, is_rotational, twist_unit
-from .cartesian_stiffness import StiffnessResult
+from ..errors import Pm2eError
+from ..kinematics.assembly import Configuration, assemble, mechanism_size
+from ..labelled import SPATIAL_AXES, LabelledVector, axes_for, is_rotational, twist_unit
+from ..model.mechanism import Mechanism
+from ..model.poses import Pose, displaced, parse_assignments
+from .pm import StiffnessResult
 
 #: wrench component names on the command line -> axis labels of the analysis space
 WRENCH_NAMES = {"mx": "rx", "my": "ry", "mz": "rz", "fx": "x", "fy": "y", "fz": "z"}
@@ -118,7 +117,7 @@ def deflection(mech: Mechanism, result: StiffnessResult, wrench: LabelledVector)
     K = result.K
     if tuple(wrench.axes) != tuple(K.cols):
         raise WrenchError(None, "wrench", f"axes {' '.join(wrench.axes)} do not match K's {' '.join(K.cols)}")
-    length = _mechanism_size(mech, result.configuration.q)
+    length = mechanism_size(mech, result.configuration.q)
     S = np.diag([1.0 if is_rotational(a) else length for a in K.rows])  # K' = S K S, all in N m
     Ks = S @ K.values @ S
     s = np.linalg.svd(Ks, compute_uv=False)

@@ -22,8 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .labelled import LabelledMatrix
-from .screws import is_rotational
+from ..labelled import LabelledMatrix, is_rotational
 
 ROTATION_AXES = ("rx", "ry", "rz")
 TRANSLATION_AXES = ("x", "y", "z")

@@ -11,12 +11,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from .assembly import Configuration, assemble
-from .labelled import LabelledMatrix
-from .mechanism import Mechanism
-from .poses import Pose, displaced
-from .screws import analysis_rows
-from .cartesian_stiffness import net_wrench
+from ..kinematics.assembly import Configuration, assemble
+from ..labelled import LabelledMatrix, analysis_rows
+from ..model.mechanism import Mechanism
+from ..model.poses import Pose, displaced
+from .cartesian import net_wrench
 
 
 def stiffness_fd(mech: Mechanism, cfg: Configuration, step: float = 1e-6) -> LabelledMatrix:

@@ -1,4 +1,4 @@
-"""Cartesian stiffness of a parallel manipulator, Eq. 2.43, with its loading variants.
+"""The loading term of Eq. 2.43 and its variants (the Jacobian-derivative term).
 
     K = (-dJ_e^-T/dq tau_e) J^-1 + J_e^-T K_qe J_e^-1                        (Eq. 2.43)
 
@@ -30,87 +30,17 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .assembly import Configuration
-from .errors import StiffnessError
-from .jacobians import ChainScrews, chain_screws
-from .labelled import LabelledMatrix, LabelledVector
-from .mechanism import Mechanism
-from .model_format import TORSION_RULES
-from .structural import chain_compliance, chain_items, deformation_shares, element_compliances
-from .screws import brackets, cross, serial_loading_form, serial_twist_derivatives, skew, twists_at
-from .topology import Chain
+from ..errors import StiffnessError
+from ..kinematics.assembly import Configuration
+from ..kinematics.jacobians import ChainScrews
+from ..kinematics.screws import brackets, cross, serial_loading_form, serial_twist_derivatives, skew, twists_at
+from ..model.elements import chain_items
+from ..model.file_format import TORSION_RULES
+from ..model.mechanism import Mechanism
+from .structural import deformation_shares, element_compliances
 
 LOADINGS = ("thesis", "exact", "none")
 MOMENT_ARMS = ("ee", "base")
-
-
-# ----------------------------------------------------------------------------- joint space
-
-
-def joint_torques(cfg: Configuration, chain: Chain) -> np.ndarray:
-    """tau_i of the chain's real joints: tau = -k (q - q0) for springs, 0 for zero stiffness.
-
-    Eq. 2.27 for linear springs, with the sign of Eqs. 4.2, 5.66, 6.15 (THESIS-NOTES.md: Eq.
-    3.8 prints the opposite sign, with which no published loaded matrix comes out). A joint
-    whose rest value is not given holds its current position (tau = 0).
-    """
-    tau = np.zeros(chain.connectivity)
-    for k, j in enumerate(chain.joints):
-        if j.role.elastic and j.role.rest is not None:
-            tau[k] = -j.role.stiffness * (cfg.q[j.idx_q] - j.role.rest)
-    return tau
-
-
-def chain_torques(cfg: Configuration, screws: ChainScrews) -> np.ndarray:
-    """tau_i of all the chain's joint coordinates, real then virtual (Eq. 2.14).
-
-    The virtual joints carry no torque: tau_c = 0, the thesis's assumption that the legs are
-    not loaded in their constrained directions (Sect. 2.3). The constraint wrenches of an
-    overconstrained mechanism are statically indeterminate; the loading term ignores them.
-    """
-    tau = np.zeros(len(screws.rows))
-    tau[:screws.connectivity] = joint_torques(cfg, screws.chain)
-    return tau
-
-
-def kinematic_compliance(screws: ChainScrews) -> np.ndarray:
-    """K_qe,k,i^-1: 1/k of the elastic real joints, 0 for the virtual (locked) joints (Eq. 2.58)."""
-    real = [1.0 / j.role.stiffness for j in screws.chain.joints if j.role.elastic]
-    return np.diag(real + [0.0] * (len(screws.rows) - screws.connectivity))
-
-
-def elastic_joint_stiffness(mech: Mechanism, cfg: Configuration, screws: ChainScrews, structural: bool = True,
-                            torsion: str | None = None) -> np.ndarray:
-    """K_qe,i: the chain's stiffness in elastic joint space.
-
-    ``structural=False``: the joint stiffnesses, and zero in the virtual joints (Eq. 3.18:
-    the constrained directions carry nothing). ``structural=True``: the inverse of the
-    kinematic compliance plus the chain's structural compliance mapped to elastic joint space,
-    K_qe,i^-1 = K_qe,k,i^-1 + J_e,i^-1 C_s,i J_e,i^-T (Eqs. 2.36-2.39), inverted numerically.
-    """
-    chain = screws.chain
-    n_virtual = len(screws.rows) - screws.connectivity
-    elements = mech.elements_of(chain) if structural else ()
-    if not elements:
-        if n_virtual and structural:
-            raise StiffnessError(mech.files, f"chain '{chain.name}'",
-                                 f"has {n_virtual} constrained direction(s) but no structural compliance "
-                                 "(<pm2e:beam>, <pm2e:cross_flexure>, <pm2e:compliance>): its stiffness there "
-                                 "is infinite; add the elements, or analyse without structural compliance "
-                                 "(zero stiffness in the constrained directions, Eq. 3.18)")
-        return np.diag([j.role.stiffness for j in chain.joints if j.role.elastic] + [0.0] * n_virtual)
-    rows = list(screws.rows)
-    Cs = chain_compliance(mech.model, cfg.data, elements, screws.reference, torsion)[np.ix_(rows, rows)]
-    Je = screws.elastic_inverse_jacobian
-    Cq = kinematic_compliance(screws) + Je @ Cs @ Je.T  # Eq. 2.39
-    try:
-        return np.linalg.inv(Cq)
-    except np.linalg.LinAlgError:
-        raise StiffnessError(mech.files, f"chain '{chain.name}'", "its compliance in elastic joint space is "
-                             "singular: some constrained direction has no structural compliance") from None
-
-
-# ----------------------------------------------------------------------------- loading term
 
 
 @dataclass(frozen=True)
@@ -265,30 +195,8 @@ def deformation_derivatives(mech: Mechanism, cfg: Configuration, screws: ChainSc
     return np.concatenate((dTp, dTc), axis=1)
 
 
-# ----------------------------------------------------------------------------- results
-
-
-@dataclass(frozen=True)
-class StiffnessResult:
-    """K and what it was computed from. ``K = loading_part + elastic_part``."""
-
-    K: LabelledMatrix
-    wrench: LabelledVector  # net wrench the chains apply on the EE, J_e^-T tau_e (Eq. 2.20)
-    elastic_part: LabelledMatrix  # J_e^-T K_qe J_e^-1 (Eq. 2.59)
-    loading_part: LabelledMatrix  # the Jacobian-derivative term
-    loading: str
-    moment_arm: str
-    configuration: Configuration
-    chain_wrenches: dict  # chain name -> LabelledVector
-    structural: bool = True
-    torsion: str | None = None
-
-    @property
-    def axes(self) -> tuple[str, ...]:
-        return self.K.rows
-
-
-def _check_options(loading: str, moment_arm: str, torsion: str | None = None) -> None:
+def check_options(loading: str, moment_arm: str, torsion: str | None = None) -> None:
+    """Raise :class:`StiffnessError` for an unknown loading variant, moment arm or torsion rule."""
     if torsion is not None and torsion not in TORSION_RULES:
         raise StiffnessError(None, "torsion", f"'{torsion}' is not one of {', '.join(TORSION_RULES)}")
     if loading not in LOADINGS:
@@ -298,63 +206,3 @@ def _check_options(loading: str, moment_arm: str, torsion: str | None = None) ->
     if moment_arm == "base" and loading != "thesis":
         raise StiffnessError(None, "moment arm", "the base-point moment arm applies to the thesis loading term "
                              "only (Sect. 4.2.3)")
-
-
-def stiffness(mech: Mechanism, cfg: Configuration, loading: str = "thesis", moment_arm: str = "ee",
-              structural: bool = True, torsion: str | None = None, frame: str = "ee") -> StiffnessResult:
-    """Cartesian stiffness matrix K of a parallel (or serial) manipulator at ``cfg`` (Eq. 2.43).
-
-    Twists and wrenches are at the end-effector reference point, world axes. ``structural``
-    selects the structural compliance of links and flexures (Eqs. 2.36-2.39; off: Eq. 3.18);
-    ``torsion`` (``polar`` or ``saint-venant``) overrides the beams' torsion rule. Returns K,
-    the net wrench of the chains and the two terms of Eq. 2.43, all labelled. A model with two
-    end-effectors gets the PM2E analysis (:func:`pm2e_pin.pm2e.pm2e_stiffness`, ``frame``
-    ``ee``, ``measurement`` or ``world``).
-    """
-    if mech.is_pm2e:
-        from .pm2e import pm2e_stiffness
-        if moment_arm != "ee":
-            raise StiffnessError(None, "moment arm", "the base-point moment arm is for single end-effector PMs")
-        return pm2e_stiffness(mech, cfg, loading, structural, torsion, frame)
-    if frame != "ee":
-        raise StiffnessError(None, "frame", f"frame '{frame}' needs a model with two end-effectors and "
-                             "measurement frames; a PM's K is at its reference point")
-    _check_options(loading, moment_arm, torsion)
-    mech.check_parallel()
-    ee = mech.end_effector.name
-    rule = {"thesis": THESIS_BASE_ARM if moment_arm == "base" else THESIS, "exact": EXACT}.get(loading)
-    n = mech.dim
-    elastic, load, wrench = np.zeros((n, n)), np.zeros((n, n)), np.zeros(n)
-    chain_wrenches = {}
-    for chain in mech.chains:
-        screws = chain_screws(mech, cfg, chain, ee)
-        tau = chain_torques(cfg, screws)
-        Je = screws.elastic_inverse_jacobian
-        elastic += Je.T @ elastic_joint_stiffness(mech, cfg, screws, structural, torsion) @ Je  # Eq. 2.59
-        W = screws.inverse_jacobian.T @ tau  # Eq. 2.12 (= J_e,i^-T tau_e,i, Eq. 2.15)
-        wrench += W
-        chain_wrenches[chain.name] = LabelledVector(W, mech.axes)
-        if rule is not None:
-            load += chain_loading_term(mech, cfg, screws, tau, rule)
-    axes = mech.axes
-    return StiffnessResult(
-        K=LabelledMatrix(load + elastic, axes, axes),
-        wrench=LabelledVector(wrench, axes),
-        elastic_part=LabelledMatrix(elastic, axes, axes),
-        loading_part=LabelledMatrix(load, axes, axes),
-        loading=loading, moment_arm=moment_arm, configuration=cfg, chain_wrenches=chain_wrenches,
-        structural=structural, torsion=torsion)
-
-
-def net_wrench(mech: Mechanism, cfg: Configuration) -> LabelledVector:
-    """The net wrench the chains apply on the end-effector at its reference point (Eq. 2.20);
-    for a PM2E the wrenches on both end-effectors at their reference points (Eq. 5.62)."""
-    if mech.is_pm2e:
-        from .pm2e import static_wrenches
-        return static_wrenches(mech, cfg, "ee")
-    ee = mech.end_effector.name
-    total = np.zeros(mech.dim)
-    for chain in mech.chains:
-        screws = chain_screws(mech, cfg, chain, ee)
-        total += screws.inverse_jacobian.T @ chain_torques(cfg, screws)
-    return LabelledVector(total, mech.axes)

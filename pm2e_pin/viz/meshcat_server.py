@@ -5,7 +5,7 @@ interface; this one is the same bridge with the web server bound to the loopback
 a scene is visible from this machine only. :func:`start` runs it as a subprocess (as meshcat
 does) and stops it when the Python process exits.
 
-    python -m pm2e_pin.meshcat_server      # prints zmq_url=... and web_url=...
+    python -m pm2e_pin.viz.meshcat_server      # prints zmq_url=... and web_url=...
 """
 from __future__ import annotations
 
@@ -30,7 +30,7 @@ class LocalBridge(ZMQWebSocketBridge):
 
 def start() -> tuple[subprocess.Popen, str, str]:
     """Start the server; returns (process, zmq_url, web_url). It is killed at exit."""
-    proc = subprocess.Popen([sys.executable, "-u", "-m", "pm2e_pin.meshcat_server"], stdout=subprocess.PIPE,
+    proc = subprocess.Popen([sys.executable, "-u", "-m", "pm2e_pin.viz.meshcat_server"], stdout=subprocess.PIPE,
                             stderr=subprocess.DEVNULL, text=True, start_new_session=True)
     atexit.register(_stop, proc)
     urls = {}

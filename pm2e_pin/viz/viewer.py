@@ -44,20 +44,35 @@ from dataclasses import dataclass, field
 import numpy as np
 import pinocchio as pin
 
-from .assembly import Configuration, assemble
-from .cartesian_stiffness import StiffnessResult, stiffness
-from .deflection import (WRENCH_NAMES, Deflection, applied_wrench, deflected_configurations, deflection, ee_prefix,
-                         ee_screw)
-from .ellipsoids import stiffness_ellipsoids
-from .errors import Pm2eError
-from .jacobians import chain_screws, spatial_twists
-from .labelled import LabelledVector
-from .mechanism import Mechanism
-from .model_format import example_robot_data_dir, package_dirs_for
-from .poses import Pose
-from .scene import (Scene, arrow_parts, homogeneous, material, rotation_taking_y_to, segment_transform, text_panel,
-                    unit_segment)
-from .screws import analysis_rows
+from ..errors import Pm2eError
+from ..kinematics.assembly import Configuration, assemble, home_configuration
+from ..kinematics.jacobians import chain_screws, spatial_twists
+from ..labelled import LabelledVector, analysis_rows
+from ..model.file_format import example_robot_data_dir, package_dirs_for
+from ..model.mechanism import Mechanism
+from ..model.poses import Pose
+from ..statics.cartesian import stiffness
+from ..statics.deflection import (
+    WRENCH_NAMES,
+    Deflection,
+    applied_wrench,
+    deflected_configurations,
+    deflection,
+    ee_prefix,
+    ee_screw,
+)
+from ..statics.ellipsoids import stiffness_ellipsoids
+from ..statics.pm import StiffnessResult
+from .scene import (
+    Scene,
+    arrow_parts,
+    homogeneous,
+    material,
+    rotation_taking_y_to,
+    segment_transform,
+    text_panel,
+    unit_segment,
+)
 
 ROOT = "/meshcat/pm2e"
 CAMERA = "/Cameras/default/rotated/<object>"
@@ -108,6 +123,7 @@ class View:
         """Send the scene to a meshcat viewer (default: a new server on 127.0.0.1) and return it."""
         if vis is None:
             import meshcat
+
             from .meshcat_server import start
             _, zmq_url, _ = start()
             with contextlib.redirect_stdout(io.StringIO()):  # meshcat prints the URL; callers do
@@ -119,6 +135,7 @@ class View:
     def notebook(self, height: int = 500):
         """The static page in an iframe, for a Jupyter cell."""
         import html as html_lib
+
         from IPython.display import HTML
         return HTML(f'<iframe srcdoc="{html_lib.escape(self.html())}" style="width: 100%; height: {height}px; '
                     'border: none"></iframe>')
@@ -178,9 +195,9 @@ def _chain(mech: Mechanism, name: str):
 def _configuration(mech: Mechanism, pose, messages: list) -> tuple[Configuration, bool]:
     """The assembled pose, or the home configuration with an error message if it fails."""
     try:
-        return (mech.home_configuration if pose is None else assemble(mech, pose)), True
+        return (home_configuration(mech) if pose is None else assemble(mech, pose)), True
     except Pm2eError as exc:
-        home = mech.home_configuration
+        home = home_configuration(mech)
         messages.append(Message("error", f"{exc}; showing the home pose '{home.pose_name}' without analysis"))
         return home, False
 
@@ -520,7 +537,7 @@ def draw_deflected(scene: Scene, root: str, mech: Mechanism, cfg: Configuration,
     With re-assembled chains (``deflected``, one configuration per frame) the whole stick
     figure moves; without, the end-effector bodies alone, moved rigidly by the finite twist.
     """
-    from .deflection import displaced_pose
+    from ..statics.deflection import displaced_pose
     segments = drawn_segments(mech, cfg, size)
 
     def parts_at(c: Configuration | None, s: float) -> dict[str, Part]:

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 import pm2e_pin
-from pm2e_pin.jacobians import chain_screws, inverse_jacobian, mobility, elastic_inverse_jacobian
+from pm2e_pin.kinematics.jacobians import chain_screws, elastic_inverse_jacobian, inverse_jacobian, mobility
 
 E3 = np.array([0.0, 0.0, 1.0])
 PLANAR = [2, 3, 4]
@@ -81,8 +81,9 @@ def test_singular_chain_is_reported(ur10):
 
 import re  # noqa: E402
 
-from pm2e_pin.cartesian_stiffness import stiffness  # noqa: E402
 from conftest import model_path  # noqa: E402
+
+from pm2e_pin.statics.cartesian import stiffness  # noqa: E402
 
 
 def _mech_II_with(tmp_path, restriction=None, name="m2.urdf"):
@@ -177,7 +178,8 @@ def test_dependent_twists_of_restriction_are_a_singularity(tmp_path):
 def test_straight_leg_is_a_singularity_naming_chain_and_pose(tmp_path):
     """A leg with its three joint centres on a line: dependent twists of permission."""
     import math
-    from pm2e_pin.poses import Pose, parse_pose_text
+
+    from pm2e_pin.model.poses import Pose, parse_pose_text
 
     src = model_path("mechanism_II.urdf").read_text()
     src = re.sub(r'lower="3\.71[0-9]*" upper="5\.71[0-9]*"', 'lower="-6.3" upper="6.3"', src)

@@ -17,16 +17,16 @@ import shutil
 
 import numpy as np
 import pytest
-from PIL import Image
-
-import pm2e_pin
-from pm2e_pin import viz
-from pm2e_pin.deflection import applied_wrench, displaced_pose
-from pm2e_pin.labelled import LabelledVector
-
 from chromium import SCENE_PATHS_JS, Chromium, find_chromium, node_matrix_js, set_visible_js
 from conftest import MODELS
-from test_cli import run
+from PIL import Image
+from support import run
+
+import pm2e_pin
+from pm2e_pin.kinematics.assembly import home_configuration
+from pm2e_pin.labelled import LabelledVector
+from pm2e_pin.statics.deflection import applied_wrench, displaced_pose
+from pm2e_pin.viz import viewer as viz
 
 R = viz.ROOT
 
@@ -54,7 +54,7 @@ PAGES = [("mechanism_I.urdf", "I-a", ["--wrench", "fx=1,fy=0.5"], "1.5"),
 def expected_nodes(mech) -> set[str]:
     """Every joint, every chain with a link to draw, each EE (undeformed, deflected, load,
     ellipsoids, measurement frame), each other terminal link, and the legend."""
-    cfg = mech.home_configuration
+    cfg = home_configuration(mech)
     paths = {f"{R}/mechanism/joints/{j.name}" for c in mech.chains for j in c.joints}
     paths |= {f"{R}/mechanism/chains/{c.name}" for c in mech.chains
               if any(np.linalg.norm(b - a) > 0 for a, b in zip(viz.chain_points(cfg, c), viz.chain_points(cfg, c)[1:]))}

@@ -3,12 +3,12 @@ from __future__ import annotations
 
 import xml.etree.ElementTree as ET
 
+from support import copy_model, set_joint_stiffness
+
 import pm2e_pin
 from pm2e_pin import cli
-from pm2e_pin.check import POSE_CHECKS, check_model, expectation_path
-from pm2e_pin.expectations import read_expectations
-
-from test_check import copy_model, set_joint_stiffness
+from pm2e_pin.check.checks import POSE_CHECKS, check_model, expectation_path
+from pm2e_pin.check.expectations import read_expectations
 
 
 def expected_names(model) -> list[str]:

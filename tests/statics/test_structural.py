@@ -3,16 +3,15 @@ from __future__ import annotations
 
 import math
 
+import frame_model as fm
 import numpy as np
 import pytest
 
 import pm2e_pin
-from pm2e_pin.cartesian_stiffness import stiffness
-from pm2e_pin.model_format import Beam, CrossFlexure
-from pm2e_pin.structural import beam_compliance, chain_compliance, flexure_compliance, flexure_stiffness, \
-    torsion_constant
-
-import frame_model as fm
+from pm2e_pin.model.elements import beam_compliance, flexure_compliance, flexure_stiffness, torsion_constant
+from pm2e_pin.model.file_format import Beam, CrossFlexure
+from pm2e_pin.statics.cartesian import stiffness
+from pm2e_pin.statics.structural import chain_compliance
 
 TABLE_3_2 = {"II-a": 0.197, "II-b": 0.170, "II-c": 0.180, "II-d": 0.190, "II-e": 0.210, "II-f": 0.220}
 LINK = Beam("l", "link", (0, 0, 0), (0, 0, 0), 0.135, 0.003, 0.016, 1.95e9, 740e6, "polar")

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 import pm2e_pin
-from pm2e_pin.ellipsoids import stiffness_ellipsoids
+from pm2e_pin.statics.ellipsoids import stiffness_ellipsoids
 
 
 def block(K, names):

@@ -7,36 +7,14 @@ import sys
 import pinocchio as pin
 import pytest
 import yourdfpy
+from conftest import MODELS, ROOT
 from lxml import etree
+from support import MINI
 
 import pm2e_pin
-from pm2e_pin.model_format import NS
-
-from conftest import MODELS, ROOT
+from pm2e_pin.model.file_format import NS
 
 URDFS = sorted(MODELS.glob("*.urdf"))
-MINI = f"""<?xml version="1.0"?>
-<robot name="mini" xmlns:pm2e="{NS}">
-  <link name="base"/>
-  <link name="ee"/>
-  <link name="ee_a"/>
-  <link name="l1"/>
-  <link name="tip"/>
-  <joint name="ee_free" type="floating"><parent link="base"/><child link="ee"/></joint>
-  <joint name="ee_a_fixed" type="fixed"><parent link="ee"/><child link="ee_a"/><origin xyz="0.1 0 0"/></joint>
-  <joint name="j1" type="revolute"><parent link="base"/><child link="l1"/><axis xyz="0 0 1"/>
-    <limit lower="-7" upper="7" effort="1" velocity="1"/></joint>
-  <joint name="j2" type="prismatic"><parent link="l1"/><child link="tip"/><axis xyz="1 0 0"/>
-    <limit lower="0" upper="1" effort="1" velocity="1"/></joint>
-  <pm2e:mechanism planar="true"/>
-  <pm2e:end_effector name="ee" link="ee"/>
-  <pm2e:loop name="leg" type="planar" link="tip" to="ee_a"/>
-  <pm2e:joint name="j1" role="zero_stiffness"/>
-  <pm2e:joint name="j2" role="passive_compliant" stiffness="100" rest="0.05"/>
-</robot>
-"""
-
-
 def test_bundled_models_are_generated_from_their_parameters():
     out = subprocess.run([sys.executable, str(ROOT / "scripts" / "generate_models.py"), "--check"],
                          capture_output=True, text=True)

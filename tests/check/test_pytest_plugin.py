@@ -2,27 +2,18 @@
 from __future__ import annotations
 
 import shutil
-from importlib.metadata import entry_points
 
 import yourdfpy  # noqa: F401 - imported before pytester snapshots sys.modules: pytester drops the modules a
-#                 test imported, and trimesh's nanobind extension (via yourdfpy) aborts if imported twice
-
-import pm2e_pin
-from pm2e_pin.check import check_model
-from pm2e_pin.expectations import tomllib
-
 from conftest import MODELS, ROOT
-from test_check import set_joint_stiffness
+from support import plugin_args, set_joint_stiffness
+
+#                 test imported, and trimesh's nanobind extension (via yourdfpy) aborts if imported twice
+import pm2e_pin
+from pm2e_pin.check.checks import check_model
+from pm2e_pin.check.expectations import tomllib
 
 pytest_plugins = ["pytester"]
 EXAMPLE = ROOT / "examples" / "ci" / "mechanism_I.expect.toml"
-
-
-def plugin_args() -> list[str]:
-    """``-p pm2e_pin.pytest_plugin`` unless the installed package registers it (it does once
-    installed from this tree, as in CI; an older editable install may not)."""
-    installed = any(ep.value == "pm2e_pin.pytest_plugin" for ep in entry_points(group="pytest11"))
-    return [] if installed else ["-p", "pm2e_pin.pytest_plugin"]
 
 
 def place(folder, model="mechanism_I", expectations=EXAMPLE):
@@ -92,6 +83,6 @@ def test_too_stiff_a_requirement(pm2e_model, pm2e_pose):
 
 def test_the_plugin_is_registered_as_the_pytest11_entry_point_pm2e():
     project = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]
-    assert project["entry-points"]["pytest11"] == {"pm2e": "pm2e_pin.pytest_plugin"}
-    import pm2e_pin.pytest_plugin as plugin
+    assert project["entry-points"]["pytest11"] == {"pm2e": "pm2e_pin.check.pytest_plugin"}
+    import pm2e_pin.check.pytest_plugin as plugin
     assert callable(plugin.pytest_collect_file) and plugin.pm2e_model and plugin.pm2e_pose

@@ -3,13 +3,12 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from conftest import MODELS
+from support import run
 
 import pm2e_pin
-from pm2e_pin import viz
-from pm2e_pin.jacobians import chain_screws
-
-from conftest import MODELS
-from test_cli import run
+from pm2e_pin.kinematics.jacobians import chain_screws
+from pm2e_pin.viz import viewer as viz
 
 R = viz.ROOT
 
@@ -152,8 +151,9 @@ def test_pm2e_view_html_prints_the_deflection(tmp_path):
 
 def test_readme_viewer_example_runs(tmp_path):
     import os
-    from test_docs import code_blocks
+
     from conftest import ROOT
+    from support import code_blocks
     (code,) = code_blocks("README.md", "py")
     cwd = os.getcwd()
     os.chdir(ROOT)
@@ -208,7 +208,7 @@ def test_pm2e_terminal_link_is_outlined_through_its_attachments(mech_IV):
 
 
 def test_pm2e_both_end_effector_frames_reference_points_and_measurement_frames(mech_IV):
-    from pm2e_pin.pm2e import frame_points
+    from pm2e_pin.statics.pm2e import frame_points
     v = viz.view(mech_IV, "IV-b")
     cfg = v.configuration
     for ee, M in zip(mech_IV.end_effectors, frame_points(mech_IV, cfg, "measurement")):
@@ -252,7 +252,7 @@ def test_a_free_end_effector_rotation_shows_a_zero_ellipsoid(mech_III):
 
 
 def test_pm2e_view_from_python_with_a_labelled_wrench_is_the_same(five):
-    from pm2e_pin.deflection import applied_wrench
+    from pm2e_pin.statics.deflection import applied_wrench
     w = applied_wrench(five, None, ("fx=1", "mz=0.01"))
     a = viz.view(five, "home", ee_wrenches=("fx=1", "mz=0.01"))
     b = viz.view(five, "home", wrench=w)

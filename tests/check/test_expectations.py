@@ -5,8 +5,16 @@ import math
 
 import pytest
 
-from pm2e_pin.expectations import (DEFAULTS, ExpectationError, Quantity, parse_quantity, read_expectations,
-                                   signed_off, to_toml, tomllib)
+from pm2e_pin.check.expectations import (
+    DEFAULTS,
+    ExpectationError,
+    Quantity,
+    parse_quantity,
+    read_expectations,
+    signed_off,
+    to_toml,
+    tomllib,
+)
 
 
 def write(tmp_path, text, name="m.expect.toml"):

@@ -8,11 +8,11 @@ import urllib.request
 from urllib.parse import urlparse
 
 import pytest
-
-from pm2e_pin import meshcat_server, viz
-
 from conftest import MODELS
-from test_cli import COMMAND
+from support import COMMAND
+
+from pm2e_pin.viz import meshcat_server
+from pm2e_pin.viz import viewer as viz
 
 
 def listening_addresses(port: int) -> set[str]:

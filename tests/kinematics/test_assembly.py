@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 import pm2e_pin
-from pm2e_pin.poses import Pose, parse_pose_text
+from pm2e_pin.model.poses import Pose, parse_pose_text
 
 TABLE_3_1 = {  # pose: theta [rad], p_x [m], p_y [m]
     "I-a": (0.0, 0.180, 0.147), "I-b": (0.0, 0.180, 0.180), "I-c": (0.0, 0.150, 0.150),

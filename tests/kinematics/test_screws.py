@@ -5,9 +5,17 @@ import numpy as np
 import pinocchio as pin
 
 import pm2e_pin
-from pm2e_pin.jacobians import spatial_twists
-from pm2e_pin.screws import bracket_form, from_pinocchio, lie_bracket, serial_loading_form, \
-    serial_twist_derivatives, twist_shift, twists_at, wrench_shift
+from pm2e_pin.kinematics.jacobians import spatial_twists
+from pm2e_pin.kinematics.screws import (
+    bracket_form,
+    from_pinocchio,
+    lie_bracket,
+    serial_loading_form,
+    serial_twist_derivatives,
+    twist_shift,
+    twists_at,
+    wrench_shift,
+)
 
 
 def test_from_pinocchio_puts_rotation_first():

@@ -9,8 +9,16 @@ import numpy as np
 import umsgpack
 from PIL import Image
 
-from pm2e_pin.scene import Scene, arrow_parts, decompose, homogeneous, material, segment_transform, text_png, \
-    unit_segment
+from pm2e_pin.viz.scene import (
+    Scene,
+    arrow_parts,
+    decompose,
+    homogeneous,
+    material,
+    segment_transform,
+    text_png,
+    unit_segment,
+)
 
 
 def test_segment_transform_maps_the_unit_cylinder_onto_the_segment():

@@ -3,13 +3,12 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from support import MECH_I_POSES
 
 import pm2e_pin
-from pm2e_pin.finite_difference import stiffness_fd
-from pm2e_pin.poses import Pose, displaced
-from pm2e_pin.cartesian_stiffness import stiffness
-
-from test_cartesian_stiffness import MECH_I_POSES
+from pm2e_pin.model.poses import Pose, displaced
+from pm2e_pin.statics.cartesian import stiffness
+from pm2e_pin.statics.finite_difference import stiffness_fd
 
 
 def assert_fd_agrees(mech, cfg, rtol=1e-6):

@@ -5,9 +5,9 @@ import numpy as np
 import pytest
 
 import pm2e_pin
-from pm2e_pin.finite_difference import stiffness_fd
-from pm2e_pin.model_format import example_robot_data_dir
-from pm2e_pin.cartesian_stiffness import stiffness
+from pm2e_pin.model.file_format import example_robot_data_dir
+from pm2e_pin.statics.cartesian import stiffness
+from pm2e_pin.statics.finite_difference import stiffness_fd
 
 UR10_URDF = f"{example_robot_data_dir()}/ur_description/urdf/ur10_robot.urdf"
 
@@ -29,7 +29,8 @@ def test_ur10_exact_K_equals_finite_differences_of_J_inv_T_tau(ur10, pose):
 def test_ur10_unloaded_K_is_the_classic_J_inv_T_Kq_J_inv(ur10):
     """At its rest pose the arm's K is J^-T diag(k) J^-1 with J Pinocchio's frame Jacobian."""
     import pinocchio as pin
-    from pm2e_pin.screws import from_pinocchio
+
+    from pm2e_pin.kinematics.screws import from_pinocchio
 
     cfg = pm2e_pin.assemble(ur10, "ready")
     K = stiffness(ur10, cfg, "exact").K.values

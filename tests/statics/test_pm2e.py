@@ -7,14 +7,14 @@ import sys
 
 import numpy as np
 import pytest
-
-import pm2e_pin
-from pm2e_pin.graph import pm2e_graph
-from pm2e_pin.pm2e import differential_wrench, inverse_jacobian, leg_wrenches, pm2e_jacobian, static_wrenches
-from pm2e_pin.poses import Pose, displaced, parse_pose_text
-
 from conftest import ROOT, model_path
 from printed import assert_printed
+
+import pm2e_pin
+from pm2e_pin.model.graph import pm2e_graph
+from pm2e_pin.model.poses import Pose, displaced, parse_pose_text
+from pm2e_pin.statics.pm2e import differential_wrench, static_wrenches
+from pm2e_pin.statics.pm2e_jacobian import inverse_jacobian, leg_wrenches, pm2e_jacobian
 
 TABLE_6_1 = ["III-a", "III-b", "III-c", "III-d", "III-e"]
 TABLE_5_1 = ["a0", "a1", "a2", "b0", "b1", "b2", "c0", "c1", "c2", "d0", "d1", "d2", "e0", "e1", "e2", "f0",

@@ -9,16 +9,15 @@ import sys
 
 import numpy as np
 import pytest
-from lxml import etree
+from conftest import MODELS, ROOT
+from support import copy_model, set_joint_stiffness
 
 import pm2e_pin
 from pm2e_pin import cli
-from pm2e_pin.check import POSE_CHECKS, check_model, expectation_path, summary_lines
-from pm2e_pin.expectations import read_expectations
-from pm2e_pin.jacobians import chain_length, chain_screws, condition_number
-from pm2e_pin.model_format import NS
-
-from conftest import MODELS, ROOT
+from pm2e_pin.check.checks import POSE_CHECKS, check_model, expectation_path, summary_lines
+from pm2e_pin.check.expectations import read_expectations
+from pm2e_pin.kinematics.jacobians import chain_length, chain_screws, condition_number
+from pm2e_pin.model.file_format import NS
 
 BUNDLED = sorted(MODELS.glob("*.urdf")) + sorted(MODELS.glob("*.pm2e.xml"))
 
@@ -27,26 +26,6 @@ def pm2e_check(capsys, *args):
     """``pm2e check ARGS`` in this process: (exit status, stdout lines)."""
     code = cli.main(["check", *map(str, args)])
     return code, capsys.readouterr().out.splitlines()
-
-
-def copy_model(tmp_path, name="mechanism_I", with_expectations=True, folder="."):
-    d = tmp_path / folder
-    d.mkdir(parents=True, exist_ok=True)
-    model = d / f"{name}.urdf"
-    shutil.copy(MODELS / f"{name}.urdf", model)
-    if with_expectations:
-        shutil.copy(MODELS / f"{name}.expect.toml", expectation_path(model))
-    return model
-
-
-def set_joint_stiffness(model, joint, factor):
-    """Scale the stiffness of ``<pm2e:joint name=joint>`` in a model file; returns the new value."""
-    doc = etree.parse(str(model))
-    (el,) = doc.getroot().findall(f"{{{NS}}}joint[@name='{joint}']")
-    k = float(el.get("stiffness")) * factor
-    el.set("stiffness", repr(k))
-    doc.write(str(model))
-    return k
 
 
 def add_pose(model, name, xyz):
@@ -219,7 +198,7 @@ def test_problems_in_the_expectation_file_are_checks_that_fail(tmp_path, capsys)
 
 
 def test_an_unloaded_K_that_is_not_symmetric_fails(tmp_path, monkeypatch):
-    import pm2e_pin.check as check
+    import pm2e_pin.check.checks as check
 
     def skewed(mech, cfg, loading="thesis", **kwargs):
         result = pm2e_pin.stiffness(mech, cfg, loading, **kwargs)

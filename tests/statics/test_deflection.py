@@ -6,15 +6,14 @@ import json
 import numpy as np
 import pinocchio as pin
 import pytest
+from conftest import MODELS
+from support import run
 
 import pm2e_pin
-from pm2e_pin import viz
-from pm2e_pin.cartesian_stiffness import net_wrench
-from pm2e_pin.deflection import WrenchError, applied_wrench, deflected_configurations, deflection, parse_wrench
 from pm2e_pin.errors import PoseError
-
-from conftest import MODELS
-from test_cli import run
+from pm2e_pin.statics.cartesian import net_wrench
+from pm2e_pin.statics.deflection import WrenchError, applied_wrench, deflected_configurations, deflection, parse_wrench
+from pm2e_pin.viz import viewer as viz
 
 DEFLECTED_EE = f"{viz.ROOT}/deflected/ee/"
 UNDEFORMED_EE = f"{viz.ROOT}/mechanism/ee/"

@@ -3,17 +3,16 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from conftest import model_path
 from lxml import etree
+from printed import assert_printed
+from support import MECH_I_POSES
 
 import pm2e_pin
-from pm2e_pin.cartesian_stiffness import joint_torques, stiffness
-from pm2e_pin.screws import skew, twist_shift
-
-from conftest import model_path
-from printed import assert_printed
-
-MECH_I_POSES = ["I-a", "I-b", "I-c", "I-d", "I-e", "I-f", "I-g", "I-h"]
-
+from pm2e_pin.kinematics.screws import skew, twist_shift
+from pm2e_pin.model.file_format import NS
+from pm2e_pin.statics.cartesian import stiffness
+from pm2e_pin.statics.joint_space import joint_torques
 
 # ----------------------------------------------------------------------------- published matrices
 
@@ -111,7 +110,7 @@ def test_thesis_K_of_mechanism_I_is_symmetric_at_every_pose(mech_I):
 
 def _with_reference(path, xyz, tmp_path):
     doc = etree.parse(str(path))
-    ns = {"pm2e": pm2e_pin.model_format.NS}
+    ns = {"pm2e": NS}
     ref = doc.find(".//pm2e:end_effector/pm2e:reference", ns)
     for attr in list(ref.attrib):
         del ref.attrib[attr]
@@ -144,7 +143,7 @@ def _reversed_legs(path, tmp_path):
     """The same model with the loops, joints and links written in reverse order."""
     doc = etree.parse(str(path))
     root = doc.getroot()
-    for tag in ("link", "joint", f"{{{pm2e_pin.model_format.NS}}}loop", f"{{{pm2e_pin.model_format.NS}}}joint"):
+    for tag in ("link", "joint", f"{{{NS}}}loop", f"{{{NS}}}joint"):
         els = root.findall(tag)
         for el in els:
             root.remove(el)
@@ -231,7 +230,7 @@ def test_spring_at_its_free_length_gives_no_loading(tmp_path):
     cfg = pm2e_pin.assemble(mech, "I-b")
     lengths = {c.name: cfg.q[c.joints[1].idx_q] for c in mech.chains}
     doc = etree.parse(str(model_path("mechanism_I.urdf")))
-    for el in doc.getroot().iter(f"{{{pm2e_pin.model_format.NS}}}joint"):
+    for el in doc.getroot().iter(f"{{{NS}}}joint"):
         if el.get("role") == "passive_compliant":
             el.set("rest", repr(float(lengths[el.get("name").split("_")[0]])))
     out = tmp_path / "rest.urdf"
@@ -260,7 +259,7 @@ def test_skew_is_the_cross_product():
 def test_exact_K_is_symmetric_at_an_equilibrium(gd_6ups):
     """Away from equilibrium the exact rotational block is not symmetric; where the net
     wrench vanishes (found by Newton steps dx = K^-1 W) it is."""
-    from pm2e_pin.poses import Pose, displaced
+    from pm2e_pin.model.poses import Pose, displaced
 
     cfg = pm2e_pin.assemble(gd_6ups, "GD")
     for _ in range(12):
@@ -321,8 +320,8 @@ def test_sect_3_3_2_minimum_diagonal_and_thresholds(mech_II):
 
 def test_mechanism_II_K_is_full_rank_although_each_leg_is_singular(mech_II):
     """Sect. 3.4: Eq. 3.30 is full rank; each leg's stiffness is singular (zero-stiffness joints)."""
-    from pm2e_pin.cartesian_stiffness import elastic_joint_stiffness
-    from pm2e_pin.jacobians import chain_screws
+    from pm2e_pin.kinematics.jacobians import chain_screws
+    from pm2e_pin.statics.joint_space import elastic_joint_stiffness
 
     cfg = pm2e_pin.assemble(mech_II, "II-a")
     for loading in ("thesis", "none"):
@@ -345,7 +344,7 @@ def test_mechanism_II_unloaded_K_is_symmetric_positive_definite(mech_II, pose):
 def test_rrr_1dof_of_sect_2_3(rrr):
     """The 3-RRR of Sect. 2.3: actuated, compliant and zero-stiffness joint per leg, Z_i = 1,
     five elastic coordinates per leg (Eq. 2.58), a full-rank K with structural compliance."""
-    from pm2e_pin.jacobians import chain_screws, mobility
+    from pm2e_pin.kinematics.jacobians import chain_screws, mobility
 
     cfg = pm2e_pin.assemble(rrr, "low")
     for chain in rrr.chains:
@@ -361,7 +360,7 @@ def test_rrr_1dof_of_sect_2_3(rrr):
 
 def test_complement_derivative_follows_the_orthogonal_complement():
     """d(Tc Tc^T) of the orthonormal complement equals its finite-difference derivative."""
-    from pm2e_pin.cartesian_stiffness import complement_derivative
+    from pm2e_pin.statics.loading import complement_derivative
 
     rng = np.random.default_rng(4)
     Tp, dTp = rng.normal(size=(6, 3)), rng.normal(size=(6, 3))
@@ -384,9 +383,10 @@ def test_exact_at_the_reference_point_equals_exact_in_spatial_form(model, pose):
     with world-origin twists mapped to the point with the moment-arm term -skew(f). (Not with the
     default rule for twists of restriction: an orthogonal complement depends on the point at
     which it is taken, docs/structural-compliance.md.)"""
-    from pm2e_pin.cartesian_stiffness import SPATIAL, chain_loading_term, chain_torques
-    from pm2e_pin.jacobians import chain_screws
-    from pm2e_pin.screws import skew
+    from pm2e_pin.kinematics.jacobians import chain_screws
+    from pm2e_pin.kinematics.screws import skew
+    from pm2e_pin.statics.joint_space import chain_torques
+    from pm2e_pin.statics.loading import SPATIAL, chain_loading_term
 
     mech = pm2e_pin.load_mechanism(model_path(model))
     cfg = pm2e_pin.assemble(mech, pose)
@@ -406,13 +406,14 @@ def test_exact_at_the_reference_point_equals_exact_in_spatial_form(model, pose):
 @pytest.mark.parametrize("rule_name", ["THESIS", "THESIS_BASE_ARM", "EXACT"])
 def test_closed_form_loading_matrix_equals_the_contracted_twist_derivatives(gd_6ups, rule_name):
     """loading_form (the fast path of the loading term) is W . d t_j / d q_k of twist_derivatives."""
-    from pm2e_pin import cartesian_stiffness as cs
-    from pm2e_pin.jacobians import chain_screws
+    from pm2e_pin.kinematics.jacobians import chain_screws
+    from pm2e_pin.statics import loading as cs
+    from pm2e_pin.statics.joint_space import chain_torques
     rule = getattr(cs, rule_name)
     cfg = pm2e_pin.assemble(gd_6ups, "GD")
     for chain in gd_6ups.chains:
         s = chain_screws(gd_6ups, cfg, chain)
-        W = s.inverse_jacobian.T @ cs.chain_torques(cfg, s)
+        W = s.inverse_jacobian.T @ chain_torques(cfg, s)
         dP = cs.anchor_rates(s, rule, cfg)
         dT = cs.twist_derivatives(s.spatial, s.restriction, list(s.rows), s.reference, dP, "constant")
         assert np.abs(W).max() > 1.0  # the legs are loaded

@@ -1,0 +1,3 @@
+"""Stage 3, statics and stiffness: joint torques, structural compliance, the loading term, Eq. 2.43,
+the PM2E Jacobian and K (Ch. 5, 6), finite differences, deflection, ellipsoids. May import:
+kinematics, model, errors, labelled."""

@@ -1,0 +1,80 @@
+"""Helpers shared by test modules: running the CLI, small model texts, copies of bundled models."""
+from __future__ import annotations
+
+import re
+import shutil
+import subprocess
+import sys
+from importlib.metadata import entry_points
+from pathlib import Path
+
+from conftest import MODELS, ROOT
+from lxml import etree
+
+from pm2e_pin.check.checks import expectation_path
+from pm2e_pin.model.file_format import NS
+
+MECH_I_POSES = ["I-a", "I-b", "I-c", "I-d", "I-e", "I-f", "I-g", "I-h"]
+
+PM2E = Path(sys.executable).parent / "pm2e"
+COMMAND = [str(PM2E)] if PM2E.exists() else [sys.executable, "-m", "pm2e_pin"]
+
+
+def run(*args, check=True):
+    out = subprocess.run(COMMAND + [str(a) for a in args], capture_output=True, text=True)
+    if check:
+        assert out.returncode == 0, out.stderr
+    return out
+
+
+MINI = f"""<?xml version="1.0"?>
+<robot name="mini" xmlns:pm2e="{NS}">
+  <link name="base"/>
+  <link name="ee"/>
+  <link name="ee_a"/>
+  <link name="l1"/>
+  <link name="tip"/>
+  <joint name="ee_free" type="floating"><parent link="base"/><child link="ee"/></joint>
+  <joint name="ee_a_fixed" type="fixed"><parent link="ee"/><child link="ee_a"/><origin xyz="0.1 0 0"/></joint>
+  <joint name="j1" type="revolute"><parent link="base"/><child link="l1"/><axis xyz="0 0 1"/>
+    <limit lower="-7" upper="7" effort="1" velocity="1"/></joint>
+  <joint name="j2" type="prismatic"><parent link="l1"/><child link="tip"/><axis xyz="1 0 0"/>
+    <limit lower="0" upper="1" effort="1" velocity="1"/></joint>
+  <pm2e:mechanism planar="true"/>
+  <pm2e:end_effector name="ee" link="ee"/>
+  <pm2e:loop name="leg" type="planar" link="tip" to="ee_a"/>
+  <pm2e:joint name="j1" role="zero_stiffness"/>
+  <pm2e:joint name="j2" role="passive_compliant" stiffness="100" rest="0.05"/>
+</robot>
+"""
+
+
+def copy_model(tmp_path, name="mechanism_I", with_expectations=True, folder="."):
+    d = tmp_path / folder
+    d.mkdir(parents=True, exist_ok=True)
+    model = d / f"{name}.urdf"
+    shutil.copy(MODELS / f"{name}.urdf", model)
+    if with_expectations:
+        shutil.copy(MODELS / f"{name}.expect.toml", expectation_path(model))
+    return model
+
+
+def set_joint_stiffness(model, joint, factor):
+    """Scale the stiffness of ``<pm2e:joint name=joint>`` in a model file; returns the new value."""
+    doc = etree.parse(str(model))
+    (el,) = doc.getroot().findall(f"{{{NS}}}joint[@name='{joint}']")
+    k = float(el.get("stiffness")) * factor
+    el.set("stiffness", repr(k))
+    doc.write(str(model))
+    return k
+
+
+def plugin_args() -> list[str]:
+    """``-p pm2e_pin.check.pytest_plugin`` unless the installed package registers it (it does once
+    installed from this tree, as in CI; an older editable install may not)."""
+    installed = any(ep.value == "pm2e_pin.check.pytest_plugin" for ep in entry_points(group="pytest11"))
+    return [] if installed else ["-p", "pm2e_pin.check.pytest_plugin"]
+
+
+def code_blocks(path, lang):
+    return re.findall(rf"```{lang}\n(.*?)```", (ROOT / path).read_text(), re.S)
