@@ -1,0 +1,89 @@
+"""``pm2e stiffness``: K at a pose (Eqs. 2.43, 6.2), as labelled text or JSON."""
+from __future__ import annotations
+
+import argparse
+import json
+
+from ..errors import PoseError
+from ..kinematics.assembly import assemble
+from ..model.file_format import TORSION_RULES
+from ..model.poses import pose_dict
+from ..statics.cartesian import stiffness
+from ..statics.finite_difference import stiffness_fd
+from ..statics.loading import LOADINGS, MOMENT_ARMS
+from .common import LOADING_HELP, frame_line, load_model, model_args, points_json, pose_args, pose_from_args, pose_line
+
+
+def stiffness_json(mech, result, fd=None) -> dict:
+    cfg = result.configuration
+    out = {
+        "model": mech.files,
+        "pose_name": cfg.pose_name,
+        "pose": {name: pose_dict(M, mech.planar) for name, M in cfg.ee.items()},
+        "axes": list(result.axes),
+        "K": result.K.values.tolist(),
+        "units": result.K.units(),
+        "wrench": result.wrench.values.tolist(),
+        "loading": result.loading,
+        "moment_arm": result.moment_arm,
+        "structural": result.structural,
+        "torsion": result.torsion,
+        "frame": getattr(result, "frame", "ee"),
+        "reference_point": points_json(mech, cfg, getattr(result, "frame", "ee")),
+        "residual": cfg.residual,
+        "joints": {j.name: float(cfg.q[j.idx_q]) for c in mech.chains for j in c.joints},
+    }
+    if fd is not None:
+        out["K_fd"] = fd.values.tolist()
+    return out
+
+
+def stiffness_text(mech, result, fd=None) -> str:
+    cfg = result.configuration
+    arm = ", moment arm from the base point (Sect. 4.2.3)" if result.moment_arm == "base" else ""
+    if mech.elements:
+        arm += ("; structural compliance on" + (f" (torsion: {result.torsion})" if result.torsion else "")
+                if result.structural else "; no structural compliance (Eq. 3.18)")
+    lines = [
+        pose_line(mech, cfg),
+        f"loading: {result.loading}: {LOADING_HELP[result.loading]}{arm}",
+        frame_line(mech, cfg, getattr(result, "frame", "ee")),
+        result.K.to_text(f"K = -dW/dx, twists [{' '.join(result.axes)}]:"),
+        result.wrench.to_text("wrench the mechanism applies (J_e^-T tau_e):"),
+    ]
+    if fd is not None:
+        lines.append(fd.to_text("K by central finite differences of the assembled equilibrium wrench:"))
+    return "\n".join(lines)
+
+
+def run(args) -> int:
+    mech = load_model(args)
+    cfg = assemble(mech, pose_from_args(mech, args))
+    result = stiffness(mech, cfg, args.loading, args.moment_arm, args.structural, args.torsion, args.frame)
+    if args.finite_differences and args.frame != "ee":
+        raise PoseError(None, "--finite-differences", "finite differences are taken at the EE reference points "
+                        "(--frame ee)")
+    fd = stiffness_fd(mech, cfg) if args.finite_differences else None
+    if args.json:
+        print(json.dumps(stiffness_json(mech, result, fd), indent=2))
+    else:
+        print(stiffness_text(mech, result, fd))
+    return 0
+
+
+def add_parser(sub) -> None:
+    p = sub.add_parser("stiffness", help="Cartesian stiffness matrix K at a pose (Eqs. 2.43, 6.2)")
+    model_args(p)
+    pose_args(p)
+    p.add_argument("--loading", choices=LOADINGS, default="thesis", help="loading term (default: thesis)")
+    p.add_argument("--moment-arm", choices=MOMENT_ARMS, default="ee",
+                   help="'base': spring moment arm from the base point (Griffis-Duffy, Sect. 4.2.3)")
+    p.add_argument("--structural", action=argparse.BooleanOptionalAction, default=True,
+                   help="structural compliance of links and flexures (default on; off: zero stiffness in the "
+                        "constrained directions, Eq. 3.18)")
+    p.add_argument("--torsion", choices=TORSION_RULES, help="override the beams' torsion rule: 'polar' "
+                   "(Eq. 3.12 as printed) or 'saint-venant' (the rectangle's torsion constant)")
+    p.add_argument("--finite-differences", action="store_true",
+                   help="also give K by central finite differences of the assembled equilibrium wrench")
+    p.add_argument("--json", action="store_true", help="one JSON object instead of text")
+    p.set_defaults(func=run)

@@ -1,0 +1,59 @@
+"""``pm2e view``: the meshcat scene of a mechanism, live or as a static page (docs/viewer.md)."""
+from __future__ import annotations
+
+import argparse
+import sys
+
+from ..statics.loading import LOADINGS
+from .common import load_model, model_args
+
+
+def run(args) -> int:
+    """``pm2e view``: a live meshcat viewer on 127.0.0.1, or with ``--html`` a static page.
+
+    Messages (an unknown pose, a bad wrench, a singular K) go to stderr; the scene still shows
+    the undeformed mechanism, and errors give exit status 2 after the page is written.
+    """
+    import signal
+    import time
+
+    from .. import viz  # meshcat is imported for this command only
+    from ..statics.deflection import ee_prefix
+    mech = load_model(args)
+    v = viz.view(mech, args.pose, args.wrench, (args.ee1_wrench, args.ee2_wrench), args.scale, args.loading,
+                 args.structural, args.chain)
+    for m in v.messages:
+        print(f"pm2e: {m.level}: {m.text}", file=sys.stderr)
+    if v.deflection is not None:
+        several = len(mech.end_effectors) > 1
+        print(f"dx = K^-1 w at the reference point{'s' if several else ''}, world axes (drawn x {v.scale:.3g}): "
+              + "; ".join(v.deflection.text(ee_prefix(mech, ee)) for ee in mech.end_effectors))
+    if args.html:
+        v.write_html(args.html)
+        print(f"wrote {args.html}")
+        return 2 if v.errors else 0
+    # before the server starts: a SIGTERM at any later moment exits through atexit, which stops it
+    signal.signal(signal.SIGTERM, lambda *_: sys.exit(0))
+    vis = v.show()
+    print(f"meshcat viewer: {vis.url()} (listening on 127.0.0.1 only; Ctrl-C to stop)", flush=True)
+    while True:
+        time.sleep(3600)
+
+
+def add_parser(sub) -> None:
+    p = sub.add_parser("view", help="meshcat scene: the mechanism, screws, a load, its deflection, ellipsoids")
+    model_args(p)
+    p.add_argument("--pose", help="named pose of the model (default: the home pose)")
+    p.add_argument("--wrench", metavar="SPEC", help="external wrench on the end-effector at its reference point, "
+                   "world axes: fx,fy,fz (N), mx,my,mz (N m); planar models take fx, fy, mz")
+    p.add_argument("--ee1-wrench", metavar="SPEC", help="a PM2E: wrench on the first end-effector at its reference "
+                   "point (components as --wrench; omitted: zero)")
+    p.add_argument("--ee2-wrench", metavar="SPEC", help="a PM2E: wrench on the second end-effector (as --ee1-wrench)")
+    p.add_argument("--scale", type=float, help="amplification of the drawn deflection (default: the largest "
+                   "displacement drawn as a tenth of the mechanism's size)")
+    p.add_argument("--loading", choices=LOADINGS, default="thesis", help="loading term (default: thesis)")
+    p.add_argument("--structural", action=argparse.BooleanOptionalAction, default=True,
+                   help="structural compliance of links and flexures (default on)")
+    p.add_argument("--chain", metavar="CHAIN", help="draw this chain's twists and wrenches")
+    p.add_argument("--html", metavar="OUT.html", help="write a self-contained page and exit")
+    p.set_defaults(func=run)
