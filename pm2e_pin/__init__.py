@@ -37,7 +37,7 @@ API = {
     "parse_pose_text": "model.poses",
     "stiffness": "statics.cartesian",
     "net_wrench": "statics.cartesian",
-    "StiffnessResult": "statics.pm",
+    "StiffnessResult": "statics.result",
     "stiffness_fd": "statics.finite_difference",
     "ModelError": "errors",
     "Pm2eError": "errors",

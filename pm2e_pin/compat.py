@@ -17,7 +17,7 @@ import warnings
 
 #: old module -> the modules that hold its names now (searched in this order)
 MOVED = {
-    "cartesian_stiffness": ("statics.cartesian", "statics.pm", "statics.loading", "statics.joint_space"),
+    "cartesian_stiffness": ("statics.cartesian", "statics.result", "statics.loading", "statics.joint_space"),
     "model_format": ("model.file_format",),
     "builder": ("model.builder",),
     "topology": ("model.topology",),

@@ -52,8 +52,8 @@ def test_a_lower_stage_importing_a_higher_one_breaks_the_lint(tmp_path, lower, h
 
 def test_an_import_cycle_between_sibling_modules_breaks_the_lint(tmp_path):
     project = copy_of_the_project(tmp_path)
-    module = project / "pm2e_pin" / "statics" / "joint_space.py"  # pm imports joint_space
-    module.write_text(module.read_text() + "\nfrom . import pm  # a cycle\n")
+    module = project / "pm2e_pin" / "statics" / "joint_space.py"  # pm2e imports joint_space
+    module.write_text(module.read_text() + "\nfrom . import pm2e  # a cycle\n")
     out = lint_imports(project)
     assert out.returncode == 1 and "no import cycles" in out.stdout and "BROKEN" in out.stdout
 
@@ -96,9 +96,9 @@ def test_old_names_of_the_cartesian_stiffness_module_are_found_in_their_new_modu
     sys.modules.pop("pm2e_pin.cartesian_stiffness", None)
     with pytest.warns(DeprecationWarning):
         from pm2e_pin.cartesian_stiffness import LOADINGS, StiffnessResult, chain_torques, stiffness
-    from pm2e_pin.statics import cartesian, joint_space, loading, pm
+    from pm2e_pin.statics import cartesian, joint_space, loading, result
     assert (stiffness, StiffnessResult, chain_torques, LOADINGS) == (
-        cartesian.stiffness, pm.StiffnessResult, joint_space.chain_torques, loading.LOADINGS)
+        cartesian.stiffness, result.StiffnessResult, joint_space.chain_torques, loading.LOADINGS)
 
 
 def test_the_viewer_api_is_pm2e_pin_viz_and_its_other_old_names_warn():

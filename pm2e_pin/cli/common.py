@@ -9,7 +9,7 @@ from ..labelled import LabelledVector  # noqa: F401 - re-exported for the comman
 from ..model.file_format import JointRole
 from ..model.mechanism import Mechanism, load_mechanism
 from ..model.poses import Pose, named_pose, parse_pose_text, pose_text
-from ..statics.pm2e import FRAMES, frame_points
+from ..statics.frames import FRAMES, frame_points
 
 LOADING_HELP = {
     "thesis": "Jacobian-derivative term as in the thesis (attachment vectors a_i held constant)",

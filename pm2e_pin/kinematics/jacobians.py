@@ -91,7 +91,9 @@ def chain_screws(mech: Mechanism, cfg: Configuration, chain: Chain, ee: str | No
 
     The point is the reference point of end-effector ``ee`` (default: the mechanism's one
     end-effector), or the world point ``reference`` (a PM2E's screws are all at the world
-    origin, App. E.2).
+    origin, App. E.2). Twists of restriction stated in the model are given at the reference point
+    of ``ee``, in its axes (world axes at ``reference`` for a chain to a body that is not an
+    end-effector); the default rule takes the orthogonal complement at the point of analysis.
     """
     rows = tuple(analysis_rows(mech.planar))
     dim, C = len(rows), chain.connectivity
@@ -101,30 +103,30 @@ def chain_screws(mech: Mechanism, cfg: Configuration, chain: Chain, ee: str | No
                          "method does not cover (Sect. 2.2.1)")
     if reference is None:
         ee = ee or mech.end_effector.name
-        r = cfg.reference_point(ee)
-        R = cfg.ee[ee].rotation
-    else:
-        r, R = np.asarray(reference, dtype=float), np.eye(3)
+    r = cfg.reference_point(ee) if reference is None else np.asarray(reference, dtype=float)
+    R = cfg.ee[ee].rotation if ee is not None else np.eye(3)
+    given_at = cfg.reference_point(ee) if ee is not None else r
     S = spatial_twists(mech, cfg, chain)
     Tp = twists_at(S, r)[list(rows)]
     length = chain_length(cfg, chain)
     if C < dim and condition_number(mech, Tp, length) > SINGULAR_CONDITION:
         _raise_singular(mech, cfg, f"chain '{chain.name}'", "its twists of permission are linearly dependent",
                         condition_number(mech, Tp, length))
-    Tc, rule = twists_of_restriction(mech, chain, Tp, R)
+    Tc, rule = twists_of_restriction(mech, chain, Tp, R, r - given_at)
     T = np.hstack((Tp, Tc))
     return ChainScrews(chain, r, S, Tp, Tc, checked_inverse(mech, cfg, f"chain '{chain.name}'", T, length, C),
                        rows, rule)
 
 
 def twists_of_restriction(mech: Mechanism, chain: Chain | None, Tp: np.ndarray,
-                          R: np.ndarray) -> tuple[np.ndarray, str]:
+                          R: np.ndarray, shift: np.ndarray | None = None) -> tuple[np.ndarray, str]:
     """The dim - C twists of restriction of a chain, at the reference point (analysis rows).
 
-    Given in the model file (``<pm2e:restriction>``, in the axes ``R`` of the EE frame):
-    those, turned to world axes. Otherwise the default rule: an orthonormal basis of the
-    orthogonal complement of the twists of permission, i.e. the wrenches of constraint read as twists (for Mechanism II
-    these span Eqs. 2.53-2.55). With it the wrenches of actuation are the Moore-Penrose
+    Given in the model file (``<pm2e:restriction>``, in the axes ``R`` of the EE frame, at a point
+    ``shift`` before the point of analysis): those, turned to world axes and moved to that point.
+    Otherwise the default rule: an orthonormal basis of the orthogonal complement of the twists of
+    permission, i.e. the wrenches of constraint read as twists (for Mechanism II these span
+    Eqs. 2.53-2.55). With it the wrenches of actuation are the Moore-Penrose
     pseudo-inverse of the twists of permission.
     """
     dim, C = Tp.shape
@@ -134,6 +136,8 @@ def twists_of_restriction(mech: Mechanism, chain: Chain | None, Tp: np.ndarray,
     if spec is not None:
         tw = np.array(spec.twists, dtype=float).T  # 6 x (dim - C), EE axes
         tw = np.vstack((R @ tw[:3], R @ tw[3:]))
+        if shift is not None:
+            tw = twists_at(tw, shift)
         return tw[list(analysis_rows(mech.planar))], "model"
     u, _, _ = np.linalg.svd(Tp)
     return u[:, C:], "complement"

@@ -145,3 +145,61 @@ def adjoint_to(M: pin.SE3, r: np.ndarray) -> np.ndarray:
     Ad[3:, 3:] = R
     Ad[3:, :3] = -skew(r - p) @ R  # v(r) = v(p) + w x (r - p)
     return Ad
+
+
+def ad(xi: np.ndarray) -> np.ndarray:
+    """6x6 matrix of the Lie bracket with the twist ``xi`` (thesis order): ``ad(a) @ b == lie_bracket(a, b)``."""
+    A = np.zeros((6, 6))
+    A[:3, :3] = A[3:, 3:] = skew(xi[:3])
+    A[3:, :3] = skew(xi[3:])
+    return A
+
+
+_PIN = np.array([3, 4, 5, 0, 1, 2])  # thesis order from Pinocchio's, and back (the permutation is its own inverse)
+
+
+def to_pinocchio(xi: np.ndarray) -> np.ndarray:
+    """A twist or wrench in thesis order as Pinocchio's ``[linear; angular]`` (the inverse of from_pinocchio)."""
+    return np.asarray(xi)[_PIN]
+
+
+def exp_twist(xi: np.ndarray) -> pin.SE3:
+    """The placement exp(xi) of a twist ``[phi; rho]`` (thesis order), Pinocchio's exp6."""
+    return pin.exp6(pin.Motion(np.asarray(xi, dtype=float)[_PIN]))
+
+
+def log_twist(M: pin.SE3) -> np.ndarray:
+    """The twist ``[phi; rho]`` (thesis order) with exp_twist(xi) == M, Pinocchio's log6."""
+    return pin.log6(M).vector[_PIN]
+
+
+def right_jacobian(xi: np.ndarray) -> np.ndarray:
+    """J_r(xi) with exp(xi + d) = exp(xi) exp(J_r(xi) d) (thesis order), Pinocchio's Jexp6."""
+    return pin.Jexp6(pin.Motion(np.asarray(xi, dtype=float)[_PIN]))[np.ix_(_PIN, _PIN)]
+
+
+def adjoint(M: pin.SE3) -> np.ndarray:
+    """6x6 map of twists in the frame M (at its origin, its axes) to twists at the world origin."""
+    return adjoint_to(M, np.zeros(3))
+
+
+def right_jacobian_derivatives(xi: np.ndarray, directions: np.ndarray, tol: float = 1e-17) -> np.ndarray:
+    """``D[b] = d J_r(xi) / d xi . directions[:, b]`` (r x 6 x 6).
+
+    J_r(xi) = phi(-ad xi) with phi(A) = sum_k A^k / (k+1)!; its derivative along E = -ad(d) is the
+    upper-right block of phi([[A, E], [0, A]]), summed until a term falls below ``tol`` (a few
+    terms for the small deformations of structural elements).
+    """
+    r = directions.shape[1]
+    B = np.zeros((r, 12, 12))
+    B[:, :6, :6] = B[:, 6:, 6:] = -ad(xi)
+    for b in range(r):
+        B[b, :6, 6:] = -ad(directions[:, b])
+    term = np.broadcast_to(np.eye(12), (r, 12, 12))
+    total = np.zeros((r, 6, 6))
+    for k in range(1, 40):
+        term = term @ B / (k + 1)
+        total += term[:, :6, 6:]
+        if np.abs(term).max() < tol:
+            break
+    return total

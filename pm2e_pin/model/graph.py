@@ -1,10 +1,11 @@
-"""The graph of a parallel manipulator with two end-effectors (Sect. 5.2, Fig. 5.3).
+"""The graph of a mechanism (Sect. 5.2, Fig. 5.3): a PM is the graph with one end-effector.
 
 From the bodies and chains of a mechanism: the terminal links (every body but the base),
 the legs (chains from the base to a terminal link), the internal serial chains (chains
 between terminal links), which must form one internal closed loop through all terminal
 links, and the two end-effector serial chains: the two paths around that loop from the
-first end-effector to the second.
+first end-effector to the second. A mechanism with one end-effector (a PM, or a serial arm) has
+one terminal link, its end-effector, every chain a leg to it, and no internal chain.
 """
 from __future__ import annotations
 
@@ -51,18 +52,32 @@ class EndEffectorChain:
 @dataclass(frozen=True)
 class Pm2eGraph:
     ee1: str  # end-effector names
-    ee2: str
-    ee_links: tuple[str, str]  # their bodies (terminal links)
+    ee2: str | None  # None: one end-effector
+    ee_links: tuple[str, ...]  # their bodies (terminal links), one or two
     terminal_links: tuple[str, ...]
     legs: dict  # terminal link -> tuple of leg chains
     internal: tuple[Chain, ...]  # around the loop
     ee_chains: tuple[EndEffectorChain, EndEffectorChain]
+
+    @property
+    def end_effectors(self) -> tuple[str, ...]:
+        return (self.ee1,) if self.ee2 is None else (self.ee1, self.ee2)
 
     def ee_chain_of(self, link: str) -> EndEffectorChain | None:
         for k in self.ee_chains:
             if link in k.intermediate_links:
                 return k
         return None
+
+
+def mechanism_graph(mech: Mechanism) -> Pm2eGraph:
+    """The graph of any mechanism the analysis covers: one end-effector (a PM or a serial arm,
+    whose chains all run from the base to it) or two (:func:`pm2e_graph`)."""
+    if len(mech.end_effectors) != 1:
+        return pm2e_graph(mech)
+    mech.check_parallel()
+    ee = mech.end_effector
+    return Pm2eGraph(ee.name, None, (ee.link,), (ee.link,), {ee.link: tuple(mech.chains)}, (), ())
 
 
 def pm2e_graph(mech: Mechanism) -> Pm2eGraph:

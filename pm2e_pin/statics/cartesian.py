@@ -1,8 +1,10 @@
 """Cartesian stiffness and static wrench of any mechanism: a PM (Eq. 2.43) or a PM2E (Eq. 6.2).
 
-The entry points of the stiffness stage: :func:`stiffness` and :func:`net_wrench` give a
-model with one end-effector the PM analysis (:mod:`.pm`) and a model with two the PM2E
-analysis (:mod:`.pm2e`).
+The entry points of the stiffness stage. ``thesis`` and ``none`` come from the Jacobian of the
+mechanism's graph (:func:`pm2e_pin.statics.pm2e.graph_stiffness`; a PM is the graph with one
+end-effector), ``exact`` from the elastic model (:func:`pm2e_pin.statics.tangent.elastic_stiffness`).
+With loads, the mechanism holds the pose itself (:func:`pm2e_pin.statics.tangent.loaded_equilibrium`)
+and every variant is taken in that equilibrium.
 """
 from __future__ import annotations
 
@@ -10,35 +12,59 @@ from ..errors import StiffnessError
 from ..kinematics.assembly import Configuration
 from ..labelled import LabelledVector
 from ..model.mechanism import Mechanism
-from .pm import StiffnessResult, pm_net_wrench, pm_stiffness
-from .pm2e import Pm2eStiffness, pm2e_stiffness, static_wrenches
+from .loading import check_options
+from .loads import NO_LOADS, Loads, check_loads
+from .pm2e import graph_stiffness, static_wrenches
+from .result import StiffnessResult
+from .tangent import elastic_stiffness, holding_notes, loaded_equilibrium
+
+RIGID_EXACT_NOTE = ("exact without structural compliance: the constrained directions neither deform nor carry load "
+                    "(Eq. 3.18's model), so their twists of restriction enter the loading term; turn structural "
+                    "compliance on for the elastic model")
 
 
 def stiffness(mech: Mechanism, cfg: Configuration, loading: str = "thesis", moment_arm: str = "ee",
-              structural: bool = True, torsion: str | None = None,
-              frame: str = "ee") -> StiffnessResult | Pm2eStiffness:
+              structural: bool = True, torsion: str | None = None, frame: str = "ee",
+              loads: Loads | None = None) -> StiffnessResult:
     """Cartesian stiffness matrix K at ``cfg`` (Eq. 2.43; a PM2E: Eq. 6.2).
 
-    Twists and wrenches are at the end-effector reference point, world axes. ``structural``
-    selects the structural compliance of links and flexures (Eqs. 2.36-2.39; off: Eq. 3.18);
-    ``torsion`` (``polar`` or ``saint-venant``) overrides the beams' torsion rule. Returns K,
-    the net wrench of the chains and the two terms of Eq. 2.43, all labelled. A model with two
-    end-effectors gets the PM2E analysis (:func:`pm2e_pin.statics.pm2e.pm2e_stiffness`, ``frame``
-    ``ee``, ``measurement`` or ``world``).
+    Twists and wrenches are at the end-effector reference point(s), world axes (``frame``: ``ee``,
+    ``measurement`` or ``world``, Eq. 6.26). ``structural`` selects the structural compliance of
+    links and flexures (Eqs. 2.36-2.39; off: Eq. 3.18); ``torsion`` (``polar`` or
+    ``saint-venant``) overrides the beams' torsion rule; ``loads`` (:class:`~pm2e_pin.statics.loads.Loads`)
+    are carried by the mechanism, whose actuated joints hold the pose. Returns K, the wrench of
+    the chains and the two parts of K, all labelled.
     """
-    if mech.is_pm2e:
+    check_options(loading, moment_arm, torsion)
+    loads = loads or NO_LOADS
+    check_loads(mech, loads)
+    notes: tuple = ()
+    if loads:
         if moment_arm != "ee":
-            raise StiffnessError(None, "moment arm", "the base-point moment arm is for single end-effector PMs")
-        return pm2e_stiffness(mech, cfg, loading, structural, torsion, frame)
-    if frame != "ee":
-        raise StiffnessError(None, "frame", f"frame '{frame}' needs a model with two end-effectors and "
-                             "measurement frames; a PM's K is at its reference point")
-    return pm_stiffness(mech, cfg, loading, moment_arm, structural, torsion)
+            raise StiffnessError(None, "moment arm", "the base-point moment arm takes no loads")
+        sol, rest, _ = loaded_equilibrium(mech, cfg, loads, structural, torsion)
+        notes = holding_notes(mech, cfg, sol)
+        if loading == "exact":
+            return elastic_stiffness(mech, sol.state.cfg, structural, torsion, frame, loads, rest, notes)
+        result = graph_stiffness(mech, cfg, loading, moment_arm, structural, torsion, frame,
+                                 wrenches=sol.state.wrenches)
+        return _with(result, loads, notes)
+    if loading == "exact":
+        try:
+            return elastic_stiffness(mech, cfg, structural, torsion, frame)
+        except StiffnessError as exc:
+            if structural or "constrained directions is infinite" not in exc.problem:
+                raise
+        notes = (RIGID_EXACT_NOTE,)
+    return _with(graph_stiffness(mech, cfg, loading, moment_arm, structural, torsion, frame), None, notes)
+
+
+def _with(result: StiffnessResult, loads, notes: tuple) -> StiffnessResult:
+    from dataclasses import replace
+    return replace(result, loads=loads if loads else None, notes=tuple(result.notes) + tuple(notes))
 
 
 def net_wrench(mech: Mechanism, cfg: Configuration) -> LabelledVector:
     """The net wrench the chains apply on the end-effector at its reference point (Eq. 2.20);
     for a PM2E the wrenches on both end-effectors at their reference points (Eq. 5.62)."""
-    if mech.is_pm2e:
-        return static_wrenches(mech, cfg, "ee")
-    return pm_net_wrench(mech, cfg)
+    return static_wrenches(mech, cfg, "ee")

@@ -30,7 +30,7 @@ from ..kinematics.assembly import Configuration, assemble, mechanism_size
 from ..labelled import SPATIAL_AXES, LabelledVector, axes_for, is_rotational, twist_unit
 from ..model.mechanism import Mechanism
 from ..model.poses import Pose, displaced, parse_assignments
-from .pm import StiffnessResult
+from .result import StiffnessResult
 
 #: wrench component names on the command line -> axis labels of the analysis space
 WRENCH_NAMES = {"mx": "rx", "my": "ry", "mz": "rz", "fx": "x", "fy": "y", "fz": "z"}

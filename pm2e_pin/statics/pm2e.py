@@ -1,30 +1,32 @@
-"""Statics and stiffness of a parallel manipulator with two end-effectors (Ch. 5, 6).
+"""Statics and stiffness of a mechanism's graph (Ch. 5, 6): a PM2E, or a PM as its one-end-effector case.
 
-With the Jacobian of :mod:`.pm2e_jacobian` (all screws at the world origin O):
+With the Jacobian of :mod:`.pm2e_jacobian` (screws at the analysis point: the world origin O for
+a PM2E, the reference point for one end-effector):
 
-Statics: [W_e1; W_e2] = M_t^T W_n with W_n the legs' wrenches on the terminal links (Eq. 5.62),
-in the frame the user asks for (Eqs. 5.69, 6.26), and its change between two poses (Eq. 6.29).
-Stiffness (Eq. 6.2): K = (loading) + sum over legs of B_b^T (J_e^-T K_qe J_e^-1)_leg B_b + sum over
-internal chains of their stiffness in the multiply constrained directions (Eqs. 6.17, 6.22, 6.23).
+Statics: [W_e1; W_e2] = M_t^T W_n with W_n the legs' wrenches on the terminal links (Eq. 5.62; one
+end-effector: the sum of the legs' wrenches, Eq. 2.20), in the frame the user asks for (Eqs. 5.69,
+6.26), and its change between two poses (Eq. 6.29).
+Stiffness (Eq. 6.2, Eq. 2.43 for one end-effector): K = (loading) + sum over legs of
+B_b^T (J_e^-T K_qe J_e^-1)_leg B_b + sum over internal chains of their stiffness in the multiply
+constrained directions (Eqs. 6.17, 6.22, 6.23).
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
-import pinocchio as pin
 
 from ..errors import StiffnessError
 from ..kinematics.assembly import Configuration
-from ..kinematics.screws import adjoint_to, brackets, skew, twists_at
+from ..kinematics.screws import brackets, skew, twists_at, wrench_shift
 from ..labelled import LabelledMatrix, LabelledVector, analysis_rows
 from ..model.elements import chain_items
-from ..model.graph import pm2e_graph
 from ..model.mechanism import Mechanism
+from .frames import FRAMES, frame_adjoint, frame_points, moment_arm_term
 from .joint_space import chain_torques, elastic_joint_stiffness
 from .loading import (
+    EXACT,
     SPATIAL,
     THESIS,
+    THESIS_BASE_ARM,
     DerivativeRule,
     chain_loading_term,
     check_options,
@@ -40,67 +42,21 @@ from .pm2e_jacobian import (
     pm2e_axes,
     pm2e_jacobian,
 )
+from .result import StiffnessResult
 from .structural import deformation_shares, element_compliances
 
-FRAMES = ("ee", "measurement", "world")
+#: a PM2E's result was called this; it is the same result as a PM's
+Pm2eStiffness = StiffnessResult
 
 
-# ----------------------------------------------------------------------------- frames
-
-
-def frame_points(mech: Mechanism, cfg: Configuration, frame: str) -> list[pin.SE3]:
-    """Per end-effector, the frame (world placement) K and the wrenches are expressed in.
-
-    ``world``: the points coinciding with O, world axes (the thesis's K^O). ``ee``: the EE
-    reference points, world axes. ``measurement``: the measurement frames of the model
-    (Eq. 5.69, 6.26; Mechanism IV: 42.6 mm above the EE frames), their own axes.
-    """
-    out = []
-    for name, ee in mech.end_effectors.items():
-        if frame == "world":
-            out.append(pin.SE3.Identity())
-        elif frame == "ee":
-            out.append(pin.SE3(np.eye(3), cfg.reference_point(name)))
-        else:
-            if ee.measurement is None:
-                raise StiffnessError(mech.files, ee.where, "has no <pm2e:measurement> frame")
-            xyz, rpy = ee.measurement
-            out.append(cfg.ee[name] * pin.SE3(pin.rpy.rpyToMatrix(*rpy), np.array(xyz)))
-    return out
-
-
-def frame_adjoint(mech: Mechanism, frames: list[pin.SE3]) -> np.ndarray:
-    """Block-diagonal Ad of Eq. 6.26: twists in the frames -> twists at the origin (2 dim square)."""
-    rows = list(analysis_rows(mech.planar))
-    blocks = [adjoint_to(M, ORIGIN)[np.ix_(rows, rows)] for M in frames]
-    dim = len(rows)
-    Ad = np.zeros((2 * dim, 2 * dim))
-    Ad[:dim, :dim], Ad[dim:, dim:] = blocks
-    return Ad
-
-
-def moment_arm_term(mech: Mechanism, frames: list[pin.SE3], W_origin: np.ndarray) -> np.ndarray:
-    """The change of a wrench's moment as its body-fixed reference point moves with the body:
-    -skew(f) in the rotation rows and translation columns of each end-effector, in the frame's
-    axes. Zero for the thesis's mapping (Eq. 6.26 holds the points fixed in space)."""
-    rows = list(analysis_rows(mech.planar))
-    dim = len(rows)
-    out = np.zeros((2 * dim, 2 * dim))
-    for i, M in enumerate(frames):
-        w = np.zeros(6)
-        w[rows] = W_origin[i * dim:(i + 1) * dim]
-        R = M.rotation
-        block = np.zeros((6, 6))
-        block[:3, 3:] = R.T @ (-skew(w[3:])) @ R
-        out[i * dim:(i + 1) * dim, i * dim:(i + 1) * dim] = block[np.ix_(rows, rows)]
-    return out
-
-
-def static_wrenches(mech: Mechanism, cfg: Configuration, frame: str = "ee") -> LabelledVector:
-    """The wrenches the mechanism applies on both end-effectors (Eq. 5.62), in ``frame`` (Eq. 5.69)."""
+def static_wrenches(mech: Mechanism, cfg: Configuration, frame: str = "ee", torques: dict | None = None
+                    ) -> LabelledVector:
+    """The wrenches the mechanism applies on its end-effector(s) (Eqs. 2.20, 5.62), in ``frame`` (Eq. 5.69).
+    ``torques``: chain name -> tau of its joints, real then virtual (default: the springs')."""
     jac = pm2e_jacobian(mech, cfg)
-    W0 = ee_wrenches_at_origin(jac, leg_wrenches(cfg, jac))
-    return LabelledVector(frame_adjoint(mech, frame_points(mech, cfg, frame)).T @ W0, pm2e_axes(mech, jac.graph))
+    W0 = ee_wrenches_at_origin(jac, leg_wrenches(cfg, jac, torques))
+    Ad = frame_adjoint(mech, frame_points(mech, cfg, frame), jac.point)
+    return LabelledVector(Ad.T @ W0, pm2e_axes(mech, jac.graph))
 
 
 def differential_wrench(mech: Mechanism, before: Configuration, after: Configuration,
@@ -108,74 +64,103 @@ def differential_wrench(mech: Mechanism, before: Configuration, after: Configura
     """Eq. 6.29: the change of the end-effector wrenches from ``before`` to ``after``, both in
     the frames of ``before`` (the measurement frames before the displacement, Sect. 6.3.3)."""
     frames = frame_points(mech, before, frame)
-    Ad = frame_adjoint(mech, frames)
-    W = [ee_wrenches_at_origin(j, leg_wrenches(c, j)) for c, j in
-         ((before, pm2e_jacobian(mech, before)), (after, pm2e_jacobian(mech, after)))]
-    return LabelledVector(Ad.T @ (W[1] - W[0]), pm2e_axes(mech, pm2e_graph(mech)))
+    out = []
+    for cfg in (before, after):
+        jac = pm2e_jacobian(mech, cfg)
+        out.append(frame_adjoint(mech, frames, jac.point).T @ ee_wrenches_at_origin(jac, leg_wrenches(cfg, jac)))
+    return LabelledVector(out[1] - out[0], pm2e_axes(mech, jac.graph))
 
 
 # ----------------------------------------------------------------------------- stiffness
 
 
-@dataclass(frozen=True)
-class Pm2eStiffness:
-    """The 6x6 (planar) or 12x12 K of a PM2E, labelled ``e1.* e2.*``, in ``frame``."""
+def graph_stiffness(mech: Mechanism, cfg: Configuration, loading: str = "thesis", moment_arm: str = "ee",
+                    structural: bool = True, torsion: str | None = None, frame: str = "ee",
+                    torques: dict | None = None, wrenches: dict | None = None) -> StiffnessResult:
+    """K of Eq. 2.43 (one end-effector) or Eq. 6.2 (a PM2E) from the Jacobian of the graph, in ``frame``.
 
-    K: LabelledMatrix
-    wrench: LabelledVector  # the wrenches the mechanism applies on both end-effectors (Eq. 5.62)
-    elastic_part: LabelledMatrix
-    loading_part: LabelledMatrix
-    loading: str
-    frame: str
-    configuration: Configuration
-    structural: bool = True
-    torsion: str | None = None
-    moment_arm: str = "ee"
-
-    @property
-    def axes(self) -> tuple[str, ...]:
-        return self.K.rows
-
-
-def pm2e_stiffness(mech: Mechanism, cfg: Configuration, loading: str = "thesis", structural: bool = True,
-                   torsion: str | None = None, frame: str = "ee") -> Pm2eStiffness:
-    """K of Eq. 6.2 for a PM2E, mapped to ``frame`` (Eq. 6.26).
-
-    ``thesis``: the twists of each leg are differentiated at its attachment point and those of
-    each end-effector serial chain at its end on EE2 (held constant, as the thesis does), the
-    result mapped by the congruence of Eq. 6.26. ``exact``: the derivative of the equilibrium
-    wrenches of Eq. 5.62 with the reference points fixed on the end-effectors (world-origin
-    twists, the end-effector serial chains moving with EE1, then the moment-arm term of the
-    body-fixed points); the compliance ratios are held at their current value.
+    ``thesis``: the twists of each leg are differentiated at its attachment point (the vector a_i
+    held constant) and those of each end-effector serial chain at its end on EE2 (held constant,
+    as the thesis does), the result mapped by the congruence of Eq. 6.26. ``moment_arm="base"``
+    (one end-effector) differentiates them at the leg's base point, Griffis and Duffy's model
+    (Sect. 4.2.3). ``exact`` here is the derivative of the wrenches with rigid legs and the
+    virtual joints carrying nothing (Eq. 3.18's model, used without structural compliance): the
+    reference point fixed on the end-effector body, the twists of restriction following their
+    definition, the compliance ratios held. ``torques``: chain name -> tau (real, then virtual
+    joints) to use instead of the springs'; ``wrenches``: leg name -> the wrench it applies on its
+    terminal link (6, world origin, thesis order), from which those torques follow (a loaded
+    equilibrium, :func:`pm2e_pin.statics.tangent.loaded_equilibrium`).
     """
-    check_options(loading, "ee", torsion)
+    check_options(loading, moment_arm, torsion)
     if frame not in FRAMES:
         raise StiffnessError(None, "frame", f"'{frame}' is not one of {', '.join(FRAMES)}")
+    one = len(mech.end_effectors) == 1
+    if moment_arm != "ee" and not one:
+        raise StiffnessError(None, "moment arm", "the base-point moment arm is for single end-effector PMs")
     jac = pm2e_jacobian(mech, cfg, torsion)
-    n = 2 * mech.dim
+    if wrenches is not None:
+        torques = leg_torques(mech, jac, wrenches)
+    n = len(mech.end_effectors) * mech.dim
     elastic = _elastic_part(mech, cfg, jac, structural, torsion)
-    W_n = leg_wrenches(cfg, jac)
+    W_n = leg_wrenches(cfg, jac, torques)
     W0 = ee_wrenches_at_origin(jac, W_n)
     load = np.zeros((n, n))
     if loading != "none":
-        rule = THESIS if loading == "thesis" else SPATIAL
-        load = _leg_loading(mech, cfg, jac, rule) + _ee_chain_loading(mech, cfg, jac, W_n, loading == "exact",
-                                                                      torsion)
+        rule = {"thesis": THESIS_BASE_ARM if moment_arm == "base" else THESIS, "exact": EXACT if one else SPATIAL}
+        load = _leg_loading(mech, cfg, jac, rule[loading], torques) + \
+            _ee_chain_loading(mech, cfg, jac, W_n, loading == "exact", torsion)
     frames = frame_points(mech, cfg, frame)
-    Ad = frame_adjoint(mech, frames)
+    Ad = frame_adjoint(mech, frames, jac.point)
     K_el = Ad.T @ elastic @ Ad
     K_ld = Ad.T @ load @ Ad
-    if loading == "exact":
+    if loading == "exact" and not one:  # the PM's EXACT rule moves the reference point with the body itself
         K_ld = K_ld + moment_arm_term(mech, frames, W0)
+    if loading == "exact" and one and frame != "ee":
+        K_ld = K_ld + moment_arm_term(mech, frames, W0) - Ad.T @ moment_arm_term(mech, [_point_frame(jac)], W0) @ Ad
     axes = pm2e_axes(mech, jac.graph)
-    return Pm2eStiffness(LabelledMatrix(K_el + K_ld, axes, axes), LabelledVector(Ad.T @ W0, axes),
-                         LabelledMatrix(K_el, axes, axes), LabelledMatrix(K_ld, axes, axes), loading, frame, cfg,
-                         structural, torsion)
+    return StiffnessResult(LabelledMatrix(K_el + K_ld, axes, axes), LabelledVector(Ad.T @ W0, axes),
+                           LabelledMatrix(K_el, axes, axes), LabelledMatrix(K_ld, axes, axes), loading, moment_arm,
+                           cfg, _chain_wrenches(mech, jac, cfg, torques) if one else {}, structural, torsion, frame,
+                           joint_torques(mech, jac, cfg, torques))
+
+
+def leg_torques(mech, jac: Pm2eJacobian, wrenches: dict) -> dict:
+    """tau_i = T_i^T W_i (Eq. 2.10): each leg's torques, real and virtual, from the wrench it applies
+    (given at the world origin), its twists at the analysis point."""
+    rows = list(analysis_rows(mech.planar))
+    out = {}
+    for c, s, _ in jac.leg_items():
+        W = wrench_shift(np.asarray(jac.point, dtype=float)) @ np.asarray(wrenches[c.name], dtype=float)
+        out[c.name] = s.twists.T @ W[rows]
+    return out
+
+
+def _point_frame(jac: Pm2eJacobian):
+    import pinocchio as pin
+    return pin.SE3(np.eye(3), np.asarray(jac.point, dtype=float))
+
+
+def _chain_wrenches(mech, jac: Pm2eJacobian, cfg, torques) -> dict:
+    """Each leg's wrench on the end-effector at its reference point (one end-effector)."""
+    out = {}
+    for c, s, _ in jac.leg_items():
+        tau = torques[c.name] if torques is not None else chain_torques(cfg, s)
+        out[c.name] = LabelledVector(s.inverse_jacobian.T @ tau, mech.axes)
+    return out
+
+
+def joint_torques(mech, jac: Pm2eJacobian, cfg, torques) -> dict:
+    """Every real joint of the legs, by name: its torque in this analysis (N m or N)."""
+    out = {}
+    for c, s, _ in jac.leg_items():
+        tau = torques[c.name] if torques is not None else chain_torques(cfg, s)
+        out.update({j.name: float(t) for j, t in zip(c.joints, tau)})
+    return out
 
 
 def _elastic_part(mech, cfg, jac: Pm2eJacobian, structural: bool, torsion) -> np.ndarray:
     """J_e^-T K_qe J_e^-1 with J_e^-1 = J_n,e^-1 M_t (Eqs. 6.10, 6.19, 6.22)."""
-    n = 2 * mech.dim
+    n = len(mech.end_effectors) * mech.dim
     K = np.zeros((n, n))
     for _, s, B in jac.leg_items():
         Je = s.elastic_inverse_jacobian @ B
@@ -191,12 +176,13 @@ def _elastic_part(mech, cfg, jac: Pm2eJacobian, structural: bool, torsion) -> np
     return K
 
 
-def _leg_loading(mech, cfg, jac: Pm2eJacobian, rule: DerivativeRule) -> np.ndarray:
+def _leg_loading(mech, cfg, jac: Pm2eJacobian, rule: DerivativeRule, torques=None) -> np.ndarray:
     """Each leg's loading term (Eq. 2.43 for the leg alone) mapped by its terminal link's B_b."""
-    n = 2 * mech.dim
+    n = len(mech.end_effectors) * mech.dim
     K = np.zeros((n, n))
-    for _, s, B in jac.leg_items():
-        K += B.T @ chain_loading_term(mech, cfg, s, chain_torques(cfg, s), rule) @ B
+    for c, s, B in jac.leg_items():
+        tau = torques[c.name] if torques is not None else chain_torques(cfg, s)
+        K += B.T @ chain_loading_term(mech, cfg, s, tau, rule) @ B
     return K
 
 
@@ -210,7 +196,7 @@ def _ee_chain_loading(mech, cfg, jac: Pm2eJacobian, W_n: dict, exact: bool, tors
     """
     dim = mech.dim
     rows = list(analysis_rows(mech.planar))
-    n = 2 * dim
+    n = len(mech.end_effectors) * dim
     K = np.zeros((n, n))
     for idx, ks in enumerate(jac.ee_chains):
         links = [(b, p) for b, (k, p) in jac.position.items() if k == idx]

@@ -1,8 +1,10 @@
-"""The Jacobian of a parallel manipulator with two end-effectors (Ch. 5): M_t and J^-1 = J_n^-1 M_t.
+"""The Jacobian of a mechanism's graph (Ch. 5): M_t and J^-1 = J_n^-1 M_t, for one or two end-effectors.
 
 All twists and wrenches of a PM2E analysis are first taken at the world origin O, world axes
 (App. E.2: every body's screws at the point that coincides with O), so that the twists of
-different bodies can be added. The two end-effector twists x = [t_e1; t_e2] map onto the
+different bodies can be added; those of a mechanism with one end-effector at its reference point
+(Sect. 2.3), the analysis point (:func:`analysis_point`). A PM is the graph with one terminal
+link, its end-effector: M_t = I, and every chain is a leg. The two end-effector twists x = [t_e1; t_e2] map onto the
 twist of every terminal link b,
 
     t_b = (I - P_b) t_e1 + P_b t_e2,     P_b = T_k S_b T_k^-1              (Eqs. 5.47-5.50)
@@ -18,7 +20,7 @@ Statics: [W_e1; W_e2] = M_t^T W_n with W_n the legs' wrenches on the terminal li
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -26,7 +28,7 @@ from ..errors import StiffnessError
 from ..kinematics.assembly import Configuration
 from ..kinematics.jacobians import chain_screws, checked_inverse, spatial_twists, twists_of_restriction
 from ..labelled import LabelledMatrix, analysis_rows, axes_for
-from ..model.graph import EndEffectorChain, Pm2eGraph, pm2e_graph
+from ..model.graph import EndEffectorChain, Pm2eGraph, mechanism_graph
 from ..model.mechanism import Mechanism
 from .joint_space import chain_torques
 from .structural import chain_compliance
@@ -35,8 +37,18 @@ ORIGIN = np.zeros(3)
 
 
 def pm2e_axes(mech: Mechanism, graph: Pm2eGraph) -> tuple[str, ...]:
-    """``e1.rx ... e2.z`` (planar ``e1.rz e1.x e1.y e2.rz e2.x e2.y``)."""
+    """``e1.rx ... e2.z`` (planar ``e1.rz e1.x e1.y e2.rz e2.x e2.y``); one end-effector: ``rx ... z``."""
+    if graph.ee2 is None:
+        return axes_for(mech.planar)
     return axes_for(mech.planar, "e1.") + axes_for(mech.planar, "e2.")
+
+
+def analysis_point(mech: Mechanism, cfg: Configuration) -> np.ndarray:
+    """Where the screws of the analysis are taken: the world origin for a PM2E (App. E.2), the
+    end-effector's reference point for a mechanism with one (Sect. 2.3)."""
+    if len(mech.end_effectors) == 1:
+        return cfg.reference_point(mech.end_effector.name)
+    return ORIGIN
 
 
 # ----------------------------------------------------------------------------- end-effector chains
@@ -135,14 +147,17 @@ class Pm2eJacobian:
     """Everything of Ch. 5 at one configuration (all at the world origin)."""
 
     graph: Pm2eGraph
-    legs: dict  # leg chain name -> ChainScrews (at the origin)
+    legs: dict  # leg chain name -> ChainScrews (at the analysis point)
     ee_chains: tuple  # EndEffectorChainScrews
     P: dict  # terminal link -> P_b (dim x dim)
     position: dict  # intermediate terminal link -> (ee chain index, steps before it)
+    point: np.ndarray = field(default_factory=lambda: ORIGIN)  # the analysis point (world)
 
     def B(self, link: str) -> np.ndarray:
-        """The block row of M_t for a terminal link: t_b = B_b [t_e1; t_e2]."""
+        """The block row of M_t for a terminal link: t_b = B_b [t_e1; t_e2] (one end-effector: I)."""
         P = self.P[link]
+        if self.graph.ee2 is None:
+            return np.eye(P.shape[0])
         return np.hstack((np.eye(P.shape[0]) - P, P))
 
     def leg_items(self):
@@ -159,19 +174,23 @@ class Pm2eJacobian:
 
 
 def pm2e_jacobian(mech: Mechanism, cfg: Configuration, torsion=None) -> Pm2eJacobian:
-    """The PM2E Jacobian analysis of Ch. 5 at ``cfg``."""
-    graph = pm2e_graph(mech)
+    """The Jacobian analysis of Ch. 5 at ``cfg``, for a PM2E or a mechanism with one end-effector."""
+    graph = mechanism_graph(mech)
     dim = mech.dim
-    legs = {c.name: chain_screws(mech, cfg, c, reference=ORIGIN) for t in graph.terminal_links
+    point = analysis_point(mech, cfg)
+    ee_of_link = {e.link: name for name, e in mech.end_effectors.items()}
+    legs = {c.name: chain_screws(mech, cfg, c, ee_of_link.get(t), reference=point) for t in graph.terminal_links
             for c in graph.legs[t]}
     ee_chains = tuple(ee_chain_screws(mech, cfg, k, torsion) for k in graph.ee_chains)
-    P = {graph.ee_links[0]: np.zeros((dim, dim)), graph.ee_links[1]: np.eye(dim)}
+    P = {graph.ee_links[0]: np.zeros((dim, dim))}
+    if graph.ee2 is not None:
+        P[graph.ee_links[1]] = np.eye(dim)
     position = {}
     for n, (k, screws) in enumerate(zip(graph.ee_chains, ee_chains)):
         for p, link in enumerate(k.intermediate_links, start=1):
             P[link] = screws.twists @ screws.selector(p) @ screws.inverse_jacobian  # Eqs. 5.47-5.49
             position[link] = (n, p)
-    return Pm2eJacobian(graph, legs, ee_chains, P, position)
+    return Pm2eJacobian(graph, legs, ee_chains, P, position, point)
 
 
 def inverse_jacobian(mech: Mechanism, cfg: Configuration) -> LabelledMatrix:
@@ -202,18 +221,19 @@ def _row_labels(chain, n: int) -> list[str]:
 # ----------------------------------------------------------------------------- statics
 
 
-def leg_wrenches(cfg: Configuration, jac: Pm2eJacobian) -> dict:
-    """W_b: the sum of the wrenches the legs apply on each terminal link (at the origin)."""
+def leg_wrenches(cfg: Configuration, jac: Pm2eJacobian, torques: dict | None = None) -> dict:
+    """W_b: the sum of the wrenches the legs apply on each terminal link (at the analysis point), from
+    their springs' torques or from ``torques`` (chain name -> tau, real then virtual joints)."""
     out = {}
     for t in jac.graph.terminal_links:
         W = np.zeros(jac.P[t].shape[0])
         for c in jac.graph.legs[t]:
             s = jac.legs[c.name]
-            W += s.inverse_jacobian.T @ chain_torques(cfg, s)
+            W += s.inverse_jacobian.T @ (torques[c.name] if torques is not None else chain_torques(cfg, s))
         out[t] = W
     return out
 
 
 def ee_wrenches_at_origin(jac: Pm2eJacobian, W_n: dict) -> np.ndarray:
-    """Eq. 5.62: [W_e1; W_e2] = M_t^T W_n (the wrenches on the end-effectors, about O)."""
+    """Eq. 5.62: [W_e1; W_e2] = M_t^T W_n (the wrenches on the end-effectors, about the analysis point)."""
     return sum(jac.B(t).T @ W for t, W in W_n.items())

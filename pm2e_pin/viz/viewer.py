@@ -62,7 +62,7 @@ from ..statics.deflection import (
     ee_screw,
 )
 from ..statics.ellipsoids import stiffness_ellipsoids
-from ..statics.pm import StiffnessResult
+from ..statics.result import StiffnessResult
 from .scene import (
     Scene,
     arrow_parts,

@@ -379,8 +379,9 @@ def test_complement_derivative_follows_the_orthogonal_complement():
 
 @pytest.mark.parametrize("model, pose", [("mechanism_II.urdf", "II-c"), ("griffis_duffy_6ups.urdf", "GD")])
 def test_exact_at_the_reference_point_equals_exact_in_spatial_form(model, pose):
-    """Two forms of the exact derivative agree: at the body-fixed reference point directly, and
-    with world-origin twists mapped to the point with the moment-arm term -skew(f). (Not with the
+    """Two forms of the rigid model's exact derivative (no structural compliance: Eq. 3.18, the
+    virtual joints carrying nothing) agree: at the body-fixed reference point directly, and with
+    world-origin twists mapped to the point with the moment-arm term -skew(f). (Not with the
     default rule for twists of restriction: an orthogonal complement depends on the point at
     which it is taken, docs/structural-compliance.md.)"""
     from pm2e_pin.kinematics.jacobians import chain_screws
@@ -390,7 +391,7 @@ def test_exact_at_the_reference_point_equals_exact_in_spatial_form(model, pose):
 
     mech = pm2e_pin.load_mechanism(model_path(model))
     cfg = pm2e_pin.assemble(mech, pose)
-    res = stiffness(mech, cfg, "exact")
+    res = stiffness(mech, cfg, "exact", structural=False)
     r = cfg.reference_point("ee")
     K0 = np.zeros((6, 6))
     for chain in mech.chains:

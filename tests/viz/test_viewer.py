@@ -208,7 +208,7 @@ def test_pm2e_terminal_link_is_outlined_through_its_attachments(mech_IV):
 
 
 def test_pm2e_both_end_effector_frames_reference_points_and_measurement_frames(mech_IV):
-    from pm2e_pin.statics.pm2e import frame_points
+    from pm2e_pin.statics.frames import frame_points
     v = viz.view(mech_IV, "IV-b")
     cfg = v.configuration
     for ee, M in zip(mech_IV.end_effectors, frame_points(mech_IV, cfg, "measurement")):

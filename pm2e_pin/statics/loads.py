@@ -1,0 +1,160 @@
+"""Loads besides the joint springs: a wrench on each end-effector, gravity, given joint torques.
+
+    --load fx=..,fy=..,fz=..,mx=..,my=..,mz=..     (a PM2E: --ee1-load, --ee2-load)
+    --gravity 0,0,-9.81                            (planar models: an in-plane vector, gx,gy)
+    --torques NAME=VALUE,...
+
+A wrench acts on its end-effector at the reference point, world axes, and keeps its value as the
+end-effector moves (a dead load: its force is conservative, its moment is not). Gravity acts on
+every link with a URDF ``<inertial>`` (Pinocchio's inertias: mass and centre of mass). A given
+torque acts on its joint, in the sense of the joint's axis (N m for a revolute joint, N for a
+prismatic one). Every value is SI and must be finite.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..errors import Pm2eError
+from ..labelled import axes_for
+from ..model.mechanism import Mechanism
+from ..model.poses import parse_assignments
+
+#: wrench component names -> axis labels of the analysis space
+WRENCH_NAMES = {"mx": "rx", "my": "ry", "mz": "rz", "fx": "x", "fy": "y", "fz": "z"}
+_SPATIAL_INDEX = {"rx": 0, "ry": 1, "rz": 2, "x": 3, "y": 4, "z": 5}
+
+
+class LoadError(Pm2eError):
+    """A load is malformed: unknown component or joint, a value that is not finite, no inertials."""
+
+
+@dataclass(frozen=True)
+class Loads:
+    """What acts on the mechanism besides its springs.
+
+    ``wrenches``: end-effector name -> wrench [m; f] (6, thesis order, N m and N) at its reference
+    point, world axes; ``gravity``: acceleration (3, m/s^2, world) or None; ``torques``: joint
+    name -> torque (N m or N).
+    """
+
+    wrenches: dict = field(default_factory=dict)
+    gravity: np.ndarray | None = None
+    torques: dict = field(default_factory=dict)
+
+    def __bool__(self) -> bool:
+        return bool(self.wrenches) or self.gravity is not None or bool(self.torques)
+
+    def describe(self) -> dict:
+        """Each source as given, for output (JSON ``loads``)."""
+        out = {}
+        if self.wrenches:
+            out["wrenches"] = {ee: {a: float(v) for a, v in zip(("mx", "my", "mz", "fx", "fy", "fz"), w) if v}
+                               for ee, w in self.wrenches.items()}
+        if self.gravity is not None:
+            out["gravity"] = [float(v) for v in self.gravity]
+        if self.torques:
+            out["torques"] = {k: float(v) for k, v in self.torques.items()}
+        return out
+
+
+NO_LOADS = Loads()
+
+
+def parse_wrench_text(mech: Mechanism, text: str, where: str) -> np.ndarray:
+    """``fx=..,mz=..`` into a 6-vector [m; f] (thesis order); planar models take fx, fy, mz."""
+    names = tuple(n for n, a in WRENCH_NAMES.items() if a in axes_for(mech.planar))
+    values = parse_assignments(text, names, where, "wrench component", LoadError)
+    w = np.zeros(6)
+    for name, v in values.items():
+        w[_SPATIAL_INDEX[WRENCH_NAMES[name]]] = v
+    return w
+
+
+def parse_gravity(mech: Mechanism, text: str, where: str = "--gravity") -> np.ndarray:
+    """``0,0,-9.81`` (spatial) or ``0,-9.81`` (planar: in the plane of the analysis)."""
+    parts = [p.strip() for p in text.split(",")]
+    n = 2 if mech.planar else 3
+    if len(parts) != n:
+        raise LoadError(None, where, f"'{text}' must be {n} numbers (m/s^2, world axes"
+                        f"{', in the plane' if mech.planar else ''}), e.g. {'0,-9.81' if mech.planar else '0,0,-9.81'}")
+    try:
+        g = np.array([float(p) for p in parts])
+    except ValueError:
+        raise LoadError(None, where, f"'{text}' is not {n} numbers") from None
+    if not np.all(np.isfinite(g)):
+        raise LoadError(None, where, f"'{text}' is not finite")
+    return np.append(g, 0.0) if mech.planar else g
+
+
+def parse_torques(mech: Mechanism, text: str, where: str = "--torques") -> dict:
+    """``NAME=VALUE,...`` over the joints of the chains."""
+    joints = [j.name for c in mech.chains for j in c.joints]
+    return parse_assignments(text, joints, where, "joint", LoadError)
+
+
+def loads_from_text(mech: Mechanism, load: str | None = None, ee_loads: tuple = (), gravity: str | None = None,
+                    torques: str | None = None) -> Loads:
+    """The loads of the command line (``--load`` or ``--ee1-load``/``--ee2-load``, ``--gravity``,
+    ``--torques``), checked against the model."""
+    names = list(mech.end_effectors)
+    wrenches = {}
+    given = [t for t in ee_loads if t]
+    if load and given:
+        raise LoadError(None, "--load", "give --load, or --ee1-load/--ee2-load, not both")
+    if load:
+        if len(names) != 1:
+            raise LoadError(mech.files, "--load", f"the model has {len(names)} end-effectors: give --ee1-load and "
+                            "--ee2-load")
+        wrenches[names[0]] = parse_wrench_text(mech, load, "--load")
+    for k, text in enumerate(ee_loads):
+        if not text:
+            continue
+        if len(names) != 2:
+            raise LoadError(mech.files, f"--ee{k + 1}-load", f"needs a model with two end-effectors (this one has "
+                            f"{len(names)}): use --load")
+        wrenches[names[k]] = parse_wrench_text(mech, text, f"--ee{k + 1}-load")
+    g = parse_gravity(mech, gravity) if gravity else None
+    if g is not None:
+        check_inertials(mech)
+    return Loads(wrenches, g, parse_torques(mech, torques) if torques else {})
+
+
+def check_loads(mech: Mechanism, loads: Loads) -> None:
+    """Loads given from Python: known end-effectors and joints, finite values, inertials for gravity."""
+    for ee, w in loads.wrenches.items():
+        if ee not in mech.end_effectors:
+            known = ", ".join(mech.end_effectors)
+            raise LoadError(mech.files, "loads", f"unknown end-effector '{ee}' (known: {known})")
+        if np.shape(w) != (6,) or not np.all(np.isfinite(w)):
+            raise LoadError(mech.files, "loads", f"the wrench on '{ee}' must be 6 finite numbers [m; f]")
+    joints = {j.name for c in mech.chains for j in c.joints}
+    for name, v in loads.torques.items():
+        if name not in joints:
+            raise LoadError(mech.files, "loads", f"unknown joint '{name}' (not a joint of a chain)")
+        if not np.isfinite(v):
+            raise LoadError(mech.files, "loads", f"the torque on '{name}' is not finite")
+    if loads.gravity is not None:
+        if np.shape(loads.gravity) != (3,) or not np.all(np.isfinite(loads.gravity)):
+            raise LoadError(mech.files, "loads", "gravity must be 3 finite numbers (m/s^2)")
+        if mech.planar and abs(loads.gravity[2]) > 0:
+            raise LoadError(mech.files, "loads", "gravity must lie in the plane of a planar model (gz = 0)")
+        check_inertials(mech)
+
+
+def moving_links(mech: Mechanism) -> list[tuple[str, int]]:
+    """(link, Pinocchio joint) of every moving body: the chains' links and the floating bodies."""
+    tree = mech.source.tree
+    out = [(tree.joints[j.name].child, j.joint_id) for c in mech.chains for j in c.joints]
+    out += [(b.name, b.joint_id) for b in mech.bodies.values() if not b.is_base]
+    return out
+
+
+def check_inertials(mech: Mechanism) -> None:
+    """Gravity needs masses: refuse a model none of whose moving links has an ``<inertial>``."""
+    massless = [name for name, jid in moving_links(mech) if mech.model.inertias[jid].mass <= 0]
+    if len(massless) == len(moving_links(mech)):
+        shown = ", ".join(massless[:8]) + (f" and {len(massless) - 8} more" if len(massless) > 8 else "")
+        raise LoadError(mech.files, "--gravity", f"no moving link has an <inertial> (mass): {shown}; add "
+                        "<inertial> elements to the URDF links")

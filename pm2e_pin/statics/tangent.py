@@ -1,0 +1,165 @@
+"""``exact``: the tangent stiffness of the elastic model, and the loaded equilibrium it is taken at.
+
+    K = -dW/dx at the equilibrium of the elastic model (:mod:`.elastic`) with the end-effector(s)
+    held at the pose, W the wrench on each end-effector from the mechanism and the weight of the
+    end-effector itself, x its twist at its reference point (world axes), the reference point
+    fixed on the body.
+
+It is computed in closed form (:func:`pm2e_pin.statics.equilibrium.origin_stiffness`: the
+equilibrium's Jacobian condensed on the end-effectors' twists) and mapped to the frames of
+Eq. 6.26; the moment-arm term accounts for the body-fixed reference points. Being the derivative
+of a conservative wrench field (springs, elastic structure, weights, a dead force), it obeys the
+symmetry law K - K^T = [[ [m]x, 0 ], [0, 0]] per end-effector, m the moment of W about the
+reference point: its translational and mixed blocks are symmetric (tests/statics/test_tangent.py).
+
+With loads (:mod:`.loads`), the pose is held by the mechanism itself (:func:`loaded_equilibrium`):
+the actuated joints take the torques that statics demands (servos holding their positions, their
+set points moved), every other coordinate and the end-effectors settle, and K is taken there.
+"""
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+
+from ..errors import StiffnessError
+from ..kinematics.assembly import Configuration
+from ..labelled import LabelledMatrix, LabelledVector, analysis_rows
+from ..model.mechanism import Mechanism
+from .elastic import body_weight, elastic_layout, graph_bodies, rigid_state
+from .equilibrium import (
+    Solution,
+    System,
+    end_effector_blocks,
+    evaluate,
+    origin_stiffness,
+    origin_wrench,
+    rest_values,
+    solve,
+    system,
+)
+from .frames import FRAMES, frame_adjoint, frame_points, moment_arm_term
+from .loads import NO_LOADS, Loads
+from .pm2e_jacobian import pm2e_axes
+from .result import StiffnessResult
+
+
+def elastic_stiffness(mech: Mechanism, cfg: Configuration, structural: bool = True, torsion: str | None = None,
+                      frame: str = "ee", loads: Loads = NO_LOADS, rest: dict | None = None,
+                      notes: tuple = ()) -> StiffnessResult:
+    """``exact``: K of the elastic model at its equilibrium with the end-effectors held at ``cfg``.
+
+    ``rest``: the joints' rest values (default: the model's; a loaded equilibrium passes the
+    actuators' moved set points). Loads on the end-effectors themselves act on the hold, not on
+    the mechanism, and add nothing to K at the body-fixed reference point.
+    """
+    if frame not in FRAMES:
+        raise StiffnessError(None, "frame", f"'{frame}' is not one of {', '.join(FRAMES)}")
+    layout = elastic_layout(mech, structural, torsion)
+    sys = system(layout)
+    rest = rest_values(mech, cfg) if rest is None else rest
+    interior = replace(loads, wrenches={})
+    sol = solve(sys, rigid_state(layout, cfg), rest, interior)
+    state, ev = sol.state, sol.evaluation
+    K0 = origin_stiffness(sys, ev)
+    K0_el = origin_stiffness(sys, evaluate(sys, state, rest, interior, geometric=False))
+    W0 = origin_wrench(sys, ev)  # the chains and the end-effectors' own weights
+    W0_chains = W0 - _ee_weights(sys, state, interior)
+    frames = frame_points(mech, state.cfg, frame)
+    Ad = frame_adjoint(mech, frames)
+    K = Ad.T @ K0 @ Ad + moment_arm_term(mech, frames, W0)
+    K_el = Ad.T @ K0_el @ Ad
+    axes = pm2e_axes(mech, _graph(mech))
+    return StiffnessResult(LabelledMatrix(K, axes, axes), LabelledVector(Ad.T @ W0_chains, axes),
+                           LabelledMatrix(K_el, axes, axes), LabelledMatrix(K - K_el, axes, axes), "exact", "ee",
+                           state.cfg, {}, structural, torsion, frame, coordinate_torques(sys, ev),
+                           loads if loads else None, notes, state)
+
+
+def _graph(mech):
+    from ..model.graph import mechanism_graph
+    return mechanism_graph(mech)
+
+
+def _ee_weights(sys: System, state, loads: Loads) -> np.ndarray:
+    """The end-effectors' own weights at the origin, stacked like :func:`origin_wrench`."""
+    import pinocchio as pin
+    rows = list(sys.layout.rows)
+    model = sys.layout.mech.model
+    data = pin.Data(model)
+    pin.forwardKinematics(model, data, state.cfg.q)
+    out = []
+    for b in end_effector_blocks(sys):
+        w = body_weight(sys.layout.mech, data, sys.bodies[b], loads.gravity)
+        out.append(np.zeros(len(rows)) if w is None else w[0][rows])
+    return np.concatenate(out)
+
+
+def coordinate_torques(sys: System, ev) -> dict:
+    """Every real joint's torque at the state (N m or N): what acts on it besides the chain's wrench,
+    i.e. Lambda_k . t_k, which a held joint's actuator supplies."""
+    out = {}
+    for cl in sys.layout.chains:
+        name = cl.chain.name
+        Lam, T = ev.transmitted[name], ev.kin[name].twists
+        for k, j in zip(cl.joint_coordinate, cl.chain.joints):
+            out[j.name] = float(Lam[:, k] @ T[:, k])
+    return out
+
+
+# ----------------------------------------------------------------------------- holding a load
+
+
+def actuated_coordinates(sys: System) -> frozenset:
+    """(chain, coordinate) of every actuated joint."""
+    return frozenset((cl.chain.name, k) for cl in sys.layout.chains
+                     for k, j in zip(cl.joint_coordinate, cl.chain.joints) if j.role.role == "actuated")
+
+
+def loaded_equilibrium(mech: Mechanism, cfg: Configuration, loads: Loads, structural: bool = True,
+                       torsion: str | None = None) -> tuple[Solution, dict, System]:
+    """The mechanism holding ``loads`` at ``cfg``: the actuated joints kept at their values (servos
+    holding position), every other coordinate, the free bodies and the end-effectors settling.
+
+    Returns the solution, the rest values that make it an equilibrium of the springs (the
+    actuators' set points moved by their torque over their stiffness) and the system. A mechanism
+    without an actuated joint cannot hold an arbitrary load at a pose: :class:`StiffnessError`.
+    """
+    layout = elastic_layout(mech, structural, torsion)
+    held = actuated_coordinates(system(layout))
+    pose = f"pose '{cfg.pose_name}'" if cfg.pose_name else "the given pose"
+    if not held:
+        raise StiffnessError(mech.files, "loads", f"the mechanism has no actuated joint, so it cannot hold the load "
+                             f"at {pose} (no equilibrium there); `pm2e deflect` finds where the load takes it")
+    sys = system(layout, free_ees=True, held=held)
+    rest = rest_values(mech, cfg)
+    try:
+        sol = solve(sys, rigid_state(layout, cfg), rest, loads, what=f"holding the load at {pose}")
+    except StiffnessError as exc:
+        raise StiffnessError(mech.files, "loads", f"the actuated joints cannot hold the load at {pose}: {exc.problem} "
+                             "(a direction no actuator or structure resists, or constraint wrenches that are "
+                             "statically indeterminate without structural compliance)") from None
+    torques = coordinate_torques(sys, sol.evaluation)
+    moved = dict(rest)
+    for cl in layout.chains:
+        for k, j in zip(cl.joint_coordinate, cl.chain.joints):
+            if (cl.chain.name, k) in held:
+                moved[j.name] = float(sol.state.cfg.q[j.idx_q]) + torques[j.name] / j.role.stiffness
+    return sol, moved, sys
+
+
+def holding_notes(mech: Mechanism, cfg: Configuration, sol: Solution) -> tuple:
+    """What holding the load did: how far the end-effectors settled from the pose."""
+    rows = analysis_rows(mech.planar)
+    notes = []
+    for name in mech.end_effectors:
+        a, b = cfg.ee[name], sol.state.cfg.ee[name]
+        d = float(np.linalg.norm(b.translation - a.translation))
+        rot = float(np.linalg.norm(np.asarray(b.rotation @ a.rotation.T) - np.eye(3)))
+        if d > 0 or rot > 0:
+            notes.append(f"{name} settled {d:.3g} m from the pose under the load (structure and passive joints)")
+    del rows
+    return tuple(notes)
+
+
+__all__ = ["elastic_stiffness", "loaded_equilibrium", "actuated_coordinates", "coordinate_torques", "graph_bodies"]
