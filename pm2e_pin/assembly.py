@@ -12,6 +12,7 @@ straight path in pose space (a pose that carries its own joint seeds starts from
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -25,6 +26,7 @@ from .poses import Pose, named_pose
 POSITION_TOL = 1e-9  # m: a loop that does not close better than this is not closed
 ROTATION_TOL = 1e-9  # rad
 NEWTON_TOL = 1e-13
+MAX_STEPS = 1000  # continuation steps along the path in pose space, at most
 
 
 @dataclass(frozen=True, eq=False)
@@ -152,13 +154,68 @@ def _ee_placements_from_q(mech, q) -> dict:
 
 
 def _path_steps(start: dict, target: dict, size: float) -> int:
-    """Continuation steps: about 0.2 rad and a tenth of the mechanism size per step."""
-    n = 1
+    """Continuation steps: about 0.2 rad and a tenth of the mechanism size per step (at most
+    MAX_STEPS; :func:`reach_problem` has refused targets out of reach before)."""
+    n = 1.0
     for name, M in target.items():
         d = start[name].actInv(M)
-        n = max(n, int(np.ceil(np.linalg.norm(pin.log3(d.rotation)) / 0.2)),
-                int(np.ceil(np.linalg.norm(M.translation - start[name].translation) / (0.1 * size))))
-    return n
+        n = max(n, np.linalg.norm(pin.log3(d.rotation)) / 0.2,
+                math.hypot(*(M.translation - start[name].translation)) / (0.1 * size))
+    return int(np.ceil(min(n, MAX_STEPS)))
+
+
+def chain_reach(mech: Mechanism, chain) -> tuple[float, list] | None:
+    """An upper bound on the distance from a chain's first joint to its tip frame, whatever its
+    joint values: the lengths of the offsets between its joints and to the tip, plus the
+    largest travel of each prismatic joint. Returns (bound, prismatic joints); None where the
+    chain is not a plain sequence of joints or a stroke is unbounded."""
+    model = mech.model
+    reach, prismatic = 0.0, []
+    for k, j in enumerate(chain.joints):
+        if k > 0:
+            if model.parents[j.joint_id] != chain.joints[k - 1].joint_id:
+                return None
+            reach += float(np.linalg.norm(model.jointPlacements[j.joint_id].translation))
+        if j.kind == "prismatic":
+            stroke = max(abs(v) for v in mech.limits(j.joint_id))
+            if not np.isfinite(stroke):
+                return None
+            reach += stroke
+            prismatic.append(j)
+    tip = model.frames[chain.tip_frame]
+    if not chain.joints or tip.parentJoint != chain.joints[-1].joint_id:
+        return None
+    return reach + float(np.linalg.norm(tip.placement.translation)), prismatic
+
+
+def reach_problem(mech: Mechanism, q: np.ndarray, targets: dict) -> str | None:
+    """Why the EE targets are out of reach, or None: a chain from the base whose end (on an
+    end-effector) would lie farther from its first joint than :func:`chain_reach` allows.
+    A cheap test before the solve, so that a unit slip (mm for m) is refused at once."""
+    q = q.copy()
+    _set_ee(mech, q, targets)
+    data = mech.model.createData()
+    pin.framesForwardKinematics(mech.model, data, q)
+    ee_links = {e.link: name for name, e in mech.end_effectors.items()}
+    for c in mech.chains:
+        if not mech.bodies[c.start].is_base or c.end not in ee_links:
+            continue
+        bound = chain_reach(mech, c)
+        if bound is None:
+            continue
+        reach, prismatic = bound
+        first = c.joints[0].joint_id
+        origin = (data.oMi[mech.model.parents[first]] * mech.model.jointPlacements[first]).translation
+        goal = targets[ee_links[c.end]].translation if c.end_frame is None else data.oMf[c.end_frame].translation
+        planar = c.loop is not None and c.loop.kind == "planar"
+        distance = math.hypot(*(goal - origin)[:2 if planar else 3])
+        if distance > reach * (1 + 1e-9) + POSITION_TOL:
+            strokes = ", ".join(f"'{j.name}' up to {max(abs(v) for v in mech.limits(j.joint_id)):.6g} m"
+                                for j in prismatic)
+            return (f"unreachable: loop '{c.name}' cannot close: its end would be {distance:.6g} m from its first "
+                    f"joint, beyond the chain's reach of {reach:.6g} m (its link offsets"
+                    + (f" and prismatic joint(s) {strokes})" if prismatic else ")"))
+    return None
 
 
 def _interpolate(start: dict, target: dict, s: float) -> dict:
@@ -254,6 +311,9 @@ def assemble(mech: Mechanism, pose: Pose | str, start: Configuration | None = No
         start = mech.home_configuration
     targets = _complete_targets(mech, pose, start.q)
     pose = Pose(targets, pose.name, pose.joints)
+    problem = reach_problem(mech, start.q, targets)
+    if problem:  # before the path is planned: a target 1e6 m away would take forever
+        raise PoseError(mech.files, pose.label, problem)
     steps = _path_steps(start.ee, targets, _mechanism_size(mech, start.q))
     return _solve(mech, pose, start.q, steps, reference, start.ee)
 
@@ -276,6 +336,9 @@ def _solve(mech, pose: Pose, q0, steps, reference=None, start_ee=None) -> Config
     closures = _closures(mech)
     unknown = _unknown_v(mech)
     targets = _complete_targets(mech, pose, q0)
+    problem = reach_problem(mech, q0, targets)
+    if problem:
+        raise PoseError(mech.files, pose.label, problem)
     q = q0.copy()
     if start_ee is None:
         q, res = _newton(mech, q, targets, closures, unknown)

@@ -300,6 +300,27 @@ def _check_options(loading: str, moment_arm: str, torsion: str | None = None) ->
                              "only (Sect. 4.2.3)")
 
 
+def check_finite(mech: Mechanism, result):
+    """``result`` (a PM's or a PM2E's) unchanged if its K and wrench are finite; otherwise a
+    :class:`StiffnessError` naming the entry and the stiffest joint: numbers that overflow
+    (a stiffness of 1e308, a unit slip) are refused, never returned as inf or NaN."""
+    for what, m in (("K", result.K.values), ("the wrench", result.wrench.values),
+                    ("K's elastic part J_e^-T K_qe J_e^-1 (Eq. 2.59)", result.elastic_part.values)):
+        bad = np.argwhere(~np.isfinite(m))
+        if len(bad) == 0:
+            continue
+        axes = result.K.rows
+        entry = (f"{what}[{','.join(axes[i] for i in bad[0])}]" if m.ndim == 2 else f"{what}[{axes[bad[0][0]]}]")
+        joints = [j for c in mech.chains for j in c.joints if j.role.stiffness is not None]
+        stiffest = max(joints, key=lambda j: j.role.stiffness, default=None)
+        hint = (f"; the stiffest joint is '{stiffest.name}' at {stiffest.role.stiffness:g} "
+                f"{'N m/rad' if stiffest.kind == 'revolute' else 'N/m'} ({stiffest.role.where})" if stiffest else "")
+        pose = f"pose '{result.configuration.pose_name}'" if result.configuration.pose_name else "the given pose"
+        raise StiffnessError(mech.files, pose, f"{entry} is {m[tuple(bad[0])]}: the computation overflows the "
+                             f"floating-point range{hint}")
+    return result
+
+
 def stiffness(mech: Mechanism, cfg: Configuration, loading: str = "thesis", moment_arm: str = "ee",
               structural: bool = True, torsion: str | None = None, frame: str = "ee") -> StiffnessResult:
     """Cartesian stiffness matrix K of a parallel (or serial) manipulator at ``cfg`` (Eq. 2.43).
@@ -315,7 +336,13 @@ def stiffness(mech: Mechanism, cfg: Configuration, loading: str = "thesis", mome
         from .pm2e import pm2e_stiffness
         if moment_arm != "ee":
             raise StiffnessError(None, "moment arm", "the base-point moment arm is for single end-effector PMs")
-        return pm2e_stiffness(mech, cfg, loading, structural, torsion, frame)
+        with np.errstate(over="ignore", invalid="ignore"):  # overflow is refused by check_finite
+            return check_finite(mech, pm2e_stiffness(mech, cfg, loading, structural, torsion, frame))
+    with np.errstate(over="ignore", invalid="ignore"):
+        return check_finite(mech, _pm_stiffness(mech, cfg, loading, moment_arm, structural, torsion, frame))
+
+
+def _pm_stiffness(mech, cfg, loading, moment_arm, structural, torsion, frame) -> StiffnessResult:
     if frame != "ee":
         raise StiffnessError(None, "frame", f"frame '{frame}' needs a model with two end-effectors and "
                              "measurement frames; a PM's K is at its reference point")

@@ -13,16 +13,17 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 
 import numpy as np
 
 from . import __version__
 from .assembly import assemble
-from .errors import Pm2eError, PoseError
+from .errors import Pm2eError, PoseError, StiffnessError
 from .finite_difference import stiffness_fd
 from .jacobians import chain_screws, mobility
-from .mechanism import Mechanism, load_mechanism
+from .mechanism import Mechanism, chain_joint_problem, load_mechanism
 from .model_format import JointRole
 from .poses import Pose, named_pose, parse_pose_text, pose_dict, pose_text
 from .structural import flexure_stiffness
@@ -46,16 +47,22 @@ def parse_joint_stiffness(text: str) -> dict[str, JointRole]:
     for item in filter(None, (s.strip() for s in text.split(","))):
         if "=" not in item:
             raise Pm2eError(None, "--joint-stiffness", f"'{item}' is not NAME=K or NAME=K@REST")
-        name, value = item.split("=", 1)
+        name, value = (part.strip() for part in item.split("=", 1))
         k_text, _, rest_text = value.partition("@")
         try:
             k = float(k_text)
             rest = float(rest_text) if rest_text else None
         except ValueError:
             raise Pm2eError(None, "--joint-stiffness", f"'{item}': stiffness and rest must be numbers") from None
+        if not name:
+            raise Pm2eError(None, "--joint-stiffness", f"'{item}': no joint name")
+        if not (np.isfinite(k) and (rest is None or np.isfinite(rest))):
+            raise Pm2eError(None, "--joint-stiffness", f"'{item}': stiffness and rest must be finite numbers")
         if not k > 0:
             raise Pm2eError(None, "--joint-stiffness", f"'{item}': stiffness must be positive")
-        roles[name.strip()] = JointRole(name.strip(), "actuated", k, rest, None, "--joint-stiffness")
+        if name in roles:
+            raise Pm2eError(None, "--joint-stiffness", f"joint '{name}' given twice")
+        roles[name] = JointRole(name, "actuated", k, rest, None, "--joint-stiffness")
     return roles
 
 
@@ -66,17 +73,23 @@ def _load(args) -> Mechanism:
 
 
 def parse_joint_values(mech: Mechanism, text: str) -> dict[str, float]:
+    """``NAME=VALUE,...`` (rad, m) for joints of the chains; each joint once, finite values."""
     values = {}
     for item in filter(None, (s.strip() for s in text.split(","))):
-        name, sep, value = item.partition("=")
+        name, sep, value = (part.strip() for part in item.partition("="))
         if not sep:
             raise PoseError(None, "--joints", f"'{item}' is not NAME=VALUE")
-        if not mech.model.existJointName(name.strip()):
-            raise PoseError(mech.files, "--joints", f"unknown joint '{name.strip()}'")
+        problem = chain_joint_problem(mech.model, mech.chains, name)
+        if problem:
+            raise PoseError(mech.files, "--joints", problem)
+        if name in values:
+            raise PoseError(None, "--joints", f"joint '{name}' given twice")
         try:
-            values[name.strip()] = float(value)
+            values[name] = float(value)
         except ValueError:
             raise PoseError(None, "--joints", f"'{value}' is not a number") from None
+        if not np.isfinite(values[name]):
+            raise PoseError(None, "--joints", f"'{item}': the value is not finite")
     return values
 
 
@@ -344,11 +357,25 @@ def cmd_stiffness(args) -> int:
         raise PoseError(None, "--finite-differences", "finite differences are taken at the EE reference points "
                         "(--frame ee)")
     fd = stiffness_fd(mech, cfg) if args.finite_differences else None
-    if args.json:
-        print(json.dumps(stiffness_json(mech, result, fd), indent=2))
-    else:
-        print(stiffness_text(mech, result, fd))
+    data = finite(stiffness_json(mech, result, fd), mech.files)
+    print(json.dumps(data, indent=2, allow_nan=False) if args.json else stiffness_text(mech, result, fd))
     return 0
+
+
+def finite(data, file: str | None = None, where: str = ""):
+    """``data`` (the JSON of a result) unchanged if every number in it is finite; otherwise a
+    :class:`StiffnessError` naming the first entry that is not: a non-finite number is never
+    printed, as text or as JSON (which has no such numbers: RFC 8259)."""
+    if isinstance(data, dict):
+        for k, v in data.items():
+            finite(v, file, f"{where}.{k}" if where else str(k))
+    elif isinstance(data, (list, tuple)):
+        for i, v in enumerate(data):
+            finite(v, file, f"{where}[{i}]")
+    elif isinstance(data, float) and not math.isfinite(data):
+        raise StiffnessError(file, where, f"is {data} (the computation overflowed; is a stiffness or a length "
+                             "in the wrong unit?): not printed")
+    return data
 
 
 # ----------------------------------------------------------------------------- wrench
@@ -371,12 +398,13 @@ def cmd_wrench(args) -> int:
             W = LabelledVector(W.values - net_wrench(mech, before).values, W.axes)
     title = (f"change of the wrench from pose '{args.relative_to}' (Eq. 6.29)" if before is not None
              else "wrench the mechanism applies")
+    data = finite({"model": mech.files, "pose_name": cfg.pose_name,
+                   "pose": {n: pose_dict(M, mech.planar) for n, M in cfg.ee.items()},
+                   "axes": list(W.axes), "wrench": W.values.tolist(), "frame": args.frame,
+                   "relative_to": args.relative_to, "residual": cfg.residual,
+                   "reference_point": _points_json(mech, before or cfg, args.frame)}, mech.files)
     if args.json:
-        print(json.dumps({"model": mech.files, "pose_name": cfg.pose_name,
-                          "pose": {n: pose_dict(M, mech.planar) for n, M in cfg.ee.items()},
-                          "axes": list(W.axes), "wrench": W.values.tolist(), "frame": args.frame,
-                          "relative_to": args.relative_to, "residual": cfg.residual,
-                          "reference_point": _points_json(mech, before or cfg, args.frame)}, indent=2))
+        print(json.dumps(data, indent=2, allow_nan=False))
     else:
         print("\n".join([_pose_line(mech, cfg), _frame_line(mech, before or cfg, args.frame),
                          W.to_text(title + ":")]))
@@ -396,6 +424,8 @@ def cmd_view(args) -> int:
     import time
     from . import viz  # meshcat is imported for this command only
     from .deflection import ee_prefix
+    if args.scale is not None and not (math.isfinite(args.scale) and args.scale > 0):
+        raise Pm2eError(None, "--scale", f"{args.scale:g} is not a positive finite amplification")
     mech = _load(args)
     v = viz.view(mech, args.pose, args.wrench, (args.ee1_wrench, args.ee2_wrench), args.scale, args.loading,
                  args.structural, args.chain)
@@ -409,8 +439,11 @@ def cmd_view(args) -> int:
         v.write_html(args.html)
         print(f"wrote {args.html}")
         return 2 if v.errors else 0
-    # before the server starts: a SIGTERM at any later moment exits through atexit, which stops it
-    signal.signal(signal.SIGTERM, lambda *_: sys.exit(0))
+    # before the server starts: a SIGTERM or SIGHUP at any later moment exits through atexit, which
+    # stops it (and however this process ends, the server ends with it: meshcat_server.start)
+    for sig in (signal.SIGTERM, getattr(signal, "SIGHUP", None)):
+        if sig is not None:
+            signal.signal(sig, lambda *_: sys.exit(0))
     vis = v.show()
     print(f"meshcat viewer: {vis.url()} (listening on 127.0.0.1 only; Ctrl-C to stop)", flush=True)
     while True:
@@ -450,9 +483,16 @@ def _pose_args(p: argparse.ArgumentParser) -> None:
                    "points coinciding with the world origin (world)")
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse with its usage errors as one line, ``pm2e: error: ...``, like every other error."""
+
+    def error(self, message: str):
+        self.exit(2, f"pm2e: error: {_one_line(message)} (see '{self.prog} --help')\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(prog="pm2e", description="Cartesian stiffness of parallel manipulators "
-                                 "(Hoevenaars 2016) with Pinocchio.")
+    ap = _Parser(prog="pm2e", description="Cartesian stiffness of parallel manipulators "
+                 "(Hoevenaars 2016) with Pinocchio.")
     ap.add_argument("--version", action="version", version=f"pm2e-pin {__version__}")
     sub = ap.add_subparsers(dest="command", required=True)
     p = sub.add_parser("info", help="bodies, chains, joints, mobility, loops and named poses")
@@ -502,15 +542,50 @@ def build_parser() -> argparse.ArgumentParser:
     return ap
 
 
+#: positional arguments, by their names in argparse's namespace, as the usage line names them
+POSITIONAL = {"model": "MODEL", "models": "MODEL"}
+
+
+def check_not_empty(args: argparse.Namespace) -> None:
+    """An option given as an empty string (``--ee ""``, ``--pose ""``) is an error, never the
+    same as leaving it out."""
+    for key, value in vars(args).items():
+        values = value if isinstance(value, list) else [value]
+        if any(isinstance(v, str) and not v.strip() for v in values):
+            name = POSITIONAL.get(key, "--" + key.replace("_", "-"))
+            raise Pm2eError(None, name, "is empty: give a value, or leave the option out")
+
+
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
+        check_not_empty(args)
         return args.func(args)
     except Pm2eError as exc:
-        print(f"pm2e: error: {exc}", file=sys.stderr)
+        print(f"pm2e: error: {_one_line(str(exc))}", file=sys.stderr)
+        return 2
+    except OSError as exc:  # a file or device the command reads or writes, outside the checked paths
+        if isinstance(exc, BrokenPipeError):  # e.g. `pm2e ... | head`: the reader went away
+            _silence_stdout()
+            return 1
+        where = f"{exc.filename}: " if exc.filename else ""
+        print(f"pm2e: error: {where}{exc.strerror or exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:  # pragma: no cover
         return 130
+
+
+def _one_line(text: str) -> str:
+    return " ".join(text.split())
+
+
+def _silence_stdout() -> None:
+    """After a broken pipe: point stdout at /dev/null so that Python's final flush is quiet."""
+    import os
+    try:
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+    except (OSError, ValueError):  # pragma: no cover
+        pass
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -39,9 +39,11 @@ class LabelledMatrix:
     def to_text(self, title: str = "", digits: int = 4) -> str:
         """Aligned table with row and column labels, then the unit of each block.
 
-        Entries below 1e-10 of the largest are printed as 0 (round-off).
+        Entries below 1e-10 of the largest are printed as 0 (round-off); an entry that is not
+        finite is printed as ``inf`` or ``nan``, never as a number (the analyses refuse such
+        results before they get here: :func:`pm2e_pin.cartesian_stiffness.check_finite`).
         """
-        scale = float(np.abs(self.values).max(initial=0.0))
+        scale = _scale(self.values)
         cells = [[_fmt(v, scale, digits) for v in row] for row in self.values]
         width = max([len(c) for row in cells for c in row] + [len(c) for c in self.cols]) + 2
         label_w = max(len(r) for r in self.rows) + 2
@@ -60,7 +62,15 @@ class LabelledMatrix:
         return "\n".join(lines)
 
 
+def _scale(values: np.ndarray) -> float:
+    """The largest finite |entry| (0 if there is none)."""
+    finite = np.abs(values[np.isfinite(values)])
+    return float(finite.max(initial=0.0))
+
+
 def _fmt(v: float, scale: float, digits: int) -> str:
+    if not np.isfinite(v):
+        return str(float(v))  # "inf", "-inf", "nan": not a number, and not hidden as 0
     return "0" if abs(v) <= 1e-10 * scale else f"{v:.{digits}g}"
 
 
@@ -76,7 +86,7 @@ class LabelledVector:
         return np.asarray(self.values, dtype=dtype)
 
     def to_text(self, title: str = "", digits: int = 6) -> str:
-        scale = float(np.abs(self.values).max(initial=0.0))
+        scale = _scale(self.values)
         parts = [f"{a}={_fmt(v, scale, digits)} {wrench_unit(a)}" for a, v in zip(self.axes, self.values)]
         return (title + " " if title else "") + "  ".join(parts)
 

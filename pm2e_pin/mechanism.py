@@ -14,6 +14,7 @@ import numpy as np
 import pinocchio as pin
 
 from .errors import ModelError
+from .files import quiet_stderr
 from .model_format import EndEffector, JointRole, ModelSource, read_model_source
 from .screws import axes_for
 from .structural import flexure_stiffness, place_elements
@@ -136,9 +137,12 @@ def load_mechanism(path: str | os.PathLike, extension: str | os.PathLike | None 
     if end_effector_link is not None:
         source = _with_end_effector(source, end_effector_link)
     try:
-        model = pin.buildModelFromXML(source.urdf_xml)
+        with quiet_stderr() as noise:  # urdfdom prints its own "Error: ..." lines on stderr
+            model = pin.buildModelFromXML(source.urdf_xml)
     except (RuntimeError, ValueError) as exc:
-        raise ModelError(source.urdf_path, None, f"Pinocchio cannot build the tree: {exc}") from None
+        said = [line.strip() for line in "".join(noise).splitlines() if line.strip().startswith("Error:")]
+        detail = f" (urdfdom: {said[0][len('Error:'):].strip()})" if said else ""
+        raise ModelError(source.urdf_path, None, f"Pinocchio cannot build the tree: {exc}{detail}") from None
     files = " + ".join(source.files)
     ext = _with_flexure_stiffness(source.extension, files)
     bodies = find_bodies(model, source.tree, ext, source.urdf_path)
@@ -158,9 +162,24 @@ def load_mechanism(path: str | os.PathLike, extension: str | os.PathLike | None 
             if name not in ee:
                 raise ModelError(files, pose.where, f"unknown end-effector '{name}'")
         for jname in pose.joints:
-            if not model.existJointName(jname):
-                raise ModelError(files, pose.where, f"unknown joint '{jname}'")
+            problem = chain_joint_problem(model, chains, jname)
+            if problem:
+                raise ModelError(files, pose.where, problem)
     return Mechanism(replace(source, extension=ext), model, bodies, tuple(chains), ee, elements, restrictions)
+
+
+def chain_joint_problem(model: pin.Model, chains, name: str) -> str | None:
+    """Why ``name`` cannot take a joint value (a pose's seed, ``--joints``), or None: only the
+    revolute and prismatic joints of the chains can; Pinocchio's root ``universe`` is not a
+    joint of the model."""
+    if any(j.name == name for c in chains for j in c.joints):
+        return None
+    names = [j.name for c in chains for j in c.joints]
+    known = ", ".join(names[:12]) + (f", ... ({len(names)} in all)" if len(names) > 12 else "")
+    if name == "universe" or not model.existJointName(name):
+        root = " ('universe' is Pinocchio's root, not a joint of the model)" if name == "universe" else ""
+        return f"unknown joint '{name}'{root} (the chains' joints: {known})"
+    return f"joint '{name}' is not a revolute or prismatic joint of a chain (the chains' joints: {known})"
 
 
 def _with_flexure_stiffness(ext, files: str):

@@ -21,6 +21,7 @@ import numpy as np
 from lxml import etree
 
 from .errors import ModelError
+from .files import os_problem
 
 NS = "https://pm2e-pin.github.io/ns/mechanism/1"
 ROLES = ("actuated", "passive_compliant", "zero_stiffness")
@@ -208,12 +209,17 @@ def _parser() -> etree.XMLParser:
 
 
 def read_xml(path: str | os.PathLike) -> etree._ElementTree:
-    """Parse an XML file safely; a malformed file raises :class:`ModelError`."""
+    """Parse an XML file safely; a file that cannot be read or is malformed raises :class:`ModelError`."""
     path = str(path)
-    if not os.path.isfile(path):
-        raise ModelError(path, None, "file not found")
     try:
-        return etree.parse(path, _parser())
+        with open(path, "rb") as f:
+            return etree.parse(f, _parser(), base_url=path)
+    except FileNotFoundError:
+        raise ModelError(path, None, "file not found") from None
+    except IsADirectoryError:
+        raise ModelError(path, None, "is a directory, not a model file") from None
+    except OSError as exc:
+        raise ModelError(path, None, f"cannot read it ({os_problem(exc)})") from None
     except etree.XMLSyntaxError as exc:
         raise ModelError(path, f"line {exc.lineno}", f"not well-formed XML ({exc.msg})") from None
 
@@ -227,17 +233,20 @@ def describe(el: etree._Element) -> str:
     return f"line {el.sourceline}: {label}"
 
 
-def _floats(text: str | None, n: int, file: str, el, attr: str) -> tuple[float, ...]:
+def _floats(text: str | None, n: int, file: str, el, attr: str, owner=None) -> tuple[float, ...]:
+    """``n`` finite numbers from an attribute; ``owner`` (e.g. the <joint> of an <origin>) is
+    named in the message too."""
+    where = describe(el) if owner is None else f"{describe(el)} in <{owner.tag} name=\"{owner.get('name')}\">"
     if text is None:
-        raise ModelError(file, describe(el), f"missing attribute '{attr}'")
+        raise ModelError(file, where, f"missing attribute '{attr}'")
     try:
         values = tuple(float(v) for v in text.split())
     except ValueError:
-        raise ModelError(file, describe(el), f"attribute {attr}='{text}' is not numeric") from None
+        raise ModelError(file, where, f"attribute {attr}='{text}' is not numeric") from None
     if len(values) != n:
-        raise ModelError(file, describe(el), f"attribute {attr}='{text}' needs {n} numbers")
+        raise ModelError(file, where, f"attribute {attr}='{text}' needs {n} number{'s' if n > 1 else ''}")
     if not all(np.isfinite(values)):
-        raise ModelError(file, describe(el), f"attribute {attr}='{text}' is not finite")
+        raise ModelError(file, where, f"attribute {attr}='{text}' is not finite")
     return values
 
 
@@ -265,11 +274,50 @@ def _check_attributes(el, allowed: set[str], file: str) -> None:
 
 # ----------------------------------------------------------------------------- URDF tree
 
+#: the numeric attributes URDF parsers read, by element, and how many numbers each holds
+#: (elements of a <link>, of a <joint> and of a top-level <material>)
+URDF_NUMBERS = {
+    "origin": {"xyz": 3, "rpy": 3},
+    "axis": {"xyz": 3},
+    "limit": {"lower": 1, "upper": 1, "effort": 1, "velocity": 1},
+    "dynamics": {"damping": 1, "friction": 1},
+    "safety_controller": {"soft_lower_limit": 1, "soft_upper_limit": 1, "k_position": 1, "k_velocity": 1},
+    "calibration": {"rising": 1, "falling": 1},
+    "mimic": {"multiplier": 1, "offset": 1},
+    "mass": {"value": 1},
+    "inertia": {k: 1 for k in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")},
+    "box": {"size": 3},
+    "cylinder": {"radius": 1, "length": 1},
+    "capsule": {"radius": 1, "length": 1},
+    "sphere": {"radius": 1},
+    "mesh": {"scale": 3},
+    "color": {"rgba": 4},
+}
+#: joint types whose <axis> is used (and must not be of zero length)
+AXIS_JOINT_TYPES = ("revolute", "continuous", "prismatic", "planar")
+
+
+def check_urdf_numbers(root: etree._Element, file: str) -> None:
+    """Every numeric attribute of the URDF's links, joints and materials is a finite number,
+    with as many numbers as URDF wants: checked here, so that an error names the element and
+    its line, before Pinocchio (urdfdom) sees the file."""
+    for top in root:
+        if not isinstance(top.tag, str) or top.tag not in ("link", "joint", "material"):
+            continue
+        for el in top.iter():
+            if not isinstance(el.tag, str):
+                continue
+            for attr, n in URDF_NUMBERS.get(el.tag, {}).items():
+                if el.get(attr) is not None:
+                    _floats(el.get(attr), n, file, el, attr, owner=top if el is not top else None)
+
 
 def read_urdf_tree(root: etree._Element, file: str) -> UrdfTree:
-    """Check the URDF tree: unique links, known parents and children, one parent per link."""
+    """Check the URDF tree: unique links, known parents and children, one parent per link,
+    numeric attributes, joint axes and limits."""
     if root.tag != "robot":
         raise ModelError(file, describe(root), "the root element must be <robot>")
+    check_urdf_numbers(root, file)
     links = []
     for el in root.findall("link"):
         name = _required(el, "name", file)
@@ -300,10 +348,18 @@ def read_urdf_tree(root: etree._Element, file: str) -> UrdfTree:
                              "(write a closed loop as a <pm2e:loop>, not as a second parent)")
         limit = el.find("limit")
         lower = upper = None
+        if limit is None and jtype in ("revolute", "prismatic"):
+            raise ModelError(file, describe(el), f"a {jtype} joint needs a <limit lower=... upper=... effort=... "
+                             "velocity=...>")
         if limit is not None and jtype in ("revolute", "prismatic"):
             lower, upper = _float(limit, "lower", file), _float(limit, "upper", file)
+            if lower is not None and upper is not None and lower > upper:
+                raise ModelError(file, describe(el), f"<limit> lower={lower:g} is above upper={upper:g}")
         axis_el = el.find("axis")
         axis = _floats(axis_el.get("xyz", "1 0 0"), 3, file, axis_el, "xyz") if axis_el is not None else (1.0, 0.0, 0.0)
+        if jtype in AXIS_JOINT_TYPES and not np.linalg.norm(axis) > 0:
+            raise ModelError(file, describe(el), f"<axis xyz=\"{axis_el.get('xyz')}\"> has zero length: a {jtype} "
+                             "joint needs a direction")
         joints[name] = UrdfJoint(name, jtype, parent, child, lower, upper, describe(el), axis)
         parent_joint[child] = name
     roots = [link for link in links if link not in parent_joint]
@@ -328,8 +384,43 @@ def _pm2e(el) -> str | None:
     return q.localname if q.namespace == NS else None
 
 
+#: pm2e elements that hold others, and which (every other pm2e element takes no child element)
+PM2E_CHILDREN = {"end_effector": ("reference", "measurement"), "pose": ("ee", "joint"), "beam": ("origin",),
+                 "compliance": ("origin",)}
+
+
+def check_placement(container: etree._Element, file: str) -> None:
+    """pm2e elements sit directly in ``container`` (a <robot> or <pm2e:extension>) or in the
+    pm2e element that holds them: one anywhere else (inside a <link>, a <joint>, a <pm2e:loop>)
+    would be ignored by every parser, so it is an error; so is anything but pm2e elements in a
+    sidecar <pm2e:extension>."""
+    sidecar = _pm2e(container) == "extension"
+    for el in container.iter():
+        if not isinstance(el.tag, str) or el is container:
+            continue
+        parent = el.getparent()
+        tag, parent_tag = _pm2e(el), _pm2e(parent)
+        if parent is container:
+            if sidecar and tag is None:
+                raise ModelError(file, describe(el), "only pm2e elements belong in a <pm2e:extension> (the URDF's "
+                                 "own elements stay in the URDF it names)")
+            continue
+        if tag is None and parent_tag is None:
+            continue  # URDF content
+        if tag is not None and parent_tag is None:
+            raise ModelError(file, describe(el), f"a pm2e element inside {describe(parent)} is ignored: put it "
+                             f"directly in {describe(container)}")
+        allowed = PM2E_CHILDREN.get(parent_tag, ()) if parent.getparent() is container else ()
+        if tag is None and allowed:
+            continue  # the reader of the holding element names what it holds
+        if tag not in allowed:
+            holds = f"holds only {', '.join(f'<pm2e:{t}>' for t in allowed)}" if allowed else "takes no child elements"
+            raise ModelError(file, describe(el), f"inside {describe(parent)}, which {holds}")
+
+
 def read_extension(container: etree._Element, file: str) -> Extension:
     """Read every ``pm2e:`` element directly below ``container`` (a <robot> or <pm2e:extension>)."""
+    check_placement(container, file)
     planar, home, description = False, None, ""
     end_effectors: list[EndEffector] = []
     loops: list[Loop] = []

@@ -50,6 +50,7 @@ from .deflection import (WRENCH_NAMES, Deflection, applied_wrench, deflected_con
                          ee_screw)
 from .ellipsoids import stiffness_ellipsoids
 from .errors import Pm2eError
+from .files import write_atomic
 from .jacobians import chain_screws, spatial_twists
 from .labelled import LabelledVector
 from .mechanism import Mechanism
@@ -101,8 +102,9 @@ class View:
         return self.scene.html(f"pm2e view: {self.mechanism.name}")
 
     def write_html(self, path: str | os.PathLike) -> None:
-        with open(path, "w", encoding="utf-8") as f:
-            f.write(self.html())
+        """Write the page (atomically: a temporary file renamed over ``path``); a path that
+        cannot be written raises :class:`~pm2e_pin.errors.Pm2eError` naming it."""
+        write_atomic(path, self.html(), "page")
 
     def show(self, vis=None):
         """Send the scene to a meshcat viewer (default: a new server on 127.0.0.1) and return it."""
