@@ -31,6 +31,7 @@ from .deflection import deflection
 from .errors import ModelError, Pm2eError, PoseError, SingularityError, StiffnessError
 from .expectations import (BLOCKS, ExpectationError, ExpectationFile, Quantity, empty_file, read_expectations,
                            signed_off)
+from .files import write_atomic
 from .jacobians import chain_length, chain_screws, condition_number, mobility
 from .labelled import LabelledMatrix, LabelledVector
 from .mechanism import Mechanism, load_mechanism
@@ -89,6 +90,7 @@ class ModelReport:
     expectation_file: str | None = None
     outcomes: list = field(default_factory=list)
     written: str | None = None  # the expectation file --update wrote
+    kept: list = field(default_factory=list)  # poses whose tables --update kept unchanged (they did not compute)
 
     @property
     def ok(self) -> bool:
@@ -283,7 +285,7 @@ def check_model(model, expect=None, update: bool = False, label: str | None = No
     ``label`` names the model in the outcomes (default: the path as given).
     """
     path = Path(expect) if expect is not None else expectation_path(model)
-    used = expect is not None or path.is_file()
+    used = expect is not None or path.exists() or path.is_symlink()  # a directory there is an error, not absent
     report = ModelReport(label or str(model), str(path) if used or update else None)
     expectations, problem = _read_expectation_file(path, used, update)
     mech = _load(report, str(model))
@@ -348,7 +350,18 @@ def _check_expectation_file(report: ModelReport, mech: Mechanism, ef: Expectatio
                    f"of the model (named poses: {', '.join(mech.poses)})")
         return
     n = sum(len(p.expectations) for p in ef.poses.values())
+    if n == 0:
+        how = (f"write them with `{update_command(report.model, ef.path)}`, review the file and commit it"
+               if mech.poses else "the model has no named pose to check: add a <pm2e:pose>")
+        report.add(None, "expectation file", FAIL, f"{ef.path}: no expectations, so nothing would be checked; {how}")
+        return
     report.add(None, "expectation file", PASS, f"{ef.path}: {n} expectations at {len(ef.poses)} poses")
+
+
+def update_command(model: str, expect: str) -> str:
+    """The command that writes the expectation file ``expect`` of ``model``."""
+    option = "" if Path(expect) == expectation_path(model) else f" --expect {expect}"
+    return f"pm2e check {model}{option} --update"
 
 
 def pose_outcomes(model: str, a: PoseAnalysis, ef: ExpectationFile, near_singular: float) -> list[Outcome]:
@@ -400,6 +413,9 @@ def _expectation_outcome(model: str, a: PoseAnalysis, e) -> Outcome:
         return Outcome(model, a.pose, q.key, FAIL, problem_text(exc, model, a.pose))
     u = unit(q)
     values = {"expected": e.value, "min": e.minimum, "max": e.maximum, "actual": actual, "unit": u}
+    if not all(math.isfinite(x) for x in _elements(actual)):
+        return Outcome(model, a.pose, q.key, FAIL, f"the value is not finite ({_fmt(actual)}): not compared",
+                       values=values)
     if isinstance(e.value, float):
         values["tolerance"] = e.tolerance(e.value)
     if e.problem(actual) is None:
@@ -494,23 +510,23 @@ def _round_up(x: float) -> float:
 
 
 def _write_update(report: ModelReport, mech: Mechanism, old: ExpectationFile, analyses, path: Path):
-    values, missing = {}, []
-    for a in analyses:
-        v = signed_values(a)
-        if v is None:
-            missing.append(a.pose)
-        else:
-            values[a.pose] = v
+    """Write the signed-off values (atomically: the old file stays whole until the new one is
+    complete). A pose that does not compute keeps its old table unchanged."""
+    values = {a.pose: signed_values(a) for a in analyses}
+    failed = [p for p, v in values.items() if v is None]
+    kept = [p for p in failed if p in old.poses]
     header = [f"pm2e check expectations for {Path(report.model).name} ({mech.name}).",
               f"Written by `pm2e check --update` (pm2e-pin {__version__}): the values computed now, for sign-off.",
               "Review the differences, then commit. Format: docs/ci-checks.md."]
-    header += [f"Pose '{p}' is not written: it did not assemble or K was not computable." for p in missing]
+    header += [f"Pose '{p}' did not assemble or K was not computable: its table "
+               + ("is kept from the previous file, unchanged." if p in kept else "is not written.") for p in failed]
     try:
-        path.write_text(signed_off(old, values, header))
-    except OSError as exc:
-        report.add(None, "expectation file", FAIL, f"{path}: cannot write it ({exc.strerror})")
-        return empty_file()
+        write_atomic(path, signed_off(old, values, header), "expectation file")
+    except Pm2eError as exc:
+        report.add(None, "expectation file", FAIL, problem_text(exc, report.model))
+        return old
     report.written = str(path)
+    report.kept = kept
     report.expectation_file = str(path)
     return read_expectations(path)  # what a later check reads: the writer must round-trip
 
@@ -535,7 +551,9 @@ def summary_lines(report: ModelReport) -> list[str]:
             where = f"pose {same[0]}" if len(same) == 1 else f"poses {', '.join(same)}"
             lines.append(f"FAIL  {report.model}: {where}: {o.check}: {o.detail}")
     if report.written:
-        lines.append(f"wrote {report.written}")
+        kept = (f" (pose{'s' if len(report.kept) > 1 else ''} {', '.join(repr(p) for p in report.kept)} did not "
+                "compute: kept unchanged)" if report.kept else "")
+        lines.append(f"wrote {report.written}{kept}")
     return lines
 
 
@@ -567,7 +585,7 @@ def report_json(reports: list) -> dict:
         return d
     return {"ok": all(r.ok for r in reports),
             "models": [{"model": r.model, "ok": r.ok, "expectation_file": r.expectation_file, "written": r.written,
-                        "checks": [outcome(o) for o in r.outcomes]} for r in reports]}
+                        "kept": r.kept, "checks": [outcome(o) for o in r.outcomes]} for r in reports]}
 
 
 def add_check_arguments(p) -> None:
@@ -588,13 +606,45 @@ def run_check(args) -> int:
     if args.expect and len(args.models) > 1:
         raise Pm2eError(None, "--expect", "names the expectation file of one model; for several models, put "
                         "MODEL.expect.toml beside each")
-    reports = [check_model(m, args.expect, args.update) for m in args.models]
+    reports = [_checked(m, args.expect, args.update) for m in args.models]
+    junit_problem = None
     if args.junit_xml:
-        write_junit_xml(reports, args.junit_xml)
+        try:
+            write_junit_xml(reports, args.junit_xml)
+        except Pm2eError as exc:
+            junit_problem = exc
     if args.json:
-        print(json.dumps(report_json(reports), indent=2, default=float))
+        print(json.dumps(json_safe(report_json(reports)), indent=2, allow_nan=False))
     else:
         for r in reports:
             print("\n".join(summary_lines(r)))
         print(totals_line(reports))
+    if junit_problem is not None:  # the summary above is complete; the report could not be written
+        raise junit_problem
     return 0 if all(r.ok for r in reports) else 1
+
+
+def _checked(model, expect, update) -> ModelReport:
+    """check_model, with a bug reported as one failing check instead of stopping the others."""
+    try:
+        return check_model(model, expect, update)
+    except Exception as exc:  # noqa: BLE001 - one model's problem (or a bug) must not stop the others
+        report = ModelReport(str(model), expect)
+        report.add(None, "model", FAIL, problem_text(exc, report.model))
+        return report
+
+
+def json_safe(value):
+    """Plain JSON values (RFC 8259): numpy numbers as Python ones, and a number that is not
+    finite as null (the outcome that holds it has failed and says so in its detail)."""
+    if isinstance(value, dict):
+        return {k: json_safe(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [json_safe(v) for v in value]
+    if isinstance(value, (bool, np.bool_)):
+        return bool(value)
+    if isinstance(value, (int, np.integer)):
+        return int(value)
+    if isinstance(value, (float, np.floating)):
+        return float(value) if math.isfinite(value) else None
+    return value

@@ -26,6 +26,7 @@ from dataclasses import dataclass, field
 
 from .cartesian_stiffness import LOADINGS
 from .errors import Pm2eError
+from .files import os_problem
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -129,6 +130,7 @@ class PoseExpectations:
     settings: dict  # the effective POSE_SETTINGS (file-wide values, overridden by the pose's)
     own_settings: dict  # the settings written in the pose's table (kept by --update)
     expectations: tuple[Expectation, ...]
+    table: dict = field(default_factory=dict)  # the pose's table as read (kept by --update where it fails)
 
 
 @dataclass(frozen=True)
@@ -157,11 +159,25 @@ def read_expectations(path) -> ExpectationFile:
     path = str(path)
     try:
         with open(path, "rb") as f:
-            doc = tomllib.load(f)
+            data = f.read()
     except FileNotFoundError:
         raise ExpectationError(path, None, "expectation file not found") from None
+    except IsADirectoryError:
+        raise ExpectationError(path, None, "is a directory, not an expectation file") from None
+    except OSError as exc:
+        raise ExpectationError(path, None, f"cannot read it ({os_problem(exc)})") from None
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        line = data[:exc.start].count(b"\n") + 1
+        raise ExpectationError(path, f"line {line}", f"not UTF-8 text (byte 0x{data[exc.start]:02x}); TOML files "
+                               "are UTF-8") from None
+    try:
+        doc = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ExpectationError(path, None, f"not valid TOML ({exc})") from None
+    except RecursionError:
+        raise ExpectationError(path, None, "not valid TOML here: its arrays or tables are nested too deeply") from None
     return parse_expectations(doc, path)
 
 
@@ -199,7 +215,7 @@ def _read_pose(name: str, table: dict, file_settings: dict, path: str) -> PoseEx
         raise ExpectationError(path, where, f"quantity {dup} given twice")
     if "singular" in keys and len(keys) > 1:
         raise ExpectationError(path, where, "a pose expected to be singular has no other quantities")
-    return PoseExpectations(name, settings, own, tuple(expectations))
+    return PoseExpectations(name, settings, own, tuple(expectations), dict(table))
 
 
 def _checked_settings(s: dict, path: str, where: str) -> dict:
@@ -265,26 +281,40 @@ def _is_number(v) -> bool:
 # ----------------------------------------------------------------------------- writing
 
 
+@dataclass(frozen=True)
+class Exact:
+    """A value from the user's file, written back with every digit (not rounded like a new value)."""
+
+    value: object
+
+
 def signed_off(old: ExpectationFile, values: dict, header: list[str]) -> str:
     """The text of an expectation file holding ``values`` (pose -> quantity key -> a value, or
-    a table ``{value = ..., atol = ...}``).
+    a table ``{value = ..., atol = ...}``; None: the pose did not compute).
 
     The settings of ``old`` (file-wide and per pose) are kept, and so is the form of its
     entries: an entry with its own tolerance keeps it (with the new value), an entry with
-    bounds is a requirement and is kept as it is. A new file states the default settings.
+    bounds is a requirement and is kept as it is. A pose whose value is None keeps its table of
+    ``old`` unchanged (if it has one): a pose that fails to compute never loses what was signed
+    off. A new file states the default settings.
     """
-    top = old.own_settings if old.path is not None else {k: DEFAULTS[k] for k in ("loading", "structural",
-                                                                                   "rtol", "atol")}
+    top = ({k: Exact(v) for k, v in old.own_settings.items()} if old.path is not None
+           else {k: DEFAULTS[k] for k in ("loading", "structural", "rtol", "atol")})
     poses = {}
     for pose, entries in values.items():
+        if entries is None:
+            if pose in old.poses:
+                poses[pose] = {k: Exact(v) for k, v in old.poses[pose].table.items()}
+            continue
         kept = {e.quantity.key: e for e in old.for_pose(pose).expectations}
-        table = dict(old.for_pose(pose).own_settings)
+        table = {k: Exact(v) for k, v in old.for_pose(pose).own_settings.items()}
         for key, value in entries.items():
             e = kept.get(key)
             if e is not None and e.value is None:
-                table[key] = e.own
+                table[key] = Exact(e.own)
             elif e is not None and e.own:
-                table[key] = {"value": value["value"] if isinstance(value, dict) else value, **e.own}
+                own = {k: Exact(v) for k, v in e.own.items()}
+                table[key] = {"value": value["value"] if isinstance(value, dict) else value, **own}
             else:
                 table[key] = value
         poses[pose] = table
@@ -321,27 +351,32 @@ def _string(s: str) -> str:
     return '"' + "".join(out) + '"'
 
 
-def _value(v) -> str:
+def _value(v, exact: bool = False) -> str:
+    """TOML for a value; floats with 12 significant digits, or all of them (``exact``, for an
+    :class:`Exact` value: what the user wrote reads back as the same number)."""
+    if isinstance(v, Exact):
+        return _value(v.value, True)
     if isinstance(v, bool):
         return "true" if v else "false"
     if isinstance(v, int):
         return str(v)
     if isinstance(v, float):
-        return _float(v)
+        return _float(v, exact)
     if isinstance(v, str):
         return _string(v)
     if isinstance(v, (list, tuple)):
-        return "[" + ", ".join(_value(x) for x in v) + "]"
+        return "[" + ", ".join(_value(x, exact) for x in v) + "]"
     if isinstance(v, dict):
-        return "{ " + ", ".join(f"{_key(k)} = {_value(x)}" for k, x in v.items()) + " }"
+        return "{ " + ", ".join(f"{_key(k)} = {_value(x, exact)}" for k, x in v.items()) + " }"
     raise TypeError(f"cannot write {type(v).__name__} as TOML")
 
 
-def _float(v: float) -> str:
-    """12 significant digits, always with a decimal point or exponent (TOML has integers too)."""
+def _float(v: float, exact: bool = False) -> str:
+    """12 significant digits (``exact``: the shortest text that reads back as ``v``), always
+    with a decimal point or exponent (TOML has integers too)."""
     if math.isnan(v):
         return "nan"
     if math.isinf(v):
         return "inf" if v > 0 else "-inf"
-    text = f"{v:.12g}"
+    text = repr(float(v)) if exact else f"{v:.12g}"
     return text if any(c in text for c in ".e") else text + ".0"

@@ -7,9 +7,23 @@ pytest's own ``--junit-xml``): ``<testsuites>`` with one ``<testsuite>`` per mod
 """
 from __future__ import annotations
 
+import re
 import xml.etree.ElementTree as ET
 
 from .check import FAIL, SKIP
+from .files import write_atomic
+
+#: what XML 1.0 does not allow in a document (control characters but tab, newline and carriage
+#: return; lone surrogates, e.g. from an undecodable file name; U+FFFE and U+FFFF)
+_NOT_XML = re.compile("[\x00-\x08\x0b\x0c\x0e-\x1f\ud800-\udfff\ufffe\uffff]")
+
+
+def xml_text(text: str) -> str:
+    """``text`` with every character XML 1.0 forbids written as a visible escape (``\x1b``,
+    ``\udc80``), so that a model path, a pose name or an expectation key with control
+    characters in it still gives a well-formed report that says what was there."""
+    return _NOT_XML.sub(lambda m: f"\\x{ord(m.group()):02x}" if ord(m.group()) < 0x100
+                        else f"\\u{ord(m.group()):04x}", str(text))
 
 
 def _counts(outcomes) -> dict:
@@ -18,21 +32,31 @@ def _counts(outcomes) -> dict:
             "time": f"{sum(o.seconds for o in outcomes):.6f}"}
 
 
+def _element(parent, tag: str, attributes: dict, text: str | None = None):
+    el = ET.SubElement(parent, tag, {k: xml_text(v) for k, v in attributes.items()})
+    if text is not None:
+        el.text = xml_text(text)
+    return el
+
+
 def junit_tree(reports) -> ET.ElementTree:
     root = ET.Element("testsuites", {"name": "pm2e check", **_counts([o for r in reports for o in r.outcomes])})
     for r in reports:
-        suite = ET.SubElement(root, "testsuite", {"name": r.model, **_counts(r.outcomes)})
+        suite = _element(root, "testsuite", {"name": r.model, **_counts(r.outcomes)})
         for o in r.outcomes:
-            case = ET.SubElement(suite, "testcase", {"classname": r.model, "name": o.name, "time": f"{o.seconds:.6f}"})
+            case = _element(suite, "testcase", {"classname": r.model, "name": o.name, "time": f"{o.seconds:.6f}"})
             if o.status == FAIL:
-                ET.SubElement(case, "failure", {"message": o.line}).text = o.line
+                _element(case, "failure", {"message": o.line}, o.line)
             elif o.status == SKIP:
-                ET.SubElement(case, "skipped", {"message": o.detail})
+                _element(case, "skipped", {"message": o.detail})
             if o.warning:
-                ET.SubElement(case, "system-out").text = o.warning
+                _element(case, "system-out", {}, o.warning)
     ET.indent(root)
     return ET.ElementTree(root)
 
 
 def write_junit_xml(reports, path) -> None:
-    junit_tree(reports).write(path, encoding="utf-8", xml_declaration=True)
+    """Write the report (atomically); a path that cannot be written raises
+    :class:`~pm2e_pin.errors.Pm2eError` naming it."""
+    root = junit_tree(reports).getroot()
+    write_atomic(path, ET.tostring(root, encoding="utf-8", xml_declaration=True), "JUnit XML report")

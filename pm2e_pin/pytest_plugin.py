@@ -22,7 +22,7 @@ from pathlib import Path
 
 import pytest
 
-from .check import FAIL, MODEL_SUFFIXES, SKIP, Outcome, check_model, expectation_path
+from .check import FAIL, MODEL_SUFFIXES, SKIP, Outcome, check_model, expectation_path, problem_text
 
 
 class Pm2eCheckWarning(UserWarning):
@@ -43,7 +43,13 @@ class ModelFile(pytest.File):
     """A model file: its checks run once, at collection, and each becomes an item."""
 
     def collect(self):
-        report = check_model(self.path, label=_label(self.path, self.config.invocation_params.dir))
+        label = _label(self.path, self.config.invocation_params.dir)
+        try:
+            report = check_model(self.path, label=label)
+        except Exception as exc:  # noqa: BLE001 - a failing test, never a collection error
+            yield CheckItem.from_parent(self, name="model", outcome=Outcome(label, None, "model", FAIL,
+                                                                            problem_text(exc, label)))
+            return
         poses: dict[str, list[Outcome]] = {}
         for o in report.outcomes:
             if o.pose is None:

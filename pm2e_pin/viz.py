@@ -50,7 +50,7 @@ from .deflection import (WRENCH_NAMES, Deflection, applied_wrench, deflected_con
                          ee_screw)
 from .ellipsoids import stiffness_ellipsoids
 from .errors import Pm2eError
-from .files import write_atomic
+from .files import quiet_stderr, write_atomic
 from .jacobians import chain_screws, spatial_twists
 from .labelled import LabelledVector
 from .mechanism import Mechanism
@@ -141,10 +141,14 @@ def view(mech: Mechanism, pose: str | Pose | None = None, wrench: str | Labelled
     drawn as a tenth of the mechanism's size). ``chain``: the chain whose screws are drawn.
     """
     messages: list[Message] = []
+    if scale is not None and not (np.isfinite(scale) and scale > 0):
+        messages.append(Message("error", f"scale: {scale!r} is not a positive finite amplification; using the "
+                                "default"))
+        scale = None
     cfg, pose_ok = _configuration(mech, pose, messages)
     v = View(mech, cfg, Scene(), messages=messages)
     size, centre = extent(mech, cfg)
-    draw_mechanism(v.scene, f"{ROOT}/mechanism", mech, cfg, size, visuals=True)
+    draw_mechanism(v.scene, f"{ROOT}/mechanism", mech, cfg, size, visuals=True, messages=messages)
     if chain is not None:
         _guard(messages, lambda: draw_screws(v.scene, f"{ROOT}/screws/{chain}", mech, cfg, _chain(mech, chain), size))
     if pose_ok:
@@ -406,32 +410,106 @@ def add_parts(scene: Scene, root: str, parts: dict[str, Part]) -> None:
 
 
 def draw_mechanism(scene: Scene, root: str, mech: Mechanism, cfg: Configuration, size: float,
-                   visuals: bool = True) -> None:
-    """The undeformed mechanism: URDF visuals where present, the stick figure elsewhere."""
+                   visuals: bool = True, messages: list | None = None) -> None:
+    """The undeformed mechanism: URDF visuals where present, the stick figure elsewhere.
+    ``messages`` receives an error for each visual that cannot be drawn (its link is drawn as
+    a stick figure instead)."""
     skip = frozenset()
     if visuals:
-        skip = draw_visuals(scene, f"{root}/visuals", mech, cfg)
+        skip = draw_visuals(scene, f"{root}/visuals", mech, cfg, messages)
     add_parts(scene, root, mechanism_parts(mech, cfg, size, skip_links=skip))
 
 
-def visual_model(mech: Mechanism) -> pin.GeometryModel:
+MESH_FORMATS = (".dae", ".stl", ".obj")  # what visual_shape draws
+
+
+def _mesh_dirs(mech: Mechanism) -> list[str]:
     dirs = list(package_dirs_for(mech.source.urdf_path))
     erd = example_robot_data_dir()
     if erd:
         dirs.append(os.path.dirname(os.path.dirname(erd)))  # package://example-robot-data/robots/...
-    return pin.buildGeomFromUrdfString(mech.model, mech.source.urdf_xml, pin.GeometryType.VISUAL, package_dirs=dirs)
+    return dirs
 
 
-def draw_visuals(scene: Scene, root: str, mech: Mechanism, cfg: Configuration) -> frozenset:
+def mesh_problem(filename: str, dirs: list[str], urdf_path: str) -> str | None:
+    """Why the mesh file of a ``<mesh filename=...>`` cannot be drawn, or None."""
+    if filename.startswith("package://"):
+        rel = filename[len("package://"):]
+        found = [os.path.join(d, rel) for d in dirs if os.path.isfile(os.path.join(d, rel))]
+        if not found:
+            return f"cannot find '{filename}' (searched the model's folder and its parent, ROS_PACKAGE_PATH and " \
+                   "example-robot-data)"
+        path = found[0]
+    else:
+        path = filename[len("file://"):] if filename.startswith("file://") else filename
+        path = path if os.path.isabs(path) else os.path.join(os.path.dirname(os.path.abspath(urdf_path)), path)
+    if not os.path.exists(path):
+        return f"mesh file '{path}' not found"
+    if not os.path.isfile(path):
+        return f"'{path}' is not a mesh file (it is a directory or a device)"
+    if os.path.splitext(path)[1].lower() not in MESH_FORMATS:
+        return f"'{path}' is not a mesh file the viewer draws ({', '.join(MESH_FORMATS)})"
+    if not os.access(path, os.R_OK):
+        return f"cannot read mesh file '{path}' (permission denied)"
+    return None
+
+
+def _drawable_urdf(mech: Mechanism, messages: list | None) -> str:
+    """The model's URDF without the <visual> elements whose mesh cannot be drawn (each one an
+    error in ``messages``, naming the file, the element and the problem), so that Pinocchio
+    loads the rest."""
+    from lxml import etree
+    from .model_format import describe, read_xml
+    try:
+        root = read_xml(mech.source.urdf_path).getroot()  # the file again, for its line numbers
+    except Pm2eError:
+        root = etree.fromstring(mech.source.urdf_xml.encode("utf-8"))
+    dirs = _mesh_dirs(mech)
+    for link in root.findall("link"):
+        for visual in link.findall("visual"):
+            for mesh in visual.iter("mesh"):
+                problem = mesh_problem(mesh.get("filename", ""), dirs, mech.source.urdf_path)
+                if problem:
+                    if messages is not None:
+                        messages.append(Message("error", f"{mech.source.urdf_path}: {describe(mesh)} in <link "
+                                                f"name=\"{link.get('name')}\">: {problem}; the link is drawn "
+                                                "without it"))
+                    link.remove(visual)
+                    break
+    return etree.tostring(root, encoding="unicode")
+
+
+def visual_model(mech: Mechanism, messages: list | None = None) -> pin.GeometryModel:
+    """The URDF visuals as a Pinocchio GeometryModel, without those that cannot be drawn
+    (``messages`` says which and why)."""
+    xml = _drawable_urdf(mech, messages)
+    try:
+        with quiet_stderr():
+            return pin.buildGeomFromUrdfString(mech.model, xml, pin.GeometryType.VISUAL, package_dirs=_mesh_dirs(mech))
+    except (RuntimeError, ValueError) as exc:
+        if messages is not None:
+            messages.append(Message("error", f"{mech.source.urdf_path}: the visuals cannot be loaded "
+                                    f"({' '.join(str(exc).split())}); drawing the stick figure"))
+        return pin.GeometryModel()
+
+
+def draw_visuals(scene: Scene, root: str, mech: Mechanism, cfg: Configuration,
+                 messages: list | None = None) -> frozenset:
     """The URDF visuals at ``cfg``; returns the ids of the joints whose child links have some."""
-    geom = visual_model(mech)
+    geom = visual_model(mech, messages)
     if geom.ngeoms == 0:
         return frozenset()
     gdata = geom.createData()
     pin.updateGeometryPlacements(mech.model, cfg.data, geom, gdata)
     drawn = set()
     for k, obj in enumerate(geom.geometryObjects):
-        shape = visual_shape(obj)
+        try:
+            shape = visual_shape(obj)
+        except (OSError, ValueError) as exc:
+            if messages is not None:
+                messages.append(Message("error", f"{mech.source.urdf_path}: visual '{obj.name}': cannot load "
+                                        f"'{obj.meshPath}' ({exc}); the link is drawn without it"))
+            continue
         if shape is None:
             continue
         rgba = obj.meshColor

@@ -146,7 +146,8 @@ def test_near_singular_poses_are_flagged_with_the_condition_number(tmp_path):
         worst[pose] = max(condition_number(mech, chain_screws(mech, cfg, c).twists, chain_length(cfg, c))
                           for c in mech.chains)
     threshold = float(np.median(list(worst.values())))
-    expectation_path(model).write_text(f"near_singular = {threshold!r}\n")
+    expectation_path(model).write_text(f"near_singular = {threshold!r}\n[pose.I-a]\nmobility = 3\n")  # one
+    # expectation: a file without any fails (test_bad_input)
     report = check_model(model)
     flagged = {o.pose: o.warning for o in report.outcomes if o.warning}
     assert report.ok and set(flagged) == {p for p, c in worst.items() if c > threshold} != set()
@@ -157,7 +158,7 @@ def test_near_singular_poses_are_flagged_with_the_condition_number(tmp_path):
 
 def test_loop_residual_above_the_tolerance_fails_the_assembly(tmp_path):
     model = copy_model(tmp_path, with_expectations=False)
-    expectation_path(model).write_text("residual_tol = 1e-30\n")
+    expectation_path(model).write_text("residual_tol = 1e-30\n[pose.I-a]\nmobility = 3\n")
     mech = pm2e_pin.load_mechanism(model)
     above = {p for p in mech.poses if max(pm2e_pin.assemble(mech, p).residual,
                                           pm2e_pin.assemble(mech, p).residual_rotation) > 1e-30}
@@ -214,7 +215,7 @@ def test_problems_in_the_expectation_file_are_checks_that_fail(tmp_path, capsys)
     code, _ = pm2e_check(capsys, bad_toml, "--update")
     assert code == 1 and expectation_path(bad_toml).read_text() == "[pose\n"  # never overwritten
     code, lines = pm2e_check(capsys, model, "--update", "--expect", tmp_path / "no such folder" / "x.toml")
-    assert code == 1 and any(x.startswith(f"FAIL  {model}: expectation file: ") and "cannot write it" in x
+    assert code == 1 and any(x.startswith(f"FAIL  {model}: expectation file: ") and "cannot write the expectation file" in x
                              for x in lines)
 
 
