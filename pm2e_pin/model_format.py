@@ -293,6 +293,9 @@ URDF_NUMBERS = {
     "mesh": {"scale": 3},
     "color": {"rgba": 4},
 }
+#: attributes of a <joint>'s elements that urdfdom requires (all of one tuple, or one of a set)
+URDF_REQUIRED = {"limit": ("effort", "velocity"), "safety_controller": ("k_velocity",), "mimic": ("joint",),
+                 "dynamics": {"damping", "friction"}}
 #: joint types whose <axis> is used (and must not be of zero length)
 AXIS_JOINT_TYPES = ("revolute", "continuous", "prismatic", "planar")
 
@@ -307,9 +310,18 @@ def check_urdf_numbers(root: etree._Element, file: str) -> None:
         for el in top.iter():
             if not isinstance(el.tag, str):
                 continue
+            owner = top if el is not top else None
             for attr, n in URDF_NUMBERS.get(el.tag, {}).items():
                 if el.get(attr) is not None:
-                    _floats(el.get(attr), n, file, el, attr, owner=top if el is not top else None)
+                    _floats(el.get(attr), n, file, el, attr, owner=owner)
+            required = URDF_REQUIRED.get(el.tag, ()) if top.tag == "joint" and el.getparent() is top else ()
+            if isinstance(required, set) and not any(el.get(a) is not None for a in required):
+                raise ModelError(file, f"{describe(el)} in <joint name=\"{top.get('name')}\">",
+                                 f"needs {' or '.join(sorted(required))}")
+            for attr in required if isinstance(required, tuple) else ():
+                if el.get(attr) is None:
+                    raise ModelError(file, f"{describe(el)} in <joint name=\"{top.get('name')}\">",
+                                     f"missing attribute '{attr}' (URDF requires it)")
 
 
 def read_urdf_tree(root: etree._Element, file: str) -> UrdfTree:

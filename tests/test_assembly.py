@@ -36,6 +36,21 @@ def same_angle(a, b, tol):
     return abs(math.remainder(a - b, 2 * math.pi)) < tol
 
 
+def printed_as(value, printed, digits=4):
+    """``printed`` is ``value`` at the thesis's precision: rounded or truncated to ``digits``
+    decimals (the thesis does both: 5.30015 rad is printed 5.3001)."""
+    return printed in (round(value, digits), math.floor(value * 10 ** digits) / 10 ** digits)
+
+
+def printed_angle(value, printed):
+    return printed_as(value % (2 * math.pi), printed)
+
+
+#: the closed-form inverse kinematics (App. A, App. B) is met to round-off: 6e-14 and 2.4e-13
+#: rad or m measured; these bounds are a few times that
+IK_TOL_I, IK_TOL_II = 2e-13, 1e-12
+
+
 def joint_values(mech, cfg, chain):
     return [float(cfg.q[j.idx_q]) for j in mech.chain(chain).joints]
 
@@ -46,7 +61,7 @@ def test_mechanism_I_joints_equal_appendix_A_inverse_kinematics(mech_I, pose):
     assert cfg.residual < 1e-12
     for i, (q1, q2, q3) in enumerate(app_a_inverse_kinematics(*TABLE_3_1[pose]), start=1):
         r1, p, r2 = joint_values(mech_I, cfg, f"leg{i}")
-        assert same_angle(r1, q1, 1e-4) and abs(p - q2) < 1e-4 and same_angle(r2, q3, 1e-4), (pose, i)
+        assert same_angle(r1, q1, IK_TOL_I) and abs(p - q2) < IK_TOL_I and same_angle(r2, q3, IK_TOL_I), (pose, i)
 
 
 def test_griffis_duffy_3rpr_joints_equal_sect_4_3_1(gd_3rpr):
@@ -54,7 +69,7 @@ def test_griffis_duffy_3rpr_joints_equal_sect_4_3_1(gd_3rpr):
     printed = {"leg1": (0.9273, 0.5000), "leg2": (0.9037, 0.5992), "leg3": (1.1323, 0.5199)}
     for leg, (q1, q2) in printed.items():
         r1, p, _ = joint_values(gd_3rpr, cfg, leg)
-        assert same_angle(r1, q1, 1e-4) and abs(p - q2) < 1e-4, leg
+        assert printed_angle(r1, q1) and printed_as(p, q2), (leg, r1, p)
 
 
 def test_griffis_duffy_6ups_joints_equal_sect_4_3_2(gd_6ups):
@@ -64,7 +79,7 @@ def test_griffis_duffy_6ups_joints_equal_sect_4_3_2(gd_6ups):
     q3 = [0.2278, 0.1928, 0.1815, 0.2044, 0.1380, 0.1612]
     for i in range(6):
         u1, u2, p, *_ = joint_values(gd_6ups, cfg, f"leg{i + 1}")
-        assert same_angle(u1, q1[i], 1e-4) and same_angle(u2, q2[i], 1e-4) and abs(p - q3[i]) < 1e-4, i
+        assert printed_angle(u1, q1[i]) and printed_angle(u2, q2[i]) and printed_as(p, q3[i]), (i, u1, u2, p)
 
 
 def test_griffis_duffy_6ups_platform_points(gd_6ups):
@@ -146,7 +161,7 @@ def test_mechanism_II_joints_equal_appendix_B_inverse_kinematics(mech_II, pose, 
     expected = app_b_joint_angles(p_z)
     for leg in ("leg1", "leg2", "leg3"):
         for got, want in zip(joint_values(mech_II, cfg, leg), expected):
-            assert same_angle(got, want, 1e-4), (leg, got, want)
+            assert same_angle(got, want, IK_TOL_II), (leg, got, want)
     # the spring's rest value 3 pi / 2 and its joint value are on the same turn
     assert abs(joint_values(mech_II, cfg, "leg1")[1] - 1.5 * math.pi) < 0.5
 

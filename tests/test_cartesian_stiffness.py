@@ -309,13 +309,12 @@ def test_eq_3_30_mechanism_II_loading_and_structural_compliance(mech_II):
 
 
 def test_sect_3_3_2_minimum_diagonal_and_thresholds(mech_II):
-    """k_phi,min 0.95 and k_p,min 76 over Table 3.2 (THESIS-NOTES: 0.953, 76.5); thresholds
-    0.0124 N m and 0.058 N (Eqs. 3.24-3.25)."""
+    """k_phi,min and k_p,min over Table 3.2: 0.9529 N m/rad and 76.50 N/m (THESIS-NOTES: 0.953,
+    76.5; the thesis prints them truncated, 0.95 and 76), and the thresholds of Eqs. 3.24-3.25
+    computed from them, 0.0124 N m and 0.058 N as printed."""
     diags = [np.diag(stiffness(mech_II, pm2e_pin.assemble(mech_II, p), "thesis").K.values) for p in MECH_II_POSES]
     k_phi, k_p = min(min(d[:3]) for d in diags), min(min(d[3:]) for d in diags)
-    assert round(k_phi, 3) == 0.953 and round(k_phi, 2) == 0.95
-    assert round(k_p, 1) == 76.5 and int(k_p) == 76  # 76.50: the thesis prints the truncation, 76
-    assert round(0.95 / 80 + 2 / 4000, 4) == 0.0124 and round(76 / 2000 + 2 / 100, 3) == 0.058
+    assert round(k_phi, 4) == 0.9529 and round(k_p, 2) == 76.50
     assert round(k_phi / 80 + 2 / 4000, 4) == 0.0124 and round(k_p / 2000 + 2 / 100, 3) == 0.058
 
 

@@ -33,8 +33,12 @@ def test_info_lists_bodies_chains_roles_mobility_loops_and_poses():
 
 def test_stiffness_text_is_labelled_with_units():
     out = run("stiffness", MODELS / "mechanism_I.urdf", "--pose", "I-a").stdout
-    assert "rz        x        y" in " ".join(out.split("\n")[4:5]) or "rz" in out
-    assert "0.1755" in out and "246" in out and "N m/rad" in out and "N/m" in out
+    lines = out.splitlines()
+    k = lines.index("K = -dW/dx, twists [rz x y]:")
+    assert lines[k + 1].split() == ["rz", "x", "y"]  # the column labels, in order
+    assert [row.split()[0] for row in lines[k + 2:k + 5]] == ["rz", "x", "y"]  # the row labels
+    assert lines[k + 2].split()[1] == "0.1755" and lines[k + 3].split()[2] == "246"  # K[rz,rz], K[x,x]
+    assert "N m/rad" in out and "N/m" in out
     assert "loading: thesis" in out
 
 

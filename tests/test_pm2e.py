@@ -185,13 +185,18 @@ def test_mechanism_IV_mirror_symmetry_of_wrenches_and_K(mech_IV, pose):
 
 def test_mechanism_IV_thesis_loading_breaks_the_mirror_symmetry_slightly(mech_IV):
     """The thesis anchors the end-effector serial chains at EE2 (as 6.34's EE1-only rotational
-    entries show for Mechanism III): a small asymmetry, up to about 1.5 % of K at Table 5.1's poses."""
+    entries show for Mechanism III): an asymmetry max|S K S - K| / max|K| (measurement frames)
+    of 0.05 % at pose a0 up to 3.4 % at pose e0 over Table 5.1; docs/pm2e.md states the same."""
     S = mirror_x()
-    errors = []
+    errors = {}
     for pose in TABLE_5_1:
         K = K_of(mech_IV, pose, "thesis", frame="measurement").values
-        errors.append(np.abs(S @ K @ S - K).max() / np.abs(K).max())
-    assert 1e-4 < max(errors) < 0.05
+        errors[pose] = np.abs(S @ K @ S - K).max() / np.abs(K).max()
+    worst, least = max(errors, key=errors.get), min(errors, key=errors.get)
+    assert (worst, round(100 * errors[worst], 1)) == ("e0", 3.4)
+    assert (least, round(100 * errors[least], 2)) == ("a0", 0.05)
+    doc = " ".join((ROOT / "docs" / "pm2e.md").read_text().split())
+    assert "ranges from 0.05 % (pose a0) to 3.4 % (pose e0) over Table 5.1" in doc
 
 
 def test_mechanism_IV_K_at_IV_a(mech_IV):
