@@ -257,8 +257,15 @@ def assemble_from_seeds(mech: Mechanism, pose: Pose | str | None) -> Configurati
     if isinstance(pose, str):
         pose = named_pose(mech, pose)
     q = seed_q(mech, pose)
+    _check_reach(mech, pose, q, _complete_targets(mech, pose, q))
     _seed_bodies(mech, q, _complete_targets(mech, pose, q))
     return _solve(mech, pose, q, steps=1)
+
+
+def _check_reach(mech: Mechanism, pose: Pose, q: np.ndarray, targets: dict) -> None:
+    problem = reach_problem(mech, q, targets)
+    if problem:  # before any solve: a target 1e6 m away would take forever to approach
+        raise PoseError(mech.files, pose.label, problem)
 
 
 def _seed_bodies(mech: Mechanism, q: np.ndarray, targets: dict) -> None:
@@ -305,15 +312,16 @@ def assemble(mech: Mechanism, pose: Pose | str, start: Configuration | None = No
     if isinstance(pose, str):
         pose = named_pose(mech, pose)
     if start is None and pose.joints:
-        return assemble_from_seeds(mech, pose) if reference is None else \
-            _solve(mech, pose, seed_q(mech, pose), 1, reference)
+        if reference is None:
+            return assemble_from_seeds(mech, pose)
+        q = seed_q(mech, pose)
+        _check_reach(mech, pose, q, _complete_targets(mech, pose, q))
+        return _solve(mech, pose, q, 1, reference)
     if start is None:
         start = mech.home_configuration
     targets = _complete_targets(mech, pose, start.q)
     pose = Pose(targets, pose.name, pose.joints)
-    problem = reach_problem(mech, start.q, targets)
-    if problem:  # before the path is planned: a target 1e6 m away would take forever
-        raise PoseError(mech.files, pose.label, problem)
+    _check_reach(mech, pose, start.q, targets)
     steps = _path_steps(start.ee, targets, _mechanism_size(mech, start.q))
     return _solve(mech, pose, start.q, steps, reference, start.ee)
 
@@ -336,9 +344,6 @@ def _solve(mech, pose: Pose, q0, steps, reference=None, start_ee=None) -> Config
     closures = _closures(mech)
     unknown = _unknown_v(mech)
     targets = _complete_targets(mech, pose, q0)
-    problem = reach_problem(mech, q0, targets)
-    if problem:
-        raise PoseError(mech.files, pose.label, problem)
     q = q0.copy()
     if start_ee is None:
         q, res = _newton(mech, q, targets, closures, unknown)

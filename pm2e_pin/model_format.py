@@ -203,6 +203,9 @@ class UrdfTree:
 # ----------------------------------------------------------------------------- XML
 
 
+MAX_XML_BYTES = 256 << 20
+
+
 def _parser() -> etree.XMLParser:
     return etree.XMLParser(resolve_entities=False, no_network=True, remove_comments=True,
                            huge_tree=False)
@@ -213,7 +216,10 @@ def read_xml(path: str | os.PathLike) -> etree._ElementTree:
     path = str(path)
     try:
         with open(path, "rb") as f:
-            return etree.parse(f, _parser(), base_url=path)
+            data = f.read(MAX_XML_BYTES + 1)  # a bound: /dev/zero is not a model
+        if len(data) > MAX_XML_BYTES:
+            raise ModelError(path, None, f"larger than {MAX_XML_BYTES >> 20} MiB: not a model file")
+        return etree.fromstring(data, _parser(), base_url=path).getroottree()
     except FileNotFoundError:
         raise ModelError(path, None, "file not found") from None
     except IsADirectoryError:

@@ -441,7 +441,7 @@ def mesh_problem(filename: str, dirs: list[str], urdf_path: str) -> str | None:
                    "example-robot-data)"
         path = found[0]
     else:
-        path = filename[len("file://"):] if filename.startswith("file://") else filename
+        path = filename.removeprefix("file://")
         path = path if os.path.isabs(path) else os.path.join(os.path.dirname(os.path.abspath(urdf_path)), path)
     if not os.path.exists(path):
         return f"mesh file '{path}' not found"
@@ -459,6 +459,7 @@ def _drawable_urdf(mech: Mechanism, messages: list | None) -> str:
     error in ``messages``, naming the file, the element and the problem), so that Pinocchio
     loads the rest."""
     from lxml import etree
+
     from .model_format import describe, read_xml
     try:
         root = read_xml(mech.source.urdf_path).getroot()  # the file again, for its line numbers

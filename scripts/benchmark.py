@@ -12,6 +12,9 @@ only by structural deformation, which a rigid re-assembly cannot follow: there `
 is the time of the central-difference columns along their degrees of freedom, scaled to all the
 columns of K (a lower bound of what finite differences would cost). ``thesis_no_structural`` is
 Eq. 3.29's model for a mechanism with structural elements (the variants above include them).
+``refuse_far_pose`` is the time in which ``assemble`` refuses a pose 1e6 m away (the unit
+slip of a pose typed in mm) as unreachable: the reach bound before the solve
+(``pm2e_pin.assembly.reach_problem``).
 The best of several rounds is reported, to filter out the other load on the machine.
 """
 from __future__ import annotations
@@ -23,6 +26,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+import pinocchio as pin
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
@@ -67,6 +71,17 @@ def fd_column(mech, cfg, direction, h=1e-6):
     return -(sides[0] - sides[1]) / (2 * h)
 
 
+def refuse_far_pose(mech, cfg) -> None:
+    """Assemble every end-effector 1e6 m along x from ``cfg``: must be refused as unreachable."""
+    far = Pose({ee: pin.SE3(M.rotation, M.translation + np.array([1e6, 0.0, 0.0])) for ee, M in cfg.ee.items()})
+    try:
+        pm2e_pin.assemble(mech, far)
+    except pm2e_pin.PoseError as exc:
+        assert "unreachable" in str(exc), exc
+        return
+    raise AssertionError("a pose 1e6 m away was not refused")
+
+
 def run(repeat: int) -> dict:
     out = {}
     for name, (file, pose, dofs) in CASES.items():
@@ -82,6 +97,7 @@ def run(repeat: int) -> dict:
             per_column = best_ms(lambda: [fd_column(mech, cfg, d) for d in dofs], max(1, repeat // 20)) / len(dofs)
             row["fd_estimate"] = per_column * n
         row["assemble"] = best_ms(lambda: pm2e_pin.assemble(mech, pose), max(1, repeat // 20))
+        row["refuse_far_pose"] = best_ms(lambda: refuse_far_pose(mech, cfg), max(1, repeat // 20))
         out[name] = row
     return out
 

@@ -215,8 +215,8 @@ def test_problems_in_the_expectation_file_are_checks_that_fail(tmp_path, capsys)
     code, _ = pm2e_check(capsys, bad_toml, "--update")
     assert code == 1 and expectation_path(bad_toml).read_text() == "[pose\n"  # never overwritten
     code, lines = pm2e_check(capsys, model, "--update", "--expect", tmp_path / "no such folder" / "x.toml")
-    assert code == 1 and any(x.startswith(f"FAIL  {model}: expectation file: ") and "cannot write the expectation file" in x
-                             for x in lines)
+    assert code == 1 and any(x.startswith(f"FAIL  {model}: expectation file: ")
+                             and "cannot write the expectation file" in x for x in lines)
 
 
 def test_an_unloaded_K_that_is_not_symmetric_fails(tmp_path, monkeypatch):
