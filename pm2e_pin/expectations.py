@@ -26,7 +26,7 @@ from dataclasses import dataclass, field
 
 from .cartesian_stiffness import LOADINGS
 from .errors import Pm2eError
-from .files import os_problem
+from .files import read_bytes
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -157,15 +157,7 @@ def empty_file() -> ExpectationFile:
 def read_expectations(path) -> ExpectationFile:
     """Read and check an expectation file; any problem raises :class:`ExpectationError`."""
     path = str(path)
-    try:
-        with open(path, "rb") as f:
-            data = f.read()
-    except FileNotFoundError:
-        raise ExpectationError(path, None, "expectation file not found") from None
-    except IsADirectoryError:
-        raise ExpectationError(path, None, "is a directory, not an expectation file") from None
-    except OSError as exc:
-        raise ExpectationError(path, None, f"cannot read it ({os_problem(exc)})") from None
+    data = read_bytes(path, "expectation file", ExpectationError, missing="expectation file not found")
     try:
         text = data.decode("utf-8")
     except UnicodeDecodeError as exc:

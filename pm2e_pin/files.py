@@ -1,4 +1,4 @@
-"""Writing the user's files safely, and keeping C libraries' console noise out of the output.
+"""Reading and writing the user's files safely, and keeping C libraries' console noise out of the output.
 
 :func:`write_atomic` never leaves a file half-written: the new contents go to a temporary
 file in the same directory, which is flushed, synced and renamed over the old one, so that a
@@ -8,6 +8,8 @@ line naming the file, what went wrong and that the old file is unchanged.
 
 :func:`quiet_stderr` silences file descriptor 2 around a call into a C++ library that
 prints its own diagnostics (urdfdom's ``Error: ...`` lines), and hands back what it printed.
+
+:func:`read_bytes` reads a user's file, and says in one line why it cannot.
 
 This module depends on :mod:`pm2e_pin.errors` and the standard library only.
 """
@@ -28,6 +30,26 @@ _STDERR_LOCK = threading.Lock()
 def os_problem(exc: OSError) -> str:
     """An OSError as a short phrase: ``Permission denied``, ``No such file or directory``."""
     return exc.strerror or type(exc).__name__
+
+
+def read_bytes(path: str | os.PathLike, what: str, error=Pm2eError, limit: int | None = None,
+               missing: str = "file not found") -> bytes:
+    """The bytes of a user's file (at most ``limit``); a file that cannot be read raises
+    ``error`` (a :class:`~pm2e_pin.errors.Pm2eError` class) with one line naming it:
+    ``missing``, ``is a directory, not a WHAT``, ``cannot read it (Permission denied)``."""
+    shown = os.fspath(path)
+    try:
+        with open(shown, "rb") as f:
+            data = f.read() if limit is None else f.read(limit + 1)
+    except FileNotFoundError:
+        raise error(shown, None, missing) from None
+    except IsADirectoryError:
+        raise error(shown, None, f"is a directory, not a{'n' if what[0] in 'aeiou' else ''} {what}") from None
+    except OSError as exc:
+        raise error(shown, None, f"cannot read it ({os_problem(exc)})") from None
+    if limit is not None and len(data) > limit:
+        raise error(shown, None, f"larger than {limit >> 20} MiB: not a {what}")
+    return data
 
 
 def write_atomic(path: str | os.PathLike, data: str | bytes, what: str = "file") -> None:

@@ -21,7 +21,7 @@ import numpy as np
 from lxml import etree
 
 from .errors import ModelError
-from .files import os_problem
+from .files import read_bytes
 
 NS = "https://pm2e-pin.github.io/ns/mechanism/1"
 ROLES = ("actuated", "passive_compliant", "zero_stiffness")
@@ -214,18 +214,9 @@ def _parser() -> etree.XMLParser:
 def read_xml(path: str | os.PathLike) -> etree._ElementTree:
     """Parse an XML file safely; a file that cannot be read or is malformed raises :class:`ModelError`."""
     path = str(path)
+    data = read_bytes(path, "model file", ModelError, MAX_XML_BYTES)  # a bound: /dev/zero is not a model
     try:
-        with open(path, "rb") as f:
-            data = f.read(MAX_XML_BYTES + 1)  # a bound: /dev/zero is not a model
-        if len(data) > MAX_XML_BYTES:
-            raise ModelError(path, None, f"larger than {MAX_XML_BYTES >> 20} MiB: not a model file")
         return etree.fromstring(data, _parser(), base_url=path).getroottree()
-    except FileNotFoundError:
-        raise ModelError(path, None, "file not found") from None
-    except IsADirectoryError:
-        raise ModelError(path, None, "is a directory, not a model file") from None
-    except OSError as exc:
-        raise ModelError(path, None, f"cannot read it ({os_problem(exc)})") from None
     except etree.XMLSyntaxError as exc:
         raise ModelError(path, f"line {exc.lineno}", f"not well-formed XML ({exc.msg})") from None
 
