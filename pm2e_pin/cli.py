@@ -362,19 +362,27 @@ def cmd_stiffness(args) -> int:
     return 0
 
 
-def finite(data, file: str | None = None, where: str = ""):
+#: JSON keys whose lists run along the result's axes (entries are named by axis label)
+AXIS_KEYS = ("K", "K_fd", "wrench")
+
+
+def finite(data, file: str | None = None, where: str = "", axes=None):
     """``data`` (the JSON of a result) unchanged if every number in it is finite; otherwise a
-    :class:`StiffnessError` naming the first entry that is not: a non-finite number is never
-    printed, as text or as JSON (which has no such numbers: RFC 8259)."""
+    :class:`StiffnessError` naming the first entry that is not (``K[x,y]``, ``wrench[y]``): a
+    non-finite number is never printed, as text or as JSON (which has no such numbers: RFC 8259)."""
     if isinstance(data, dict):
+        axes = data.get("axes", axes)
         for k, v in data.items():
-            finite(v, file, f"{where}.{k}" if where else str(k))
+            finite(v, file, f"{where}.{k}" if where else str(k), axes)
     elif isinstance(data, (list, tuple)):
+        by_axis = axes is not None and where.split("[")[0] in AXIS_KEYS and len(data) == len(axes)
         for i, v in enumerate(data):
-            finite(v, file, f"{where}[{i}]")
+            label = axes[i] if by_axis else str(i)
+            finite(v, file, f"{where[:-1]},{label}]" if where.endswith("]") and by_axis else f"{where}[{label}]",
+                   axes)
     elif isinstance(data, float) and not math.isfinite(data):
-        raise StiffnessError(file, where, f"is {data} (the computation overflowed; is a stiffness or a length "
-                             "in the wrong unit?): not printed")
+        raise StiffnessError(file, where, f"is {data}, not a finite number, so it is not printed (the computation "
+                             "overflowed: is a stiffness or a length in the wrong unit?)")
     return data
 
 
@@ -560,7 +568,8 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         check_not_empty(args)
-        return args.func(args)
+        with np.errstate(over="ignore", invalid="ignore"):  # what overflows is refused by name (finite)
+            return args.func(args)
     except Pm2eError as exc:
         print(f"pm2e: error: {_one_line(str(exc))}", file=sys.stderr)
         return 2

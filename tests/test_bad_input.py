@@ -533,6 +533,17 @@ def test_text_output_never_shows_an_overflowed_matrix_as_numbers(tmp_path, capfd
         assert code == 2 and out == [] and len(err) == 1 and " is inf" in err[0], (command, out, err)
 
 
+def test_an_overflowed_wrench_is_refused_by_name(tmp_path, capfd):
+    """Springs of 1e308 N/m stretched 10 m from their rest length: the wrench overflows (and no
+    numpy warning reaches the console: the command's stderr is the one line)."""
+    m = model(tmp_path, text=MECH_I.replace('stiffness="114.2" rest="0.092"', 'stiffness="1e308" rest="-10"'))
+    for args in (["wrench", m, "--pose", "I-a", "--json"], ["wrench", m, "--pose", "I-a"]):
+        code, out, err = pm2e(capfd, *args)
+        assert (code, out) == (2, []) and len(err) == 1, err
+        assert re.match(rf"pm2e: error: {re.escape(str(m))}: wrench\[(rz|x|y)\]: is (-?inf|nan), not a finite number, so "
+                        r"it is not printed \(the computation overflowed", err[0]), err[0]
+
+
 def test_a_labelled_matrix_prints_inf_and_nan_as_such():
     import numpy as np
 
@@ -577,13 +588,14 @@ def test_an_unreachable_pose_is_refused_before_any_solve(mech_I, monkeypatch):
         pm2e_pin.assemble(mech_I, Pose({"ee": parse_pose_text("x=1e6", True)}))
 
 
-@pytest.mark.parametrize("name", ["mechanism_I", "griffis_duffy_3rpr", "griffis_duffy_6ups", "mechanism_II",
-                                  "rrr_1dof", "mechanism_III", "mechanism_IV", "pm2e_five_legs"])
+@pytest.mark.parametrize("name", ["mechanism_I.urdf", "griffis_duffy_3rpr.urdf", "griffis_duffy_6ups.urdf",
+                                  "mechanism_II.urdf", "rrr_1dof.urdf", "mechanism_III.urdf", "mechanism_IV.urdf",
+                                  "pm2e_five_legs.urdf", "ur10.pm2e.xml"])
 def test_the_reach_bound_holds_at_every_named_pose(name):
     """No named pose of a bundled model is refused by the bound: it is an upper bound."""
     import pm2e_pin
     from pm2e_pin.assembly import reach_problem
-    mech = pm2e_pin.load_mechanism(MODELS / f"{name}.urdf")
+    mech = pm2e_pin.load_mechanism(MODELS / name)
     for pose in mech.poses:
         cfg = pm2e_pin.assemble(mech, pose)
         assert reach_problem(mech, cfg.q, cfg.ee) is None, pose

@@ -13,7 +13,7 @@ import pytest
 import zmq
 from conftest import MODELS
 from test_cli import COMMAND
-from test_meshcat_server import listening_addresses, needs_proc
+from test_meshcat_server import needs_proc
 
 from pm2e_pin import meshcat_server
 
@@ -40,8 +40,22 @@ def children(pid: int) -> list[int]:
     return out
 
 
-def listening_ports(pid: int) -> set[int]:
-    """The TCP ports process ``pid`` listens on (its socket inodes, matched in /proc/net/tcp*)."""
+def listening_sockets() -> set[tuple[int, str]]:
+    """(port, socket inode) of every listening TCP socket on this machine (/proc/net/tcp*)."""
+    out = set()
+    for name in ("/proc/net/tcp", "/proc/net/tcp6"):
+        if os.path.exists(name):
+            with open(name) as f:
+                table = f.read().splitlines()[1:]
+            for line in table:
+                fields = line.split()
+                if fields[3] == "0A":
+                    out.add((int(fields[1].split(":")[1], 16), fields[9]))
+    return out
+
+
+def sockets_of(pid: int) -> set[tuple[int, str]]:
+    """The listening sockets process ``pid`` holds (its file descriptors' socket inodes)."""
     inodes = set()
     for fd in os.listdir(f"/proc/{pid}/fd"):
         try:
@@ -50,16 +64,7 @@ def listening_ports(pid: int) -> set[int]:
             continue
         if target.startswith("socket:["):
             inodes.add(target[8:-1])
-    ports = set()
-    for name in ("/proc/net/tcp", "/proc/net/tcp6"):
-        if os.path.exists(name):
-            with open(name) as f:
-                table = f.read().splitlines()[1:]
-            for line in table:
-                fields = line.split()
-                if fields[3] == "0A" and fields[9] in inodes:
-                    ports.add(int(fields[1].split(":")[1], 16))
-    return ports
+    return {(port, inode) for port, inode in listening_sockets() if inode in inodes}
 
 
 @needs_proc
@@ -70,8 +75,8 @@ def test_the_server_ends_with_pm2e_view_however_it_is_killed(sig):
     try:
         url = next(line for line in view.stdout if line.startswith("meshcat viewer: ")).split()[2]
         (server,) = children(view.pid)
-        ports = listening_ports(server)
-        assert urlparse(url).port in ports and len(ports) == 2  # the web server and the ZMQ socket
+        sockets = sockets_of(server)
+        assert len(sockets) == 2 and urlparse(url).port in {port for port, _ in sockets}  # web server, ZMQ
     finally:
         view.send_signal(sig)
         view.wait(timeout=30)
@@ -79,7 +84,10 @@ def test_the_server_ends_with_pm2e_view_however_it_is_killed(sig):
     while process_state(server) not in (None, "Z") and time.monotonic() < deadline:
         time.sleep(0.01)
     assert process_state(server) in (None, "Z"), f"the server outlived pm2e view's {signal.Signals(sig).name}"
-    assert all(not listening_addresses(p) for p in ports)  # nothing listens on its ports any more
+    # nothing listens on its ports any more (another process may have taken a port since: it is
+    # the server's own sockets that must be gone)
+    assert not sockets & listening_sockets()
+
 
 
 @pytest.fixture
