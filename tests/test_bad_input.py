@@ -540,8 +540,8 @@ def test_an_overflowed_wrench_is_refused_by_name(tmp_path, capfd):
     for args in (["wrench", m, "--pose", "I-a", "--json"], ["wrench", m, "--pose", "I-a"]):
         code, out, err = pm2e(capfd, *args)
         assert (code, out) == (2, []) and len(err) == 1, err
-        assert re.match(rf"pm2e: error: {re.escape(str(m))}: wrench\[(rz|x|y)\]: is (-?inf|nan), not a finite number, so "
-                        r"it is not printed \(the computation overflowed", err[0]), err[0]
+        assert re.match(rf"pm2e: error: {re.escape(str(m))}: wrench\[(rz|x|y)\]: is (-?inf|nan), not a finite "
+                        r"number, so it is not printed \(the computation overflowed", err[0]), err[0]
 
 
 def test_a_labelled_matrix_prints_inf_and_nan_as_such():

@@ -80,12 +80,14 @@ def test_the_server_ends_with_pm2e_view_however_it_is_killed(sig):
     finally:
         view.send_signal(sig)
         view.wait(timeout=30)
-    deadline = time.monotonic() + 2.0  # the bound
-    while process_state(server) not in (None, "Z") and time.monotonic() < deadline:
+    # within 2 s (the bound) the server is gone and nothing listens on its ports any more
+    # (its own sockets: another process may take a freed port; and a thread group's leader is a
+    # zombie before its last thread has exited and closed the sockets, hence the wait for both)
+    deadline = time.monotonic() + 2.0
+    while (process_state(server) not in (None, "Z") or sockets & listening_sockets()) and \
+            time.monotonic() < deadline:
         time.sleep(0.01)
     assert process_state(server) in (None, "Z"), f"the server outlived pm2e view's {signal.Signals(sig).name}"
-    # nothing listens on its ports any more (another process may have taken a port since: it is
-    # the server's own sockets that must be gone)
     assert not sockets & listening_sockets()
 
 
