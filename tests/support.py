@@ -1,6 +1,7 @@
 """Helpers shared by test modules: running the CLI, small model texts, copies of bundled models."""
 from __future__ import annotations
 
+import os
 import re
 import shutil
 import subprocess
@@ -9,6 +10,7 @@ from importlib.metadata import entry_points
 from pathlib import Path
 
 from conftest import MODELS, ROOT
+import pytest
 from lxml import etree
 
 from pm2e_pin.check.checks import expectation_path
@@ -78,3 +80,6 @@ def plugin_args() -> list[str]:
 
 def code_blocks(path, lang):
     return re.findall(rf"```{lang}\n(.*?)```", (ROOT / path).read_text(), re.S)
+
+
+needs_proc = pytest.mark.skipif(not os.path.exists("/proc/net/tcp"), reason="needs Linux /proc/net/tcp")

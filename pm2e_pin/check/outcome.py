@@ -38,6 +38,7 @@ class ModelReport:
     expectation_file: str | None = None
     outcomes: list = field(default_factory=list)
     written: str | None = None  # the expectation file --update wrote
+    kept: list = field(default_factory=list)  # poses whose tables --update kept unchanged (they did not compute)
 
     @property
     def ok(self) -> bool:

@@ -17,6 +17,8 @@ from __future__ import annotations
 import argparse
 import sys
 
+import numpy as np
+
 from .. import __version__
 from ..errors import Pm2eError
 from . import check, info, stiffness, view, wrench
@@ -25,9 +27,16 @@ from .common import parse_joint_stiffness  # noqa: F401 - part of the CLI's Pyth
 COMMANDS = (info, stiffness, wrench, view, check)
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse with its usage errors as one line, ``pm2e: error: ...``, like every other error."""
+
+    def error(self, message: str):
+        self.exit(2, f"pm2e: error: {_one_line(message)} (see '{self.prog} --help')\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(prog="pm2e", description="Cartesian stiffness of parallel manipulators "
-                                 "(Hoevenaars 2016) with Pinocchio.")
+    ap = _Parser(prog="pm2e", description="Cartesian stiffness of parallel manipulators "
+                 "(Hoevenaars 2016) with Pinocchio.")
     ap.add_argument("--version", action="version", version=f"pm2e-pin {__version__}")
     sub = ap.add_subparsers(dest="command", required=True)
     for command in COMMANDS:
@@ -35,15 +44,51 @@ def build_parser() -> argparse.ArgumentParser:
     return ap
 
 
+#: positional arguments, by their names in argparse's namespace, as the usage line names them
+POSITIONAL = {"model": "MODEL", "models": "MODEL"}
+
+
+def check_not_empty(args: argparse.Namespace) -> None:
+    """An option given as an empty string (``--ee ""``, ``--pose ""``) is an error, never the
+    same as leaving it out."""
+    for key, value in vars(args).items():
+        values = value if isinstance(value, list) else [value]
+        if any(isinstance(v, str) and not v.strip() for v in values):
+            name = POSITIONAL.get(key, "--" + key.replace("_", "-"))
+            raise Pm2eError(None, name, "is empty: give a value, or leave the option out")
+
+
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
-        return args.func(args)
+        check_not_empty(args)
+        with np.errstate(over="ignore", invalid="ignore"):  # what overflows is refused by name (finite)
+            return args.func(args)
     except Pm2eError as exc:
-        print(f"pm2e: error: {exc}", file=sys.stderr)
+        print(f"pm2e: error: {_one_line(str(exc))}", file=sys.stderr)
+        return 2
+    except OSError as exc:  # a file or device the command reads or writes, outside the checked paths
+        if isinstance(exc, BrokenPipeError):  # e.g. `pm2e ... | head`: the reader went away
+            _silence_stdout()
+            return 1
+        where = f"{exc.filename}: " if exc.filename else ""
+        print(f"pm2e: error: {where}{exc.strerror or exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:  # pragma: no cover
         return 130
+
+
+def _one_line(text: str) -> str:
+    return " ".join(text.split())
+
+
+def _silence_stdout() -> None:
+    """After a broken pipe: point stdout at /dev/null so that Python's final flush is quiet."""
+    import os
+    try:
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+    except (OSError, ValueError):  # pragma: no cover
+        pass
 
 
 if __name__ == "__main__":  # pragma: no cover

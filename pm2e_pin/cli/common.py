@@ -3,11 +3,14 @@ matrix is, and the names of the loading variants."""
 from __future__ import annotations
 
 import argparse
+import math
 
-from ..errors import Pm2eError, PoseError
+import numpy as np
+
+from ..errors import Pm2eError, PoseError, StiffnessError
 from ..labelled import LabelledVector  # noqa: F401 - re-exported for the commands
 from ..model.file_format import JointRole
-from ..model.mechanism import Mechanism, load_mechanism
+from ..model.mechanism import Mechanism, chain_joint_problem, load_mechanism
 from ..model.poses import Pose, named_pose, parse_pose_text, pose_text
 from ..statics.frames import FRAMES, frame_points
 
@@ -24,17 +27,25 @@ def parse_joint_stiffness(text: str) -> dict[str, JointRole]:
     for item in filter(None, (s.strip() for s in text.split(","))):
         if "=" not in item:
             raise Pm2eError(None, "--joint-stiffness", f"'{item}' is not NAME=K or NAME=K@REST")
-        name, value = item.split("=", 1)
+        name, value = (part.strip() for part in item.split("=", 1))
         k_text, _, rest_text = value.partition("@")
         try:
             k = float(k_text)
             rest = float(rest_text) if rest_text else None
         except ValueError:
             raise Pm2eError(None, "--joint-stiffness", f"'{item}': stiffness and rest must be numbers") from None
+        if not name:
+            raise Pm2eError(None, "--joint-stiffness", f"'{item}': no joint name")
+        if not (np.isfinite(k) and (rest is None or np.isfinite(rest))):
+            raise Pm2eError(None, "--joint-stiffness", f"'{item}': stiffness and rest must be finite numbers")
         if not k > 0:
             raise Pm2eError(None, "--joint-stiffness", f"'{item}': stiffness must be positive")
-        roles[name.strip()] = JointRole(name.strip(), "actuated", k, rest, None, "--joint-stiffness")
+        if name in roles:
+            raise Pm2eError(None, "--joint-stiffness", f"joint '{name}' given twice")
+        roles[name] = JointRole(name, "actuated", k, rest, None, "--joint-stiffness")
     return roles
+
+
 
 
 def load_model(args) -> Mechanism:
@@ -44,18 +55,26 @@ def load_model(args) -> Mechanism:
 
 
 def parse_joint_values(mech: Mechanism, text: str) -> dict[str, float]:
+    """``NAME=VALUE,...`` (rad, m) for joints of the chains; each joint once, finite values."""
     values = {}
     for item in filter(None, (s.strip() for s in text.split(","))):
-        name, sep, value = item.partition("=")
+        name, sep, value = (part.strip() for part in item.partition("="))
         if not sep:
             raise PoseError(None, "--joints", f"'{item}' is not NAME=VALUE")
-        if not mech.model.existJointName(name.strip()):
-            raise PoseError(mech.files, "--joints", f"unknown joint '{name.strip()}'")
+        problem = chain_joint_problem(mech.model, mech.chains, name)
+        if problem:
+            raise PoseError(mech.files, "--joints", problem)
+        if name in values:
+            raise PoseError(None, "--joints", f"joint '{name}' given twice")
         try:
-            values[name.strip()] = float(value)
+            values[name] = float(value)
         except ValueError:
             raise PoseError(None, "--joints", f"'{value}' is not a number") from None
+        if not np.isfinite(values[name]):
+            raise PoseError(None, "--joints", f"'{item}': the value is not finite")
     return values
+
+
 
 
 def pose_from_args(mech: Mechanism, args, option: str = "pose") -> Pose:
@@ -139,3 +158,27 @@ def pose_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--frame", choices=FRAMES, default="ee", help="PM2E: matrices and wrenches at the EE "
                    "reference points (ee, default), in the measurement frames (measurement, Eq. 6.26) or at the "
                    "points coinciding with the world origin (world)")
+
+
+#: JSON keys whose lists run along the result's axes (entries are named by axis label)
+AXIS_KEYS = ("K", "K_fd", "wrench")
+
+
+def finite(data, file: str | None = None, where: str = "", axes=None):
+    """``data`` (the JSON of a result) unchanged if every number in it is finite; otherwise a
+    :class:`StiffnessError` naming the first entry that is not (``K[x,y]``, ``wrench[y]``): a
+    non-finite number is never printed, as text or as JSON (which has no such numbers: RFC 8259)."""
+    if isinstance(data, dict):
+        axes = data.get("axes", axes)
+        for k, v in data.items():
+            finite(v, file, f"{where}.{k}" if where else str(k), axes)
+    elif isinstance(data, (list, tuple)):
+        by_axis = axes is not None and where.split("[")[0] in AXIS_KEYS and len(data) == len(axes)
+        for i, v in enumerate(data):
+            label = axes[i] if by_axis else str(i)
+            finite(v, file, f"{where[:-1]},{label}]" if where.endswith("]") and by_axis else f"{where}[{label}]",
+                   axes)
+    elif isinstance(data, float) and not math.isfinite(data):
+        raise StiffnessError(file, where, f"is {data}, not a finite number, so it is not printed (the computation "
+                             "overflowed: is a stiffness or a length in the wrong unit?)")
+    return data

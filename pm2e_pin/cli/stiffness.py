@@ -11,7 +11,17 @@ from ..model.poses import pose_dict
 from ..statics.cartesian import stiffness
 from ..statics.finite_difference import stiffness_fd
 from ..statics.loading import LOADINGS, MOMENT_ARMS
-from .common import LOADING_HELP, frame_line, load_model, model_args, points_json, pose_args, pose_from_args, pose_line
+from .common import (
+    LOADING_HELP,
+    finite,
+    frame_line,
+    load_model,
+    model_args,
+    points_json,
+    pose_args,
+    pose_from_args,
+    pose_line,
+)
 
 
 def stiffness_json(mech, result, fd=None) -> dict:
@@ -64,10 +74,8 @@ def run(args) -> int:
         raise PoseError(None, "--finite-differences", "finite differences are taken at the EE reference points "
                         "(--frame ee)")
     fd = stiffness_fd(mech, cfg) if args.finite_differences else None
-    if args.json:
-        print(json.dumps(stiffness_json(mech, result, fd), indent=2))
-    else:
-        print(stiffness_text(mech, result, fd))
+    data = finite(stiffness_json(mech, result, fd), mech.files)
+    print(json.dumps(data, indent=2, allow_nan=False) if args.json else stiffness_text(mech, result, fd))
     return 0
 
 

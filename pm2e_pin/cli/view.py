@@ -2,8 +2,10 @@
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 
+from ..errors import Pm2eError
 from ..statics.loading import LOADINGS
 from .common import load_model, model_args
 
@@ -19,6 +21,8 @@ def run(args) -> int:
 
     from .. import viz  # meshcat is imported for this command only
     from ..statics.deflection import ee_prefix
+    if args.scale is not None and not (math.isfinite(args.scale) and args.scale > 0):
+        raise Pm2eError(None, "--scale", f"{args.scale:g} is not a positive finite amplification")
     mech = load_model(args)
     v = viz.view(mech, args.pose, args.wrench, (args.ee1_wrench, args.ee2_wrench), args.scale, args.loading,
                  args.structural, args.chain)
@@ -32,8 +36,11 @@ def run(args) -> int:
         v.write_html(args.html)
         print(f"wrote {args.html}")
         return 2 if v.errors else 0
-    # before the server starts: a SIGTERM at any later moment exits through atexit, which stops it
-    signal.signal(signal.SIGTERM, lambda *_: sys.exit(0))
+    # before the server starts: a SIGTERM or SIGHUP at any later moment exits through atexit, which
+    # stops it (and however this process ends, the server ends with it: meshcat_server.start)
+    for sig in (signal.SIGTERM, getattr(signal, "SIGHUP", None)):
+        if sig is not None:
+            signal.signal(sig, lambda *_: sys.exit(0))
     vis = v.show()
     print(f"meshcat viewer: {vis.url()} (listening on 127.0.0.1 only; Ctrl-C to stop)", flush=True)
     while True:

@@ -9,7 +9,7 @@ from ..labelled import LabelledVector
 from ..model.poses import named_pose, pose_dict
 from ..statics.cartesian import net_wrench
 from ..statics.pm2e import differential_wrench, static_wrenches
-from .common import frame_line, load_model, model_args, points_json, pose_args, pose_from_args, pose_line
+from .common import finite, frame_line, load_model, model_args, points_json, pose_args, pose_from_args, pose_line
 
 
 def run(args) -> int:
@@ -29,12 +29,13 @@ def run(args) -> int:
             W = LabelledVector(W.values - net_wrench(mech, before).values, W.axes)
     title = (f"change of the wrench from pose '{args.relative_to}' (Eq. 6.29)" if before is not None
              else "wrench the mechanism applies")
+    data = finite({"model": mech.files, "pose_name": cfg.pose_name,
+                   "pose": {n: pose_dict(M, mech.planar) for n, M in cfg.ee.items()},
+                   "axes": list(W.axes), "wrench": W.values.tolist(), "frame": args.frame,
+                   "relative_to": args.relative_to, "residual": cfg.residual,
+                   "reference_point": points_json(mech, before or cfg, args.frame)}, mech.files)
     if args.json:
-        print(json.dumps({"model": mech.files, "pose_name": cfg.pose_name,
-                          "pose": {n: pose_dict(M, mech.planar) for n, M in cfg.ee.items()},
-                          "axes": list(W.axes), "wrench": W.values.tolist(), "frame": args.frame,
-                          "relative_to": args.relative_to, "residual": cfg.residual,
-                          "reference_point": points_json(mech, before or cfg, args.frame)}, indent=2))
+        print(json.dumps(data, indent=2, allow_nan=False))
     else:
         print("\n".join([pose_line(mech, cfg), frame_line(mech, before or cfg, args.frame),
                          W.to_text(title + ":")]))

@@ -8,6 +8,8 @@ and every variant is taken in that equilibrium.
 """
 from __future__ import annotations
 
+import numpy as np
+
 from ..errors import StiffnessError
 from ..kinematics.assembly import Configuration
 from ..labelled import LabelledVector
@@ -23,9 +25,48 @@ RIGID_EXACT_NOTE = ("exact without structural compliance: the constrained direct
                     "compliance on for the elastic model")
 
 
+def check_finite(mech: Mechanism, result: StiffnessResult) -> StiffnessResult:
+    """``result`` unchanged if its K and wrench are finite; otherwise a :class:`StiffnessError`
+    naming the entry and the stiffest joint: numbers that overflow (a stiffness of 1e308, a unit
+    slip) are refused, never returned as inf or NaN."""
+    for what, m in (("K", result.K.values), ("the wrench", result.wrench.values),
+                    ("K's elastic part", result.elastic_part.values)):
+        bad = np.argwhere(~np.isfinite(m))
+        if len(bad) == 0:
+            continue
+        axes = result.K.rows
+        entry = (f"{what}[{','.join(axes[i] for i in bad[0])}]" if m.ndim == 2 else f"{what}[{axes[bad[0][0]]}]")
+        raise StiffnessError(mech.files, _pose(result.configuration), f"{entry} is {m[tuple(bad[0])]}: the "
+                             f"computation overflows the floating-point range{stiffest_hint(mech)}")
+    return result
+
+
+def stiffest_hint(mech: Mechanism) -> str:
+    """``; the stiffest joint is ...``: where an overflow most likely comes from."""
+    joints = [j for c in mech.chains for j in c.joints if j.role.stiffness is not None]
+    stiffest = max(joints, key=lambda j: j.role.stiffness, default=None)
+    if stiffest is None:
+        return ""
+    unit = "N m/rad" if stiffest.kind == "revolute" else "N/m"
+    return f"; the stiffest joint is '{stiffest.name}' at {stiffest.role.stiffness:g} {unit} ({stiffest.role.where})"
+
+
+def _pose(cfg: Configuration) -> str:
+    return f"pose '{cfg.pose_name}'" if cfg.pose_name else "the given pose"
+
+
 def stiffness(mech: Mechanism, cfg: Configuration, loading: str = "thesis", moment_arm: str = "ee",
               structural: bool = True, torsion: str | None = None, frame: str = "ee",
               loads: Loads | None = None) -> StiffnessResult:
+    """Cartesian stiffness matrix K at ``cfg`` (Eq. 2.43; a PM2E: Eq. 6.2), see :func:`analyse`;
+    a result that overflows is refused (:func:`check_finite`)."""
+    with np.errstate(over="ignore", invalid="ignore"):
+        return check_finite(mech, analyse(mech, cfg, loading, moment_arm, structural, torsion, frame, loads))
+
+
+def analyse(mech: Mechanism, cfg: Configuration, loading: str = "thesis", moment_arm: str = "ee",
+            structural: bool = True, torsion: str | None = None, frame: str = "ee",
+            loads: Loads | None = None) -> StiffnessResult:
     """Cartesian stiffness matrix K at ``cfg`` (Eq. 2.43; a PM2E: Eq. 6.2).
 
     Twists and wrenches are at the end-effector reference point(s), world axes (``frame``: ``ee``,

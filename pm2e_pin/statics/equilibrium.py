@@ -28,8 +28,16 @@ import pinocchio as pin
 from ..errors import StiffnessError
 from ..kinematics.assembly import Configuration
 from ..kinematics.screws import adjoint, bracket_form, exp_twist, right_jacobian_derivatives, to_pinocchio
-from .elastic import (BodyRef, ElasticLayout, ElasticState, body_placement, body_weight, chain_kinematics, graph_bodies,
-                      weight_rate)
+from .elastic import (
+    BodyRef,
+    ElasticLayout,
+    ElasticState,
+    body_placement,
+    body_weight,
+    chain_kinematics,
+    graph_bodies,
+    weight_rate,
+)
 from .loads import NO_LOADS, Loads
 
 NEWTON_TOL = 1e-13  # relative: closures in m and rad, balances relative to the largest wrench

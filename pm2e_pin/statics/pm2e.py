@@ -111,14 +111,17 @@ def graph_stiffness(mech: Mechanism, cfg: Configuration, loading: str = "thesis"
             _ee_chain_loading(mech, cfg, jac, W_n, loading == "exact", torsion)
     frames = frame_points(mech, cfg, frame)
     Ad = frame_adjoint(mech, frames, jac.point)
-    K_el = Ad.T @ elastic @ Ad
-    K_ld = Ad.T @ load @ Ad
+    if one and frame == "ee":  # the analysis point already: Ad = I (and no inf * 0 where K overflows)
+        K_el, K_ld = elastic, load
+    else:
+        K_el, K_ld = Ad.T @ elastic @ Ad, Ad.T @ load @ Ad
     if loading == "exact" and not one:  # the PM's EXACT rule moves the reference point with the body itself
         K_ld = K_ld + moment_arm_term(mech, frames, W0)
     if loading == "exact" and one and frame != "ee":
         K_ld = K_ld + moment_arm_term(mech, frames, W0) - Ad.T @ moment_arm_term(mech, [_point_frame(jac)], W0) @ Ad
     axes = pm2e_axes(mech, jac.graph)
-    return StiffnessResult(LabelledMatrix(K_el + K_ld, axes, axes), LabelledVector(Ad.T @ W0, axes),
+    W = W0 if one and frame == "ee" else Ad.T @ W0
+    return StiffnessResult(LabelledMatrix(K_el + K_ld, axes, axes), LabelledVector(W, axes),
                            LabelledMatrix(K_el, axes, axes), LabelledMatrix(K_ld, axes, axes), loading, moment_arm,
                            cfg, _chain_wrenches(mech, jac, cfg, torques) if one else {}, structural, torsion, frame,
                            joint_torques(mech, jac, cfg, torques))

@@ -9,7 +9,7 @@ from urllib.parse import urlparse
 
 import pytest
 from conftest import MODELS
-from support import COMMAND
+from support import COMMAND, needs_proc
 
 from pm2e_pin.viz import meshcat_server
 from pm2e_pin.viz import viewer as viz
@@ -29,7 +29,6 @@ def listening_addresses(port: int) -> set[str]:
     return out
 
 
-needs_proc = pytest.mark.skipif(not os.path.exists("/proc/net/tcp"), reason="needs Linux /proc/net/tcp")
 
 
 @needs_proc
