@@ -121,9 +121,11 @@ class LabelledVector:
     def __array__(self, dtype=None, copy=None):
         return np.asarray(self.values, dtype=dtype)
 
-    def to_text(self, title: str = "", digits: int = 6) -> str:
+    def to_text(self, title: str = "", digits: int = 6, units: str = "wrench") -> str:
+        """``rz=0.1 N m  x=2 N ...``; ``units="twist"`` for a twist (rad, m)."""
         scale = _scale(self.values)
-        parts = [f"{a}={_fmt(v, scale, digits)} {wrench_unit(a)}" for a, v in zip(self.axes, self.values)]
+        unit = twist_unit if units == "twist" else wrench_unit
+        parts = [f"{a}={_fmt(v, scale, digits)} {unit(a)}" for a, v in zip(self.axes, self.values)]
         return (title + " " if title else "") + "  ".join(parts)
 
     def as_dict(self) -> dict:

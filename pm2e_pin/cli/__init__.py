@@ -4,6 +4,7 @@
     pm2e stiffness MODEL --pose NAME [--loading thesis|exact|none] [--moment-arm ee|base] [--json]
     pm2e stiffness MODEL --ee x=0.18,y=0.147,rz=0
     pm2e wrench MODEL --pose NAME [--relative-to POSE] [--frame ee|measurement|world] [--json]
+    pm2e deflect MODEL --pose NAME --load fx=..,fy=.. [--gravity gx,gy,gz] [--steps N] [--json]
     pm2e view MODEL --pose NAME [--wrench fx=..,fy=..,mz=.. | --ee1-wrench .. --ee2-wrench ..] [--scale S]
               [--chain CHAIN] [--html OUT.html]
     pm2e check MODEL... [--expect FILE] [--update] [--junit-xml OUT.xml] [--json]
@@ -21,10 +22,10 @@ import numpy as np
 
 from .. import __version__
 from ..errors import Pm2eError
-from . import check, info, stiffness, view, wrench
+from . import check, deflect, info, stiffness, view, wrench
 from .common import parse_joint_stiffness  # noqa: F401 - part of the CLI's Python API
 
-COMMANDS = (info, stiffness, wrench, view, check)
+COMMANDS = (info, stiffness, wrench, deflect, view, check)
 
 
 class _Parser(argparse.ArgumentParser):

@@ -16,7 +16,8 @@ from ..statics.frames import FRAMES, frame_points
 
 LOADING_HELP = {
     "thesis": "Jacobian-derivative term as in the thesis (attachment vectors a_i held constant)",
-    "exact": "consistent derivative (reference point fixed on the EE body; equals finite differences)",
+    "exact": "tangent stiffness of the elastic model at its equilibrium (reference point fixed on the EE body; "
+             "equals finite differences)",
     "none": "no loading term, J_e^-T K_qe J_e^-1 (Eq. 2.59)",
 }
 
@@ -182,3 +183,28 @@ def finite(data, file: str | None = None, where: str = "", axes=None):
         raise StiffnessError(file, where, f"is {data}, not a finite number, so it is not printed (the computation "
                              "overflowed: is a stiffness or a length in the wrong unit?)")
     return data
+
+
+def load_args(p: argparse.ArgumentParser) -> None:
+    """--load / --ee1-load / --ee2-load, --gravity, --torques (pm2e_pin.statics.loads)."""
+    p.add_argument("--load", metavar="SPEC", help="external wrench on the end-effector at its reference point, "
+                   "world axes: fx,fy,fz (N), mx,my,mz (N m); planar models take fx, fy, mz")
+    p.add_argument("--ee1-load", metavar="SPEC", help="a PM2E: wrench on the first end-effector (as --load)")
+    p.add_argument("--ee2-load", metavar="SPEC", help="a PM2E: wrench on the second end-effector (as --load)")
+    p.add_argument("--gravity", metavar="G", help="gravity on every link with an <inertial>, m/s^2, world axes: "
+                   "gx,gy,gz (planar models: gx,gy in the plane), e.g. 0,0,-9.81")
+    p.add_argument("--torques", metavar="SPEC", help="NAME=VALUE,... torques (N m) or forces (N) on the named joints")
+    p.add_argument("--hold", choices=("actuators", "fixture"), default="actuators",
+                   help="with loads, who holds the pose: the actuated joints (servos, default) or a clamp on the "
+                        "end-effector(s), as in the thesis's measurements")
+
+
+def loads_from_args(mech: Mechanism, args):
+    """The loads of the command line (empty where none is given)."""
+    from ..statics.loads import loads_from_text
+    return loads_from_text(mech, args.load, (args.ee1_load, args.ee2_load), args.gravity, args.torques)
+
+
+def loads_json(result) -> dict:
+    """``loads``: each source as given (empty without loads)."""
+    return result.loads.describe() if result.loads else {}

@@ -15,7 +15,10 @@ from .common import (
     LOADING_HELP,
     finite,
     frame_line,
+    load_args,
     load_model,
+    loads_from_args,
+    loads_json,
     model_args,
     points_json,
     pose_args,
@@ -42,10 +45,25 @@ def stiffness_json(mech, result, fd=None) -> dict:
         "reference_point": points_json(mech, cfg, getattr(result, "frame", "ee")),
         "residual": cfg.residual,
         "joints": {j.name: float(cfg.q[j.idx_q]) for c in mech.chains for j in c.joints},
+        "loads": loads_json(result),
+        "joint_torques": dict(result.joint_torques),
+        "notes": list(result.notes),
     }
     if fd is not None:
         out["K_fd"] = fd.values.tolist()
     return out
+
+
+def loads_text(loads) -> str:
+    """One line: each load source as given."""
+    parts = []
+    for ee, w in loads.describe().get("wrenches", {}).items():
+        parts.append(f"{ee}: " + ",".join(f"{k}={v:g}" for k, v in w.items()) + " (N, N m)")
+    if loads.gravity is not None:
+        parts.append("gravity " + ",".join(f"{v:g}" for v in loads.gravity) + " m/s^2")
+    if loads.torques:
+        parts.append("torques " + ",".join(f"{k}={v:g}" for k, v in loads.torques.items()))
+    return "; ".join(parts) + "; the actuated joints hold the pose (their torques: what statics demands)"
 
 
 def stiffness_text(mech, result, fd=None) -> str:
@@ -61,6 +79,9 @@ def stiffness_text(mech, result, fd=None) -> str:
         result.K.to_text(f"K = -dW/dx, twists [{' '.join(result.axes)}]:"),
         result.wrench.to_text("wrench the mechanism applies (J_e^-T tau_e):"),
     ]
+    if result.loads:
+        lines.insert(2, "loads: " + loads_text(result.loads))
+    lines += [f"note: {n}" for n in result.notes]
     if fd is not None:
         lines.append(fd.to_text("K by central finite differences of the assembled equilibrium wrench:"))
     return "\n".join(lines)
@@ -69,11 +90,14 @@ def stiffness_text(mech, result, fd=None) -> str:
 def run(args) -> int:
     mech = load_model(args)
     cfg = assemble(mech, pose_from_args(mech, args))
-    result = stiffness(mech, cfg, args.loading, args.moment_arm, args.structural, args.torsion, args.frame)
+    loads = loads_from_args(mech, args)
+    result = stiffness(mech, cfg, args.loading, args.moment_arm, args.structural, args.torsion, args.frame, loads,
+                       args.hold)
     if args.finite_differences and args.frame != "ee":
         raise PoseError(None, "--finite-differences", "finite differences are taken at the EE reference points "
                         "(--frame ee)")
-    fd = stiffness_fd(mech, cfg) if args.finite_differences else None
+    fd = stiffness_fd(mech, cfg, structural=args.structural, torsion=args.torsion, loads=loads) \
+        if args.finite_differences else None
     data = finite(stiffness_json(mech, result, fd), mech.files)
     print(json.dumps(data, indent=2, allow_nan=False) if args.json else stiffness_text(mech, result, fd))
     return 0
@@ -92,6 +116,8 @@ def add_parser(sub) -> None:
     p.add_argument("--torsion", choices=TORSION_RULES, help="override the beams' torsion rule: 'polar' "
                    "(Eq. 3.12 as printed) or 'saint-venant' (the rectangle's torsion constant)")
     p.add_argument("--finite-differences", action="store_true",
-                   help="also give K by central finite differences of the assembled equilibrium wrench")
+                   help="also give K by central finite differences of the equilibrium wrench (of the elastic model "
+                        "with structural compliance)")
+    load_args(p)
     p.add_argument("--json", action="store_true", help="one JSON object instead of text")
     p.set_defaults(func=run)

@@ -8,6 +8,8 @@ and every variant is taken in that equilibrium.
 """
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 
 from ..errors import StiffnessError
@@ -18,6 +20,7 @@ from .loading import check_options
 from .loads import NO_LOADS, Loads, check_loads
 from .pm2e import graph_stiffness, static_wrenches
 from .result import StiffnessResult
+from .equilibrium import held_equilibrium
 from .tangent import elastic_stiffness, holding_notes, loaded_equilibrium
 
 RIGID_EXACT_NOTE = ("exact without structural compliance: the constrained directions neither deform nor carry load "
@@ -55,53 +58,77 @@ def _pose(cfg: Configuration) -> str:
     return f"pose '{cfg.pose_name}'" if cfg.pose_name else "the given pose"
 
 
+#: who holds the pose against the loads: the mechanism's actuated joints (servos), or a clamp on the
+#: end-effector(s) that takes whatever wrench reaches them (the thesis's measurement set-up)
+HOLDS = ("actuators", "fixture")
+
+
 def stiffness(mech: Mechanism, cfg: Configuration, loading: str = "thesis", moment_arm: str = "ee",
               structural: bool = True, torsion: str | None = None, frame: str = "ee",
-              loads: Loads | None = None) -> StiffnessResult:
+              loads: Loads | None = None, hold: str = "actuators") -> StiffnessResult:
     """Cartesian stiffness matrix K at ``cfg`` (Eq. 2.43; a PM2E: Eq. 6.2), see :func:`analyse`;
     a result that overflows is refused (:func:`check_finite`)."""
     with np.errstate(over="ignore", invalid="ignore"):
-        return check_finite(mech, analyse(mech, cfg, loading, moment_arm, structural, torsion, frame, loads))
+        return check_finite(mech, analyse(mech, cfg, loading, moment_arm, structural, torsion, frame, loads, hold))
 
 
 def analyse(mech: Mechanism, cfg: Configuration, loading: str = "thesis", moment_arm: str = "ee",
             structural: bool = True, torsion: str | None = None, frame: str = "ee",
-            loads: Loads | None = None) -> StiffnessResult:
+            loads: Loads | None = None, hold: str = "actuators") -> StiffnessResult:
     """Cartesian stiffness matrix K at ``cfg`` (Eq. 2.43; a PM2E: Eq. 6.2).
 
     Twists and wrenches are at the end-effector reference point(s), world axes (``frame``: ``ee``,
     ``measurement`` or ``world``, Eq. 6.26). ``structural`` selects the structural compliance of
     links and flexures (Eqs. 2.36-2.39; off: Eq. 3.18); ``torsion`` (``polar`` or
-    ``saint-venant``) overrides the beams' torsion rule; ``loads`` (:class:`~pm2e_pin.statics.loads.Loads`)
-    are carried by the mechanism, whose actuated joints hold the pose. Returns K, the wrench of
-    the chains and the two parts of K, all labelled.
+    ``saint-venant``) overrides the beams' torsion rule. ``loads``
+    (:class:`~pm2e_pin.statics.loads.Loads`) act on the mechanism; ``hold``: ``actuators``, its
+    actuated joints hold the pose (servos: their torques are what statics demands, and the
+    end-effectors settle where the structure lets them), or ``fixture``, the end-effectors are
+    clamped at the pose and the loads on the links are carried to the clamp. Returns K, the wrench
+    of the chains and the two parts of K, all labelled.
     """
     check_options(loading, moment_arm, torsion)
+    if hold not in HOLDS:
+        raise StiffnessError(None, "hold", f"'{hold}' is not one of {', '.join(HOLDS)}")
     loads = loads or NO_LOADS
     check_loads(mech, loads)
-    notes: tuple = ()
-    if loads:
-        if moment_arm != "ee":
-            raise StiffnessError(None, "moment arm", "the base-point moment arm takes no loads")
-        sol, rest, _ = loaded_equilibrium(mech, cfg, loads, structural, torsion)
-        notes = holding_notes(mech, cfg, sol)
+    if not loads:
         if loading == "exact":
-            return elastic_stiffness(mech, sol.state.cfg, structural, torsion, frame, loads, rest, notes)
-        result = graph_stiffness(mech, cfg, loading, moment_arm, structural, torsion, frame,
-                                 wrenches=sol.state.wrenches)
-        return _with(result, loads, notes)
+            try:
+                return elastic_stiffness(mech, cfg, structural, torsion, frame)
+            except StiffnessError as exc:
+                if structural or not _rigid_chain(exc):
+                    raise
+            return _with(graph_stiffness(mech, cfg, loading, moment_arm, structural, torsion, frame), None,
+                         (RIGID_EXACT_NOTE,))
+        return graph_stiffness(mech, cfg, loading, moment_arm, structural, torsion, frame)
+    if moment_arm != "ee":
+        raise StiffnessError(None, "moment arm", "the base-point moment arm takes no loads")
+    if hold == "actuators":
+        sol, rest, _ = loaded_equilibrium(mech, cfg, loads, structural, torsion)
+        at, notes = sol.state.cfg, holding_notes(mech, cfg, sol)
+    else:
+        _, sol = held_equilibrium(mech, cfg, structural, torsion, replace(loads, wrenches={}))
+        at, rest, notes = cfg, None, ("the end-effectors are clamped at the pose: the loads on the links go to "
+                                      "the clamp, which also takes the wrenches on the end-effectors",)
     if loading == "exact":
         try:
-            return elastic_stiffness(mech, cfg, structural, torsion, frame)
+            return elastic_stiffness(mech, at, structural, torsion, frame, loads, rest, notes)
         except StiffnessError as exc:
-            if structural or "constrained directions is infinite" not in exc.problem:
+            if structural or not _rigid_chain(exc):
                 raise
-        notes = (RIGID_EXACT_NOTE,)
-    return _with(graph_stiffness(mech, cfg, loading, moment_arm, structural, torsion, frame), None, notes)
+        notes += (RIGID_EXACT_NOTE,)
+    result = graph_stiffness(mech, cfg, loading, moment_arm, structural, torsion, frame,
+                             wrenches=sol.state.wrenches, gravity=loads.gravity)
+    return _with(result, loads, notes)
+
+
+def _rigid_chain(exc: StiffnessError) -> bool:
+    """Is this the elastic model's refusal of a rigid lower-mobility chain between held bodies?"""
+    return "constrained directions is infinite" in exc.problem
 
 
 def _with(result: StiffnessResult, loads, notes: tuple) -> StiffnessResult:
-    from dataclasses import replace
     return replace(result, loads=loads if loads else None, notes=tuple(result.notes) + tuple(notes))
 
 

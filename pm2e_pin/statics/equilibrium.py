@@ -439,10 +439,13 @@ def scale_of(ev: Evaluation, sys: System) -> np.ndarray:
 
 
 def solve(sys: System, state: ElasticState, rest: dict, loads: Loads = NO_LOADS, geometric: bool = True,
-          tol: float = NEWTON_TOL, max_iter: int = MAX_ITER, what: str = "the elastic equilibrium") -> Solution:
+          tol: float = NEWTON_TOL, max_iter: int = MAX_ITER, what: str = "the elastic equilibrium",
+          warm: bool = False) -> Solution:
     """Newton's method on the equilibrium equations from ``state`` (its wrenches first by least
-    squares). ``geometric=False``: only H and T in the Jacobian (linear convergence)."""
-    state = initial_wrenches(sys, state, rest, loads)
+    squares, unless ``warm``: from a neighbouring equilibrium). ``geometric=False``: only H and T in
+    the Jacobian (linear convergence)."""
+    if not warm:
+        state = initial_wrenches(sys, state, rest, loads)
     iters = max_iter if geometric else 20 * max_iter
     previous = np.inf
     for it in range(iters + 1):

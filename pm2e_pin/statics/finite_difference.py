@@ -1,29 +1,86 @@
-"""The exact check: K by central finite differences of the assembled equilibrium wrench.
+"""The exact check: K by central finite differences of the equilibrium wrench.
 
-The end-effector is displaced by +-h along each axis of the analysis space (a rotation
-about, or a translation of, its reference point, which stays fixed on the EE body), every
-chain is re-assembled, and the net wrench the chains apply is evaluated about the displaced
-reference point with world axes. ``K[:, j] = -(W(+h e_j) - W(-h e_j)) / 2h`` (Eq. 2.23).
-No Jacobian derivative enters, so this is independent of :mod:`pm2e_pin.stiffness`; it
-agrees with ``loading="exact"``.
+Each end-effector in turn is displaced by +-h along each axis of the analysis space (a rotation
+about, or a translation of, its reference point, which stays fixed on the EE body), the mechanism
+is brought to equilibrium there, and the wrench on the end-effectors is evaluated about their
+displaced reference points with world axes: ``K[:, j] = -(W(+h e_j) - W(-h e_j)) / 2h`` (Eq. 2.23).
+
+Two equilibria, each solved without any derivative of the closed forms:
+
+- rigid chains (no structural element in the analysis): every chain is re-assembled by the
+  assembly's own solver and the wrench is that of the joints' springs (Eq. 2.20);
+- with structural compliance: the elastic model (:mod:`.elastic`) is brought to equilibrium by
+  Newton steps that use only its first derivatives (``geometric=False``: the springs' and
+  elements' stiffness and the twists, none of the closed form's second-order terms), converging
+  linearly; the structure deforms, which a rigid re-assembly cannot see.
+
+Both agree with ``loading="exact"`` (tests/statics/test_finite_difference.py, test_tangent.py).
 """
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
+import pinocchio as pin
 
 from ..kinematics.assembly import Configuration, assemble
 from ..labelled import LabelledMatrix, analysis_rows
+from ..model.graph import mechanism_graph
 from ..model.mechanism import Mechanism
 from ..model.poses import Pose, displaced
 from .cartesian import net_wrench
+from .elastic import elastic_layout, rigid_state
+from .equilibrium import origin_wrench, rest_values, solve, system
+from .frames import frame_adjoint, frame_points
+from .loads import NO_LOADS, Loads
+from .pm2e_jacobian import pm2e_axes
+from .tangent import loaded_equilibrium
 
 
-def stiffness_fd(mech: Mechanism, cfg: Configuration, step: float = 1e-6) -> LabelledMatrix:
-    """K by central differences of the re-assembled net wrench (steps: ``step`` rad or m).
+def stiffness_fd(mech: Mechanism, cfg: Configuration, step: float = 1e-6, structural: bool = True,
+                 torsion: str | None = None, loads: Loads = NO_LOADS) -> LabelledMatrix:
+    """K by central differences of the equilibrium wrench (steps: ``step`` rad or m): of the elastic
+    model where the analysis has structural elements, or loads (held by the actuated joints, as
+    :func:`pm2e_pin.statics.cartesian.stiffness` holds them), of the re-assembled rigid chains
+    otherwise (see the module docstring)."""
+    if loads:
+        sol, rest, _ = loaded_equilibrium(mech, cfg, loads, structural, torsion)
+        return elastic_stiffness_fd(mech, sol.state.cfg, step, structural, torsion, loads, rest)
+    if structural and mech.elements:
+        return elastic_stiffness_fd(mech, cfg, step, structural, torsion)
+    return _columns(mech, cfg, step, lambda moved: net_wrench(mech, assemble(mech, moved, start=cfg,
+                                                                             reference=cfg.reference_local)).values)
 
-    For a PM2E each end-effector is displaced in turn, about its own reference point, and the
-    wrenches on both are taken at their (moved) reference points.
-    """
+
+def elastic_stiffness_fd(mech: Mechanism, cfg: Configuration, step: float = 1e-6, structural: bool = True,
+                         torsion: str | None = None, loads: Loads = NO_LOADS,
+                         rest: dict | None = None) -> LabelledMatrix:
+    """K by central differences of the elastic model's equilibrium wrench, the end-effectors held at
+    each displaced pose (the wrench on them: the chains' and their own weights'); ``loads``' wrenches
+    on the end-effectors act on the hold and are left out, as in ``exact``."""
+    layout = elastic_layout(mech, structural, torsion)
+    sys = system(layout)
+    rest = rest_values(mech, cfg) if rest is None else rest
+    interior = replace(loads, wrenches={})
+    base = solve(sys, rigid_state(layout, cfg), rest, interior, geometric=False).state
+
+    def wrench(moved: Pose) -> np.ndarray:
+        q = base.cfg.q.copy()
+        for name, M in moved.ee.items():
+            body = mech.body_of_ee(mech.end_effectors[name])
+            if body is not None:
+                s = mech.model.idx_qs[body.joint_id]
+                q[s:s + 7] = pin.SE3ToXYZQUAT(M)
+        state = replace(base, cfg=replace(base.cfg, q=q, ee=dict(moved.ee)))
+        sol = solve(sys, state, rest, interior, geometric=False, warm=True)
+        frames = frame_points(mech, sol.state.cfg, "ee")
+        return frame_adjoint(mech, frames).T @ origin_wrench(sys, sol.evaluation)
+
+    return _columns(mech, base.cfg, step, wrench)
+
+
+def _columns(mech: Mechanism, cfg: Configuration, step: float, wrench) -> LabelledMatrix:
+    """The central differences of ``wrench(pose)`` over every end-effector's axes."""
     rows = analysis_rows(mech.planar)
     names = list(mech.end_effectors)
     n = len(rows) * len(names)
@@ -38,9 +95,8 @@ def stiffness_fd(mech: Mechanism, cfg: Configuration, step: float = 1e-6) -> Lab
                 twist[axis] = sign * step
                 placements = dict(cfg.ee)
                 placements[ee] = displaced(cfg.ee[ee], twist, r)
-                moved = assemble(mech, Pose(placements, cfg.pose_name), start=cfg, reference=cfg.reference_local)
-                sides.append(net_wrench(mech, moved).values)
+                sides.append(wrench(Pose(placements, cfg.pose_name)))
             K[:, col] = -(sides[0] - sides[1]) / (2 * step)
             col += 1
-    axes = net_wrench(mech, cfg).axes
+    axes = pm2e_axes(mech, mechanism_graph(mech))
     return LabelledMatrix(K, axes, axes)

@@ -16,7 +16,9 @@ import numpy as np
 
 from ..errors import StiffnessError
 from ..kinematics.assembly import Configuration
-from ..kinematics.screws import brackets, skew, twists_at, wrench_shift
+import pinocchio as pin
+
+from ..kinematics.screws import brackets, skew, twist_shift, twists_at, wrench_shift
 from ..labelled import LabelledMatrix, LabelledVector, analysis_rows
 from ..model.elements import chain_items
 from ..model.mechanism import Mechanism
@@ -43,6 +45,7 @@ from .pm2e_jacobian import (
     pm2e_jacobian,
 )
 from .result import StiffnessResult
+from .elastic import weight_rate
 from .structural import deformation_shares, element_compliances
 
 #: a PM2E's result was called this; it is the same result as a PM's
@@ -76,7 +79,8 @@ def differential_wrench(mech: Mechanism, before: Configuration, after: Configura
 
 def graph_stiffness(mech: Mechanism, cfg: Configuration, loading: str = "thesis", moment_arm: str = "ee",
                     structural: bool = True, torsion: str | None = None, frame: str = "ee",
-                    torques: dict | None = None, wrenches: dict | None = None) -> StiffnessResult:
+                    torques: dict | None = None, wrenches: dict | None = None,
+                    gravity: np.ndarray | None = None) -> StiffnessResult:
     """K of Eq. 2.43 (one end-effector) or Eq. 6.2 (a PM2E) from the Jacobian of the graph, in ``frame``.
 
     ``thesis``: the twists of each leg are differentiated at its attachment point (the vector a_i
@@ -89,7 +93,9 @@ def graph_stiffness(mech: Mechanism, cfg: Configuration, loading: str = "thesis"
     definition, the compliance ratios held. ``torques``: chain name -> tau (real, then virtual
     joints) to use instead of the springs'; ``wrenches``: leg name -> the wrench it applies on its
     terminal link (6, world origin, thesis order), from which those torques follow (a loaded
-    equilibrium, :func:`pm2e_pin.statics.tangent.loaded_equilibrium`).
+    equilibrium, :func:`pm2e_pin.statics.tangent.loaded_equilibrium`); ``gravity``: with those, the
+    change of the gravity torques with the joints, J^-T (dg/dq) J^-1 (Eq. 2.25, dg/dq from
+    Pinocchio), and the bodies' weights, their moment arms about points fixed in space.
     """
     check_options(loading, moment_arm, torsion)
     if frame not in FRAMES:
@@ -103,6 +109,10 @@ def graph_stiffness(mech: Mechanism, cfg: Configuration, loading: str = "thesis"
     n = len(mech.end_effectors) * mech.dim
     elastic = _elastic_part(mech, cfg, jac, structural, torsion)
     W_n = leg_wrenches(cfg, jac, torques)
+    if gravity is not None:  # the other terminal links' weights reach the end-effectors through M_t
+        for t, w in body_weights(mech, cfg, jac, gravity).items():
+            if t not in jac.graph.ee_links:
+                W_n[t] = W_n[t] + w
     W0 = ee_wrenches_at_origin(jac, W_n)
     load = np.zeros((n, n))
     if loading != "none":
@@ -111,6 +121,8 @@ def graph_stiffness(mech: Mechanism, cfg: Configuration, loading: str = "thesis"
             _ee_chain_loading(mech, cfg, jac, W_n, loading == "exact", torsion)
     frames = frame_points(mech, cfg, frame)
     Ad = frame_adjoint(mech, frames, jac.point)
+    if gravity is not None:
+        elastic = elastic + gravity_stiffness(mech, cfg, jac, gravity)
     if one and frame == "ee":  # the analysis point already: Ad = I (and no inf * 0 where K overflows)
         K_el, K_ld = elastic, load
     else:
@@ -125,6 +137,52 @@ def graph_stiffness(mech: Mechanism, cfg: Configuration, loading: str = "thesis"
                            LabelledMatrix(K_el, axes, axes), LabelledMatrix(K_ld, axes, axes), loading, moment_arm,
                            cfg, _chain_wrenches(mech, jac, cfg, torques) if one else {}, structural, torsion, frame,
                            joint_torques(mech, jac, cfg, torques))
+
+
+def gravity_stiffness(mech, cfg, jac: Pm2eJacobian, gravity: np.ndarray) -> np.ndarray:
+    """The weights' part of K at the analysis point (Eq. 2.25 with tau_e including -g(q)):
+    B_b^T J_i^-T (dg/dq)_i J_i^-1 B_b over the legs (Pinocchio's derivative of the generalized
+    gravity, on the legs' real joints), and each terminal link's weight w = [c x f; f] as it turns
+    about the analysis point (fixed in space): -d w / dt = -Gamma(f, c)."""
+    model = pin.Model(mech.model)
+    model.gravity = pin.Motion(np.asarray(gravity, dtype=float), np.zeros(3))
+    data = model.createData()
+    dg = pin.computeGeneralizedGravityDerivatives(model, data, cfg.q)
+    rows = list(analysis_rows(mech.planar))
+    n = len(mech.end_effectors) * mech.dim
+    K = np.zeros((n, n))
+    for c, s, B in jac.leg_items():
+        G = np.zeros((len(s.rows), len(s.rows)))
+        G[:c.connectivity, :c.connectivity] = dg[np.ix_(c.idx_v, c.idx_v)]
+        K += B.T @ s.inverse_jacobian.T @ G @ s.inverse_jacobian @ B
+    pin.forwardKinematics(model, data, cfg.q)
+    X = twist_shift(-np.asarray(jac.point, dtype=float))  # twists at the point -> at the origin
+    for t in jac.graph.terminal_links:
+        body = mech.bodies.get(t)
+        if body is None or body.is_base or model.inertias[body.joint_id].mass <= 0:
+            continue
+        inertia = model.inertias[body.joint_id]
+        c = data.oMi[body.joint_id].act(inertia.lever)
+        Kw = -(np.linalg.inv(X).T @ weight_rate(inertia.mass * np.asarray(gravity), c) @ X)[np.ix_(rows, rows)]
+        K += jac.B(t).T @ Kw @ jac.B(t)
+    return K
+
+
+def body_weights(mech, cfg, jac: Pm2eJacobian, gravity: np.ndarray) -> dict:
+    """terminal link -> its weight as a wrench at the analysis point (analysis rows)."""
+    rows = list(analysis_rows(mech.planar))
+    data = mech.model.createData()
+    pin.forwardKinematics(mech.model, data, cfg.q)
+    out = {}
+    for t in jac.graph.terminal_links:
+        body = mech.bodies.get(t)
+        inertia = mech.model.inertias[body.joint_id] if body is not None and not body.is_base else None
+        if inertia is None or inertia.mass <= 0:
+            continue
+        c = data.oMi[body.joint_id].act(inertia.lever)
+        f = inertia.mass * np.asarray(gravity, dtype=float)
+        out[t] = (wrench_shift(np.asarray(jac.point, dtype=float)) @ np.concatenate((np.cross(c, f), f)))[rows]
+    return out
 
 
 def leg_torques(mech, jac: Pm2eJacobian, wrenches: dict) -> dict:

@@ -24,9 +24,10 @@ import numpy as np
 
 from ..errors import StiffnessError
 from ..kinematics.assembly import Configuration
-from ..labelled import LabelledMatrix, LabelledVector, analysis_rows
+from ..labelled import LabelledMatrix, LabelledVector
+from ..model.graph import mechanism_graph
 from ..model.mechanism import Mechanism
-from .elastic import body_weight, elastic_layout, graph_bodies, rigid_state
+from .elastic import body_weight, elastic_layout, rigid_state
 from .equilibrium import (
     Solution,
     System,
@@ -69,16 +70,12 @@ def elastic_stiffness(mech: Mechanism, cfg: Configuration, structural: bool = Tr
     Ad = frame_adjoint(mech, frames)
     K = Ad.T @ K0 @ Ad + moment_arm_term(mech, frames, W0)
     K_el = Ad.T @ K0_el @ Ad
-    axes = pm2e_axes(mech, _graph(mech))
+    axes = pm2e_axes(mech, mechanism_graph(mech))
     return StiffnessResult(LabelledMatrix(K, axes, axes), LabelledVector(Ad.T @ W0_chains, axes),
                            LabelledMatrix(K_el, axes, axes), LabelledMatrix(K - K_el, axes, axes), "exact", "ee",
                            state.cfg, {}, structural, torsion, frame, coordinate_torques(sys, ev),
                            loads if loads else None, notes, state)
 
-
-def _graph(mech):
-    from ..model.graph import mechanism_graph
-    return mechanism_graph(mech)
 
 
 def _ee_weights(sys: System, state, loads: Loads) -> np.ndarray:
@@ -126,7 +123,7 @@ def loaded_equilibrium(mech: Mechanism, cfg: Configuration, loads: Loads, struct
     without an actuated joint cannot hold an arbitrary load at a pose: :class:`StiffnessError`.
     """
     layout = elastic_layout(mech, structural, torsion)
-    held = actuated_coordinates(system(layout))
+    held = actuated_coordinates(system(layout, free_ees=True))
     pose = f"pose '{cfg.pose_name}'" if cfg.pose_name else "the given pose"
     if not held:
         raise StiffnessError(mech.files, "loads", f"the mechanism has no actuated joint, so it cannot hold the load "
@@ -149,17 +146,11 @@ def loaded_equilibrium(mech: Mechanism, cfg: Configuration, loads: Loads, struct
 
 
 def holding_notes(mech: Mechanism, cfg: Configuration, sol: Solution) -> tuple:
-    """What holding the load did: how far the end-effectors settled from the pose."""
-    rows = analysis_rows(mech.planar)
+    """What holding the load did to the pose: how far each end-effector's reference point settled
+    (the structure deflecting, passive joints giving way), where it did."""
     notes = []
     for name in mech.end_effectors:
-        a, b = cfg.ee[name], sol.state.cfg.ee[name]
-        d = float(np.linalg.norm(b.translation - a.translation))
-        rot = float(np.linalg.norm(np.asarray(b.rotation @ a.rotation.T) - np.eye(3)))
-        if d > 0 or rot > 0:
-            notes.append(f"{name} settled {d:.3g} m from the pose under the load (structure and passive joints)")
-    del rows
+        d = float(np.linalg.norm(sol.state.cfg.reference_point(name) - cfg.reference_point(name)))
+        if d > 1e-12:
+            notes.append(f"holding the load, {name} settled {d:.3g} m from the pose; K is taken there")
     return tuple(notes)
-
-
-__all__ = ["elastic_stiffness", "loaded_equilibrium", "actuated_coordinates", "coordinate_torques", "graph_bodies"]

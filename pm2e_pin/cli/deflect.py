@@ -1,0 +1,85 @@
+"""``pm2e deflect``: where a load takes the mechanism (large deflections, in increments), and K there."""
+from __future__ import annotations
+
+import argparse
+import json
+
+from ..errors import Pm2eError
+from ..kinematics.assembly import assemble
+from ..model.file_format import TORSION_RULES
+from ..model.poses import pose_dict
+from .common import finite, load_args, load_model, loads_from_args, model_args, pose_args, pose_from_args, pose_line
+from .stiffness import loads_text
+
+
+def deflect_json(mech, d) -> dict:
+    K = d.stiffness
+    cfg = d.configuration
+    return {
+        "model": mech.files,
+        "pose_name": d.start.pose_name,
+        "pose": {name: pose_dict(M, mech.planar) for name, M in cfg.ee.items()},
+        "joints": {j.name: float(cfg.q[j.idx_q]) for c in mech.chains for j in c.joints},
+        "displacement": d.displacement.as_dict(),
+        "axes": list(K.axes),
+        "K": K.K.values.tolist(),
+        "units": K.K.units(),
+        "wrench": K.wrench.values.tolist(),
+        "loads": d.loads.describe(),
+        "holding": {name: [float(v) for v in w] for name, w in d.holding.items()},
+        "increments": [{"fraction": i.fraction, "iterations": i.iterations, "residual": i.residual}
+                       for i in d.increments],
+        "residual": d.residual,
+        "joint_torques": dict(K.joint_torques),
+    }
+
+
+def deflect_text(mech, d) -> str:
+    cfg = d.configuration
+    joints = "  ".join(f"{j.name}={cfg.q[j.idx_q]:.6g}" for c in mech.chains for j in c.joints)
+    steps = ", ".join(str(i.iterations) for i in d.increments)
+    return "\n".join([
+        "start: " + pose_line(mech, d.start),
+        "loads: " + loads_text(d.loads).split("; the actuated joints")[0]
+        + " (added to the wrench that holds the start pose)",
+        "deflected: " + pose_line(mech, cfg),
+        d.displacement.to_text("displacement (finite twist from the start at the reference point, world axes):",
+                               units="twist"),
+        f"joints: {joints}",
+        K_text(d),
+        f"increments: {len(d.increments)} (Newton steps: {steps}); residual {d.residual:.2g} (relative)",
+    ])
+
+
+def K_text(d) -> str:
+    K = d.stiffness
+    return "\n".join([K.K.to_text(f"K at the deflected equilibrium (exact), twists [{' '.join(K.axes)}]:"),
+                      K.wrench.to_text("wrench the mechanism applies there:")])
+
+
+def run(args) -> int:
+    from ..statics.large_deflection import deflect
+    mech = load_model(args)
+    cfg = assemble(mech, pose_from_args(mech, args))
+    loads = loads_from_args(mech, args)
+    if not loads:
+        raise Pm2eError(None, "--load", "give a load to deflect the mechanism with: --load (a PM2E: --ee1-load, "
+                        "--ee2-load), --gravity or --torques")
+    d = deflect(mech, cfg, loads, args.steps, args.structural, args.torsion)
+    data = finite(deflect_json(mech, d), mech.files)
+    print(json.dumps(data, indent=2, allow_nan=False) if args.json else deflect_text(mech, d))
+    return 0
+
+
+def add_parser(sub) -> None:
+    p = sub.add_parser("deflect", help="large deflection under a load (in increments) and K at the deflected "
+                       "equilibrium")
+    model_args(p)
+    pose_args(p)
+    load_args(p)
+    p.add_argument("--steps", type=int, default=10, help="load increments (default 10)")
+    p.add_argument("--structural", action=argparse.BooleanOptionalAction, default=True,
+                   help="structural compliance of links and flexures (default on)")
+    p.add_argument("--torsion", choices=TORSION_RULES, help="override the beams' torsion rule")
+    p.add_argument("--json", action="store_true", help="one JSON object instead of text")
+    p.set_defaults(func=run)

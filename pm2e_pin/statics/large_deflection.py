@@ -1,0 +1,120 @@
+"""Large deflections: where a load takes the mechanism, solved in increments (``pm2e deflect``).
+
+The mechanism starts at a pose with its springs as they are, held there by whatever wrench its
+chains' wrench needs (none where the pose is an equilibrium); that holding wrench stays, as a
+dead load on each end-effector's reference point, and the loads are added to it in N equal
+increments. Each increment is solved to the equilibrium of the elastic model (:mod:`.elastic`)
+with the end-effectors free, by Newton's method whose Jacobian is the tangent stiffness
+(:mod:`.equilibrium`), from the previous increment's equilibrium. As the load goes to zero the
+displacement tends to dx = K^-1 w of the tangent K at the pose, to second order in w.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+import numpy as np
+import pinocchio as pin
+
+from ..errors import StiffnessError
+from ..kinematics.assembly import Configuration
+from ..labelled import LabelledVector, analysis_rows
+from ..model.graph import mechanism_graph
+from ..model.mechanism import Mechanism
+from .elastic import elastic_layout, rigid_state
+from .equilibrium import origin_wrench, rest_values, solve, system
+from .loads import NO_LOADS, Loads, check_loads
+from .pm2e_jacobian import pm2e_axes
+from .result import StiffnessResult
+from .tangent import elastic_stiffness
+
+DEFAULT_STEPS = 10
+
+
+@dataclass(frozen=True)
+class Increment:
+    fraction: float  # of the loads applied
+    iterations: int
+    residual: float
+
+
+@dataclass(frozen=True)
+class LargeDeflection:
+    """The deflected equilibrium and the way there."""
+
+    start: Configuration  # the pose the loads were applied at
+    configuration: Configuration  # the deflected equilibrium (joint values, end-effector placements)
+    displacement: LabelledVector  # each end-effector's finite twist from the start, at its reference point (rad, m)
+    stiffness: StiffnessResult  # the tangent K (exact) at the deflected equilibrium
+    holding: dict  # end-effector -> the holding wrench (6, at its reference point, world axes)
+    loads: Loads
+    increments: tuple  # Increment per step
+    residual: float  # of the last equilibrium (relative)
+    deformation: dict  # element name -> delta (6, its frame) at the deflected equilibrium
+
+
+def holding_wrenches(mech: Mechanism, sys, sol) -> dict:
+    """What holds each end-effector at the solved held equilibrium: minus the chains' wrench (and the
+    end-effector's weight), as a wrench at its reference point, world axes (6, thesis order)."""
+    rows = list(sys.layout.rows)
+    W0 = origin_wrench(sys, sol.evaluation)
+    out, m = {}, len(rows)
+    for i, name in enumerate(mech.end_effectors):
+        w = np.zeros(6)
+        w[rows] = -W0[i * m:(i + 1) * m]
+        r = sol.state.cfg.reference_point(name)
+        w[:3] -= np.cross(r, w[3:])  # the moment about the reference point
+        out[name] = w
+    return out
+
+
+def finite_twist(a: pin.SE3, b: pin.SE3, ref_a: np.ndarray, ref_b: np.ndarray) -> np.ndarray:
+    """The twist [phi; dp] taking placement ``a`` to ``b`` in the chart of
+    :func:`pm2e_pin.model.poses.displaced`: rotation exp(phi) about the reference point, which moves by dp."""
+    return np.concatenate((pin.log3(b.rotation @ a.rotation.T), ref_b - ref_a))
+
+
+def deflect(mech: Mechanism, cfg: Configuration, loads: Loads, steps: int = DEFAULT_STEPS, structural: bool = True,
+            torsion: str | None = None) -> LargeDeflection:
+    """Apply ``loads`` at ``cfg`` in ``steps`` increments (see the module docstring)."""
+    if not (isinstance(steps, int) and steps >= 1):
+        raise StiffnessError(None, "--steps", f"{steps!r} is not a positive whole number of increments")
+    check_loads(mech, loads)
+    layout = elastic_layout(mech, structural, torsion)
+    rest = rest_values(mech, cfg)
+    try:
+        held = system(layout, free_ees=False)
+    except StiffnessError:  # a rigid lower-mobility chain: the pose is taken as it is, held by nothing
+        held = None
+    start = rigid_state(layout, cfg)
+    if held is not None:
+        sol0 = solve(held, start, rest, NO_LOADS)
+        hold = holding_wrenches(mech, held, sol0)
+        state = sol0.state
+    else:
+        hold, state = {name: np.zeros(6) for name in mech.end_effectors}, start
+    free = system(layout, free_ees=True)
+    increments = []
+    warm = held is not None
+    for k in range(1, steps + 1):
+        s = k / steps
+        applied = Loads({name: hold[name] + s * np.asarray(loads.wrenches.get(name, np.zeros(6)), dtype=float)
+                         for name in mech.end_effectors},
+                        None if loads.gravity is None else s * np.asarray(loads.gravity, dtype=float),
+                        {j: s * v for j, v in loads.torques.items()})
+        try:
+            sol = solve(free, state, rest, applied, warm=warm, what=f"increment {k} of {steps}")
+        except StiffnessError as exc:
+            raise StiffnessError(mech.files, f"increment {k} of {steps}", f"{exc.problem}; the load may pass a "
+                                 "limit point (buckling, a singular pose) or need more increments (--steps)") from None
+        state, warm = sol.state, True
+        increments.append(Increment(s, sol.iterations, sol.residual))
+    final = replace(applied, wrenches={})
+    K = elastic_stiffness(mech, state.cfg, structural, torsion, "ee", final, rest,
+                          (f"at the equilibrium under the load, reached in {steps} increments",))
+    rows = analysis_rows(mech.planar)
+    disp = np.concatenate([finite_twist(cfg.ee[n], state.cfg.ee[n], cfg.reference_point(n),
+                                        state.cfg.reference_point(n))[list(rows)] for n in mech.end_effectors])
+    deformation = {ec.element.name: ec.U @ state.eta[ec.element.name] for c in layout.chains for _, ec in c.elements}
+    axes = pm2e_axes(mech, mechanism_graph(mech))
+    return LargeDeflection(cfg, replace(state.cfg, pose_name=None), LabelledVector(disp, axes), K, hold, loads,
+                           tuple(increments), increments[-1].residual, deformation)
