@@ -20,6 +20,7 @@ import pinocchio as pin
 from scipy import linalg
 
 from ..errors import ModelError, PoseError
+from ..model.file_format import CLOSURE_TEXT
 from ..model.mechanism import Mechanism, wrap_angle
 from ..model.poses import Pose, named_pose
 
@@ -61,16 +62,26 @@ class _Closure:
     to: int | None  # None: the target is an EE placement (serial arm)
     ee: str | None
     rows: tuple  # which of [x y z rx ry rz] are enforced
+    kind: str = "weld"
+    checked: tuple = (0, 1, 2, 3, 4, 5)  # which must close at the end (planar: also out of plane)
 
 
 def _closures(mech: Mechanism) -> list[_Closure]:
     out = []
     ee_by_link = {e.link: e.name for e in mech.end_effectors.values()}
     for c in mech.chains:
-        rows = (0, 1, 5) if (c.loop is not None and c.loop.kind == "planar") else tuple(range(6))
+        kind = c.loop.kind if c.loop is not None else "weld"
+        rows, checked = CLOSURE_ROWS[kind]
         out.append(_Closure(c.name, c.tip_frame, c.end_frame, None if c.end_frame is not None else ee_by_link[c.end],
-                            rows))
+                            rows, kind, checked))
     return out
+
+
+#: closure type -> (rows of [x y z rx ry rz] solved, rows that must close: a planar model's loops close out of
+#: its plane as well, which the chains' geometry must ensure)
+CLOSURE_ROWS = {"weld": (tuple(range(6)), tuple(range(6))), "planar": ((0, 1, 5), tuple(range(6))),
+                "ball": ((0, 1, 2), (0, 1, 2)), "point": ((0, 1), (0, 1, 2))}
+ROW_NAMES = ("x", "y", "z", "rx", "ry", "rz")
 
 
 def _unknown_v(mech: Mechanism) -> np.ndarray:
@@ -318,15 +329,14 @@ def _finish(mech, pose, q, targets, closures, res, reference) -> Configuration:
     _set_ee(mech, q, targets)
     pin.forwardKinematics(model, data, q)
     pin.updateFramePlacements(model, data)
-    errs = _errors(mech, data, closures, targets)
+    errs = [_checked(cl, e) for cl, e in zip(closures, _errors(mech, data, closures, targets))]
     pos = max((np.linalg.norm(e[:3]) for e in errs), default=0.0)
     rot = max((np.linalg.norm(e[3:]) for e in errs), default=0.0)
     enforced = max((np.abs(e[list(cl.rows)]).max() for cl, e in zip(closures, errs)), default=0.0)
     if enforced > POSITION_TOL or not np.isfinite(enforced):
         worst = max(zip(closures, errs), key=lambda ce: np.abs(ce[1][list(ce[0].rows)]).max())
-        raise PoseError(mech.files, pose.label,
-                        f"unreachable: loop '{worst[0].name}' cannot close "
-                        f"(residual {np.linalg.norm(worst[1][:3]):.3g} m, {np.linalg.norm(worst[1][3:]):.3g} rad)")
+        raise PoseError(mech.files, pose.label, f"unreachable: loop '{worst[0].name}' cannot close "
+                        f"({_residual_text(*worst)})")
     if pos > POSITION_TOL or rot > ROTATION_TOL:
         cl, e = max(zip(closures, errs), key=lambda ce: np.abs(ce[1]).max())
         raise ModelError(mech.files, f"loop '{cl.name}'",
@@ -345,6 +355,26 @@ def _finish(mech, pose, q, targets, closures, res, reference) -> Configuration:
         else:
             ref_local[n] = np.asarray(e.reference, dtype=float)
     return Configuration(q, ee, ref_local, float(pos), float(rot), pose.name, data)
+
+
+def _checked(cl: _Closure, e: np.ndarray) -> np.ndarray:
+    """The closure error with the coordinates the closure leaves free (a ball's rotation) zeroed."""
+    out = np.zeros(6)
+    out[list(cl.checked)] = e[list(cl.checked)]
+    return out
+
+
+def _residual_text(cl: _Closure, e: np.ndarray) -> str:
+    """Which coordinates of a closure stay open, e.g. ``rz 0.31 rad open; a planar loop closes x, y and rz``:
+    names the coordinate a chain cannot reach (a two-joint leg on a planar loop cannot set rz)."""
+    open_rows = [k for k in cl.rows if abs(e[k]) > POSITION_TOL]
+    parts = [f"{ROW_NAMES[k]} {e[k]:.3g} {'m' if k < 3 else 'rad'}" for k in open_rows] or \
+        [f"residual {np.linalg.norm(e[:3]):.3g} m, {np.linalg.norm(e[3:]):.3g} rad"]
+    hint = f"; a {cl.kind} closure makes {CLOSURE_TEXT[cl.kind]} coincide"
+    if cl.kind in ("planar", "weld") and open_rows and all(k >= 3 for k in open_rows):
+        hint += (" and only its rotation stays open: if the chain meets the end-effector at a pin, close it with "
+                 f"type=\"{'point' if cl.kind == 'planar' else 'ball'}\"")
+    return "open: " + ", ".join(parts) + hint
 
 
 def _wrap_and_check_limits(mech, q, pose) -> np.ndarray:

@@ -80,9 +80,20 @@ class ChainScrews:
 
 
 def spatial_twists(mech: Mechanism, cfg: Configuration, chain: Chain) -> np.ndarray:
-    """Joint twists of the chain at the world origin, thesis order (6 x C)."""
+    """Joint twists of the chain at the world origin, thesis order (6 x C).
+
+    A chain closed by a ball (point) closure ends in the pair the closure leaves free: the
+    rotations about the world axes x, y, z (about z) through its tip point, appended after its
+    joints as zero-stiffness joints (the spherical pair of a ball joint; in a plane a revolute).
+    Any basis of those rotations gives the same K: the chain's wrench passes through the point.
+    """
     J = pin.getJointJacobian(mech.model, cfg.data, chain.tip_joint, pin.WORLD)
-    return from_pinocchio(J, chain.idx_v)
+    S = from_pinocchio(J, chain.idx_v)
+    if not chain.pair_dofs:
+        return S
+    p = cfg.data.oMf[chain.tip_frame].translation
+    axes = np.eye(3) if chain.pair_dofs == 3 else np.eye(3)[:, 2:]
+    return np.hstack((S, np.vstack((axes, np.cross(p, axes.T).T))))  # [w; p x w]: rotation about p
 
 
 def chain_screws(mech: Mechanism, cfg: Configuration, chain: Chain, ee: str | None = None,
@@ -96,9 +107,11 @@ def chain_screws(mech: Mechanism, cfg: Configuration, chain: Chain, ee: str | No
     rows = tuple(analysis_rows(mech.planar))
     dim, C = len(rows), chain.connectivity
     if C > dim:
+        pair = f" (with the {chain.pair_dofs} of its {chain.loop.kind} closure)" if chain.pair_dofs else ""
         raise ModelError(mech.files, f"chain '{chain.name}'",
-                         f"has {C} joints for a {dim}-dimensional analysis: a redundant chain, which the "
-                         "method does not cover (Sect. 2.2.1)")
+                         f"has {C} joints{pair} for a {dim}-dimensional analysis: a redundant chain, which the "
+                         "method does not cover in a parallel manipulator (Sect. 2.2.1; a redundant serial arm "
+                         "is analysed by the compliance route)")
     if reference is None:
         ee = ee or mech.end_effector.name
         r = cfg.reference_point(ee)

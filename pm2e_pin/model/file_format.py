@@ -24,7 +24,13 @@ from ..errors import ModelError
 
 NS = "https://pm2e-pin.github.io/ns/mechanism/1"
 ROLES = ("actuated", "passive_compliant", "zero_stiffness")
-LOOP_TYPES = ("weld", "planar")
+LOOP_TYPES = ("weld", "planar", "ball", "point")
+#: the closure types: what each makes coincide, and the pair it leaves free at the closure point
+CLOSURE_TEXT = {"weld": "all six coordinates (6-D)", "planar": "x, y and rz (planar 3-D)",
+                "ball": "the frames' origins, x y z (3-D point: a spherical pair)",
+                "point": "the frames' origins in the plane, x y (2-D point: a revolute about z)"}
+#: words of ``<pm2e:end_effector directions="...">`` besides axis names
+DIRECTION_WORDS = ("translations", "rotations")
 MOVABLE_TYPES = ("revolute", "continuous", "prismatic", "floating", "planar")
 URDF_JOINT_TYPES = MOVABLE_TYPES + ("fixed",)
 
@@ -53,10 +59,16 @@ class Loop:
     """A loop closure: frame ``link`` (end of a chain) coincides with frame ``to``."""
 
     name: str
-    kind: str  # "weld" (6D) or "planar" (x, y, rz)
+    kind: str  # "weld" (6D), "planar" (x, y, rz), "ball" (x, y, z) or "point" (planar x, y)
     link: str
     to: str
     where: str = ""
+
+    @property
+    def pair_dofs(self) -> int:
+        """Freedoms the closure leaves at its point: a spherical pair (ball, 3) or a revolute about z
+        (point, 1); a weld or planar closure leaves none."""
+        return {"ball": 3, "point": 1}.get(self.kind, 0)
 
 
 @dataclass(frozen=True)
@@ -74,6 +86,7 @@ class EndEffector:
     reference_world: tuple[float, float, float] | None = None
     where: str = ""
     measurement: tuple | None = None  # (xyz, rpy) of the measurement frame in the EE link frame
+    directions: str | None = None  # the declared directions as written (resolved by resolve_directions)
 
 
 @dataclass(frozen=True)
@@ -481,8 +494,33 @@ def _read_restriction(el, file: str) -> Restriction:
     return Restriction(_required(el, "chain", file), twists, describe(el))
 
 
+def resolve_directions(text: str, planar: bool, file: str | None, where: str | None) -> tuple[str, ...]:
+    """The axis labels of ``directions="..."`` (``translations``, ``rotations`` or axis names, e.g.
+    ``x y`` or ``rz x y``), in the order of the analysis space; an unknown or repeated word raises."""
+    from ..labelled import axes_for, is_rotational
+    axes = axes_for(planar)
+    words = text.replace(",", " ").split()
+    if not words:
+        raise ModelError(file, where, "directions='' names no direction (give 'translations', 'rotations' or axes "
+                         f"among {' '.join(axes)})")
+    chosen: list[str] = []
+    for w in words:
+        if w in DIRECTION_WORDS:
+            new = [a for a in axes if is_rotational(a) == (w == "rotations")]
+        elif w in axes:
+            new = [w]
+        else:
+            raise ModelError(file, where, f"direction '{w}' is not one of {', '.join(DIRECTION_WORDS + axes)} "
+                             f"(the {'planar' if planar else 'spatial'} analysis space is {' '.join(axes)})")
+        for a in new:
+            if a in chosen:
+                raise ModelError(file, where, f"direction '{a}' is given twice in directions='{text}'")
+            chosen.append(a)
+    return tuple(a for a in axes if a in chosen)
+
+
 def _read_end_effector(el, file: str) -> EndEffector:
-    _check_attributes(el, {"name", "link"}, file)
+    _check_attributes(el, {"name", "link", "directions"}, file)
     name, link = _required(el, "name", file), _required(el, "link", file)
     reference, reference_world, measurement = (0.0, 0.0, 0.0), None, None
     children = [c for c in el if isinstance(c.tag, str)]
@@ -507,7 +545,10 @@ def _read_end_effector(el, file: str) -> EndEffector:
             reference = _floats(ref.get("xyz"), 3, file, ref, "xyz")
         else:
             reference_world = _floats(ref.get("world"), 3, file, ref, "world")
-    return EndEffector(name, link, reference, reference_world, describe(el), measurement)
+    directions = el.get("directions")
+    if directions is not None and not directions.split():
+        raise ModelError(file, describe(el), "directions='' names no direction")
+    return EndEffector(name, link, reference, reference_world, describe(el), measurement, directions)
 
 
 def _read_joint_role(el, file: str) -> JointRole:
@@ -574,6 +615,7 @@ class ModelSource:
     extension: Extension
     files: tuple[str, ...]  # the files that were read, for messages
     package_dirs: tuple[str, ...] = ()
+    imported: tuple[str, ...] = ()  # for an imported model: what was imported and from where (pm2e info)
 
 
 def package_dirs_for(path: str) -> list[str]:
@@ -651,6 +693,28 @@ def read_model_source(path: str | os.PathLike, extension: str | os.PathLike | No
         ext = merge_extensions(ext, read_extension(ext_root, ext_file), ext_file)
     xml = etree.tostring(root, encoding="unicode")
     return ModelSource(path, xml, tree, ext, tuple(files), tuple(package_dirs_for(path)))
+
+
+#: limits given to a ``continuous`` joint when it is built as a revolute (rad): unbounded in practice
+CONTINUOUS_LIMIT = 1e6
+
+
+def pinocchio_urdf(xml: str) -> str:
+    """The URDF text Pinocchio builds the model from: ``continuous`` joints become revolute joints
+    with limits +-CONTINUOUS_LIMIT rad (Pinocchio would make them unbounded revolutes with two
+    coordinates, cos and sin; as revolutes every joint has one coordinate, its angle)."""
+    if 'continuous' not in xml:
+        return xml
+    root = etree.fromstring(xml.encode(), _parser())
+    for el in root.findall("joint"):
+        if el.get("type") == "continuous":
+            el.set("type", "revolute")
+            limit = el.find("limit")
+            if limit is None:
+                limit = etree.SubElement(el, "limit", effort="0", velocity="0")
+            limit.set("lower", repr(-CONTINUOUS_LIMIT))
+            limit.set("upper", repr(CONTINUOUS_LIMIT))
+    return etree.tostring(root, encoding="unicode")
 
 
 def merge_extensions(base: Extension, extra: Extension, file: str) -> Extension:

@@ -16,7 +16,7 @@ import pinocchio as pin
 from ..errors import ModelError
 from ..labelled import axes_for
 from .elements import flexure_stiffness, place_elements
-from .file_format import EndEffector, JointRole, ModelSource, read_model_source
+from .file_format import EndEffector, JointRole, ModelSource, pinocchio_urdf, read_model_source, resolve_directions
 from .topology import Body, Chain, find_bodies, find_chains
 
 
@@ -31,6 +31,7 @@ class Mechanism:
     end_effectors: dict  # name -> EndEffector
     elements: tuple = ()  # StructuralElement, per chain (see structural.py)
     restrictions: dict = field(default_factory=dict)  # chain name -> Restriction
+    directions: dict = field(default_factory=dict)  # ee name -> declared axes (tuple), for a reduced-mobility EE
 
     # ------------------------------------------------------------------ description
     @property
@@ -119,18 +120,26 @@ class Mechanism:
 
 def load_mechanism(path: str | os.PathLike, extension: str | os.PathLike | None = None,
                    joint_stiffness: dict[str, JointRole] | None = None,
-                   end_effector_link: str | None = None) -> Mechanism:
+                   end_effector_link: str | None = None, ee_directions: str | None = None) -> Mechanism:
     """Read a model file (URDF with pm2e elements, or a sidecar) into a :class:`Mechanism`.
 
     ``joint_stiffness`` gives or overrides joint roles (key ``*``: every chain joint that has
     no role) and ``end_effector_link`` names the end-effector of a model that declares none,
-    e.g. to analyse a plain serial arm from example-robot-data.
+    e.g. to analyse a plain serial arm from example-robot-data. ``ee_directions`` declares the
+    directions of the (one) end-effector, as ``<pm2e:end_effector directions="...">`` does.
+    Other formats (MJCF, Gepetto's URDF + YAML, xacro): :func:`pm2e_pin.formats.load_mechanism`.
     """
-    source = read_model_source(path, extension)
+    return mechanism_from_source(read_model_source(path, extension), joint_stiffness, end_effector_link,
+                                 ee_directions)
+
+
+def mechanism_from_source(source: ModelSource, joint_stiffness: dict[str, JointRole] | None = None,
+                          end_effector_link: str | None = None, ee_directions: str | None = None) -> Mechanism:
+    """The :class:`Mechanism` of a model as read (:class:`ModelSource`), from any format."""
     if end_effector_link is not None:
         source = _with_end_effector(source, end_effector_link)
     try:
-        model = pin.buildModelFromXML(source.urdf_xml)
+        model = pin.buildModelFromXML(pinocchio_urdf(source.urdf_xml))
     except (RuntimeError, ValueError) as exc:
         raise ModelError(source.urdf_path, None, f"Pinocchio cannot build the tree: {exc}") from None
     files = " + ".join(source.files)
@@ -154,7 +163,25 @@ def load_mechanism(path: str | os.PathLike, extension: str | os.PathLike | None 
         for jname in pose.joints:
             if not model.existJointName(jname):
                 raise ModelError(files, pose.where, f"unknown joint '{jname}'")
-    return Mechanism(replace(source, extension=ext), model, bodies, tuple(chains), ee, elements, restrictions)
+    directions = _directions(ext, ee_directions, files)
+    return Mechanism(replace(source, extension=ext), model, bodies, tuple(chains), ee, elements, restrictions,
+                     directions)
+
+
+def _directions(ext, override: str | None, files: str) -> dict:
+    """End-effector name -> its declared axes, for the end-effectors that declare fewer than all."""
+    out = {}
+    if override is not None:
+        if len(ext.end_effectors) != 1:
+            raise ModelError(files, "--ee-directions", f"needs a model with one end-effector (this one has "
+                             f"{len(ext.end_effectors)}): declare them with <pm2e:end_effector directions=...>")
+        ext = replace(ext, end_effectors=(replace(ext.end_effectors[0], directions=override, where="--ee-directions"),))
+    for e in ext.end_effectors:
+        if e.directions is not None:
+            axes = resolve_directions(e.directions, ext.planar, files, e.where)
+            if len(axes) < (3 if ext.planar else 6):
+                out[e.name] = axes
+    return out
 
 
 def _with_flexure_stiffness(ext, files: str):

@@ -63,9 +63,21 @@ class Chain:
     loop: Loop | None
 
     @property
+    def pair_dofs(self) -> int:
+        """Freedoms of the pair a ball (3) or point (1) closure adds at the chain's tip."""
+        return self.loop.pair_dofs if self.loop is not None else 0
+
+    @property
     def connectivity(self) -> int:
-        """C_i: the number of 1-DoF joints (Sect. 2.2.1)."""
-        return len(self.joints)
+        """C_i: the number of 1-DoF joints (Sect. 2.2.1), counting the rotations a ball or point
+        closure leaves free at the chain's tip (a spherical pair, or a revolute about z)."""
+        return len(self.joints) + self.pair_dofs
+
+    @property
+    def twist_names(self) -> list[str]:
+        """Names of the chain's twists of permission: its joints, then its closure's pair."""
+        pair = {3: ("rx", "ry", "rz"), 1: ("rz",)}.get(self.pair_dofs, ())
+        return [j.name for j in self.joints] + [f"{self.loop.name}.{self.loop.kind}_{a}" for a in pair]
 
     @cached_property
     def idx_v(self) -> np.ndarray:
@@ -88,6 +100,8 @@ class Chain:
 
 def _joint_kind(model: pin.Model, jid: int) -> str:
     short = model.joints[jid].shortname()
+    if short.startswith("JointModelRUB"):  # a continuous joint built without pinocchio_urdf: two coordinates
+        return "continuous (unbounded revolute)"
     if short == "JointModelFreeFlyer":
         return "floating"
     if short.startswith("JointModelR") and "UB" not in short:
@@ -140,6 +154,12 @@ def find_chains(model: pin.Model, ext: Extension, bodies: dict[str, Body], file:
     overrides = overrides or {}
     chains: list[Chain] = []
     for loop in ext.loops:
+        if loop.kind == "ball" and ext.planar:
+            raise ModelError(file, loop.where, "a ball closure in a planar model: use type=\"point\" (the origins "
+                             "coincide in the plane, a revolute about z)")
+        if loop.kind == "point" and not ext.planar:
+            raise ModelError(file, loop.where, "a point closure needs a planar model (<pm2e:mechanism "
+                             "planar=\"true\">); in space use type=\"ball\"")
         f1 = _frame(model, loop.link, file, loop.where, "link")
         f2 = _frame(model, loop.to, file, loop.where, "to")
         j1, b1 = _walk(model, f1, bodies)

@@ -12,6 +12,8 @@ from ..labelled import LabelledVector
 from ..model.mechanism import Mechanism
 from .pm import StiffnessResult, pm_net_wrench, pm_stiffness
 from .pm2e import Pm2eStiffness, pm2e_stiffness, static_wrenches
+from .redundant import is_redundant_arm, redundant_net_wrench, redundant_stiffness
+from .subspace import restrict
 
 
 def stiffness(mech: Mechanism, cfg: Configuration, loading: str = "thesis", moment_arm: str = "ee",
@@ -41,4 +43,4 @@ def net_wrench(mech: Mechanism, cfg: Configuration) -> LabelledVector:
     for a PM2E the wrenches on both end-effectors at their reference points (Eq. 5.62)."""
     if mech.is_pm2e:
         return static_wrenches(mech, cfg, "ee")
-    return pm_net_wrench(mech, cfg)
+    return redundant_net_wrench(mech, cfg) if is_redundant_arm(mech) else pm_net_wrench(mech, cfg)

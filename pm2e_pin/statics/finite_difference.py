@@ -11,11 +11,13 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..errors import StiffnessError
 from ..kinematics.assembly import Configuration, assemble
 from ..labelled import LabelledMatrix, analysis_rows
 from ..model.mechanism import Mechanism
 from ..model.poses import Pose, displaced
 from .cartesian import net_wrench
+from .redundant import is_redundant_arm
 
 
 def stiffness_fd(mech: Mechanism, cfg: Configuration, step: float = 1e-6) -> LabelledMatrix:
@@ -24,6 +26,10 @@ def stiffness_fd(mech: Mechanism, cfg: Configuration, step: float = 1e-6) -> Lab
     For a PM2E each end-effector is displaced in turn, about its own reference point, and the
     wrenches on both are taken at their (moved) reference points.
     """
+    if is_redundant_arm(mech):
+        raise StiffnessError(mech.files, f"chain '{mech.chains[0].name}'", "finite differences re-assemble a "
+                             "displaced pose by the joints' geometry, which leaves a redundant arm's self-motion "
+                             "undetermined: not available for a redundant arm")
     rows = analysis_rows(mech.planar)
     names = list(mech.end_effectors)
     n = len(rows) * len(names)

@@ -185,6 +185,8 @@ def deformation_derivatives(mech: Mechanism, cfg: Configuration, screws: ChainSc
             upstream = upstream + D[item.name]
         else:
             dTp[:, item, :] = brackets(upstream, S[:, item:item + 1])[:, 0, :]
+    for k in range(len(screws.chain.joints), C):  # a ball or point closure's pair: after every element
+        dTp[:, k, :] = brackets(upstream, S[:, k:k + 1])[:, 0, :]
     dP = np.zeros((3, n - C)) if rule.anchor == "fixed" else Tc6[3:]  # the tip moves by the virtual twist
     dTp = _with_anchor_motion(twists_at(dTp, r), S[:3], dP)[rows]
     if mode == "complement":
