@@ -4,10 +4,12 @@ from __future__ import annotations
 
 import argparse
 
+import numpy as np
+
 from ..errors import Pm2eError, PoseError
 from ..labelled import LabelledVector  # noqa: F401 - re-exported for the commands
 from ..model.file_format import JointRole
-from ..model.mechanism import Mechanism, load_mechanism
+from ..model.mechanism import Mechanism
 from ..model.poses import Pose, named_pose, parse_pose_text, pose_text
 from ..statics.pm2e import FRAMES, frame_points
 
@@ -38,9 +40,12 @@ def parse_joint_stiffness(text: str) -> dict[str, JointRole]:
 
 
 def load_model(args) -> Mechanism:
+    """The mechanism of the command line's model file, in any format (:func:`pm2e_pin.formats.load_mechanism`)."""
+    from ..formats import load_mechanism
     overrides = parse_joint_stiffness(args.joint_stiffness) if getattr(args, "joint_stiffness", None) else None
     return load_mechanism(args.model, extension=args.extension, joint_stiffness=overrides,
-                          end_effector_link=args.ee_link)
+                          end_effector_link=args.ee_link, ee_directions=getattr(args, "ee_directions", None),
+                          closures=getattr(args, "closures", None))
 
 
 def parse_joint_values(mech: Mechanism, text: str) -> dict[str, float]:
@@ -55,17 +60,31 @@ def parse_joint_values(mech: Mechanism, text: str) -> dict[str, float]:
             values[name.strip()] = float(value)
         except ValueError:
             raise PoseError(None, "--joints", f"'{value}' is not a number") from None
+        if not np.isfinite(values[name.strip()]):
+            raise PoseError(None, "--joints", f"'{value}' is not finite")
     return values
+
+
+def configuration_from_args(mech: Mechanism, args):
+    """The assembled configuration of the command line's pose. ``--joints`` alone poses a parallel
+    mechanism by forward kinematics from the home configuration, ``--pose NAME --joints ...`` from
+    that named pose's (the branch nearest it)."""
+    from ..kinematics.assembly import assemble
+    joints_only = args.joints and not any(getattr(args, k, None) for k in ("ee", "ee1", "ee2"))
+    if args.pose and joints_only and mech.loops:
+        start = assemble(mech, named_pose(mech, args.pose))
+        return assemble(mech, Pose({}, None, parse_joint_values(mech, args.joints)), start=start)
+    return assemble(mech, pose_from_args(mech, args))
 
 
 def pose_from_args(mech: Mechanism, args, option: str = "pose") -> Pose:
     """The pose of the command line: a name, or explicit EE placements (--ee, or --ee1 and --ee2
-    for a PM2E) and joint values."""
+    for a PM2E) and joint values (alone, for a parallel mechanism: its forward kinematics)."""
     name = getattr(args, option)
     explicit = {k: getattr(args, k, None) for k in ("ee", "ee1", "ee2", "joints")}
     if name and option == "pose" and any(explicit.values()):
         raise PoseError(None, "--pose", "give a pose name, or an explicit --ee / --ee1 --ee2 / --joints pose, "
-                        "not both")
+                        "not both (--pose NAME --joints ... poses a parallel mechanism by its joints from NAME)")
     if name:
         return named_pose(mech, name)
     if any(explicit.values()):
@@ -120,12 +139,19 @@ def frame_line(mech, cfg, frame: str) -> str:
 
 
 def model_args(p: argparse.ArgumentParser) -> None:
-    p.add_argument("model", help="model file: a URDF with pm2e elements, or a <pm2e:extension> sidecar")
+    p.add_argument("model", help="model file: a URDF with pm2e elements, a <pm2e:extension> sidecar, an MJCF file "
+                   "(.xml), a xacro file, or a URDF with Gepetto's robot.yaml beside it")
     p.add_argument("--extension", help="sidecar <pm2e:extension> file for a plain URDF")
     p.add_argument("--joint-stiffness", metavar="SPEC",
                    help="NAME=K[@REST],... actuated joint stiffness (N/m or N m/rad); NAME '*' = every "
                         "chain joint without a role; without @REST the joint holds its current position")
-    p.add_argument("--ee-link", metavar="LINK", help="end-effector link, for a model that declares none")
+    p.add_argument("--ee-link", metavar="LINK", help="end-effector link (an MJCF site or body), for a model that "
+                   "declares none")
+    p.add_argument("--ee-directions", metavar="DIRS", help="the directions the end-effector has: 'translations', "
+                   "'rotations' or axes ('x y', 'rz x y'); K, the wrench and deflections are then on these, the "
+                   "others constrained (as <pm2e:end_effector directions=...>)")
+    p.add_argument("--closures", metavar="FILE", help="Gepetto's closed-loop YAML for a URDF (default: robot.yaml or "
+                   "NAME.yaml beside NAME.urdf)")
 
 
 def pose_args(p: argparse.ArgumentParser) -> None:
@@ -134,8 +160,9 @@ def pose_args(p: argparse.ArgumentParser) -> None:
                    "(rad, URDF rpy); omitted coordinates are 0")
     p.add_argument("--ee1", help="explicit pose of the first end-effector of a PM2E (as --ee)")
     p.add_argument("--ee2", help="explicit pose of the second end-effector of a PM2E (as --ee)")
-    p.add_argument("--joints", metavar="SPEC", help="NAME=VALUE,... joint values: the pose of a serial arm, "
-                   "or assembly seeds that pick the branch of a parallel one")
+    p.add_argument("--joints", metavar="SPEC", help="NAME=VALUE,... joint values: the pose of a serial arm; alone, "
+                   "the pose of a parallel mechanism by its (actuated) joints, by forward kinematics from the home "
+                   "pose (with --pose NAME: from that pose); with --ee, seeds that pick the assembly branch")
     p.add_argument("--frame", choices=FRAMES, default="ee", help="PM2E: matrices and wrenches at the EE "
                    "reference points (ee, default), in the measurement frames (measurement, Eq. 6.26) or at the "
                    "points coinciding with the world origin (world)")

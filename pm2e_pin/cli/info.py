@@ -10,12 +10,15 @@ from ..model.elements import flexure_stiffness
 from ..model.graph import pm2e_graph
 from ..model.mechanism import Mechanism
 from ..statics.pm2e_jacobian import pm2e_axes
+from ..statics.redundant import is_redundant_arm
+from ..statics.subspace import check_directions
 from .common import load_model, model_args, vector_text
 
 
 def info_text(mech: Mechanism) -> str:
     ext = mech.source.extension
     lines = [f"model: {mech.name}  ({mech.files})"]
+    lines += [f"  imported: {line}" for line in mech.source.imported]
     if ext.description:
         lines.append(f"  {ext.description}")
     lines.append(f"analysis space: {'planar' if mech.planar else 'spatial'} ({' '.join(mech.axes)})")
@@ -28,10 +31,14 @@ def info_text(mech: Mechanism) -> str:
     for e in mech.end_effectors.values():
         ref = (f"the EE point at world ({vector_text(e.reference_world)}) m" if e.reference_world is not None
                else f"({vector_text(e.reference)}) m in the '{e.link}' frame")
-        lines.append(f"  {e.name}: link '{e.link}', reference point {ref}")
+        declared = (f"; directions {' '.join(mech.directions[e.name])} (the others constrained: K is on these)"
+                    if e.name in mech.directions else "")
+        lines.append(f"  {e.name}: link '{e.link}', reference point {ref}{declared}")
     lines.append("chains:")
     for c in mech.chains:
         closure = f"loop '{c.loop.name}' ({c.loop.kind}: {c.loop.link} = {c.loop.to})" if c.loop else "ends at the EE"
+        if c.pair_dofs:
+            closure += f"; its {'spherical pair' if c.pair_dofs == 3 else 'revolute about z'} counts in C"
         lines.append(f"  {c.name}: {c.start} -> {c.end}, C = {c.connectivity}, {closure}")
         for j in c.joints:
             lines.append(f"    {j.name:<24} {j.kind:<9} {_role_text(j)}")
@@ -46,7 +53,13 @@ def info_text(mech: Mechanism) -> str:
         over = (f", overconstrained: {mob.constraints} wrenches of constraint, {mob.redundant} redundant"
                 if mob.overconstrained else ", not overconstrained")
         lines.append(f"mobility: {mob.dof} (at pose '{cfg.pose_name}'{over})")
-        lines += _pm2e_motions_text(mech, mob) if mech.is_pm2e else _screws_text(mech, cfg)
+        if mech.directions:
+            check_directions(mech, cfg)
+        if is_redundant_arm(mech):
+            lines.append(f"redundant serial arm: C = {mech.chains[0].connectivity} joints for a {mech.dim}-dimensional "
+                         "analysis; K by the compliance route, C = J K_q^-1 J^T (statics/redundant.py)")
+        else:
+            lines += _pm2e_motions_text(mech, mob) if mech.is_pm2e else _screws_text(mech, cfg)
     except Pm2eError as exc:
         lines.append(f"mobility: not computed ({exc})")
     lines.append("named poses:")
@@ -124,7 +137,7 @@ def _screws_text(mech: Mechanism, cfg) -> list[str]:
         s = chain_screws(mech, cfg, c)
         rule = {"model": " (from the model file)", "complement": " (default rule: orthogonal complement)"}
         lines.append(f"  {c.name}:{rule.get(s.restriction_rule, '')}")
-        names = [j.name for j in c.joints] + [f"virtual {k + 1}" for k in range(s.restriction.shape[1])]
+        names = c.twist_names + [f"virtual {k + 1}" for k in range(s.restriction.shape[1])]
         for k, name in enumerate(names):
             kind = "permission" if k < c.connectivity else "restriction"
             lines.append(f"    twist of {kind:<11} {name:<12}" + _vec(s.twists[:, k]))

@@ -223,17 +223,64 @@ def assemble_from_seeds(mech: Mechanism, pose: Pose | str | None) -> Configurati
     if isinstance(pose, str):
         pose = named_pose(mech, pose)
     q = seed_q(mech, pose)
+    if by_joints(mech, pose):
+        _seed_bodies(mech, q, {}, from_base=True)
+        return _forward(mech, pose, q, 1)
     _seed_bodies(mech, q, _complete_targets(mech, pose, q))
     return _solve(mech, pose, q, steps=1)
 
 
-def _seed_bodies(mech: Mechanism, q: np.ndarray, targets: dict) -> None:
+def by_joints(mech: Mechanism, pose: Pose) -> bool:
+    """A pose of a parallel mechanism given by joint values alone (no end-effector placement):
+    forward kinematics, the given joints held and everything else solved."""
+    return bool(pose.joints) and bool(mech.loops) and not pose.ee
+
+
+def _forward(mech: Mechanism, pose: Pose, q: np.ndarray, steps: int, reference: dict | None = None) -> Configuration:
+    """Forward kinematics: the joints of ``pose`` held at their values (reached from ``q`` along the
+    straight path in joint space), every other chain joint and every body (end-effectors too)
+    solved so that all loops close; the branch is the one continued from ``q``."""
+    model = mech.model
+    held = {model.idx_qs[model.getJointId(n)]: v for n, v in pose.joints.items()}
+    held_v = {model.idx_vs[model.getJointId(n)] for n in pose.joints}
+    unknown = [i for c in mech.chains for j in c.joints if j.idx_v not in held_v for i in [j.idx_v]]
+    for b in mech.bodies.values():
+        if not b.is_base:
+            start = model.idx_vs[b.joint_id]
+            unknown += list(range(start, start + 6))
+    unknown = np.array(sorted(unknown), dtype=int)
+    closures = _closures(mech)
+    q0, res = q.copy(), 0.0
+    for k in range(1, steps + 1):
+        q_try = q.copy()
+        for i, v in held.items():
+            q_try[i] = q0[i] + (v - q0[i]) * k / steps
+        q, res = _newton(mech, q_try, {}, closures, unknown)
+        if res > POSITION_TOL:
+            break
+    targets = {n: M for n, M in _ee_placements_from_q(mech, q).items()}
+    return _finish(mech, Pose(targets, pose.name, pose.joints), q, targets, closures, res, reference)
+
+
+def _joint_steps(mech: Mechanism, q: np.ndarray, joints: dict) -> int:
+    """Continuation steps for joint values: about 0.1 rad, or a tenth of the mechanism size, per step."""
+    size = mechanism_size(mech, q)
+    n = 1
+    for name, v in joints.items():
+        jid = mech.model.getJointId(name)
+        d = abs(v - q[mech.model.idx_qs[jid]])
+        revolute = mech.model.joints[jid].shortname().startswith("JointModelR")
+        n = max(n, int(np.ceil(d / (0.1 if revolute else 0.1 * size))))
+    return n
+
+
+def _seed_bodies(mech: Mechanism, q: np.ndarray, targets: dict, from_base: bool = False) -> None:
     """Place the bodies that are not end-effectors (terminal links of a PM2E) from the joint
     seeds: follow the chains outwards from the base and the end-effectors, by forward
     kinematics, so that the first Newton step starts near a closed configuration."""
     model = mech.model
     _set_ee(mech, q, targets)
-    known = {b.name for b in mech.bodies.values() if b.is_base or b.end_effector is not None}
+    known = {b.name for b in mech.bodies.values() if b.is_base or (b.end_effector is not None and not from_base)}
     data = model.createData()
     progress = True
     while progress and len(known) < len(mech.bodies):
@@ -270,6 +317,10 @@ def assemble(mech: Mechanism, pose: Pose | str, start: Configuration | None = No
     """
     if isinstance(pose, str):
         pose = named_pose(mech, pose)
+    if by_joints(mech, pose):  # forward kinematics from the joint values
+        if start is None:
+            start = home_configuration(mech)
+        return _forward(mech, pose, start.q, _joint_steps(mech, start.q, pose.joints), reference)
     if start is None and pose.joints:
         return assemble_from_seeds(mech, pose) if reference is None else \
             _solve(mech, pose, seed_q(mech, pose), 1, reference)

@@ -79,9 +79,11 @@ class ModelBuilder:
         return self
 
     def end_effector(self, name: str, link: str, reference=None, reference_world=None,
-                     measurement=None) -> "ModelBuilder":
-        """An end-effector; ``measurement``: xyz of its measurement frame in the EE link frame."""
-        self._ext.append(f'  <pm2e:end_effector name={quoteattr(name)} link={quoteattr(link)}>')
+                     measurement=None, directions: str | None = None) -> "ModelBuilder":
+        """An end-effector; ``measurement``: xyz of its measurement frame in the EE link frame;
+        ``directions``: the directions it has (``translations``, or axes such as ``x y``)."""
+        declared = f" directions={quoteattr(directions)}" if directions else ""
+        self._ext.append(f'  <pm2e:end_effector name={quoteattr(name)} link={quoteattr(link)}{declared}>')
         if reference_world is not None:
             self._ext.append(f'    <pm2e:reference world="{_v(reference_world)}"/>')
         else:

@@ -26,16 +26,19 @@ def stiffness(mech: Mechanism, cfg: Configuration, loading: str = "thesis", mome
     ``torsion`` (``polar`` or ``saint-venant``) overrides the beams' torsion rule. Returns K,
     the net wrench of the chains and the two terms of Eq. 2.43, all labelled. A model with two
     end-effectors gets the PM2E analysis (:func:`pm2e_pin.statics.pm2e.pm2e_stiffness`, ``frame``
-    ``ee``, ``measurement`` or ``world``).
+    ``ee``, ``measurement`` or ``world``). A redundant serial arm gets the compliance route
+    (:mod:`.redundant`). An end-effector that declares its directions gets K, the wrench and the
+    parts on them (:mod:`.subspace`: ``RestrictedStiffness``, the block P^T K P).
     """
     if mech.is_pm2e:
         if moment_arm != "ee":
             raise StiffnessError(None, "moment arm", "the base-point moment arm is for single end-effector PMs")
-        return pm2e_stiffness(mech, cfg, loading, structural, torsion, frame)
+        return restrict(mech, cfg, pm2e_stiffness(mech, cfg, loading, structural, torsion, frame))
     if frame != "ee":
         raise StiffnessError(None, "frame", f"frame '{frame}' needs a model with two end-effectors and "
                              "measurement frames; a PM's K is at its reference point")
-    return pm_stiffness(mech, cfg, loading, moment_arm, structural, torsion)
+    analysis = redundant_stiffness if is_redundant_arm(mech) else pm_stiffness
+    return restrict(mech, cfg, analysis(mech, cfg, loading, moment_arm, structural, torsion))
 
 
 def net_wrench(mech: Mechanism, cfg: Configuration) -> LabelledVector:

@@ -496,7 +496,7 @@ def draw_screws(scene: Scene, root: str, mech: Mechanism, cfg: Configuration, ch
     s = chain_screws(mech, cfg, chain, ee)
     rows = analysis_rows(mech.planar)
     r = cfg.reference_point(ee)
-    names = [j.name for j in chain.joints] + [f"virtual{k + 1}" for k in range(s.restriction.shape[1])]
+    names = chain.twist_names + [f"virtual{k + 1}" for k in range(s.restriction.shape[1])]
     for k, name in enumerate(names):
         real = k < chain.connectivity
         for kind, values, label in (("twist", s.twists[:, k], "permission" if real else "restriction"),

@@ -1,0 +1,205 @@
+"""Which importer reads a file, and what every import shares: the sidecar, the end-effector body,
+the home pose.
+
+A file is read by what it is, not by its name alone: ``<mujoco>`` is MJCF; ``<pm2e:extension>``
+a sidecar for the file its ``urdf=`` names; a ``.xacro`` file (or a ``<robot>`` with the xacro
+namespace) is expanded first; a ``<robot>`` with Gepetto's YAML beside it (or ``--closures``) is
+Gepetto's format; one with ``drake:ball_constraint`` elements has Drake's loops; any other
+``<robot>`` is a native pm2e file, read exactly as :func:`pm2e_pin.model.mechanism.load_mechanism`
+reads it.
+
+An imported model's end-effector may hang at the end of a leg (Gepetto's effector, an MJCF
+platform that is a child body of one leg): its body is then given its own floating joint and the
+leg a weld to it (:func:`~pm2e_pin.formats.tree.cut_body`). Without named poses, the import's
+home pose is the end-effector placement as drawn (all joints zero).
+"""
+from __future__ import annotations
+
+import os
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+from lxml import etree
+
+from ..errors import ModelError
+from ..model.file_format import (
+    EndEffector,
+    Extension,
+    JointRole,
+    ModelSource,
+    NamedPose,
+    describe,
+    read_extension,
+    read_model_source,
+    read_xml,
+    resolve_package_uri,
+)
+from ..model.mechanism import Mechanism, mechanism_from_source
+from .tree import cut_body, link_placement, make_source, placements_at_zero, rigid_body_of
+
+DRAKE_NS = "http://drake.mit.edu"
+XACRO_NS = "http://www.ros.org/wiki/xacro"
+
+
+def load_mechanism(path: str | os.PathLike, extension: str | os.PathLike | None = None,
+                   joint_stiffness: dict[str, JointRole] | None = None, end_effector_link: str | None = None,
+                   ee_directions: str | None = None, closures: str | os.PathLike | None = None) -> Mechanism:
+    """A :class:`~pm2e_pin.model.mechanism.Mechanism` from a model file of any supported format.
+
+    The options are those of the native loader, plus ``closures``: Gepetto's YAML for a URDF
+    (default: ``NAME.yaml`` or ``robot.yaml`` beside ``NAME.urdf``).
+    """
+    source = read_any_source(path, extension, closures, end_effector_link)
+    return mechanism_from_source(source, joint_stiffness, None if source.imported else end_effector_link,
+                                 ee_directions)
+
+
+def read_any_source(path: str | os.PathLike, extension: str | os.PathLike | None = None,
+                    closures: str | os.PathLike | None = None, end_effector_link: str | None = None) -> ModelSource:
+    """The :class:`ModelSource` of a model file of any supported format (module docstring)."""
+    path = str(path)
+    root = read_xml(path).getroot()
+    sidecar = None
+    if etree.QName(root).localname == "extension" and extension is None:
+        sidecar, ext_file = root, path
+        target = resolve_package_uri(_target(root, path), path)
+        files = [target, path]
+    else:
+        target, files = path, [path]
+        if extension is not None:
+            ext_file = str(extension)
+            sidecar = read_xml(ext_file).getroot()
+            if etree.QName(sidecar).localname != "extension":
+                raise ModelError(ext_file, describe(sidecar), "an extension file's root must be <pm2e:extension>")
+            files.append(ext_file)
+    extra = read_extension(sidecar, ext_file) if sidecar is not None else Extension()
+    kind, yaml_path = file_kind(target, closures)
+    if kind == "native":
+        if closures is not None:
+            raise ModelError(str(closures), None, "--closures is for a URDF in Gepetto's format")
+        return read_model_source(path, extension)  # exactly as the native loader reads it
+    root, ext, notes = _import(kind, target, yaml_path, extra.planar, end_effector_link)
+    if yaml_path:
+        files.insert(1, yaml_path)
+    ext = _with_sidecar(ext, extra, ext_file if sidecar is not None else "")
+    if end_effector_link is not None:
+        if ext.end_effectors and sidecar is not None and extra.end_effectors:
+            raise ModelError(ext_file, extra.end_effectors[0].where, "the sidecar already declares the end-effector")
+        ext = replace(ext, end_effectors=(EndEffector(end_effector_link, end_effector_link, where="--ee-link"),))
+    root, ext, cut_notes = _end_effector_bodies(root, ext, target)
+    return make_source(root, target, ext, tuple(files), tuple(notes + cut_notes))
+
+
+def _target(root, path: str) -> str:
+    given = [a for a in ("urdf", "model") if root.get(a)]
+    unknown = [a for a in root.attrib if a not in ("urdf", "model")]
+    if unknown:
+        raise ModelError(path, describe(root), f"unknown attribute '{unknown[0]}'")
+    if len(given) != 1:
+        raise ModelError(path, describe(root), "give the model file with urdf= (or model=), once")
+    return root.get(given[0])
+
+
+def file_kind(path: str, closures=None) -> tuple[str, str | None]:
+    """(``native``, ``mjcf``, ``xacro``, ``gepetto`` or ``drake``; Gepetto's YAML or None)."""
+    from .gepetto import closures_file
+    root = read_xml(path).getroot()
+    tag = etree.QName(root).localname
+    if tag == "mujoco":
+        return "mjcf", None
+    if path.endswith(".xacro") or XACRO_NS in root.nsmap.values():
+        return "xacro", None
+    if tag != "robot":
+        raise ModelError(path, describe(root), "is not a URDF (<robot>), an MJCF file (<mujoco>) or a "
+                         "<pm2e:extension>")
+    yaml_path = str(closures) if closures is not None else closures_file(path)
+    if yaml_path is not None:
+        return "gepetto", yaml_path
+    if root.find(f"{{{DRAKE_NS}}}ball_constraint") is not None:
+        return "drake", None
+    return "native", None
+
+
+def _import(kind: str, path: str, yaml_path: str | None, planar: bool, ee_link: str | None):
+    """(URDF root, extension, notes) of an imported file."""
+    if kind == "mjcf":
+        from .mjcf import read_mjcf
+        return read_mjcf(path, planar, ee_link)
+    if kind == "gepetto":
+        from .gepetto import read_gepetto
+        return read_gepetto(path, yaml_path, planar)
+    if kind == "drake":
+        from .drake import read_drake
+        return read_drake(read_xml(path).getroot(), path)
+    from .xacro_files import expand
+    root = expand(path)
+    ext = read_extension(root, path)
+    if root.find(f"{{{DRAKE_NS}}}ball_constraint") is not None:
+        from .drake import read_drake
+        root, drake_ext, notes = read_drake(root, path)
+        ext = replace(ext, loops=ext.loops + drake_ext.loops)
+        return root, ext, [f"xacro: {Path(path).name} expanded by the xacro package"] + notes
+    return root, ext, [f"xacro: {Path(path).name} expanded by the xacro package"]
+
+
+def _with_sidecar(ext: Extension, extra: Extension, file: str) -> Extension:
+    """The import's extension with a sidecar's elements: the sidecar's roles, end-effectors and
+    mechanism settings take precedence over what the import derived; loops, poses and structural
+    elements are added (a pose name given twice is an error)."""
+    if not file:
+        return ext
+    joints = dict(ext.joints)
+    joints.update(extra.joints)
+    poses = dict(ext.poses)
+    for name, pose in extra.poses.items():
+        if name in poses:
+            raise ModelError(file, pose.where, f"pose '{name}' is already defined by the model")
+        poses[name] = pose
+    return Extension(planar=extra.planar or ext.planar, home=extra.home or ext.home,
+                     end_effectors=extra.end_effectors or ext.end_effectors, loops=ext.loops + extra.loops,
+                     joints=joints, poses=poses, description=extra.description or ext.description,
+                     beams=ext.beams + extra.beams, flexures=ext.flexures + extra.flexures,
+                     compliances=ext.compliances + extra.compliances,
+                     restrictions=ext.restrictions + extra.restrictions)
+
+
+def _end_effector_bodies(root, ext: Extension, path: str):
+    """Each end-effector on the body that carries its link, that body given its own floating joint
+    if it hung from a leg; the end-effector's reference point then sits where its link was. Without
+    named poses, ``home`` is the end-effector placements as drawn (all joints zero). Floating joints
+    get an identity origin (assembly places a body by its joint's coordinates)."""
+    import pinocchio as pin
+    notes, ees = [], []
+    model, data = placements_at_zero(root, path)
+    drawn = {}
+    for ee in ext.end_effectors:
+        if model.existFrame(ee.link, pin.BODY):
+            body, _ = rigid_body_of(root, ee.link, path)
+            drawn[ee.name] = link_placement(model, data, body)
+    for ee in ext.end_effectors:
+        links = {el.get("name") for el in root.findall("link")}
+        if ee.link not in links:
+            raise ModelError(path, ee.where, f"'{ee.link}' is not a link of the model (links: {', '.join(sorted(links))})")
+        body, M = rigid_body_of(root, ee.link, path)
+        before = len(ext.loops)
+        ext = cut_body(root, ext, body, ext.planar, path)
+        if len(ext.loops) > before:
+            notes.append(f"end-effector '{ee.name}': body '{body}' given its own floating joint, the leg it hung "
+                         f"from welded to it (loop '{ext.loops[0].name}')")
+        if ee.reference_world is None and body != ee.link:
+            ee = replace(ee, link=body, reference=tuple(float(v) for v in M.act(np.asarray(ee.reference, dtype=float))))
+        else:
+            ee = replace(ee, link=body)
+        ees.append(ee)
+    ext = replace(ext, end_effectors=tuple(ees))
+    for j in root.findall("joint"):
+        if j.get("type") == "floating" and j.find("origin") is not None:
+            j.remove(j.find("origin"))
+    if ext.poses or not ees:
+        return root, ext, notes
+    home = NamedPose("home", {e.name: (tuple(float(v) for v in drawn[e.name].translation),
+                                        tuple(float(v) for v in pin.rpy.matrixToRpy(drawn[e.name].rotation)))
+                              for e in ees}, {}, "the model as drawn (all joints zero)")
+    notes.append("pose 'home': the model as drawn (all joints zero)")
+    return root, replace(ext, poses={"home": home}, home=ext.home or "home"), notes
