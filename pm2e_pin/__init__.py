@@ -31,7 +31,7 @@ API = {
     "Configuration": "kinematics.assembly",
     "assemble": "kinematics.assembly",
     "Mechanism": "model.mechanism",
-    "load_mechanism": "model.mechanism",
+    "load_mechanism": "formats",
     "Pose": "model.poses",
     "named_pose": "model.poses",
     "parse_pose_text": "model.poses",

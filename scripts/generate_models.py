@@ -675,7 +675,7 @@ def three_rps_leg_frame(i: int) -> tuple[np.ndarray, float, float]:
     return Rb, theta, float(np.linalg.norm(d))
 
 
-def three_rps() -> ModelBuilder:
+def three_rps(beams: bool = True) -> ModelBuilder:
     """A 3-RPS platform (made up for the tests): three legs revolute - spring prismatic - ball.
 
     The base revolutes turn about the tangents of the base circle, the prismatic joints are
@@ -704,7 +704,8 @@ def three_rps() -> ModelBuilder:
                 limits=(0.1, 0.5), role="actuated", stiffness=P["k"], rest=P["rest"], seed=_seed(length))
         b.fixed(f"platform_a{i}_fixed", "platform", f"platform_a{i}", xyz=a)
         b.loop(f"leg{i}", f"leg{i}_rod", f"platform_a{i}", kind="ball")
-        b.beam(f"leg{i}_rod_beam", f"leg{i}_rod", P["rod"], b=P["side"], h=P["side"], E=P["E"], G=P["G"])
+        if beams:
+            b.beam(f"leg{i}_rod_beam", f"leg{i}_rod", P["rod"], b=P["side"], h=P["side"], E=P["E"], G=P["G"])
     b.end_effector("platform", "platform")
     b.pose("home", {"platform": P["home"]})
     for name, lengths in P["poses"].items():

@@ -29,7 +29,8 @@ from ..errors import ModelError, Pm2eError, PoseError, SingularityError, Stiffne
 from ..kinematics.assembly import assemble
 from ..kinematics.jacobians import chain_length, chain_screws, condition_number, mobility
 from ..labelled import LabelledMatrix, LabelledVector, is_rotational, twist_unit, unit_of, wrench_unit
-from ..model.mechanism import Mechanism, load_mechanism
+from ..formats import load_mechanism
+from ..model.mechanism import Mechanism
 from ..statics.cartesian import stiffness
 from ..statics.deflection import deflection
 from ..statics.pm2e_jacobian import pm2e_jacobian
@@ -284,7 +285,16 @@ def _load(report: ModelReport, model: str) -> Mechanism | None:
 
 
 def _load_in_yourdfpy(mech: Mechanism) -> None:
+    """A native file loads in yourdfpy as it is; an imported one (MJCF, Gepetto, xacro) as the tree it became."""
     import yourdfpy
+    if mech.source.imported:
+        import io
+        try:
+            robot = yourdfpy.URDF.load(io.StringIO(mech.source.urdf_xml), build_scene_graph=False, load_meshes=False)
+        except Exception as exc:  # noqa: BLE001 - yourdfpy's own exceptions vary
+            raise ModelError(mech.file, None, f"yourdfpy cannot load the imported tree ({type(exc).__name__}: {exc})") \
+                from None
+        return
     try:
         robot = yourdfpy.URDF.load(mech.file, build_scene_graph=False, load_meshes=False)
         valid = robot.validate()

@@ -3,15 +3,26 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 
 from ..errors import PoseError
-from ..kinematics.assembly import assemble
 from ..model.file_format import TORSION_RULES
 from ..model.poses import pose_dict
 from ..statics.cartesian import stiffness
 from ..statics.finite_difference import stiffness_fd
 from ..statics.loading import LOADINGS, MOMENT_ARMS
-from .common import LOADING_HELP, frame_line, load_model, model_args, points_json, pose_args, pose_from_args, pose_line
+from ..statics.deflection import stiffness_warning
+from ..statics.subspace import RestrictedStiffness, constrained_text, restrict_matrix
+from .common import (
+    LOADING_HELP,
+    configuration_from_args,
+    frame_line,
+    load_model,
+    model_args,
+    points_json,
+    pose_args,
+    pose_line,
+)
 
 
 def stiffness_json(mech, result, fd=None) -> dict:
@@ -33,6 +44,10 @@ def stiffness_json(mech, result, fd=None) -> dict:
         "residual": cfg.residual,
         "joints": {j.name: float(cfg.q[j.idx_q]) for c in mech.chains for j in c.joints},
     }
+    if isinstance(result, RestrictedStiffness):
+        out["directions"] = {ee: list(axes) for ee, axes in mech.directions.items()}
+        out["constrained_directions"] = list(result.constrained)
+        out["constraint_wrench"] = result.constraint_wrench.values.tolist()
     if fd is not None:
         out["K_fd"] = fd.values.tolist()
     return out
@@ -50,7 +65,7 @@ def stiffness_text(mech, result, fd=None) -> str:
         frame_line(mech, cfg, getattr(result, "frame", "ee")),
         result.K.to_text(f"K = -dW/dx, twists [{' '.join(result.axes)}]:"),
         result.wrench.to_text("wrench the mechanism applies (J_e^-T tau_e):"),
-    ]
+    ] + constrained_text(mech, result)
     if fd is not None:
         lines.append(fd.to_text("K by central finite differences of the assembled equilibrium wrench:"))
     return "\n".join(lines)
@@ -58,12 +73,15 @@ def stiffness_text(mech, result, fd=None) -> str:
 
 def run(args) -> int:
     mech = load_model(args)
-    cfg = assemble(mech, pose_from_args(mech, args))
+    cfg = configuration_from_args(mech, args)
     result = stiffness(mech, cfg, args.loading, args.moment_arm, args.structural, args.torsion, args.frame)
     if args.finite_differences and args.frame != "ee":
         raise PoseError(None, "--finite-differences", "finite differences are taken at the EE reference points "
                         "(--frame ee)")
-    fd = stiffness_fd(mech, cfg) if args.finite_differences else None
+    fd = restrict_matrix(mech, stiffness_fd(mech, cfg)) if args.finite_differences else None
+    warning = stiffness_warning(mech, result)
+    if warning:
+        print(f"pm2e: warning: {warning}", file=sys.stderr)
     if args.json:
         print(json.dumps(stiffness_json(mech, result, fd), indent=2))
     else:

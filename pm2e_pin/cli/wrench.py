@@ -9,14 +9,15 @@ from ..labelled import LabelledVector
 from ..model.poses import named_pose, pose_dict
 from ..statics.cartesian import net_wrench
 from ..statics.pm2e import differential_wrench, static_wrenches
-from .common import frame_line, load_model, model_args, points_json, pose_args, pose_from_args, pose_line
+from ..statics.subspace import split_vector
+from .common import configuration_from_args, frame_line, load_model, model_args, points_json, pose_args, pose_line
 
 
 def run(args) -> int:
     """``pm2e wrench``: the wrench(es) the mechanism applies on its end-effector(s) at a pose
     (Eqs. 2.20, 5.62, 5.69), or their change from ``--relative-to`` (Eq. 6.29)."""
     mech = load_model(args)
-    cfg = assemble(mech, pose_from_args(mech, args))
+    cfg = configuration_from_args(mech, args)
     before = assemble(mech, named_pose(mech, args.relative_to)) if args.relative_to else None
     if mech.is_pm2e:
         W = (differential_wrench(mech, before, cfg, args.frame) if before is not None
@@ -27,6 +28,9 @@ def run(args) -> int:
         W = net_wrench(mech, cfg)
         if before is not None:
             W = LabelledVector(W.values - net_wrench(mech, before).values, W.axes)
+    held = None
+    if mech.directions:
+        W, held = split_vector(mech, W)
     title = (f"change of the wrench from pose '{args.relative_to}' (Eq. 6.29)" if before is not None
              else "wrench the mechanism applies")
     if args.json:
@@ -37,7 +41,8 @@ def run(args) -> int:
                           "reference_point": points_json(mech, before or cfg, args.frame)}, indent=2))
     else:
         print("\n".join([pose_line(mech, cfg), frame_line(mech, before or cfg, args.frame),
-                         W.to_text(title + ":")]))
+                         W.to_text(title + ":")] + ([held.to_text("carried by the end-effector's constraint (along "
+                                                                   "its constrained directions):")] if held else [])))
     return 0
 
 

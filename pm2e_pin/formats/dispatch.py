@@ -180,7 +180,8 @@ def _end_effector_bodies(root, ext: Extension, path: str):
     for ee in ext.end_effectors:
         links = {el.get("name") for el in root.findall("link")}
         if ee.link not in links:
-            raise ModelError(path, ee.where, f"'{ee.link}' is not a link of the model (links: {', '.join(sorted(links))})")
+            raise ModelError(path, ee.where, f"'{ee.link}' is not a link of the model "
+                             f"(links: {', '.join(sorted(links))})")
         body, M = rigid_body_of(root, ee.link, path)
         before = len(ext.loops)
         ext = cut_body(root, ext, body, ext.planar, path)

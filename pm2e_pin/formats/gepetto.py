@@ -43,7 +43,8 @@ def read_closures(path: str) -> dict:
         raise ModelError(path, None, "file not found") from None
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
-        raise ModelError(path, f"line {mark.line + 1}" if mark else None, f"not valid YAML ({exc.problem if hasattr(exc, 'problem') else exc})") from None
+        problem = getattr(exc, "problem", None) or str(exc)
+        raise ModelError(path, f"line {mark.line + 1}" if mark else None, f"not valid YAML ({problem})") from None
     if not isinstance(data, dict):
         raise ModelError(path, None, "the closures file must be a mapping with closed_loop, type and name_mot")
     unknown = [k for k in data if k not in KNOWN_KEYS]

@@ -129,7 +129,8 @@ def read_mjcf(path: str, planar: bool, ee_link: str | None) -> tuple[etree._Elem
     loops = []
     eq_names = iter([el.get("name") for el in equalities if el.tag == "connect"])
     for k, c in enumerate(connects):
-        loops.append(_closure(root, c, link_of, next(eq_names, None) or f"connect{k + 1}", "point" if planar else "ball"))
+        name = next(eq_names, None) or f"connect{k + 1}"
+        loops.append(_closure(root, c, link_of, name, "point" if planar else "ball"))
     eq_names = iter([el.get("name") for el in equalities if el.tag == "weld"])
     for k, c in enumerate(welds):
         loops.append(_closure(root, c, link_of, next(eq_names, None) or f"weld{k + 1}", "planar" if planar else "weld"))
@@ -214,8 +215,10 @@ def _roles(doc, model: pin.Model, xml_joints: dict, defaults: dict, path: str) -
         ref = joint_attribute(el, "ref", defaults) if el is not None else None
         if ref is not None and _number(ref, path, el, "ref") != 0:
             raise ModelError(path, where, f"ref={ref}: a joint reference other than 0 is not supported")
-        k = _number(joint_attribute(el, "stiffness", defaults) or "0", path, el, "stiffness") if el is not None else 0.0
-        rest = _number(joint_attribute(el, "springref", defaults) or "0", path, el, "springref") if el is not None else 0.0
+        k = rest = 0.0
+        if el is not None:
+            k = _number(joint_attribute(el, "stiffness", defaults) or "0", path, el, "stiffness")
+            rest = _number(joint_attribute(el, "springref", defaults) or "0", path, el, "springref")
         if name in actuated:
             act = actuated[name]
             if k == 0 and act.tag == "position":

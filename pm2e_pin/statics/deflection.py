@@ -112,19 +112,49 @@ def applied_wrench(mech: Mechanism, wrench: str | None = None, ee_wrenches: tupl
 # ----------------------------------------------------------------------------- analysis
 
 
-def deflection(mech: Mechanism, result: StiffnessResult, wrench: LabelledVector) -> Deflection:
-    """dx = K^-1 w (pseudo-inverse with a warning where K is singular)."""
+def _scaled(mech: Mechanism, result) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+    """(S, K' = S K S with lengths scaled by the mechanism's size, its singular values, its condition number)."""
     K = result.K
-    if tuple(wrench.axes) != tuple(K.cols):
-        raise WrenchError(None, "wrench", f"axes {' '.join(wrench.axes)} do not match K's {' '.join(K.cols)}")
     length = mechanism_size(mech, result.configuration.q)
     S = np.diag([1.0 if is_rotational(a) else length for a in K.rows])  # K' = S K S, all in N m
     Ks = S @ K.values @ S
     s = np.linalg.svd(Ks, compute_uv=False)
-    cond = float(s[0] / s[-1]) if s[-1] > 0 else float("inf")
+    return S, Ks, s, float(s[0] / s[-1]) if s[-1] > 0 else float("inf")
+
+
+def stiffness_warning(mech: Mechanism, result) -> str | None:
+    """Why K is singular, in words (its free directions), or None: the CLI's warning, as the viewer's."""
+    S, Ks, s, cond = _scaled(mech, result)
+    if cond <= SINGULAR_CONDITION:
+        return None
+    rank = int((s > s[0] / SINGULAR_CONDITION).sum()) if s[0] > 0 else 0
+    if rank == 0:
+        return f"K is zero on {' '.join(result.K.rows)}: no stiffness in any direction"
+    free = free_directions(mech, Ks, S, result.K.cols, rank)
+    return (f"K is singular (rank {rank} of {len(result.K.cols)}, condition number {cond:.3g}): no stiffness along "
+            f"{', '.join(free)}")
+
+
+def deflection(mech: Mechanism, result: StiffnessResult, wrench: LabelledVector) -> Deflection:
+    """dx = K^-1 w (pseudo-inverse with a warning where K is singular).
+
+    For an end-effector with declared directions (:mod:`.subspace`), a wrench on all axes acts
+    through its components on them; the others are carried by the end-effector's constraint (said
+    in the warning)."""
+    K = result.K
+    note = None
+    if tuple(wrench.axes) != tuple(K.cols) and mech.directions and set(K.cols) <= set(wrench.axes):
+        from .subspace import split_vector
+        wrench, held = split_vector(mech, wrench)
+        carried = [f"{a}={v:g}" for a, v in zip(held.axes, held.values) if v]
+        note = (f"{', '.join(carried)}: along constrained directions, carried by the end-effector's constraint"
+                if carried else None)
+    if tuple(wrench.axes) != tuple(K.cols):
+        raise WrenchError(None, "wrench", f"axes {' '.join(wrench.axes)} do not match K's {' '.join(K.cols)}")
+    S, Ks, s, cond = _scaled(mech, result)
     w = np.asarray(wrench.values, dtype=float)
     if cond <= SINGULAR_CONDITION:
-        return Deflection(wrench, LabelledVector(np.linalg.solve(K.values, w), K.cols), cond, False)
+        return Deflection(wrench, LabelledVector(np.linalg.solve(K.values, w), K.cols), cond, False, note)
     rank = int((s > s[0] / SINGULAR_CONDITION).sum())
     y = np.linalg.pinv(Ks, rcond=1.0 / SINGULAR_CONDITION) @ S @ w
     y[np.abs(y) <= 1e-12 * np.linalg.norm(S @ w) / s[rank - 1]] = 0.0  # rounding noise of the pseudo-inverse
