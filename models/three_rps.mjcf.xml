@@ -12,7 +12,8 @@
         <joint name="leg1_r" type="hinge" axis="0 0 1"/>
         <geom type="capsule" fromto="0 0 0 0.1096150997149434 0 0" size="0.012"/>
         <body name="leg1_rod" pos="0.2596150997149434 0 0">
-          <joint name="leg1_p" type="slide" axis="1 0 0" stiffness="5000.0" springref="0.0003849002850566108"/>
+          <joint name="leg1_p" type="slide" axis="1 0 0" stiffness="5000.0"
+                 springref="0.0003849002850566108"/>
           <geom type="capsule" fromto="-0.15 0 0 0 0 0" size="0.006"/>
         </body>
       </body>
@@ -20,7 +21,8 @@
         <joint name="leg2_r" type="hinge" axis="0 0 1"/>
         <geom type="capsule" fromto="0 0 0 0.1096150997149434 0 0" size="0.012"/>
         <body name="leg2_rod" pos="0.2596150997149434 0 0">
-          <joint name="leg2_p" type="slide" axis="1 0 0" stiffness="5000.0" springref="0.0003849002850566108"/>
+          <joint name="leg2_p" type="slide" axis="1 0 0" stiffness="5000.0"
+                 springref="0.0003849002850566108"/>
           <geom type="capsule" fromto="-0.15 0 0 0 0 0" size="0.006"/>
         </body>
       </body>
@@ -28,7 +30,8 @@
         <joint name="leg3_r" type="hinge" axis="0 0 1"/>
         <geom type="capsule" fromto="0 0 0 0.1096150997149434 0 0" size="0.012"/>
         <body name="leg3_rod" pos="0.2596150997149434 0 0">
-          <joint name="leg3_p" type="slide" axis="1 0 0" stiffness="5000.0" springref="0.0003849002850566108"/>
+          <joint name="leg3_p" type="slide" axis="1 0 0" stiffness="5000.0"
+                 springref="0.0003849002850566108"/>
           <geom type="capsule" fromto="-0.15 0 0 0 0 0" size="0.006"/>
         </body>
       </body>

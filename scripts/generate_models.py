@@ -758,7 +758,8 @@ def three_rps_mjcf() -> TextFile:
         <joint name="leg{i}_r" type="hinge" axis="0 0 1"/>
         <geom type="capsule" fromto="0 0 0 {_f(length - P['rod'])} 0 0" size="0.012"/>
         <body name="leg{i}_rod" pos="{_f(length)} 0 0">
-          <joint name="leg{i}_p" type="slide" axis="1 0 0" stiffness="{_f(P['k'])}" springref="{_f(P['rest'] - length)}"/>
+          <joint name="leg{i}_p" type="slide" axis="1 0 0" stiffness="{_f(P['k'])}"
+                 springref="{_f(P['rest'] - length)}"/>
           <geom type="capsule" fromto="{_f(-P['rod'])} 0 0 0 0 0" size="0.006"/>
         </body>
       </body>""")

@@ -1,4 +1,7 @@
-"""Importers of other model formats, each giving the same ``ModelSource`` and ``Mechanism`` as a
+"""Stage 1b, other model formats: importers that turn MJCF, Gepetto's URDF + YAML, xacro or Drake's
+ball constraints into the same Mechanism a pm2e model file gives. May import: model, errors, labelled.
+
+Each importer gives the same ``ModelSource`` and ``Mechanism`` as a
 native file (no intermediate file to edit), and :func:`load_mechanism`, which picks one by file type.
 
     formats.load_mechanism("robot.urdf")       # a URDF with pm2e elements (native), or with Drake's

@@ -108,7 +108,7 @@ def file_kind(path: str, closures=None) -> tuple[str, str | None]:
     tag = etree.QName(root).localname
     if tag == "mujoco":
         return "mjcf", None
-    if path.endswith(".xacro") or XACRO_NS in root.nsmap.values():
+    if path.endswith(".xacro") or next(root.iter(f"{{{XACRO_NS}}}*"), None) is not None:
         return "xacro", None
     if tag != "robot":
         raise ModelError(path, describe(root), "is not a URDF (<robot>), an MJCF file (<mujoco>) or a "
@@ -175,29 +175,29 @@ def _end_effector_bodies(root, ext: Extension, path: str):
     drawn = {}
     for ee in ext.end_effectors:
         if model.existFrame(ee.link, pin.BODY):
-            body, _ = rigid_body_of(root, ee.link, path)
-            drawn[ee.name] = link_placement(model, data, body)
+            drawn[ee.name] = link_placement(model, data, rigid_body_of(root, ee.link, path)[0])
     for ee in ext.end_effectors:
         links = {el.get("name") for el in root.findall("link")}
         if ee.link not in links:
             raise ModelError(path, ee.where, f"'{ee.link}' is not a link of the model "
                              f"(links: {', '.join(sorted(links))})")
         body, M = rigid_body_of(root, ee.link, path)
-        before = len(ext.loops)
-        ext = cut_body(root, ext, body, ext.planar, path)
-        if len(ext.loops) > before:
-            notes.append(f"end-effector '{ee.name}': body '{body}' given its own floating joint, the leg it hung "
-                         f"from welded to it (loop '{ext.loops[0].name}')")
-        if ee.reference_world is None and body != ee.link:
-            ee = replace(ee, link=body, reference=tuple(float(v) for v in M.act(np.asarray(ee.reference, dtype=float))))
-        else:
-            ee = replace(ee, link=body)
+        closing = {lp.link for lp in ext.loops} | {lp.to for lp in ext.loops}
+        if any(rigid_body_of(root, link, path)[0] == body for link in closing):  # other chains close on it
+            before = len(ext.loops)
+            ext = cut_body(root, ext, body, ext.planar, path)
+            if len(ext.loops) > before:
+                notes.append(f"end-effector '{ee.name}': body '{body}' given its own floating joint, the leg it "
+                             f"hung from welded to it (loop '{ext.loops[0].name}')")
+            reference = M.act(np.asarray(ee.reference, dtype=float))
+            ee = replace(ee, link=body, reference=tuple(float(v) for v in reference)) \
+                if ee.reference_world is None else replace(ee, link=body)
         ees.append(ee)
     ext = replace(ext, end_effectors=tuple(ees))
     for j in root.findall("joint"):
         if j.get("type") == "floating" and j.find("origin") is not None:
             j.remove(j.find("origin"))
-    if ext.poses or not ees:
+    if ext.poses or not ees or not ext.loops:  # a serial arm's home is its joint seeds
         return root, ext, notes
     home = NamedPose("home", {e.name: (tuple(float(v) for v in drawn[e.name].translation),
                                         tuple(float(v) for v in pin.rpy.matrixToRpy(drawn[e.name].rotation)))

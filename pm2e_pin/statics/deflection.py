@@ -146,7 +146,8 @@ def deflection(mech: Mechanism, result: StiffnessResult, wrench: LabelledVector)
     if tuple(wrench.axes) != tuple(K.cols) and mech.directions and set(K.cols) <= set(wrench.axes):
         from .subspace import split_vector
         wrench, held = split_vector(mech, wrench)
-        carried = [f"{a}={v:g}" for a, v in zip(held.axes, held.values) if v]
+        names = {a: n for n, a in WRENCH_NAMES.items()}
+        carried = [f"{names.get(a, a)}={v:g}" for a, v in zip(held.axes, held.values) if v]
         note = (f"{', '.join(carried)}: along constrained directions, carried by the end-effector's constraint"
                 if carried else None)
     if tuple(wrench.axes) != tuple(K.cols):

@@ -34,6 +34,7 @@ class StiffnessEllipsoid:
     axes: np.ndarray  # 3x3, columns the unit directions (world), a right-handed rotation
     values: np.ndarray  # eigenvalues of the block's symmetric part (0 for directions outside the analysis)
     unit: str  # N/m or N m/rad
+    present: bool = True  # False: K has none of the block's axes (constrained directions of a declared EE)
 
     @property
     def radii(self) -> np.ndarray:
@@ -52,7 +53,7 @@ def block_ellipsoid(K: LabelledMatrix, names: tuple[str, ...], kind: str, unit: 
     values[np.abs(values) <= floor] = 0.0
     if np.linalg.det(vectors) < 0:
         vectors[:, 0] *= -1
-    return StiffnessEllipsoid(kind, vectors, values, unit)
+    return StiffnessEllipsoid(kind, vectors, values, unit, bool(present))
 
 
 def stiffness_ellipsoids(K: LabelledMatrix, prefix: str = "",

@@ -80,6 +80,7 @@ ROLE_COLORS = {"actuated": 0xD62728, "passive_compliant": 0xFF7F0E, "zero_stiffn
 ROLE_TEXT = {"actuated": "actuated joint", "passive_compliant": "passive compliant joint",
              "zero_stiffness": "zero-stiffness joint"}
 LINK, INTERNAL, BASE, BODY, EE, DEFLECTED = 0x4A6B8A, 0x2CA02C, 0x3A3A3A, 0x6B6B3A, 0xD4A017, 0xC000C0
+CLOSURE = 0x17A589  # ball and point closures
 FORCE, MOMENT = 0x111111, 0x8C564B
 SCREW_COLORS = {"permission": 0x17BECF, "restriction": 0x7F7FBF, "actuation": 0xBCBD22, "constraint": 0xE377C2}
 ELLIPSOID_COLORS = {"translational": 0x1F77B4, "rotational": 0x9467BD}
@@ -305,6 +306,7 @@ def mechanism_parts(mech: Mechanism, cfg: Configuration, size: float, color: int
             centre = (joint_origin(mech, cfg, j) + pts[k]) / 2 if j.kind == "prismatic" else pts[k]
             parts[f"joints/{j.name}"] = (joint_marker(j, axis, centre, size, ROLE_COLORS[j.role.role]) if color is None
                                          else Part(mg.Sphere(0.012 * size), link_mat, homogeneous(None, centre)))
+    parts.update(closure_parts(mech, cfg, size, color, opacity))
     if 0 not in skip_links:
         parts.update(base_parts(mech, cfg, size, color or BASE, opacity))
     for body in terminal_links(mech):
@@ -312,6 +314,25 @@ def mechanism_parts(mech: Mechanism, cfg: Configuration, size: float, color: int
                                 color or BODY, opacity))
     for ee in mech.end_effectors.values():
         parts.update(ee_parts(mech, cfg, ee, size, color or EE, opacity))
+    return parts
+
+
+def closure_parts(mech: Mechanism, cfg: Configuration, size: float, color: int | None,
+                  opacity: float) -> dict[str, Part]:
+    """Ball closures as a sphere at their point, point closures (a pin in the plane) as a short
+    cylinder along z: ``closures/<chain>``."""
+    import meshcat.geometry as mg
+    parts = {}
+    for chain in mech.chains:
+        if chain.pair_dofs == 0:
+            continue
+        p = cfg.data.oMf[chain.tip_frame].translation
+        mat = material(color or CLOSURE, opacity)
+        if chain.pair_dofs == 3:
+            parts[f"closures/{chain.name}"] = Part(mg.Sphere(0.035 * size), mat, homogeneous(None, p))
+        else:
+            parts[f"closures/{chain.name}"] = Part(mg.Cylinder(0.05 * size, 0.03 * size), mat,
+                                                   homogeneous(rotation_taking_y_to(np.array([0.0, 0.0, 1.0])), p))
     return parts
 
 
@@ -568,6 +589,8 @@ def draw_ellipsoids(scene: Scene, root: str, cfg: Configuration, ellipsoids: dic
     import meshcat.geometry as mg
     for ee, pair in ellipsoids.items():
         for e in pair:
+            if not e.present:
+                continue  # a constrained block (declared directions): no ellipsoid, not a zero one
             radii = e.radii * (size / 6 / e.radii.max()) if e.radii.max() > 0 else np.zeros(3)
             radii = np.maximum(radii, 0.004 * size)
             scene.add(f"{root}/{ee}/{e.kind}", mg.Ellipsoid(radii), material(ELLIPSOID_COLORS[e.kind], 0.25),
@@ -585,7 +608,13 @@ def legend_lines(v: View) -> list[tuple[str, int | None]]:
     lines += [(ROLE_TEXT[r], ROLE_COLORS[r]) for r in roles]
     if not all(is_leg(mech, c) for c in mech.chains):
         lines.append(("internal chains (the loop between terminal links)", INTERNAL))
+    kinds = sorted({c.loop.kind for c in mech.chains if c.pair_dofs})
+    if kinds:
+        lines.append((" and ".join({"ball": "ball closures (spheres)", "point": "point closures (pins)"}[k]
+                                   for k in kinds), CLOSURE))
     lines.append(("end-effector frames (x, y, z: red, green, blue), reference points", EE))
+    for ee, axes in mech.directions.items():
+        lines.append((f"{ee}: directions {' '.join(axes)}; the others constrained (not in K)", None))
     if any(ee.measurement is not None for ee in mech.end_effectors.values()):
         lines.append(("thin frames: measurement frames", None))
     if v.scene.paths(f"{ROOT}/screws/"):
@@ -605,6 +634,8 @@ def legend_lines(v: View) -> list[tuple[str, int | None]]:
             lines += [(text, None) for text in textwrap.wrap(f"dx: {v.deflection.text(ee_prefix(mech, ee))}", WRAP)]
     for ee, pair in v.ellipsoids.items():
         for e in pair:
+            if not e.present:
+                continue
             values = ", ".join(f"{x:.4g}" for x in e.values if x != 0) or "0"
             lines.append((f"{e.kind} stiffness ellipsoid{' of ' + ee if several else ''}: {values} {e.unit}",
                           ELLIPSOID_COLORS[e.kind]))
