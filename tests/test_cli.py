@@ -183,3 +183,35 @@ def test_info_of_a_pm2e_shows_its_graph_mobility_and_the_motions_it_permits():
     grip, lift = ([float(v) for v in r.split()] for r in rows)
     assert grip[3] == 1.0 and grip[9] == -1.0 and sum(map(abs, grip)) == 2.0  # e1.x = -e2.x: gripping
     assert lift[5] == 1.0 and lift[11] == 1.0 and sum(map(abs, lift)) == 2.0  # e1.z = e2.z: shared Z
+
+
+def test_declared_directions_on_the_command_line_give_labelled_K_and_json(tmp_path):
+    out = run("stiffness", MODELS / "five_bar.urdf", "--pose", "home")
+    assert "twists [x y]" in out.stdout and "constrained (held, not in K): rz" in out.stdout
+    data = json.loads(run("stiffness", MODELS / "delta.urdf", "--pose", "low", "--json").stdout)
+    assert data["axes"] == ["x", "y", "z"] and len(data["K"]) == 3 and data["directions"] == {"platform": ["x", "y", "z"]}
+    assert data["constrained_directions"] == ["rx", "ry", "rz"] and len(data["constraint_wrench"]) == 3
+    plain = json.loads(run("stiffness", MODELS / "three_rps.urdf", "--json").stdout)
+    assert "directions" not in plain  # nothing declared: the JSON of before
+    data = json.loads(run("stiffness", MODELS / "three_rps.urdf", "--ee-directions", "rx ry z", "--json").stdout)
+    assert data["axes"] == ["rx", "ry", "z"]
+    bad = run("stiffness", MODELS / "three_rps.urdf", "--ee-directions", "translations", check=False)
+    assert bad.returncode == 2 and "cannot move end-effector 'platform' along x y" in bad.stderr
+
+
+def test_a_singular_K_gets_a_warning_naming_its_free_directions():
+    out = run("stiffness", MODELS / "three_rps.urdf", "--no-structural")
+    assert "pm2e: warning: K is singular (rank 5 of 6" in out.stderr and "no stiffness along" in out.stderr
+    assert "warning" not in run("stiffness", MODELS / "three_rps.urdf").stderr
+
+
+def test_info_of_an_mjcf_file_says_what_was_imported():
+    out = run("info", MODELS / "three_rps.mjcf.xml")
+    assert "imported: MJCF through Pinocchio's parser" in out.stdout and "(ball: leg1__a = leg1__b)" in out.stdout
+
+
+def test_export_writes_atomically_and_reports_bad_output(tmp_path):
+    out = run("export", MODELS / "three_rps.mjcf.xml", "-o", tmp_path / "x.urdf")
+    assert "wrote" in out.stdout and not [p for p in tmp_path.iterdir() if p.name.startswith(".pm2e-export")]
+    bad = run("export", MODELS / "three_rps.mjcf.xml", "-o", tmp_path / "missing" / "x.urdf", check=False)
+    assert bad.returncode == 2 and "cannot write it" in bad.stderr

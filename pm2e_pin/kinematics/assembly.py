@@ -64,6 +64,7 @@ class _Closure:
     rows: tuple  # which of [x y z rx ry rz] are enforced
     kind: str = "weld"
     checked: tuple = (0, 1, 2, 3, 4, 5)  # which must close at the end (planar: also out of plane)
+    dofs: int = 6  # the chain's connectivity
 
 
 def _closures(mech: Mechanism) -> list[_Closure]:
@@ -73,7 +74,7 @@ def _closures(mech: Mechanism) -> list[_Closure]:
         kind = c.loop.kind if c.loop is not None else "weld"
         rows, checked = CLOSURE_ROWS[kind]
         out.append(_Closure(c.name, c.tip_frame, c.end_frame, None if c.end_frame is not None else ee_by_link[c.end],
-                            rows, kind, checked))
+                            rows, kind, checked, c.connectivity))
     return out
 
 
@@ -422,9 +423,13 @@ def _residual_text(cl: _Closure, e: np.ndarray) -> str:
     parts = [f"{ROW_NAMES[k]} {e[k]:.3g} {'m' if k < 3 else 'rad'}" for k in open_rows] or \
         [f"residual {np.linalg.norm(e[:3]):.3g} m, {np.linalg.norm(e[3:]):.3g} rad"]
     hint = f"; a {cl.kind} closure makes {CLOSURE_TEXT[cl.kind]} coincide"
+    pin_closure = "point" if cl.kind == "planar" else "ball"
     if cl.kind in ("planar", "weld") and open_rows and all(k >= 3 for k in open_rows):
         hint += (" and only its rotation stays open: if the chain meets the end-effector at a pin, close it with "
-                 f"type=\"{'point' if cl.kind == 'planar' else 'ball'}\"")
+                 f"type=\"{pin_closure}\"")
+    elif cl.kind in ("planar", "weld") and cl.dofs < len(cl.rows):
+        hint += (f", but the chain has {cl.dofs} joints for those {len(cl.rows)} coordinates, so it reaches only some "
+                 f"placements; if it meets the end-effector at a pin, close it with type=\"{pin_closure}\"")
     return "open: " + ", ".join(parts) + hint
 
 

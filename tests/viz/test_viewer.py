@@ -287,3 +287,17 @@ def test_the_wrong_wrench_option_names_the_one_to_use(tmp_path, model, args, mes
     res = run("view", MODELS / model, *args, "--html", out, check=False)
     assert res.returncode == 2 and res.stderr.strip() == "pm2e: error: " + message.format(file=MODELS / model)
     assert "pm2eCommands" in out.read_text()  # the undeformed mechanism is still drawn
+
+
+def test_ball_and_point_closures_are_drawn_at_their_points():
+    for name, shape in (("delta.urdf", "Sphere"), ("five_bar.urdf", "Cylinder")):
+        mech = pm2e_pin.load_mechanism(MODELS / name)
+        v = viz.view(mech)
+        for c in mech.chains:
+            obj = v.scene.object(f"{R}/mechanism/closures/{c.name}")
+            assert type(obj.geometry).__name__ == shape
+            T = v.scene.transform(f"{R}/mechanism/closures/{c.name}")
+            assert np.allclose(T[:3, 3], v.configuration.data.oMf[c.tip_frame].translation)
+        legend = " ".join(text for text, _ in viz.legend_lines(v))
+        assert ("ball closures" if shape == "Sphere" else "point closures") in legend
+        assert "the others constrained" in legend

@@ -125,3 +125,29 @@ def test_page_with_bad_input_still_draws_the_undeformed_mechanism(browser, tmp_p
     assert browser.errors() == []
     paths = set(browser.evaluate(SCENE_PATHS_JS))
     assert f"{R}/mechanism/chains/leg1/link0" in paths and f"{R}/deflected" not in paths
+
+
+def test_delta_page_draws_its_ball_closures_and_its_translational_deflection(browser, tmp_path):
+    """A reduced-mobility end-effector (the Delta: translations only) with ball closures: the spheres at
+    the closures are in the page, there is no rotational ellipsoid (its rotations are constrained, not
+    of zero stiffness), and the deflected platform is moved by K_D^-1 w on x y z."""
+    page = tmp_path / "delta.html"
+    run("view", MODELS / "delta.urdf", "--pose", "offset", "--wrench", "fz=-20,fx=5,mx=0.5", "--scale", "20",
+        "--html", page)
+    browser.events.clear()
+    browser.open(page.as_uri())
+    assert browser.errors() == []
+    paths = set(browser.evaluate(SCENE_PATHS_JS))
+    mech = pm2e_pin.load_mechanism(MODELS / "delta.urdf")
+    assert {f"{R}/mechanism/closures/{c.name}" for c in mech.chains} <= paths
+    assert f"{R}/ellipsoids/platform/translational" in paths
+    assert f"{R}/ellipsoids/platform/rotational" not in paths
+    data = json.loads(run("stiffness", MODELS / "delta.urdf", "--pose", "offset", "--json").stdout)
+    assert data["axes"] == ["x", "y", "z"] and data["constrained_directions"] == ["rx", "ry", "rz"]
+    dx = np.linalg.solve(np.array(data["K"]), [5.0, 0.0, -20.0])
+    cfg = pm2e_pin.assemble(mech, "offset")
+    M = displaced_pose(mech, cfg, LabelledVector(dx, ("x", "y", "z")), 20.0).ee["platform"]
+    drawn = np.array(browser.evaluate(node_matrix_js(f"{R}/deflected/ee/platform"))).reshape(4, 4).T
+    np.testing.assert_allclose(drawn, M.homogeneous, atol=1e-6)
+    shot = image(browser.screenshot())
+    assert len(np.unique(shot.reshape(-1, 3), axis=0)) > 100
