@@ -189,7 +189,8 @@ def test_declared_directions_on_the_command_line_give_labelled_K_and_json(tmp_pa
     out = run("stiffness", MODELS / "five_bar.urdf", "--pose", "home")
     assert "twists [x y]" in out.stdout and "constrained (held, not in K): rz" in out.stdout
     data = json.loads(run("stiffness", MODELS / "delta.urdf", "--pose", "low", "--json").stdout)
-    assert data["axes"] == ["x", "y", "z"] and len(data["K"]) == 3 and data["directions"] == {"platform": ["x", "y", "z"]}
+    assert data["axes"] == ["x", "y", "z"] and len(data["K"]) == 3
+    assert data["directions"] == {"platform": ["x", "y", "z"]}
     assert data["constrained_directions"] == ["rx", "ry", "rz"] and len(data["constraint_wrench"]) == 3
     plain = json.loads(run("stiffness", MODELS / "three_rps.urdf", "--json").stdout)
     assert "directions" not in plain  # nothing declared: the JSON of before

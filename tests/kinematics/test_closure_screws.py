@@ -63,5 +63,6 @@ def test_a_two_joint_leg_on_a_planar_loop_says_rz_is_open(tmp_path):
     path.write_text((MODELS / "five_bar.urdf").read_text().replace('type="point"', 'type="planar"')
                     .replace(' directions="x y"', ""))
     mech = pm2e_pin.load_mechanism(path)
-    with pytest.raises(PoseError, match=r"rz .* rad; a planar closure .* the chain has 2 joints for those 3 coordinates.*type=\"point\""):
+    message = r"rz .* rad; a planar closure .* the chain has 2 joints for those 3 coordinates.*type=\"point\""
+    with pytest.raises(PoseError, match=message):
         pm2e_pin.assemble(mech, "home")

@@ -49,8 +49,9 @@ def test_five_bar_K_is_2x2_and_equals_J_inv_T_Kq_J_inv_by_hand(five_bar, pose):
     Jinv = np.array(rows)
     K_hand = Jinv.T @ np.diag(k) @ Jinv
     assert np.abs(res.K.values - K_hand).max() <= 1e-12 * np.abs(K_hand).max()
-    full = res.full.K.values  # the point body's rotation: no stiffness, no coupling (forces pass through it)
-    assert np.abs(full[0]).max() <= 1e-12 * np.abs(full).max() and np.abs(full[:, 0]).max() <= 1e-12 * np.abs(full).max()
+    full = res.full.K.values  # the point body's rotation: no stiffness, no coupling (forces pass by it)
+    scale = np.abs(full).max()
+    assert np.abs(full[0]).max() <= 1e-12 * scale and np.abs(full[:, 0]).max() <= 1e-12 * scale
 
 
 @pytest.mark.parametrize("pose", ["home", "left", "high"])
