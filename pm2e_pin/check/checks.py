@@ -346,6 +346,9 @@ def _step_summary(step: str, result, settings: dict, near_singular: float) -> tu
     if step == "unloaded K":
         return "unloaded K symmetric PSD", ""
     options = settings["loading"] + ("" if settings["structural"] else ", no structural compliance")
+    constrained = getattr(result.result, "constrained", ())
+    if constrained:
+        options += f"; on {' '.join(result.result.K.rows)}, {' '.join(constrained)} constrained"
     if not result.conditions:
         return f"K ({options})", ""
     chain, cond = max(result.conditions.items(), key=lambda kv: kv[1])

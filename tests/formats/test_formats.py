@@ -239,3 +239,11 @@ def test_unknown_root_is_one_line(tmp_path):
     path.write_text(textwrap.dedent("<sdf/>"))
     out = run("info", path, check=False)
     assert out.returncode == 2 and "is not a URDF" in out.stderr
+
+
+def test_without_the_xacro_package_a_xacro_file_says_how_to_install_it(tmp_path, monkeypatch):
+    path = tmp_path / "arm.urdf.xacro"
+    path.write_text(XACRO.replace("INCLUDE", ""))
+    monkeypatch.setitem(sys.modules, "xacro", None)  # import xacro now raises ImportError
+    with pytest.raises(ModelError, match=r"arm.urdf.xacro: reading a xacro file needs the xacro package: pip install"):
+        formats.load_mechanism(path)
