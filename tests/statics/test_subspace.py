@@ -120,3 +120,30 @@ def test_directions_that_the_mechanism_permits_are_accepted_and_labelled():
 def test_bad_directions_are_one_clear_error(text, problem):
     with pytest.raises(ModelError, match=problem):
         pm2e_pin.load_mechanism(model_path("delta.urdf"), ee_directions=text)
+
+
+def test_a_pm2e_with_declared_directions_gets_the_block_on_both_end_effectors(tmp_path):
+    text = (model_path("mechanism_III.urdf")).read_text()
+    for ee in ("ee1", "ee2"):
+        text = text.replace(f'<pm2e:end_effector name="{ee}" link="{ee}">',
+                            f'<pm2e:end_effector name="{ee}" link="{ee}" directions="x y">')
+    path = tmp_path / "m3.urdf"
+    path.write_text(text)
+    mech = pm2e_pin.load_mechanism(path)
+    full_mech = pm2e_pin.load_mechanism(model_path("mechanism_III.urdf"))
+    res = stiffness(mech, pm2e_pin.assemble(mech, "III-a"))
+    full = stiffness(full_mech, pm2e_pin.assemble(full_mech, "III-a")).K
+    assert res.K.rows == ("e1.x", "e1.y", "e2.x", "e2.y") and res.constrained == ("e1.rz", "e2.rz")
+    assert all(res.K[a, b] == full[a, b] for a in res.K.rows for b in res.K.rows)
+
+
+def test_ball_closure_frames_that_cannot_meet_at_the_home_pose_are_one_line(tmp_path):
+    text = model_path("delta.urdf").read_text().replace('<origin xyz="0.05 0 0" rpy="0 0 0"/>',
+                                                        '<origin xyz="2.0 0 0" rpy="0 0 0"/>')
+    assert text != model_path("delta.urdf").read_text()
+    path = tmp_path / "far.urdf"
+    path.write_text(text)
+    mech = pm2e_pin.load_mechanism(path)
+    with pytest.raises(pm2e_pin.PoseError, match=r"pose 'home': unreachable: loop 'leg1' cannot close \(open: .* m.*"
+                                                 r"a ball closure makes the frames' origins, x y z"):
+        pm2e_pin.assemble(mech, "home")
