@@ -123,3 +123,13 @@ def test_finite_differences_are_refused_for_a_redundant_arm():
     mech = panda()
     with pytest.raises(StiffnessError, match="redundant arm"):
         stiffness_fd(mech, pm2e_pin.assemble(mech, pm2e_pin.Pose({}, joints=POSE)))
+
+
+@pytest.mark.parametrize("loading", ["none", "thesis", "exact"])
+def test_the_compliance_route_of_a_non_redundant_arm_is_eq_2_43(ur10, loading):
+    """C = J (K_q + G)^-1 J^T for the loaded 6-joint UR10 gives Eq. 2.43's J^-T (K_q + G) J^-1."""
+    from pm2e_pin.statics.pm import pm_stiffness
+    from pm2e_pin.statics.redundant import redundant_stiffness
+    cfg = pm2e_pin.assemble(ur10, "loaded")
+    a, b = redundant_stiffness(ur10, cfg, loading).K.values, pm_stiffness(ur10, cfg, loading).K.values
+    assert np.abs(a - b).max() <= 1e-12 * np.abs(b).max()
