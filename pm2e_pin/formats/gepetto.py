@@ -102,7 +102,8 @@ def read_gepetto(urdf: str, yaml_path: str, planar: bool) -> tuple[etree._Elemen
     for m in spec["name_mot"]:
         if joints.get(m) not in ("revolute", "continuous", "prismatic"):
             raise ModelError(yaml_path, "name_mot", f"'{m}' is not a revolute or prismatic joint of {Path(urdf).name}")
-        roles[m] = JointRole(m, "actuated", None, None, None, f"{name}: name_mot")
+        roles[m] = JointRole(m, "actuated", None, None, None,
+                             f"{name}: name_mot '{m}' (its stiffness: --joint-stiffness or a sidecar)")
     for j, kind in joints.items():
         if kind in ("revolute", "continuous", "prismatic") and j not in roles:
             roles[j] = JointRole(j, "zero_stiffness", where=f"{name} (not a motor)")
