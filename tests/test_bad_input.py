@@ -89,7 +89,7 @@ CASES = [
     Case("files", "not UTF-8", lambda t: ["info", _latin1(t)], 2,
          r"m\.urdf: line 6: not well-formed XML \(Invalid bytes in character encoding"),
     Case("files", "root is not robot", lambda t: ["info", model(t, text="<foo/>")], 2,
-         r"m\.urdf: line 1: <foo>: the root element must be <robot>$"),
+         r"m\.urdf: line 1: <foo>: is not a URDF \(<robot>\), an MJCF file \(<mujoco>\) or a <pm2e:extension>$"),
     Case("files", "sidecar names a missing URDF",
          lambda t: ["info", model(t, text=f'<pm2e:extension xmlns:pm2e="{NS}" urdf="gone.urdf"/>', name="s.xml")],
          2, r"gone\.urdf: file not found$"),

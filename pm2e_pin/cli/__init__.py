@@ -8,6 +8,7 @@
     pm2e view MODEL --pose NAME [--wrench fx=..,fy=..,mz=.. | --ee1-wrench .. --ee2-wrench ..] [--scale S]
               [--chain CHAIN] [--html OUT.html]
     pm2e check MODEL... [--expect FILE] [--update] [--junit-xml OUT.xml] [--json]
+    pm2e export MODEL -o FILE          the pm2e URDF form of an MJCF, Gepetto, xacro or sidecar model
 
 Each command module has ``add_parser(sub)`` and ``run(args)``: it parses its options, calls the
 stage that computes the answer, and prints it. Bad input prints one line
@@ -22,10 +23,10 @@ import numpy as np
 
 from .. import __version__
 from ..errors import Pm2eError
-from . import check, deflect, info, stiffness, view, wrench
+from . import check, deflect, export, info, stiffness, view, wrench
 from .common import parse_joint_stiffness  # noqa: F401 - part of the CLI's Python API
 
-COMMANDS = (info, stiffness, wrench, deflect, view, check)
+COMMANDS = (info, stiffness, wrench, deflect, view, check, export)
 
 
 class _Parser(argparse.ArgumentParser):

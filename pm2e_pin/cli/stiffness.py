@@ -3,16 +3,19 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 
 from ..errors import PoseError
-from ..kinematics.assembly import assemble
 from ..model.file_format import TORSION_RULES
 from ..model.poses import pose_dict
 from ..statics.cartesian import stiffness
+from ..statics.deflection import stiffness_warning
 from ..statics.finite_difference import stiffness_fd
 from ..statics.loading import LOADINGS, MOMENT_ARMS
+from ..statics.subspace import RestrictedStiffness, constrained_text, restrict_matrix
 from .common import (
     LOADING_HELP,
+    configuration_from_args,
     finite,
     frame_line,
     load_args,
@@ -22,7 +25,6 @@ from .common import (
     model_args,
     points_json,
     pose_args,
-    pose_from_args,
     pose_line,
 )
 
@@ -49,6 +51,10 @@ def stiffness_json(mech, result, fd=None) -> dict:
         "joint_torques": dict(result.joint_torques),
         "notes": list(result.notes),
     }
+    if isinstance(result, RestrictedStiffness):
+        out["directions"] = {ee: list(axes) for ee, axes in mech.directions.items()}
+        out["constrained_directions"] = list(result.constrained)
+        out["constraint_wrench"] = result.constraint_wrench.values.tolist()
     if fd is not None:
         out["K_fd"] = fd.values.tolist()
     return out
@@ -78,7 +84,7 @@ def stiffness_text(mech, result, fd=None) -> str:
         frame_line(mech, cfg, getattr(result, "frame", "ee")),
         result.K.to_text(f"K = -dW/dx, twists [{' '.join(result.axes)}]:"),
         result.wrench.to_text("wrench the mechanism applies (J_e^-T tau_e):"),
-    ]
+    ] + constrained_text(mech, result)
     if result.loads:
         lines.insert(2, "loads: " + loads_text(result.loads))
     lines += [f"note: {n}" for n in result.notes]
@@ -89,15 +95,18 @@ def stiffness_text(mech, result, fd=None) -> str:
 
 def run(args) -> int:
     mech = load_model(args)
-    cfg = assemble(mech, pose_from_args(mech, args))
+    cfg = configuration_from_args(mech, args)
     loads = loads_from_args(mech, args)
     result = stiffness(mech, cfg, args.loading, args.moment_arm, args.structural, args.torsion, args.frame, loads,
                        args.hold)
     if args.finite_differences and args.frame != "ee":
         raise PoseError(None, "--finite-differences", "finite differences are taken at the EE reference points "
                         "(--frame ee)")
-    fd = stiffness_fd(mech, cfg, structural=args.structural, torsion=args.torsion, loads=loads) \
+    fd = restrict_matrix(mech, stiffness_fd(mech, cfg, structural=args.structural, torsion=args.torsion, loads=loads)) \
         if args.finite_differences else None
+    warning = stiffness_warning(mech, result)
+    if warning:
+        print(f"pm2e: warning: {warning}", file=sys.stderr)
     data = finite(stiffness_json(mech, result, fd), mech.files)
     print(json.dumps(data, indent=2, allow_nan=False) if args.json else stiffness_text(mech, result, fd))
     return 0

@@ -14,13 +14,14 @@ from __future__ import annotations
 
 import math
 import weakref
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 import pinocchio as pin
 from scipy import linalg
 
 from ..errors import ModelError, PoseError
+from ..model.file_format import CLOSURE_TEXT
 from ..model.mechanism import Mechanism, wrap_angle
 from ..model.poses import Pose, named_pose
 
@@ -51,6 +52,14 @@ class Configuration:
         return float(self.q[mech.model.idx_qs[jid]])
 
 
+def with_kinematics(mech: Mechanism, cfg: Configuration) -> Configuration:
+    """``cfg`` with its Pinocchio data computed (joint and frame placements, joint Jacobians)."""
+    data = pin.Data(mech.model)
+    pin.computeJointJacobians(mech.model, data, cfg.q)
+    pin.updateFramePlacements(mech.model, data)
+    return replace(cfg, data=data)
+
+
 # ----------------------------------------------------------------------------- residuals
 
 
@@ -63,16 +72,27 @@ class _Closure:
     to: int | None  # None: the target is an EE placement (serial arm)
     ee: str | None
     rows: tuple  # which of [x y z rx ry rz] are enforced
+    kind: str = "weld"
+    checked: tuple = (0, 1, 2, 3, 4, 5)  # which must close at the end (planar: also out of plane)
+    dofs: int = 6  # the chain's connectivity
 
 
 def _closures(mech: Mechanism) -> list[_Closure]:
     out = []
     ee_by_link = {e.link: e.name for e in mech.end_effectors.values()}
     for c in mech.chains:
-        rows = (0, 1, 5) if (c.loop is not None and c.loop.kind == "planar") else tuple(range(6))
+        kind = c.loop.kind if c.loop is not None else "weld"
+        rows, checked = CLOSURE_ROWS[kind]
         out.append(_Closure(c.name, c.tip_frame, c.end_frame, None if c.end_frame is not None else ee_by_link[c.end],
-                            rows))
+                            rows, kind, checked, c.connectivity))
     return out
+
+
+#: closure type -> (rows of [x y z rx ry rz] solved, rows that must close: a planar model's loops close out of
+#: its plane as well, which the chains' geometry must ensure)
+CLOSURE_ROWS = {"weld": (tuple(range(6)), tuple(range(6))), "planar": ((0, 1, 5), tuple(range(6))),
+                "ball": ((0, 1, 2), (0, 1, 2)), "point": ((0, 1), (0, 1, 2))}
+ROW_NAMES = ("x", "y", "z", "rx", "ry", "rz")
 
 
 def _unknown_v(mech: Mechanism) -> np.ndarray:
@@ -269,6 +289,9 @@ def assemble_from_seeds(mech: Mechanism, pose: Pose | str | None) -> Configurati
     if isinstance(pose, str):
         pose = named_pose(mech, pose)
     q = seed_q(mech, pose)
+    if by_joints(mech, pose):
+        _seed_bodies(mech, q, {}, from_base=True)
+        return _forward(mech, pose, q, 1)
     _check_reach(mech, pose, q, _complete_targets(mech, pose, q))
     _seed_bodies(mech, q, _complete_targets(mech, pose, q))
     return _solve(mech, pose, q, steps=1)
@@ -280,13 +303,57 @@ def _check_reach(mech: Mechanism, pose: Pose, q: np.ndarray, targets: dict) -> N
         raise PoseError(mech.files, pose.label, problem)
 
 
-def _seed_bodies(mech: Mechanism, q: np.ndarray, targets: dict) -> None:
+def by_joints(mech: Mechanism, pose: Pose) -> bool:
+    """A pose of a parallel mechanism given by joint values alone (no end-effector placement):
+    forward kinematics, the given joints held and everything else solved."""
+    return bool(pose.joints) and bool(mech.loops) and not pose.ee
+
+
+def _forward(mech: Mechanism, pose: Pose, q: np.ndarray, steps: int, reference: dict | None = None) -> Configuration:
+    """Forward kinematics: the joints of ``pose`` held at their values (reached from ``q`` along the
+    straight path in joint space), every other chain joint and every body (end-effectors too)
+    solved so that all loops close; the branch is the one continued from ``q``."""
+    model = mech.model
+    held = {model.idx_qs[model.getJointId(n)]: v for n, v in pose.joints.items()}
+    held_v = {model.idx_vs[model.getJointId(n)] for n in pose.joints}
+    unknown = [i for c in mech.chains for j in c.joints if j.idx_v not in held_v for i in [j.idx_v]]
+    for b in mech.bodies.values():
+        if not b.is_base:
+            start = model.idx_vs[b.joint_id]
+            unknown += list(range(start, start + 6))
+    unknown = np.array(sorted(unknown), dtype=int)
+    closures = _closures(mech)
+    q0, res = q.copy(), 0.0
+    for k in range(1, steps + 1):
+        q_try = q.copy()
+        for i, v in held.items():
+            q_try[i] = q0[i] + (v - q0[i]) * k / steps
+        q, res = _newton(mech, q_try, {}, closures, unknown)
+        if res > POSITION_TOL:
+            break
+    targets = {n: M for n, M in _ee_placements_from_q(mech, q).items()}
+    return _finish(mech, Pose(targets, pose.name, pose.joints), q, targets, closures, res, reference)
+
+
+def _joint_steps(mech: Mechanism, q: np.ndarray, joints: dict) -> int:
+    """Continuation steps for joint values: about 0.1 rad, or a tenth of the mechanism size, per step."""
+    size = mechanism_size(mech, q)
+    n = 1
+    for name, v in joints.items():
+        jid = mech.model.getJointId(name)
+        d = abs(v - q[mech.model.idx_qs[jid]])
+        revolute = mech.model.joints[jid].shortname().startswith("JointModelR")
+        n = max(n, int(np.ceil(d / (0.1 if revolute else 0.1 * size))))
+    return n
+
+
+def _seed_bodies(mech: Mechanism, q: np.ndarray, targets: dict, from_base: bool = False) -> None:
     """Place the bodies that are not end-effectors (terminal links of a PM2E) from the joint
     seeds: follow the chains outwards from the base and the end-effectors, by forward
     kinematics, so that the first Newton step starts near a closed configuration."""
     model = mech.model
     _set_ee(mech, q, targets)
-    known = {b.name for b in mech.bodies.values() if b.is_base or b.end_effector is not None}
+    known = {b.name for b in mech.bodies.values() if b.is_base or (b.end_effector is not None and not from_base)}
     data = model.createData()
     progress = True
     while progress and len(known) < len(mech.bodies):
@@ -323,6 +390,10 @@ def assemble(mech: Mechanism, pose: Pose | str, start: Configuration | None = No
     """
     if isinstance(pose, str):
         pose = named_pose(mech, pose)
+    if by_joints(mech, pose):  # forward kinematics from the joint values
+        if start is None:
+            start = home_configuration(mech)
+        return _forward(mech, pose, start.q, _joint_steps(mech, start.q, pose.joints), reference)
     if start is None and pose.joints:
         if reference is None:
             return assemble_from_seeds(mech, pose)
@@ -386,15 +457,14 @@ def _finish(mech, pose, q, targets, closures, res, reference) -> Configuration:
     _set_ee(mech, q, targets)
     pin.forwardKinematics(model, data, q)
     pin.updateFramePlacements(model, data)
-    errs = _errors(mech, data, closures, targets)
+    errs = [_checked(cl, e) for cl, e in zip(closures, _errors(mech, data, closures, targets))]
     pos = max((np.linalg.norm(e[:3]) for e in errs), default=0.0)
     rot = max((np.linalg.norm(e[3:]) for e in errs), default=0.0)
     enforced = max((np.abs(e[list(cl.rows)]).max() for cl, e in zip(closures, errs)), default=0.0)
     if enforced > POSITION_TOL or not np.isfinite(enforced):
         worst = max(zip(closures, errs), key=lambda ce: np.abs(ce[1][list(ce[0].rows)]).max())
-        raise PoseError(mech.files, pose.label,
-                        f"unreachable: loop '{worst[0].name}' cannot close "
-                        f"(residual {np.linalg.norm(worst[1][:3]):.3g} m, {np.linalg.norm(worst[1][3:]):.3g} rad)")
+        raise PoseError(mech.files, pose.label, f"unreachable: loop '{worst[0].name}' cannot close "
+                        f"({_residual_text(*worst)})")
     if pos > POSITION_TOL or rot > ROTATION_TOL:
         cl, e = max(zip(closures, errs), key=lambda ce: np.abs(ce[1]).max())
         raise ModelError(mech.files, f"loop '{cl.name}'",
@@ -413,6 +483,30 @@ def _finish(mech, pose, q, targets, closures, res, reference) -> Configuration:
         else:
             ref_local[n] = np.asarray(e.reference, dtype=float)
     return Configuration(q, ee, ref_local, float(pos), float(rot), pose.name, data)
+
+
+def _checked(cl: _Closure, e: np.ndarray) -> np.ndarray:
+    """The closure error with the coordinates the closure leaves free (a ball's rotation) zeroed."""
+    out = np.zeros(6)
+    out[list(cl.checked)] = e[list(cl.checked)]
+    return out
+
+
+def _residual_text(cl: _Closure, e: np.ndarray) -> str:
+    """Which coordinates of a closure stay open, e.g. ``rz 0.31 rad open; a planar loop closes x, y and rz``:
+    names the coordinate a chain cannot reach (a two-joint leg on a planar loop cannot set rz)."""
+    open_rows = [k for k in cl.rows if abs(e[k]) > POSITION_TOL]
+    parts = [f"{ROW_NAMES[k]} {e[k]:.3g} {'m' if k < 3 else 'rad'}" for k in open_rows] or \
+        [f"residual {np.linalg.norm(e[:3]):.3g} m, {np.linalg.norm(e[3:]):.3g} rad"]
+    hint = f"; a {cl.kind} closure makes {CLOSURE_TEXT[cl.kind]} coincide"
+    pin_closure = "point" if cl.kind == "planar" else "ball"
+    if cl.kind in ("planar", "weld") and open_rows and all(k >= 3 for k in open_rows):
+        hint += (" and only its rotation stays open: if the chain meets the end-effector at a pin, close it with "
+                 f"type=\"{pin_closure}\"")
+    elif cl.kind in ("planar", "weld") and cl.dofs < len(cl.rows):
+        hint += (f", but the chain has {cl.dofs} joints for those {len(cl.rows)} coordinates, so it reaches only some "
+                 f"placements; if it meets the end-effector at a pin, close it with type=\"{pin_closure}\"")
+    return "open: " + ", ".join(parts) + hint
 
 
 def _wrap_and_check_limits(mech, q, pose) -> np.ndarray:

@@ -16,11 +16,13 @@ from ..errors import StiffnessError
 from ..kinematics.assembly import Configuration
 from ..labelled import LabelledVector
 from ..model.mechanism import Mechanism
+from .equilibrium import held_equilibrium
 from .loading import check_options
 from .loads import NO_LOADS, Loads, check_loads
 from .pm2e import graph_stiffness, static_wrenches
+from .redundant import is_redundant_arm, redundant_net_wrench, redundant_stiffness
 from .result import StiffnessResult
-from .equilibrium import held_equilibrium
+from .subspace import restrict
 from .tangent import elastic_stiffness, holding_notes, loaded_equilibrium
 
 RIGID_EXACT_NOTE = ("exact without structural compliance: the constrained directions neither deform nor carry load "
@@ -67,9 +69,11 @@ def stiffness(mech: Mechanism, cfg: Configuration, loading: str = "thesis", mome
               structural: bool = True, torsion: str | None = None, frame: str = "ee",
               loads: Loads | None = None, hold: str = "actuators") -> StiffnessResult:
     """Cartesian stiffness matrix K at ``cfg`` (Eq. 2.43; a PM2E: Eq. 6.2), see :func:`analyse`;
-    a result that overflows is refused (:func:`check_finite`)."""
+    a result that overflows is refused (:func:`check_finite`); an end-effector that declares its
+    directions gets K, the wrench and the parts on them (:mod:`.subspace`, the block P^T K P)."""
     with np.errstate(over="ignore", invalid="ignore"):
-        return check_finite(mech, analyse(mech, cfg, loading, moment_arm, structural, torsion, frame, loads, hold))
+        result = check_finite(mech, analyse(mech, cfg, loading, moment_arm, structural, torsion, frame, loads, hold))
+    return restrict(mech, cfg, result)
 
 
 def analyse(mech: Mechanism, cfg: Configuration, loading: str = "thesis", moment_arm: str = "ee",
@@ -85,7 +89,8 @@ def analyse(mech: Mechanism, cfg: Configuration, loading: str = "thesis", moment
     actuated joints hold the pose (servos: their torques are what statics demands, and the
     end-effectors settle where the structure lets them), or ``fixture``, the end-effectors are
     clamped at the pose and the loads on the links are carried to the clamp. Returns K, the wrench
-    of the chains and the two parts of K, all labelled.
+    of the chains and the two parts of K, all labelled. A redundant serial arm gets the compliance
+    route for ``thesis`` and ``none`` (:mod:`.redundant`; the elastic model covers it for ``exact``).
     """
     check_options(loading, moment_arm, torsion)
     if hold not in HOLDS:
@@ -101,6 +106,8 @@ def analyse(mech: Mechanism, cfg: Configuration, loading: str = "thesis", moment
                     raise
             return _with(graph_stiffness(mech, cfg, loading, moment_arm, structural, torsion, frame), None,
                          (RIGID_EXACT_NOTE,))
+        if is_redundant_arm(mech):
+            return redundant_stiffness(mech, cfg, loading, moment_arm, structural, torsion)
         return graph_stiffness(mech, cfg, loading, moment_arm, structural, torsion, frame)
     if moment_arm != "ee":
         raise StiffnessError(None, "moment arm", "the base-point moment arm takes no loads")
@@ -118,6 +125,9 @@ def analyse(mech: Mechanism, cfg: Configuration, loading: str = "thesis", moment
             if structural or not _rigid_chain(exc):
                 raise
         notes += (RIGID_EXACT_NOTE,)
+    if is_redundant_arm(mech):
+        raise StiffnessError(mech.files, "loads", f"the {loading} variant of a redundant arm takes no loads: use "
+                             "loading exact (the elastic model)")
     result = graph_stiffness(mech, cfg, loading, moment_arm, structural, torsion, frame,
                              wrenches=sol.state.wrenches, gravity=loads.gravity)
     return _with(result, loads, notes)
@@ -135,4 +145,4 @@ def _with(result: StiffnessResult, loads, notes: tuple) -> StiffnessResult:
 def net_wrench(mech: Mechanism, cfg: Configuration) -> LabelledVector:
     """The net wrench the chains apply on the end-effector at its reference point (Eq. 2.20);
     for a PM2E the wrenches on both end-effectors at their reference points (Eq. 5.62)."""
-    return static_wrenches(mech, cfg, "ee")
+    return redundant_net_wrench(mech, cfg) if is_redundant_arm(mech) else static_wrenches(mech, cfg, "ee")

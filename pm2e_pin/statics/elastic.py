@@ -14,6 +14,9 @@ The model. Every chain is a serial sequence of coordinates from its start body t
   (Eqs. 3.10, 3.12, 3.13). The exponential chart makes the element independent of how its frame's
   axes are numbered; a link's own mass sits upstream of the elements on it.
 
+- the pair a ball (point) closure leaves free at the chain's tip: rotations about the world axes
+  x, y, z (about z) through the tip point, without stiffness, after every other coordinate.
+
 The bodies are the base (fixed), the end-effectors and, in a PM2E, the other terminal links. Each
 chain closes on its end body (``<pm2e:loop>``; a serial arm's chain on its end-effector target).
 In equilibrium, with Lambda_k the wrench transmitted through coordinate k (the wrench lambda the chain
@@ -73,7 +76,7 @@ class ChainLayout:
     """The coordinates of one chain, in order from its start body: joints and elements."""
 
     chain: Chain
-    items: tuple  # ("joint", k) or ("element", ElementCoordinates)
+    items: tuple  # ("joint", k), ("element", ElementCoordinates) or ("pair", axis 0..2) of a ball/point closure
     offsets: tuple  # first coordinate of each item
     n: int  # number of coordinates
     item_of: np.ndarray  # item index of each coordinate
@@ -98,6 +101,13 @@ class ElasticLayout:
     @property
     def size(self) -> int:
         return sum(c.n for c in self.chains)
+
+    @property
+    def stiffest(self) -> float:
+        """The largest joint stiffness or element stiffness (N m/rad, N/m): a scale for residuals."""
+        values = [j.role.stiffness for c in self.chains for j in c.chain.joints if j.role.elastic]
+        values += [float(np.abs(ec.stiffness).max()) for c in self.chains for _, ec in c.elements]
+        return max(values, default=0.0)
 
     def chain(self, name: str) -> ChainLayout:
         return next(c for c in self.chains if c.chain.name == name)
@@ -127,11 +137,13 @@ def _layout(mech: Mechanism, structural: bool, torsion) -> ElasticLayout:
     for chain in mech.chains:
         elements = mech.elements_of(chain) if structural else ()
         items, offsets, item_of, joint_coordinate, n = [], [], [], [], 0
-        for kind, it in chain_items(mech.model, chain, elements):
+        pair = [("pair", a) for a in ((0, 1, 2) if chain.pair_dofs == 3 else (2,) if chain.pair_dofs else ())]
+        for kind, it in chain_items(mech.model, chain, elements) + pair:
             offsets.append(n)
-            if kind == "joint":
-                items.append(("joint", it))
-                joint_coordinate.append(n)
+            if kind in ("joint", "pair"):
+                items.append((kind, it))
+                if kind == "joint":
+                    joint_coordinate.append(n)
                 item_of.append(len(items) - 1)
                 n += 1
             else:
@@ -181,6 +193,7 @@ class ElasticState:
     cfg: Configuration  # q: joints and bodies; ee: the end-effector placements
     eta: dict = field(default_factory=dict)  # element name -> eta (r)
     wrenches: dict = field(default_factory=dict)  # chain name -> lambda (6, thesis order, world origin)
+    pairs: dict = field(default_factory=dict)  # chain name -> rotation (3x3, world) of its closure's pair
 
     def deformation(self, name: str) -> np.ndarray:
         """delta = U eta of an element (6, its frame, thesis order)."""
@@ -192,9 +205,22 @@ class ElasticState:
 
 
 def rigid_state(layout: ElasticLayout, cfg: Configuration) -> ElasticState:
-    """The undeformed state at a configuration (no chain wrench yet)."""
+    """The undeformed state at a configuration (no chain wrench yet); a closure's pair turns the
+    chain's tip onto its end body's frame."""
     eta = {ec.element.name: np.zeros(ec.size) for c in layout.chains for _, ec in c.elements}
-    return ElasticState(layout, cfg, eta, {c.chain.name: np.zeros(6) for c in layout.chains})
+    pairs = {}
+    model = layout.mech.model
+    if any(c.chain.pair_dofs for c in layout.chains):
+        data = pin.Data(model)
+        pin.framesForwardKinematics(model, data, cfg.q)
+        for c in layout.chains:
+            if c.chain.pair_dofs:
+                R = _goal(layout.mech, cfg, data, c.chain).rotation @ data.oMf[c.chain.tip_frame].rotation.T
+                if c.chain.pair_dofs == 1:  # a revolute about z: keep only the in-plane turn
+                    a = np.arctan2(R[1, 0], R[0, 0])
+                    R = np.array([[np.cos(a), -np.sin(a), 0.0], [np.sin(a), np.cos(a), 0.0], [0.0, 0.0, 1.0]])
+                pairs[c.chain.name] = R
+    return ElasticState(layout, cfg, eta, {c.chain.name: np.zeros(6) for c in layout.chains}, pairs)
 
 
 def joint_axis_local(model: pin.Model, joint_id: int) -> np.ndarray:
@@ -242,7 +268,10 @@ def chain_kinematics(state: ElasticState, data: pin.Data, gravity: np.ndarray | 
         weights, frames, jrs = [], {}, {}
         for i, (kind, it) in enumerate(cl.items):
             o = cl.offsets[i]
-            if kind == "joint":
+            if kind == "pair":  # a rotation about a world axis through the tip point
+                axis = np.eye(3)[:, it]
+                twists[:, o] = np.concatenate((axis, np.cross((D * data.oMf[chain.tip_frame]).translation, axis)))
+            elif kind == "joint":
                 j = chain.joints[it]
                 rigid = from_pinocchio(data.oMi[j.joint_id].act(pin.Motion(cl.joint_axes[it])).vector)
                 twists[:, o] = adjoint(D) @ rigid
@@ -265,6 +294,8 @@ def chain_kinematics(state: ElasticState, data: pin.Data, gravity: np.ndarray | 
                 D = D * F * E * F.inverse()
                 frames[name], jrs[name] = F_down, jr
         tip = D * data.oMf[chain.tip_frame]
+        if chain.name in state.pairs:
+            tip = pin.SE3(state.pairs[chain.name] @ tip.rotation, tip.translation)
         closure = adjoint(goal) @ log_twist(goal.inverse() * tip)
         out[chain.name] = ChainKinematics(cl, twists, closure, weights, frames, jrs)
     return out

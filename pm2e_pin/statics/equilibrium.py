@@ -42,7 +42,8 @@ from .loads import NO_LOADS, Loads
 
 NEWTON_TOL = 1e-13  # relative: closures in m and rad, balances relative to the largest wrench
 MAX_ITER = 30
-ROUND_OFF_FLOOR = 100  # a residual below this many tolerances that stops decreasing is round-off
+ROUND_OFF_FLOOR = 1e-9  # a residual below this that stops halving (STALL steps) is round-off
+STALL = 3
 
 
 @dataclass(frozen=True, eq=False)
@@ -288,7 +289,7 @@ def _coordinate_torques(cl, state: ElasticState, rest: dict, loads: Loads) -> np
             if j.role.elastic:
                 tau[o] = -j.role.stiffness * (q[j.idx_q] - rest[j.name])
             tau[o] += loads.torques.get(j.name, 0.0)
-        else:
+        elif kind == "element":
             tau[o:o + it.size] = -it.stiffness @ state.eta[it.element.name]
     return tau
 
@@ -301,7 +302,7 @@ def _stiffness_block(cl, state: ElasticState) -> np.ndarray:
         if kind == "joint":
             j = cl.chain.joints[it]
             H[o, o] = j.role.stiffness if j.role.elastic else 0.0
-        else:
+        elif kind == "element":
             H[o:o + it.size, o:o + it.size] = it.stiffness
     return H
 
@@ -360,14 +361,20 @@ def apply_step(sys: System, state: ElasticState, du: np.ndarray, step: float = 1
     dv = np.zeros(model.nv)
     eta = dict(state.eta)
     wrenches = dict(state.wrenches)
+    pairs = dict(state.pairs)
     for cl in layout.chains:
         o = sys.chain_offset[cl.chain.name]
+        turn = np.zeros(3)
         for i, (kind, it) in enumerate(cl.items):
             a = o + cl.offsets[i]
             if kind == "joint":
                 dv[cl.chain.joints[it].idx_v] = step * du[a]
+            elif kind == "pair":
+                turn[it] = step * du[a]
             else:
                 eta[it.element.name] = eta[it.element.name] + step * du[a:a + it.size]
+        if cl.chain.name in pairs:
+            pairs[cl.chain.name] = pin.exp3(turn) @ pairs[cl.chain.name]
         lam = wrenches[cl.chain.name].copy()
         lam[rows] += step * du[o + cl.n:o + cl.n + m]
         wrenches[cl.chain.name] = lam
@@ -393,7 +400,7 @@ def apply_step(sys: System, state: ElasticState, du: np.ndarray, step: float = 1
             if body.ee is not None and body.joint_id > 0:
                 ee[body.ee] = data2.oMi[body.joint_id].copy()
     cfg = replace(state.cfg, q=q, ee=ee, data=None)
-    return ElasticState(layout, cfg, eta, wrenches)
+    return ElasticState(layout, cfg, eta, wrenches, pairs)
 
 
 def initial_wrenches(sys: System, state: ElasticState, rest: dict, loads: Loads) -> ElasticState:
@@ -427,10 +434,12 @@ class Solution:
 
 
 def scale_of(ev: Evaluation, sys: System) -> np.ndarray:
-    """Per equation, the scale against which its residual is small: 1 m / 1 rad for closures, the
-    largest joint torque or wrench for balances."""
+    """Per equation, the scale against which its residual is small: 1 m / 1 rad for closures; for
+    balances the largest joint torque or chain wrench, and at least what the stiffest joint or
+    element gives for a micrometre (a microradian), so that an unloaded mechanism's round-off
+    does not count as a residual."""
     wrench_scale = max([1e-9] + [float(np.abs(w).max()) for w in ev.state.wrenches.values()]
-                       + [abs(t) for t in ev.torques.values()])
+                       + [abs(t) for t in ev.torques.values()] + [1e-6 * sys.layout.stiffest])
     s = np.full(sys.size, wrench_scale)
     for cl in sys.layout.chains:
         o = sys.chain_offset[cl.chain.name]
@@ -447,16 +456,20 @@ def solve(sys: System, state: ElasticState, rest: dict, loads: Loads = NO_LOADS,
     if not warm:
         state = initial_wrenches(sys, state, rest, loads)
     iters = max_iter if geometric else 20 * max_iter
-    previous = np.inf
+    best, stalled = None, 0
     for it in range(iters + 1):
         ev = evaluate(sys, state, rest, loads, jacobian=True, geometric=geometric)
         err = float(np.abs(ev.R / scale_of(ev, sys)).max(initial=0.0))
         if not np.isfinite(err):
             break
-        # converged, or at the round-off floor just above the tolerance (no longer halving)
-        if err < tol or (err < ROUND_OFF_FLOOR * tol and err > 0.5 * previous):
+        if err < tol:
             return Solution(state, ev, it, err)
-        previous = err
+        if best is None or err < 0.5 * best.residual:
+            best, stalled = Solution(state, ev, it, err), 0
+        else:
+            stalled += 1
+        if stalled >= STALL and best.residual < ROUND_OFF_FLOOR:  # the round-off floor, above the tolerance
+            return best
         try:
             du = np.linalg.solve(ev.A, -ev.R)
         except np.linalg.LinAlgError:

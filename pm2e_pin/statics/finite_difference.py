@@ -34,6 +34,7 @@ from .equilibrium import origin_wrench, rest_values, solve, system
 from .frames import frame_adjoint, frame_points
 from .loads import NO_LOADS, Loads
 from .pm2e_jacobian import pm2e_axes
+from .redundant import is_redundant_arm
 from .tangent import loaded_equilibrium
 
 
@@ -46,7 +47,7 @@ def stiffness_fd(mech: Mechanism, cfg: Configuration, step: float = 1e-6, struct
     if loads:
         sol, rest, _ = loaded_equilibrium(mech, cfg, loads, structural, torsion)
         return elastic_stiffness_fd(mech, sol.state.cfg, step, structural, torsion, loads, rest)
-    if structural and mech.elements:
+    if (structural and mech.elements) or is_redundant_arm(mech):  # re-assembly leaves the self-motion open
         return elastic_stiffness_fd(mech, cfg, step, structural, torsion)
     return _columns(mech, cfg, step, lambda moved: net_wrench(mech, assemble(mech, moved, start=cfg,
                                                                              reference=cfg.reference_local)).values)

@@ -16,7 +16,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..errors import StiffnessError
-from ..kinematics.assembly import Configuration
+from ..kinematics.assembly import Configuration, with_kinematics
 from ..labelled import LabelledVector, analysis_rows
 from ..model.graph import mechanism_graph
 from ..model.mechanism import Mechanism
@@ -116,5 +116,5 @@ def deflect(mech: Mechanism, cfg: Configuration, loads: Loads, steps: int = DEFA
                                         state.cfg.reference_point(n))[list(rows)] for n in mech.end_effectors])
     deformation = {ec.element.name: ec.U @ state.eta[ec.element.name] for c in layout.chains for _, ec in c.elements}
     axes = pm2e_axes(mech, mechanism_graph(mech))
-    return LargeDeflection(cfg, replace(state.cfg, pose_name=None), LabelledVector(disp, axes), K, hold, loads,
+    return LargeDeflection(cfg, with_kinematics(mech, replace(state.cfg, pose_name=None)), LabelledVector(disp, axes), K, hold, loads,
                            tuple(increments), increments[-1].residual, deformation)

@@ -13,15 +13,15 @@ constrained directions (Eqs. 6.17, 6.22, 6.23).
 from __future__ import annotations
 
 import numpy as np
+import pinocchio as pin
 
 from ..errors import StiffnessError
 from ..kinematics.assembly import Configuration
-import pinocchio as pin
-
 from ..kinematics.screws import brackets, skew, twist_shift, twists_at, wrench_shift
 from ..labelled import LabelledMatrix, LabelledVector, analysis_rows
 from ..model.elements import chain_items
 from ..model.mechanism import Mechanism
+from .elastic import weight_rate
 from .frames import FRAMES, frame_adjoint, frame_points, moment_arm_term
 from .joint_space import chain_torques, elastic_joint_stiffness
 from .loading import (
@@ -45,7 +45,6 @@ from .pm2e_jacobian import (
     pm2e_jacobian,
 )
 from .result import StiffnessResult
-from .elastic import weight_rate
 from .structural import deformation_shares, element_compliances
 
 #: a PM2E's result was called this; it is the same result as a PM's

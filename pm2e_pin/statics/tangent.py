@@ -23,7 +23,7 @@ from dataclasses import replace
 import numpy as np
 
 from ..errors import StiffnessError
-from ..kinematics.assembly import Configuration
+from ..kinematics.assembly import Configuration, with_kinematics
 from ..labelled import LabelledMatrix, LabelledVector
 from ..model.graph import mechanism_graph
 from ..model.mechanism import Mechanism
@@ -73,8 +73,8 @@ def elastic_stiffness(mech: Mechanism, cfg: Configuration, structural: bool = Tr
     axes = pm2e_axes(mech, mechanism_graph(mech))
     return StiffnessResult(LabelledMatrix(K, axes, axes), LabelledVector(Ad.T @ W0_chains, axes),
                            LabelledMatrix(K_el, axes, axes), LabelledMatrix(K - K_el, axes, axes), "exact", "ee",
-                           state.cfg, {}, structural, torsion, frame, coordinate_torques(sys, ev),
-                           loads if loads else None, notes, state)
+                           with_kinematics(mech, state.cfg), {}, structural, torsion, frame,
+                           coordinate_torques(sys, ev), loads if loads else None, notes, state)
 
 
 
