@@ -116,5 +116,6 @@ def deflect(mech: Mechanism, cfg: Configuration, loads: Loads, steps: int = DEFA
                                         state.cfg.reference_point(n))[list(rows)] for n in mech.end_effectors])
     deformation = {ec.element.name: ec.U @ state.eta[ec.element.name] for c in layout.chains for _, ec in c.elements}
     axes = pm2e_axes(mech, mechanism_graph(mech))
-    return LargeDeflection(cfg, with_kinematics(mech, replace(state.cfg, pose_name=None)), LabelledVector(disp, axes), K, hold, loads,
+    deflected = with_kinematics(mech, replace(state.cfg, pose_name=None))
+    return LargeDeflection(cfg, deflected, LabelledVector(disp, axes), K, hold, loads,
                            tuple(increments), increments[-1].residual, deformation)
