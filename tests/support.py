@@ -9,8 +9,9 @@ import sys
 from importlib.metadata import entry_points
 from pathlib import Path
 
-from conftest import MODELS, ROOT
+import numpy as np
 import pytest
+from conftest import MODELS, ROOT
 from lxml import etree
 
 from pm2e_pin.check.checks import expectation_path
@@ -83,3 +84,35 @@ def code_blocks(path, lang):
 
 
 needs_proc = pytest.mark.skipif(not os.path.exists("/proc/net/tcp"), reason="needs Linux /proc/net/tcp")
+
+
+def with_inertials(model: Path, folder: Path, seed: int = 0) -> Path:
+    """A copy of a bundled model with an <inertial> on every link but the base (masses of 20 to
+    200 g, centres of mass a few centimetres off the link frames): the models carry none, and
+    gravity needs them. Sidecars and MJCF files are copied as they are."""
+    import random
+    rnd = random.Random(seed)
+    text = model.read_text()
+
+    def inertial(m):
+        name = m.group(1)
+        if name in ("base", "world"):
+            return m.group(0)
+        mass = rnd.uniform(0.02, 0.2)
+        c = " ".join(f"{rnd.uniform(-0.02, 0.02):.6f}" for _ in range(3))
+        return (f'<link name="{name}"><inertial><origin xyz="{c}" rpy="0 0 0"/><mass value="{mass:.6f}"/>'
+                '<inertia ixx="1e-5" ixy="0" ixz="0" iyy="1e-5" iyz="0" izz="1e-5"/></inertial></link>')
+    out = folder / model.name
+    out.write_text(re.sub(r'<link name="([^"]+)"\s*/>', inertial, text))
+    return out
+
+
+def scaled_error(mech, cfg, A, B) -> float:
+    """max |A - B| / max |B| of two labelled matrices with lengths scaled by the mechanism's size, so
+    that N/m and N m/rad entries compare (the relative error of a stiffness matrix)."""
+    from pm2e_pin.kinematics.assembly import mechanism_size
+    from pm2e_pin.labelled import is_rotational
+    length = mechanism_size(mech, cfg.q)
+    S = np.diag([1.0 if is_rotational(a) else length for a in B.rows])
+    a, b = np.asarray(A.values if hasattr(A, "values") else A), np.asarray(B.values)
+    return float(np.abs(S @ (a - b) @ S).max() / np.abs(S @ b @ S).max())
