@@ -29,5 +29,9 @@ class SingularityError(Pm2eError):
     """A chain's twists are linearly dependent at the analysed configuration."""
 
 
+class LoadError(Pm2eError):
+    """A load is malformed: unknown component or joint, a value that is not finite, no inertials."""
+
+
 class StiffnessError(Pm2eError):
     """A stiffness is missing or cannot be computed (e.g. a singular stiffness matrix)."""

@@ -226,6 +226,17 @@ def loads_from_args(mech: Mechanism, args):
     return loads_from_text(mech, args.load, (args.ee1_load, args.ee2_load), args.gravity, args.torques)
 
 
+def poses(mech: Mechanism, cfg) -> dict:
+    """JSON ``pose``: each end-effector's placement by coordinate name."""
+    from ..model.poses import pose_dict
+    return {name: pose_dict(M, mech.planar) for name, M in cfg.ee.items()}
+
+
+def joint_values(mech: Mechanism, cfg) -> dict:
+    """JSON ``joints``: every chain joint's value by name (m or rad)."""
+    return {j.name: float(cfg.q[j.idx_q]) for c in mech.chains for j in c.joints}
+
+
 def loads_json(result) -> dict:
     """``loads``: each source as given (empty without loads)."""
     return result.loads.describe() if result.loads else {}

@@ -5,10 +5,20 @@ import argparse
 import json
 
 from ..errors import Pm2eError
-from ..kinematics.assembly import assemble
 from ..model.file_format import TORSION_RULES
-from ..model.poses import pose_dict
-from .common import finite, load_args, load_model, loads_from_args, model_args, pose_args, pose_from_args, pose_line
+from ..statics.subspace import constrained_text
+from .common import (
+    configuration_from_args,
+    finite,
+    joint_values,
+    load_args,
+    load_model,
+    loads_from_args,
+    model_args,
+    pose_args,
+    pose_line,
+    poses,
+)
 from .stiffness import loads_text
 
 
@@ -17,9 +27,10 @@ def deflect_json(mech, d) -> dict:
     cfg = d.configuration
     return {
         "model": mech.files,
-        "pose_name": d.start.pose_name,
-        "pose": {name: pose_dict(M, mech.planar) for name, M in cfg.ee.items()},
-        "joints": {j.name: float(cfg.q[j.idx_q]) for c in mech.chains for j in c.joints},
+        "pose_name": None,  # the deflected equilibrium has none; the start's is in "start"
+        "pose": poses(mech, cfg),
+        "joints": joint_values(mech, cfg),
+        "start": {"pose_name": d.start.pose_name, "pose": poses(mech, d.start), "joints": joint_values(mech, d.start)},
         "displacement": d.displacement.as_dict(),
         "axes": list(K.axes),
         "K": K.K.values.tolist(),
@@ -27,7 +38,8 @@ def deflect_json(mech, d) -> dict:
         "wrench": K.wrench.values.tolist(),
         "loads": d.loads.describe(),
         "holding": {name: [float(v) for v in w] for name, w in d.holding.items()},
-        "increments": [{"fraction": i.fraction, "iterations": i.iterations, "residual": i.residual}
+        "increments": [{"fraction": i.fraction, "iterations": i.iterations, "residual": i.residual,
+                        "substeps": i.substeps}
                        for i in d.increments],
         "residual": d.residual,
         "joint_torques": dict(K.joint_torques),
@@ -37,16 +49,18 @@ def deflect_json(mech, d) -> dict:
 def deflect_text(mech, d) -> str:
     cfg = d.configuration
     joints = "  ".join(f"{j.name}={cfg.q[j.idx_q]:.6g}" for c in mech.chains for j in c.joints)
-    steps = ", ".join(str(i.iterations) for i in d.increments)
+    steps = ", ".join(f"{i.iterations}" + (f" in {i.substeps} sub-steps" if i.substeps > 1 else "")
+                      for i in d.increments)
     return "\n".join([
         "start: " + pose_line(mech, d.start),
-        "loads: " + loads_text(d.loads).split("; the actuated joints")[0]
+        "loads: " + loads_text(d.loads)
         + " (added to the wrench that holds the start pose)",
         "deflected: " + pose_line(mech, cfg),
         d.displacement.to_text("displacement (finite twist from the start at the reference point, world axes):",
                                units="twist"),
         f"joints: {joints}",
         K_text(d),
+        *constrained_text(mech, d.stiffness),
         f"increments: {len(d.increments)} (Newton steps: {steps}); residual {d.residual:.2g} (relative)",
     ])
 
@@ -60,7 +74,7 @@ def K_text(d) -> str:
 def run(args) -> int:
     from ..statics.large_deflection import deflect
     mech = load_model(args)
-    cfg = assemble(mech, pose_from_args(mech, args))
+    cfg = configuration_from_args(mech, args)
     loads = loads_from_args(mech, args)
     if not loads:
         raise Pm2eError(None, "--load", "give a load to deflect the mechanism with: --load (a PM2E: --ee1-load, "

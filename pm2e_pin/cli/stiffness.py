@@ -7,7 +7,6 @@ import sys
 
 from ..errors import PoseError
 from ..model.file_format import TORSION_RULES
-from ..model.poses import pose_dict
 from ..statics.cartesian import stiffness
 from ..statics.deflection import stiffness_warning
 from ..statics.finite_difference import stiffness_fd
@@ -18,6 +17,7 @@ from .common import (
     configuration_from_args,
     finite,
     frame_line,
+    joint_values,
     load_args,
     load_model,
     loads_from_args,
@@ -26,6 +26,7 @@ from .common import (
     points_json,
     pose_args,
     pose_line,
+    poses,
 )
 
 
@@ -34,7 +35,7 @@ def stiffness_json(mech, result, fd=None) -> dict:
     out = {
         "model": mech.files,
         "pose_name": cfg.pose_name,
-        "pose": {name: pose_dict(M, mech.planar) for name, M in cfg.ee.items()},
+        "pose": poses(mech, cfg),
         "axes": list(result.axes),
         "K": result.K.values.tolist(),
         "units": result.K.units(),
@@ -46,8 +47,9 @@ def stiffness_json(mech, result, fd=None) -> dict:
         "frame": getattr(result, "frame", "ee"),
         "reference_point": points_json(mech, cfg, getattr(result, "frame", "ee")),
         "residual": cfg.residual,
-        "joints": {j.name: float(cfg.q[j.idx_q]) for c in mech.chains for j in c.joints},
+        "joints": joint_values(mech, cfg),
         "loads": loads_json(result),
+        "hold": result.hold,
         "joint_torques": dict(result.joint_torques),
         "notes": list(result.notes),
     }
@@ -60,16 +62,20 @@ def stiffness_json(mech, result, fd=None) -> dict:
     return out
 
 
-def loads_text(loads) -> str:
-    """One line: each load source as given."""
+HOLD_TEXT = {"actuators": "the actuated joints hold the pose (their torques: what statics demands)",
+             "fixture": "the end-effectors are clamped at the pose"}
+
+
+def loads_text(loads, hold: str | None = None) -> str:
+    """One line: each load source as given, and who holds the pose against them."""
     parts = []
     for ee, w in loads.describe().get("wrenches", {}).items():
-        parts.append(f"{ee}: " + ",".join(f"{k}={v:g}" for k, v in w.items()) + " (N, N m)")
+        parts.append(f"{ee}: " + (",".join(f"{k}={v:g}" for k, v in w.items()) or "0") + " (N, N m)")
     if loads.gravity is not None:
         parts.append("gravity " + ",".join(f"{v:g}" for v in loads.gravity) + " m/s^2")
     if loads.torques:
         parts.append("torques " + ",".join(f"{k}={v:g}" for k, v in loads.torques.items()))
-    return "; ".join(parts) + "; the actuated joints hold the pose (their torques: what statics demands)"
+    return "; ".join(parts + ([HOLD_TEXT[hold]] if hold else []))
 
 
 def stiffness_text(mech, result, fd=None) -> str:
@@ -86,7 +92,7 @@ def stiffness_text(mech, result, fd=None) -> str:
         result.wrench.to_text("wrench the mechanism applies (J_e^-T tau_e):"),
     ] + constrained_text(mech, result)
     if result.loads:
-        lines.insert(2, "loads: " + loads_text(result.loads))
+        lines.insert(2, "loads: " + loads_text(result.loads, result.hold))
     lines += [f"note: {n}" for n in result.notes]
     if fd is not None:
         lines.append(fd.to_text("K by central finite differences of the assembled equilibrium wrench:"))

@@ -28,6 +28,7 @@ class ModelBuilder:
         self.description = description
         self.home = home
         self._links: list[str] = []
+        self._inertials: dict[str, str] = {}
         self._joints: list[str] = []
         self._roles: list[str] = []
         self._ext: list[str] = []
@@ -39,7 +40,16 @@ class ModelBuilder:
         return self
 
     def link(self, name: str) -> "ModelBuilder":
-        self._links.append(f'  <link name={quoteattr(name)}/>')
+        self._links.append(name)
+        return self
+
+    def inertial(self, link: str, mass: float, com=(0, 0, 0), inertia=(0, 0, 0)) -> "ModelBuilder":
+        """The URDF <inertial> of ``link``: mass (kg), centre of mass in the link frame (m) and the
+        principal moments ``ixx iyy izz`` about it (kg m^2), axes those of the link frame."""
+        ixx, iyy, izz = inertia
+        self._inertials[link] = (f'<inertial><origin xyz="{_v(com)}" rpy="0 0 0"/><mass value="{_n(mass)}"/>'
+                                 f'<inertia ixx="{_n(ixx)}" ixy="0" ixz="0" iyy="{_n(iyy)}" iyz="0" izz="{_n(izz)}"/>'
+                                 '</inertial>')
         return self
 
     def joint(self, name: str, kind: str, parent: str, child: str, xyz=(0, 0, 0), rpy=(0, 0, 0),
@@ -148,7 +158,9 @@ class ModelBuilder:
         head = ['<?xml version="1.0"?>']
         head += [f"<!-- {c} -->" for c in self._comments]
         head.append(f'<robot name={quoteattr(self.name)} xmlns:pm2e="{NS}">')
-        body = [mech] + self._links + self._joints + self._ext + self._roles + self._poses
+        links = [f"  <link name={quoteattr(n)}>{self._inertials[n]}</link>" if n in self._inertials
+                 else f"  <link name={quoteattr(n)}/>" for n in self._links]
+        body = [mech] + links + self._joints + self._ext + self._roles + self._poses
         return "\n".join(head + body + ["</robot>", ""])
 
     def write(self, path) -> None:

@@ -23,7 +23,7 @@ from .pm2e import graph_stiffness, static_wrenches
 from .redundant import is_redundant_arm, redundant_net_wrench, redundant_stiffness
 from .result import StiffnessResult
 from .subspace import restrict
-from .tangent import elastic_stiffness, holding_notes, loaded_equilibrium
+from .tangent import coordinate_torques, elastic_stiffness, holding_notes, loaded_equilibrium
 
 RIGID_EXACT_NOTE = ("exact without structural compliance: the constrained directions neither deform nor carry load "
                     "(Eq. 3.18's model), so their twists of restriction enter the loading term; turn structural "
@@ -112,15 +112,15 @@ def analyse(mech: Mechanism, cfg: Configuration, loading: str = "thesis", moment
     if moment_arm != "ee":
         raise StiffnessError(None, "moment arm", "the base-point moment arm takes no loads")
     if hold == "actuators":
-        sol, rest, _ = loaded_equilibrium(mech, cfg, loads, structural, torsion)
+        sol, rest, sys = loaded_equilibrium(mech, cfg, loads, structural, torsion)
         at, notes = sol.state.cfg, holding_notes(mech, cfg, sol)
     else:
-        _, sol = held_equilibrium(mech, cfg, structural, torsion, replace(loads, wrenches={}))
+        sys, sol = held_equilibrium(mech, cfg, structural, torsion, replace(loads, wrenches={}))
         at, rest, notes = cfg, None, ("the end-effectors are clamped at the pose: the loads on the links go to "
                                       "the clamp, which also takes the wrenches on the end-effectors",)
     if loading == "exact":
         try:
-            return elastic_stiffness(mech, at, structural, torsion, frame, loads, rest, notes)
+            return replace(elastic_stiffness(mech, at, structural, torsion, frame, loads, rest, notes), hold=hold)
         except StiffnessError as exc:
             if structural or not _rigid_chain(exc):
                 raise
@@ -130,7 +130,8 @@ def analyse(mech: Mechanism, cfg: Configuration, loading: str = "thesis", moment
                              "loading exact (the elastic model)")
     result = graph_stiffness(mech, cfg, loading, moment_arm, structural, torsion, frame,
                              wrenches=sol.state.wrenches, gravity=loads.gravity)
-    return _with(result, loads, notes)
+    # every joint's torque is the statics of the equilibrium (the legs' weights included)
+    return replace(_with(result, loads, notes), hold=hold, joint_torques=coordinate_torques(sys, sol.evaluation))
 
 
 def _rigid_chain(exc: StiffnessError) -> bool:

@@ -27,7 +27,16 @@ import pinocchio as pin
 
 from ..errors import StiffnessError
 from ..kinematics.assembly import Configuration
-from ..kinematics.screws import adjoint, bracket_form, exp_twist, right_jacobian_derivatives, to_pinocchio
+from ..kinematics.screws import (
+    adjoint,
+    bracket_form,
+    exp_twist,
+    right_jacobian_derivatives,
+    to_pinocchio,
+    twist_shift,
+    wrench_shift,
+)
+from ..labelled import axes_for
 from .elastic import (
     BodyRef,
     ElasticLayout,
@@ -258,7 +267,38 @@ def evaluate(sys: System, state: ElasticState, rest: dict, loads: Loads = NO_LOA
             if jacobian and ext[1] is not None:
                 cols = body_cols(name)
                 _put_body(A, Z, cols, cols, body_rows[name], ext[1][np.ix_(rows, rows)])
+    _hold_undeclared_directions(sys, state, R, A, B)
     return Evaluation(state, kin, R, A, B, W, Y, Z, torques, transmitted)
+
+
+def _hold_undeclared_directions(sys: System, state: ElasticState, R, A, B) -> None:
+    """A free end-effector that declares its directions (``directions="x y"``: a point) is held in
+    the others, as its K is (:mod:`.subspace`): its balance is taken about its reference point,
+    and the balance along each undeclared direction is replaced by that twist component staying
+    zero (its wrench there goes to the constraint, :attr:`RestrictedStiffness.constraint_wrench`)."""
+    mech, rows = sys.layout.mech, list(sys.layout.rows)
+    axes = axes_for(mech.planar)
+    for name in sys.free:
+        ee = sys.bodies[name].ee
+        if ee is None or ee not in mech.directions:
+            continue
+        r0, m = sys.body_offset[name], sys.m
+        point = state.cfg.reference_point(ee)
+        S = wrench_shift(point)[np.ix_(rows, rows)]  # balance at the origin -> about the reference point
+        X = twist_shift(point)[np.ix_(rows, rows)]  # twist at the origin -> at the reference point
+        block = slice(r0, r0 + m)
+        R[block] = S @ R[block]
+        if A is not None:
+            A[block] = S @ A[block]
+            B[block] = S @ B[block]
+        for i, axis in enumerate(axes):
+            if axis in mech.directions[ee]:
+                continue
+            R[r0 + i] = 0.0
+            if A is not None:
+                A[r0 + i] = 0.0
+                A[r0 + i, block] = X[i]
+                B[r0 + i] = 0.0
 
 
 def _put(A, B, cols, rows_slice, block):
@@ -480,12 +520,6 @@ def solve(sys: System, state: ElasticState, rest: dict, loads: Loads = NO_LOADS,
                          f"{it} Newton steps)")
 
 
-def tangent_at_origin(sys: System, ev: Evaluation) -> np.ndarray:
-    """K_O = -dW/dV over the prescribed bodies (their twists and wrenches at the world origin,
-    analysis rows): Y A^-1 B - Z."""
-    return ev.Y @ np.linalg.solve(ev.A, ev.B) - ev.Z
-
-
 # ----------------------------------------------------------------------------- the tangent stiffness
 
 
@@ -513,7 +547,12 @@ def origin_wrench(sys: System, ev: Evaluation) -> np.ndarray:
 
 def origin_stiffness(sys: System, ev: Evaluation) -> np.ndarray:
     """K_O (end-effectors in the mechanism's order, analysis rows): Y A^-1 B - Z, reordered."""
-    K = ev.Y @ np.linalg.solve(ev.A, ev.B) - ev.Z
+    try:
+        K = ev.Y @ np.linalg.solve(ev.A, ev.B) - ev.Z
+    except np.linalg.LinAlgError:
+        raise StiffnessError(sys.layout.mech.files, None, "the elastic model's equations are singular at this "
+                             "equilibrium (a chain at a singular pose, or a motion nothing resists): K is not "
+                             "defined there") from None
     m = sys.m
     order = [sys.prescribed.index(b) for b in end_effector_blocks(sys)]
     idx = np.concatenate([np.arange(m * i, m * (i + 1)) for i in order])

@@ -25,16 +25,19 @@ from .equilibrium import origin_wrench, rest_values, solve, system
 from .loads import NO_LOADS, Loads, check_loads
 from .pm2e_jacobian import pm2e_axes
 from .result import StiffnessResult
+from .subspace import restrict, split_vector
 from .tangent import elastic_stiffness
 
 DEFAULT_STEPS = 10
+MAX_HALVINGS = 5  # an increment Newton cannot solve is retried in up to 32 sub-steps
 
 
 @dataclass(frozen=True)
 class Increment:
     fraction: float  # of the loads applied
-    iterations: int
+    iterations: int  # Newton steps, over its sub-steps
     residual: float
+    substeps: int = 1  # > 1 where the increment had to be cut to converge
 
 
 @dataclass(frozen=True)
@@ -44,7 +47,7 @@ class LargeDeflection:
     start: Configuration  # the pose the loads were applied at
     configuration: Configuration  # the deflected equilibrium (joint values, end-effector placements)
     displacement: LabelledVector  # each end-effector's finite twist from the start, at its reference point (rad, m)
-    stiffness: StiffnessResult  # the tangent K (exact) at the deflected equilibrium
+    stiffness: StiffnessResult  # the tangent K (exact) at the deflected equilibrium, on the declared directions
     holding: dict  # end-effector -> the holding wrench (6, at its reference point, world axes)
     loads: Loads
     increments: tuple  # Increment per step
@@ -73,6 +76,44 @@ def finite_twist(a: pin.SE3, b: pin.SE3, ref_a: np.ndarray, ref_b: np.ndarray) -
     return np.concatenate((pin.log3(b.rotation @ a.rotation.T), ref_b - ref_a))
 
 
+def joints_outside_limits(mech: Mechanism, cfg: Configuration) -> list[str]:
+    """Each chain joint whose value at ``cfg`` lies outside its URDF limits, in words."""
+    model, out = mech.model, []
+    for c in mech.chains:
+        for j in c.joints:
+            v, lo, hi = cfg.q[j.idx_q], model.lowerPositionLimit[j.idx_q], model.upperPositionLimit[j.idx_q]
+            if not lo <= v <= hi:
+                unit = "m" if j.kind == "prismatic" else "rad"
+                out.append(f"joint '{j.name}' at {v:.6g} {unit}, outside its limits [{lo:.6g}, {hi:.6g}]")
+    return out
+
+
+def _increment(mech, free, state, rest, applied, s0: float, s1: float, warm: bool, where: str):
+    """Solve the equilibrium at load fraction ``s1`` from the one at ``s0``; where Newton fails or a
+    joint passes its limits, halve the step (down to 1/2^MAX_HALVINGS of it) before giving up.
+    Returns the state, the Newton steps taken, the last residual and the sub-steps used."""
+    parts, iterations, done = 1, 0, 0
+    start = state
+    while done < parts:
+        s = s0 + (s1 - s0) * (done + 1) / parts
+        try:
+            sol = solve(free, state, rest, applied(s), warm=warm, what="the equilibrium")
+            outside = joints_outside_limits(mech, sol.state.cfg)
+            problem = None if not outside else ("the equilibrium puts " + "; ".join(outside) + ": the load takes the "
+                                                "mechanism past its joint limits (give a smaller load)")
+        except StiffnessError as exc:
+            sol, problem = None, (f"{exc.problem}; the load may pass a limit point (buckling, a singular pose) or "
+                                  "need a smaller load")
+        if problem is None:
+            state, iterations, done, warm = sol.state, iterations + sol.iterations, done + 1, True
+            continue
+        if parts >= 2 ** MAX_HALVINGS:
+            halved = f" (also in {parts} sub-steps)" if parts > 1 else ""
+            raise StiffnessError(mech.files, where, problem + halved)
+        parts, done, state = 2 * parts, 0, start  # start the increment again, in twice as many steps
+    return state, iterations, sol.residual, parts
+
+
 def deflect(mech: Mechanism, cfg: Configuration, loads: Loads, steps: int = DEFAULT_STEPS, structural: bool = True,
             torsion: str | None = None) -> LargeDeflection:
     """Apply ``loads`` at ``cfg`` in ``steps`` increments (see the module docstring)."""
@@ -93,29 +134,32 @@ def deflect(mech: Mechanism, cfg: Configuration, loads: Loads, steps: int = DEFA
     else:
         hold, state = {name: np.zeros(6) for name in mech.end_effectors}, start
     free = system(layout, free_ees=True)
-    increments = []
-    warm = held is not None
+
+    def applied(s: float) -> Loads:  # the holding wrench and the fraction s of the loads
+        return Loads({name: hold[name] + s * np.asarray(loads.wrenches.get(name, np.zeros(6)), dtype=float)
+                      for name in mech.end_effectors},
+                     None if loads.gravity is None else s * np.asarray(loads.gravity, dtype=float),
+                     {j: s * v for j, v in loads.torques.items()})
+
+    increments, warm = [], held is not None
     for k in range(1, steps + 1):
-        s = k / steps
-        applied = Loads({name: hold[name] + s * np.asarray(loads.wrenches.get(name, np.zeros(6)), dtype=float)
-                         for name in mech.end_effectors},
-                        None if loads.gravity is None else s * np.asarray(loads.gravity, dtype=float),
-                        {j: s * v for j, v in loads.torques.items()})
-        try:
-            sol = solve(free, state, rest, applied, warm=warm, what=f"increment {k} of {steps}")
-        except StiffnessError as exc:
-            raise StiffnessError(mech.files, f"increment {k} of {steps}", f"{exc.problem}; the load may pass a "
-                                 "limit point (buckling, a singular pose) or need more increments (--steps)") from None
-        state, warm = sol.state, True
-        increments.append(Increment(s, sol.iterations, sol.residual))
-    final = replace(applied, wrenches={})
-    K = elastic_stiffness(mech, state.cfg, structural, torsion, "ee", final, rest,
-                          (f"at the equilibrium under the load, reached in {steps} increments",))
+        where = f"increment {k} of {steps}"
+        state, iterations, residual, tries = _increment(mech, free, state, rest, applied, (k - 1) / steps, k / steps,
+                                                        warm, where)
+        warm = True
+        increments.append(Increment(k / steps, iterations, residual, tries))
+    final = replace(applied(1.0), wrenches={})
+    try:
+        K = elastic_stiffness(mech, state.cfg, structural, torsion, "ee", final, rest,
+                              (f"at the equilibrium under the load, reached in {steps} increments",))
+    except StiffnessError as exc:
+        raise StiffnessError(mech.files, "the deflected equilibrium", exc.problem) from None
     rows = analysis_rows(mech.planar)
     disp = np.concatenate([finite_twist(cfg.ee[n], state.cfg.ee[n], cfg.reference_point(n),
                                         state.cfg.reference_point(n))[list(rows)] for n in mech.end_effectors])
     deformation = {ec.element.name: ec.U @ state.eta[ec.element.name] for c in layout.chains for _, ec in c.elements}
     axes = pm2e_axes(mech, mechanism_graph(mech))
     deflected = with_kinematics(mech, replace(state.cfg, pose_name=None))
-    return LargeDeflection(cfg, deflected, LabelledVector(disp, axes), K, hold, loads,
+    displacement, _ = split_vector(mech, LabelledVector(disp, axes))  # on the declared directions, if any
+    return LargeDeflection(cfg, deflected, displacement, restrict(mech, deflected, K), hold, loads,
                            tuple(increments), increments[-1].residual, deformation)

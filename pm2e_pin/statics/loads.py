@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..errors import Pm2eError
+from ..errors import LoadError
 from ..labelled import axes_for
 from ..model.mechanism import Mechanism
 from ..model.poses import parse_assignments
@@ -24,10 +24,6 @@ from ..model.poses import parse_assignments
 #: wrench component names -> axis labels of the analysis space
 WRENCH_NAMES = {"mx": "rx", "my": "ry", "mz": "rz", "fx": "x", "fy": "y", "fz": "z"}
 _SPATIAL_INDEX = {"rx": 0, "ry": 1, "rz": 2, "x": 3, "y": 4, "z": 5}
-
-
-class LoadError(Pm2eError):
-    """A load is malformed: unknown component or joint, a value that is not finite, no inertials."""
 
 
 @dataclass(frozen=True)

@@ -120,8 +120,8 @@ def graph_stiffness(mech: Mechanism, cfg: Configuration, loading: str = "thesis"
             _ee_chain_loading(mech, cfg, jac, W_n, loading == "exact", torsion)
     frames = frame_points(mech, cfg, frame)
     Ad = frame_adjoint(mech, frames, jac.point)
-    if gravity is not None:
-        elastic = elastic + gravity_stiffness(mech, cfg, jac, gravity)
+    if gravity is not None and loading != "none":  # a loading term: the weights turn with the legs
+        load = load + gravity_stiffness(mech, cfg, jac, gravity)
     if one and frame == "ee":  # the analysis point already: Ad = I (and no inf * 0 where K overflows)
         K_el, K_ld = elastic, load
     else:
@@ -151,8 +151,9 @@ def gravity_stiffness(mech, cfg, jac: Pm2eJacobian, gravity: np.ndarray) -> np.n
     n = len(mech.end_effectors) * mech.dim
     K = np.zeros((n, n))
     for c, s, B in jac.leg_items():
-        G = np.zeros((len(s.rows), len(s.rows)))
-        G[:c.connectivity, :c.connectivity] = dg[np.ix_(c.idx_v, c.idx_v)]
+        G = np.zeros((len(s.rows), len(s.rows)))  # real joints first; a closure's pair and the
+        nj = len(c.idx_v)  # virtual joints after them carry no weight of their own
+        G[:nj, :nj] = dg[np.ix_(c.idx_v, c.idx_v)]
         K += B.T @ s.inverse_jacobian.T @ G @ s.inverse_jacobian @ B
     pin.forwardKinematics(model, data, cfg.q)
     X = twist_shift(-np.asarray(jac.point, dtype=float))  # twists at the point -> at the origin

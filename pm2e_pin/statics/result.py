@@ -32,6 +32,7 @@ class StiffnessResult:
     loads: object = None  # pm2e_pin.statics.loads.Loads, or None
     notes: tuple = ()  # what the variant assumed here, in words (printed with the result)
     equilibrium: object = None  # the elastic model's state (exact), or None
+    hold: str | None = None  # with loads: who holds the pose ("actuators" or "fixture")
 
     @property
     def axes(self) -> tuple[str, ...]:

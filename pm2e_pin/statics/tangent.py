@@ -141,14 +141,27 @@ def loaded_equilibrium(mech: Mechanism, cfg: Configuration, loads: Loads, struct
     for cl in layout.chains:
         for k, j in zip(cl.joint_coordinate, cl.chain.joints):
             if (cl.chain.name, k) in held:
-                moved[j.name] = float(sol.state.cfg.q[j.idx_q]) + torques[j.name] / j.role.stiffness
+                servo = torques[j.name] - loads.torques.get(j.name, 0.0)  # the given torque does its part
+                moved[j.name] = float(sol.state.cfg.q[j.idx_q]) + servo / j.role.stiffness
     return sol, moved, sys
 
 
 def holding_notes(mech: Mechanism, cfg: Configuration, sol: Solution) -> tuple:
-    """What holding the load did to the pose: how far each end-effector's reference point settled
-    (the structure deflecting, passive joints giving way), where it did."""
+    """Who decided the actuators' torques (the elastic model, where statics alone cannot: redundant
+    actuation, overconstrained legs) and what holding the load did to the pose: how far each
+    end-effector's reference point settled (the structure deflecting, passive joints giving way)."""
+    from ..kinematics.jacobians import mobility
     notes = []
+    mob = mobility(mech, cfg)
+    actuated = sum(1 for c in mech.chains for j in c.joints if j.role.role == "actuated")
+    if actuated > mob.dof:
+        notes.append(f"redundant actuation ({actuated} actuated joints for {mob.dof} degree{'s' * (mob.dof != 1)} of "
+                     "freedom): statics "
+                     "alone leaves the actuators' torques indeterminate; the elastic model decides them by "
+                     "compatibility (the servo, joint and structural stiffnesses)")
+    if mob.overconstrained:
+        notes.append(f"overconstrained legs ({mob.redundant} redundant constraints): the wrenches in the constrained "
+                     "directions are statically indeterminate; the elastic model decides them by compatibility")
     for name in mech.end_effectors:
         d = float(np.linalg.norm(sol.state.cfg.reference_point(name) - cfg.reference_point(name)))
         if d > 1e-12:

@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 
 import pm2e_pin
+from pm2e_pin.cli.common import parse_joint_stiffness
 from pm2e_pin.model.file_format import example_robot_data_dir
 from pm2e_pin.statics.cartesian import stiffness
 from pm2e_pin.statics.finite_difference import stiffness_fd
@@ -42,7 +43,7 @@ def test_ur10_unloaded_K_is_the_classic_J_inv_T_Kq_J_inv(ur10):
 
 
 def test_plain_ur10_with_stiffness_on_the_command_line():
-    roles = pm2e_pin.cli.parse_joint_stiffness("*=5e4@0")
+    roles = parse_joint_stiffness("*=5e4@0")
     mech = pm2e_pin.load_mechanism(UR10_URDF, joint_stiffness=roles, end_effector_link="tool0")
     pose = pm2e_pin.Pose({}, joints={"shoulder_lift_joint": -1.0, "elbow_joint": 1.2, "wrist_1_joint": -1.5,
                                      "wrist_2_joint": -1.4})
