@@ -4,12 +4,15 @@ from __future__ import annotations
 
 import argparse
 
+import numpy as np
+import pinocchio as pin
+
 from ..errors import Pm2eError, PoseError
 from ..labelled import LabelledVector  # noqa: F401 - re-exported for the commands
 from ..model.file_format import JointRole
 from ..model.mechanism import Mechanism, load_mechanism
 from ..model.poses import Pose, named_pose, parse_pose_text, pose_text
-from ..statics.pm2e import FRAMES, frame_points
+from ..statics.frames import FRAMES, frame_points
 
 LOADING_HELP = {
     "thesis": "Jacobian-derivative term as in the thesis (attachment vectors a_i held constant)",
@@ -97,10 +100,11 @@ def vector_text(values) -> str:
 
 
 def points_json(mech, cfg, frame):
-    """The reference point(s) the matrix refers to: one list (PM) or one per end-effector (PM2E)."""
+    """The point(s) the matrix refers to: one list (PM) or one per end-effector (PM2E)."""
+    points = [M.translation.tolist() for M in frame_points(mech, cfg, frame)]
     if not mech.is_pm2e:
-        return cfg.reference_point(mech.end_effector.name).tolist()
-    return {name: M.translation.tolist() for name, M in zip(mech.end_effectors, frame_points(mech, cfg, frame))}
+        return points[0]
+    return dict(zip(mech.end_effectors, points))
 
 
 def pose_line(mech, cfg) -> str:
@@ -110,13 +114,23 @@ def pose_line(mech, cfg) -> str:
 
 
 def frame_line(mech, cfg, frame: str) -> str:
-    if not mech.is_pm2e:
+    if not mech.is_pm2e and frame == "ee":
         return f"reference point: ({vector_text(cfg.reference_point(mech.end_effector.name))}) m, world axes"
-    what = {"ee": "end-effector reference points, world axes", "world": "the points that coincide with the "
-            "world origin, world axes (the thesis's K^O)", "measurement": "measurement frames (Eq. 6.26)"}[frame]
-    points = "; ".join(f"{n}: ({vector_text(M.translation)}) m" for n, M in zip(mech.end_effectors,
-                                                                       frame_points(mech, cfg, frame)))
+    many = mech.is_pm2e
+    what = {"ee": "end-effector reference points, world axes",
+            "world": f"the point{'s' if many else ''} that coincide{'' if many else 's'} with the world origin, "
+                     "world axes (the thesis's K^O)",
+            "measurement": f"measurement frame{'s' if many else ''} (Eq. 6.26)"}[frame]
+    points = "; ".join(f"{n}: ({vector_text(M.translation)}) m{axes_text(M)}"
+                       for n, M in zip(mech.end_effectors, frame_points(mech, cfg, frame)))
     return f"frame: {frame}, {what}: {points}"
+
+
+def axes_text(M) -> str:
+    """How a frame's axes sit in the world: nothing for world axes, else its roll-pitch-yaw (rad)."""
+    if np.allclose(M.rotation, np.eye(3), atol=1e-12):
+        return ", world axes"
+    return ", axes at rpy " + vector_text(np.round(pin.rpy.matrixToRpy(M.rotation), 12) + 0.0) + " rad"
 
 
 def model_args(p: argparse.ArgumentParser) -> None:
@@ -136,6 +150,7 @@ def pose_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--ee2", help="explicit pose of the second end-effector of a PM2E (as --ee)")
     p.add_argument("--joints", metavar="SPEC", help="NAME=VALUE,... joint values: the pose of a serial arm, "
                    "or assembly seeds that pick the branch of a parallel one")
-    p.add_argument("--frame", choices=FRAMES, default="ee", help="PM2E: matrices and wrenches at the EE "
-                   "reference points (ee, default), in the measurement frames (measurement, Eq. 6.26) or at the "
-                   "points coinciding with the world origin (world)")
+    p.add_argument("--frame", choices=FRAMES, default="ee", help="matrices and wrenches at the EE "
+                   "reference point(s) with world axes (ee, default), in the model's measurement frame(s) "
+                   "(measurement: the sensor frames, Eq. 6.26) or at the point(s) coinciding with the world "
+                   "origin (world)")

@@ -3,30 +3,31 @@ from __future__ import annotations
 
 import json
 
-from ..errors import PoseError
 from ..kinematics.assembly import assemble
-from ..labelled import LabelledVector
 from ..model.poses import named_pose, pose_dict
 from ..statics.cartesian import net_wrench
+from ..statics.frames import frame_points
 from ..statics.pm2e import differential_wrench, static_wrenches
 from .common import frame_line, load_model, model_args, points_json, pose_args, pose_from_args, pose_line
 
 
 def run(args) -> int:
     """``pm2e wrench``: the wrench(es) the mechanism applies on its end-effector(s) at a pose
-    (Eqs. 2.20, 5.62, 5.69), or their change from ``--relative-to`` (Eq. 6.29)."""
+    (Eqs. 2.20, 5.62, 5.69), or their change from ``--relative-to`` (Eq. 6.29) in the frames
+    of that pose, fixed in space."""
     mech = load_model(args)
     cfg = assemble(mech, pose_from_args(mech, args))
     before = assemble(mech, named_pose(mech, args.relative_to)) if args.relative_to else None
     if mech.is_pm2e:
         W = (differential_wrench(mech, before, cfg, args.frame) if before is not None
              else static_wrenches(mech, cfg, args.frame))
-    else:
-        if args.frame != "ee":
-            raise PoseError(None, "--frame", "a single end-effector's wrench is at its reference point (--frame ee)")
+    elif before is None and args.frame == "ee":
         W = net_wrench(mech, cfg)
-        if before is not None:
-            W = LabelledVector(W.values - net_wrench(mech, before).values, W.axes)
+    else:
+        from ..studies import differential
+        frames = frame_points(mech, before or cfg, args.frame)
+        W = (differential.differential_wrench(mech, before, cfg, frames) if before is not None
+             else differential.wrenches_in(mech, cfg, frames))
     title = (f"change of the wrench from pose '{args.relative_to}' (Eq. 6.29)" if before is not None
              else "wrench the mechanism applies")
     if args.json:

@@ -23,17 +23,15 @@ def stiffness(mech: Mechanism, cfg: Configuration, loading: str = "thesis", mome
     selects the structural compliance of links and flexures (Eqs. 2.36-2.39; off: Eq. 3.18);
     ``torsion`` (``polar`` or ``saint-venant``) overrides the beams' torsion rule. Returns K,
     the net wrench of the chains and the two terms of Eq. 2.43, all labelled. A model with two
-    end-effectors gets the PM2E analysis (:func:`pm2e_pin.statics.pm2e.pm2e_stiffness`, ``frame``
-    ``ee``, ``measurement`` or ``world``).
+    end-effectors gets the PM2E analysis (:func:`pm2e_pin.statics.pm2e.pm2e_stiffness`).
+    ``frame``: ``ee`` (the reference points, world axes), ``measurement`` (the model's
+    measurement frames) or ``world`` (the points coinciding with the origin), Eq. 6.26.
     """
     if mech.is_pm2e:
         if moment_arm != "ee":
             raise StiffnessError(None, "moment arm", "the base-point moment arm is for single end-effector PMs")
         return pm2e_stiffness(mech, cfg, loading, structural, torsion, frame)
-    if frame != "ee":
-        raise StiffnessError(None, "frame", f"frame '{frame}' needs a model with two end-effectors and "
-                             "measurement frames; a PM's K is at its reference point")
-    return pm_stiffness(mech, cfg, loading, moment_arm, structural, torsion)
+    return pm_stiffness(mech, cfg, loading, moment_arm, structural, torsion, frame)
 
 
 def net_wrench(mech: Mechanism, cfg: Configuration) -> LabelledVector:

@@ -12,15 +12,16 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import pinocchio as pin
 
 from ..errors import StiffnessError
 from ..kinematics.assembly import Configuration
-from ..kinematics.screws import adjoint_to, brackets, skew, twists_at
+from ..kinematics.screws import brackets, skew, twists_at
 from ..labelled import LabelledMatrix, LabelledVector, analysis_rows
 from ..model.elements import chain_items
 from ..model.graph import pm2e_graph
 from ..model.mechanism import Mechanism
+# the frames of Eq. 6.26 are shared with the single end-effector analysis (FRAMES re-exported)
+from .frames import FRAMES, frame_adjoint, frame_points, moment_arm_term  # noqa: F401
 from .joint_space import chain_torques, elastic_joint_stiffness
 from .loading import (
     SPATIAL,
@@ -42,58 +43,7 @@ from .pm2e_jacobian import (
 )
 from .structural import deformation_shares, element_compliances
 
-FRAMES = ("ee", "measurement", "world")
-
-
-# ----------------------------------------------------------------------------- frames
-
-
-def frame_points(mech: Mechanism, cfg: Configuration, frame: str) -> list[pin.SE3]:
-    """Per end-effector, the frame (world placement) K and the wrenches are expressed in.
-
-    ``world``: the points coinciding with O, world axes (the thesis's K^O). ``ee``: the EE
-    reference points, world axes. ``measurement``: the measurement frames of the model
-    (Eq. 5.69, 6.26; Mechanism IV: 42.6 mm above the EE frames), their own axes.
-    """
-    out = []
-    for name, ee in mech.end_effectors.items():
-        if frame == "world":
-            out.append(pin.SE3.Identity())
-        elif frame == "ee":
-            out.append(pin.SE3(np.eye(3), cfg.reference_point(name)))
-        else:
-            if ee.measurement is None:
-                raise StiffnessError(mech.files, ee.where, "has no <pm2e:measurement> frame")
-            xyz, rpy = ee.measurement
-            out.append(cfg.ee[name] * pin.SE3(pin.rpy.rpyToMatrix(*rpy), np.array(xyz)))
-    return out
-
-
-def frame_adjoint(mech: Mechanism, frames: list[pin.SE3]) -> np.ndarray:
-    """Block-diagonal Ad of Eq. 6.26: twists in the frames -> twists at the origin (2 dim square)."""
-    rows = list(analysis_rows(mech.planar))
-    blocks = [adjoint_to(M, ORIGIN)[np.ix_(rows, rows)] for M in frames]
-    dim = len(rows)
-    Ad = np.zeros((2 * dim, 2 * dim))
-    Ad[:dim, :dim], Ad[dim:, dim:] = blocks
-    return Ad
-
-
-def moment_arm_term(mech: Mechanism, frames: list[pin.SE3], W_origin: np.ndarray) -> np.ndarray:
-    """The change of a wrench's moment as its body-fixed reference point moves with the body:
-    -skew(f) in the rotation rows and translation columns of each end-effector, in the frame's
-    axes. Zero for the thesis's mapping (Eq. 6.26 holds the points fixed in space)."""
-    rows = list(analysis_rows(mech.planar))
-    dim = len(rows)
-    out = np.zeros((2 * dim, 2 * dim))
-    for i, M in enumerate(frames):
-        w = np.zeros(6)
-        w[rows] = W_origin[i * dim:(i + 1) * dim]
-        R = M.rotation
-        block = np.zeros((6, 6))
-        block[:3, 3:] = R.T @ (-skew(w[3:])) @ R
-        out[i * dim:(i + 1) * dim, i * dim:(i + 1) * dim] = block[np.ix_(rows, rows)]
-    return out
+# ----------------------------------------------------------------------------- statics
 
 
 def static_wrenches(mech: Mechanism, cfg: Configuration, frame: str = "ee") -> LabelledVector:
