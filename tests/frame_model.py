@@ -1,11 +1,12 @@
 """An independent frame model of Mechanism II's legs, for the structural-compliance tests.
 
-It shares nothing with the package but numpy: the geometry comes from the closed-form
-inverse kinematics of App. B, each beam's compliance from the principle of virtual work
-(the complementary energy of Euler-Bernoulli axial, torsion and bending resultants,
-integrated by Gauss quadrature along the beam), the flexure is a point compliance, and the
-hinges of a leg are released by the force method (a Lagrange-multiplier condensation),
-not by a Jacobian mapping.
+It shares nothing with the package's analysis: the geometry comes from the closed-form
+inverse kinematics of App. B (the thesis's formula and parameters, as
+pm2e_pin.studies.published holds them), each beam's compliance from the principle of
+virtual work (the complementary energy of Euler-Bernoulli axial, torsion and bending
+resultants, integrated by Gauss quadrature along the beam), the flexure is a point
+compliance, and the hinges of a leg are released by the force method (a Lagrange-multiplier
+condensation), not by a Jacobian mapping.
 """
 from __future__ import annotations
 
@@ -13,22 +14,12 @@ import math
 
 import numpy as np
 
-L1, L2, L_B, L_A, H_B, H_E = 0.135, 0.150, 0.1875, 0.030, 0.024, 0.047
+from pm2e_pin.studies.published import APP_B, app_b_joint_angles
+
+L1, L2, L_B, L_A, H_B, H_E = (APP_B[k] for k in ("l1", "l2", "L_B", "L_A", "h_B", "h_E"))
 E_ABS, G_ABS = 1.95e9, 740e6
 LEG_AXES = (np.array([0.0, -1.0, 0.0]), np.array([1.0, 0.0, 0.0]), np.array([0.0, 1.0, 0.0]))
 E3 = np.array([0.0, 0.0, 1.0])
-
-
-def app_b_joint_angles(p_z: float) -> tuple[float, float, float]:
-    """App. B: q_i1, q_i2, q_i3 (the same for every leg)."""
-    BA = np.array([L_B - L_A, 0.0, p_z - H_E - H_B])
-    d = float(np.linalg.norm(BA))
-    alpha = math.acos((L1 ** 2 - L2 ** 2 + d ** 2) / (2 * L1 * d))
-    beta = math.atan(BA[2] / BA[0])
-    q1 = math.pi + alpha + beta
-    s = d / L2 * math.sin(alpha)
-    q2 = math.pi + math.asin(min(s, 1.0)) if d ** 2 <= L1 ** 2 + L2 ** 2 else 2 * math.pi - math.asin(min(s, 1.0))
-    return q1, q2, 3.5 * math.pi - q1 - q2
 
 
 def leg_geometry(i: int, p_z: float) -> dict:

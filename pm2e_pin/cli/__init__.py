@@ -7,6 +7,7 @@
     pm2e view MODEL --pose NAME [--wrench fx=..,fy=..,mz=.. | --ee1-wrench .. --ee2-wrench ..] [--scale S]
               [--chain CHAIN] [--html OUT.html]
     pm2e check MODEL... [--expect FILE] [--update] [--junit-xml OUT.xml] [--json]
+    pm2e reproduce [--json|--markdown] [--models DIR] [-o FILE]
 
 Each command module has ``add_parser(sub)`` and ``run(args)``: it parses its options, calls the
 stage that computes the answer, and prints it. Bad input prints one line
@@ -19,10 +20,10 @@ import sys
 
 from .. import __version__
 from ..errors import Pm2eError
-from . import check, info, stiffness, view, wrench
+from . import check, info, reproduce, stiffness, view, wrench
 from .common import parse_joint_stiffness  # noqa: F401 - part of the CLI's Python API
 
-COMMANDS = (info, stiffness, wrench, view, check)
+COMMANDS = (info, stiffness, wrench, view, check, reproduce)
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -8,28 +8,14 @@ import pytest
 
 import pm2e_pin
 from pm2e_pin.model.poses import Pose, parse_pose_text
-
-TABLE_3_1 = {  # pose: theta [rad], p_x [m], p_y [m]
-    "I-a": (0.0, 0.180, 0.147), "I-b": (0.0, 0.180, 0.180), "I-c": (0.0, 0.150, 0.150),
-    "I-d": (math.pi / 4, 0.180, 0.140), "I-e": (-math.pi / 2, 0.200, 0.160),
-    "I-f": (0.0, 0.210, 0.170), "I-g": (-math.pi / 4, 0.140, 0.140), "I-h": (0.0, 0.170, 0.190),
-}
-
-
-def app_a_inverse_kinematics(theta, px, py):
-    """App. A.1 with Table A.1 (|a_i| = 38 mm): (q_i1, q_i2, q_i3) per leg."""
-    a = 0.038
-    A = [(px - a * math.cos(theta), py - a * math.sin(theta)),
-         (px + a * math.sin(theta), py - a * math.cos(theta)),
-         (px + a * math.cos(theta), py + a * math.sin(theta))]
-    B = [(-0.0075, 0.1800), (0.1800, -0.0075), (0.3675, 0.1800)]
-    out = []
-    for (ax, ay), (bx, by) in zip(A, B):
-        q1 = math.atan2(ay - by, ax - bx)
-        q2 = math.hypot(ax - bx, ay - by)
-        q3 = 2 * math.pi + theta - q1
-        out.append((q1, q2, q3))
-    return out
+from pm2e_pin.studies.published import (
+    SECT_4_3_1_JOINTS,
+    SECT_4_3_2_JOINTS,
+    TABLE_3_1,
+    TABLE_3_2,
+    app_a_inverse_kinematics,
+    app_b_joint_angles,
+)
 
 
 def same_angle(a, b, tol):
@@ -51,20 +37,16 @@ def test_mechanism_I_joints_equal_appendix_A_inverse_kinematics(mech_I, pose):
 
 def test_griffis_duffy_3rpr_joints_equal_sect_4_3_1(gd_3rpr):
     cfg = pm2e_pin.assemble(gd_3rpr, "GD")
-    printed = {"leg1": (0.9273, 0.5000), "leg2": (0.9037, 0.5992), "leg3": (1.1323, 0.5199)}
-    for leg, (q1, q2) in printed.items():
+    for leg, (q1, q2) in SECT_4_3_1_JOINTS.items():
         r1, p, _ = joint_values(gd_3rpr, cfg, leg)
-        assert same_angle(r1, q1, 1e-4) and abs(p - q2) < 1e-4, leg
+        assert same_angle(r1, float(q1), 1e-4) and abs(p - float(q2)) < 1e-4, leg
 
 
 def test_griffis_duffy_6ups_joints_equal_sect_4_3_2(gd_6ups):
     cfg = pm2e_pin.assemble(gd_6ups, "GD")
-    q1 = [0.5201, 0.8516, 0.1419, 5.8571, 5.9760, 0.3805]
-    q2 = [5.5021, 5.3001, 5.1427, 5.3443, 5.2291, 5.4438]
-    q3 = [0.2278, 0.1928, 0.1815, 0.2044, 0.1380, 0.1612]
-    for i in range(6):
-        u1, u2, p, *_ = joint_values(gd_6ups, cfg, f"leg{i + 1}")
-        assert same_angle(u1, q1[i], 1e-4) and same_angle(u2, q2[i], 1e-4) and abs(p - q3[i]) < 1e-4, i
+    for leg, (q1, q2, q3) in SECT_4_3_2_JOINTS.items():
+        u1, u2, p, *_ = joint_values(gd_6ups, cfg, leg)
+        assert same_angle(u1, float(q1), 1e-4) and same_angle(u2, float(q2), 1e-4) and abs(p - float(q3)) < 1e-4, leg
 
 
 def test_griffis_duffy_6ups_platform_points(gd_6ups):
@@ -136,11 +118,8 @@ def test_serial_arm_pose_from_joint_values_has_zero_residual(ur10):
     assert math.isclose(cfg.joint_value(ur10, "elbow_joint"), 1.515, abs_tol=1e-12)
 
 
-@pytest.mark.parametrize("pose, p_z", [("II-a", 0.197), ("II-b", 0.170), ("II-c", 0.180), ("II-d", 0.190),
-                                       ("II-e", 0.210), ("II-f", 0.220)])
+@pytest.mark.parametrize("pose, p_z", sorted(TABLE_3_2.items()))
 def test_mechanism_II_joints_equal_appendix_B_inverse_kinematics(mech_II, pose, p_z):
-    from frame_model import app_b_joint_angles
-
     cfg = pm2e_pin.assemble(mech_II, pose)
     assert cfg.residual < 1e-12
     expected = app_b_joint_angles(p_z)

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 from conftest import model_path
 from lxml import etree
-from printed import assert_printed
+from printed import assert_published
 from support import MECH_I_POSES
 
 import pm2e_pin
@@ -13,6 +13,7 @@ from pm2e_pin.kinematics.screws import skew, twist_shift
 from pm2e_pin.model.file_format import NS
 from pm2e_pin.statics.cartesian import stiffness
 from pm2e_pin.statics.joint_space import joint_torques
+from pm2e_pin.studies.published import RESOLUTIONS, TABLE_3_2
 
 # ----------------------------------------------------------------------------- published matrices
 
@@ -20,57 +21,33 @@ from pm2e_pin.statics.joint_space import joint_torques
 def test_eq_3_27_mechanism_I_benchmark_pose_I_a(mech_I):
     K = stiffness(mech_I, pm2e_pin.assemble(mech_I, "I-a"), "none").K
     assert K.rows == ("rz", "x", "y")
-    assert_printed(K.values, """
-        0.02 1.83 0
-        1.83 218  0
-        0    0    125""")
+    assert_published(K.values, "Eq. 3.27")
 
 
 def test_eq_3_28_mechanism_I_loaded_pose_I_a(mech_I):
     K = stiffness(mech_I, pm2e_pin.assemble(mech_I, "I-a"), "thesis").K
-    assert_printed(K.values, """
-        0.18 2.01 0
-        2.01 246  0
-        0    0    212""")
+    assert_published(K.values, "Eq. 3.28")
 
 
 def test_eq_4_32_griffis_duffy_3rpr_symmetric(gd_3rpr):
     K = stiffness(gd_3rpr, pm2e_pin.assemble(gd_3rpr, "GD"), "thesis").K
-    assert_printed(K.values, """
-        757.5   -1029.2  838.0
-        -1029.2 2533.6   301.3
-        838.0   301.3    2795.3""")
+    assert_published(K.values, "Eq. 4.32")
 
 
 def test_eq_4_33_griffis_duffy_3rpr_base_moment_arm(gd_3rpr):
     K = stiffness(gd_3rpr, pm2e_pin.assemble(gd_3rpr, "GD"), "thesis", moment_arm="base").K
-    assert_printed(K.values, """
-        47.0    13.3     143.8
-        -1029.2 2533.6   301.3
-        838.0   301.3    2795.3""")
+    assert_published(K.values, "Eq. 4.33")
 
 
 def test_eq_4_34_griffis_duffy_6ups_symmetric(gd_6ups):
     K = stiffness(gd_6ups, pm2e_pin.assemble(gd_6ups, "GD"), "thesis").K
     assert K.rows == ("rx", "ry", "rz", "x", "y", "z")
-    assert_printed(K.values, """
-        114 -29  -90  207  -581 467
-        -29 170  -12  304  5    -837
-        -90 -12  85   -240 517  -212
-        207 304  -240 8000 521  7556
-        -581 5   517  521  3932 521
-        467 -837 -212 7556 521  15061""")
+    assert_published(K.values, "Eq. 4.34")
 
 
 def test_eq_4_35_griffis_duffy_6ups_base_moment_arm(gd_6ups):
     K = stiffness(gd_6ups, pm2e_pin.assemble(gd_6ups, "GD"), "thesis", moment_arm="base").K
-    assert_printed(K.values, """
-        21  -21  -15  207  -75  407
-        -17 41   6    -202 5    -532
-        -39 -3   33   -180 212  -212
-        207 304  -240 8000 521  7556
-        -581 5   517  521  3932 521
-        467 -837 -212 7556 521  15061""")
+    assert_published(K.values, "Eq. 4.35")
 
 
 def test_sect_3_3_1_minimum_diagonal_and_thresholds(mech_I):
@@ -83,6 +60,8 @@ def test_sect_3_3_1_minimum_diagonal_and_thresholds(mech_I):
     assert round(k_p, 1) == 194.1 and round(k_p, -1) == 190
     assert round(k_phi / 80 + 2 / 4000, 4) == 0.0027
     assert round(k_p / 2000 + 2 / 100, 3) == 0.117
+    eps = RESOLUTIONS  # Eqs. 3.20-3.21 as the package holds them
+    assert (eps["eps_dphi"], eps["eps_dp"], eps["eps_m"], eps["eps_f"]) == (1 / 80, 1 / 2000, 1 / 4000, 1 / 100)
 
 
 # ----------------------------------------------------------------------------- physics
@@ -276,35 +255,20 @@ def test_exact_K_is_symmetric_at_an_equilibrium(gd_6ups):
 
 # ----------------------------------------------------------------------------- Mechanism II (Ch. 3)
 
-MECH_II_POSES = ["II-a", "II-b", "II-c", "II-d", "II-e", "II-f"]
-# THESIS-NOTES: these three entries of Eq. 3.29 come out 98.447 and 78.826 (printed 98.5, 78.9);
-# no single printed parameter explains it without breaking Eq. 3.30, which matches in all 36.
-EQ_3_29_MISPRINTS = {(4, 4): 98.447, (4, 5): 78.826, (5, 4): 78.826}
+MECH_II_POSES = list(TABLE_3_2)
 
 
 def test_eq_3_29_mechanism_II_loading_without_structural_compliance(mech_II):
+    """33 of 36 entries; THESIS-NOTES: K(y,y) and K(y,z) come out 98.447 and 78.826 (printed 98.5,
+    78.9), no single printed parameter explains it without breaking Eq. 3.30 (studies/published.py)."""
     K = stiffness(mech_II, pm2e_pin.assemble(mech_II, "II-a"), "thesis", structural=False).K
     assert K.rows == ("rx", "ry", "rz", "x", "y", "z")
-    assert_printed(K.values, """
-        0.01 0    0 0     0.88 0.71
-        0    0.02 0 -1.77 0    0
-        0    0    0 0     0    0
-        0   -1.77 0 197   0    0
-        0.88 0    0 0     98.5 78.9
-        0.71 0    0 0     78.9 189""", skip=EQ_3_29_MISPRINTS)
-    for (i, j), value in EQ_3_29_MISPRINTS.items():
-        assert round(K.values[i, j], 3) == value
+    assert_published(K.values, "Eq. 3.29")
 
 
 def test_eq_3_30_mechanism_II_loading_and_structural_compliance(mech_II):
     K = stiffness(mech_II, pm2e_pin.assemble(mech_II, "II-a"), "thesis", structural=True).K
-    assert_printed(K.values, """
-        2.74 0     0     0     21.1 0.66
-        0    1.38  -1.16 -11.8 0    0
-        0    -1.16 5.77  13.0  0    0
-        0    -11.8 13.0  296   0    0
-        21.1 0     0     0     319  73.0
-        0.66 0     0     0     73.0 175""")
+    assert_published(K.values, "Eq. 3.30")
 
 
 def test_sect_3_3_2_minimum_diagonal_and_thresholds(mech_II):

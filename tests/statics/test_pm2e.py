@@ -8,18 +8,14 @@ import sys
 import numpy as np
 import pytest
 from conftest import ROOT, model_path
-from printed import assert_printed
+from printed import assert_published
 
 import pm2e_pin
 from pm2e_pin.model.graph import pm2e_graph
 from pm2e_pin.model.poses import Pose, displaced, parse_pose_text
 from pm2e_pin.statics.pm2e import differential_wrench, static_wrenches
 from pm2e_pin.statics.pm2e_jacobian import inverse_jacobian, leg_wrenches, pm2e_jacobian
-
-TABLE_6_1 = ["III-a", "III-b", "III-c", "III-d", "III-e"]
-TABLE_5_1 = ["a0", "a1", "a2", "b0", "b1", "b2", "c0", "c1", "c2", "d0", "d1", "d2", "e0", "e1", "e2", "f0",
-             "f1", "f2"]
-TABLE_6_2 = ["IV-a", "IV-b", "IV-c", "IV-d", "IV-e", "IV-f"]
+from pm2e_pin.studies.published import TABLE_5_1, TABLE_6_1, TABLE_6_2
 
 
 def K_of(mech, pose, loading, **kw):
@@ -66,24 +62,12 @@ def test_graph_of_mechanism_IV_and_of_the_five_legged_pm2e(mech_IV, five):
 def test_eq_6_34_mechanism_III_thesis_pose_III_a(mech_III):
     K = K_of(mech_III, "III-a", "thesis", frame="measurement")
     assert K.rows == ("e1.rz", "e1.x", "e1.y", "e2.rz", "e2.x", "e2.y")
-    assert_printed(K.values, """
-        1  0    5   0 0   -5
-        0  366  0   0 -85 0
-        5  0    255 0 0   40
-        0  0    0   0 0   0
-        0  -85  0   0 366 0
-        -5 0    40  0 0   255""")
+    assert_published(K.values, "Eq. 6.34")
 
 
 def test_eq_6_35_mechanism_III_unloaded_pose_III_a(mech_III):
     K = K_of(mech_III, "III-a", "none", frame="measurement")
-    assert_printed(K.values, """
-        0 0   0   0 0   0
-        0 309 0   0 -88 0
-        0 0   111 0 0   111
-        0 0   0   0 0   0
-        0 -88 0   0 309 0
-        0 0   111 0 0   111""")
+    assert_published(K.values, "Eq. 6.35")
 
 
 def test_sect_6_4_1_minimum_translational_stiffness_and_threshold(mech_III):

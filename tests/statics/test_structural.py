@@ -12,8 +12,8 @@ from pm2e_pin.model.elements import beam_compliance, flexure_compliance, flexure
 from pm2e_pin.model.file_format import Beam, CrossFlexure
 from pm2e_pin.statics.cartesian import stiffness
 from pm2e_pin.statics.structural import chain_compliance
+from pm2e_pin.studies.published import TABLE_3_2
 
-TABLE_3_2 = {"II-a": 0.197, "II-b": 0.170, "II-c": 0.180, "II-d": 0.190, "II-e": 0.210, "II-f": 0.220}
 LINK = Beam("l", "link", (0, 0, 0), (0, 0, 0), 0.135, 0.003, 0.016, 1.95e9, 740e6, "polar")
 FLEXURE = CrossFlexure("f", "j", 0.009, 0.002, 0.040, 1.95e9, 740e6)
 

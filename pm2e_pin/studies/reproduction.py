@@ -1,0 +1,499 @@
+"""``pm2e reproduce``: every model-derived result the thesis prints, recomputed from the bundled
+model files and set beside the printed value.
+
+An item (an equation, a table, a section's figures) has entries: what is printed (as text, so
+that its precision is known, :mod:`.published`), what the package computes, and whether the two
+agree to the printed digits. Its status is ``reproduced`` (every printed entry agrees),
+``documented-difference`` (the ones that do not are listed in :mod:`.published` with the value
+the package computes instead, and that value still comes out) or ``regressed`` (anything else).
+``docs/thesis-reproduction.md`` is :func:`to_markdown` of :func:`reproduce`.
+"""
+from __future__ import annotations
+
+import math
+import os
+import tempfile
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import Pm2eError
+from ..kinematics.assembly import assemble
+from ..labelled import unit_of, wrench_unit
+from ..model.mechanism import Mechanism, load_mechanism
+from ..statics.cartesian import stiffness
+from ..statics.pm2e import static_wrenches
+from . import published as P
+from .thresholds import minimum_diagonal, thresholds
+
+STATUSES = ("reproduced", "documented-difference", "regressed")
+
+
+@dataclass
+class Entry:
+    name: str
+    computed: float
+    unit: str
+    printed: str | None = None  # as printed; None: computed for comparison only
+    agrees: bool | None = None
+    documented: str | None = None  # the reason, where a printed value is documented not to come out
+    decimals: int | None = None  # decimals to show (the documented value's), if more than printed
+
+
+@dataclass
+class Item:
+    item: str
+    source: str
+    entries: list = field(default_factory=list)
+    agree: str = ""
+    status: str = ""
+    note: str = ""
+    layout: dict = field(default_factory=dict)  # how the markdown arranges the entries (not in the JSON)
+
+    def as_json(self) -> dict:
+        d = asdict(self)
+        d.pop("layout")
+        for e in d["entries"]:
+            e.pop("decimals")
+        return d
+
+
+def judge(item: Item, what: str = "entries") -> Item:
+    """Set ``agree`` and ``status`` from the entries."""
+    shown = [e for e in item.entries if e.printed is not None]
+    ok = sum(1 for e in shown if e.agrees)
+    documented = [e for e in shown if not e.agrees and e.documented]
+    bad = [e for e in shown if not e.agrees and not e.documented]
+    item.agree = f"{ok} of {len(shown)} {what} to the printed digits"
+    if documented:
+        item.agree += f"; {len(documented)} documented difference{'s' if len(documented) > 1 else ''} (" + \
+            ", ".join(e.name for e in documented) + ")"
+    if bad:
+        item.agree += "; differs: " + ", ".join(e.name for e in bad)
+    item.status = "regressed" if bad else "documented-difference" if documented else "reproduced"
+    return item
+
+
+def printed_entry(name: str, computed: float, unit: str, printed: str, documented=None,
+                  zero_decimals: int | None = None) -> Entry:
+    """A computed value against a printed one; ``documented`` (:class:`~.published.DocumentedDifference`)
+    accepts a known difference if the documented value still comes out."""
+    e = Entry(name, float(computed), unit, printed, P.agrees(computed, printed, zero_decimals))
+    if not e.agrees and documented is not None and documented.holds(computed):
+        e.documented = documented.reason
+    if documented is not None:
+        e.decimals = documented.decimals
+    return e
+
+
+# ----------------------------------------------------------------------------- the models
+
+
+def models_dir(explicit: str | os.PathLike | None = None) -> Path:
+    """The bundled ``models/``: ``explicit``, else ``./models``, else the source tree's."""
+    candidates = [Path(explicit)] if explicit else [Path("models"), Path(__file__).resolve().parents[2] / "models"]
+    for d in candidates:
+        if (d / "mechanism_I.urdf").is_file():
+            return d
+    raise Pm2eError(str(candidates[0]), None, "the bundled model files are not there (run from a clone of "
+                    "pm2e-pin, or give --models DIR)")
+
+
+class Models:
+    """The bundled mechanisms, loaded once, and their assembled poses."""
+
+    def __init__(self, directory: Path):
+        self.directory = directory
+        self._mech: dict = {}
+        self._cfg: dict = {}
+
+    def mech(self, name: str) -> Mechanism:
+        if name not in self._mech:
+            self._mech[name] = load_mechanism(self.directory / name)
+        return self._mech[name]
+
+    def cfg(self, name: str, pose: str):
+        if (name, pose) not in self._cfg:
+            self._cfg[name, pose] = assemble(self.mech(name), pose)
+        return self._cfg[name, pose]
+
+    def K(self, name: str, pose: str, loading: str, **kw):
+        return stiffness(self.mech(name), self.cfg(name, pose), loading, **kw).K
+
+
+# ----------------------------------------------------------------------------- items
+
+
+def matrix_item(models: Models, pm: P.PrintedMatrix) -> Item:
+    K = models.K(pm.model, pm.pose, pm.loading, structural=pm.structural, moment_arm=pm.moment_arm, frame=pm.frame)
+    printed = pm.rows
+    zeros = P.finest_decimals(printed)
+    item = Item(pm.item, f"`{pm.model}`, pose `{pm.pose}`, `{pm.options}`",
+                layout={"kind": "matrix", "rows": list(K.rows), "cols": list(K.cols)})
+    for i, row in enumerate(printed):
+        for j, text in enumerate(row):
+            r, c = K.rows[i], K.cols[j]
+            item.entries.append(printed_entry(f"K[{r},{c}]", K.values[i, j], unit_of(r, c), text,
+                                              pm.misprints.get((i, j)), zeros))
+    return judge(item)
+
+
+def _note_3_28(models: Models, item: Item) -> None:
+    exact = models.K("mechanism_I.urdf", "I-a", "exact")["rz", "rz"]
+    item.entries.append(Entry("K[rz,rz], loading exact", exact, "N m/rad"))
+    item.note = (f"The thesis's loading term differentiates each leg's wrench with its attachment vector a_i held "
+                 f"constant (docs/loading-term.md); the exact derivative of the equilibrium wrench gives "
+                 f"K[rz,rz] = {exact:.4f} N m/rad instead of {item.entries[0].computed:.4f}.")
+
+
+def _note_3_29(models: Models, item: Item) -> None:
+    item.note = ("Without structural compliance (Eq. 3.18: zero stiffness in the constrained directions). Three "
+                 "entries are taken as misprints: " + "; ".join(
+                     f"{e.name} = {e.computed:.3f} (printed {e.printed})" for e in item.entries if e.documented) +
+                 f"; {P._EQ_3_29_MISPRINT}.")
+
+
+def _note_3_30(models: Models, item: Item) -> None:
+    mech, cfg = models.mech("mechanism_II.urdf"), models.cfg("mechanism_II.urdf", "II-a")
+    polar = stiffness(mech, cfg, "thesis").K["y", "y"]
+    venant = stiffness(mech, cfg, "thesis", torsion="saint-venant").K["y", "y"]
+    item.entries.append(Entry("K[y,y], torsion saint-venant", venant, "N/m"))
+    item.note = (f"The links' torsion with the polar moment I_x, as Eq. 3.12 prints it (`torsion=\"polar\"`); with "
+                 f"the Saint-Venant torsion constant of the 3 x 16 mm bar, the physical value, K[y,y] is "
+                 f"{venant:.1f} N/m instead of {polar:.1f} ({(venant / polar - 1) * 100:+.0f} %; "
+                 "docs/structural-compliance.md).")
+
+
+def _note_4_35(models: Models, item: Item) -> None:
+    """The base points b_4 = b_5 as printed (y = 0.06062) against the exact equilateral value."""
+    src = (models.directory / "griffis_duffy_6ups.urdf").read_text()
+    exact_y = 0.07 * math.sin(math.pi / 3)
+    edited = src.replace('xyz="0.035 0.06062 0"', f'xyz="0.035 {exact_y!r} 0"')
+    if edited == src:
+        raise Pm2eError(str(models.directory / "griffis_duffy_6ups.urdf"), None, "base points b_4, b_5 not found")
+    with tempfile.TemporaryDirectory() as d:
+        f = Path(d) / "griffis_duffy_6ups.urdf"
+        f.write_text(edited)
+        mech = load_mechanism(f)
+        K = stiffness(mech, assemble(mech, "GD"), "thesis", moment_arm="base").K
+    value = K["rx", "y"]
+    item.entries.append(Entry("K[rx,y] with b_4,y = b_5,y = u sin 60 deg", value, "N m/m"))
+    printed = next(e for e in item.entries if e.name == "K[rx,y]")
+    item.note = (f"The base points b_4 = b_5 are used as printed in Sect. 4.3.2, y = 0.06062 m: with the exact "
+                 f"equilateral value u sin 60 deg = {exact_y:.7f} m, K[rx,y] is {value:.3f} and rounds to "
+                 f"{round(value):.0f} where the thesis prints {printed.printed} (with the printed value: "
+                 f"{printed.computed:.3f}). Moment arm from the base point b_i (Sect. 4.2.3), the inconsistent "
+                 "model with which Griffis and Duffy got their asymmetric matrix.")
+
+
+def _note_6_34(models: Models, item: Item) -> None:
+    exact = models.K("mechanism_III.urdf", "III-a", "exact", frame="measurement")
+    pairs = [("e1.x", "e1.x"), ("e1.x", "e2.x"), ("e1.y", "e1.y"), ("e1.y", "e2.y"), ("e1.rz", "e1.rz")]
+    for r, c in pairs:
+        item.entries.append(Entry(f"K[{r},{c}], loading exact", exact[r, c], unit_of(r, c)))
+    thesis = {e.name: e.computed for e in item.entries}
+    item.note = ("The thesis holds the end-effector serial chains' twists at their end on EE2 (THESIS-NOTES), "
+                 "which gives EE1, and only EE1, rotational entries. No moment reaches the jaws (revolutes at "
+                 "p_e), and the exact K has none; it is stiffer in the translations: " + ", ".join(
+                     f"K[{r},{c}] {exact[r, c]:.1f} against {thesis[f'K[{r},{c}]']:.1f}" for r, c in pairs[:4]) +
+                 " (N/m), the direction of the underestimation the thesis measured (docs/validation.md). The "
+                 "measurement frames of Mechanism III are the EE frames (h_s = 0, Sect. 6.3.2).")
+
+
+def _note_6_35(models: Models, item: Item) -> None:
+    tie = next(e for e in item.entries if e.name == "K[e1.y,e1.y]")
+    item.note = (f"K[e1.y,e1.y] = {tie.computed:.4f} N/m, k/2 of the 221 N/m springs: an exact tie, printed "
+                 f"{tie.printed} (either rounding is accepted).")
+
+
+MATRIX_NOTES = {"Eq. 3.27": lambda m, i: setattr(i, "note", "J_e^-T K_qe J_e^-1 (Eq. 3.9), no loading term."),
+                "Eq. 3.28": _note_3_28, "Eq. 3.29": _note_3_29, "Eq. 3.30": _note_3_30,
+                "Eq. 4.32": lambda m, i: setattr(i, "note", "The spring's moment arm from the platform point "
+                                                "(the consistent model); reference point: the platform point "
+                                                "that coincides with the origin (Sect. 4.2.1)."),
+                "Eq. 4.33": lambda m, i: setattr(i, "note", "Moment arm from the base point b_i (Sect. 4.2.3): "
+                                                "the inconsistent model that gives the asymmetric matrix."),
+                "Eq. 4.34": lambda m, i: setattr(i, "note", "ZXZ angles (pi/2, 3 pi/4, 0.9553) as URDF "
+                                                "roll-pitch-yaw; reference point at the origin."),
+                "Eq. 4.35": _note_4_35, "Eq. 6.34": _note_6_34, "Eq. 6.35": _note_6_35}
+
+
+def _same_turn(value: float, reference: float) -> float:
+    """``value`` moved by whole turns next to ``reference`` (joint angles are compared modulo 2 pi)."""
+    return reference + math.remainder(value - reference, 2 * math.pi)
+
+
+def joints_item(models: Models, item: str, model: str, expected: dict, note: str, layout_cols: list[str],
+                digits: int | None = None, documented: dict | None = None) -> Item:
+    """Joint values against printed ones (``digits=None``: ``expected`` holds printed text) or
+    against the thesis's closed form evaluated to ``digits`` decimals."""
+    mech = models.mech(model)
+    out = Item(item, f"`{model}`, " + ", ".join(f"`{p}`" for p in sorted({k[0] for k in expected})),
+               note=note, layout={"kind": "joints", "cols": layout_cols})
+    for (pose, chain, k), want in expected.items():
+        cfg = models.cfg(model, pose)
+        j = mech.chain(chain).joints[k]
+        value = float(cfg.q[j.idx_q])
+        text = want if digits is None else f"{want:.{digits}f}"
+        if j.kind == "revolute":
+            value = _same_turn(value, float(text))
+        out.entries.append(printed_entry(f"{pose} {chain} {layout_cols[k]}", value, "rad" if j.kind == "revolute"
+                                         else "m", text, (documented or {}).get((chain, k))))
+    return judge(out, "joint values")
+
+
+def joint_items(models: Models) -> list[Item]:
+    app_a = {(pose, f"leg{i}", k): v for pose, (th, x, y) in P.TABLE_3_1.items()
+             for i, qs in enumerate(P.app_a_inverse_kinematics(th, x, y), start=1) for k, v in enumerate(qs)}
+    app_b = {(pose, f"leg{i}", k): v for pose, pz in P.TABLE_3_2.items() for i in (1, 2, 3)
+             for k, v in enumerate(P.app_b_joint_angles(pz))}
+    gd3 = {("GD", leg, k): v for leg, qs in P.SECT_4_3_1_JOINTS.items() for k, v in enumerate(qs)}
+    gd6 = {("GD", leg, k): v for leg, qs in P.SECT_4_3_2_JOINTS.items() for k, v in enumerate(qs)}
+    closed = "The thesis prints the closed-form inverse kinematics; it is evaluated with the printed parameters " \
+             "({}) to 6 decimals and compared with the assembled joints (angles modulo 2 pi)."
+    return [
+        joints_item(models, "App. A.1", "mechanism_I.urdf", app_a, closed.format("Table A.1, |a_i| = 38 mm") +
+                    " All poses of Table 3.1.", ["q1", "q2", "q3"], digits=6),
+        joints_item(models, "App. B", "mechanism_II.urdf", app_b, closed.format("l_1, l_2, L_B, L_A, h_B, h_E") +
+                    " All poses of Table 3.2.", ["q1", "q2", "q3"], digits=6),
+        joints_item(models, "Sect. 4.3.1", "griffis_duffy_3rpr.urdf", gd3, "Joint values printed to 4 decimals "
+                    "(q_i1 rad, q_i2 m).", ["q1", "q2"]),
+        joints_item(models, "Sect. 4.3.2", "griffis_duffy_6ups.urdf", gd6, "Joint values printed to 4 decimals "
+                    "(q_i1, q_i2 rad: the U joint; q_i3 m: the spring leg). " + " ".join(
+                        f"{chain} q{k + 1}: {d.reason}." for (chain, k), d in P.SECT_4_3_2_DOCUMENTED.items()),
+                    ["q1", "q2", "q3"], documented=P.SECT_4_3_2_DOCUMENTED),
+    ]
+
+
+def thresholds_item(models: Models, pt: P.PrintedThresholds) -> Item:
+    mech = models.mech(pt.model)
+    Ks = [(p, stiffness(mech, models.cfg(pt.model, p), "thesis", frame=pt.frame).K) for p in pt.poses]
+    low = minimum_diagonal(Ks)
+    dm, df = thresholds(low.k_phi, low.k_p, P.RESOLUTIONS)
+    frame = "E (reference point, world axes)" if pt.frame == "ee" else "the measurement frames"
+    item = Item(pt.item, f"`{pt.model}`, poses {pt.poses[0]} ... {pt.poses[-1]}, `--loading thesis`, K in {frame}",
+                layout={"kind": "list"})
+    values = {"k_phi_min": (low.k_phi, "N m/rad"), "k_p_min": (low.k_p, "N/m"), "dm": (dm, "N m"), "df": (df, "N")}
+    names = {"k_phi_min": "k_phi,min", "k_p_min": "k_p,min", "dm": "dm_thres", "df": "df_thres"}
+    for key, (value, unit) in values.items():
+        text = getattr(pt, key)
+        if text is None:
+            item.entries.append(Entry(names[key], value, unit))
+        else:
+            item.entries.append(printed_entry(names[key], value, unit, text, pt.documented.get(key)))
+    judge(item, "figures")
+    where = f"k_phi,min at {low.where_phi}, k_p,min at {low.where_p}"
+    eps = ", ".join(f"{k} = 1/{1 / v:.0f} {P.RESOLUTION_UNITS[k]}" for k, v in P.RESOLUTIONS.items())
+    reasons = "".join(f" {names[k]}: {d.reason}." for k, d in pt.documented.items())
+    item.note = (f"{pt.equations} with the resolutions of Eqs. 3.20-3.21 (6.24-6.25): {eps}; {where}."
+                 f"{reasons}")
+    return item
+
+
+def table_5_1_item(models: Models) -> Item:
+    """The static wrench predictions of Eq. 5.62 at Table 5.1's poses, in the measurement frames."""
+    model = "mechanism_IV.urdf"
+    mech = models.mech(model)
+    item = Item("Table 5.1", f"`{model}`, poses a0 ... f2, `pm2e wrench --frame measurement`",
+                layout={"kind": "wrenches"})
+    forces, moments = {}, {}
+    for pose in P.TABLE_5_1:
+        W = static_wrenches(mech, models.cfg(model, pose), "measurement")
+        for axis, value in zip(W.axes, W.values):
+            item.entries.append(Entry(f"{pose} {axis}", float(value), wrench_unit(axis)))
+        forces[pose] = max(abs(W[a]) for a in W.axes if not a.split(".")[-1].startswith("r"))
+        moments[pose] = max(abs(W[a]) for a in W.axes if a.split(".")[-1].startswith("r"))
+    f_rest = max(v for p, v in forces.items() if p != "a0")
+    m_rest = max(v for p, v in moments.items() if p != "a0")
+    ratio_f, ratio_m = forces["a0"] / f_rest, moments["a0"] / m_rest
+    item.entries.insert(0, Entry("a0: largest force / largest force elsewhere", ratio_f, "-",
+                                 "approximately zero", ratio_f < 0.03))
+    item.entries.insert(1, Entry("a0: largest moment / largest moment elsewhere", ratio_m, "-",
+                                 "approximately zero", ratio_m < 0.03))
+    judge(item, "claims")
+    item.agree = item.agree.replace("to the printed digits", "(below 3 %)")
+    item.note = ("The thesis prints no predicted wrench values (Figs. 5.7-5.9 are not in the text) but says that "
+                 f"the net wrench at a0 is approximately zero (Sect. 5.6.2): legs 1 and 3 are torque-free there, "
+                 f"so a0's largest force is {forces['a0']:.4f} N against {f_rest:.3f} N elsewhere. Measured "
+                 f"against these predictions the thesis reports {P.MEASURED['Table 5.2']} (`pm2e validate "
+                 "--static`).")
+    return item
+
+
+def reproduce(directory: str | os.PathLike | None = None) -> list[Item]:
+    """Every item, in the order of the thesis."""
+    models = Models(models_dir(directory))
+    items = []
+    for pm in P.MATRICES:
+        item = matrix_item(models, pm)
+        MATRIX_NOTES[pm.item](models, item)
+        items.append(item)
+    items += joint_items(models)
+    items += [thresholds_item(models, pt) for pt in P.THRESHOLDS]
+    items.append(table_5_1_item(models))
+    order = ["Eq. 3.27", "Eq. 3.28", "Eq. 3.29", "Eq. 3.30", "Sect. 3.3.1", "Sect. 3.3.2", "Eq. 4.32", "Eq. 4.33",
+             "Eq. 4.34", "Eq. 4.35", "Sect. 4.3.1", "Sect. 4.3.2", "Table 5.1", "Eq. 6.34", "Eq. 6.35", "Sect. 6.4.1",
+             "Sect. 6.4.2", "App. A.1", "App. B"]
+    return sorted(items, key=lambda i: order.index(i.item))
+
+
+# ----------------------------------------------------------------------------- output
+
+
+def to_json(items: list[Item]) -> list[dict]:
+    return [i.as_json() for i in items]
+
+
+def _fmt(e: Entry) -> str:
+    """The computed value to the printed value's decimals (at least as many as are printed)."""
+    try:
+        decimals = max(P.printed_decimals(e.printed), e.decimals or 0, 0)
+    except (TypeError, ArithmeticError):  # nothing printed, or a printed claim in words
+        return f"{e.computed:.6g}"
+    return f"{round(e.computed, decimals) + 0.0:.{decimals}f}"  # + 0.0: no "-0"
+
+
+def _matrix_md(item: Item) -> list[str]:
+    rows, cols = item.layout["rows"], item.layout["cols"]
+    by = {e.name: e for e in item.entries}
+    out = ["| printed / computed | " + " | ".join(cols) + " |", "|---|" + "---|" * len(cols)]
+    for r in rows:
+        cells = []
+        for c in cols:
+            e = by[f"K[{r},{c}]"]
+            mark = "" if e.agrees else " **(documented)**" if e.documented else " **(differs)**"
+            shown = _fmt(e)
+            if e.agrees and shown != e.printed:  # a tie (110.5 printed 111): one more decimal
+                shown = f"{e.computed:.{max(P.printed_decimals(e.printed), 0) + 1}f}"
+            cells.append(f"{e.printed} / {shown}{mark}" if e.printed != shown or mark else e.printed)
+        out.append(f"| **{r}** | " + " | ".join(cells) + " |")
+    return out
+
+
+def _list_md(entries: list[Entry]) -> list[str]:
+    out = ["| entry | printed | computed | unit | agrees |", "|---|---|---|---|---|"]
+    for e in entries:
+        agrees = "yes" if e.agrees else "documented" if e.documented else "no" if e.agrees is False else ""
+        out.append(f"| {e.name} | {e.printed if e.printed is not None else ''} | {_fmt(e)} | {e.unit} | {agrees} |")
+    return out
+
+
+def _joints_md(item: Item) -> list[str]:
+    cols = item.layout["cols"]
+    groups: dict = {}
+    for e in item.entries:
+        pose, chain, joint = e.name.split(" ")
+        groups.setdefault((pose, chain), {})[joint] = e
+    out = ["| pose | chain | " + " | ".join(f"{c}: printed / computed" for c in cols) + " |",
+           "|---|---|" + "---|" * len(cols)]
+    for (pose, chain), es in groups.items():
+        cells = []
+        for c in cols:
+            e = es[c]
+            cells.append(f"{e.printed} / {_fmt(e)}" + ("" if e.agrees else " **(differs)**"))
+        out.append(f"| {pose} | {chain} | " + " | ".join(cells) + " |")
+    return out
+
+
+def _wrenches_md(item: Item) -> list[str]:
+    claims = [e for e in item.entries if e.printed is not None]
+    values = [e for e in item.entries if e.printed is None]
+    axes = list(dict.fromkeys(e.name.split(" ")[1] for e in values))
+    out = _list_md(claims) + ["", "Predicted wrenches in the measurement frames (N m, N):", "",
+                              "| pose | " + " | ".join(axes) + " |", "|---|" + "---|" * len(axes)]
+    for pose in dict.fromkeys(e.name.split(" ")[0] for e in values):
+        out.append(f"| {pose} | " + " | ".join(f"{round(e.computed, 4) + 0.0:.4f}" for e in values
+                                                 if e.name.startswith(pose + " ")) + " |")
+    return out
+
+
+HEADER = """# Reproducing the thesis
+
+Generated by `pm2e reproduce --markdown` (do not edit by hand; `tests/studies/test_reproduction.py`
+keeps this file equal to the command's output, and `pm2e reproduce` exits with status 1 if
+anything regresses). Every computed value below is computed now by the package from a bundled
+model file in `models/`, which `scripts/generate_models.py` writes from the printed
+parameters; the printed values are in `pm2e_pin/studies/published.py`, which the tests use
+too. A computed value agrees if it rounds to the printed one (within half a unit of its
+last printed digit; a printed 0 in a matrix to the matrix's finest printed precision).
+`documented-difference`: the printed value does not come out, for the reason given, and the
+package's value is asserted instead.
+"""
+
+DECISIONS = """## What had to be decided, and why
+
+- **Sign of the spring torque.** `tau = -k (q - q0)` (Eqs. 4.2, 5.66, 6.15). Eq. 3.8 prints
+  `+k (q - q0)`; with it the loaded Eq. 3.28 does not come out, and the physics (a stretched
+  spring pulls the platform towards the base) says `-`.
+- **The thesis's loading term** holds the attachment vectors a_i constant while it
+  differentiates (docs/loading-term.md). That is what reproduces Eqs. 3.28, 4.32 and 4.34;
+  the exact derivative differs in the rotational entries (Eq. 3.28 above).
+- **Reference points.** Mechanism I: moments about the EE frame origin p (Sect. 3.2.2).
+  Griffis-Duffy: about the EE point coinciding with the world origin (Sect. 4.2.1), written
+  `<pm2e:reference world="0 0 0"/>`. Mechanism II: about O' below the EE frame
+  (THESIS-NOTES.md: not printed, the only point for which the moment couplings of Eqs. 3.29
+  and 3.30 come out). Mechanism IV: K is mapped to the measurement frames above the EE frames
+  (Eq. 6.26).
+- **Measurement frames** (`<pm2e:measurement>`, `--frame measurement`): Mechanism I's is the
+  sensor frame A of Fig. 3.7, at p and turned with the platform; Mechanism II's is at O', EE
+  axes; Mechanism III's coincide with the EE frames; Mechanism IV's are h_s above them. The
+  thresholds of Ch. 3 are computed with K in the frame E of Eq. 3.22 (world axes), those of
+  Ch. 6 in the measurement frames (Eqs. 6.26, 6.31-6.32).
+- **ZXZ angles** of the 6-UPS platform are converted to URDF roll-pitch-yaw by the generator;
+  the pose is the same rotation. The spherical joints are three revolutes about the local x,
+  y, z axes (the thesis's s_i4, s_i5, s_i6); K does not depend on this.
+- **Assumed limits** (not printed): the prismatic and flexure joint limits only make far poses
+  unreachable with a clear error; every published pose lies inside them.
+- **Mechanism II**: geometry, element frames and the reading of Eq. 3.13 as stiffnesses as
+  THESIS-NOTES.md gives them (docs/structural-compliance.md); G as printed for the flexures and
+  the links.
+- **Mechanism III** as THESIS-NOTES.md gives it (rhombic loop, n2 and n4 the second links of the
+  end-effector chains). The thesis's derivative holds the end-effector chains' twists at their
+  end on EE2 and uses the angles of M_t for dq/dx; pm2e-pin's `thesis` variant does exactly that
+  for any PM2E.
+- **Mechanism IV**'s K (Eq. 6.36) is garbled in the thesis: there is no published matrix to
+  reproduce, and its tests check the physics instead (symmetry, finite differences along the
+  DoFs). Legs 1 and 3 are Mechanism II legs with a post l_3 (never printed) that makes pose a0
+  torque-free for them; leg 2 is RRRR; the loop links' section is as Mechanism II's links
+  (unverified). The printed wrenches of actuation of the end-effector chains (E.38-E.40) are not
+  reciprocal to the printed twists of restriction; pm2e-pin uses the reciprocal basis. Leg 2's
+  twists of restriction (Eqs. E.29-E.30) depend on the pose and are not stated in the file: the
+  default rule is used, which changes the `thesis` loading term but not the unloaded K.
+"""
+
+
+def to_markdown(items: list[Item]) -> str:
+    out = [HEADER, "| item | model, pose, options | agreement | status |", "|---|---|---|---|"]
+    for i in items:
+        out.append(f"| [{i.item}](#{_anchor(i.item)}) | {i.source} | {i.agree} | {i.status} |")
+    out.append("")
+    for i in items:
+        out += [f"## {i.item}", "", f"{i.source}: **{i.status}**, {i.agree}.", ""]
+        kind = i.layout.get("kind")
+        if kind == "matrix":
+            out += _matrix_md(i)
+            extra = [e for e in i.entries if e.printed is None]
+            if extra:
+                out += ["", "Computed for comparison:", ""] + _list_md(extra)
+        elif kind == "joints":
+            out += _joints_md(i)
+        elif kind == "wrenches":
+            out += _wrenches_md(i)
+        else:
+            out += _list_md(i.entries)
+        out += ["", i.note, ""]
+    out.append(DECISIONS)
+    return "\n".join(out)
+
+
+def _anchor(title: str) -> str:
+    return "".join(c for c in title.lower().replace(" ", "-") if c.isalnum() or c == "-")
+
+
+def any_regressed(items: list[Item]) -> bool:
+    return any(i.status == "regressed" for i in items)
+
+
+def finite(items: list[Item]) -> bool:
+    return all(np.isfinite(e.computed) for i in items for e in i.entries)
