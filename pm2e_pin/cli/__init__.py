@@ -8,6 +8,9 @@
               [--chain CHAIN] [--html OUT.html]
     pm2e check MODEL... [--expect FILE] [--update] [--junit-xml OUT.xml] [--json]
     pm2e reproduce [--json|--markdown] [--models DIR] [-o FILE]
+    pm2e validate MODEL DATA [--models none,thesis,exact,differential] [--report DIR] [--static] [--power]
+    pm2e simulate-measurements MODEL [--poses ...] [--displacements ...] --truth VARIANT -o DATA [--noise ...]
+              [--seed ...]
 
 Each command module has ``add_parser(sub)`` and ``run(args)``: it parses its options, calls the
 stage that computes the answer, and prints it. Bad input prints one line
@@ -20,10 +23,10 @@ import sys
 
 from .. import __version__
 from ..errors import Pm2eError
-from . import check, info, reproduce, stiffness, view, wrench
+from . import check, info, reproduce, simulate_measurements, stiffness, validate, view, wrench
 from .common import parse_joint_stiffness  # noqa: F401 - part of the CLI's Python API
 
-COMMANDS = (info, stiffness, wrench, view, check, reproduce)
+COMMANDS = (info, stiffness, wrench, view, check, reproduce, validate, simulate_measurements)
 
 
 def build_parser() -> argparse.ArgumentParser:

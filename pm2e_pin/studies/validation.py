@@ -1,0 +1,492 @@
+"""Validation against measurements: the workflow of Sects. 3.2.5, 3.3, 5.6-5.7 and 6.3-6.4.
+
+For every record (one sensor, one displacement at one pose, :mod:`.measurements`) and every
+model:
+
+- the measured wrench change in the comparison frame F, fixed in space where the sensor frame
+  was before the displacement (``measurement``, Eq. 6.30) or at the reference point with world
+  axes (``ee``, the frame E of Eq. 3.22): the reading after, mapped from the moved sensor frame
+  B to F, minus the reading before, mapped from A to F;
+- the predicted change: -K dx (Eqs. 3.23, 6.1) with K of the variant (``none``, ``thesis``,
+  ``exact``; ``-rigid``: without structural compliance), mapped to F (Eq. 6.26). The ``exact``
+  K is the derivative about reference points that move with the end-effectors; F does not move,
+  so its prediction adds the moment of the preload about the moved point, dp x f. ``differential``
+  (Eq. 6.29): the wrench at the displaced pose, re-assembled, minus the wrench at the pose; where
+  the joints cannot reach the displaced pose (a constrained direction of Mechanism IV) the record
+  says so and has no differential value;
+- the thresholds dm_thres, df_thres (Eqs. 3.24-3.25, 6.31-6.32, :mod:`.thresholds`) from the
+  smallest diagonal entries of the thesis's K in F over the data's poses and the record's
+  resolutions; a component whose measured change is below its threshold is removed (the
+  filter, Sect. 3.2.5), one that was not recorded or is ignored is counted apart;
+- the normalised error (Eqs. 3.26, 6.33) of every kept component, eps = (pred - meas) / meas,
+  pooled along the degrees of freedom (the displacement is a motion the joints allow,
+  :func:`pm2e_pin.kinematics.jacobians.mobility`) and the constrained directions;
+- per model and pool: median, quartiles and notch; the Wilcoxon rank-sum test of every pair;
+  R^2 of the predicted against the measured changes around their linear trend (:mod:`.statistics`).
+
+``validate_static`` compares measured interaction wrenches with the static analysis (Eq. 5.62,
+Sect. 5.7), pooled by whether the wrench component does work on the degrees of freedom.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+import pinocchio as pin
+
+from ..errors import Pm2eError
+from ..kinematics.assembly import Configuration, assemble
+from ..kinematics.jacobians import mobility
+from ..labelled import LabelledMatrix, is_rotational
+from ..model.mechanism import Mechanism
+from ..model.poses import Pose, displaced
+from ..statics.cartesian import stiffness
+from ..statics.frames import frame_adjoint, frame_points, moment_arm_term, twist_map, wrench_map
+from . import differential as diff
+from .measurements import MeasurementData, MeasurementError, Record, sensor_axes, sensor_frame
+from .statistics import BoxStats, box_stats, rank_sum_p, trend
+from .thresholds import minimum_diagonal, thresholds
+
+LOADINGS = ("none", "thesis", "exact")
+MODELS = ("none", "thesis", "exact", "differential")
+POOLS = ("dof", "constrained")
+COMPARISON_FRAMES = ("measurement", "ee")
+DOF_TOL = 1e-6  # relative residual below which a displacement is a motion the joints allow
+
+
+def model_names(text: str | None) -> list[str]:
+    """``none,thesis,exact,differential`` (and ``-rigid`` variants of the first three)."""
+    if text is None:
+        return list(MODELS)
+    names = [t.strip() for t in text.split(",") if t.strip()]
+    known = list(MODELS) + [f"{m}-rigid" for m in LOADINGS]
+    for n in names:
+        if n not in known:
+            raise Pm2eError(None, "--models", f"unknown model '{n}' (models: {', '.join(known)})")
+    if len(set(names)) != len(names) or not names:
+        raise Pm2eError(None, "--models", "give each model once, at least one")
+    return names
+
+
+def variant(name: str) -> tuple[str, bool]:
+    """(loading, structural) of a K model name: ``exact-rigid`` -> (exact, False)."""
+    base, _, rigid = name.partition("-")
+    return base, not rigid
+
+
+class Unavailable(Exception):
+    """A model has no prediction for a record (the displaced pose cannot be re-assembled)."""
+
+
+# ----------------------------------------------------------------------------- per pose
+
+
+class Poses:
+    """Assembled poses, stiffness matrices and displaced configurations, computed once."""
+
+    def __init__(self, mech: Mechanism, file: str):
+        self.mech, self.file = mech, file
+        self._cfg: dict = {}
+        self._K: dict = {}
+        self._after: dict = {}
+
+    def cfg(self, record: Record, column: str = "pose", pose: Pose | None = None) -> Configuration:
+        pose = pose or record.pose
+        key = pose.name  # a pose name of the model, or the coordinates as written
+        if key not in self._cfg:
+            try:
+                self._cfg[key] = assemble(self.mech, pose)
+            except Pm2eError as exc:
+                raise MeasurementError(self.file, record.where(column), exc.problem) from None
+        return self._cfg[key]
+
+    def result(self, cfg: Configuration, loading: str, structural: bool):
+        key = (id(cfg), loading, structural)
+        if key not in self._K:
+            self._K[key] = stiffness(self.mech, cfg, loading, structural=structural)
+        return self._K[key]
+
+    def after(self, cfg: Configuration, twist: np.ndarray) -> Configuration:
+        """The mechanism re-assembled at the displaced pose; :class:`Unavailable` if it cannot be."""
+        key = (id(cfg), twist.tobytes())
+        if key not in self._after:
+            try:
+                self._after[key] = assemble(self.mech, displaced_pose(self.mech, cfg, twist), start=cfg,
+                                            reference=cfg.reference_local)
+            except Pm2eError as exc:
+                self._after[key] = exc
+        got = self._after[key]
+        if isinstance(got, Exception):
+            raise Unavailable(f"the displaced pose cannot be re-assembled: {got.problem}")
+        return got
+
+
+def ee_index(mech: Mechanism, ee: str) -> int:
+    return list(mech.end_effectors).index(ee)
+
+
+def displaced_placements(mech: Mechanism, cfg: Configuration, twist: np.ndarray) -> dict:
+    """The end-effector placements moved by their displacement twists (at the reference points,
+    world axes, the finite chart of :func:`~pm2e_pin.model.poses.displaced`)."""
+    rows = [2, 3, 4] if mech.planar else list(range(6))
+    out = {}
+    for i, name in enumerate(mech.end_effectors):
+        t6 = np.zeros(6)
+        t6[rows] = twist[i * mech.dim:(i + 1) * mech.dim]
+        out[name] = displaced(cfg.ee[name], t6, cfg.reference_point(name))
+    return out
+
+
+def displaced_pose(mech: Mechanism, cfg: Configuration, twist: np.ndarray) -> Pose:
+    return Pose(displaced_placements(mech, cfg, twist), cfg.pose_name)
+
+
+def comparison_frame(mech: Mechanism, cfg: Configuration, record: Record, frame: str) -> pin.SE3:
+    """F: the sensor frame before the displacement (``measurement``) or the reference point with
+    world axes (``ee``); fixed in space."""
+    if frame == "measurement":
+        return sensor_frame(mech, cfg, record)
+    return pin.SE3(np.eye(3), cfg.reference_point(record.ee))
+
+
+def _block(mech: Mechanism, v: np.ndarray, i: int) -> np.ndarray:
+    return v[i * mech.dim:(i + 1) * mech.dim]
+
+
+def measured_change(mech: Mechanism, cfg: Configuration, record: Record, F: pin.SE3) -> np.ndarray:
+    """Eqs. 3.22, 6.30: Ad_{B->F}^T w_B - Ad_{A->F}^T w_A (NaN where a reading is missing)."""
+    A = sensor_frame(mech, cfg, record)
+    B = sensor_frame(mech, cfg, record, displaced_placements(mech, cfg, record.displacement)[record.ee])
+    return wrench_map(mech, [B], [F]) @ record.after - wrench_map(mech, [A], [F]) @ record.before
+
+
+def predicted_change(mech: Mechanism, poses: Poses, cfg: Configuration, record: Record, model: str,
+                     F: pin.SE3, twist: np.ndarray | None = None) -> np.ndarray:
+    """The change of the wrench on the record's end-effector in F that ``model`` predicts for the
+    displacement ``twist`` (default: the record's)."""
+    twist = record.displacement if twist is None else twist
+    i = ee_index(mech, record.ee)
+    P = frame_points(mech, cfg, "ee")
+    if model == "differential":
+        dW = diff.differential_wrench(mech, cfg, poses.after(cfg, twist), P).values  # at the fixed points P
+    else:
+        loading, structural = variant(model)
+        res = poses.result(cfg, loading, structural)
+        K = res.K.values
+        if loading == "exact":  # the reference points move with the end-effectors; P does not
+            W_origin = np.linalg.solve(frame_adjoint(mech, P).T, res.wrench.values)
+            K = K - moment_arm_term(mech, P, W_origin)
+        dW = -K @ twist
+    return wrench_map(mech, [P[i]], [F]) @ _block(mech, dW, i)
+
+
+def is_dof(mech: Mechanism, cfg: Configuration, twist: np.ndarray, U: np.ndarray) -> bool:
+    """Whether a displacement (at the reference points) is a motion the joints allow."""
+    t = twist_map(mech, frame_points(mech, cfg, "ee"), frame_points(mech, cfg, "world")) @ twist
+    norm = np.linalg.norm(t)
+    return bool(norm == 0 or np.linalg.norm(t - U @ (U.T @ t)) < DOF_TOL * norm)
+
+
+def does_work_on_dofs(mech: Mechanism, cfg: Configuration, i: int, F: pin.SE3, axis: int, U: np.ndarray) -> bool:
+    """Whether the unit wrench along ``axis`` of end-effector i's frame F does work on a motion the
+    joints allow (Table 5.2's DoF axes: Mechanism IV's f_x and f_z; f_y and the moments are
+    constrained)."""
+    w = np.zeros(mech.dim)
+    w[axis] = 1.0
+    w_origin = wrench_map(mech, [F], [pin.SE3.Identity()]) @ w
+    full = np.zeros(U.shape[0])
+    full[i * mech.dim:(i + 1) * mech.dim] = w_origin
+    return bool(np.linalg.norm(U.T @ full) > DOF_TOL * np.linalg.norm(full))
+
+
+# ----------------------------------------------------------------------------- the report
+
+
+@dataclass
+class Element:
+    """One wrench component of one record."""
+
+    record: str
+    line: int
+    pose: str
+    ee: str
+    axis: str
+    pool: str
+    kind: str  # moment | force
+    measured: float | None
+    threshold: float
+    status: str  # kept | below threshold | not recorded | ignored
+    predicted: dict = field(default_factory=dict)  # model -> value or None
+
+    @property
+    def kept(self) -> bool:
+        return self.status == "kept"
+
+    def error(self, model: str) -> float | None:
+        """Eqs. 3.26, 6.33: (pred - meas) / meas, for a kept component."""
+        p = self.predicted.get(model)
+        if not self.kept or p is None:
+            return None
+        return (p - self.measured) / self.measured
+
+
+@dataclass
+class Report:
+    model: str
+    data: str
+    static: bool
+    frame: str
+    models: list
+    elements: list
+    unavailable: dict  # model -> list of {record, line, reason}
+    minimum: object  # MinimumDiagonal
+    threshold_stiffness: str
+    thresholds: list  # distinct {eps..., moment, force, records}
+    records: int
+    pools: dict  # pool -> number of records
+    ignored: tuple = ()
+    comments: tuple = ()
+    power: list | None = None
+
+    def errors(self, model: str, pool: str) -> list[float]:
+        return [e.error(model) for e in self.elements if e.pool == pool and e.error(model) is not None]
+
+    def stats(self, model: str, pool: str) -> BoxStats:
+        return box_stats(self.errors(model, pool))
+
+    def tests(self) -> list[dict]:
+        out = []
+        for pool in POOLS:
+            for k, a in enumerate(self.models):
+                for b in self.models[k + 1:]:
+                    ea, eb = self.errors(a, pool), self.errors(b, pool)
+                    if ea and eb:
+                        out.append({"a": a, "b": b, "pool": pool, "p": rank_sum_p(ea, eb), "n_a": len(ea),
+                                    "n_b": len(eb)})
+        return out
+
+    def trend_sets(self) -> dict:
+        """(kind, pool) -> elements that are recorded and not ignored."""
+        out = {}
+        for e in self.elements:
+            if e.status in ("kept", "below threshold"):
+                out.setdefault(f"{e.kind}.{e.pool}", []).append(e)
+        return out
+
+    def r2(self) -> dict:
+        out = {}
+        for model in self.models:
+            sets = {}
+            for name, els in sorted(self.trend_sets().items()):
+                pairs = [(e.measured, e.predicted[model]) for e in els if e.predicted.get(model) is not None]
+                sets[name] = trend(*zip(*pairs)).as_json() if pairs else trend([], []).as_json()
+            out[model] = sets
+        return out
+
+    def ranking(self) -> dict:
+        """Per pool, the models by the size of their median error (closest to zero first)."""
+        out = {}
+        for pool in POOLS:
+            med = {m: self.stats(m, pool).median for m in self.models}
+            out[pool] = sorted((m for m in self.models if med[m] is not None), key=lambda m: abs(med[m]))
+        return out
+
+    def filter_json(self) -> dict:
+        counts = {s: sum(e.status == s for e in self.elements) for s in
+                  ("kept", "below threshold", "not recorded", "ignored")}
+        return {"stiffness": self.threshold_stiffness, "frame": self.frame,
+                "k_phi_min": self.minimum.k_phi, "k_phi_min_at": self.minimum.where_phi,
+                "k_p_min": self.minimum.k_p, "k_p_min_at": self.minimum.where_p,
+                "thresholds": self.thresholds, "elements": len(self.elements), "kept": counts["kept"],
+                "removed": counts["below threshold"], "not_recorded": counts["not recorded"],
+                "ignored": counts["ignored"], "ignored_axes": list(self.ignored)}
+
+    def as_json(self) -> dict:
+        models = {}
+        for m in self.models:
+            models[m] = {pool: self.stats(m, pool).as_json() for pool in POOLS}
+            models[m]["unavailable"] = self.unavailable.get(m, [])
+        out = {
+            "model": self.model, "data": self.data, "kind": "static" if self.static else "displacement",
+            "frame": self.frame, "records": self.records, "pools": self.pools, "models": models,
+            "tests": self.tests(), "r2": self.r2(), "filter": self.filter_json(), "ranking": self.ranking(),
+            "elements": [{"record": e.record, "line": e.line, "pose": e.pose, "ee": e.ee, "axis": e.axis,
+                          "pool": e.pool, "kind": e.kind, "measured": e.measured, "threshold": e.threshold,
+                          "status": e.status, "predicted": e.predicted, "error": {m: e.error(m) for m in self.models}}
+                         for e in self.elements],
+        }
+        if self.power is not None:
+            out["power"] = self.power
+        return out
+
+
+# ----------------------------------------------------------------------------- validate
+
+
+def validate(mech: Mechanism, data: MeasurementData, models=MODELS, frame: str = "measurement",
+             threshold_stiffness: str = "thesis", ignore=()) -> Report:
+    """The validation of Sects. 3.2.5 and 6.3.4 (see the module docstring)."""
+    if data.static:
+        raise Pm2eError(data.path, None, "holds static records: use validate_static (pm2e validate --static)")
+    if frame not in COMPARISON_FRAMES:
+        raise Pm2eError(None, "--frame", f"'{frame}' is not one of {', '.join(COMPARISON_FRAMES)}")
+    axes = sensor_axes(mech)
+    unknown = [a for a in ignore if a not in axes]
+    if unknown:
+        raise Pm2eError(None, "--ignore", f"unknown axis '{unknown[0]}' (axes: {', '.join(axes)})")
+    poses = Poses(mech, data.path)
+    loading, structural = variant(threshold_stiffness)
+    prepared, Ks = [], []
+    for r in data.records:
+        cfg = poses.cfg(r)
+        F = comparison_frame(mech, cfg, r, frame)
+        i = ee_index(mech, r.ee)
+        P = frame_points(mech, cfg, "ee")[i]
+        K = poses.result(cfg, loading, structural).K.values
+        X = twist_map(mech, [F], [P])
+        Kee = K[i * mech.dim:(i + 1) * mech.dim, i * mech.dim:(i + 1) * mech.dim]
+        Ks.append((f"{r.pose.name or 'line ' + str(r.line)} {r.ee}", LabelledMatrix(X.T @ Kee @ X, axes, axes)))
+        prepared.append((r, cfg, F, i))
+    low = minimum_diagonal(Ks)
+    elements, unavailable, distinct = [], {}, {}
+    pools = {p: 0 for p in POOLS}
+    mobilities: dict = {}
+    for r, cfg, F, i in prepared:
+        if id(cfg) not in mobilities:
+            mobilities[id(cfg)] = mobility(mech, cfg).twists
+        pool = "dof" if is_dof(mech, cfg, r.displacement, mobilities[id(cfg)]) else "constrained"
+        pools[pool] += 1
+        dm, df = thresholds(low.k_phi, low.k_p, r.eps)
+        key = tuple(sorted(r.eps.items()))
+        distinct.setdefault(key, {**r.eps, "moment": dm, "force": df, "records": 0})["records"] += 1
+        meas = measured_change(mech, cfg, r, F)
+        predictions = {}
+        for m in models:
+            try:
+                predictions[m] = predicted_change(mech, poses, cfg, r, m, F)
+            except Unavailable as exc:
+                predictions[m] = None
+                unavailable.setdefault(m, []).append({"record": r.id, "line": r.line, "reason": str(exc)})
+        for k, axis in enumerate(axes):
+            kind = "moment" if is_rotational(axis) else "force"
+            thres = dm if kind == "moment" else df
+            m = float(meas[k])
+            if axis in ignore:
+                status = "ignored"
+            elif not math.isfinite(m):
+                status = "not recorded"
+            else:
+                status = "kept" if abs(m) >= thres else "below threshold"
+            elements.append(Element(r.id, r.line, r.pose.name, r.ee, axis, pool, kind,
+                                    m if math.isfinite(m) else None, thres, status,
+                                    {mm: None if p is None else float(p[k]) for mm, p in predictions.items()}))
+    return Report(mech.files, data.path, False, frame, list(models), elements, unavailable, low,
+                  threshold_stiffness, list(distinct.values()), len(data.records), pools, tuple(ignore),
+                  data.comments)
+
+
+def static_prediction(mech: Mechanism, poses: Poses, r: Record) -> np.ndarray:
+    """Eq. 5.62 in the record's sensor frame at the pose, minus the same at the zero pose (the
+    sensor subtracts its reading there)."""
+    cfg = poses.cfg(r)
+    i = ee_index(mech, r.ee)
+    W = _block(mech, diff.wrenches_in(mech, cfg, frames_with(mech, cfg, i, sensor_frame(mech, cfg, r))).values, i)
+    if r.zero_pose is not None:
+        z = poses.cfg(r, "zero_pose", r.zero_pose)
+        W = W - _block(mech, diff.wrenches_in(mech, z, frames_with(mech, z, i, sensor_frame(mech, z, r))).values, i)
+    return W
+
+
+def frames_with(mech: Mechanism, cfg: Configuration, i: int, F: pin.SE3) -> list[pin.SE3]:
+    """The reference points' frames with end-effector i's replaced by F."""
+    frames = frame_points(mech, cfg, "ee")
+    frames[i] = F
+    return frames
+
+
+def validate_static(mech: Mechanism, data: MeasurementData, threshold_stiffness: str = "thesis",
+                    ignore=()) -> Report:
+    """Sect. 5.7: measured interaction wrenches against the static analysis (Eq. 5.62) in the
+    sensor frames; the thresholds as Eqs. 3.24-3.25 (a reading minus the zero reading, and the
+    wrench a positioning error can cause)."""
+    if not data.static:
+        raise Pm2eError(data.path, None, "holds displacement records: use validate (pm2e validate without --static)")
+    axes = sensor_axes(mech)
+    poses = Poses(mech, data.path)
+    loading, structural = variant(threshold_stiffness)
+    Ks = []
+    for r in data.records:
+        cfg = poses.cfg(r)
+        i = ee_index(mech, r.ee)
+        F = sensor_frame(mech, cfg, r)
+        K = poses.result(cfg, loading, structural).K.values
+        X = twist_map(mech, [F], [frame_points(mech, cfg, "ee")[i]])
+        Kee = K[i * mech.dim:(i + 1) * mech.dim, i * mech.dim:(i + 1) * mech.dim]
+        Ks.append((f"{r.pose.name or 'line ' + str(r.line)} {r.ee}", LabelledMatrix(X.T @ Kee @ X, axes, axes)))
+    low = minimum_diagonal(Ks)
+    elements, distinct = [], {}
+    pools = {p: 0 for p in POOLS}
+    for r in data.records:
+        cfg = poses.cfg(r)
+        i = ee_index(mech, r.ee)
+        F = sensor_frame(mech, cfg, r)
+        U = mobility(mech, cfg).twists
+        pred = static_prediction(mech, poses, r)
+        dm, df = thresholds(low.k_phi, low.k_p, r.eps)
+        key = tuple(sorted(r.eps.items()))
+        distinct.setdefault(key, {**r.eps, "moment": dm, "force": df, "records": 0})["records"] += 1
+        for k, axis in enumerate(axes):
+            kind = "moment" if is_rotational(axis) else "force"
+            pool = "dof" if does_work_on_dofs(mech, cfg, i, F, k, U) else "constrained"
+            pools[pool] += 1
+            thres = dm if kind == "moment" else df
+            m = float(r.wrench[k])
+            status = ("ignored" if axis in ignore else "not recorded" if not math.isfinite(m)
+                      else "kept" if abs(m) >= thres else "below threshold")
+            elements.append(Element(r.id, r.line, r.pose.name, r.ee, axis, pool, kind,
+                                    m if math.isfinite(m) else None, thres, status, {"static": float(pred[k])}))
+    return Report(mech.files, data.path, True, "measurement", ["static"], elements, {}, low, threshold_stiffness,
+                  list(distinct.values()), len(data.records), pools, tuple(ignore), data.comments)
+
+
+# ----------------------------------------------------------------------------- power
+
+
+def power(report: Report, alpha: float = 0.05, target: float = 0.8, draws: int = 200, seed: int = 0,
+          sizes=(2, 4, 8, 16, 32, 64, 128, 256)) -> list[dict]:
+    """How many records it takes to tell two models apart: for each pair and pool, the fraction of
+    data sets of N records, drawn with replacement from the report's records, whose rank-sum test
+    gives p < ``alpha`` (the power), and the smallest N whose power reaches ``target``. The
+    records here stand for the experiment planned; simulated ones (pm2e simulate-measurements)
+    assume their true model."""
+    rng = np.random.default_rng(seed)
+    records = sorted({e.record for e in report.elements})
+    per_pose = len(records) / max(1, len({e.pose for e in report.elements}))
+    out = []
+    by_record = {(m, p, r): [] for m in report.models for p in POOLS for r in records}
+    for e in report.elements:
+        for m in report.models:
+            err = e.error(m)
+            if err is not None:
+                by_record[m, e.pool, e.record].append(err)
+    for pool in POOLS:
+        for k, a in enumerate(report.models):
+            for b in report.models[k + 1:]:
+                usable = [r for r in records if by_record[a, pool, r] and by_record[b, pool, r]]
+                if len(usable) < 2:
+                    continue
+                curve = {}
+                for n in sizes:
+                    hits = 0
+                    for _ in range(draws):
+                        pick = [usable[j] for j in rng.integers(0, len(usable), n)]
+                        p = rank_sum_p([x for r in pick for x in by_record[a, pool, r]],
+                                       [x for r in pick for x in by_record[b, pool, r]])
+                        hits += p is not None and p < alpha
+                    curve[str(n)] = hits / draws
+                needed = next((n for n in sizes if curve[str(n)] >= target), None)
+                out.append({"a": a, "b": b, "pool": pool, "alpha": alpha, "target": target, "draws": draws,
+                            "records_available": len(usable), "power": curve, "records_needed": needed,
+                            "records_per_pose": per_pose})
+    return out
