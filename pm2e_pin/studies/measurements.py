@@ -238,6 +238,12 @@ def _record(mech: Mechanism, file: str, line: int, row: dict, static: bool) -> R
         if name in names:
             raise MeasurementError(file, f"line {line}, column '{header}'", f"'{name}' given twice")
         if name not in quantities and name not in texts:
+            if not static and (name.startswith("w.") or name == "zero_pose"):
+                raise MeasurementError(file, f"line {line}, column '{header}'", "a static record (w.* columns, "
+                                       "zero_pose): validate it with --static")
+            if static and (name.split(".")[0] in ("dx", "before", "after") or name == "displacement"):
+                raise MeasurementError(file, f"line {line}, column '{header}'", "a displacement record: validate "
+                                       "it without --static")
             raise MeasurementError(file, f"line {line}, column '{header}'", f"unknown column '{name}' for "
                                    f"{'a static' if static else 'a displacement'} record of {mech.name} (columns: "
                                    f"{', '.join(list(texts) + list(quantities))}; docs/validation.md)")
@@ -403,7 +409,7 @@ def write_measurements(path: str | os.PathLike, mech: Mechanism, rows: list[dict
 
 def _clean(v: float) -> float:
     """No binary-fraction tails (502 * 0.01 = 5.0200000000000005) and no -0.0."""
-    return round(v, 12) + 0.0
+    return float(round(float(v), 12)) + 0.0
 
 
 def _csv_value(v) -> str:

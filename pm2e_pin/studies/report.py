@@ -61,8 +61,9 @@ def stats_table(report: Report, pool: str, markdown: bool) -> list[str]:
     for m in report.models:
         s = report.stats(m, pool)
         notch = "n/a" if s.notch is None else f"{_pct(s.notch[0])} .. {_pct(s.notch[1])}"
-        rows.append((m, str(s.n), _pct(s.median), _pct(s.q1), _pct(s.q3), notch, _p(s.p_zero)))
-    head = ("model", "n", "median", "q1", "q3", "notch (95 % CI of the median)", "p (median = 0)")
+        rows.append((m, str(s.n), _pct(s.median), _pct(s.q1), _pct(s.q3), notch, _p(s.p_zero),
+                     "n/a" if s.median_abs is None else f"{100 * s.median_abs:.1f} %"))
+    head = ("model", "n", "median", "q1", "q3", "notch (95 % CI of the median)", "p (median = 0)", "median |error|")
     if markdown:
         return ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)] + ["| " + " | ".join(r) + " |" for r in rows]
     widths = [max(len(r[k]) for r in rows + [head]) for k in range(len(head))]
@@ -79,15 +80,20 @@ def body(report: Report, markdown: bool) -> list[str]:
         out += stats_table(report, pool, markdown)
     tests = report.tests()
     if tests:
-        out += ["", f"{'## ' if markdown else ''}Wilcoxon rank-sum tests (two-sided, equal medians)", ""]
+        out += ["", f"{'## ' if markdown else ''}Wilcoxon rank-sum tests (two-sided): p of equal medians of the "
+                "errors (the thesis's test), p_abs of equal sizes |error| (equal accuracy)", ""]
         if markdown:
-            out += ["| pool | a | b | p |", "|---|---|---|---|"]
+            out += ["| pool | a | b | p | p_abs |", "|---|---|---|---|---|"]
         for t in tests:
-            sig = "" if t["p"] is None else " (significant at 5 %)" if t["p"] < 0.05 else ""
-            out.append(f"| {t['pool']} | {t['a']} | {t['b']} | {_p(t['p'])}{sig} |" if markdown else
-                       f"  {t['pool']:<11} {t['a']} - {t['b']}: p = {_p(t['p'])}{sig}")
+            def sig(p):
+                return "" if p is None or p >= 0.05 else " *"
+            out.append(f"| {t['pool']} | {t['a']} | {t['b']} | {_p(t['p'])}{sig(t['p'])} | "
+                       f"{_p(t['p_abs'])}{sig(t['p_abs'])} |" if markdown else
+                       f"  {t['pool']:<11} {t['a']} - {t['b']}: p = {_p(t['p'])}{sig(t['p'])}, p_abs = "
+                       f"{_p(t['p_abs'])}{sig(t['p_abs'])}")
+        out.append(("" if markdown else "  ") + "(* p < 0.05)")
     rank = report.ranking()
-    out += ["", f"{'## ' if markdown else ''}ranking (median error closest to zero first)", ""]
+    out += ["", f"{'## ' if markdown else ''}ranking (smallest median |error| first)", ""]
     out += [f"{'- ' if markdown else '  '}{p}: {', '.join(r) if r else 'n/a'}" for p, r in rank.items() if r]
     r2 = report.r2()
     sets = sorted({s for m in r2 for s in r2[m]})

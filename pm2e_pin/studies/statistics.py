@@ -4,7 +4,9 @@
   confidence interval of the median of McGill et al., median +- 1.57 IQR / sqrt(n), which is
   what a notched box plot of matplotlib draws (Figs. 3.8, 3.9, 6.6, 6.8);
 - the Wilcoxon rank-sum test of two sets (equal medians, two-sided; ``scipy.stats.mannwhitneyu``,
-  the same test, with the tie correction);
+  the same test, with the tie correction): on the errors, as the thesis (is one model's bias
+  different?), and on their sizes |error| (is one model more accurate?: a model whose errors
+  straddle zero has a median near zero without being accurate);
 - the Wilcoxon signed-rank test of one set against zero (is a median error significant?);
 - R^2 of predicted against measured values around their linear trend (``scipy.stats.linregress``,
   Table 5.2, Figs. 5.7-5.9, 6.5, 6.7).
@@ -30,10 +32,12 @@ class BoxStats:
     q3: float | None
     notch: tuple | None  # (low, high): the median's confidence interval
     p_zero: float | None = None  # signed-rank test of the median against 0
+    median_abs: float | None = None  # the median of |values|: the typical size of an error
 
     def as_json(self) -> dict:
         return {"n": self.n, "median": self.median, "q1": self.q1, "q3": self.q3,
-                "notch": list(self.notch) if self.notch is not None else None, "p_zero": self.p_zero}
+                "notch": list(self.notch) if self.notch is not None else None, "p_zero": self.p_zero,
+                "median_abs": self.median_abs}
 
 
 def box_stats(values) -> BoxStats:
@@ -43,7 +47,8 @@ def box_stats(values) -> BoxStats:
         return BoxStats(0, None, None, None, None)
     q1, median, q3 = (float(v) for v in np.percentile(x, [25, 50, 75]))
     half = NOTCH * (q3 - q1) / math.sqrt(x.size)
-    return BoxStats(int(x.size), median, q1, q3, (median - half, median + half), signed_rank_p(x))
+    return BoxStats(int(x.size), median, q1, q3, (median - half, median + half), signed_rank_p(x),
+                    float(np.median(np.abs(x))))
 
 
 def _finite(p) -> float | None:

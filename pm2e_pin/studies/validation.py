@@ -21,8 +21,11 @@ model:
 - the normalised error (Eqs. 3.26, 6.33) of every kept component, eps = (pred - meas) / meas,
   pooled along the degrees of freedom (the displacement is a motion the joints allow,
   :func:`pm2e_pin.kinematics.jacobians.mobility`) and the constrained directions;
-- per model and pool: median, quartiles and notch; the Wilcoxon rank-sum test of every pair;
-  R^2 of the predicted against the measured changes around their linear trend (:mod:`.statistics`).
+- per model and pool: median, quartiles and notch, and the median size of the errors; the
+  Wilcoxon rank-sum test of every pair on the errors (``p``: equal medians, the thesis's test)
+  and on their sizes (``p_abs``: equally accurate); the models ranked by the median size of their
+  errors; R^2 of the predicted against the measured changes around their linear trend
+  (:mod:`.statistics`).
 
 ``validate_static`` compares measured interaction wrenches with the static analysis (Eq. 5.62,
 Sect. 5.7), pooled by whether the wrench component does work on the degrees of freedom.
@@ -262,8 +265,8 @@ class Report:
                 for b in self.models[k + 1:]:
                     ea, eb = self.errors(a, pool), self.errors(b, pool)
                     if ea and eb:
-                        out.append({"a": a, "b": b, "pool": pool, "p": rank_sum_p(ea, eb), "n_a": len(ea),
-                                    "n_b": len(eb)})
+                        out.append({"a": a, "b": b, "pool": pool, "p": rank_sum_p(ea, eb),
+                                    "p_abs": rank_sum_p(np.abs(ea), np.abs(eb)), "n_a": len(ea), "n_b": len(eb)})
         return out
 
     def trend_sets(self) -> dict:
@@ -285,11 +288,11 @@ class Report:
         return out
 
     def ranking(self) -> dict:
-        """Per pool, the models by the size of their median error (closest to zero first)."""
+        """Per pool, the models by the median size of their errors, median |eps| (most accurate first)."""
         out = {}
         for pool in POOLS:
-            med = {m: self.stats(m, pool).median for m in self.models}
-            out[pool] = sorted((m for m in self.models if med[m] is not None), key=lambda m: abs(med[m]))
+            size = {m: self.stats(m, pool).median_abs for m in self.models}
+            out[pool] = sorted((m for m in self.models if size[m] is not None), key=lambda m: size[m])
         return out
 
     def filter_json(self) -> dict:
@@ -457,7 +460,7 @@ def power(report: Report, alpha: float = 0.05, target: float = 0.8, draws: int =
           sizes=(2, 4, 8, 16, 32, 64, 128, 256)) -> list[dict]:
     """How many records it takes to tell two models apart: for each pair and pool, the fraction of
     data sets of N records, drawn with replacement from the report's records, whose rank-sum test
-    gives p < ``alpha`` (the power), and the smallest N whose power reaches ``target``. The
+    of the errors' sizes (p_abs) gives p < ``alpha`` (the power), and the smallest N whose power reaches ``target``. The
     records here stand for the experiment planned; simulated ones (pm2e simulate-measurements)
     assume their true model."""
     rng = np.random.default_rng(seed)
@@ -481,8 +484,8 @@ def power(report: Report, alpha: float = 0.05, target: float = 0.8, draws: int =
                     hits = 0
                     for _ in range(draws):
                         pick = [usable[j] for j in rng.integers(0, len(usable), n)]
-                        p = rank_sum_p([x for r in pick for x in by_record[a, pool, r]],
-                                       [x for r in pick for x in by_record[b, pool, r]])
+                        p = rank_sum_p(np.abs([x for r in pick for x in by_record[a, pool, r]]),
+                                       np.abs([x for r in pick for x in by_record[b, pool, r]]))
                         hits += p is not None and p < alpha
                     curve[str(n)] = hits / draws
                 needed = next((n for n in sizes if curve[str(n)] >= target), None)

@@ -1,0 +1,208 @@
+"""The validation workflow: measured and predicted wrench changes in the sensor frames, the
+filter, the normalised errors, the pools, the differential calculation, the static validation."""
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+import pm2e_pin
+from pm2e_pin.studies import measurements as M
+from pm2e_pin.studies import simulation as S
+from pm2e_pin.studies import validation as V
+from pm2e_pin.studies.thresholds import thresholds
+
+FINE = "eps_dphi=1e-9rad,eps_dp=1e-9m,eps_m=1e-12Nm,eps_f=1e-12N"  # no quantisation to speak of
+
+
+def dataset(mech, tmp_path, poses, displacements, truth, resolutions=None, name="d.csv", **kw):
+    eps = S.parse_resolutions(resolutions)
+    sim = S.simulate(mech, S.parse_poses(mech, poses), S.parse_displacements(mech, displacements), truth, eps, **kw)
+    M.write_measurements(tmp_path / name, mech, sim.rows, comments=sim.comments, sensor=kw.get("sensor") is not None)
+    return M.read_measurements(tmp_path / name, mech), sim
+
+
+def record(mech, pose, ee, disp, before, after, sensor=None, eps=None):
+    cfg = pm2e_pin.assemble(mech, pose)
+    twist = S.displacement_twist(mech, cfg, S.parse_displacement(mech, disp))
+    return M.Record(1, "r", pm2e_pin.named_pose(mech, pose), ee, eps or S.parse_resolutions(None),
+                    displacement=twist, sensor=sensor, before=np.asarray(before, float),
+                    after=np.asarray(after, float)), cfg
+
+
+def test_measured_change_by_hand_in_a_turned_and_offset_sensor_frame(mech_I):
+    """Eq. 3.22 for a planar sensor at h_s = 0 (Mechanism I), turned with the platform: after a
+    rotation dtheta and a shift (dx, dy), the reading [m, fx, fy] in B is, in A: forces turned by
+    dtheta, moment about A's origin m + (r_B - r_A) x f."""
+    theta, dth, d = math.pi / 4, 0.1, np.array([0.004, -0.002])
+    r, cfg = record(mech_I, "I-d", "ee", f"rz={dth}rad,x={d[0]}m,y={d[1]}m", [0.3, 1.0, -2.0], [0.5, 2.0, 0.7])
+    F = V.comparison_frame(mech_I, cfg, r, "measurement")
+    assert np.allclose(F.rotation[:2, :2], [[math.cos(theta), -math.sin(theta)], [math.sin(theta), math.cos(theta)]])
+    got = V.measured_change(mech_I, cfg, r, F)
+    c, s = math.cos(dth), math.sin(dth)
+    f_A = np.array([[c, -s], [s, c]]) @ np.array([2.0, 0.7])  # B's axes are A's turned by dth
+    c0, s0 = math.cos(theta), math.sin(theta)
+    shift_A = np.array([[c0, s0], [-s0, c0]]) @ d  # the reference point moved by d (world), in A's axes
+    m_A = 0.5 + shift_A[0] * f_A[1] - shift_A[1] * f_A[0]
+    assert np.allclose(got, [m_A - 0.3, f_A[0] - 1.0, f_A[1] + 2.0], atol=1e-14)
+    # the same change in the frame E (world axes at the reference point): the forces turned by theta
+    E = V.comparison_frame(mech_I, cfg, r, "ee")
+    in_E = V.measured_change(mech_I, cfg, r, E)
+    R = np.array([[c0, -s0], [s0, c0]])
+    assert np.allclose(in_E, [got[0], *(R @ got[1:])], atol=1e-14)
+
+
+@pytest.mark.parametrize("truth", ["none", "thesis", "exact", "differential"])
+def test_a_noise_free_truth_comes_back_in_an_offset_turned_sensor_frame(mech_I, tmp_path, truth):
+    """Simulated with h_s = 20 mm and theta = 0.3 rad and no quantisation, the measured changes
+    are the true model's predictions and its normalised errors vanish."""
+    data, _ = dataset(mech_I, tmp_path, "I-b,I-e", "x=5mm;y=-3mm;rz=0.1rad", truth, FINE, sensor=(0.02, 0.3))
+    rep = V.validate(mech_I, data, [truth])
+    kept = [e for e in rep.elements if e.kept]
+    assert len(rep.elements) == 18 and len(kept) >= 13  # changes that are zero by symmetry are below any threshold
+    assert all(e.kept for e in rep.elements if abs(e.measured) > 1e-9)
+    assert max(abs(e.error(truth)) for e in kept) < 1e-8
+
+
+@pytest.mark.parametrize("pose, disp", [("I-d", "x=0.1mm"), ("I-d", "y=0.1mm"), ("I-g", "rz=0.002rad")])
+def test_exact_predicts_the_differential_change_of_a_small_displacement(mech_I, pose, disp):
+    """The exact K is the derivative of the wrench about points that move with the end-effector; in
+    the sensor frame, fixed in space, it predicts the re-assembled change to first order only with
+    the moment of the preload about the moved point (dp x f)."""
+    r, cfg = record(mech_I, pose, "ee", disp, [0, 0, 0], [0, 0, 0])
+    poses = V.Poses(mech_I, "x")
+    F = V.comparison_frame(mech_I, cfg, r, "measurement")
+    D = V.predicted_change(mech_I, poses, cfg, r, "differential", F)
+    E = V.predicted_change(mech_I, poses, cfg, r, "exact", F)
+    scale = np.abs(D).max()
+    assert np.abs(E - D).max() < 2e-3 * scale  # first order: the displacement is 1e-4 m, 2e-3 rad
+    res = pm2e_pin.stiffness(mech_I, cfg, "exact")
+    plain = V.wrench_map(mech_I, V.frame_points(mech_I, cfg, "ee"), [F]) @ (-res.K.values @ r.displacement)
+    if "rz" not in disp:  # without the moment-arm term the moment is off by dp x f
+        assert abs(plain[0] - D[0]) > 0.05 * abs(D[0])
+
+
+def test_exact_rigid_predicts_the_differential_change_of_mechanism_IV_along_its_dofs(mech_IV):
+    poses = V.Poses(mech_IV, "x")
+    for disp in ("e1.x=-0.1mm,e2.x=0.1mm", "e1.z=0.1mm,e2.z=0.1mm"):
+        for ee in ("ee1", "ee2"):
+            r, cfg = record(mech_IV, "IV-c", ee, disp, np.zeros(6), np.zeros(6))
+            F = V.comparison_frame(mech_IV, cfg, r, "measurement")
+            D = V.predicted_change(mech_IV, poses, cfg, r, "differential", F)
+            E = V.predicted_change(mech_IV, poses, cfg, r, "exact-rigid", F)
+            assert np.abs(E - D).max() < 2e-3 * np.abs(D).max(), (disp, ee)
+
+
+def test_filter_and_normalised_errors_by_hand(mech_I, tmp_path):
+    """One record at I-a, 5 mm along x, readings chosen so that the measured change is [0.001 N m,
+    1.0 N, 0.05 N]: the moment and f_y are below the thresholds (Eqs. 3.24-3.25 with I-a's K), f_x
+    is kept and its error is (pred - meas) / meas."""
+    r, cfg = record(mech_I, "I-a", "ee", "x=5mm", [0.0, 0.0, 0.0], [0.0, 0.0, 0.0])
+    F = V.comparison_frame(mech_I, cfg, r, "measurement")
+    after = V.wrench_map(mech_I, [F], [M.sensor_frame(mech_I, cfg, r, V.displaced_placements(
+        mech_I, cfg, r.displacement)["ee"])]) @ np.array([0.001, 1.0, 0.05])
+    rows = [{"id": "one", "pose": "I-a", "ee": "ee", "dx.rz": 0.0, "dx.x": 0.005, "dx.y": 0.0,
+             "before.rz": 0.0, "before.x": 0.0, "before.y": 0.0, "after.rz": after[0], "after.x": after[1],
+             "after.y": after[2], **S.parse_resolutions(None)}]
+    M.write_measurements(tmp_path / "one.csv", mech_I, rows)
+    rep = V.validate(mech_I, M.read_measurements(tmp_path / "one.csv", mech_I), ["none", "thesis"])
+    K = {m: pm2e_pin.stiffness(mech_I, cfg, m, frame="measurement").K for m in ("none", "thesis")}
+    dm, df = thresholds(K["thesis"]["rz", "rz"], min(K["thesis"]["x", "x"], K["thesis"]["y", "y"]),
+                        S.parse_resolutions(None))
+    assert [e.status for e in rep.elements] == ["below threshold", "kept", "below threshold"]
+    assert (rep.elements[0].threshold, rep.elements[1].threshold) == (pytest.approx(dm), pytest.approx(df))
+    fx = rep.elements[1]
+    assert fx.measured == pytest.approx(1.0, abs=1e-12)
+    for m in ("none", "thesis"):
+        pred = -K[m]["x", "x"] * 0.005
+        assert fx.predicted[m] == pytest.approx(pred, rel=1e-12)
+        assert fx.error(m) == pytest.approx((pred - 1.0) / 1.0, rel=1e-12)
+    f = rep.as_json()["filter"]
+    assert (f["elements"], f["kept"], f["removed"], f["not_recorded"]) == (3, 1, 2, 0)
+
+
+def test_degrees_of_freedom_and_constrained_directions(mech_II, mech_IV, tmp_path):
+    data, _ = dataset(mech_II, tmp_path, "II-a", "x=5mm;z=5mm;rz=0.125rad", "exact")
+    assert [r["pools"] for r in [V.validate(mech_II, data, ["none"]).as_json()]] == [{"dof": 1, "constrained": 2}]
+    pools = {e.record.split("/")[1]: e.pool for e in V.validate(mech_II, data, ["none"]).elements}
+    assert pools == {"d1": "constrained", "d2": "dof", "d3": "constrained"}
+    plan = S.default_plan(mech_IV)
+    data, _ = dataset(mech_IV, tmp_path, "IV-a", ";".join(plan["displacements"]), "exact", name="iv.csv")
+    pools = {e.record.split("/")[1]: e.pool for e in V.validate(mech_IV, data, ["none"]).elements}
+    assert pools == {"d1": "dof", "d2": "dof", **{f"d{k}": "constrained" for k in range(3, 10)}}
+
+
+def test_the_differential_model_says_which_records_it_cannot_reassemble(mech_IV, tmp_path):
+    """Mechanism IV's constrained directions are reached only by deformation: no differential value
+    for them, each record listed with the reason, the others compared."""
+    plan = S.default_plan(mech_IV)
+    data, _ = dataset(mech_IV, tmp_path, "IV-a,IV-b", ";".join(plan["displacements"]), "exact")
+    rep = V.validate(mech_IV, data)
+    missing = rep.unavailable["differential"]
+    assert len(missing) == 2 * 7 * 2 and len(data.records) == 2 * 9 * 2
+    assert all("cannot be re-assembled" in m["reason"] and m["line"] > 0 for m in missing)
+    assert {m["record"].split("/")[1] for m in missing} == {f"d{k}" for k in range(3, 10)}
+    assert rep.stats("differential", "dof").n > 0 and rep.stats("differential", "constrained").n == 0
+    text = json.dumps(rep.as_json(), allow_nan=False)
+    assert '"unavailable"' in text
+
+
+def test_an_unreachable_pose_names_the_line_and_the_column(mech_I, tmp_path):
+    data, _ = dataset(mech_I, tmp_path, "I-a", "x=5mm", "exact")
+    text = (tmp_path / "d.csv").read_text().replace(",I-a,", ',"x=0.6,y=0.147,rz=0",')
+    (tmp_path / "far.csv").write_text(text)
+    with pytest.raises(M.MeasurementError, match=r"far.csv: line 6, column 'pose': unreachable"):
+        V.validate(mech_I, M.read_measurements(tmp_path / "far.csv", mech_I))
+
+
+def test_static_validation_pools_the_axes_as_table_5_2(mech_IV, tmp_path):
+    """Sect. 5.7: f_x and f_z lie along the DoFs (gripping, lifting), f_y and the moments are
+    constrained; noise-free data of the static analysis come back with zero error."""
+    eps = S.parse_resolutions(FINE)
+    poses = S.parse_poses(mech_IV, "b0,c1,f2")
+    sim = S.simulate_static(mech_IV, poses, eps, S.parse_poses(mech_IV, "a0")[0])
+    M.write_measurements(tmp_path / "s.csv", mech_IV, sim.rows, static=True, comments=sim.comments)
+    data = M.read_measurements(tmp_path / "s.csv", mech_IV, static=True)
+    rep = V.validate_static(mech_IV, data)
+    pools = {(e.ee, e.axis): e.pool for e in rep.elements}
+    for ee in ("ee1", "ee2"):
+        assert [pools[ee, a] for a in ("rx", "ry", "rz", "x", "y", "z")] == ["constrained"] * 3 + \
+            ["dof", "constrained", "dof"]
+    assert max(abs(e.error("static")) for e in rep.elements if e.kept) < 1e-7
+    assert set(rep.r2()["static"]) == {"force.dof", "force.constrained", "moment.constrained"}
+    zero = next(r for r in data.records)
+    assert zero.zero_pose.name == "a0"
+    with pytest.raises(pm2e_pin.Pm2eError, match="holds static records"):
+        V.validate(mech_IV, data)
+
+
+def test_the_power_of_an_experiment(mech_III, tmp_path):
+    """Two models that predict the same are never told apart; the thesis's loading term and the
+    unloaded K of Mechanism III are, with a handful of records."""
+    data, _ = dataset(mech_III, tmp_path, "III-a,III-b,III-c", "e1.x=5mm;e2.x=5mm;e1.y=5mm;e2.y=5mm", "exact")
+    rep = V.validate(mech_III, data, ["none", "thesis", "exact", "exact-rigid"], ignore=("rz",))
+    out = {(p["a"], p["b"]): p for p in V.power(rep, draws=40, sizes=(2, 4, 8, 16, 32))}
+    same = out["exact", "exact-rigid"]  # Mechanism III has no structural elements
+    assert same["records_needed"] is None and max(same["power"].values()) == 0.0
+    far = out["none", "exact"]
+    assert far["records_needed"] is not None and far["records_needed"] <= 8
+    assert far["power"]["32"] == 1.0
+
+
+def test_model_names():
+    assert V.model_names(None) == ["none", "thesis", "exact", "differential"]
+    assert V.model_names("thesis,exact-rigid") == ["thesis", "exact-rigid"]
+    assert V.variant("exact-rigid") == ("exact", False) and V.variant("thesis") == ("thesis", True)
+    with pytest.raises(pm2e_pin.Pm2eError, match="unknown model 'exactt'"):
+        V.model_names("exactt")
+
+
+def test_frames_are_fixed_in_space():
+    """A frame map leaves the same wrench: the moment about a point 1 m along x of a force along y."""
+    from pm2e_pin.statics.frames import wrench_map
+    mech = pm2e_pin.load_mechanism(pm2e_pin.__path__[0] + "/../models/mechanism_I.urdf")
+    w = wrench_map(mech, [pin.SE3.Identity()], [pin.SE3(np.eye(3), np.array([1.0, 0, 0]))]) @ np.array([0, 0, 1.0])
+    assert np.allclose(w, [-1.0, 0, 1.0])
