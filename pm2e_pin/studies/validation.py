@@ -157,11 +157,20 @@ def _block(mech: Mechanism, v: np.ndarray, i: int) -> np.ndarray:
     return v[i * mech.dim:(i + 1) * mech.dim]
 
 
+def map_with_gaps(X: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """``X @ v`` where a missing entry of ``v`` (NaN) makes missing only the rows that depend on it."""
+    gap = ~np.isfinite(v)
+    out = X @ np.where(gap, 0.0, v)
+    out[np.abs(X[:, gap]).sum(axis=1) > 1e-15] = np.nan
+    return out
+
+
 def measured_change(mech: Mechanism, cfg: Configuration, record: Record, F: pin.SE3) -> np.ndarray:
-    """Eqs. 3.22, 6.30: Ad_{B->F}^T w_B - Ad_{A->F}^T w_A (NaN where a reading is missing)."""
+    """Eqs. 3.22, 6.30: Ad_{B->F}^T w_B - Ad_{A->F}^T w_A (NaN where a reading it needs is missing)."""
     A = sensor_frame(mech, cfg, record)
     B = sensor_frame(mech, cfg, record, displaced_placements(mech, cfg, record.displacement)[record.ee])
-    return wrench_map(mech, [B], [F]) @ record.after - wrench_map(mech, [A], [F]) @ record.before
+    return map_with_gaps(wrench_map(mech, [B], [F]), record.after) - map_with_gaps(wrench_map(mech, [A], [F]),
+                                                                                  record.before)
 
 
 def predicted_change(mech: Mechanism, poses: Poses, cfg: Configuration, record: Record, model: str,

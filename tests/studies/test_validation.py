@@ -206,3 +206,41 @@ def test_frames_are_fixed_in_space():
     mech = pm2e_pin.load_mechanism(pm2e_pin.__path__[0] + "/../models/mechanism_I.urdf")
     w = wrench_map(mech, [pin.SE3.Identity()], [pin.SE3(np.eye(3), np.array([1.0, 0, 0]))]) @ np.array([0, 0, 1.0])
     assert np.allclose(w, [-1.0, 0, 1.0])
+
+
+@pytest.mark.parametrize("name, frame", [("mechanism_I", "ee"), ("mechanism_II", "ee"),
+                                         ("mechanism_III", "measurement"), ("mechanism_IV", "measurement")])
+def test_validate_finds_the_printed_thresholds_from_the_data_of_the_plan(tmp_path, name, frame):
+    """The thresholds validate derives from the data's poses are those of Sects. 3.3.1, 3.3.2
+    (with K in the frame E of Eq. 3.22), 6.4.1 and 6.4.2 (in the measurement frames), and the
+    same as pm2e reproduce's (where 6.4.2's 0.0135 N m is a documented difference)."""
+    from conftest import model_path
+
+    from pm2e_pin.studies.published import THRESHOLDS, agrees
+    mech = pm2e_pin.load_mechanism(model_path(f"{name}.urdf"))
+    plan = S.default_plan(mech)
+    data, _ = dataset(mech, tmp_path, ",".join(plan["poses"]), ";".join(plan["displacements"]), "none")
+    f = V.validate(mech, data, ["none"], frame=frame).filter_json()
+    (t,) = f["thresholds"]
+    pt = next(p for p in THRESHOLDS if p.model == f"{name}.urdf")
+    assert pt.frame == frame and agrees(t["force"], pt.df)
+    if pt.dm is not None:
+        assert agrees(t["moment"], pt.dm) or pt.documented["dm"].holds(t["moment"])
+
+
+def test_a_component_not_recorded_is_counted_and_the_json_stays_strict(mech_I, tmp_path):
+    data, _ = dataset(mech_I, tmp_path, "I-a", "x=5mm;y=5mm", "exact")
+    text = (tmp_path / "d.csv").read_text().splitlines()
+    head = next(i for i, line in enumerate(text) if not line.startswith("#"))
+    k = text[head].split(",").index("after.y [N]")
+    cells = text[head + 1].split(",")
+    cells[k] = ""
+    text[head + 1] = ",".join(cells)
+    (tmp_path / "gap.csv").write_text("\n".join(text) + "\n")
+    rep = V.validate(mech_I, M.read_measurements(tmp_path / "gap.csv", mech_I))
+    # f_y after the displacement is missing: the change of f_y and of the moment about the moved
+    # point (which needs f_y) are not known; f_x is (the sensor frame only moved, it did not turn)
+    assert [e.status for e in rep.elements[:3]] == ["not recorded", "kept", "not recorded"]
+    assert rep.filter_json()["not_recorded"] == 2
+    assert all(e.measured is None for e in rep.elements if e.status == "not recorded")
+    json.dumps(rep.as_json(), allow_nan=False)
