@@ -278,15 +278,9 @@ def simulate(mech: Mechanism, poses: list[Pose], displacements: list[Displacemen
                 after = wrench_map(mech, [A], [B]) @ (before + dW)
                 before = quantise(_noisy(before, axes_w, noise, rng), axes_w, eps)
                 after = quantise(_noisy(after, axes_w, noise, rng), axes_w, eps)
-                row = {"id": rid, "model": mech.name, "pose": pose_cell(mech, pose), "ee": ee,
-                       "displacement": "imposed", "source": source_text(mech, truth, noise, seed)}
-                row.update({f"dx.{a}": float(v) for a, v in zip(axes_d, nominal)})
-                row.update({f"before.{a}": float(v) for a, v in zip(axes_w, before)})
-                row.update({f"after.{a}": float(v) for a, v in zip(axes_w, after)})
-                row.update(eps)
-                if sensor is not None:
-                    row["h_s"], row["theta"] = sensor
-                rows.append(row)
+                row = _row(mech, rid, pose, ee, eps, sensor, source_text(mech, truth, noise, seed),
+                           {"dx": (axes_d, nominal), "before": (axes_w, before), "after": (axes_w, after)})
+                rows.append({**row, "displacement": "imposed"})
     return Simulated(rows, skipped, header_comments(mech, truth, noise, seed, eps, plan, skipped))
 
 
@@ -302,15 +296,20 @@ def simulate_static(mech: Mechanism, poses: list[Pose], eps: dict, zero_pose: Po
         for ee in mech.end_effectors:
             r = Record(0, f"{pose.name}/{ee}", pose, ee, eps, kind="static", sensor=sensor, zero_pose=zero_pose)
             w = quantise(_noisy(static_prediction(mech, cache, r), axes_w, noise, rng), axes_w, eps)
-            row = {"id": r.id, "model": mech.name, "pose": pose_cell(mech, pose), "ee": ee,
-                   "zero_pose": pose_cell(mech, zero_pose) if zero_pose is not None else "",
-                   "source": source_text(mech, "static", noise, seed)}
-            row.update({f"w.{a}": float(v) for a, v in zip(axes_w, w)})
-            row.update(eps)
-            if sensor is not None:
-                row["h_s"], row["theta"] = sensor
-            rows.append(row)
+            row = _row(mech, r.id, pose, ee, eps, sensor, source_text(mech, "static", noise, seed),
+                       {"w": (axes_w, w)})
+            rows.append({**row, "zero_pose": pose_cell(mech, zero_pose) if zero_pose is not None else ""})
     return Simulated(rows, [], header_comments(mech, "static (Eq. 5.62)", noise, seed, eps, plan, []))
+
+
+def _row(mech: Mechanism, rid: str, pose: Pose, ee: str, eps: dict, sensor, source: str, vectors: dict) -> dict:
+    """A record as the bare column names of the format: ``vectors``: prefix -> (axes, values)."""
+    row = {"id": rid, "model": mech.name, "pose": pose_cell(mech, pose), "ee": ee, "source": source, **eps}
+    for prefix, (axes, values) in vectors.items():
+        row.update({f"{prefix}.{a}": float(v) for a, v in zip(axes, values)})
+    if sensor is not None:
+        row["h_s"], row["theta"] = sensor
+    return row
 
 
 def source_text(mech: Mechanism, truth: str, noise: Noise, seed: int) -> str:

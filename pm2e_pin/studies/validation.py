@@ -336,6 +336,57 @@ class Report:
 # ----------------------------------------------------------------------------- validate
 
 
+def check_ignore(mech: Mechanism, ignore) -> None:
+    axes = sensor_axes(mech)
+    unknown = [a for a in ignore if a not in axes]
+    if unknown:
+        raise Pm2eError(None, "--ignore", f"unknown axis '{unknown[0]}' (axes: {', '.join(axes)})")
+
+
+def sensor_minimum(mech: Mechanism, poses: Poses, sensed: list, threshold_stiffness: str):
+    """k_phi,min and k_p,min (Eqs. 3.24-3.25) over ``(record, cfg, F)``: the diagonal of the record's
+    end-effector's block of K (the ``threshold_stiffness`` variant), mapped to its frame F."""
+    loading, structural = variant(threshold_stiffness)
+    axes = sensor_axes(mech)
+    Ks = []
+    for r, cfg, F in sensed:
+        i = ee_index(mech, r.ee)
+        K = poses.result(cfg, loading, structural).K.values[i * mech.dim:(i + 1) * mech.dim,
+                                                              i * mech.dim:(i + 1) * mech.dim]
+        X = twist_map(mech, [F], [frame_points(mech, cfg, "ee")[i]])
+        Ks.append((f"{r.pose.name} {r.ee}", LabelledMatrix(X.T @ K @ X, axes, axes)))
+    return minimum_diagonal(Ks)
+
+
+class Filter:
+    """The thresholds of each record's resolutions (Eqs. 3.24-3.25) and the status of each
+    component (Sect. 3.2.5), gathered into the report's elements."""
+
+    def __init__(self, mech: Mechanism, low, ignore):
+        self.mech, self.low, self.ignore = mech, low, tuple(ignore)
+        self.elements: list = []
+        self.distinct: dict = {}
+        self.pools = {p: 0 for p in POOLS}
+
+    def add(self, r: Record, measured: np.ndarray, predictions: dict, pools) -> None:
+        """``pools``: the record's pool, or one per component (static)."""
+        dm, df = thresholds(self.low.k_phi, self.low.k_p, r.eps)
+        key = tuple(sorted(r.eps.items()))
+        self.distinct.setdefault(key, {**r.eps, "moment": dm, "force": df, "records": 0})["records"] += 1
+        for k, axis in enumerate(sensor_axes(self.mech)):
+            pool = pools if isinstance(pools, str) else pools[k]
+            kind = "moment" if is_rotational(axis) else "force"
+            thres = dm if kind == "moment" else df
+            m = float(measured[k])
+            status = ("ignored" if axis in self.ignore else "not recorded" if not math.isfinite(m)
+                      else "kept" if abs(m) >= thres else "below threshold")
+            self.elements.append(Element(r.id, r.line, r.pose.name, r.ee, axis, pool, kind,
+                                         m if math.isfinite(m) else None, thres, status,
+                                         {n: None if p is None else float(p[k]) for n, p in predictions.items()}))
+        for pool in ([pools] if isinstance(pools, str) else pools):
+            self.pools[pool] += 1
+
+
 def validate(mech: Mechanism, data: MeasurementData, models=MODELS, frame: str = "measurement",
              threshold_stiffness: str = "thesis", ignore=()) -> Report:
     """The validation of Sects. 3.2.5 and 6.3.4 (see the module docstring)."""
@@ -343,36 +394,14 @@ def validate(mech: Mechanism, data: MeasurementData, models=MODELS, frame: str =
         raise Pm2eError(data.path, None, "holds static records: use validate_static (pm2e validate --static)")
     if frame not in COMPARISON_FRAMES:
         raise Pm2eError(None, "--frame", f"'{frame}' is not one of {', '.join(COMPARISON_FRAMES)}")
-    axes = sensor_axes(mech)
-    unknown = [a for a in ignore if a not in axes]
-    if unknown:
-        raise Pm2eError(None, "--ignore", f"unknown axis '{unknown[0]}' (axes: {', '.join(axes)})")
+    check_ignore(mech, ignore)
     poses = Poses(mech, data.path)
-    loading, structural = variant(threshold_stiffness)
-    prepared, Ks = [], []
-    for r in data.records:
-        cfg = poses.cfg(r)
-        F = comparison_frame(mech, cfg, r, frame)
-        i = ee_index(mech, r.ee)
-        P = frame_points(mech, cfg, "ee")[i]
-        K = poses.result(cfg, loading, structural).K.values
-        X = twist_map(mech, [F], [P])
-        Kee = K[i * mech.dim:(i + 1) * mech.dim, i * mech.dim:(i + 1) * mech.dim]
-        Ks.append((f"{r.pose.name or 'line ' + str(r.line)} {r.ee}", LabelledMatrix(X.T @ Kee @ X, axes, axes)))
-        prepared.append((r, cfg, F, i))
-    low = minimum_diagonal(Ks)
-    elements, unavailable, distinct = [], {}, {}
-    pools = {p: 0 for p in POOLS}
-    mobilities: dict = {}
-    for r, cfg, F, i in prepared:
+    sensed = [(r, cfg, comparison_frame(mech, cfg, r, frame)) for r, cfg in ((r, poses.cfg(r)) for r in data.records)]
+    low = sensor_minimum(mech, poses, sensed, threshold_stiffness)
+    out, unavailable, mobilities = Filter(mech, low, ignore), {}, {}
+    for r, cfg, F in sensed:
         if id(cfg) not in mobilities:
             mobilities[id(cfg)] = mobility(mech, cfg).twists
-        pool = "dof" if is_dof(mech, cfg, r.displacement, mobilities[id(cfg)]) else "constrained"
-        pools[pool] += 1
-        dm, df = thresholds(low.k_phi, low.k_p, r.eps)
-        key = tuple(sorted(r.eps.items()))
-        distinct.setdefault(key, {**r.eps, "moment": dm, "force": df, "records": 0})["records"] += 1
-        meas = measured_change(mech, cfg, r, F)
         predictions = {}
         for m in models:
             try:
@@ -380,21 +409,10 @@ def validate(mech: Mechanism, data: MeasurementData, models=MODELS, frame: str =
             except Unavailable as exc:
                 predictions[m] = None
                 unavailable.setdefault(m, []).append({"record": r.id, "line": r.line, "reason": str(exc)})
-        for k, axis in enumerate(axes):
-            kind = "moment" if is_rotational(axis) else "force"
-            thres = dm if kind == "moment" else df
-            m = float(meas[k])
-            if axis in ignore:
-                status = "ignored"
-            elif not math.isfinite(m):
-                status = "not recorded"
-            else:
-                status = "kept" if abs(m) >= thres else "below threshold"
-            elements.append(Element(r.id, r.line, r.pose.name, r.ee, axis, pool, kind,
-                                    m if math.isfinite(m) else None, thres, status,
-                                    {mm: None if p is None else float(p[k]) for mm, p in predictions.items()}))
-    return Report(mech.files, data.path, False, frame, list(models), elements, unavailable, low,
-                  threshold_stiffness, list(distinct.values()), len(data.records), pools, tuple(ignore),
+        pool = "dof" if is_dof(mech, cfg, r.displacement, mobilities[id(cfg)]) else "constrained"
+        out.add(r, measured_change(mech, cfg, r, F), predictions, pool)
+    return Report(mech.files, data.path, False, frame, list(models), out.elements, unavailable, low,
+                  threshold_stiffness, list(out.distinct.values()), len(data.records), out.pools, tuple(ignore),
                   data.comments)
 
 
@@ -424,42 +442,18 @@ def validate_static(mech: Mechanism, data: MeasurementData, threshold_stiffness:
     wrench a positioning error can cause)."""
     if not data.static:
         raise Pm2eError(data.path, None, "holds displacement records: use validate (pm2e validate without --static)")
-    axes = sensor_axes(mech)
+    check_ignore(mech, ignore)
     poses = Poses(mech, data.path)
-    loading, structural = variant(threshold_stiffness)
-    Ks = []
-    for r in data.records:
-        cfg = poses.cfg(r)
-        i = ee_index(mech, r.ee)
-        F = sensor_frame(mech, cfg, r)
-        K = poses.result(cfg, loading, structural).K.values
-        X = twist_map(mech, [F], [frame_points(mech, cfg, "ee")[i]])
-        Kee = K[i * mech.dim:(i + 1) * mech.dim, i * mech.dim:(i + 1) * mech.dim]
-        Ks.append((f"{r.pose.name or 'line ' + str(r.line)} {r.ee}", LabelledMatrix(X.T @ Kee @ X, axes, axes)))
-    low = minimum_diagonal(Ks)
-    elements, distinct = [], {}
-    pools = {p: 0 for p in POOLS}
-    for r in data.records:
-        cfg = poses.cfg(r)
-        i = ee_index(mech, r.ee)
-        F = sensor_frame(mech, cfg, r)
+    sensed = [(r, cfg, sensor_frame(mech, cfg, r)) for r, cfg in ((r, poses.cfg(r)) for r in data.records)]
+    low = sensor_minimum(mech, poses, sensed, threshold_stiffness)
+    out = Filter(mech, low, ignore)
+    for r, cfg, F in sensed:
         U = mobility(mech, cfg).twists
-        pred = static_prediction(mech, poses, r)
-        dm, df = thresholds(low.k_phi, low.k_p, r.eps)
-        key = tuple(sorted(r.eps.items()))
-        distinct.setdefault(key, {**r.eps, "moment": dm, "force": df, "records": 0})["records"] += 1
-        for k, axis in enumerate(axes):
-            kind = "moment" if is_rotational(axis) else "force"
-            pool = "dof" if does_work_on_dofs(mech, cfg, i, F, k, U) else "constrained"
-            pools[pool] += 1
-            thres = dm if kind == "moment" else df
-            m = float(r.wrench[k])
-            status = ("ignored" if axis in ignore else "not recorded" if not math.isfinite(m)
-                      else "kept" if abs(m) >= thres else "below threshold")
-            elements.append(Element(r.id, r.line, r.pose.name, r.ee, axis, pool, kind,
-                                    m if math.isfinite(m) else None, thres, status, {"static": float(pred[k])}))
-    return Report(mech.files, data.path, True, "measurement", ["static"], elements, {}, low, threshold_stiffness,
-                  list(distinct.values()), len(data.records), pools, tuple(ignore), data.comments)
+        i = ee_index(mech, r.ee)
+        pools = ["dof" if does_work_on_dofs(mech, cfg, i, F, k, U) else "constrained" for k in range(mech.dim)]
+        out.add(r, r.wrench, {"static": static_prediction(mech, poses, r)}, pools)
+    return Report(mech.files, data.path, True, "measurement", ["static"], out.elements, {}, low, threshold_stiffness,
+                  list(out.distinct.values()), len(data.records), out.pools, tuple(ignore), data.comments)
 
 
 # ----------------------------------------------------------------------------- power
