@@ -254,7 +254,7 @@ def simulate(mech: Mechanism, poses: list[Pose], displacements: list[Displacemen
     every record, default the model's measurement frames."""
     (truth,) = model_names(truth)
     rng = np.random.default_rng(seed)
-    cache = Poses(mech, "--poses")
+    cache = Poses(mech, None)
     rows, skipped = [], []
     axes_w, axes_d = sensor_axes(mech), displacement_axes(mech)
     for pose in poses:
@@ -289,7 +289,7 @@ def simulate_static(mech: Mechanism, poses: list[Pose], eps: dict, zero_pose: Po
     """Synthetic static records (Sect. 5.6): the static wrench (Eq. 5.62) in the sensor frames,
     minus that at ``zero_pose`` (where the sensor was zeroed), noisy and quantised."""
     rng = np.random.default_rng(seed)
-    cache = Poses(mech, "--poses")
+    cache = Poses(mech, None)
     axes_w = sensor_axes(mech)
     rows = []
     for pose in poses:

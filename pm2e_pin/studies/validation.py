@@ -88,7 +88,7 @@ class Unavailable(Exception):
 class Poses:
     """Assembled poses, stiffness matrices and displaced configurations, computed once."""
 
-    def __init__(self, mech: Mechanism, file: str):
+    def __init__(self, mech: Mechanism, file: str | None):
         self.mech, self.file = mech, file
         self._cfg: dict = {}
         self._K: dict = {}
@@ -101,7 +101,8 @@ class Poses:
             try:
                 self._cfg[key] = assemble(self.mech, pose)
             except Pm2eError as exc:
-                raise MeasurementError(self.file, record.where(column), exc.problem) from None
+                where = record.where(column) if record.line else f"{column}: pose '{pose.name}'"
+                raise MeasurementError(self.file, where, exc.problem) from None
         return self._cfg[key]
 
     def result(self, cfg: Configuration, loading: str, structural: bool):

@@ -95,6 +95,7 @@ def test_static_data_of_table_5_1(mech_IV, tmp_path):
     (["--truth", "exact", "--noise", "f=-1N"], "'f' must not be negative"),
     (["--truth", "exact", "--resolutions", "eps_f=0N"], "'eps_f' must be positive"),
     (["--truth", "exact", "--poses", "I-q"], "unknown pose name"),
+    (["--truth", "exact", "--poses", "x=0.6,y=0.1,rz=0"], "--poses: pose 'x=0.6,y=0.1,rz=0': unreachable: joint"),
     (["--truth", "exact", "--sensor", "h_s=1mm"], "give h_s=LENGTH,theta=ANGLE"),
 ])
 def test_bad_options_are_one_line_with_exit_2(tmp_path, args, message):

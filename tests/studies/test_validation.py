@@ -244,3 +244,17 @@ def test_a_component_not_recorded_is_counted_and_the_json_stays_strict(mech_I, t
     assert rep.filter_json()["not_recorded"] == 2
     assert all(e.measured is None for e in rep.elements if e.status == "not recorded")
     json.dumps(rep.as_json(), allow_nan=False)
+
+
+def test_the_static_prediction_is_pm2e_wrench_in_the_measurement_frames_less_the_zero_reading(mech_IV):
+    from pm2e_pin.statics.pm2e import static_wrenches
+    eps = S.parse_resolutions(None)
+    poses = V.Poses(mech_IV, None)
+    b0, a0 = pm2e_pin.named_pose(mech_IV, "b0"), pm2e_pin.named_pose(mech_IV, "a0")
+    W_b0 = static_wrenches(mech_IV, pm2e_pin.assemble(mech_IV, "b0"), "measurement").values
+    W_a0 = static_wrenches(mech_IV, pm2e_pin.assemble(mech_IV, "a0"), "measurement").values
+    for i, ee in enumerate(("ee1", "ee2")):
+        plain = V.static_prediction(mech_IV, poses, M.Record(1, "r", b0, ee, eps, kind="static"))
+        zeroed = V.static_prediction(mech_IV, poses, M.Record(1, "r", b0, ee, eps, kind="static", zero_pose=a0))
+        assert np.allclose(plain, W_b0[6 * i:6 * i + 6], atol=1e-14)
+        assert np.allclose(zeroed, W_b0[6 * i:6 * i + 6] - W_a0[6 * i:6 * i + 6], atol=1e-14)
