@@ -141,6 +141,8 @@ def _mechanism_III_section(paths, scratch: Path) -> list[str]:
         rows.append((m, pct(s.median), f"{pct(s.q1)} .. {pct(s.q3)}", f"{pct(s.notch[0])} .. {pct(s.notch[1])}",
                      size(s.median_abs), f"{r2[m]['force.dof']['r2']:.3f}", f"{r2[m]['force.dof']['slope']:.2f}"))
     out += table(rows, ("model", "median error", "q1 .. q3", "notch", "median size", "R^2", "slope")) + [""]
+    out += [f"The thesis measured {published.MEASURED['Sect. 6.4.1']}; Table 6.3: {published.MEASURED['Table 6.3']}.",
+            ""]
     tests = {(t["a"], t["b"]): t for t in rep.tests()}
     pairs = [("none", "thesis"), ("thesis", "exact"), ("exact", "differential"), ("exact", "exact-rigid")]
     out += ["Rank-sum tests: " + "; ".join(

@@ -100,7 +100,7 @@ class PrintedMatrix:
         return " ".join(out)
 
 
-_EQ_3_29_MISPRINT = ("no single printed parameter explains it without breaking Eq. 3.30, which matches in "
+EQ_3_29_MISPRINT = ("no single printed parameter explains it without breaking Eq. 3.30, which matches in "
                      "all 36 entries (THESIS-NOTES)")
 
 MATRICES = (
@@ -119,9 +119,9 @@ MATRICES = (
         0   -1.77 0 197   0    0
         0.88 0    0 0     98.5 78.9
         0.71 0    0 0     78.9 189""", structural=False, misprints={
-        (4, 4): DocumentedDifference(98.447, 3, _EQ_3_29_MISPRINT),
-        (4, 5): DocumentedDifference(78.826, 3, _EQ_3_29_MISPRINT),
-        (5, 4): DocumentedDifference(78.826, 3, _EQ_3_29_MISPRINT)}),
+        (4, 4): DocumentedDifference(98.447, 3, EQ_3_29_MISPRINT),
+        (4, 5): DocumentedDifference(78.826, 3, EQ_3_29_MISPRINT),
+        (5, 4): DocumentedDifference(78.826, 3, EQ_3_29_MISPRINT)}),
     PrintedMatrix("Eq. 3.30", "mechanism_II.urdf", "II-a", "thesis", """
         2.74 0     0     0     21.1 0.66
         0    1.38  -1.16 -11.8 0    0
@@ -300,4 +300,6 @@ MEASURED = {
     "Sect. 6.4.2": "204 of 648 removed; DoFs median -7 % (IQR -18 % to +10 %), constrained +17 % "
                    "(IQR -48 % to +66 %)",
     "Table 5.2": "R^2 0.996 (f_x/z, DoFs), 0.962 (f_y, constrained), 0.876 (m, constrained)",
+    "Table 6.3": "R^2 of the forces 0.77 (unloaded K), 0.97 (loaded K), 0.98 (differential calculation) in its "
+                 "first row, printed 'I (f)': Mechanism III's forces, by the order of the table",
 }

@@ -151,7 +151,7 @@ def _note_3_29(models: Models, item: Item) -> None:
     item.note = ("Without structural compliance (Eq. 3.18: zero stiffness in the constrained directions). Three "
                  "entries are taken as misprints: " + "; ".join(
                      f"{e.name} = {e.computed:.3f} (printed {e.printed})" for e in item.entries if e.documented) +
-                 f"; {P._EQ_3_29_MISPRINT}.")
+                 f"; {P.EQ_3_29_MISPRINT}.")
 
 
 def _note_3_30(models: Models, item: Item) -> None:
