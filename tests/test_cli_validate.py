@@ -77,6 +77,9 @@ def test_static_validation_command(tmp_path):
     rep = json.loads((tmp_path / "rep/report.json").read_text())
     assert rep["kind"] == "static" and set(rep["models"]) == {"static"} and rep["tests"] == []
     assert set(rep["r2"]["static"]) == {"force.dof", "force.constrained", "moment.constrained"}
+    both = run("validate", model_path("mechanism_IV.urdf"), tmp_path / "s.csv", "--static", "--models", "exact",
+               check=False)
+    assert both.returncode == 2 and "no --models, no --frame" in both.stderr
     wrong = run("validate", model_path("mechanism_IV.urdf"), tmp_path / "s.csv", check=False)
     assert wrong.returncode == 2 and "a static record (w.* columns, zero_pose): validate it with --static" in \
         wrong.stderr

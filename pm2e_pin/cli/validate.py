@@ -4,10 +4,14 @@ from __future__ import annotations
 
 
 def run(args) -> int:
+    from ..errors import Pm2eError
     from ..studies import measurements, report, validation
     from .common import load_model
 
     mech = load_model(args)
+    if args.static and (args.models or args.frame != "measurement"):
+        raise Pm2eError(None, "--models" if args.models else "--frame", "a static validation compares the static "
+                        "analysis (Eq. 5.62) in the sensor frames: no --models, no --frame")
     models = validation.model_names(args.models)
     data = measurements.read_measurements(args.data, mech, static=args.static)
     ignore = tuple(a.strip() for a in (args.ignore or "").split(",") if a.strip())

@@ -468,7 +468,7 @@ def power(report: Report, alpha: float = 0.05, target: float = 0.8, draws: int =
     records here stand for the experiment planned; simulated ones (pm2e simulate-measurements)
     assume their true model."""
     rng = np.random.default_rng(seed)
-    records = sorted({e.record for e in report.elements})
+    records = sorted({e.line for e in report.elements})  # a record is a line of the data file
     per_pose = len(records) / max(1, len({e.pose for e in report.elements}))
     out = []
     by_record = {(m, p, r): [] for m in report.models for p in POOLS for r in records}
@@ -476,7 +476,7 @@ def power(report: Report, alpha: float = 0.05, target: float = 0.8, draws: int =
         for m in report.models:
             err = e.error(m)
             if err is not None:
-                by_record[m, e.pool, e.record].append(err)
+                by_record[m, e.pool, e.line].append(err)
     for pool in POOLS:
         for k, a in enumerate(report.models):
             for b in report.models[k + 1:]:
