@@ -157,3 +157,29 @@ def quiet_stderr():
                 os.close(saved)
                 sink.seek(0)
                 captured.append(sink.read().decode("utf-8", "replace"))
+
+
+@contextlib.contextmanager
+def atomic_directory(path: str | os.PathLike):
+    """``with atomic_directory(DIR) as tmp:`` write everything into ``tmp``; on success ``tmp``
+    replaces ``DIR`` (an existing ``DIR`` is kept until the new one is complete), on an error
+    ``DIR`` is left as it was and ``tmp`` removed."""
+    import shutil
+    from pathlib import Path
+    path = Path(path)
+    parent = path.parent if str(path.parent) else Path(".")
+    parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(dir=parent, prefix=f".{path.name}.", suffix=".pm2e-tmp"))
+    try:
+        yield tmp
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    old = None
+    if path.exists():
+        old = Path(tempfile.mkdtemp(dir=parent, prefix=f".{path.name}.", suffix=".old"))
+        old.rmdir()
+        os.replace(path, old)
+    os.replace(tmp, path)
+    if old is not None:
+        shutil.rmtree(old, ignore_errors=True)

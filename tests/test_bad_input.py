@@ -28,6 +28,7 @@ from pm2e_pin.model.file_format import NS, example_robot_data_dir
 pytest_plugins = ["pytester"]
 
 MECH_I = (MODELS / "mechanism_I.urdf").read_text()
+TRUNCATED = MECH_I.index("<pm2e:loop ") + len("<pm2e:loop ")  # the file cut inside a tag
 EXPECT_I = (MODELS / "mechanism_I.expect.toml").read_text()
 UR10 = f"{example_robot_data_dir()}/ur_description/urdf/ur10_robot.urdf"
 LEG1_P = '<axis xyz="1.0 0 0"/>\n    <limit lower="0.04" upper="0.3" effort="100" velocity="1"/>'
@@ -84,8 +85,8 @@ CASES = [
     Case("files", "not XML", lambda t: ["info", model(t, text="\x00\x01 binary")], 2,
          r"m\.urdf: line 1: not well-formed XML"),
     Case("files", "empty file", lambda t: ["info", model(t, text="")], 2, r"m\.urdf: line 1: not well-formed XML"),
-    Case("files", "truncated", lambda t: ["info", model(t, text=MECH_I[:len(MECH_I) // 2])], 2,
-         r"m\.urdf: line 74: not well-formed XML \(AttValue"),
+    Case("files", "truncated", lambda t: ["info", model(t, text=MECH_I[:TRUNCATED])], 2,
+         rf"m\.urdf: line {MECH_I[:TRUNCATED].count(chr(10)) + 1}: not well-formed XML \("),
     Case("files", "not UTF-8", lambda t: ["info", _latin1(t)], 2,
          r"m\.urdf: line 6: not well-formed XML \(Invalid bytes in character encoding"),
     Case("files", "root is not robot", lambda t: ["info", model(t, text="<foo/>")], 2,

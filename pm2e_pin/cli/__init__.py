@@ -9,6 +9,10 @@
               [--chain CHAIN] [--html OUT.html]
     pm2e check MODEL... [--expect FILE] [--update] [--junit-xml OUT.xml] [--json]
     pm2e export MODEL -o FILE          the pm2e URDF form of an MJCF, Gepetto, xacro or sidecar model
+    pm2e reproduce [--json|--markdown] [--models DIR] [-o FILE]
+    pm2e validate MODEL DATA [--models none,thesis,exact,differential] [--report DIR] [--static] [--power]
+    pm2e simulate-measurements MODEL [--poses ...] [--displacements ...] --truth VARIANT -o DATA [--noise ...]
+              [--seed ...]
 
 Each command module has ``add_parser(sub)`` and ``run(args)``: it parses its options, calls the
 stage that computes the answer, and prints it. Bad input prints one line
@@ -23,10 +27,10 @@ import numpy as np
 
 from .. import __version__
 from ..errors import Pm2eError
-from . import check, deflect, export, info, stiffness, view, wrench
+from . import check, deflect, export, info, reproduce, simulate_measurements, stiffness, validate, view, wrench
 from .common import parse_joint_stiffness  # noqa: F401 - part of the CLI's Python API
 
-COMMANDS = (info, stiffness, wrench, deflect, view, check, export)
+COMMANDS = (info, stiffness, wrench, deflect, view, check, export, reproduce, validate, simulate_measurements)
 
 
 class _Parser(argparse.ArgumentParser):

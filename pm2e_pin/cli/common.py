@@ -6,6 +6,7 @@ import argparse
 import math
 
 import numpy as np
+import pinocchio as pin
 
 from ..errors import Pm2eError, PoseError, StiffnessError
 from ..labelled import LabelledVector  # noqa: F401 - re-exported for the commands
@@ -130,10 +131,11 @@ def vector_text(values) -> str:
 
 
 def points_json(mech, cfg, frame):
-    """The reference point(s) the matrix refers to: one list (PM) or one per end-effector (PM2E)."""
+    """The point(s) the matrix refers to: one list (PM) or one per end-effector (PM2E)."""
+    points = [M.translation.tolist() for M in frame_points(mech, cfg, frame)]
     if not mech.is_pm2e:
-        return cfg.reference_point(mech.end_effector.name).tolist()
-    return {name: M.translation.tolist() for name, M in zip(mech.end_effectors, frame_points(mech, cfg, frame))}
+        return points[0]
+    return dict(zip(mech.end_effectors, points))
 
 
 def pose_line(mech, cfg) -> str:
@@ -143,13 +145,23 @@ def pose_line(mech, cfg) -> str:
 
 
 def frame_line(mech, cfg, frame: str) -> str:
-    if not mech.is_pm2e:
+    if not mech.is_pm2e and frame == "ee":
         return f"reference point: ({vector_text(cfg.reference_point(mech.end_effector.name))}) m, world axes"
-    what = {"ee": "end-effector reference points, world axes", "world": "the points that coincide with the "
-            "world origin, world axes (the thesis's K^O)", "measurement": "measurement frames (Eq. 6.26)"}[frame]
-    points = "; ".join(f"{n}: ({vector_text(M.translation)}) m" for n, M in zip(mech.end_effectors,
-                                                                       frame_points(mech, cfg, frame)))
+    many = mech.is_pm2e
+    what = {"ee": "end-effector reference points, world axes",
+            "world": f"the point{'s' if many else ''} that coincide{'' if many else 's'} with the world origin, "
+                     "world axes (the thesis's K^O)",
+            "measurement": f"measurement frame{'s' if many else ''} (Eq. 6.26)"}[frame]
+    points = "; ".join(f"{n}: ({vector_text(M.translation)}) m{axes_text(M)}"
+                       for n, M in zip(mech.end_effectors, frame_points(mech, cfg, frame)))
     return f"frame: {frame}, {what}: {points}"
+
+
+def axes_text(M) -> str:
+    """How a frame's axes sit in the world: nothing for world axes, else its roll-pitch-yaw (rad)."""
+    if np.allclose(M.rotation, np.eye(3), atol=1e-12):
+        return ", world axes"
+    return ", axes at rpy " + vector_text(np.round(pin.rpy.matrixToRpy(M.rotation), 12) + 0.0) + " rad"
 
 
 def model_args(p: argparse.ArgumentParser) -> None:
@@ -177,9 +189,10 @@ def pose_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--joints", metavar="SPEC", help="NAME=VALUE,... joint values: the pose of a serial arm; alone, "
                    "the pose of a parallel mechanism by its (actuated) joints, by forward kinematics from the home "
                    "pose (with --pose NAME: from that pose); with --ee, seeds that pick the assembly branch")
-    p.add_argument("--frame", choices=FRAMES, default="ee", help="PM2E: matrices and wrenches at the EE "
-                   "reference points (ee, default), in the measurement frames (measurement, Eq. 6.26) or at the "
-                   "points coinciding with the world origin (world)")
+    p.add_argument("--frame", choices=FRAMES, default="ee", help="matrices and wrenches at the EE "
+                   "reference point(s) with world axes (ee, default), in the model's measurement frame(s) "
+                   "(measurement: the sensor frames, Eq. 6.26) or at the point(s) coinciding with the world "
+                   "origin (world)")
 
 
 #: JSON keys whose lists run along the result's axes (entries are named by axis label)
