@@ -105,18 +105,35 @@ def run(repeat: int) -> dict:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--json", action="store_true", help="print one JSON object")
+    ap.add_argument("--markdown", action="store_true", help="print the table of docs/architecture.md")
     ap.add_argument("--repeat", type=int, default=200, help="K evaluations per round")
     args = ap.parse_args(argv)
     results = run(args.repeat)
     if args.json:
         print(json.dumps({m: {v: round(t, 4) for v, t in row.items()} for m, row in results.items()}))
         return 0
+    if args.markdown:
+        print(markdown(results))
+        return 0
     print(f"{'model':<20} {'variant':<22} {'ms per K':>10}")
     for m, row in results.items():
         for v, t in row.items():
-            extra = f"   {v} / thesis = {t / row['thesis']:.0f}x" if v.startswith("fd") else ""
+            extra = f"   {v} / thesis = {t / row['thesis']:.1f}x" if v.startswith("fd") or v == "exact" else ""
             print(f"{m:<20} {v:<22} {t:>10.3f}{extra}")
     return 0
+
+
+def markdown(results: dict) -> str:
+    """The table of docs/architecture.md."""
+    lines = ["| model | thesis | exact | exact / thesis | none | finite differences | fd / thesis |",
+             "|---|---|---|---|---|---|---|"]
+    for m, row in results.items():
+        fd = row.get("fd", row.get("fd_estimate"))
+        est = " (estimated)" if "fd_estimate" in row else ""
+        lines.append(f"| {m} ({CASES[m][1]}) | {row['thesis']:.2f} ms | {row['exact']:.2f} ms | "
+                     f"{row['exact'] / row['thesis']:.1f}x | {row['none']:.2f} ms | {fd:.1f} ms{est} | "
+                     f"{fd / row['thesis']:.0f}x |")
+    return "\n".join(lines)
 
 
 if __name__ == "__main__":

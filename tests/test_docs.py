@@ -93,3 +93,23 @@ def test_example_workflow_commands_pass_on_a_copy_of_the_bundled_models(tmp_path
         out = subprocess.run([sys.executable, *args], cwd=tmp_path, env=env, capture_output=True, text=True)
         assert out.returncode == 0, out.stdout[-2000:] + out.stderr[-2000:]
     assert (tmp_path / "pm2e-check.xml").is_file()
+
+
+def test_readme_loads_commands_run(tmp_path):
+    """Every command of the README's loads section runs (exit 0) from the repository."""
+    text = (ROOT / "README.md").read_text()
+    section = text[text.index("## Loads: payloads"):]
+    block = re.search(r"```bash\n(.*?)```", section, re.S).group(1)
+    commands = [line for line in block.splitlines() if line.startswith("pm2e ")]
+    assert len(commands) == 5
+    for line in commands:
+        args = [str(tmp_path / a) if a.endswith(".html") else a for a in shlex.split(line)[1:]]
+        out = subprocess.run([sys.executable, "-m", "pm2e_pin", *args], capture_output=True, text=True, cwd=ROOT)
+        assert out.returncode == 0, (line, out.stderr)
+
+
+def test_loading_term_figures_are_what_the_code_measures():
+    sys.path.insert(0, str(ROOT / "scripts"))
+    import loading_term_figures
+    assert loading_term_figures.main(["--check"]) == 0, "run: python scripts/loading_term_figures.py"
+

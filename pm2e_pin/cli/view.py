@@ -24,13 +24,21 @@ def run(args) -> int:
     if args.scale is not None and not (math.isfinite(args.scale) and args.scale > 0):
         raise Pm2eError(None, "--scale", f"{args.scale:g} is not a positive finite amplification")
     mech = load_model(args)
+    if args.nonlinear and args.scale is not None:
+        raise Pm2eError(None, "--scale", "--nonlinear draws the solved deflection as it is: give no --scale")
+    if args.nonlinear and not (args.wrench or args.ee1_wrench or args.ee2_wrench):
+        raise Pm2eError(None, "--nonlinear", "give the wrench to deflect the mechanism with (--wrench, a PM2E: "
+                        "--ee1-wrench, --ee2-wrench)")
     v = viz.view(mech, args.pose, args.wrench, (args.ee1_wrench, args.ee2_wrench), args.scale, args.loading,
-                 args.structural, args.chain)
+                 args.structural, args.chain, nonlinear=args.nonlinear)
     for m in v.messages:
         print(f"pm2e: {m.level}: {m.text}", file=sys.stderr)
     if v.deflection is not None:
         several = len(mech.end_effectors) > 1
-        print(f"dx = K^-1 w at the reference point{'s' if several else ''}, world axes (drawn x {v.scale:.3g}): "
+        what = ("solved large deflection (the elastic model, pm2e deflect)" if v.deflection.solved
+                else "dx = K^-1 w")
+        drawn = "drawn as it is" if v.deflection.solved else f"drawn x {v.scale:.3g}"
+        print(f"{what} at the reference point{'s' if several else ''}, world axes ({drawn}): "
               + "; ".join(v.deflection.text(ee_prefix(mech, ee)) for ee in mech.end_effectors))
     if args.html:
         v.write_html(args.html)
@@ -61,6 +69,9 @@ def add_parser(sub) -> None:
     p.add_argument("--loading", choices=LOADINGS, default="thesis", help="loading term (default: thesis)")
     p.add_argument("--structural", action=argparse.BooleanOptionalAction, default=True,
                    help="structural compliance of links and flexures (default on)")
+    p.add_argument("--nonlinear", action="store_true", help="draw the solved large deflection under the wrench "
+                   "(the elastic model's equilibrium, in increments, as pm2e deflect) instead of the amplified "
+                   "linear dx = K^-1 w")
     p.add_argument("--chain", metavar="CHAIN", help="draw this chain's twists and wrenches")
     p.add_argument("--html", metavar="OUT.html", help="write a self-contained page and exit")
     p.set_defaults(func=run)

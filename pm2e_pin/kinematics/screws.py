@@ -186,20 +186,27 @@ def adjoint(M: pin.SE3) -> np.ndarray:
 def right_jacobian_derivatives(xi: np.ndarray, directions: np.ndarray, tol: float = 1e-17) -> np.ndarray:
     """``D[b] = d J_r(xi) / d xi . directions[:, b]`` (r x 6 x 6).
 
-    J_r(xi) = phi(-ad xi) with phi(A) = sum_k A^k / (k+1)!; its derivative along E = -ad(d) is the
-    upper-right block of phi([[A, E], [0, A]]), summed until a term falls below ``tol`` (a few
-    terms for the small deformations of structural elements).
+    J_r(xi) = phi(A) with A = -ad(xi) and phi(A) = sum_k A^k / (k+1)!; its derivative along
+    E = -ad(d) is the upper-right block of phi([[A, E], [0, A]]), i.e. sum_k Q_k / (k+1)! with
+    Q_1 = E, Q_(k+1) = A Q_k + E A^k, summed until a term falls below ``tol`` (a few terms for the
+    small deformations of structural elements).
     """
     r = directions.shape[1]
-    B = np.zeros((r, 12, 12))
-    B[:, :6, :6] = B[:, 6:, 6:] = -ad(xi)
+    A = -ad(xi)
+    E = np.empty((r, 6, 6))
     for b in range(r):
-        B[b, :6, 6:] = -ad(directions[:, b])
-    term = np.broadcast_to(np.eye(12), (r, 12, 12))
-    total = np.zeros((r, 6, 6))
-    for k in range(1, 40):
-        term = term @ B / (k + 1)
-        total += term[:, :6, 6:]
-        if np.abs(term).max() < tol:
-            break
+        E[b] = -ad(directions[:, b])
+    P = np.eye(6)  # A^(k-1)
+    Q = E.copy()  # the upper-right block of B^k
+    total = Q / 2.0
+    scale = 2.0
+    with np.errstate(over="ignore", invalid="ignore"):  # a diverging Newton step: non-finite, refused by its caller
+        for k in range(2, 40):
+            P = P @ A
+            Q = A @ Q + E @ P
+            scale *= k + 1
+            term = Q / scale
+            total += term
+            if not np.abs(term).max() >= tol:  # converged (or not finite)
+                break
     return total

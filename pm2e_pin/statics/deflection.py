@@ -43,13 +43,15 @@ class WrenchError(Pm2eError):
 
 @dataclass(frozen=True)
 class Deflection:
-    """dx = K^-1 w at the reference point(s), world axes, with the wrench it answers."""
+    """dx = K^-1 w at the reference point(s), world axes, with the wrench it answers (or, ``solved``,
+    the finite displacement to the equilibrium under that wrench)."""
 
     wrench: LabelledVector  # external wrench on the end-effector(s): N m, N
     twist: LabelledVector  # dx: rad, m
     condition: float  # of K with translations scaled by the mechanism's size
     pseudo_inverse: bool
     warning: str | None = None
+    solved: bool = False  # True: ``twist`` is the solved large deflection (pm2e deflect), not K^-1 w
 
     def text(self, prefix: str = "") -> str:
         """``rz=0.0115 rad  x=0.00397 m  y=0 m``: entries below 1e-12 of the largest print as 0.

@@ -29,7 +29,7 @@ from ..errors import StiffnessError
 from ..kinematics.assembly import Configuration
 from ..kinematics.screws import (
     adjoint,
-    bracket_form,
+    brackets,
     exp_twist,
     right_jacobian_derivatives,
     to_pinocchio,
@@ -122,6 +122,8 @@ class Evaluation:
     Z: np.ndarray | None
     torques: dict  # (chain, coordinate) -> tau_k (the generalized force the coordinate's balance uses)
     transmitted: dict  # chain name -> Lambda per coordinate (6 x n)
+    load_terms: tuple | None = None  # (A, B, Y, Z) parts of the load terms (zero with geometric=False)
+    data: object = None  # the pin.Data of the rigid kinematics at the state (for reuse within a solve)
 
 
 def rest_values(mech, cfg: Configuration) -> dict:
@@ -135,22 +137,29 @@ def rest_values(mech, cfg: Configuration) -> dict:
 
 
 def evaluate(sys: System, state: ElasticState, rest: dict, loads: Loads = NO_LOADS, jacobian: bool = True,
-             geometric: bool = True) -> Evaluation:
-    """Residual (and Jacobian) of the equilibrium equations at ``state``."""
+             geometric: bool = True, same_kinematics: Evaluation | None = None) -> Evaluation:
+    """Residual (and Jacobian) of the equilibrium equations at ``state``; ``same_kinematics``: an
+    evaluation at a state that differs from this one in its wrenches only, whose kinematics are reused."""
     layout, mech, m = sys.layout, sys.layout.mech, sys.m
     model = mech.model
     rows = list(layout.rows)
-    data = pin.Data(model)
-    pin.forwardKinematics(model, data, state.cfg.q)
-    pin.updateFramePlacements(model, data)
     g = loads.gravity
-    kin = chain_kinematics(state, data, g)
+    if same_kinematics is not None:
+        data, kin = same_kinematics.data, same_kinematics.kin
+    else:
+        data = pin.Data(model)
+        pin.forwardKinematics(model, data, state.cfg.q)
+        pin.updateFramePlacements(model, data)
+        kin = chain_kinematics(state, data, g)
     N, P = sys.size, len(sys.prescribed)
     R = np.zeros(N)
     A = np.zeros((N, N)) if jacobian else None
     B = np.zeros((N, m * P)) if jacobian else None
     Y = np.zeros((m * P, N)) if jacobian else None
     Z = np.zeros((m * P, m * P)) if jacobian else None
+    # the load terms (G_Lambda, G_w, the end-effector loads' rates) apart, so that the elastic part
+    # of K (the same equations without them) comes from the same evaluation
+    Ag, Bg, Yg, Zg = (np.zeros_like(X) if jacobian else None for X in (A, B, Y, Z))
     W = {b: np.zeros(6) for b in sys.prescribed}
     body_rows = {b: sys.body_offset[b] for b in sys.free}
     presc_rows = {b: m * i for i, b in enumerate(sys.prescribed)}
@@ -199,28 +208,24 @@ def evaluate(sys: System, state: ElasticState, rest: dict, loads: Loads = NO_LOA
         if not jacobian:
             continue
         # --- Jacobian: coordinate balances
-        H = _stiffness_block(cl, state)
-        Mblk = H.copy()
+        A[o:o + n, o:o + n] = _stiffness_block(cl, state)
         if geometric:
-            Mblk += _geometric_block(cl, k, Lam, state)
+            Mg = _geometric_block(cl, k, Lam, state)
             for item, w, f, c in k.weights:
                 Gm = weight_rate(f, c)
-                down = cl.item_of <= item  # coordinates upstream of the link (the link is downstream of them)
-                idx = np.flatnonzero(down)
-                Mblk[np.ix_(idx, idx)] -= T6[:, idx].T @ Gm @ T6[:, idx]
-        A[o:o + n, o:o + n] = Mblk
+                idx = np.flatnonzero(cl.item_of <= item)  # coordinates upstream of the link
+                Mg[np.ix_(idx, idx)] -= T6[:, idx].T @ Gm @ T6[:, idx]
+            Ag[o:o + n, o:o + n] = Mg
         A[o:o + n, o + n:o + n + m] = T.T
         # start body's motion turns every twist of the chain and moves its links
         sc = body_cols(chain.start)
         if sc is not None and geometric:
-            E = np.zeros((n, 6))
-            for kk in range(n):
-                E[kk] = bracket_form(Lam[:, kk]) @ T6[:, kk]
+            E = np.einsum("ck,ckd->kd", Lam, brackets(np.eye(6), T6))  # E[k] . V = Lambda_k . [V, t_k]
             for item, w, f, c in k.weights:
                 Gm = weight_rate(f, c)
                 idx = np.flatnonzero(cl.item_of <= item)
                 E[idx] -= T6[:, idx].T @ Gm
-            _put(A, B, sc, slice(o, o + n), E[:, rows])
+            _put(Ag, Bg, sc, slice(o, o + n), E[:, rows])
         # closures: T dy + V_start - V_end
         A[o + n:o + n + m, o:o + n] = T
         if sc is not None:
@@ -229,9 +234,9 @@ def evaluate(sys: System, state: ElasticState, rest: dict, loads: Loads = NO_LOA
         if ec is not None:
             _put(A, B, ec, slice(o + n, o + n + m), -np.eye(m))
         for kk in held:
-            A[o + kk, :] = 0.0
+            A[o + kk, :] = Ag[o + kk, :] = 0.0
             A[o + kk, o + kk] = 1.0
-            B[o + kk, :] = 0.0
+            B[o + kk, :] = Bg[o + kk, :] = 0.0
         # bodies' balances: +dlambda on the end body, -(dlambda - sum dw) on the start body
         for name, sign in ((chain.end, 1.0), (chain.start, -1.0)):
             cols = body_cols(name)
@@ -241,8 +246,8 @@ def evaluate(sys: System, state: ElasticState, rest: dict, loads: Loads = NO_LOA
             target_A[r0:r0 + m, o + n:o + n + m] += sign * np.eye(m)
         sname = chain.start
         scols = body_cols(sname)
-        if scols is not None and k.weights:
-            target, r0 = (A, body_rows[sname]) if scols[0] == "u" else (Y, presc_rows[sname])
+        if scols is not None and k.weights and geometric:
+            target, r0 = (Ag, body_rows[sname]) if scols[0] == "u" else (Yg, presc_rows[sname])
             total = np.zeros((6, 6))
             for item, w, f, c in k.weights:
                 Gm = weight_rate(f, c)
@@ -250,7 +255,7 @@ def evaluate(sys: System, state: ElasticState, rest: dict, loads: Loads = NO_LOA
                 idx = np.flatnonzero(cl.item_of <= item)
                 target[r0:r0 + m, o + idx] += (Gm @ T6[:, idx])[rows]
             # the links move with the start body too
-            _put_body(A, Z, scols, scols, r0, (total[np.ix_(rows, rows)]))
+            _put_body(Ag, Zg, scols, scols, r0, (total[np.ix_(rows, rows)]))
     # bodies' own weights and loads
     for name in sys.free + sys.prescribed:
         body = sys.bodies[name]
@@ -258,24 +263,29 @@ def evaluate(sys: System, state: ElasticState, rest: dict, loads: Loads = NO_LOA
         ext = _external_wrench(mech, state.cfg, data, body, loads) if name in sys.free else None
         if wb is not None:
             add_to_body(name, wb[0])
-            if jacobian:
+            if jacobian and geometric:
                 cols = body_cols(name)
                 r0 = body_rows[name] if name in body_rows else presc_rows[name]
-                _put_body(A, Z, cols, cols, r0, weight_rate(wb[1], wb[2])[np.ix_(rows, rows)])
+                _put_body(Ag, Zg, cols, cols, r0, weight_rate(wb[1], wb[2])[np.ix_(rows, rows)])
         if ext is not None:
             add_to_body(name, ext[0])
-            if jacobian and ext[1] is not None:
+            if jacobian and geometric and ext[1] is not None:
                 cols = body_cols(name)
-                _put_body(A, Z, cols, cols, body_rows[name], ext[1][np.ix_(rows, rows)])
+                _put_body(Ag, Zg, cols, cols, body_rows[name], ext[1][np.ix_(rows, rows)])
+    if jacobian and geometric:
+        _hold_undeclared_directions(sys, state, None, Ag, Bg, constrained=0.0)
+        A, B, Y, Z = A + Ag, B + Bg, Y + Yg, Z + Zg
     _hold_undeclared_directions(sys, state, R, A, B)
-    return Evaluation(state, kin, R, A, B, W, Y, Z, torques, transmitted)
+    return Evaluation(state, kin, R, A, B, W, Y, Z, torques, transmitted, (Ag, Bg, Yg, Zg), data)
 
 
-def _hold_undeclared_directions(sys: System, state: ElasticState, R, A, B) -> None:
+def _hold_undeclared_directions(sys: System, state: ElasticState, R, A, B, constrained: float = 1.0) -> None:
     """A free end-effector that declares its directions (``directions="x y"``: a point) is held in
     the others, as its K is (:mod:`.subspace`): its balance is taken about its reference point,
     and the balance along each undeclared direction is replaced by that twist component staying
-    zero (its wrench there goes to the constraint, :attr:`RestrictedStiffness.constraint_wrench`)."""
+    zero (its wrench there goes to the constraint, :attr:`RestrictedStiffness.constraint_wrench`).
+    ``constrained=0``: the rows of a part of the Jacobian (its load terms), which the constraint
+    replaces by nothing."""
     mech, rows = sys.layout.mech, list(sys.layout.rows)
     axes = axes_for(mech.planar)
     for name in sys.free:
@@ -287,17 +297,19 @@ def _hold_undeclared_directions(sys: System, state: ElasticState, R, A, B) -> No
         S = wrench_shift(point)[np.ix_(rows, rows)]  # balance at the origin -> about the reference point
         X = twist_shift(point)[np.ix_(rows, rows)]  # twist at the origin -> at the reference point
         block = slice(r0, r0 + m)
-        R[block] = S @ R[block]
+        if R is not None:
+            R[block] = S @ R[block]
         if A is not None:
             A[block] = S @ A[block]
             B[block] = S @ B[block]
         for i, axis in enumerate(axes):
             if axis in mech.directions[ee]:
                 continue
-            R[r0 + i] = 0.0
+            if R is not None:
+                R[r0 + i] = 0.0
             if A is not None:
                 A[r0 + i] = 0.0
-                A[r0 + i, block] = X[i]
+                A[r0 + i, block] = constrained * X[i]
                 B[r0 + i] = 0.0
 
 
@@ -355,23 +367,17 @@ def _geometric_block(cl, k, Lam: np.ndarray, state: ElasticState) -> np.ndarray:
     Ad(F exp(delta)) (dJ_r / d eta_b) U e_a.
     """
     T = k.twists
-    n = cl.n
-    G = np.zeros((n, n))
-    for kk in range(n):
-        upstream = np.flatnonzero(cl.item_of < cl.item_of[kk])
-        if upstream.size:
-            G[kk, upstream] = T[:, upstream].T @ bracket_form(Lam[:, kk]) @ T[:, kk]
+    # br[:, k, l] = [t_l, t_k]; G[k, l] = Lambda_k . [t_l, t_k] for l upstream of k
+    br = brackets(T, T)
+    G = np.einsum("ck,ckl->kl", Lam, br) * (cl.item_of[None, :] < cl.item_of[:, None])
     for i, ec in cl.elements:
         o, r = cl.offsets[i], ec.size
         name = ec.element.name
         delta = ec.U @ state.eta[name]
-        Ad = adjoint(k.element_frames[name])
         dJ = right_jacobian_derivatives(delta, ec.U)  # r x 6 x 6
-        block = T[:, o:o + r]
-        for a in range(r):
-            lam = Lam[:, o + a]
-            for b in range(r):
-                G[o + a, o + b] = block[:, b] @ bracket_form(lam) @ block[:, a] + lam @ (Ad @ dJ[b] @ ec.U[:, a])
+        AdU = adjoint(k.element_frames[name]) @ dJ @ ec.U  # r x 6 x r: [b, :, a] = Ad dJ_b U e_a
+        lam = Lam[:, o:o + r]
+        G[o:o + r, o:o + r] = np.einsum("ca,cab->ab", lam, br[:, o:o + r, o:o + r]) + np.einsum("ca,bca->ab", lam, AdU)
     return G
 
 
@@ -443,9 +449,10 @@ def apply_step(sys: System, state: ElasticState, du: np.ndarray, step: float = 1
     return ElasticState(layout, cfg, eta, wrenches, pairs)
 
 
-def initial_wrenches(sys: System, state: ElasticState, rest: dict, loads: Loads) -> ElasticState:
+def initial_wrenches(sys: System, state: ElasticState, rest: dict, loads: Loads) -> tuple[ElasticState, Evaluation]:
     """Chain wrenches by least squares on the chains' balances at the state (a start for Newton):
-    lambda . t_k = tau_k + (the weights downstream of k) . t_k."""
+    lambda . t_k = tau_k + (the weights downstream of k) . t_k. Returns the state and the
+    evaluation its kinematics came from."""
     ev = evaluate(sys, state, rest, loads, jacobian=False)
     rows = list(sys.layout.rows)
     wrenches = {}
@@ -459,7 +466,7 @@ def initial_wrenches(sys: System, state: ElasticState, rest: dict, loads: Loads)
         lam = np.zeros(6)
         lam[rows] = np.linalg.lstsq(T6[rows][:, free].T, rhs[free], rcond=None)[0]
         wrenches[name] = lam
-    return replace(state, wrenches=wrenches)
+    return replace(state, wrenches=wrenches), ev
 
 
 # ----------------------------------------------------------------------------- Newton
@@ -493,12 +500,14 @@ def solve(sys: System, state: ElasticState, rest: dict, loads: Loads = NO_LOADS,
     """Newton's method on the equilibrium equations from ``state`` (its wrenches first by least
     squares, unless ``warm``: from a neighbouring equilibrium). ``geometric=False``: only H and T in
     the Jacobian (linear convergence)."""
+    same = None
     if not warm:
-        state = initial_wrenches(sys, state, rest, loads)
+        state, same = initial_wrenches(sys, state, rest, loads)
     iters = max_iter if geometric else 20 * max_iter
     best, stalled = None, 0
     for it in range(iters + 1):
-        ev = evaluate(sys, state, rest, loads, jacobian=True, geometric=geometric)
+        ev = evaluate(sys, state, rest, loads, jacobian=True, geometric=geometric, same_kinematics=same)
+        same = None
         err = float(np.abs(ev.R / scale_of(ev, sys)).max(initial=0.0))
         if not np.isfinite(err):
             break
@@ -545,10 +554,14 @@ def origin_wrench(sys: System, ev: Evaluation) -> np.ndarray:
     return np.concatenate([ev.W[b][rows] for b in end_effector_blocks(sys)])
 
 
-def origin_stiffness(sys: System, ev: Evaluation) -> np.ndarray:
-    """K_O (end-effectors in the mechanism's order, analysis rows): Y A^-1 B - Z, reordered."""
+def origin_stiffness(sys: System, ev: Evaluation, elastic: bool = False) -> np.ndarray:
+    """K_O (end-effectors in the mechanism's order, analysis rows): Y A^-1 B - Z, reordered;
+    ``elastic``: of the equations without their load terms (the elastic part of K)."""
+    A, B, Y, Z = ev.A, ev.B, ev.Y, ev.Z
+    if elastic:
+        A, B, Y, Z = (X - Xg for X, Xg in zip((A, B, Y, Z), ev.load_terms))
     try:
-        K = ev.Y @ np.linalg.solve(ev.A, ev.B) - ev.Z
+        K = Y @ np.linalg.solve(A, B) - Z
     except np.linalg.LinAlgError:
         raise StiffnessError(sys.layout.mech.files, None, "the elastic model's equations are singular at this "
                              "equilibrium (a chain at a singular pose, or a motion nothing resists): K is not "

@@ -53,6 +53,7 @@ class LargeDeflection:
     increments: tuple  # Increment per step
     residual: float  # of the last equilibrium (relative)
     deformation: dict  # element name -> delta (6, its frame) at the deflected equilibrium
+    path: tuple = ()  # the equilibrium configuration after each increment (joint values, EE placements; no Data)
 
 
 def holding_wrenches(mech: Mechanism, sys, sol) -> dict:
@@ -141,13 +142,14 @@ def deflect(mech: Mechanism, cfg: Configuration, loads: Loads, steps: int = DEFA
                      None if loads.gravity is None else s * np.asarray(loads.gravity, dtype=float),
                      {j: s * v for j, v in loads.torques.items()})
 
-    increments, warm = [], held is not None
+    increments, path, warm = [], [], held is not None
     for k in range(1, steps + 1):
         where = f"increment {k} of {steps}"
         state, iterations, residual, tries = _increment(mech, free, state, rest, applied, (k - 1) / steps, k / steps,
                                                         warm, where)
         warm = True
         increments.append(Increment(k / steps, iterations, residual, tries))
+        path.append(replace(state.cfg, pose_name=None, data=None))
     final = replace(applied(1.0), wrenches={})
     try:
         K = elastic_stiffness(mech, state.cfg, structural, torsion, "ee", final, rest,
@@ -162,4 +164,4 @@ def deflect(mech: Mechanism, cfg: Configuration, loads: Loads, steps: int = DEFA
     deflected = with_kinematics(mech, replace(state.cfg, pose_name=None))
     displacement, _ = split_vector(mech, LabelledVector(disp, axes))  # on the declared directions, if any
     return LargeDeflection(cfg, deflected, displacement, restrict(mech, deflected, K), hold, loads,
-                           tuple(increments), increments[-1].residual, deformation)
+                           tuple(increments), increments[-1].residual, deformation, tuple(path))

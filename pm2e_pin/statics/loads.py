@@ -39,6 +39,12 @@ class Loads:
     gravity: np.ndarray | None = None
     torques: dict = field(default_factory=dict)
 
+    def __post_init__(self):  # lists and tuples from Python become arrays (the values are checked by check_loads)
+        object.__setattr__(self, "wrenches", {ee: np.asarray(w, dtype=float) for ee, w in self.wrenches.items()})
+        if self.gravity is not None:
+            object.__setattr__(self, "gravity", np.asarray(self.gravity, dtype=float))
+        object.__setattr__(self, "torques", {j: float(v) for j, v in self.torques.items()})
+
     def __bool__(self) -> bool:
         return bool(self.wrenches) or self.gravity is not None or bool(self.torques)
 

@@ -32,7 +32,6 @@ from .equilibrium import (
     Solution,
     System,
     end_effector_blocks,
-    evaluate,
     origin_stiffness,
     origin_wrench,
     rest_values,
@@ -63,7 +62,7 @@ def elastic_stiffness(mech: Mechanism, cfg: Configuration, structural: bool = Tr
     sol = solve(sys, rigid_state(layout, cfg), rest, interior)
     state, ev = sol.state, sol.evaluation
     K0 = origin_stiffness(sys, ev)
-    K0_el = origin_stiffness(sys, evaluate(sys, state, rest, interior, geometric=False))
+    K0_el = origin_stiffness(sys, ev, elastic=True)
     W0 = origin_wrench(sys, ev)  # the chains and the end-effectors' own weights
     W0_chains = W0 - _ee_weights(sys, state, interior)
     frames = frame_points(mech, state.cfg, frame)

@@ -39,7 +39,7 @@ import contextlib
 import io
 import os
 import textwrap
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 import pinocchio as pin
@@ -149,7 +149,7 @@ class View:
 
 def view(mech: Mechanism, pose: str | Pose | None = None, wrench: str | LabelledVector | None = None,
          ee_wrenches: tuple = (), scale: float | None = None, loading: str = "thesis", structural: bool = True,
-         chain: str | None = None, frames: int = FRAMES) -> View:
+         chain: str | None = None, frames: int = FRAMES, nonlinear: bool = False) -> View:
     """Build the scene of ``mech`` at ``pose`` (a name, a :class:`Pose`, default the home pose).
 
     ``wrench``: the external wrench on the end-effector, ``"fx=..,fy=..,mz=.."`` (N, N m) or a
@@ -157,8 +157,15 @@ def view(mech: Mechanism, pose: str | Pose | None = None, wrench: str | Labelled
     ``(ee1 text, ee2 text)``, each as ``wrench`` (None or empty: zero).
     ``scale``: the amplification of the drawn deflection (default: its largest displacement
     drawn as a tenth of the mechanism's size). ``chain``: the chain whose screws are drawn.
+    ``nonlinear``: draw the solved large deflection under the wrench (the elastic model's
+    equilibrium reached in ``frames`` increments, :func:`pm2e_pin.statics.large_deflection.deflect`),
+    as it is, instead of the amplified linear one.
     """
     messages: list[Message] = []
+    if nonlinear and scale is not None:
+        messages.append(Message("error", "scale: the solved deflection (nonlinear) is drawn as it is, not amplified; "
+                                "ignoring the scale"))
+        scale = None
     if scale is not None and not (np.isfinite(scale) and scale > 0):
         messages.append(Message("error", f"scale: {scale!r} is not a positive finite amplification; using the "
                                 "default"))
@@ -177,7 +184,7 @@ def view(mech: Mechanism, pose: str | Pose | None = None, wrench: str | Labelled
                             for ee in mech.end_effectors}
             draw_ellipsoids(v.scene, f"{ROOT}/ellipsoids", cfg, v.ellipsoids, size)
             if w is not None:
-                _deflect(v, w, scale, size, frames)
+                _deflect(v, w, scale, size, frames, nonlinear, structural)
     draw_legend(v)
     set_camera(v.scene, mech, size, centre)
     return v
@@ -215,21 +222,37 @@ def _wrench(mech: Mechanism, wrench, ee_wrenches) -> LabelledVector | None:
     return applied_wrench(mech, wrench, tuple(ee_wrenches))
 
 
-def _deflect(v: View, w: LabelledVector, scale: float | None, size: float, frames: int) -> None:
+def _deflect(v: View, w: LabelledVector, scale: float | None, size: float, frames: int, nonlinear: bool = False,
+             structural: bool = True) -> None:
     mech, cfg = v.mechanism, v.configuration
     d = _guard(v.messages, lambda: deflection(mech, v.result, w))
     if d is None:
         return
+    if nonlinear:
+        solved = _guard(v.messages, lambda: _solved(mech, cfg, w, frames, structural))
+        if solved is None:
+            return
+        d, v.deflected, v.scale = replace(d, twist=solved.displacement, solved=True), solved.path, 1.0
     v.deflection = d
     if d.warning:
         v.messages.append(Message("warning", d.warning))
-    v.scale = scale if scale is not None else auto_scale(mech, d.twist, size)
     draw_load(v.scene, f"{ROOT}/load", mech, cfg, w, size)
-    try:
-        v.deflected = deflected_configurations(mech, cfg, d.twist, v.scale, frames)
-    except Pm2eError as exc:
-        v.messages.append(Message("warning", not_reassembled_text(mech, exc.problem)))
+    if not nonlinear:
+        v.scale = scale if scale is not None else auto_scale(mech, d.twist, size)
+        try:
+            v.deflected = deflected_configurations(mech, cfg, d.twist, v.scale, frames)
+        except Pm2eError as exc:
+            v.messages.append(Message("warning", not_reassembled_text(mech, exc.problem)))
     draw_deflected(v.scene, f"{ROOT}/deflected", mech, cfg, d, v.scale, v.deflected, size, frames)
+
+
+def _solved(mech: Mechanism, cfg: Configuration, w: LabelledVector, frames: int, structural: bool):
+    """The large deflection under ``w`` in ``frames`` increments, its path with kinematics to draw."""
+    from ..kinematics.assembly import with_kinematics
+    from ..statics.large_deflection import deflect
+    from ..statics.loads import Loads
+    d = deflect(mech, cfg, Loads({ee: ee_screw(mech, w, ee) for ee in mech.end_effectors}), frames, structural)
+    return replace(d, path=tuple(with_kinematics(mech, c) for c in d.path))
 
 
 def not_reassembled_text(mech: Mechanism, problem: str) -> str:
@@ -710,7 +733,8 @@ def legend_lines(v: View) -> list[tuple[str, int | None]]:
         applied = ", ".join(f"{a.rpartition('.')[0] + '.' if '.' in a else ''}{names[a.split('.')[-1]]}={x:g}"
                             for a, x in zip(w.axes, w.values) if x)
         lines.append((f"applied wrench (N m, N): {applied or 'zero'}", FORCE))
-        lines.append((f"deflected, amplified x {v.scale:.3g}: dx = K^-1 w", DEFLECTED))
+        lines.append(("deflected as solved (the elastic model's equilibrium under the wrench, not amplified)"
+                      if v.deflection.solved else f"deflected, amplified x {v.scale:.3g}: dx = K^-1 w", DEFLECTED))
         for ee in mech.end_effectors:
             lines += [(text, None) for text in textwrap.wrap(f"dx: {v.deflection.text(ee_prefix(mech, ee))}", WRAP)]
     for ee, pair in v.ellipsoids.items():

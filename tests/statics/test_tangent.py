@@ -187,6 +187,35 @@ def ee_weights(mech, cfg, gravity) -> dict:
 BUNDLED = sorted(p.name for p in MODELS.glob("*.urdf")) + ["ur10.pm2e.xml"]
 
 
+def symmetry_defect(model: str, folder) -> float:
+    """max |K - K^T - [[ [m]x, 0 ], [0, 0]]| / max |K| over 20 poses of a bundled model with every
+    load source on (see the test below)."""
+    src = MODELS / model
+    mech = pm2e_pin.load_mechanism(with_inertials(src, folder) if src.suffix == ".urdf" else src)
+    g = np.array([0.0, -9.81, 0.0]) if mech.planar else np.array([0.0, 0.0, -9.81])
+    loads = Loads({ee: np.array([0.01, -0.02, 0.03, 0.5, -0.3, 0.2]) * (mech.planar is False or
+                                                                       np.array([0, 0, 1, 1, 1, 0]))
+                   for ee in mech.end_effectors},
+                  g if mech.model.nv and any(mech.model.inertias[j].mass > 0 for j in range(1, mech.model.njoints))
+                  else None,
+                  {c.joints[0].name: 0.05 for c in mech.chains})
+    cfgs = poses_along_the_motions(mech, mech.home_pose, 20, seed=7)
+    assert len(cfgs) == 20
+    dim = len(analysis_rows(mech.planar))
+    worst = 0.0
+    for cfg in cfgs:
+        result = full(stiffness(mech, cfg, "exact", loads=loads, hold="fixture"))
+        K, at = result.K.values, result.configuration
+        weights = ee_weights(mech, at, loads.gravity if loads.gravity is not None else np.zeros(3))
+        expected = np.zeros_like(K)
+        for k, ee in enumerate(mech.end_effectors):
+            if not mech.planar:
+                w = result.wrench.values[k * dim:(k + 1) * dim] + weights[ee]
+                expected[k * dim:k * dim + 3, k * dim:k * dim + 3] = skew(w[:3])
+        worst = max(worst, float(np.abs(K - K.T - expected).max() / np.abs(K).max()))
+    return worst
+
+
 @pytest.mark.parametrize("model", BUNDLED)
 def test_the_symmetry_law_of_exact_with_every_load_source_on(model, tmp_path):
     """K = -dW/dx of a conservative wrench field (springs, elastic structure, weights, dead forces)
@@ -199,32 +228,9 @@ def test_the_symmetry_law_of_exact_with_every_load_source_on(model, tmp_path):
 
     Sources on: gravity on every link, a torque on each chain's first joint, and a wrench on each
     end-effector; the end-effectors clamped at the pose (the wrenches on them go to the clamp, and
-    a dead load at the reference point adds nothing to K). 20 poses along the permitted motions."""
-    src = MODELS / model
-    mech = pm2e_pin.load_mechanism(with_inertials(src, tmp_path) if src.suffix == ".urdf" else src)
-    pose = mech.home_pose
-    g = np.array([0.0, -9.81, 0.0]) if mech.planar else np.array([0.0, 0.0, -9.81])
-    loads = Loads({ee: np.array([0.01, -0.02, 0.03, 0.5, -0.3, 0.2]) * (mech.planar is False or
-                                                                       np.array([0, 0, 1, 1, 1, 0]))
-                   for ee in mech.end_effectors},
-                  g if mech.model.nv and any(mech.model.inertias[j].mass > 0 for j in range(1, mech.model.njoints))
-                  else None,
-                  {c.joints[0].name: 0.05 for c in mech.chains})
-    cfgs = poses_along_the_motions(mech, pose, 20, seed=7)
-    assert len(cfgs) == 20
-    dim = len(analysis_rows(mech.planar))
-    for cfg in cfgs:
-        result = full(stiffness(mech, cfg, "exact", loads=loads, hold="fixture"))
-        K, at = result.K.values, result.configuration
-        scale = np.abs(K).max()
-        D = K - K.T
-        weights = ee_weights(mech, at, loads.gravity if loads.gravity is not None else np.zeros(3))
-        expected = np.zeros_like(K)
-        for k, ee in enumerate(mech.end_effectors):
-            if not mech.planar:
-                w = result.wrench.values[k * dim:(k + 1) * dim] + weights[ee]
-                expected[k * dim:k * dim + 3, k * dim:k * dim + 3] = skew(w[:3])
-        assert np.abs(D - expected).max() < 1e-11 * scale, (model, cfg.ee)
+    a dead load at the reference point adds nothing to K). 20 poses along the permitted motions
+    (measured: 1e-16 to 7e-14 of max |K|)."""
+    assert symmetry_defect(model, tmp_path) < 1e-12
 
 
 # ----------------------------------------------------------------------------- the rigid limit

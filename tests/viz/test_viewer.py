@@ -301,3 +301,27 @@ def test_ball_and_point_closures_are_drawn_at_their_points():
         legend = " ".join(text for text, _ in viz.legend_lines(v))
         assert ("ball closures" if shape == "Sphere" else "point closures") in legend
         assert "the others constrained" in legend
+
+
+def test_nonlinear_draws_the_solved_deflection_as_it_is(mech_I):
+    """--nonlinear: the deflected end-effector is where pm2e deflect puts it under the wrench (its
+    final frame), not amplified, and every animation frame is an increment's equilibrium."""
+    from pm2e_pin.statics.large_deflection import deflect
+    from pm2e_pin.statics.loads import Loads
+    v = viz.view(mech_I, "I-a", "fx=0.5,fy=-0.3", nonlinear=True, frames=5)
+    assert not v.messages and v.deflection.solved and v.scale == 1.0 and len(v.deflected) == 5
+    d = deflect(mech_I, pm2e_pin.assemble(mech_I, "I-a"), Loads({"ee": [0, 0, 0, 0.5, -0.3, 0]}), steps=5)
+    np.testing.assert_allclose(v.deflection.twist.values, d.displacement.values, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(v.deflected[-1].ee["ee"].homogeneous, d.configuration.ee["ee"].homogeneous, atol=1e-15)
+    np.testing.assert_allclose(v.scene.transform(f"{R}/deflected/ee/ee"), d.configuration.ee["ee"].homogeneous,
+                               atol=1e-12)
+    assert any("deflected as solved" in text for text, _ in viz.legend_lines(v))
+
+
+def test_nonlinear_options(tmp_path):
+    out = run("view", MODELS / "mechanism_I.urdf", "--pose", "I-a", "--wrench", "fx=0.5", "--nonlinear",
+              "--html", tmp_path / "v.html")
+    assert "solved large deflection (the elastic model, pm2e deflect)" in out.stdout and "drawn as it is" in out.stdout
+    bad = run("view", MODELS / "mechanism_I.urdf", "--nonlinear", "--wrench", "fx=1", "--scale", "3", check=False)
+    assert bad.returncode == 2 and bad.stderr.strip() == ("pm2e: error: --scale: --nonlinear draws the solved "
+                                                          "deflection as it is: give no --scale")
