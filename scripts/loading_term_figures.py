@@ -23,13 +23,10 @@ sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "tests"))
 import pm2e_pin as pm  # noqa: E402
 from pm2e_pin.files import write_atomic  # noqa: E402
-from pm2e_pin.kinematics.jacobians import mobility  # noqa: E402
-from pm2e_pin.kinematics.screws import twists_at  # noqa: E402
 from pm2e_pin.statics.finite_difference import elastic_stiffness_fd  # noqa: E402
 from pm2e_pin.statics.large_deflection import deflect  # noqa: E402
 from pm2e_pin.statics.loads import Loads  # noqa: E402
 from pm2e_pin.statics.pm2e import graph_stiffness  # noqa: E402
-from pm2e_pin.statics.pm2e_jacobian import analysis_point  # noqa: E402
 
 DOC = ROOT / "docs" / "loading-term.md"
 MODELS = ROOT / "models"
@@ -132,20 +129,10 @@ def gravity(folder: Path) -> list[str]:
 
 def rigid_limit(folder: Path) -> list[str]:
     sys.path.insert(0, str(ROOT / "tests" / "statics"))
-    from test_tangent import stiffened
+    from test_tangent import rigid_limit_errors
     parts = []
     for name, pose in (("mechanism_II.urdf", "II-c"), ("mechanism_IV.urdf", "IV-b")):
-        m = mech(name)
-        cfg = pm.assemble(m, pose)
-        T = mobility(m, cfg).twists
-        point = analysis_point(m, cfg)
-        T = np.vstack([twists_at(T[6 * k:6 * k + 6], point) for k in range(len(m.end_effectors))])
-        rigid = T.T @ graph_stiffness(m, cfg, "exact", structural=False).K.values @ T
-        errs = []
-        for s in (100.0, 1e4, 1e6):
-            st = pm.load_mechanism(stiffened(MODELS / name, folder, s))
-            K = full(pm.stiffness(st, pm.assemble(st, pose), "exact")).K.values
-            errs.append(np.abs(T.T @ K @ T - rigid).max() / np.abs(rigid).max())
+        errs = rigid_limit_errors(name, pose, folder, (100.0, 1e4, 1e6))
         parts.append(f"{name.removesuffix('.urdf')} {g(errs[0])}, {g(errs[1])}, {g(errs[2])}")
     return ["- As the structure becomes rigid (element moduli times s = 1e2, 1e4, 1e6), `exact` along the "
             "mechanism's motions (T^T K T) approaches the rigid model's as 1/s: " + "; ".join(parts) + "."]

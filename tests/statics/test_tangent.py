@@ -256,11 +256,9 @@ LIMIT = [("mechanism_II.urdf", "II-c"), ("rrr_1dof.urdf", "low"), ("mechanism_IV
          ("three_rps.urdf", "tilted")]
 
 
-@pytest.mark.parametrize("model, pose", LIMIT, ids=[m for m, _ in LIMIT])
-def test_as_the_structure_becomes_rigid_exact_tends_to_the_rigid_model_along_the_motions(model, pose, tmp_path):
-    """T^T K T, T the twists the rigid chains permit (at the analysis point), against the rigid
-    model's (the graph route without structure): the error falls as 1/s, s the structure's
-    stiffness factor (measured: a factor 10 per decade within 0.2 % from s = 100; 3e-9 to 1.3e-5 at s = 1e4)."""
+def rigid_limit_errors(model: str, pose: str, folder, factors) -> list[float]:
+    """|T^T K_s T - T^T K_rigid T| / max |T^T K_rigid T| for each stiffness factor s of the
+    structure, T the twists the rigid chains permit (at the analysis point)."""
     mech = pm2e_pin.load_mechanism(MODELS / model)
     cfg = pm2e_pin.assemble(mech, pose)
     T = mobility(mech, cfg).twists
@@ -269,10 +267,20 @@ def test_as_the_structure_becomes_rigid_exact_tends_to_the_rigid_model_along_the
         T = np.vstack([twists_at(T[6 * k:6 * k + 6], point) for k in range(len(mech.end_effectors))])
     rigid = T.T @ graph_stiffness(mech, cfg, "exact", structural=False).K.values @ T
     errors = []
-    for s in (100.0, 1000.0, 10000.0):
-        stiff = pm2e_pin.load_mechanism(stiffened(MODELS / model, tmp_path, s))
+    for s in factors:
+        stiff = pm2e_pin.load_mechanism(stiffened(MODELS / model, folder, s))
         K = full(stiffness(stiff, pm2e_pin.assemble(stiff, pose), "exact")).K.values
-        errors.append(np.abs(T.T @ K @ T - rigid).max() / np.abs(rigid).max())
+        errors.append(float(np.abs(T.T @ K @ T - rigid).max() / np.abs(rigid).max()))
+    return errors
+
+
+@pytest.mark.parametrize("model, pose", LIMIT, ids=[m for m, _ in LIMIT])
+def test_as_the_structure_becomes_rigid_exact_tends_to_the_rigid_model_along_the_motions(model, pose, tmp_path):
+    """T^T K T, T the twists the rigid chains permit (at the analysis point), against the rigid
+    model's (the graph route without structure): the error falls as 1/s, s the structure's
+    stiffness factor (measured: a factor 10 per decade within 0.2 % from s = 100; 3e-9 to 1.3e-5
+    at s = 1e4)."""
+    errors = rigid_limit_errors(model, pose, tmp_path, (100.0, 1000.0, 10000.0))
     assert errors[-1] < 2e-5, errors
     for coarse, fine in zip(errors, errors[1:]):
         assert 9.95 < coarse / fine < 10.05, errors
