@@ -110,7 +110,7 @@ def placements_at_zero(root: etree._Element, file: str) -> tuple[pin.Model, pin.
         model = pin.buildModelFromXML(pinocchio_urdf(etree.tostring(root, encoding="unicode")))
     except (RuntimeError, ValueError) as exc:
         raise ModelError(file, None, f"Pinocchio cannot build the tree: {exc}") from None
-    data = model.createData()
+    data = pin.Data(model)
     pin.framesForwardKinematics(model, data, pin.neutral(model))
     return model, data
 

@@ -145,7 +145,7 @@ def _set_ee(mech: Mechanism, q: np.ndarray, targets: dict) -> None:
 
 def _newton(mech, q, targets, closures, unknown, max_iter=40):
     """Damped Gauss-Newton on the closure equations; returns (q, |residual|_inf)."""
-    model, data = mech.model, mech.model.createData()
+    model, data = mech.model, pin.Data(mech.model)
     q = q.copy()
     _set_ee(mech, q, targets)
     r, A, _ = _residual_and_jacobian(mech, data, q, closures, targets, unknown)
@@ -169,7 +169,7 @@ def _newton(mech, q, targets, closures, unknown, max_iter=40):
 
 
 def _ee_placements_from_q(mech, q) -> dict:
-    data = mech.model.createData()
+    data = pin.Data(mech.model)
     pin.framesForwardKinematics(mech.model, data, q)
     return {name: data.oMf[mech.model.getFrameId(e.link, pin.BODY)].copy() for name, e in mech.end_effectors.items()}
 
@@ -215,7 +215,7 @@ def reach_problem(mech: Mechanism, q: np.ndarray, targets: dict) -> str | None:
     A cheap test before the solve, so that a unit slip (mm for m) is refused at once."""
     q = q.copy()
     _set_ee(mech, q, targets)
-    data = mech.model.createData()
+    data = pin.Data(mech.model)
     pin.framesForwardKinematics(mech.model, data, q)
     ee_links = {e.link: name for name, e in mech.end_effectors.items()}
     for c in mech.chains:
@@ -245,7 +245,7 @@ def _interpolate(start: dict, target: dict, s: float) -> dict:
 
 def mechanism_size(mech, q) -> float:
     """The largest extent (m) of the chains' first joints and last frames at ``q``: the mechanism's size."""
-    data = mech.model.createData()
+    data = pin.Data(mech.model)
     pin.framesForwardKinematics(mech.model, data, q)
     pts = [data.oMf[c.tip_frame].translation for c in mech.chains]
     pts += [data.oMi[c.base_joint.joint_id].translation for c in mech.chains]
@@ -354,7 +354,7 @@ def _seed_bodies(mech: Mechanism, q: np.ndarray, targets: dict, from_base: bool 
     model = mech.model
     _set_ee(mech, q, targets)
     known = {b.name for b in mech.bodies.values() if b.is_base or (b.end_effector is not None and not from_base)}
-    data = model.createData()
+    data = pin.Data(model)
     progress = True
     while progress and len(known) < len(mech.bodies):
         progress = False
@@ -453,7 +453,7 @@ def _continuation(mech, q, start_ee, targets, closures, unknown, steps):
 
 def _finish(mech, pose, q, targets, closures, res, reference) -> Configuration:
     model = mech.model
-    data = model.createData()
+    data = pin.Data(model)
     _set_ee(mech, q, targets)
     pin.forwardKinematics(model, data, q)
     pin.updateFramePlacements(model, data)

@@ -161,7 +161,7 @@ def _layout(mech: Mechanism, structural: bool, torsion) -> ElasticLayout:
 def _element_coordinates(mech: Mechanism, chain: Chain, el: StructuralElement, torsion, rows) -> ElementCoordinates:
     C = el.compliance(torsion)
     if mech.planar:  # in-plane deformations only, as a planar analysis keeps the rows rz x y
-        data = mech.model.createData()
+        data = pin.Data(mech.model)
         pin.framesForwardKinematics(mech.model, data, pin.neutral(mech.model))
         R = element_placement(mech.model, data, el).rotation
         basis = np.kron(np.eye(2), R.T) @ np.eye(6)[:, list(rows)]  # world rz, x, y in the element's axes

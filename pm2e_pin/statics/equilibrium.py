@@ -424,7 +424,7 @@ def apply_step(sys: System, state: ElasticState, du: np.ndarray, step: float = 1
         lam = wrenches[cl.chain.name].copy()
         lam[rows] += step * du[o + cl.n:o + cl.n + m]
         wrenches[cl.chain.name] = lam
-    data = model.createData()
+    data = pin.Data(model)
     pin.forwardKinematics(model, data, state.cfg.q)
     ee = dict(state.cfg.ee)
     for b in sys.free:
@@ -439,7 +439,7 @@ def apply_step(sys: System, state: ElasticState, du: np.ndarray, step: float = 1
         dv[s:s + 6] = to_pinocchio(local)
     q = pin.integrate(model, state.cfg.q, dv)
     if sys.free:
-        data2 = model.createData()
+        data2 = pin.Data(model)
         pin.forwardKinematics(model, data2, q)
         for b in sys.free:
             body = sys.bodies[b]

@@ -145,7 +145,7 @@ def gravity_stiffness(mech, cfg, jac: Pm2eJacobian, gravity: np.ndarray) -> np.n
     about the analysis point (fixed in space): -d w / dt = -Gamma(f, c)."""
     model = pin.Model(mech.model)
     model.gravity = pin.Motion(np.asarray(gravity, dtype=float), np.zeros(3))
-    data = model.createData()
+    data = pin.Data(model)
     dg = pin.computeGeneralizedGravityDerivatives(model, data, cfg.q)
     rows = list(analysis_rows(mech.planar))
     n = len(mech.end_effectors) * mech.dim
@@ -171,7 +171,7 @@ def gravity_stiffness(mech, cfg, jac: Pm2eJacobian, gravity: np.ndarray) -> np.n
 def body_weights(mech, cfg, jac: Pm2eJacobian, gravity: np.ndarray) -> dict:
     """terminal link -> its weight as a wrench at the analysis point (analysis rows)."""
     rows = list(analysis_rows(mech.planar))
-    data = mech.model.createData()
+    data = pin.Data(mech.model)
     pin.forwardKinematics(mech.model, data, cfg.q)
     out = {}
     for t in jac.graph.terminal_links:
