@@ -4,7 +4,7 @@ This is the thesis's leg-by-leg inverse kinematics, generalised: the unknowns ar
 joints of every chain (and the floating joints of bodies that are not end-effectors), the
 equations are the loop closures (6D welds, or ``x y rz`` for planar loops). They are solved
 by damped Gauss-Newton steps on Pinocchio's forward kinematics and frame Jacobians, with
-scipy's least-squares solver for each step.
+numpy's least-squares solver for each step.
 
 The assembly branch is deterministic: the home configuration is solved once from the joint
 seeds of the model file, and every other pose is reached from it by continuation along the
@@ -18,7 +18,6 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 import pinocchio as pin
-from scipy import linalg
 
 from ..errors import ModelError, PoseError
 from ..model.file_format import CLOSURE_TEXT
@@ -154,7 +153,7 @@ def _newton(mech, q, targets, closures, unknown, max_iter=40):
         if np.abs(r).max(initial=0.0) < NEWTON_TOL:
             break
         dx = np.zeros(model.nv)
-        dx[unknown] = -linalg.lstsq(A, r, lapack_driver="gelsy", check_finite=False)[0]
+        dx[unknown] = -np.linalg.lstsq(A, r, rcond=None)[0]  # numpy: scipy.linalg costs 0.15 s of start-up
         step, improved = 1.0, False
         for _ in range(12):
             q_try = pin.integrate(model, q, step * dx)
