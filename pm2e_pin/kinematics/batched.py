@@ -1,0 +1,468 @@
+"""Assembly of many poses at once: the loop closures of N poses solved together (a map's engine).
+
+The equations are those of :mod:`.assembly`: the unknowns are the joints of every chain and the
+placements of the bodies that are not end-effectors, the equations the loop closures (a 6D weld,
+``x y rz`` of a planar loop, the point of a ball or point closure), each error
+``[p1 - p2; log3(R1 R2^T)]``. What differs is the arithmetic: every quantity has a leading axis of
+N poses and each operation is one numpy call for all of them.
+
+- Forward kinematics (:meth:`StackedMechanism.placements`): each joint's world placement from its
+  parent's, the constant joint placement of Pinocchio's model and the joint's own motion (Rodrigues
+  for a revolute joint, a translation along the axis for a prismatic one), exact for every value.
+- Joint twists at the world origin, thesis order ``[w; p x w]`` (revolute) or ``[0; axis]``
+  (prismatic), as :func:`pm2e_pin.kinematics.jacobians.spatial_twists` takes them from Pinocchio.
+- Damped Gauss-Newton on the closures with a line search per pose (halving the step until the
+  residual norm decreases, as :func:`pm2e_pin.kinematics.assembly._newton` does), the normal
+  equations solved by ``np.linalg.solve`` on the N x U x U stack.
+
+A pose is returned as failed where the solve does not converge to ``NEWTON_TOL``, where a loop does
+not close to the assembly's tolerances, or where a joint ends outside its limits: the caller
+(:mod:`pm2e_pin.studies.maps`) hands such a pose to the single-pose :func:`.assembly.assemble`, which
+solves it by continuation or says why it cannot. A test checks that both give the same configuration.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+import numpy as np
+import pinocchio as pin
+
+from ..model.mechanism import Mechanism
+from .assembly import CLOSURE_ROWS, NEWTON_TOL, POSITION_TOL, ROTATION_TOL, Configuration
+from .stacked import cross, exp3, jlog3, log3, quaternions, skew, times
+
+MAX_ITER = 40
+HALVINGS = 12
+DAMPING = 1e-12  # relative to the largest diagonal entry of A^T A: keeps idle directions still
+PLANAR_BODY = (0, 1, 5)  # a planar body's unknowns among [vx vy vz wx wy wz]
+
+
+class NotStackable(Exception):
+    """The mechanism has a feature the stacked kinematics does not model (the caller uses the
+    single-pose route instead); the message says which."""
+
+
+@dataclass(frozen=True, eq=False)
+class _Joint:
+    """One Pinocchio joint as the stacked forward kinematics needs it."""
+
+    id: int
+    parent: int
+    kind: str  # "revolute", "prismatic" or "body" (a floating body's joint)
+    R0: np.ndarray  # the joint placement in its parent (Pinocchio's jointPlacements)
+    p0: np.ndarray
+    axis: np.ndarray  # in the joint frame (revolute, prismatic)
+    index: int  # the coordinate (chain joint) or the body it moves
+
+    @property
+    def R0K(self) -> np.ndarray:
+        """R0 [axis]x and R0 [axis]x^2: R0 Rot(axis, q) = R0 + sin q R0K[0] + (1 - cos q) R0K[1] (Rodrigues)."""
+        K = np.array([[0.0, -self.axis[2], self.axis[1]], [self.axis[2], 0.0, -self.axis[0]],
+                      [-self.axis[1], self.axis[0], 0.0]])
+        return np.array([self.R0 @ K, self.R0 @ K @ K])
+
+
+@dataclass(frozen=True, eq=False)
+class _Frame:
+    joint: int
+    R: np.ndarray
+    p: np.ndarray
+
+
+@dataclass(frozen=True, eq=False)
+class _Closure:
+    name: str
+    chain: int  # index in mech.chains
+    tip: _Frame
+    to: _Frame | None  # None: the end-effector placement itself (a serial arm)
+    ee: str | None
+    rows: tuple  # of [x y z rx ry rz]
+    checked: tuple
+    start_body: int | None  # index of an unknown body the chain starts on
+    end_body: int | None  # index of an unknown body the chain ends on
+
+
+@dataclass(frozen=True, eq=False)
+class State:
+    """N configurations: the chain joints' values (N x n, in :attr:`StackedMechanism.coordinates` order)
+    and the world placements of the floating bodies' joints (N x b x 3 x 3, N x b x 3)."""
+
+    qj: np.ndarray
+    Rb: np.ndarray
+    pb: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.qj)
+
+    def take(self, index) -> "State":
+        return State(self.qj[index], self.Rb[index], self.pb[index])
+
+
+@dataclass(frozen=True, eq=False)
+class Placements:
+    """World placements of every joint of the model for N configurations (index 0: the universe)."""
+
+    R: np.ndarray  # N x njoints x 3 x 3
+    p: np.ndarray  # N x njoints x 3
+
+    def frame(self, f: _Frame) -> tuple[np.ndarray, np.ndarray]:
+        R = self.R[:, f.joint]
+        return times(R, f.R), self.p[:, f.joint] + times(R, f.p)
+
+
+@dataclass(frozen=True, eq=False)
+class Solution:
+    """The outcome of :meth:`StackedMechanism.solve`: the configurations and which of them are assembled."""
+
+    state: State
+    ok: np.ndarray  # bool N: converged, closed, within the joint limits
+    residual: np.ndarray  # largest loop-closure position error (m) of each pose
+    residual_rotation: np.ndarray  # rad
+    iterations: int
+
+
+class StackedMechanism:
+    """The stacked kinematics of a mechanism: built once, then used for any number of poses."""
+
+    def __init__(self, mech: Mechanism):
+        model = mech.model
+        self.mech = mech
+        self.coordinates = tuple(j for c in mech.chains for j in c.joints)
+        column = {j.joint_id: k for k, j in enumerate(self.coordinates)}
+        self.bodies = tuple(b for b in mech.bodies.values() if not b.is_base)
+        body_index = {b.joint_id: k for k, b in enumerate(self.bodies)}
+        data = model.createData()
+        pin.computeJointJacobians(model, data, pin.neutral(model))
+        joints = []
+        for jid in range(1, model.njoints):
+            M = model.jointPlacements[jid]
+            if jid in body_index:
+                if model.parents[jid] != 0 or not M.isIdentity():
+                    raise NotStackable("a floating body that is not placed directly in the world frame")
+                joints.append(_Joint(jid, 0, "body", M.rotation, M.translation, np.zeros(3), body_index[jid]))
+                continue
+            if jid not in column:
+                raise NotStackable(f"joint '{model.names[jid]}' is neither a chain joint nor a body")
+            j = self.coordinates[column[jid]]
+            local = pin.getJointJacobian(model, data, jid, pin.LOCAL)[:, model.idx_vs[jid]]  # [v; w], joint frame
+            axis = local[3:] if j.kind == "revolute" else local[:3]
+            joints.append(_Joint(jid, model.parents[jid], j.kind, M.rotation.copy(), M.translation.copy(),
+                                 axis.copy(), column[jid]))
+        self.joints = tuple(joints)
+        self._rodrigues = tuple(j.R0K if j.kind == "revolute" else None for j in joints)
+        self.njoints = model.njoints
+        self.unknown_bodies = tuple(k for k, b in enumerate(self.bodies) if b.end_effector is None)
+        self.body_columns = PLANAR_BODY if mech.planar else tuple(range(6))
+        nc = len(self.coordinates)
+        self.body_offset = {b: nc + len(self.body_columns) * i for i, b in enumerate(self.unknown_bodies)}
+        self.n_unknowns = nc + len(self.body_columns) * len(self.unknown_bodies)
+        self.chain_columns = []
+        start = 0
+        for c in mech.chains:
+            self.chain_columns.append(np.arange(start, start + len(c.joints)))
+            start += len(c.joints)
+        self.closures = tuple(self._closure(k, c, body_index) for k, c in enumerate(mech.chains))
+        self.n_rows = sum(len(cl.rows) for cl in self.closures)
+        self.groups = self._groups()
+        self.ee_body = {b.end_effector: k for k, b in enumerate(self.bodies) if b.end_effector is not None}
+        q0 = pin.neutral(model)
+        self.neutral = q0
+        self.limits = np.array([mech.limits(j.joint_id) for j in self.coordinates]).reshape(-1, 2)
+        self.rest = np.array([j.role.rest if (j.kind == "revolute" and j.role.elastic and j.role.rest is not None)
+                              else 0.0 for j in self.coordinates])
+        self.revolute = np.array([j.kind == "revolute" for j in self.coordinates])
+
+    def _closure(self, k: int, c, body_index: dict) -> _Closure:
+        model = self.mech.model
+
+        def frame(fid: int) -> _Frame:
+            f = model.frames[fid]
+            return _Frame(f.parentJoint, f.placement.rotation.copy(), f.placement.translation.copy())
+
+        kind = c.loop.kind if c.loop is not None else "weld"
+        rows, checked = CLOSURE_ROWS[kind]
+        ee_by_link = {e.link: e.name for e in self.mech.end_effectors.values()}
+        start = self.mech.bodies[c.start]
+        end = self.mech.bodies.get(c.end)
+        unknown = set(self.unknown_bodies)
+
+        def unknown_body(b):
+            if b is None or b.is_base:
+                return None
+            i = body_index[b.joint_id]
+            return i if i in unknown else None
+
+        return _Closure(c.name, k, frame(c.tip_frame), frame(c.end_frame) if c.end_frame is not None else None,
+                        None if c.end_frame is not None else ee_by_link[c.end], rows, checked,
+                        unknown_body(start), unknown_body(end) if c.end_frame is not None else None)
+
+    def _groups(self) -> tuple:
+        """The closures in independent groups: those that share an unknown body solve together (a
+        PM's chains each alone), as (closure indices, their rows in the residual, their unknowns)."""
+        parent = list(range(len(self.closures)))
+
+        def root(i):
+            while parent[i] != i:
+                i = parent[i]
+            return i
+
+        owner = {}
+        for i, cl in enumerate(self.closures):
+            for b in (cl.start_body, cl.end_body):
+                if b is not None:
+                    if b in owner:
+                        parent[root(i)] = root(owner[b])
+                    else:
+                        owner[b] = i
+        first_row = np.cumsum([0] + [len(cl.rows) for cl in self.closures])
+        groups = {}
+        for i in range(len(self.closures)):
+            groups.setdefault(root(i), []).append(i)
+        out = []
+        for members in groups.values():
+            rows = np.concatenate([np.arange(first_row[i], first_row[i + 1]) for i in members])
+            cols = list(np.concatenate([self.chain_columns[self.closures[i].chain] for i in members]))
+            for b in sorted({b for i in members for b in (self.closures[i].start_body, self.closures[i].end_body)
+                             if b is not None}):
+                cols += list(range(self.body_offset[b], self.body_offset[b] + len(self.body_columns)))
+            out.append((tuple(members), rows, np.array(cols, dtype=int)))
+        return tuple(out)
+
+    # ------------------------------------------------------------------ kinematics
+
+    def placements(self, state: State) -> Placements:
+        """World placements of every joint (the stacked forwardKinematics)."""
+        N = len(state)
+        R = np.empty((N, self.njoints, 3, 3))
+        p = np.empty((N, self.njoints, 3))
+        R[:, 0], p[:, 0] = np.eye(3), 0.0
+        for j, R0K in zip(self.joints, self._rodrigues):
+            if j.kind == "body":
+                R[:, j.id], p[:, j.id] = state.Rb[:, j.index], state.pb[:, j.index]
+                continue
+            Rp, pp = R[:, j.parent], p[:, j.parent]
+            q = state.qj[:, j.index]
+            if j.kind == "revolute":  # (Rp, pp) (R0, p0) (Rot(axis, q), 0)
+                local = j.R0 + np.sin(q)[:, None, None] * R0K[0] + (1.0 - np.cos(q))[:, None, None] * R0K[1]
+                R[:, j.id] = local if j.parent == 0 else Rp @ local
+                p[:, j.id] = pp + times(Rp, j.p0)
+            else:  # prismatic: (Rp, pp) (R0, p0) (I, axis q)
+                R[:, j.id] = times(Rp, j.R0)
+                p[:, j.id] = pp + times(Rp, j.p0) + times(Rp, j.R0 @ j.axis) * q[:, None]
+        return Placements(R, p)
+
+    def chain_twists(self, P: Placements, chain_index: int) -> np.ndarray:
+        """World-origin twists of a chain's joints, thesis order (N x 6 x C): the stacked
+        :func:`pm2e_pin.kinematics.jacobians.spatial_twists` without a closure's pair."""
+        c = self.mech.chains[chain_index]
+        N = P.R.shape[0]
+        S = np.empty((N, 6, len(c.joints)))
+        for k, j in enumerate(c.joints):
+            a = self.joints[j.joint_id - 1].axis
+            d = times(P.R[:, j.joint_id], a)
+            if j.kind == "revolute":
+                S[:, :3, k] = d
+                S[:, 3:, k] = cross(P.p[:, j.joint_id], d)
+            else:
+                S[:, :3, k] = 0.0
+                S[:, 3:, k] = d
+        return S
+
+    def targets_state(self, state: State, targets: dict) -> State:
+        """``state`` with the end-effector bodies at the target placements ((R, p) per end-effector name)."""
+        Rb, pb = state.Rb.copy(), state.pb.copy()
+        for name, k in self.ee_body.items():
+            Rb[:, k], pb[:, k] = targets[name]
+        return State(state.qj, Rb, pb)
+
+    def _ends(self, P: Placements, cl: _Closure, targets: dict):
+        R1, p1 = P.frame(cl.tip)
+        R2, p2 = P.frame(cl.to) if cl.to is not None else targets[cl.ee]
+        return R1, p1, R2, p2
+
+    def errors(self, P: Placements, targets: dict) -> list[np.ndarray]:
+        """Per closure: N x 6 errors [position (world); log3(R1 R2^T)], as assembly's ``_errors``."""
+        out = []
+        for cl in self.closures:
+            R1, p1, R2, p2 = self._ends(P, cl, targets)
+            out.append(np.concatenate((p1 - p2, log3(R1 @ np.swapaxes(R2, 1, 2))), axis=1))
+        return out
+
+    def residual_and_jacobian(self, state: State, targets: dict):
+        """The enforced closure rows (N x R) and, per group of :attr:`groups`, their Jacobian in the
+        group's unknowns (N x R_g x U_g)."""
+        P = self.placements(state)
+        N = len(state)
+        r = np.empty((N, self.n_rows))
+        jacobians = []
+        row = 0
+        for members, rows_g, cols_g in self.groups:
+            local = {c: k for k, c in enumerate(cols_g)}
+            A = np.zeros((N, len(rows_g), len(cols_g)))
+            at = 0
+            for i in members:
+                cl = self.closures[i]
+                e, block = self._closure_rows(P, state, cl, targets, local, len(cols_g))
+                rows = list(cl.rows)
+                start = int(rows_g[at])
+                r[:, start:start + len(rows)] = e[:, rows]
+                A[:, at:at + len(rows)] = block[:, rows]
+                at += len(rows)
+            jacobians.append(A)
+            row += len(rows_g)
+        return r, jacobians
+
+    def _closure_rows(self, P: Placements, state: State, cl: _Closure, targets: dict, local: dict, n: int):
+        """One closure's error (N x 6) and its Jacobian in a group's unknowns (N x 6 x n), as
+        assembly's ``_residual_and_jacobian`` forms them from the frames' world Jacobians."""
+        N = len(state)
+        R1, p1, R2, p2 = self._ends(P, cl, targets)
+        Rrel = R1 @ np.swapaxes(R2, 1, 2)
+        e_r = log3(Rrel)
+        e = np.concatenate((p1 - p2, e_r), axis=1)
+        Jl = jlog3(e_r) @ np.swapaxes(Rrel, 1, 2)  # d log3 = Jlog3 R^T (w1 - R w2)
+        block = np.zeros((N, 6, n))
+        S = self.chain_twists(P, cl.chain)
+        cols = [local[c] for c in self.chain_columns[cl.chain]]
+        block[:, :3, cols] = S[:, 3:] + cross(np.swapaxes(S[:, :3], 1, 2), p1[:, None, :]).transpose(0, 2, 1)
+        block[:, 3:, cols] = Jl @ S[:, :3]
+        for b, sign, point, turn in ((cl.start_body, 1.0, p1, None), (cl.end_body, -1.0, p2, Rrel)):
+            if b is None:  # a body the chain starts or ends on moves the frame with it: [v_b; w_b], world
+                continue
+            full = np.zeros((N, 6, 6))
+            full[:, :3, :3] = np.eye(3)
+            full[:, :3, 3:] = -skew(point - state.pb[:, b])  # v_b + w_b x (point - p_b)
+            full[:, 3:, 3:] = Jl if turn is None else Jl @ turn
+            o = local[self.body_offset[b]]
+            block[:, :, o:o + len(self.body_columns)] += sign * full[:, :, list(self.body_columns)]
+        return e, block
+
+    def step(self, state: State, dx: np.ndarray) -> State:
+        """The configurations moved by the unknowns' increments dx (N x U)."""
+        nc = len(self.coordinates)
+        qj = state.qj + dx[:, :nc]
+        Rb, pb = state.Rb.copy(), state.pb.copy()
+        for b, o in self.body_offset.items():
+            v = np.zeros((len(dx), 6))
+            v[:, list(self.body_columns)] = dx[:, o:o + len(self.body_columns)]
+            pb[:, b] = pb[:, b] + v[:, :3]
+            Rb[:, b] = exp3(v[:, 3:]) @ Rb[:, b]
+        return State(qj, Rb, pb)
+
+    # ------------------------------------------------------------------ solve
+
+    def solve(self, seeds: State, targets: dict, max_iter: int = MAX_ITER) -> Solution:
+        """Close every loop of N poses from the seeds (the end-effector bodies are set to ``targets``,
+        end-effector name -> (R: N x 3 x 3, p: N x 3)). Returns every pose, with ``ok`` where it is
+        assembled (converged, closed in every checked coordinate, joints within their limits)."""
+        state = self.targets_state(seeds, targets)
+        N = len(state)
+        r, A = self.residual_and_jacobian(state, targets)
+        norm = np.linalg.norm(r, axis=1)
+        stuck = np.zeros(N, dtype=bool)
+        it = 0
+        for it in range(max_iter):
+            active = np.flatnonzero((np.abs(r).max(axis=1, initial=0.0) >= NEWTON_TOL) & ~stuck)
+            if not len(active):
+                break
+            dx = np.zeros((len(active), self.n_unknowns))
+            for (_, rows_g, cols_g), A_g in zip(self.groups, A):
+                dx[:, cols_g] = _gauss_newton_step(A_g[active], r[active][:, rows_g])
+            step = np.ones(len(active))
+            pending = np.arange(len(active))
+            for _ in range(HALVINGS):
+                idx = active[pending]
+                sub_t = {k: (v[0][idx], v[1][idx]) for k, v in targets.items()}
+                trial = self.step(state.take(idx), step[pending, None] * dx[pending])
+                r_t, A_t = self.residual_and_jacobian(trial, sub_t)
+                n_t = np.linalg.norm(r_t, axis=1)
+                better = n_t < norm[idx]
+                good = idx[better]
+                state.qj[good], state.Rb[good], state.pb[good] = trial.qj[better], trial.Rb[better], trial.pb[better]
+                r[good], norm[good] = r_t[better], n_t[better]
+                for A_g, A_tg in zip(A, A_t):
+                    A_g[good] = A_tg[better]
+                pending = pending[~better]
+                if not len(pending):
+                    break
+                step[pending] *= 0.5
+            stuck[active[pending]] = True
+        converged = np.abs(r).max(axis=1, initial=0.0) < NEWTON_TOL
+        return self._finish(state, targets, converged, it + 1)
+
+    def _finish(self, state: State, targets: dict, converged: np.ndarray, iterations: int) -> Solution:
+        """assembly._finish's checks, stacked: every closure closed in its checked coordinates, the
+        revolute joints wrapped (rest-centred) and within their limits."""
+        P = self.placements(state)
+        errs = self.errors(P, targets)
+        N = len(state)
+        pos, rot, enforced = np.zeros(N), np.zeros(N), np.zeros(N)
+        for cl, e in zip(self.closures, errs):
+            checked = np.zeros(6, dtype=bool)
+            checked[list(cl.checked)] = True
+            ec = np.where(checked, e, 0.0)
+            pos = np.maximum(pos, np.linalg.norm(ec[:, :3], axis=1))
+            rot = np.maximum(rot, np.linalg.norm(ec[:, 3:], axis=1))
+            enforced = np.maximum(enforced, np.abs(e[:, list(cl.rows)]).max(axis=1))
+        qj = wrap_angles(state.qj, self.limits, self.rest, self.revolute)
+        lo, hi = self.limits[:, 0], self.limits[:, 1]
+        inside = ((qj >= lo - 1e-9) & (qj <= hi + 1e-9)).all(axis=1)
+        finite = np.isfinite(qj).all(axis=1) & np.isfinite(pos) & np.isfinite(rot)
+        ok = converged & finite & (enforced <= POSITION_TOL) & (pos <= POSITION_TOL) & (rot <= ROTATION_TOL) & inside
+        return Solution(State(qj, state.Rb, state.pb), ok, pos, rot, iterations)
+
+    # ------------------------------------------------------------------ conversions
+
+    def state_of(self, cfg: Configuration) -> State:
+        """The stacked state (N = 1) of an assembled configuration."""
+        model = self.mech.model
+        data = model.createData()
+        pin.forwardKinematics(model, data, cfg.q)
+        qj = np.array([[cfg.q[j.idx_q] for j in self.coordinates]])
+        Rb = np.array([[data.oMi[b.joint_id].rotation for b in self.bodies]]).reshape(1, -1, 3, 3)
+        pb = np.array([[data.oMi[b.joint_id].translation for b in self.bodies]]).reshape(1, -1, 3)
+        return State(qj, Rb, pb)
+
+    def q(self, state: State) -> np.ndarray:
+        """Pinocchio configuration vectors (N x nq) of the states: chain joints, bodies as XYZQUAT."""
+        model = self.mech.model
+        q = np.tile(self.neutral, (len(state), 1))
+        q[:, [j.idx_q for j in self.coordinates]] = state.qj
+        for k, b in enumerate(self.bodies):
+            s = model.idx_qs[b.joint_id]
+            q[:, s:s + 3] = state.pb[:, k]
+            q[:, s + 3:s + 7] = quaternions(state.Rb[:, k])
+        return q
+
+
+def _gauss_newton_step(A: np.ndarray, r: np.ndarray) -> np.ndarray:
+    """-(A^T A + mu I)^-1 A^T r for each pose: the least-squares step, with a damping mu far below
+    the scale of A^T A so that directions the closures leave free (none, or an idle joint) stay put."""
+    AtA = np.einsum("nrk,nrl->nkl", A, A)
+    mu = DAMPING * np.maximum(np.diagonal(AtA, axis1=1, axis2=2).max(axis=1, initial=0.0), 1e-300)
+    AtA = AtA + mu[:, None, None] * np.eye(A.shape[2])
+    return -np.linalg.solve(AtA, np.einsum("nrk,nr->nk", A, r)[..., None])[..., 0]
+
+
+def wrap_angles(qj: np.ndarray, limits: np.ndarray, center: np.ndarray, revolute: np.ndarray) -> np.ndarray:
+    """Each revolute joint value moved by whole turns to the representative nearest its ``center``
+    within its limits (:func:`pm2e_pin.model.mechanism.wrap_angle`, stacked)."""
+    out = qj.copy()
+    cols = np.flatnonzero(revolute)
+    if not len(cols):
+        return out
+    c = center[cols]
+    lo, hi = limits[cols, 0], limits[cols, 1]
+    v = c + np.arctan2(np.sin(qj[:, cols] - c), np.cos(qj[:, cols] - c))
+    cand = v[None] + np.array([0.0, -2 * np.pi, 2 * np.pi, -4 * np.pi, 4 * np.pi])[:, None, None]
+    inside = (cand >= lo - 1e-12) & (cand <= hi + 1e-12)
+    dist = np.where(inside, np.abs(cand - c), np.inf)
+    best = np.argmin(dist, axis=0)
+    chosen = np.take_along_axis(cand, best[None], axis=0)[0]
+    out[:, cols] = np.where(inside.any(axis=0), chosen, v)
+    return out
+
+
+def with_state(sol: Solution, index) -> Solution:
+    return replace(sol, state=sol.state.take(index), ok=sol.ok[index], residual=sol.residual[index],
+                   residual_rotation=sol.residual_rotation[index])

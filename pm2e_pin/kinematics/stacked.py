@@ -1,0 +1,136 @@
+"""Rotations and screws of many configurations at once: arrays with a leading axis of N poses.
+
+The stacked forms of what :mod:`.screws` and Pinocchio do for one configuration, for the batched
+engine of maps (:mod:`.batched`, :mod:`pm2e_pin.statics.batched`): every function takes arrays
+whose first axis runs over the poses and works with one numpy call per operation, whatever N.
+Twists stay ``[rotation; translation]`` (thesis order), wrenches ``[m; f]``.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+SMALL_ANGLE = 1e-4  # rad: below it the series of the rotation formulas are used
+
+
+def skew(v: np.ndarray) -> np.ndarray:
+    """Cross-product matrices of vectors ``v`` (... x 3): ``skew(a) @ b == cross(a, b)`` (... x 3 x 3)."""
+    out = np.zeros(v.shape[:-1] + (3, 3))
+    out[..., 0, 1], out[..., 0, 2] = -v[..., 2], v[..., 1]
+    out[..., 1, 0], out[..., 1, 2] = v[..., 2], -v[..., 0]
+    out[..., 2, 0], out[..., 2, 1] = -v[..., 1], v[..., 0]
+    return out
+
+
+def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Cross product along the last axis (broadcasting the others), without np.cross's overhead."""
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    return np.stack((a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0), axis=-1)
+
+
+def times(A: np.ndarray, C: np.ndarray) -> np.ndarray:
+    """``A @ C`` for a stack A (... x m x k) and one matrix or vector C (k x l or k): a single BLAS call,
+    several times faster than numpy's stacked matmul."""
+    out = A.reshape(-1, A.shape[-1]) @ C
+    return out.reshape(A.shape[:-1] + C.shape[1:])
+
+
+def rotation_about(axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
+    """Rodrigues: rotations by ``angle`` (N) about the unit ``axis`` (3), N x 3 x 3 (Pinocchio's
+    revolute joint motion)."""
+    K = skew(axis)
+    s, c = np.sin(angle)[:, None, None], np.cos(angle)[:, None, None]
+    return np.eye(3) + s * K + (1.0 - c) * (K @ K)
+
+
+def exp3(phi: np.ndarray) -> np.ndarray:
+    """exp of rotation vectors ``phi`` (N x 3), N x 3 x 3 (Pinocchio's exp3)."""
+    theta = np.sqrt(np.einsum("ni,ni->n", phi, phi))
+    small = theta < SMALL_ANGLE
+    t = np.where(small, 1.0, theta)
+    a = np.where(small, 1.0 - theta ** 2 / 6.0, np.sin(t) / t)
+    b = np.where(small, 0.5 - theta ** 2 / 24.0, (1.0 - np.cos(t)) / (t * t))
+    K = skew(phi)
+    return np.eye(3) + a[:, None, None] * K + b[:, None, None] * (K @ K)
+
+
+def log3(R: np.ndarray) -> np.ndarray:
+    """Rotation vectors of rotations ``R`` (N x 3 x 3), angles in [0, pi] (Pinocchio's log3)."""
+    cos = np.clip((np.einsum("nii->n", R) - 1.0) / 2.0, -1.0, 1.0)
+    vee = np.stack((R[:, 2, 1] - R[:, 1, 2], R[:, 0, 2] - R[:, 2, 0], R[:, 1, 0] - R[:, 0, 1]), axis=-1)
+    theta = np.arctan2(0.5 * np.sqrt(np.einsum("ni,ni->n", vee, vee)), cos)  # accurate at every angle
+    small = theta < SMALL_ANGLE
+    t = np.where(small, 1.0, theta)
+    factor = np.where(small, 0.5 + theta ** 2 / 12.0, t / (2.0 * np.sin(np.where(t > np.pi - 1e-6, 1.0, t))))
+    phi = factor[:, None] * vee
+    near_pi = theta > np.pi - 1e-3
+    if near_pi.any():  # sin(theta) ~ 0: the axis from the symmetric part, its sign from vee
+        for n in np.flatnonzero(near_pi):
+            S = 0.5 * (R[n] + R[n].T) - cos[n] * np.eye(3)
+            k = int(np.argmax(np.diag(S)))
+            axis = S[:, k] / np.sqrt(max(S[k, k], 1e-300))
+            axis = axis / np.linalg.norm(axis)
+            if axis @ vee[n] < 0:
+                axis = -axis
+            phi[n] = theta[n] * axis
+    return phi
+
+
+def jlog3(phi: np.ndarray) -> np.ndarray:
+    """Jacobians of log3 at rotation vectors ``phi`` (N x 3): d log3(R) = Jlog3 R^T dR-world, i.e.
+    the inverse of SO(3)'s right Jacobian (Pinocchio's Jlog3), N x 3 x 3."""
+    theta = np.sqrt(np.einsum("ni,ni->n", phi, phi))
+    small = theta < SMALL_ANGLE
+    t = np.where(small, 1.0, theta)
+    s = np.sin(np.where(t > np.pi - 1e-6, np.pi - 1e-6, t))
+    c = np.cos(t)
+    coef = np.where(small, 1.0 / 12.0 + theta ** 2 / 720.0, 1.0 / (t * t) - (1.0 + c) / (2.0 * t * s))
+    K = skew(phi)
+    return np.eye(3) + 0.5 * K + coef[:, None, None] * (K @ K)
+
+
+def twists_at(S: np.ndarray, d: np.ndarray) -> np.ndarray:
+    """Twists ``S`` (N x 6 x C) given at a point A, expressed at A + d (d: N x 3): v' = v - d x w
+    (:func:`pm2e_pin.kinematics.screws.twists_at`, stacked)."""
+    out = S.copy()
+    out[:, 3:] -= np.einsum("nab,nbc->nac", skew(d), S[:, :3])
+    return out
+
+
+def bracket_form(W: np.ndarray) -> np.ndarray:
+    """6x6 matrices M with W . [a, b] = a^T M b for wrenches ``W`` (N x 6)
+    (:func:`pm2e_pin.kinematics.screws.bracket_form`, stacked)."""
+    M = np.zeros((len(W), 6, 6))
+    M[:, :3, :3] = -skew(W[:, :3])
+    M[:, :3, 3:] = M[:, 3:, :3] = -skew(W[:, 3:])
+    return M
+
+
+def adjoint_to(R: np.ndarray, p: np.ndarray, r: np.ndarray) -> np.ndarray:
+    """6x6 maps of twists in frames (R, p) (their origin, their axes) to twists at the world points
+    ``r``, world axes (:func:`pm2e_pin.kinematics.screws.adjoint_to`, stacked): N x 6 x 6."""
+    Ad = np.zeros((len(R), 6, 6))
+    Ad[:, :3, :3] = Ad[:, 3:, 3:] = R
+    Ad[:, 3:, :3] = -skew(r - p) @ R
+    return Ad
+
+
+def quaternions(R: np.ndarray) -> np.ndarray:
+    """Unit quaternions (x, y, z, w) of rotations ``R`` (N x 3 x 3), w >= 0 (Pinocchio's XYZQUAT order).
+
+    Shepperd's method: of the four formulas, each pose takes the one whose divisor (trace or
+    diagonal entry) is largest, so that no component comes from the square root of a small number.
+    """
+    d0, d1, d2 = R[:, 0, 0], R[:, 1, 1], R[:, 2, 2]
+    a = np.stack((d0 + d1 + d2, d0, d1, d2), axis=-1)
+    branch = np.argmax(a, axis=1)
+    s = 2.0 * np.sqrt(np.maximum(1.0 + 2.0 * a[np.arange(len(R)), branch] - (d0 + d1 + d2), 1e-300))
+    r21, r12, r02, r20, r10, r01 = R[:, 2, 1], R[:, 1, 2], R[:, 0, 2], R[:, 2, 0], R[:, 1, 0], R[:, 0, 1]
+    candidates = np.stack((
+        np.stack(((r21 - r12) / s, (r02 - r20) / s, (r10 - r01) / s, 0.25 * s), axis=-1),  # trace largest
+        np.stack((0.25 * s, (r01 + r10) / s, (r02 + r20) / s, (r21 - r12) / s), axis=-1),  # R00
+        np.stack(((r01 + r10) / s, 0.25 * s, (r12 + r21) / s, (r02 - r20) / s), axis=-1),  # R11
+        np.stack(((r02 + r20) / s, (r12 + r21) / s, 0.25 * s, (r10 - r01) / s), axis=-1),  # R22
+    ), axis=1)
+    q = candidates[np.arange(len(R)), branch]
+    return np.where(q[:, 3:] < 0, -q, q)
