@@ -149,7 +149,7 @@ class StackedMechanism:
             joints.append(_Joint(jid, model.parents[jid], j.kind, M.rotation.copy(), M.translation.copy(),
                                  axis.copy(), column[jid]))
         self.joints = tuple(joints)
-        self._rodrigues = tuple(j.R0K if j.kind == "revolute" else None for j in joints)
+        self._make_levels()
         self.njoints = model.njoints
         self.unknown_bodies = tuple(k for k, b in enumerate(self.bodies) if b.end_effector is None)
         self.body_columns = PLANAR_BODY if mech.planar else tuple(range(6))
@@ -164,6 +164,7 @@ class StackedMechanism:
         self.closures = tuple(self._closure(k, c, body_index) for k, c in enumerate(mech.chains))
         self.n_rows = sum(len(cl.rows) for cl in self.closures)
         self.groups = self._groups()
+        self._make_closure_tables()
         self.ee_body = {b.end_effector: k for k, b in enumerate(self.bodies) if b.end_effector is not None}
         q0 = pin.neutral(model)
         self.neutral = q0
@@ -231,42 +232,56 @@ class StackedMechanism:
     # ------------------------------------------------------------------ kinematics
 
     def placements(self, state: State) -> Placements:
-        """World placements of every joint (the stacked forwardKinematics)."""
+        """World placements of every joint (the stacked forwardKinematics), one tree depth at a time:
+        each joint (Rp, pp) (R0, p0) (Rot(axis, q), axis q), Rodrigues for a revolute joint."""
         N = len(state)
         R = np.empty((N, self.njoints, 3, 3))
         p = np.empty((N, self.njoints, 3))
         R[:, 0], p[:, 0] = np.eye(3), 0.0
-        for j, R0K in zip(self.joints, self._rodrigues):
-            if j.kind == "body":
-                R[:, j.id], p[:, j.id] = state.Rb[:, j.index], state.pb[:, j.index]
-                continue
-            Rp, pp = R[:, j.parent], p[:, j.parent]
-            q = state.qj[:, j.index]
-            if j.kind == "revolute":  # (Rp, pp) (R0, p0) (Rot(axis, q), 0)
-                local = j.R0 + np.sin(q)[:, None, None] * R0K[0] + (1.0 - np.cos(q))[:, None, None] * R0K[1]
-                R[:, j.id] = local if j.parent == 0 else Rp @ local
-                p[:, j.id] = pp + times(Rp, j.p0)
-            else:  # prismatic: (Rp, pp) (R0, p0) (I, axis q)
-                R[:, j.id] = times(Rp, j.R0)
-                p[:, j.id] = pp + times(Rp, j.p0) + times(Rp, j.R0 @ j.axis) * q[:, None]
+        R[:, self._body_ids], p[:, self._body_ids] = state.Rb[:, self._body_index], state.pb[:, self._body_index]
+        for ids, parents, cols, R0, p0, A, B, u in self._levels:
+            q = state.qj[:, cols]
+            local = R0 + np.sin(q)[..., None, None] * A + (1.0 - np.cos(q))[..., None, None] * B
+            Rp = R[:, parents]
+            R[:, ids] = Rp @ local
+            p[:, ids] = p[:, parents] + np.einsum("nmij,nmj->nmi", Rp, p0 + u * q[..., None])
         return Placements(R, p)
+
+    def _make_levels(self) -> None:
+        """The joints grouped by depth in the tree, with their constants (for :meth:`placements`)."""
+        bodies = [j for j in self.joints if j.kind == "body"]
+        self._body_ids = np.array([j.id for j in bodies], dtype=int)
+        self._body_index = np.array([j.index for j in bodies], dtype=int)
+        depth = {0: 0}
+        for j in self.joints:
+            depth[j.id] = 1 if j.kind == "body" else depth[j.parent] + 1
+        levels = []
+        for d in sorted({depth[j.id] for j in self.joints if j.kind != "body"}):
+            js = [j for j in self.joints if j.kind != "body" and depth[j.id] == d]
+            rev = [j.kind == "revolute" for j in js]
+            zero = np.zeros((3, 3))
+            levels.append((np.array([j.id for j in js]), np.array([j.parent for j in js]),
+                           np.array([j.index for j in js]), np.array([j.R0 for j in js]), np.array([j.p0 for j in js]),
+                           np.array([j.R0K[0] if r else zero for j, r in zip(js, rev)]),
+                           np.array([j.R0K[1] if r else zero for j, r in zip(js, rev)]),
+                           np.array([np.zeros(3) if r else j.R0 @ j.axis for j, r in zip(js, rev)])))
+        self._levels = tuple(levels)
+        self._chain_axes = []
+        for c in self.mech.chains:
+            ids = np.array([j.joint_id for j in c.joints], dtype=int)
+            axes = np.array([self.joints[j.joint_id - 1].axis for j in c.joints]).reshape(-1, 3)
+            rev = np.array([j.kind == "revolute" for j in c.joints])
+            self._chain_axes.append((ids, axes, rev))
 
     def chain_twists(self, P: Placements, chain_index: int) -> np.ndarray:
         """World-origin twists of a chain's joints, thesis order (N x 6 x C): the stacked
-        :func:`pm2e_pin.kinematics.jacobians.spatial_twists` without a closure's pair."""
-        c = self.mech.chains[chain_index]
-        N = P.R.shape[0]
-        S = np.empty((N, 6, len(c.joints)))
-        for k, j in enumerate(c.joints):
-            a = self.joints[j.joint_id - 1].axis
-            d = times(P.R[:, j.joint_id], a)
-            if j.kind == "revolute":
-                S[:, :3, k] = d
-                S[:, 3:, k] = cross(P.p[:, j.joint_id], d)
-            else:
-                S[:, :3, k] = 0.0
-                S[:, 3:, k] = d
-        return S
+        :func:`pm2e_pin.kinematics.jacobians.spatial_twists` without a closure's pair:
+        [w; p x w] for a revolute joint, [0; axis] for a prismatic one."""
+        ids, axes, rev = self._chain_axes[chain_index]
+        d = np.einsum("ncij,cj->nci", P.R[:, ids], axes)
+        w = np.where(rev[None, :, None], d, 0.0)
+        v = np.where(rev[None, :, None], cross(P.p[:, ids], d), d)
+        return np.concatenate((w, v), axis=2).transpose(0, 2, 1)
 
     def targets_state(self, state: State, targets: dict) -> State:
         """``state`` with the end-effector bodies at the target placements ((R, p) per end-effector name)."""
@@ -275,67 +290,120 @@ class StackedMechanism:
             Rb[:, k], pb[:, k] = targets[name]
         return State(state.qj, Rb, pb)
 
-    def _ends(self, P: Placements, cl: _Closure, targets: dict):
-        R1, p1 = P.frame(cl.tip)
-        R2, p2 = P.frame(cl.to) if cl.to is not None else targets[cl.ee]
-        return R1, p1, R2, p2
-
     def errors(self, P: Placements, targets: dict) -> list[np.ndarray]:
         """Per closure: N x 6 errors [position (world); log3(R1 R2^T)], as assembly's ``_errors``."""
-        out = []
-        for cl in self.closures:
-            R1, p1, R2, p2 = self._ends(P, cl, targets)
-            out.append(np.concatenate((p1 - p2, log3(R1 @ np.swapaxes(R2, 1, 2))), axis=1))
-        return out
+        R1, p1, R2, p2 = self._all_ends(P, targets)
+        N, m = p1.shape[:2]
+        e_r = log3((R1 @ np.swapaxes(R2, 2, 3)).reshape(-1, 3, 3)).reshape(N, m, 3)
+        e = np.concatenate((p1 - p2, e_r), axis=2)
+        return [e[:, i] for i in range(m)]
 
     def residual_and_jacobian(self, state: State, targets: dict):
         """The enforced closure rows (N x R) and, per group of :attr:`groups`, their Jacobian in the
-        group's unknowns (N x R_g x U_g)."""
+        group's unknowns (N x R_g x U_g), all closures at once (as assembly's ``_residual_and_jacobian``
+        forms them from the frames' world Jacobians)."""
+        t = self._tables
         P = self.placements(state)
-        N = len(state)
-        r = np.empty((N, self.n_rows))
+        N, m = len(state), len(self.closures)
+        R1, p1, R2, p2 = self._all_ends(P, targets)
+        Rrel = R1 @ np.swapaxes(R2, 2, 3)
+        e_r = log3(Rrel.reshape(-1, 3, 3)).reshape(N, m, 3)
+        e = np.concatenate((p1 - p2, e_r), axis=2)
+        Jl = jlog3(e_r.reshape(-1, 3)).reshape(N, m, 3, 3) @ np.swapaxes(Rrel, 2, 3)  # d log3 = Jlog3 R^T (w1 - R w2)
+        # the chains' joints: [v + w x p1; Jl w] for twists [w; v] at the world origin
+        d = np.einsum("nmcij,mcj->nmci", P.R[:, t["joints"]], t["axes"])
+        w = np.where(t["revolute"][None, :, :, None], d, 0.0)
+        v = np.where(t["revolute"][None, :, :, None], cross(P.p[:, t["joints"]], d), d)
+        JB = np.concatenate((v + cross(w, p1[:, :, None, :]), np.einsum("nmij,nmcj->nmci", Jl, w)), axis=3)
+        JB = JB.transpose(0, 1, 3, 2).reshape(N, -1)  # (closure, row, joint)
+        blocks = {}
+        for side, sign in (("start", 1.0), ("end", -1.0)):  # a body the chain starts or ends on: [v_b; w_b]
+            sel, bodies = t[side]
+            if not len(sel):
+                continue
+            point = (p1 if side == "start" else p2)[:, sel]
+            full = np.zeros((N, len(sel), 6, 6))
+            full[:, :, :3, :3] = np.eye(3)
+            full[:, :, :3, 3:] = -skew(point - state.pb[:, bodies])  # v_b + w_b x (point - p_b)
+            full[:, :, 3:, 3:] = Jl[:, sel] if side == "start" else Jl[:, sel] @ Rrel[:, sel]
+            blocks[side] = sign * full.reshape(N, -1)
+        r = e.reshape(N, -1)[:, t["residual"]]
         jacobians = []
-        row = 0
+        for (_, rows_g, cols_g), scatter in zip(self.groups, t["scatter"]):
+            A = np.zeros((N, len(rows_g) * len(cols_g)))
+            A[:, scatter["joints"][0]] = JB[:, scatter["joints"][1]]
+            for side in ("start", "end"):
+                if side in blocks and len(scatter[side][0]):
+                    A[:, scatter[side][0]] += blocks[side][:, scatter[side][1]]
+            jacobians.append(A.reshape(N, len(rows_g), len(cols_g)))
+        return r, jacobians
+
+    def _all_ends(self, P: Placements, targets: dict):
+        """(R1, p1, R2, p2) of every closure (N x m x ...): its chain's tip frame and what it meets."""
+        t = self._tables
+        Rt = P.R[:, t["tip"][0]]
+        R1 = Rt @ t["tip"][1]
+        p1 = P.p[:, t["tip"][0]] + np.einsum("nmij,mj->nmi", Rt, t["tip"][2])
+        Ro = P.R[:, t["to"][0]]
+        R2 = Ro @ t["to"][1]
+        p2 = P.p[:, t["to"][0]] + np.einsum("nmij,mj->nmi", Ro, t["to"][2])
+        for i, ee in t["targets"]:
+            R2[:, i], p2[:, i] = targets[ee]
+        return R1, p1, R2, p2
+
+    def _make_closure_tables(self) -> None:
+        """Index tables for :meth:`residual_and_jacobian`: every closure's frames, its chain's joints
+        (padded to the longest chain), and where each Jacobian entry goes in its group's matrix."""
+        m = len(self.closures)
+        C = max([len(c.joints) for c in self.mech.chains] + [1])
+        joints = np.zeros((m, C), dtype=int)
+        axes = np.zeros((m, C, 3))
+        revolute = np.ones((m, C), dtype=bool)
+        for i, cl in enumerate(self.closures):
+            ids, ax, rev = self._chain_axes[cl.chain]
+            joints[i, :len(ids)], axes[i, :len(ids)], revolute[i, :len(ids)] = ids, ax, rev
+
+        def frames(get):
+            fs = [get(cl) for cl in self.closures]
+            return (np.array([f.joint if f else 0 for f in fs], dtype=int),
+                    np.array([f.R if f else np.eye(3) for f in fs]), np.array([f.p if f else np.zeros(3) for f in fs]))
+
+        t = {"tip": frames(lambda cl: cl.tip), "to": frames(lambda cl: cl.to),
+             "targets": [(i, cl.ee) for i, cl in enumerate(self.closures) if cl.to is None],
+             "joints": joints, "axes": axes, "revolute": revolute}
+        for side in ("start", "end"):
+            sel = [i for i, cl in enumerate(self.closures) if getattr(cl, side + "_body") is not None]
+            t[side] = (np.array(sel, dtype=int), np.array([getattr(self.closures[i], side + "_body") for i in sel],
+                                                          dtype=int))
+        residual = []
+        for i, cl in enumerate(self.closures):
+            residual += [6 * i + k for k in cl.rows]
+        t["residual"] = np.array(residual, dtype=int)
+        scatters = []
         for members, rows_g, cols_g in self.groups:
             local = {c: k for k, c in enumerate(cols_g)}
-            A = np.zeros((N, len(rows_g), len(cols_g)))
+            U = len(cols_g)
+            sc = {"joints": ([], []), "start": ([], []), "end": ([], [])}
             at = 0
             for i in members:
                 cl = self.closures[i]
-                e, block = self._closure_rows(P, state, cl, targets, local, len(cols_g))
-                rows = list(cl.rows)
-                start = int(rows_g[at])
-                r[:, start:start + len(rows)] = e[:, rows]
-                A[:, at:at + len(rows)] = block[:, rows]
-                at += len(rows)
-            jacobians.append(A)
-            row += len(rows_g)
-        return r, jacobians
-
-    def _closure_rows(self, P: Placements, state: State, cl: _Closure, targets: dict, local: dict, n: int):
-        """One closure's error (N x 6) and its Jacobian in a group's unknowns (N x 6 x n), as
-        assembly's ``_residual_and_jacobian`` forms them from the frames' world Jacobians."""
-        N = len(state)
-        R1, p1, R2, p2 = self._ends(P, cl, targets)
-        Rrel = R1 @ np.swapaxes(R2, 1, 2)
-        e_r = log3(Rrel)
-        e = np.concatenate((p1 - p2, e_r), axis=1)
-        Jl = jlog3(e_r) @ np.swapaxes(Rrel, 1, 2)  # d log3 = Jlog3 R^T (w1 - R w2)
-        block = np.zeros((N, 6, n))
-        S = self.chain_twists(P, cl.chain)
-        cols = [local[c] for c in self.chain_columns[cl.chain]]
-        block[:, :3, cols] = S[:, 3:] + cross(np.swapaxes(S[:, :3], 1, 2), p1[:, None, :]).transpose(0, 2, 1)
-        block[:, 3:, cols] = Jl @ S[:, :3]
-        for b, sign, point, turn in ((cl.start_body, 1.0, p1, None), (cl.end_body, -1.0, p2, Rrel)):
-            if b is None:  # a body the chain starts or ends on moves the frame with it: [v_b; w_b], world
-                continue
-            full = np.zeros((N, 6, 6))
-            full[:, :3, :3] = np.eye(3)
-            full[:, :3, 3:] = -skew(point - state.pb[:, b])  # v_b + w_b x (point - p_b)
-            full[:, 3:, 3:] = Jl if turn is None else Jl @ turn
-            o = local[self.body_offset[b]]
-            block[:, :, o:o + len(self.body_columns)] += sign * full[:, :, list(self.body_columns)]
-        return e, block
+                cols = [local[c] for c in self.chain_columns[cl.chain]]
+                for k, row in enumerate(cl.rows):
+                    for c, col in enumerate(cols):
+                        sc["joints"][0].append((at + k) * U + col)
+                        sc["joints"][1].append((i * 6 + row) * C + c)
+                    for side in ("start", "end"):
+                        b = getattr(cl, side + "_body")
+                        if b is None:
+                            continue
+                        pos = list(t[side][0]).index(i)
+                        for bc, col in enumerate(self.body_columns):
+                            sc[side][0].append((at + k) * U + local[self.body_offset[b]] + bc)
+                            sc[side][1].append((pos * 6 + row) * 6 + col)
+                at += len(cl.rows)
+            scatters.append({k: (np.array(a, dtype=int), np.array(b, dtype=int)) for k, (a, b) in sc.items()})
+        t["scatter"] = scatters
+        self._tables = t
 
     def step(self, state: State, dx: np.ndarray) -> State:
         """The configurations moved by the unknowns' increments dx (N x U)."""

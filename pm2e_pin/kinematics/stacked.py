@@ -134,3 +134,13 @@ def quaternions(R: np.ndarray) -> np.ndarray:
     ), axis=1)
     q = candidates[np.arange(len(R)), branch]
     return np.where(q[:, 3:] < 0, -q, q)
+
+
+def rpy_matrices(roll: np.ndarray, pitch: np.ndarray, yaw: np.ndarray) -> np.ndarray:
+    """URDF roll-pitch-yaw rotations R = Rz(yaw) Ry(pitch) Rx(roll) (N each), N x 3 x 3 (Pinocchio's rpyToMatrix)."""
+    cr, sr, cp, sp, cy, sy = np.cos(roll), np.sin(roll), np.cos(pitch), np.sin(pitch), np.cos(yaw), np.sin(yaw)
+    R = np.empty(np.shape(roll) + (3, 3))
+    R[..., 0, 0], R[..., 0, 1], R[..., 0, 2] = cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr
+    R[..., 1, 0], R[..., 1, 1], R[..., 1, 2] = sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr
+    R[..., 2, 0], R[..., 2, 1], R[..., 2, 2] = -sp, cp * sr, cp * cr
+    return R

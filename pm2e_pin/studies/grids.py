@@ -1,0 +1,257 @@
+"""Grids of poses: the pose chart of a mechanism and the ``--grid``/``--fixed`` syntax of maps and sweeps.
+
+A map visits poses given by coordinates of a **pose chart**:
+
+- one end-effector: its coordinates as ``--ee`` takes them, ``x y rz`` (planar, m and rad) or
+  ``x y z roll pitch yaw`` (spatial; URDF roll-pitch-yaw, rad);
+- two end-effectors (a PM2E): each one's coordinates, prefixed ``e1.`` and ``e2.`` (``e1.x``,
+  ``e2.yaw``), and the pair's position coordinates: the midpoint of their frame origins ``x y z``
+  and the opening ``dx dy dz`` = origin of EE2 - origin of EE1 (planar: ``x y dx dy``). A
+  gripper's opening and height (Mechanism IV: ``dx`` and ``z``) are coordinates of this chart.
+
+Coordinates that the grid and ``--fixed`` leave out keep their values at the base pose (the
+model's home pose, or ``--pose NAME``). ``--grid NAME=START:STOP:N,...`` gives N >= 2 values from
+START to STOP (STOP > START), both included; the poses are visited in the grid's order, the last
+coordinate fastest (the order of the CSV rows).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..errors import Pm2eError
+from ..kinematics.stacked import rpy_matrices
+from ..model.mechanism import Mechanism
+from ..model.poses import PLANAR_KEYS, SPATIAL_KEYS, Pose, named_pose, pose_dict
+
+PAIR_AXES = ("x", "y", "z")
+
+
+class GridError(Pm2eError):
+    """A grid, a fixed coordinate or a pose chart coordinate is malformed or unknown."""
+
+
+@dataclass(frozen=True)
+class PoseChart:
+    """The coordinates that place the end-effector(s) of a mechanism (module docstring)."""
+
+    planar: bool
+    end_effectors: tuple  # names, model order
+
+    @property
+    def own(self) -> tuple[str, ...]:
+        """Each end-effector's own coordinates (unprefixed)."""
+        return PLANAR_KEYS if self.planar else SPATIAL_KEYS
+
+    @property
+    def pair_axes(self) -> tuple[str, ...]:
+        return PAIR_AXES[:2] if self.planar else PAIR_AXES
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        if len(self.end_effectors) == 1:
+            return self.own
+        per_ee = tuple(f"e{k + 1}.{c}" for k in range(2) for c in self.own)
+        return per_ee + self.pair_axes + tuple("d" + a for a in self.pair_axes)
+
+    def unit(self, name: str) -> str:
+        return "rad" if name.split(".")[-1] in ("rz", "roll", "pitch", "yaw") else "m"
+
+    def describe(self) -> str:
+        """The chart in words, for titles and outputs."""
+        if len(self.end_effectors) == 1:
+            units = "x, y (m), rz (rad)" if self.planar else "x, y, z (m), roll, pitch, yaw (rad)"
+            return f"pose chart: end-effector {units}"
+        axes = " ".join(self.pair_axes)
+        return (f"pose chart: midpoint {axes} and opening {' '.join('d' + a for a in self.pair_axes)} = EE2 - EE1 "
+                f"(m) of the end-effector origins, e1./e2. each end-effector's own")
+
+    def check(self, name: str, where: str) -> None:
+        if name not in self.names:
+            raise GridError(None, where, f"unknown coordinate '{name}' (the pose chart's: {', '.join(self.names)})")
+
+    def placements(self, base: dict, values: dict, N: int) -> dict:
+        """End-effector name -> (R: N x 3 x 3, p: N x 3): the base placements (ee name -> SE3)
+        with the coordinates in ``values`` (name -> array of N) changed."""
+        own = {}
+        for k, ee in enumerate(self.end_effectors):
+            d = pose_dict(base[ee], self.planar)
+            prefix = f"e{k + 1}." if len(self.end_effectors) == 2 else ""
+            own[ee] = {c: np.asarray(values.get(prefix + c, np.full(N, d[c])), dtype=float) for c in self.own}
+        if len(self.end_effectors) == 2:
+            e1, e2 = self.end_effectors
+            for a in self.pair_axes:
+                pair = [n for n in (a, "d" + a) if n in values]
+                single = [n for n in (f"e1.{a}", f"e2.{a}") if n in values]
+                if pair and single:
+                    raise GridError(None, "--grid/--fixed", f"'{pair[0]}' and '{single[0]}' both set the end-effectors' "
+                                    f"{a}: give the pair coordinates ({a}, d{a}) or each end-effector's, not both")
+                if not pair:
+                    continue
+                mid = values.get(a, (own[e1][a] + own[e2][a]) / 2)
+                gap = values.get("d" + a, own[e2][a] - own[e1][a])
+                own[e1][a], own[e2][a] = mid - gap / 2, mid + gap / 2
+        out = {}
+        for ee, c in own.items():
+            if self.planar:
+                R = rpy_matrices(np.zeros(N), np.zeros(N), c["rz"])
+                p = np.stack((c["x"], c["y"], np.zeros(N)), axis=1)
+            else:
+                R = rpy_matrices(c["roll"], c["pitch"], c["yaw"])
+                p = np.stack((c["x"], c["y"], c["z"]), axis=1)
+            out[ee] = (R, p)
+        return out
+
+
+def pose_chart(mech: Mechanism) -> PoseChart:
+    if len(mech.end_effectors) > 2:
+        raise GridError(mech.files, None, f"a pose chart covers one or two end-effectors, the model has "
+                        f"{len(mech.end_effectors)}")
+    return PoseChart(mech.planar, tuple(mech.end_effectors))
+
+
+@dataclass(frozen=True)
+class Axis:
+    """One coordinate of a grid: its name and its values (N >= 2, increasing)."""
+
+    name: str
+    values: np.ndarray
+    text: str  # as given, START:STOP:N
+
+    @property
+    def step(self) -> float:
+        return float(self.values[1] - self.values[0])
+
+
+@dataclass(frozen=True, eq=False)
+class Grid:
+    """A grid of poses: axes (the last varies fastest), fixed coordinates and the base pose."""
+
+    chart: PoseChart
+    axes: tuple  # Axis
+    fixed: dict = field(default_factory=dict)  # name -> value
+    base: Pose | None = None  # the pose that gives the coordinates neither set
+
+    @property
+    def shape(self) -> tuple[int, ...]:
+        return tuple(len(a.values) for a in self.axes)
+
+    @property
+    def size(self) -> int:
+        return int(np.prod(self.shape))
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        """The coordinate columns of a map's table: the grid's, then the fixed ones."""
+        return tuple(a.name for a in self.axes) + tuple(self.fixed)
+
+    def coordinates(self) -> dict:
+        """name -> the coordinate's value at every grid point (flat, grid order), fixed ones included."""
+        mesh = np.meshgrid(*[a.values for a in self.axes], indexing="ij")
+        out = {a.name: m.ravel() for a, m in zip(self.axes, mesh)}
+        out.update({k: np.full(self.size, v) for k, v in self.fixed.items()})
+        return out
+
+    def placements(self) -> dict:
+        """End-effector name -> (R, p) of every grid point."""
+        return self.chart.placements(self.base.ee, self.coordinates(), self.size)
+
+    def neighbours(self) -> list[np.ndarray]:
+        """For every grid point (flat index) the flat indices of the points one step away along an axis."""
+        shape = self.shape
+        idx = np.arange(self.size).reshape(shape)
+        out = [[] for _ in range(self.size)]
+        for ax in range(len(shape)):
+            a = np.moveaxis(idx, ax, 0)
+            for lo, hi in zip(a[:-1].ravel(), a[1:].ravel()):
+                out[lo].append(hi)
+                out[hi].append(lo)
+        return [np.array(sorted(n), dtype=int) for n in out]
+
+    def describe(self) -> str:
+        parts = [f"{a.name}={a.text}" for a in self.axes]
+        fixed = ",".join(f"{k}={v:g}" for k, v in self.fixed.items())
+        return ",".join(parts) + (f" (fixed {fixed})" if fixed else "") + \
+            (f", other coordinates from pose '{self.base.name}'" if self.base is not None and self.base.name else "")
+
+
+def parse_axes(text: str, chart: PoseChart, where: str = "--grid") -> tuple:
+    """``NAME=START:STOP:N,...`` into Axis objects, each name a coordinate of the chart, once."""
+    axes, seen = [], set()
+    for item in filter(None, (s.strip() for s in text.split(","))):
+        name, sep, spec = (s.strip() for s in item.partition("="))
+        if not sep:
+            raise GridError(None, where, f"'{item}' is not NAME=START:STOP:N")
+        chart.check(name, where)
+        if name in seen:
+            raise GridError(None, where, f"coordinate '{name}' given twice")
+        seen.add(name)
+        axes.append(Axis(name, parse_range(spec, f"{where}: {name}", chart.unit(name)), spec))
+    if not axes:
+        raise GridError(None, where, "no coordinate: give NAME=START:STOP:N,...")
+    return tuple(axes)
+
+
+def parse_range(spec: str, where: str, unit: str = "") -> np.ndarray:
+    """``START:STOP:N``: N >= 2 values from START to STOP > START, both included."""
+    parts = [s.strip() for s in spec.split(":")]
+    if len(parts) != 3:
+        raise GridError(None, where, f"'{spec}' is not START:STOP:N")
+    try:
+        start, stop = float(parts[0]), float(parts[1])
+    except ValueError:
+        raise GridError(None, where, f"'{spec}': START and STOP must be numbers") from None
+    try:
+        n = int(parts[2])
+    except ValueError:
+        raise GridError(None, where, f"'{spec}': N must be a whole number of points") from None
+    if not (np.isfinite(start) and np.isfinite(stop)):
+        raise GridError(None, where, f"'{spec}': START and STOP must be finite")
+    if n < 2:
+        raise GridError(None, where, f"'{spec}': N = {n} points: a grid axis needs at least 2 (a single value "
+                        "belongs in --fixed)")
+    if not stop > start:
+        step = (stop - start) / (n - 1)
+        raise GridError(None, where, f"'{spec}': the step is {step:g} {unit}: STOP must be greater than START".strip())
+    return np.linspace(start, stop, n)
+
+
+def parse_fixed(text: str | None, chart: PoseChart, taken: tuple = ()) -> dict:
+    """``NAME=VALUE,...``: coordinates held at a value (not in the grid)."""
+    out = {}
+    for item in filter(None, (s.strip() for s in (text or "").split(","))):
+        name, sep, value = (s.strip() for s in item.partition("="))
+        if not sep:
+            raise GridError(None, "--fixed", f"'{item}' is not NAME=VALUE")
+        chart.check(name, "--fixed")
+        if name in out:
+            raise GridError(None, "--fixed", f"coordinate '{name}' given twice")
+        if name in taken:
+            raise GridError(None, "--fixed", f"coordinate '{name}' is already an axis of the grid")
+        try:
+            out[name] = float(value)
+        except ValueError:
+            raise GridError(None, "--fixed", f"'{item}': '{value}' is not a number") from None
+        if not np.isfinite(out[name]):
+            raise GridError(None, "--fixed", f"'{item}': the value is not finite")
+    return out
+
+
+def make_grid(mech: Mechanism, grid: str, fixed: str | None = None, base: str | Pose | None = None) -> Grid:
+    """The grid of ``--grid``/``--fixed`` over the pose chart of ``mech``, other coordinates from ``base``
+    (a pose name or Pose; default: the home pose)."""
+    chart = pose_chart(mech)
+    axes = parse_axes(grid, chart)
+    fixed_values = parse_fixed(fixed, chart, tuple(a.name for a in axes))
+    if base is None:
+        if mech.home_pose is None:
+            raise GridError(mech.files, "--grid", "the model has no named pose to take the other coordinates from")
+        base = mech.home_pose
+    pose = named_pose(mech, base) if isinstance(base, str) else base
+    missing = [n for n in mech.end_effectors if n not in pose.ee]
+    if missing:
+        raise GridError(mech.files, pose.label, f"gives no placement for end-effector '{missing[0]}'")
+    g = Grid(chart, axes, fixed_values, pose)
+    g.chart.placements(pose.ee, {k: np.zeros(1) for k in g.names}, 1)  # conflicts between coordinates
+    return g
