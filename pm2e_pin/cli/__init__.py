@@ -9,24 +9,38 @@
               [--chain CHAIN] [--html OUT.html]
     pm2e check MODEL... [--expect FILE] [--update] [--junit-xml OUT.xml] [--json]
     pm2e export MODEL -o FILE          the pm2e URDF form of an MJCF, Gepetto, xacro or sidecar model
+    pm2e map MODEL --grid x=..:..:N,y=.. --metric kmin-trans,cond [--csv F] [--plot F.png] [--out F.npz]
+    pm2e sweep MODEL --vary NAME=START:STOP:N --over GRID --metric ... [--csv F] [--plot F.png]
 
 Each command module has ``add_parser(sub)`` and ``run(args)``: it parses its options, calls the
 stage that computes the answer, and prints it. Bad input prints one line
-``pm2e: error: FILE: ELEMENT: PROBLEM`` and exits with status 2.
+``pm2e: error: FILE: ELEMENT: PROBLEM`` and exits with status 2. Only the module of the command
+given is imported (``pm2e stiffness`` does not import matplotlib, Dask or the viewer).
 """
 from __future__ import annotations
 
 import argparse
+import importlib
 import sys
 
 import numpy as np
 
 from .. import __version__
 from ..errors import Pm2eError
-from . import check, deflect, export, info, stiffness, view, wrench
-from .common import parse_joint_stiffness  # noqa: F401 - part of the CLI's Python API
 
-COMMANDS = (info, stiffness, wrench, deflect, view, check, export)
+#: the commands, by the name of their module in this package (imported when used)
+COMMANDS = ("info", "stiffness", "wrench", "deflect", "view", "check", "export", "map", "sweep")
+
+
+def command_module(name: str):
+    return importlib.import_module(f"{__name__}.{name}")
+
+
+def __getattr__(name: str):
+    if name == "parse_joint_stiffness":  # part of the CLI's Python API
+        from .common import parse_joint_stiffness
+        return parse_joint_stiffness
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 class _Parser(argparse.ArgumentParser):
@@ -36,13 +50,16 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f"pm2e: error: {_one_line(message)} (see '{self.prog} --help')\n")
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(argv: list[str] | None = None) -> argparse.ArgumentParser:
+    """The ``pm2e`` parser; given the command line, only its command's module is imported and
+    added (all of them for ``pm2e --help`` or a command line without a known command)."""
     ap = _Parser(prog="pm2e", description="Cartesian stiffness of parallel manipulators "
                  "(Hoevenaars 2016) with Pinocchio.")
     ap.add_argument("--version", action="version", version=f"pm2e-pin {__version__}")
     sub = ap.add_subparsers(dest="command", required=True)
-    for command in COMMANDS:
-        command.add_parser(sub)
+    first = next((a for a in (argv or []) if not a.startswith("-")), None)
+    for name in ([first] if first in COMMANDS else COMMANDS):
+        command_module(name).add_parser(sub)
     return ap
 
 
@@ -61,7 +78,7 @@ def check_not_empty(args: argparse.Namespace) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+    args = build_parser(sys.argv[1:] if argv is None else argv).parse_args(argv)
     try:
         check_not_empty(args)
         with np.errstate(over="ignore", invalid="ignore"):  # what overflows is refused by name (finite)

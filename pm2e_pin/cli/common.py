@@ -52,10 +52,23 @@ def parse_joint_stiffness(text: str) -> dict[str, JointRole]:
 def load_model(args) -> Mechanism:
     """The mechanism of the command line's model file, in any format (:func:`pm2e_pin.formats.load_mechanism`)."""
     from ..formats import load_mechanism
+    from ..model.overrides import parse_set
     overrides = parse_joint_stiffness(args.joint_stiffness) if getattr(args, "joint_stiffness", None) else None
+    changes = parse_set(args.set) if getattr(args, "set", None) else None
     return load_mechanism(args.model, extension=args.extension, joint_stiffness=overrides,
                           end_effector_link=args.ee_link, ee_directions=getattr(args, "ee_directions", None),
-                          closures=getattr(args, "closures", None))
+                          closures=getattr(args, "closures", None), overrides=changes)
+
+
+def load_model_design(args):
+    """The command line's model as a :class:`~pm2e_pin.model.overrides.Design` (a sweep's designs) and
+    the ``--set`` changes it starts from (resolved names -> values)."""
+    from ..formats import load_design
+    from ..model.overrides import parse_set
+    roles = parse_joint_stiffness(args.joint_stiffness) if getattr(args, "joint_stiffness", None) else None
+    design = load_design(args.model, extension=args.extension, joint_stiffness=roles, end_effector_link=args.ee_link,
+                         ee_directions=getattr(args, "ee_directions", None), closures=getattr(args, "closures", None))
+    return design, design.resolve(parse_set(args.set)) if getattr(args, "set", None) else {}
 
 
 def parse_joint_values(mech: Mechanism, text: str) -> dict[str, float]:
@@ -166,6 +179,9 @@ def model_args(p: argparse.ArgumentParser) -> None:
                    "others constrained (as <pm2e:end_effector directions=...>)")
     p.add_argument("--closures", metavar="FILE", help="Gepetto's closed-loop YAML for a URDF (default: robot.yaml or "
                    "NAME.yaml beside NAME.urdf)")
+    p.add_argument("--set", metavar="SPEC", help="NAME=VALUE,... change model parameters: JOINT.stiffness, JOINT.rest, "
+                   "JOINT.origin.x|y|z|roll|pitch|yaw, BEAM.E|G|b|h|length, FLEXURE.E|G|w|t|L (SI); NAME may be a "
+                   "pattern, 'leg*_r1.stiffness' ('pm2e sweep MODEL --parameters' lists them)")
 
 
 def pose_args(p: argparse.ArgumentParser) -> None:

@@ -16,6 +16,6 @@ sidecar (``--extension`` or ``<pm2e:extension urdf="...">``) or from the options
 """
 from __future__ import annotations
 
-from .dispatch import load_mechanism, read_any_source
+from .dispatch import load_design, load_mechanism, read_any_source
 
-__all__ = ["load_mechanism", "read_any_source"]
+__all__ = ["load_design", "load_mechanism", "read_any_source"]

@@ -35,7 +35,8 @@ from ..model.file_format import (
     read_xml,
     resolve_package_uri,
 )
-from ..model.mechanism import Mechanism, mechanism_from_source
+from ..model.mechanism import Mechanism
+from ..model.overrides import Design
 from .tree import cut_body, link_placement, make_source, placements_at_zero, rigid_body_of
 
 DRAKE_NS = "http://drake.mit.edu"
@@ -44,15 +45,25 @@ XACRO_NS = "http://www.ros.org/wiki/xacro"
 
 def load_mechanism(path: str | os.PathLike, extension: str | os.PathLike | None = None,
                    joint_stiffness: dict[str, JointRole] | None = None, end_effector_link: str | None = None,
-                   ee_directions: str | None = None, closures: str | os.PathLike | None = None) -> Mechanism:
+                   ee_directions: str | None = None, closures: str | os.PathLike | None = None,
+                   overrides: list | None = None) -> Mechanism:
     """A :class:`~pm2e_pin.model.mechanism.Mechanism` from a model file of any supported format.
 
     The options are those of the native loader, plus ``closures``: Gepetto's YAML for a URDF
-    (default: ``NAME.yaml`` or ``robot.yaml`` beside ``NAME.urdf``).
+    (default: ``NAME.yaml`` or ``robot.yaml`` beside ``NAME.urdf``) and ``overrides``: parameters
+    to change, ``[(NAME or pattern, value), ...]`` (:mod:`pm2e_pin.model.overrides`, ``--set``).
     """
+    design = load_design(path, extension, joint_stiffness, end_effector_link, ee_directions, closures)
+    return design.mechanism(design.resolve(overrides) if overrides else None)
+
+
+def load_design(path: str | os.PathLike, extension: str | os.PathLike | None = None,
+                joint_stiffness: dict[str, JointRole] | None = None, end_effector_link: str | None = None,
+                ee_directions: str | None = None, closures: str | os.PathLike | None = None) -> Design:
+    """The model of a file of any supported format as a :class:`~pm2e_pin.model.overrides.Design`:
+    the mechanism it builds, with any of its parameters changed (``--set``, a sweep's designs)."""
     source = read_any_source(path, extension, closures, end_effector_link)
-    return mechanism_from_source(source, joint_stiffness, None if source.imported else end_effector_link,
-                                 ee_directions)
+    return Design(source, joint_stiffness, None if source.imported else end_effector_link, ee_directions)
 
 
 def read_any_source(path: str | os.PathLike, extension: str | os.PathLike | None = None,

@@ -220,7 +220,7 @@ class StackedAnalysis:
     def __call__(self, P: Placements, state: State, ees: dict) -> StackedStiffness:
         """K and the wrench at N assembled configurations; ``ees``: end-effector name -> (R, p)."""
         N = len(state)
-        dim, n, rows = self.dim, self.n, self.rows
+        dim, n = self.dim, self.n
         ok = np.ones(N, dtype=bool)
         refs = {}
         for name, e in self.mech.end_effectors.items():
@@ -366,7 +366,7 @@ class StackedAnalysis:
             links = [(b, p) for b, (m, p) in self.position.items() if m == idx]
             if not links:
                 continue
-            S, T, Tinv, C = ks["S"], ks["T"], ks["Tinv"], ks["C"]
+            S, Tinv, C = ks["S"], ks["Tinv"], ks["C"]
             N = len(S)
             dq = np.concatenate((-Tinv[:, :C], Tinv[:, :C]), axis=2)  # J_ok^-1 (t_e2 - t_e1), real rows
             D = _brackets(S)  # D[:, :, j, i] = [S_i, S_j], i before j

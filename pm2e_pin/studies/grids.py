@@ -85,8 +85,9 @@ class PoseChart:
                 pair = [n for n in (a, "d" + a) if n in values]
                 single = [n for n in (f"e1.{a}", f"e2.{a}") if n in values]
                 if pair and single:
-                    raise GridError(None, "--grid/--fixed", f"'{pair[0]}' and '{single[0]}' both set the end-effectors' "
-                                    f"{a}: give the pair coordinates ({a}, d{a}) or each end-effector's, not both")
+                    raise GridError(None, "--grid/--fixed", f"'{pair[0]}' and '{single[0]}' both set the "
+                                    f"end-effectors' {a}: give the pair coordinates ({a}, d{a}) or each "
+                                    "end-effector's, not both")
                 if not pair:
                     continue
                 mid = values.get(a, (own[e1][a] + own[e2][a]) / 2)
@@ -249,9 +250,9 @@ def make_grid(mech: Mechanism, grid: str, fixed: str | None = None, base: str | 
             raise GridError(mech.files, "--grid", "the model has no named pose to take the other coordinates from")
         base = mech.home_pose
     pose = named_pose(mech, base) if isinstance(base, str) else base
-    missing = [n for n in mech.end_effectors if n not in pose.ee]
-    if missing:
-        raise GridError(mech.files, pose.label, f"gives no placement for end-effector '{missing[0]}'")
+    if any(n not in pose.ee for n in mech.end_effectors):  # a pose given by joint values: where it puts them
+        from ..kinematics.assembly import assemble
+        pose = Pose(dict(assemble(mech, pose).ee), pose.name)
     g = Grid(chart, axes, fixed_values, pose)
     g.chart.placements(pose.ee, {k: np.zeros(1) for k in g.names}, 1)  # conflicts between coordinates
     return g

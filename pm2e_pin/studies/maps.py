@@ -45,7 +45,7 @@ from ..statics.batched import StackedAnalysis, check_stackable
 from ..statics.cartesian import stiffness
 from .grids import Grid
 from .metrics import evaluate, parse_metrics
-from .scaleout import Interrupted, Progress, run_chunks
+from .scaleout import Interrupted, progress_bar, run_chunks
 
 ROUTES = ("auto", "batched", "per-pose")
 NOT_COMPUTED, BATCHED, PER_POSE = 0, 1, 2
@@ -140,17 +140,9 @@ def stiffness_map(mech: Mechanism, poses, loading: str = "thesis", structural: b
     axes = _probe(mech, probe, options)
     size = mechanism_size(mech, home.q)
     jobs = _chunks(mech, grid, targets, N, chosen, options, home, size, chunk_size)
-    with Progress(N, "pose", "map") if progress else _NoProgress() as bar:
+    with progress_bar(progress, N, "pose", "map") as bar:
         outcome = run_chunks(compute_chunk, jobs, [len(j.index) for j in jobs], workers, scheduler, bar)
     return _assemble_map(mech, axes, jobs, outcome, N, specs, grid, options, chosen, why)
-
-
-class _NoProgress:
-    def __enter__(self):
-        return None
-
-    def __exit__(self, *exc):
-        return False
 
 
 def _choose_route(mech, options: dict, route: str) -> tuple[str, str]:

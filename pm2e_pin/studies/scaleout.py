@@ -53,6 +53,11 @@ class Progress:
         return False
 
 
+def progress_bar(enabled: bool, total: int, unit: str = "pose", label: str = ""):
+    """A :class:`Progress` (a context manager), or one that gives None when ``enabled`` is false."""
+    return Progress(total, unit, label) if enabled else contextlib.nullcontext(None)
+
+
 def _is_terminal(stream) -> bool:
     try:
         return bool(stream.isatty())
