@@ -124,22 +124,23 @@ def stiffness_map(mech: Mechanism, poses, loading: str = "thesis", structural: b
                "frame": frame, "loads": loads, "hold": hold}
     chosen, why = _choose_route(mech, options, route)
     grid = poses if isinstance(poses, Grid) else None
+    listed = None
     if grid is not None:
         targets = grid.placements()
         N = grid.size
     else:
-        poses = [named_pose(mech, p) if isinstance(p, str) else p for p in poses]
-        N = len(poses)
-        targets = _pose_targets(mech, poses)
-        if any(p.joints for p in poses):
-            chosen, why = "per-pose", "poses with joint seeds are assembled pose by pose"
+        listed = [named_pose(mech, p) if isinstance(p, str) else p for p in poses]
+        N = len(listed)
+        targets = _pose_targets(mech, listed)
+        if targets is None:
+            chosen, why = "per-pose", "poses given by joint values (or with joint seeds) are assembled pose by pose"
     if N == 0:
         raise Pm2eError(mech.files, "poses", "no pose to map")
     home = home_configuration(mech)
-    probe = grid.base if grid is not None else poses[0]
+    probe = grid.base if grid is not None else listed[0]
     axes = _probe(mech, probe, options)
     size = mechanism_size(mech, home.q)
-    jobs = _chunks(mech, grid, targets, N, chosen, options, home, size, chunk_size)
+    jobs = _chunks(mech, grid, targets, listed, N, chosen, options, home, size, chunk_size)
     with progress_bar(progress, N, "pose", "map") as bar:
         outcome = run_chunks(compute_chunk, jobs, [len(j.index) for j in jobs], workers, scheduler, bar)
     return _assemble_map(mech, axes, jobs, outcome, N, specs, grid, options, chosen, why)
@@ -169,16 +170,13 @@ def _probe(mech: Mechanism, pose: Pose, options: dict) -> tuple:
         return _probe_axes(mech)
 
 
-def _pose_targets(mech, poses: list) -> dict:
-    out = {}
-    for name in mech.end_effectors:
-        missing = [k for k, p in enumerate(poses) if name not in p.ee]
-        if missing and mech.body_of_ee(mech.end_effectors[name]) is not None:
-            raise PoseError(mech.files, poses[missing[0]].label, f"gives no placement for end-effector '{name}'")
-        if missing:
-            raise Pm2eError(mech.files, poses[missing[0]].label, f"a map needs the placement of end-effector '{name}'")
-        out[name] = (np.array([p.ee[name].rotation for p in poses]), np.array([p.ee[name].translation for p in poses]))
-    return out
+def _pose_targets(mech, poses: list) -> dict | None:
+    """End-effector name -> (R, p) of every pose; None if some pose is given by joint values or carries
+    joint seeds (those are assembled as the single-pose API does, from their seeds)."""
+    if any(p.joints or any(n not in p.ee for n in mech.end_effectors) for p in poses):
+        return None
+    return {name: (np.array([p.ee[name].rotation for p in poses]), np.array([p.ee[name].translation for p in poses]))
+            for name in mech.end_effectors}
 
 
 # ----------------------------------------------------------------------------- chunks
@@ -193,12 +191,13 @@ class MapJob:
     options: dict
     route: str
     index: np.ndarray
-    targets: dict  # ee -> (R: n x 3 x 3, p: n x 3)
+    targets: dict | None  # ee -> (R: n x 3 x 3, p: n x 3); None: the poses below
     neighbours: list  # local index -> array of local neighbour indices
     steps: np.ndarray  # continuation steps from the home pose (the root is the nearest)
     coarse: np.ndarray | None = None  # bool (n): the coarse sub-grid
     nearest_coarse: np.ndarray | None = None  # local index of each point's nearest coarse point
     coarse_neighbours: list | None = None  # the coarse points' neighbours on the coarse sub-grid
+    poses: list | None = None  # the poses themselves, where they are given by joint values
 
 
 @dataclass(frozen=True, eq=False)
@@ -211,11 +210,11 @@ class ChunkResult:
     routes: np.ndarray
 
 
-def _chunks(mech, grid: Grid | None, targets: dict, N: int, route: str, options: dict, home: Configuration,
-            size: float, chunk_size: int | None) -> list[MapJob]:
+def _chunks(mech, grid: Grid | None, targets: dict | None, listed: list | None, N: int, route: str, options: dict,
+            home: Configuration, size: float, chunk_size: int | None) -> list[MapJob]:
     """The map cut into jobs: slabs of whole grid rows (along the first axis), or runs of poses."""
     per = chunk_size or CHUNK[route]
-    steps = _home_steps(targets, home, size)
+    steps = _home_steps(targets, home, size) if targets is not None else np.arange(N, dtype=float)
     if grid is not None and len(grid.shape) > 1:
         layer = int(np.prod(grid.shape[1:]))
         rows = max(1, per // layer)
@@ -227,15 +226,18 @@ def _chunks(mech, grid: Grid | None, targets: dict, N: int, route: str, options:
     for lo, hi in bounds:
         index = np.arange(lo, hi)
         local = {g: k for k, g in enumerate(index)}
+        part = {k: (v[0][lo:hi], v[1][lo:hi]) for k, v in targets.items()} if targets is not None else None
         if neighbours is not None:
             nb = [np.array([local[g] for g in neighbours[i] if lo <= g < hi], dtype=int) for i in index]
-        else:
-            nb = _nearest_neighbours({k: (v[0][lo:hi], v[1][lo:hi]) for k, v in targets.items()}, size)
+        elif part is not None:
+            nb = _nearest_neighbours(part, size)
+        else:  # poses by joint values: each from the one before it
+            nb = [np.array([j for j in (k - 1, k + 1) if 0 <= j < hi - lo], dtype=int) for k in range(hi - lo)]
         coarse = (None, None, None)
         if grid is not None and route == "batched":
             coarse = _coarse(grid, lo, hi, size)
-        jobs.append(MapJob(mech, options, route, index, {k: (v[0][lo:hi], v[1][lo:hi]) for k, v in targets.items()},
-                           nb, steps[lo:hi], *coarse))
+        jobs.append(MapJob(mech, options, route, index, part, nb, steps[lo:hi], *coarse,
+                           listed[lo:hi] if targets is None else None))
     return jobs
 
 
@@ -340,6 +342,8 @@ class _Chunk:
         return ChunkResult(self.K, self.W, self.residual, self.q, self.reason, self.routes)
 
     def pose(self, k: int) -> Pose:
+        if self.job.poses is not None:
+            return self.job.poses[k]
         return Pose({name: pin.SE3(R[k], p[k]) for name, (R, p) in self.job.targets.items()})
 
     def _store(self, k: int, K: np.ndarray, W: np.ndarray, residual: float, q: np.ndarray, route: int) -> None:
@@ -353,13 +357,16 @@ class _Chunk:
     def single(self, k: int, start: Configuration | None = None) -> Configuration | None:
         """Pose k through the single-pose API (from ``start`` if given, and from the home pose if that
         fails): its K, or the reason it has none. Returns its configuration (no Pinocchio data) or None."""
+        pose = self.pose(k)
+        if pose.joints:  # a pose with its own joint values or seeds starts from those (as assemble does)
+            start = None
         try:
             try:
-                cfg = assemble(self.mech, self.pose(k), start=start)
+                cfg = assemble(self.mech, pose, start=start)
             except (PoseError, SingularityError):
                 if start is None:
                     raise
-                cfg = assemble(self.mech, self.pose(k))
+                cfg = assemble(self.mech, pose)
             res = stiffness(self.mech, cfg, **self.job.options)
         except Pm2eError as exc:
             self.reason[k] = exc.problem if exc.element in (None, "the given pose") else f"{exc.element}: {exc.problem}"

@@ -139,8 +139,12 @@ def dask_client(workers: int | None, scheduler: str | None):
     for name in ("distributed", "distributed.worker", "distributed.nanny", "distributed.scheduler"):
         logging.getLogger(name).setLevel(logging.ERROR)
     if workers is not None:
-        cluster = distributed.LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                           dashboard_address=None, silence_logs=logging.ERROR)
+        try:
+            cluster = distributed.LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                                               dashboard_address=None, silence_logs=logging.ERROR)
+        except (RuntimeError, OSError) as exc:
+            raise ScaleOutError(None, "--workers", f"cannot start a Dask LocalCluster of {workers} worker processes "
+                                f"({str(exc).splitlines()[0] if str(exc) else type(exc).__name__})") from None
         client = distributed.Client(cluster)
         try:
             yield client

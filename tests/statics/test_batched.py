@@ -1,0 +1,90 @@
+"""The stacked Eq. 2.43 / 6.2 (pm2e_pin.statics.batched) is the single-pose analysis, pose by pose."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from conftest import model_path
+
+import pm2e_pin
+from pm2e_pin.kinematics.batched import NotStackable, StackedMechanism, State
+from pm2e_pin.statics.batched import StackedAnalysis, check_stackable
+from pm2e_pin.statics.loads import Loads
+
+CASES = {  # model: the frames it is analysed in
+    "mechanism_I.urdf": ("ee",), "griffis_duffy_3rpr.urdf": ("ee",), "griffis_duffy_6ups.urdf": ("ee",),
+    "mechanism_II.urdf": ("ee",), "rrr_1dof.urdf": ("ee",), "three_rps.urdf": ("ee",), "ur10.pm2e.xml": ("ee",),
+    "mechanism_III.urdf": ("ee", "world", "measurement"), "mechanism_IV.urdf": ("ee", "world", "measurement"),
+    "pm2e_five_legs.urdf": ("ee", "world"),
+}
+
+
+def stacked_poses(mech, kin, names):
+    """The named poses (those the single-pose API assembles and analyses) as one stack, with their
+    configurations."""
+    cfgs = []
+    for name in names:
+        try:
+            cfg = pm2e_pin.assemble(mech, name)
+            pm2e_pin.stiffness(mech, cfg, "none", structural=False)
+        except (pm2e_pin.PoseError, pm2e_pin.SingularityError):
+            continue
+        cfgs.append(cfg)
+    states = [kin.state_of(c) for c in cfgs]
+    state = State(*(np.concatenate([getattr(s, a) for s in states]) for a in ("qj", "Rb", "pb")))
+    ees = {n: (np.array([c.ee[n].rotation for c in cfgs]), np.array([c.ee[n].translation for c in cfgs]))
+           for n in mech.end_effectors}
+    sol = kin._finish(state, ees, np.ones(len(cfgs), dtype=bool), 0)  # wrapped joints, as assembly leaves them
+    return cfgs, sol.state, ees
+
+
+@pytest.mark.parametrize("model", sorted(CASES))
+def test_stacked_analysis_equals_the_single_pose_analysis_at_every_named_pose(model):
+    mech = pm2e_pin.load_mechanism(model_path(model))
+    kin = StackedMechanism(mech)
+    cfgs, state, ees = stacked_poses(mech, kin, list(mech.poses))
+    P = kin.placements(state)
+    compared = 0
+    arms = ("ee", "base") if len(mech.end_effectors) == 1 else ("ee",)
+    for loading in ("thesis", "none"):
+        for structural in (True, False):
+            for frame in CASES[model]:
+                for arm in arms if loading == "thesis" else ("ee",):
+                    try:
+                        refs = [pm2e_pin.stiffness(mech, c, loading, arm, structural, frame=frame) for c in cfgs]
+                    except pm2e_pin.Pm2eError:  # e.g. structural compliance the model does not have
+                        continue
+                    out = StackedAnalysis(kin, loading, arm, structural, None, frame)(P, state, ees)
+                    assert out.ok.all() and out.axes == refs[0].axes
+                    for k, ref in enumerate(refs):
+                        scale = np.abs(ref.K.values).max()
+                        assert np.abs(out.K[k] - ref.K.values).max() <= 1e-12 * scale, (loading, structural, frame)
+                        assert np.abs(out.wrench[k] - ref.wrench.values).max() <= 1e-12 * max(
+                            scale, np.abs(ref.wrench.values).max())
+                    compared += len(refs)
+    assert compared >= 4 * len(cfgs)
+
+
+@pytest.mark.parametrize("model, loading, loads, why", [
+    ("mechanism_I.urdf", "exact", None, "elastic model"),
+    ("mechanism_I.urdf", "thesis", Loads({"ee": np.array([0, 0, 0, 1.0, 0, 0])}), "loads"),
+    ("delta.urdf", "thesis", None, "declared end-effector directions"),
+])
+def test_what_the_stacked_analysis_does_not_cover_is_said(model, loading, loads, why):
+    mech = pm2e_pin.load_mechanism(model_path(model))
+    with pytest.raises(NotStackable, match=why):
+        check_stackable(mech, loading, "ee", loads)
+
+
+def test_a_singular_pose_is_not_ok(ur10):
+    kin = StackedMechanism(ur10)
+    cfg = pm2e_pin.assemble(ur10, "ready")
+    singular = pm2e_pin.assemble(ur10, "wrist-singular")
+    with pytest.raises(pm2e_pin.SingularityError):
+        pm2e_pin.stiffness(ur10, singular)
+    cfgs = [cfg, singular]
+    states = [kin.state_of(c) for c in cfgs]
+    state = State(*(np.concatenate([getattr(s, a) for s in states]) for a in ("qj", "Rb", "pb")))
+    ees = {n: (np.array([c.ee[n].rotation for c in cfgs]), np.array([c.ee[n].translation for c in cfgs]))
+           for n in ur10.end_effectors}
+    out = StackedAnalysis(kin)(kin.placements(state), state, ees)
+    assert list(out.ok) == [True, False]
