@@ -330,7 +330,64 @@ CASES = [
                                                t / "v.html"], 2, r"mechanism_I\.urdf: chain 'leg9': unknown chain"),
     Case("viewer", "--wrench empty", lambda t: ["view", MODELS / "mechanism_I.urdf", "--wrench", "", "--html",
                                                 t / "v.html"], 2, r"^pm2e: error: --wrench: is empty"),
+    # ------------------------------------------------------------------ maps and sweeps
+    Case("maps and sweeps", "zero points", lambda t: _map("x=0.1:0.2:0"), 2,
+         r"^pm2e: error: --grid: x: '0\.1:0\.2:0': N = 0 points: a grid axis needs at least 2 \(a single value "
+         r"belongs in --fixed\)$"),
+    Case("maps and sweeps", "negative step", lambda t: _map("x=0.2:0.1:5"), 2,
+         r"^pm2e: error: --grid: x: '0\.2:0\.1:5': the step is -0\.025 m: STOP must be greater than START$"),
+    Case("maps and sweeps", "zero step", lambda t: _map("y=0.15:0.15:3"), 2, r"the step is 0 m: STOP must be"),
+    Case("maps and sweeps", "unknown coordinate", lambda t: _map("z=0:1:3"), 2,
+         r"^pm2e: error: --grid: unknown coordinate 'z' \(the pose chart's: x, y, rz\)$"),
+    Case("maps and sweeps", "unknown fixed coordinate", lambda t: _map("x=0.1:0.2:3", "--fixed", "yaw=0"), 2,
+         r"^pm2e: error: --fixed: unknown coordinate 'yaw'"),
+    Case("maps and sweeps", "unknown metric", lambda t: _map("x=0.1:0.2:3", metric="kmin"), 2,
+         r"^pm2e: error: --metric: unknown metric 'kmin' \(did you mean kmin-rot, kmin-trans\?\); the metrics: kmin-trans, "),
+    Case("maps and sweeps", "a metric given twice", lambda t: _map("x=0.1:0.2:3", metric="cond,cond"), 2,
+         r"^pm2e: error: --metric: 'cond' given twice$"),
+    Case("maps and sweeps", "a PM2E's block metric without its end-effector",
+         lambda t: ["map", MODELS / "mechanism_IV.urdf", "--grid", "dx=0.1:0.12:2", "--metric", "kmin-trans"], 2,
+         r"--metric: 'kmin-trans': a PM2E has one per end-effector and one for the relative motion: "
+         r"e1\.kmin-trans, e2\.kmin-trans or rel\.kmin-trans$"),
+    Case("maps and sweeps", "unknown parameter", lambda t: ["stiffness", MODELS / "mechanism_I.urdf", "--set",
+                                                            "leg1_p.stifness=300"], 2,
+         r"mechanism_I\.urdf: --set: unknown parameter 'leg1_p\.stifness' \(close matches: leg1_p\.stiffness"),
+    Case("maps and sweeps", "a sweep's unknown parameter", lambda t: _sweep("leg1_p.stifnes=100:200:3"), 2,
+         r"mechanism_I\.urdf: --vary: unknown parameter 'leg1_p\.stifnes' \(close matches: leg1_p\.stiffness"),
+    Case("maps and sweeps", "a sweep of one value", lambda t: _sweep("leg1_p.stiffness=100:200:1"), 2,
+         r"^pm2e: error: --vary: leg1_p\.stiffness: '100:200:1': N = 1 points"),
+    Case("maps and sweeps", "a negative stiffness in a sweep", lambda t: _sweep("leg1_p.stiffness=-100:200:3"), 2,
+         r"--vary: 'leg1_p\.stiffness' = -100: must be positive \(N/m\)$"),
+    Case("maps and sweeps", "--set not NAME=VALUE", lambda t: ["stiffness", MODELS / "mechanism_I.urdf", "--set",
+                                                               "leg1_p.stiffness"], 2,
+         r"^pm2e: error: --set: 'leg1_p\.stiffness' is not NAME=VALUE$"),
+    Case("maps and sweeps", "unreachable scheduler", lambda t: _map("x=0.17:0.19:2", "--scheduler",
+                                                                    "tcp://127.0.0.1:9"), 2,
+         r"^pm2e: error: --scheduler: cannot reach the Dask scheduler at 'tcp://127\.0\.0\.1:9' within 5 s"),
+    Case("maps and sweeps", "no workers", lambda t: _map("x=0.17:0.19:2", "--workers", "0"), 2,
+         r"^pm2e: error: --workers: 0: the number of worker processes must be at least 1$"),
+    Case("maps and sweeps", "every pose unreachable", lambda t: _map("x=5:6:3"), 2,
+         r"mechanism_I\.urdf: --grid: every one of the 3 poses is unreachable \(first: unreachable: loop 'leg\d' "
+         r"cannot close: its end would be"),
+    Case("maps and sweeps", "a plot of four coordinates",
+         lambda t: ["map", MODELS / "griffis_duffy_6ups.urdf", "--grid", "x=0.09:0.1:2,y=0.03:0.04:2,z=0.11:0.12:2,"
+                    "yaw=0.7:0.8:2", "--metric", "cond", "--plot", t / "m.png"], 2,
+         r"^pm2e: error: --plot: a plot shows 1-, 2- or 3-dimensional grids; --grid has 4 coordinates"),
+    Case("maps and sweeps", "chunks of no pose", lambda t: _map("x=0.17:0.19:2", "--chunk-size", "0"), 2,
+         r"^pm2e: error: --chunk-size: 0: give at least 1 pose per chunk$"),
+    Case("maps and sweeps", "--csv into a missing folder", lambda t: _map("x=0.17:0.19:2", "--csv",
+                                                                          t / "no" / "m.csv"), 2,
+         r"m\.csv: cannot write the CSV table: the directory '.*no' does not exist$"),
 ]
+
+
+def _map(grid: str, *extra, metric: str = "kmin-trans") -> list:
+    return ["map", MODELS / "mechanism_I.urdf", "--grid", grid, "--metric", metric, *extra]
+
+
+def _sweep(vary: str) -> list:
+    return ["sweep", MODELS / "mechanism_I.urdf", "--vary", vary, "--over", "x=0.17:0.19:2", "--fixed", "rz=0",
+            "--metric", "kmin-trans"]
 
 
 def _check(tmp_path: Path, expectations: str | bytes | None) -> list:
@@ -364,7 +421,8 @@ def _view(tmp_path: Path, mesh: str) -> list:
 
 def test_the_corpus_covers_every_class_with_sixty_cases_or_more():
     kinds = {c.kind for c in CASES}
-    assert kinds == {"files", "URDF", "pm2e elements", "poses", "options", "expectation files", "JUnit", "viewer"}
+    assert kinds == {"files", "URDF", "pm2e elements", "poses", "options", "expectation files", "JUnit", "viewer",
+                     "maps and sweeps"}
     assert len(CASES) >= 60 and len({(c.kind, c.id) for c in CASES}) == len(CASES)
 
 

@@ -218,7 +218,7 @@ def _continues(previous: str, token: str) -> bool:
     if head.split(".")[-1] in ("deflection", "deflection-rot"):
         return component and "=" in token
     if head.split(".")[-1] == "compliance-along":
-        return component and ":" in token and "=" not in token
+        return component and "=" not in token
     return False
 
 
@@ -291,7 +291,8 @@ def parse_metric(name: str, axes: tuple, pm2e: bool, length: float = 1.0) -> Met
         rot = base == "deflection-rot"
         return Metric(name, "deflection", "rad" if rot else "m", "lower", prefix, "rot" if rot else "trans",
                       vector=vec)
-    close = difflib.get_close_matches(base, [f.split("=")[0].split(":")[0].split("[")[0] for f in FORMS], n=3)
+    forms = [f.split("=")[0].split(":")[0].split("[")[0] for f in FORMS]
+    close = difflib.get_close_matches(base, forms, n=3, cutoff=0.5)
     hint = f" (did you mean {', '.join(close)}?)" if close else ""
     raise MetricError(None, where, f"unknown metric '{name}'{hint}; the metrics: {', '.join(FORMS)}")
 
