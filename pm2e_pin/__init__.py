@@ -4,6 +4,8 @@
     mech = pm.load_mechanism("models/mechanism_I.urdf")
     cfg = pm.assemble(mech, "I-a")
     K = pm.stiffness(mech, cfg, loading="thesis").K      # labelled 3x3, rz x y
+    m = pm.stiffness_map(mech, pm.make_grid(mech, "x=0.12:0.24:61,y=0.10:0.20:51", "rz=0"),
+                         metrics=["kmin-trans"])          # m.K: 3111 x 3 x 3, m["kmin-trans"], m.reachable
 
 The package follows the data flow of the method, one subpackage per stage (each stage imports
 only the stages below it; ``docs/architecture.md``):
@@ -39,6 +41,10 @@ API = {
     "net_wrench": "statics.cartesian",
     "StiffnessResult": "statics.result",
     "stiffness_fd": "statics.finite_difference",
+    "stiffness_map": "studies.maps",
+    "StiffnessMap": "studies.maps",
+    "make_grid": "studies.grids",
+    "design_sweep": "studies.sweeps",
     "ModelError": "errors",
     "Pm2eError": "errors",
     "PoseError": "errors",

@@ -16,11 +16,20 @@ Eq. 3.29's model for a mechanism with structural elements (the variants above in
 slip of a pose typed in mm) as unreachable: the reach bound before the solve
 (``pm2e_pin.kinematics.assembly.reach_problem``).
 The best of several rounds is reported, to filter out the other load on the machine.
+
+``map`` (in the JSON, and a second table): per pose, assembly and K (thesis) over a 40 x 40 grid
+of each model's pose chart, by the sequential route of the single-pose API (``assemble`` from
+the previous pose of a serpentine traversal, then ``stiffness``; the first poses of the grid) and by
+``pm2e_pin.stiffness_map`` (the whole grid), and their ratio; ``memory``: the peak resident memory
+of a process that maps 10,000 poses (100 x 100) of Mechanism IV; ``startup``: the wall time of the
+whole process ``pm2e stiffness models/mechanism_I.urdf --pose I-a`` (the median of its runs).
 """
 from __future__ import annotations
 
 import argparse
 import json
+import statistics
+import subprocess
 import sys
 import time
 from pathlib import Path
@@ -44,6 +53,25 @@ CASES = {  # model, pose, and for a mechanism that cannot move along every axis 
     "mechanism_IV": ("mechanism_IV.urdf", "IV-a", [[0, 0, 0, -1, 0, 0, 0, 0, 0, 1, 0, 0],
                                                    [0, 0, 0, 0, 0, 1, 0, 0, 0, 0, 0, 1]]),
 }
+
+
+MAP_CASES = {  # model: its file, the grid of its pose chart, fixed coordinates
+    "mechanism_I": ("mechanism_I.urdf", "x=0.12:0.24:40,y=0.10:0.20:40", "rz=0"),
+    "griffis_duffy_6ups": ("griffis_duffy_6ups.urdf", "x=0.08:0.12:40,z=0.105:0.135:40", None),
+    "mechanism_III": ("mechanism_III.urdf", "e1.x=0.09:0.11:40,e2.y=0.17:0.19:40", None),
+    "mechanism_IV": ("mechanism_IV.urdf", "dx=0.09:0.16:40,z=0.185:0.23:40", None),
+}
+SEQUENTIAL_POSES = 120  # poses of the serpentine traversal timed by the sequential route
+MEMORY_SCRIPT = """
+import resource, sys
+import pm2e_pin
+from pm2e_pin.studies.grids import make_grid
+mech = pm2e_pin.load_mechanism(sys.argv[1])
+m = pm2e_pin.stiffness_map(mech, make_grid(mech, "dx=0.09:0.16:100,z=0.185:0.23:100"), metrics=["e1.kmin-trans"],
+                           progress=False)
+assert len(m) == 10000
+print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, int(m.reachable.sum()))
+"""
 
 
 def best_ms(fn, repeat: int, rounds: int = 5) -> float:
@@ -102,20 +130,92 @@ def run(repeat: int) -> dict:
     return out
 
 
+def serpentine(shape: tuple) -> list[int]:
+    """Flat indices of a 2-D grid, row by row, every other row backwards (each pose next to the last)."""
+    out = []
+    for i in range(shape[0]):
+        row = list(range(i * shape[1], (i + 1) * shape[1]))
+        out += row if i % 2 == 0 else row[::-1]
+    return out
+
+
+def map_times(rounds: int) -> dict:
+    """Per pose (ms): the sequential route of the single-pose API and stiffness_map, on the same grid."""
+    from pm2e_pin.studies.grids import make_grid
+    out = {}
+    for name, (file, grid_text, fixed) in MAP_CASES.items():
+        mech = pm2e_pin.load_mechanism(ROOT / "models" / file)
+        grid = make_grid(mech, grid_text, fixed)
+        R, p = zip(*grid.placements().values())
+        names = list(grid.placements())
+        order = serpentine(grid.shape)[:SEQUENTIAL_POSES]
+
+        def sequential():
+            prev = None
+            for k in order:
+                prev = pm2e_pin.assemble(mech, Pose({n: pin.SE3(R[i][k], p[i][k]) for i, n in enumerate(names)}),
+                                         start=prev)
+                stiffness(mech, prev, "thesis")
+
+        seq = best_ms(sequential, 1, rounds) / len(order)
+        mapped = best_ms(lambda: pm2e_pin.stiffness_map(mech, grid, progress=False), 1, rounds) / grid.size
+        m = pm2e_pin.stiffness_map(mech, grid, progress=False)
+        out[name] = {"poses": grid.size, "reachable": int(m.reachable.sum()), "batched": int((m.routes == 1).sum()),
+                     "sequential_ms_per_pose": seq, "stiffness_map_ms_per_pose": mapped, "ratio": seq / mapped}
+    return out
+
+
+def memory_mb() -> dict:
+    """Peak resident memory (MB) of a process that maps 10,000 poses of Mechanism IV."""
+    out = subprocess.run([sys.executable, "-c", MEMORY_SCRIPT, str(ROOT / "models" / "mechanism_IV.urdf")],
+                         capture_output=True, text=True, check=True, cwd=ROOT)
+    rss, reachable = out.stdout.split()
+    return {"mechanism_IV_10000_poses_peak_rss_mb": float(rss), "reachable": int(reachable)}
+
+
+def startup_s(runs: int = 15) -> dict:
+    """Wall time (s) of the whole process ``pm2e stiffness models/mechanism_I.urdf --pose I-a``."""
+    pm2e = Path(sys.executable).parent / "pm2e"
+    command = [str(pm2e)] if pm2e.exists() else [sys.executable, "-m", "pm2e_pin"]
+    times = []
+    for _ in range(runs):
+        t = time.perf_counter()
+        subprocess.run(command + ["stiffness", "models/mechanism_I.urdf", "--pose", "I-a"], cwd=ROOT, check=True,
+                       capture_output=True)
+        times.append(time.perf_counter() - t)
+    return {"pm2e_stiffness_I_a_median_s": statistics.median(times), "min_s": min(times), "runs": runs}
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--json", action="store_true", help="print one JSON object")
     ap.add_argument("--repeat", type=int, default=200, help="K evaluations per round")
+    ap.add_argument("--map-rounds", type=int, default=3, help="rounds of each map timing")
     args = ap.parse_args(argv)
     results = run(args.repeat)
+    maps = map_times(args.map_rounds)
+    memory, startup = memory_mb(), startup_s()
     if args.json:
-        print(json.dumps({m: {v: round(t, 4) for v, t in row.items()} for m, row in results.items()}))
+        out = {m: {v: round(t, 4) for v, t in row.items()} for m, row in results.items()}
+        out["map"] = {m: {k: round(v, 4) if isinstance(v, float) else v for k, v in row.items()}
+                      for m, row in maps.items()}
+        out["memory"], out["startup"] = memory, {k: round(v, 4) if isinstance(v, float) else v
+                                                 for k, v in startup.items()}
+        print(json.dumps(out))
         return 0
     print(f"{'model':<20} {'variant':<22} {'ms per K':>10}")
     for m, row in results.items():
         for v, t in row.items():
             extra = f"   {v} / thesis = {t / row['thesis']:.0f}x" if v.startswith("fd") else ""
             print(f"{m:<20} {v:<22} {t:>10.3f}{extra}")
+    print(f"\n{'map (thesis)':<20} {'poses':>6} {'sequential ms/pose':>19} {'stiffness_map ms/pose':>22} {'ratio':>6}")
+    for m, row in maps.items():
+        print(f"{m:<20} {row['poses']:>6} {row['sequential_ms_per_pose']:>19.3f} "
+              f"{row['stiffness_map_ms_per_pose']:>22.4f} {row['ratio']:>5.0f}x")
+    print(f"\npeak resident memory, 10,000-pose map of Mechanism IV: "
+          f"{memory['mechanism_IV_10000_poses_peak_rss_mb']:.0f} MB")
+    print(f"pm2e stiffness models/mechanism_I.urdf --pose I-a: {startup['pm2e_stiffness_I_a_median_s']:.3f} s "
+          f"(median of {startup['runs']} runs, fastest {startup['min_s']:.3f} s)")
     return 0
 
 
