@@ -22,12 +22,14 @@ of each model's pose chart, by the sequential route of the single-pose API (``as
 the previous pose of a serpentine traversal, then ``stiffness``; the first poses of the grid) and by
 ``pm2e_pin.stiffness_map`` (the whole grid), and their ratio; ``memory``: the peak resident memory
 of a process that maps 10,000 poses (100 x 100) of Mechanism IV; ``startup``: the wall time of the
-whole process ``pm2e stiffness models/mechanism_I.urdf --pose I-a`` (the median of its runs).
+whole process ``pm2e stiffness models/mechanism_I.urdf --pose I-a`` (the median of its runs, with
+Python's bytecode cache as an installation has it, whatever PYTHONDONTWRITEBYTECODE says).
 """
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import statistics
 import subprocess
 import sys
@@ -177,11 +179,13 @@ def startup_s(runs: int = 15) -> dict:
     """Wall time (s) of the whole process ``pm2e stiffness models/mechanism_I.urdf --pose I-a``."""
     pm2e = Path(sys.executable).parent / "pm2e"
     command = [str(pm2e)] if pm2e.exists() else [sys.executable, "-m", "pm2e_pin"]
+    command += ["stiffness", "models/mechanism_I.urdf", "--pose", "I-a"]
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}  # as installed: with .pyc files
+    subprocess.run(command, cwd=ROOT, check=True, capture_output=True, env=env)  # writes them, if missing
     times = []
     for _ in range(runs):
         t = time.perf_counter()
-        subprocess.run(command + ["stiffness", "models/mechanism_I.urdf", "--pose", "I-a"], cwd=ROOT, check=True,
-                       capture_output=True)
+        subprocess.run(command, cwd=ROOT, check=True, capture_output=True, env=env)
         times.append(time.perf_counter() - t)
     return {"pm2e_stiffness_I_a_median_s": statistics.median(times), "min_s": min(times), "runs": runs}
 

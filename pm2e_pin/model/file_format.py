@@ -13,7 +13,9 @@ Pinocchio model. The parser is lxml with entity resolution and network access of
 """
 from __future__ import annotations
 
+import functools
 import os
+import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -734,8 +736,15 @@ def package_dirs_for(path: str) -> list[str]:
     return dirs
 
 
+@functools.lru_cache(maxsize=None)
 def example_robot_data_dir() -> str | None:
-    """The ``robots`` folder shipped by the example-robot-data wheel, if installed."""
+    """The ``robots`` folder shipped by the example-robot-data wheel, if installed: where its cmeel
+    wheel puts it on the path (a few stat calls), else from the wheel's file list (importlib.metadata
+    and the list cost about 50 ms, once)."""
+    for entry in sys.path:
+        robots = Path(entry or ".") / "cmeel.prefix" / "share" / "example-robot-data" / "robots"
+        if robots.is_dir():
+            return str(robots)
     try:
         from importlib.metadata import PackageNotFoundError, files
         for f in files("example-robot-data") or ():
