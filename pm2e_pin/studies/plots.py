@@ -31,7 +31,15 @@ def figure_size(rows: int, cols: int) -> tuple[int, int]:
 def _figure(rows: int, cols: int):
     from matplotlib.figure import Figure
     w, h = figure_size(rows, cols)
-    return Figure(figsize=(w / DPI, h / DPI), dpi=DPI)
+    return Figure(figsize=(w / DPI, h / DPI), dpi=DPI, layout="constrained")
+
+
+def _title(fig, text: str, cols: int) -> None:
+    """The figure's title, each line wrapped to the figure's width."""
+    import textwrap
+    width = int(PANEL[0] * cols * DPI / 6.5)  # characters of 9 pt per line
+    lines = [w for line in text.splitlines() for w in textwrap.wrap(line, width) or [""]]
+    fig.suptitle("\n".join(lines), fontsize=9)
 
 
 def _save(fig, path: str) -> None:
@@ -84,8 +92,7 @@ def plot_map(m, path: str, metrics: list[str], model_name: str, chart_text: str)
                 third = grid.axes[2]
                 _heat(fig, axes[r, c], grid, values[:, :, k], reach[:, :, k], label, lim,
                       f"{third.name} = {third.values[k]:.4g} {grid.chart.unit(third.name)}")
-    fig.suptitle(map_title(m, chart_text, model_name), fontsize=9)
-    fig.tight_layout(rect=(0, 0, 1, 1 - 0.5 / (PANEL[1] * rows + 0.6)))
+    _title(fig, map_title(m, chart_text, model_name), cols)
     _save(fig, path)
     return figure_size(rows, cols)
 
@@ -190,8 +197,8 @@ def plot_sweep(sweep, path: str, model_name: str) -> tuple[int, int]:
             ax.plot([xa[ia]], [xb[ib]], "*", ms=14, color="C3")
         ax.set_xlabel(f"{a.name} ({a.unit})")
         ax.set_ylabel(f"{b.name} ({b.unit})")
-    fig.suptitle(f"{model_name}: design sweep, {name} over {sweep.grid_text}\n{sweep.loading} loading; "
-                 f"{sweep.chart_text}" + ("  [PARTIAL: interrupted]" if sweep.partial else ""), fontsize=9)
-    fig.tight_layout(rect=(0, 0, 1, 0.9))
+    _title(fig, f"{model_name}: design sweep, the worst {name} over the workspace {sweep.grid_text}\n"
+                   f"{sweep.loading} loading; {sweep.chart_text}" + ("  [PARTIAL: interrupted]" if sweep.partial
+                                                                        else ""), 1)
     _save(fig, path)
     return figure_size(1, 1)
