@@ -342,7 +342,8 @@ CASES = [
     Case("maps and sweeps", "unknown fixed coordinate", lambda t: _map("x=0.1:0.2:3", "--fixed", "yaw=0"), 2,
          r"^pm2e: error: --fixed: unknown coordinate 'yaw'"),
     Case("maps and sweeps", "unknown metric", lambda t: _map("x=0.1:0.2:3", metric="kmin"), 2,
-         r"^pm2e: error: --metric: unknown metric 'kmin' \(did you mean kmin-rot, kmin-trans\?\); the metrics: kmin-trans, "),
+         r"^pm2e: error: --metric: unknown metric 'kmin' \(did you mean kmin-rot, kmin-trans\?\); the metrics: "
+         r"kmin-trans, "),
     Case("maps and sweeps", "a metric given twice", lambda t: _map("x=0.1:0.2:3", metric="cond,cond"), 2,
          r"^pm2e: error: --metric: 'cond' given twice$"),
     Case("maps and sweeps", "a PM2E's block metric without its end-effector",

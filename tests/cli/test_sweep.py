@@ -55,7 +55,8 @@ def test_a_sweep_reports_worst_and_mean_per_design_and_the_best(tmp_path):
 def test_a_two_parameter_sweep_with_dimensions_on_dask(tmp_path):
     pytest.importorskip("distributed")
     design = load_design(MODELS / "mechanism_I.urdf")
-    args = (["leg1_r1.origin.y=0.175:0.185:2", "leg2_p.stiffness=100:200:2"], "x=0.16:0.2:3,y=0.13:0.16:2", ["kmin-trans", "compliance-along=fy"])
+    args = (["leg1_r1.origin.y=0.175:0.185:2", "leg2_p.stiffness=100:200:2"], "x=0.16:0.2:3,y=0.13:0.16:2",
+            ["kmin-trans", "compliance-along=fy"])
     serial = design_sweep(design, *args, fixed="rz=0", progress=False)
     dask = design_sweep(design, *args, fixed="rz=0", progress=False, workers=2)
     assert len(serial) == 4 and serial.best is not None

@@ -29,7 +29,7 @@ def test_coordinates_neither_set_keep_the_base_pose(mech_I):
 def test_a_pm2e_maps_over_its_midpoint_and_opening(mech_IV):
     """Mechanism IV's gripper: opening dx and height z; the end-effectors at x = -+dx/2 (midpoint 0)."""
     g = make_grid(mech_IV, "dx=0.1:0.12:2,z=0.2:0.21:2")
-    (R1, p1), (R2, p2) = g.placements()["ee1"], g.placements()["ee2"]
+    p1, p2 = g.placements()["ee1"][1], g.placements()["ee2"][1]
     assert p1[:, 0] == pytest.approx([-0.05, -0.05, -0.06, -0.06]) and p2[:, 0] == pytest.approx(-p1[:, 0])
     assert p1[:, 2] == pytest.approx([0.2, 0.21, 0.2, 0.21]) and p2[:, 2] == pytest.approx(p1[:, 2])
     g = make_grid(mech_IV, "e1.x=-0.06:-0.05:2", "e2.z=0.22")
