@@ -22,7 +22,7 @@ solves it by continuation or says why it cannot. A test checks that both give th
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
@@ -162,7 +162,6 @@ class StackedMechanism:
             self.chain_columns.append(np.arange(start, start + len(c.joints)))
             start += len(c.joints)
         self.closures = tuple(self._closure(k, c, body_index) for k, c in enumerate(mech.chains))
-        self.n_rows = sum(len(cl.rows) for cl in self.closures)
         self.groups = self._groups()
         self._make_closure_tables()
         self.ee_body = {b.end_effector: k for k, b in enumerate(self.bodies) if b.end_effector is not None}
@@ -530,7 +529,3 @@ def wrap_angles(qj: np.ndarray, limits: np.ndarray, center: np.ndarray, revolute
     out[:, cols] = np.where(inside.any(axis=0), chosen, v)
     return out
 
-
-def with_state(sol: Solution, index) -> Solution:
-    return replace(sol, state=sol.state.take(index), ok=sol.ok[index], residual=sol.residual[index],
-                   residual_rotation=sol.residual_rotation[index])

@@ -35,14 +35,6 @@ def times(A: np.ndarray, C: np.ndarray) -> np.ndarray:
     return out.reshape(A.shape[:-1] + C.shape[1:])
 
 
-def rotation_about(axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
-    """Rodrigues: rotations by ``angle`` (N) about the unit ``axis`` (3), N x 3 x 3 (Pinocchio's
-    revolute joint motion)."""
-    K = skew(axis)
-    s, c = np.sin(angle)[:, None, None], np.cos(angle)[:, None, None]
-    return np.eye(3) + s * K + (1.0 - c) * (K @ K)
-
-
 def exp3(phi: np.ndarray) -> np.ndarray:
     """exp of rotation vectors ``phi`` (N x 3), N x 3 x 3 (Pinocchio's exp3)."""
     theta = np.sqrt(np.einsum("ni,ni->n", phi, phi))

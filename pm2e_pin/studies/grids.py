@@ -23,7 +23,7 @@ import numpy as np
 from ..errors import Pm2eError
 from ..kinematics.stacked import rpy_matrices
 from ..model.mechanism import Mechanism
-from ..model.poses import PLANAR_KEYS, SPATIAL_KEYS, Pose, named_pose, pose_dict
+from ..model.poses import PLANAR_KEYS, SPATIAL_KEYS, Pose, named_pose, parse_assignments, pose_dict
 
 PAIR_AXES = ("x", "y", "z")
 
@@ -220,23 +220,11 @@ def parse_range(spec: str, where: str, unit: str = "") -> np.ndarray:
 
 def parse_fixed(text: str | None, chart: PoseChart, taken: tuple = ()) -> dict:
     """``NAME=VALUE,...``: coordinates held at a value (not in the grid)."""
-    out = {}
-    for item in filter(None, (s.strip() for s in (text or "").split(","))):
-        name, sep, value = (s.strip() for s in item.partition("="))
-        if not sep:
-            raise GridError(None, "--fixed", f"'{item}' is not NAME=VALUE")
-        chart.check(name, "--fixed")
-        if name in out:
-            raise GridError(None, "--fixed", f"coordinate '{name}' given twice")
-        if name in taken:
-            raise GridError(None, "--fixed", f"coordinate '{name}' is already an axis of the grid")
-        try:
-            out[name] = float(value)
-        except ValueError:
-            raise GridError(None, "--fixed", f"'{item}': '{value}' is not a number") from None
-        if not np.isfinite(out[name]):
-            raise GridError(None, "--fixed", f"'{item}': the value is not finite")
-    return out
+    values = parse_assignments(text or "", chart.names, "--fixed", "coordinate", GridError)
+    clash = [name for name in values if name in taken]
+    if clash:
+        raise GridError(None, "--fixed", f"coordinate '{clash[0]}' is already an axis of the grid")
+    return values
 
 
 def make_grid(mech: Mechanism, grid: str, fixed: str | None = None, base: str | Pose | None = None) -> Grid:
