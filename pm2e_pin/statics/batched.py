@@ -78,6 +78,9 @@ class StackedAnalysis:
                                                                                      structural, torsion, frame)
         self.graph = mechanism_graph(mech)
         self.one = self.graph.ee2 is None
+        #: intermediate terminal link -> (its end-effector serial chain, the steps before it)
+        self.position = {link: (m, p) for m, k in enumerate(self.graph.ee_chains)
+                         for p, link in enumerate(k.intermediate_links, start=1)}
         self.rows = list(analysis_rows(mech.planar))
         self.dim = len(self.rows)
         self.n = len(mech.end_effectors) * self.dim
@@ -330,8 +333,7 @@ class StackedAnalysis:
         if self.one:
             return out
         out[self.graph.ee_links[1]] = np.broadcast_to(np.eye(dim), (N, dim, dim))
-        self.position = {}
-        for m, (k, ks) in enumerate(zip(self.graph.ee_chains, ee_chains)):
+        for k, ks in zip(self.graph.ee_chains, ee_chains):
             for p, link in enumerate(k.intermediate_links, start=1):
                 Sb = np.zeros((N, dim, dim))
                 for j, step in enumerate(ks["owner"]):
@@ -341,7 +343,6 @@ class StackedAnalysis:
                 if dim > C:
                     Sb[:, C:, C:] = sum(ks["ratios"][:p])
                 out[link] = ks["T"] @ Sb @ ks["Tinv"]
-                self.position[link] = (m, p)
         return out
 
     def _internal_elastic(self, ee_chains: list, B) -> np.ndarray:
