@@ -77,6 +77,7 @@ class StiffnessMap:
     structural: bool
     frame: str
     loads: dict = field(default_factory=dict)
+    hold: str = "actuators"  # with loads: who holds the pose (statics.cartesian.HOLDS)
     grid: Grid | None = None
     coordinates: dict = field(default_factory=dict)  # name -> (N) chart coordinates (a grid's)
     partial: bool = False
@@ -102,6 +103,18 @@ class StiffnessMap:
                 "unreachable": int((self.computed & ~self.reachable).sum()),
                 "not_computed": int((~self.computed).sum()),
                 "batched": int((self.routes == BATCHED).sum()), "per_pose": int((self.routes == PER_POSE).sum())}
+
+
+def loads_text(loads: dict) -> str:
+    """The loads of a map (``Loads.describe()``) in one line: ``ee: fx=1 N, mz=0.1 N m; gravity 0,0,-9.81 m/s^2``."""
+    parts = []
+    for ee, w in loads.get("wrenches", {}).items():
+        parts.append(f"{ee}: " + ", ".join(f"{k}={v:g} {'N m' if k.startswith('m') else 'N'}" for k, v in w.items()))
+    if loads.get("gravity") is not None:
+        parts.append("gravity " + ",".join(f"{v:g}" for v in loads["gravity"]) + " m/s^2")
+    if loads.get("torques"):
+        parts.append("torques " + ", ".join(f"{k}={v:g}" for k, v in loads["torques"].items()))
+    return "; ".join(parts) or "no external load"
 
 
 def stiffness_map(mech: Mechanism, poses, loading: str = "thesis", structural: bool = True, loads=None,
@@ -542,5 +555,5 @@ def _assemble_map(mech, axes, jobs, outcome, N, specs, grid, options, route, why
     if outcome.partial:
         notes = (f"partial: interrupted after {int((routes != NOT_COMPUTED).sum())} of {N} poses",)
     return StiffnessMap(mech.files, tuple(axes), K, W, residual, q, reachable, tuple(reason), values, units, routes,
-                        text, options["loading"], options["structural"], options["frame"], loads, grid,
+                        text, options["loading"], options["structural"], options["frame"], loads, options["hold"], grid,
                         grid.coordinates() if grid is not None else {}, outcome.partial, notes)

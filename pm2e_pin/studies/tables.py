@@ -41,7 +41,7 @@ def write_map_csv(m, metrics: list[str], path: str) -> None:
 
 def map_meta(m, model_name: str, chart_text: str) -> dict:
     return {"model": m.model, "name": model_name, "axes": list(m.axes), "loading": m.loading,
-            "structural": m.structural, "frame": m.frame, "loads": m.loads, "route": m.route,
+            "structural": m.structural, "frame": m.frame, "loads": m.loads, "hold": m.hold, "route": m.route,
             "pose_chart": chart_text, "grid": m.grid.describe() if m.grid is not None else None,
             "shape": list(m.shape), "partial": bool(m.partial), "units": dict(m.units), "summary": m.summary(),
             "notes": list(m.notes)}
