@@ -34,6 +34,7 @@ API = {
     "assemble": "kinematics.assembly",
     "Mechanism": "model.mechanism",
     "load_mechanism": "formats",
+    "load_design": "formats",
     "Pose": "model.poses",
     "named_pose": "model.poses",
     "parse_pose_text": "model.poses",
