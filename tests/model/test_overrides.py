@@ -26,13 +26,18 @@ def edited(tmp_path, name, edit):
     return pm2e_pin.load_mechanism(path)
 
 
-def test_a_changed_joint_stiffness_is_the_file_with_that_stiffness(tmp_path):
+def set_and_edited(tmp_path, joint, attribute, value):
+    """Mechanism I with ``<pm2e:joint name=joint attribute=value>``: by --set, and as an edited file."""
     design = load_design(model_path("mechanism_I.urdf"))
-    mech = design.mechanism(design.resolve([("leg2_p.stiffness", 350.0)]))
+    changed = design.mechanism(design.resolve([(f"{joint}.{attribute}", value)]))
 
     def edit(root):
-        root.find(f"{{{NS}}}joint[@name='leg2_p']").set("stiffness", "350")
-    ref = edited(tmp_path, "mechanism_I.urdf", edit)
+        root.find(f"{{{NS}}}joint[@name='{joint}']").set(attribute, repr(value))
+    return changed, edited(tmp_path, "mechanism_I.urdf", edit)
+
+
+def test_a_changed_joint_stiffness_is_the_file_with_that_stiffness(tmp_path):
+    mech, ref = set_and_edited(tmp_path, "leg2_p", "stiffness", 350.0)
     assert np.array_equal(K(mech, "I-a"), K(ref, "I-a"))
 
 
@@ -121,12 +126,7 @@ def test_parse_set():
 
 
 def test_a_design_maps_like_its_model_file(tmp_path):
-    design = load_design(model_path("mechanism_I.urdf"))
-    mech = design.mechanism(design.resolve([("leg3_p.rest", 0.13)]))
-
-    def edit(root):
-        root.find(f"{{{NS}}}joint[@name='leg3_p']").set("rest", "0.13")
-    ref = edited(tmp_path, "mechanism_I.urdf", edit)
+    mech, ref = set_and_edited(tmp_path, "leg3_p", "rest", 0.13)
     a = stiffness_map(mech, make_grid(mech, "x=0.17:0.19:3,y=0.14:0.15:2", "rz=0"), progress=False)
     b = stiffness_map(ref, make_grid(ref, "x=0.17:0.19:3,y=0.14:0.15:2", "rz=0"), progress=False)
     assert np.array_equal(a.K, b.K)
