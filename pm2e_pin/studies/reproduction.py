@@ -278,9 +278,9 @@ def joint_items(models: Models) -> list[Item]:
 def thresholds_item(models: Models, pt: P.PrintedThresholds) -> Item:
     mech = models.mech(pt.model)
     Ks = [(p, stiffness(mech, models.cfg(pt.model, p), "thesis", frame=pt.frame).K) for p in pt.poses]
-    low = minimum_diagonal(Ks)
     scale = max(float(np.abs(K.values).max()) for _, K in Ks)
-    low = replace(low, k_phi=chopped(low.k_phi, scale), k_p=chopped(low.k_p, scale))
+    Ks = [(p, replace(K, values=np.where(np.abs(K.values) <= ROUND_OFF * scale, 0.0, K.values))) for p, K in Ks]
+    low = minimum_diagonal(Ks)  # a tie of computed zeros goes to the first pose, not to the round-off
     dm, df = thresholds(low.k_phi, low.k_p, P.RESOLUTIONS)
     frame = "E (reference point, world axes)" if pt.frame == "ee" else "the measurement frames"
     item = Item(pt.item, f"`{pt.model}`, poses {pt.poses[0]} ... {pt.poses[-1]}, `--loading thesis`, K in {frame}",
