@@ -64,7 +64,7 @@ def write_atomic(path: str | os.PathLike, data: str | bytes, what: str = "file")
     blob = data.encode("utf-8") if isinstance(data, str) else data
     target = os.path.realpath(shown)
     try:
-        st = os.stat(target)
+        st = os.stat(shown)  # follows links, also those realpath cannot name (/dev/fd/63 of a pipe)
     except FileNotFoundError:
         st = None
     except OSError as exc:
@@ -72,7 +72,7 @@ def write_atomic(path: str | os.PathLike, data: str | bytes, what: str = "file")
     if st is not None and stat.S_ISDIR(st.st_mode):
         raise Pm2eError(shown, None, f"cannot write the {what}: it is a directory")
     if st is not None and not stat.S_ISREG(st.st_mode):
-        _write_in_place(shown, target, blob, what)
+        _write_in_place(shown, shown, blob, what)
         return
     folder = os.path.dirname(target) or "."
     if not os.path.isdir(folder):
