@@ -103,6 +103,11 @@ def pm2e_graph(mech: Mechanism) -> Pm2eGraph:
             raise ModelError(files, f"chain '{c.name}'", "a PM2E chain must close on a body with a <pm2e:loop>")
         if c.end == base:
             raise ModelError(files, f"chain '{c.name}'", "a leg must start at the base and end on a terminal link")
+    for c in internal:
+        if c.pair_dofs:  # Ch. 5's internal loop is of joints; a pair there is not in its M_t
+            raise ModelError(files, c.loop.where, f"a {c.loop.kind} closure on internal chain '{c.name}': ball and "
+                             "point closures close legs; an internal chain between terminal links must be a weld "
+                             "(or planar) closure, with its joints in the chain")
     for t in terminal:
         if not legs[t] and t not in links:
             raise ModelError(files, f'<link name="{t}">', "terminal link without a leg")

@@ -49,3 +49,14 @@ def test_continuous_joints_are_revolutes_with_one_coordinate(tmp_path):
     mech = pm2e_pin.load_mechanism(path)
     j1 = mech.chains[0].joints[0]
     assert j1.kind == "revolute" and mech.model.nq == 7 + 2
+
+
+def test_a_ball_closure_on_a_pm2e_internal_chain_is_refused(tmp_path):
+    """Ch. 5's internal loop is of joints (M_t, compliance ratios): a pair there is refused by
+    name, not left to fail later as a singular end-effector chain."""
+    path = tmp_path / "iv.urdf"
+    text = (MODELS / "mechanism_IV.urdf").read_text()
+    path.write_text(text.replace('<pm2e:loop name="loop23" type="weld"', '<pm2e:loop name="loop23" type="ball"'))
+    out = run("stiffness", path, "--pose", "IV-a", check=False)
+    assert out.returncode == 2 and len(out.stderr.strip().splitlines()) == 1
+    assert "iv.urdf: line 217: <pm2e:loop name=\"loop23\">: a ball closure on internal chain 'loop23'" in out.stderr
