@@ -613,7 +613,7 @@ def arm_2r() -> ModelBuilder:
     b.comment(f"Links {a['l1'] * 1e3:g} mm and {a['l2'] * 1e3:g} mm with masses {a['m1']:g} kg and {a['m2']:g} kg "
               f"(centres of mass {a['c1'] * 1e3:g} mm and {a['c2'] * 1e3:g} mm from their joints); servo stiffness "
               f"{a['k1']:g} and {a['k2']:g} N m/rad (rest angles those of 'reach': under gravity the servos hold a "
-              "pose by their torques); a payload of {a['payload']:g} kg at the tip, the end-effector "
+              f"pose by their torques); a payload of {a['payload']:g} kg at the tip, the end-effector "
               "point (a body pinned to the second link's end: its rotation is no coordinate of the arm).")
     b.link("base").floating("tip_free", "base", "tip")
     b.inertial("tip", a["payload"], inertia=(1e-6, 1e-6, 1e-6))

@@ -27,10 +27,10 @@ import numpy as np
 from .. import __version__
 from ..errors import ModelError, Pm2eError, PoseError, SingularityError, StiffnessError
 from ..files import write_atomic
+from ..formats import load_mechanism
 from ..kinematics.assembly import assemble
 from ..kinematics.jacobians import chain_length, chain_screws, condition_number, mobility
 from ..labelled import LabelledMatrix, LabelledVector, is_rotational, twist_unit, unit_of, wrench_unit
-from ..formats import load_mechanism
 from ..model.mechanism import Mechanism
 from ..statics.cartesian import stiffness
 from ..statics.deflection import deflection

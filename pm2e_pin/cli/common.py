@@ -196,7 +196,7 @@ def model_args(p: argparse.ArgumentParser) -> None:
                    "pattern, 'leg*_r1.stiffness' ('pm2e sweep MODEL --parameters' lists them)")
 
 
-def pose_args(p: argparse.ArgumentParser) -> None:
+def pose_args(p: argparse.ArgumentParser, frame: bool = True) -> None:
     p.add_argument("--pose", help="named pose of the model")
     p.add_argument("--ee", help="explicit EE pose: planar x=..,y=..,rz=..; spatial x,y,z (m), roll,pitch,yaw "
                    "(rad, URDF rpy); omitted coordinates are 0")
@@ -205,6 +205,8 @@ def pose_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--joints", metavar="SPEC", help="NAME=VALUE,... joint values: the pose of a serial arm; alone, "
                    "the pose of a parallel mechanism by its (actuated) joints, by forward kinematics from the home "
                    "pose (with --pose NAME: from that pose); with --ee, seeds that pick the assembly branch")
+    if not frame:
+        return
     p.add_argument("--frame", choices=FRAMES, default="ee", help="matrices and wrenches at the EE "
                    "reference point(s) with world axes (ee, default), in the model's measurement frame(s) "
                    "(measurement: the sensor frames, Eq. 6.26) or at the point(s) coinciding with the world "
@@ -235,8 +237,9 @@ def finite(data, file: str | None = None, where: str = "", axes=None):
     return data
 
 
-def load_args(p: argparse.ArgumentParser) -> None:
-    """--load / --ee1-load / --ee2-load, --gravity, --torques (pm2e_pin.statics.loads)."""
+def load_args(p: argparse.ArgumentParser, hold: bool = True) -> None:
+    """--load / --ee1-load / --ee2-load, --gravity, --torques (pm2e_pin.statics.loads), and with
+    ``hold`` who holds the pose against them (--hold)."""
     p.add_argument("--load", metavar="SPEC", help="external wrench on the end-effector at its reference point, "
                    "world axes: fx,fy,fz (N), mx,my,mz (N m); planar models take fx, fy, mz")
     p.add_argument("--ee1-load", metavar="SPEC", help="a PM2E: wrench on the first end-effector (as --load)")
@@ -244,7 +247,10 @@ def load_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--gravity", metavar="G", help="gravity on every link with an <inertial>, m/s^2, world axes: "
                    "gx,gy,gz (planar models: gx,gy in the plane), e.g. 0,0,-9.81")
     p.add_argument("--torques", metavar="SPEC", help="NAME=VALUE,... torques (N m) or forces (N) on the named joints")
-    p.add_argument("--hold", choices=("actuators", "fixture"), default="actuators",
+    if not hold:
+        return
+    from ..statics.loads import HOLDS
+    p.add_argument("--hold", choices=HOLDS, default=HOLDS[0],
                    help="with loads, who holds the pose: the actuated joints (servos, default) or a clamp on the "
                         "end-effector(s), as in the thesis's measurements")
 
@@ -266,6 +272,6 @@ def joint_values(mech: Mechanism, cfg) -> dict:
     return {j.name: float(cfg.q[j.idx_q]) for c in mech.chains for j in c.joints}
 
 
-def loads_json(result) -> dict:
+def loads_json(mech: Mechanism, loads) -> dict:
     """``loads``: each source as given (empty without loads)."""
-    return result.loads.describe() if result.loads else {}
+    return loads.describe(mech.planar) if loads else {}

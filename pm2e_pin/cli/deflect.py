@@ -6,6 +6,7 @@ import json
 
 from ..errors import Pm2eError
 from ..model.file_format import TORSION_RULES
+from ..statics.large_deflection import DEFAULT_STEPS, MAX_STEPS, deflect
 from ..statics.subspace import constrained_text
 from .common import (
     configuration_from_args,
@@ -14,6 +15,7 @@ from .common import (
     load_args,
     load_model,
     loads_from_args,
+    loads_json,
     model_args,
     pose_args,
     pose_line,
@@ -36,13 +38,14 @@ def deflect_json(mech, d) -> dict:
         "K": K.K.values.tolist(),
         "units": K.K.units(),
         "wrench": K.wrench.values.tolist(),
-        "loads": d.loads.describe(),
+        "loads": loads_json(mech, d.loads),
         "holding": {name: [float(v) for v in w] for name, w in d.holding.items()},
         "increments": [{"fraction": i.fraction, "iterations": i.iterations, "residual": i.residual,
                         "substeps": i.substeps}
                        for i in d.increments],
         "residual": d.residual,
         "joint_torques": dict(K.joint_torques),
+        "notes": list(K.notes),
     }
 
 
@@ -62,7 +65,7 @@ def deflect_text(mech, d) -> str:
         K_text(d),
         *constrained_text(mech, d.stiffness),
         f"increments: {len(d.increments)} (Newton steps: {steps}); residual {d.residual:.2g} (relative)",
-    ])
+    ] + [f"note: {n}" for n in d.stiffness.notes[1:]])
 
 
 def K_text(d) -> str:
@@ -72,7 +75,6 @@ def K_text(d) -> str:
 
 
 def run(args) -> int:
-    from ..statics.large_deflection import deflect
     mech = load_model(args)
     cfg = configuration_from_args(mech, args)
     loads = loads_from_args(mech, args)
@@ -89,9 +91,10 @@ def add_parser(sub) -> None:
     p = sub.add_parser("deflect", help="large deflection under a load (in increments) and K at the deflected "
                        "equilibrium")
     model_args(p)
-    pose_args(p)
-    load_args(p)
-    p.add_argument("--steps", type=int, default=10, help="load increments (default 10)")
+    pose_args(p, frame=False)  # the displacement and K are at the reference points, world axes
+    load_args(p, hold=False)  # the end-effectors are free: the load deflects them
+    p.add_argument("--steps", type=int, default=DEFAULT_STEPS, help=f"load increments (default {DEFAULT_STEPS}, "
+                   f"at most {MAX_STEPS})")
     p.add_argument("--structural", action=argparse.BooleanOptionalAction, default=True,
                    help="structural compliance of links and flexures (default on)")
     p.add_argument("--torsion", choices=TORSION_RULES, help="override the beams' torsion rule")

@@ -7,7 +7,8 @@ from ..errors import Pm2eError
 
 def run(args) -> int:
     from ..model.poses import named_pose
-    from ..studies import measurements, simulation as S
+    from ..studies import measurements
+    from ..studies import simulation as S
     from ..studies.validation import model_names
     from .common import load_model
 

@@ -48,7 +48,7 @@ def stiffness_json(mech, result, fd=None) -> dict:
         "reference_point": points_json(mech, cfg, getattr(result, "frame", "ee")),
         "residual": cfg.residual,
         "joints": joint_values(mech, cfg),
-        "loads": loads_json(result),
+        "loads": loads_json(mech, result.loads),
         "hold": result.hold,
         "joint_torques": dict(result.joint_torques),
         "notes": list(result.notes),
@@ -108,8 +108,8 @@ def run(args) -> int:
     if args.finite_differences and args.frame != "ee":
         raise PoseError(None, "--finite-differences", "finite differences are taken at the EE reference points "
                         "(--frame ee)")
-    fd = restrict_matrix(mech, stiffness_fd(mech, cfg, structural=args.structural, torsion=args.torsion, loads=loads)) \
-        if args.finite_differences else None
+    fd = restrict_matrix(mech, stiffness_fd(mech, cfg, structural=args.structural, torsion=args.torsion, loads=loads,
+                                            hold=args.hold)) if args.finite_differences else None
     warning = stiffness_warning(mech, result)
     if warning:
         print(f"pm2e: warning: {warning}", file=sys.stderr)

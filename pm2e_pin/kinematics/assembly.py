@@ -42,6 +42,11 @@ class Configuration:
     pose_name: str | None = None
     data: pin.Data = field(default=None, repr=False)
 
+    @property
+    def label(self) -> str:
+        """How messages name this configuration: ``pose 'I-a'``, or ``the given pose``."""
+        return f"pose '{self.pose_name}'" if self.pose_name else "the given pose"
+
     def reference_point(self, ee_name: str) -> np.ndarray:
         """The EE reference point in world coordinates."""
         return self.ee[ee_name].act(self.reference_local[ee_name])

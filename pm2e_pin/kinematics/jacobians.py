@@ -178,7 +178,7 @@ def checked_inverse(mech: Mechanism, cfg: Configuration, what: str, T: np.ndarra
 
 
 def _raise_singular(mech: Mechanism, cfg: Configuration, what: str, problem: str, cond: float):
-    where = f"pose '{cfg.pose_name}'" if cfg.pose_name else "the given pose"
+    where = cfg.label
     raise SingularityError(mech.files, what, f"{problem} at {where} (singular configuration, "
                            f"condition number {cond:.3g})")
 

@@ -18,7 +18,7 @@ from ..labelled import LabelledVector
 from ..model.mechanism import Mechanism
 from .equilibrium import held_equilibrium
 from .loading import check_options
-from .loads import NO_LOADS, Loads, check_loads
+from .loads import HOLDS, NO_LOADS, Loads, check_loads
 from .pm2e import graph_stiffness, static_wrenches
 from .redundant import is_redundant_arm, redundant_net_wrench, redundant_stiffness
 from .result import StiffnessResult
@@ -41,7 +41,7 @@ def check_finite(mech: Mechanism, result: StiffnessResult) -> StiffnessResult:
             continue
         axes = result.K.rows
         entry = (f"{what}[{','.join(axes[i] for i in bad[0])}]" if m.ndim == 2 else f"{what}[{axes[bad[0][0]]}]")
-        raise StiffnessError(mech.files, _pose(result.configuration), f"{entry} is {m[tuple(bad[0])]}: the "
+        raise StiffnessError(mech.files, result.configuration.label, f"{entry} is {m[tuple(bad[0])]}: the "
                              f"computation overflows the floating-point range{stiffest_hint(mech)}")
     return result
 
@@ -54,15 +54,6 @@ def stiffest_hint(mech: Mechanism) -> str:
         return ""
     unit = "N m/rad" if stiffest.kind == "revolute" else "N/m"
     return f"; the stiffest joint is '{stiffest.name}' at {stiffest.role.stiffness:g} {unit} ({stiffest.role.where})"
-
-
-def _pose(cfg: Configuration) -> str:
-    return f"pose '{cfg.pose_name}'" if cfg.pose_name else "the given pose"
-
-
-#: who holds the pose against the loads: the mechanism's actuated joints (servos), or a clamp on the
-#: end-effector(s) that takes whatever wrench reaches them (the thesis's measurement set-up)
-HOLDS = ("actuators", "fixture")
 
 
 def stiffness(mech: Mechanism, cfg: Configuration, loading: str = "thesis", moment_arm: str = "ee",
@@ -113,7 +104,7 @@ def analyse(mech: Mechanism, cfg: Configuration, loading: str = "thesis", moment
         raise StiffnessError(None, "moment arm", "the base-point moment arm takes no loads")
     if hold == "actuators":
         sol, rest, sys = loaded_equilibrium(mech, cfg, loads, structural, torsion)
-        at, notes = sol.state.cfg, holding_notes(mech, cfg, sol)
+        at, notes = sol.state.cfg, holding_notes(mech, cfg, sol, loading)
     else:
         sys, sol = held_equilibrium(mech, cfg, structural, torsion, replace(loads, wrenches={}))
         at, rest, notes = cfg, None, ("the end-effectors are clamped at the pose: the loads on the links go to "
@@ -124,6 +115,8 @@ def analyse(mech: Mechanism, cfg: Configuration, loading: str = "thesis", moment
         except StiffnessError as exc:
             if structural or not _rigid_chain(exc):
                 raise
+        if hold == "actuators":  # the rigid legs' K is taken at the pose, as thesis's
+            notes = holding_notes(mech, cfg, sol, "exact with rigid legs")
         notes += (RIGID_EXACT_NOTE,)
     if is_redundant_arm(mech):
         raise StiffnessError(mech.files, "loads", f"the {loading} variant of a redundant arm takes no loads: use "

@@ -525,8 +525,8 @@ def solve(sys: System, state: ElasticState, rest: dict, loads: Loads = NO_LOADS,
             raise StiffnessError(sys.layout.mech.files, None, f"{what}: the equations are singular "
                                  "(a free motion without stiffness)") from None
         state = apply_step(sys, state, du)
-    raise StiffnessError(sys.layout.mech.files, None, f"{what} does not converge (residual {err:.3g} after "
-                         f"{it} Newton steps)")
+    size = f"residual {err:.3g}" if np.isfinite(err) else "the residual overflows"
+    raise StiffnessError(sys.layout.mech.files, None, f"{what} does not converge ({size} after {it} Newton steps)")
 
 
 # ----------------------------------------------------------------------------- the tangent stiffness

@@ -39,14 +39,17 @@ from .tangent import loaded_equilibrium
 
 
 def stiffness_fd(mech: Mechanism, cfg: Configuration, step: float = 1e-6, structural: bool = True,
-                 torsion: str | None = None, loads: Loads = NO_LOADS) -> LabelledMatrix:
+                 torsion: str | None = None, loads: Loads = NO_LOADS, hold: str = "actuators") -> LabelledMatrix:
     """K by central differences of the equilibrium wrench (steps: ``step`` rad or m): of the elastic
-    model where the analysis has structural elements, or loads (held by the actuated joints, as
-    :func:`pm2e_pin.statics.cartesian.stiffness` holds them), of the re-assembled rigid chains
-    otherwise (see the module docstring)."""
-    if loads:
+    model where the analysis has structural elements, or loads (held as
+    :func:`pm2e_pin.statics.cartesian.stiffness` holds them: by the actuated joints where the
+    mechanism settles, or ``hold="fixture"``, clamped at the pose), of the re-assembled rigid
+    chains otherwise (see the module docstring)."""
+    if loads and hold == "actuators":
         sol, rest, _ = loaded_equilibrium(mech, cfg, loads, structural, torsion)
         return elastic_stiffness_fd(mech, sol.state.cfg, step, structural, torsion, loads, rest)
+    if loads:
+        return elastic_stiffness_fd(mech, cfg, step, structural, torsion, loads)
     if (structural and mech.elements) or is_redundant_arm(mech):  # re-assembly leaves the self-motion open
         return elastic_stiffness_fd(mech, cfg, step, structural, torsion)
     return _columns(mech, cfg, step, lambda moved: net_wrench(mech, assemble(mech, moved, start=cfg,

@@ -10,12 +10,13 @@ displacement tends to dx = K^-1 w of the tangent K at the pose, to second order 
 """
 from __future__ import annotations
 
+import numbers
 from dataclasses import dataclass, replace
 
 import numpy as np
 import pinocchio as pin
 
-from ..errors import StiffnessError
+from ..errors import ModelError, StiffnessError
 from ..kinematics.assembly import Configuration, with_kinematics
 from ..labelled import LabelledVector, analysis_rows
 from ..model.graph import mechanism_graph
@@ -30,6 +31,8 @@ from .tangent import elastic_stiffness
 
 DEFAULT_STEPS = 10
 MAX_HALVINGS = 5  # an increment Newton cannot solve is retried in up to 32 sub-steps
+MAX_STEPS = 10_000  # increments a deflection may be asked for
+STABILITY_TOL = 1e-9  # a negative eigenvalue of K's symmetric part above this (relative) is instability
 
 
 @dataclass(frozen=True)
@@ -58,7 +61,8 @@ class LargeDeflection:
 
 def holding_wrenches(mech: Mechanism, sys, sol) -> dict:
     """What holds each end-effector at the solved held equilibrium: minus the chains' wrench (and the
-    end-effector's weight), as a wrench at its reference point, world axes (6, thesis order)."""
+    end-effector's weight), as a wrench at its reference point, world axes (6, thesis order): the
+    balance of the end-effector body (Eqs. 2.20, 5.62) with the wrench shifted by m' = m - r x f."""
     rows = list(sys.layout.rows)
     W0 = origin_wrench(sys, sol.evaluation)
     out, m = {}, len(rows)
@@ -73,7 +77,8 @@ def holding_wrenches(mech: Mechanism, sys, sol) -> dict:
 
 def finite_twist(a: pin.SE3, b: pin.SE3, ref_a: np.ndarray, ref_b: np.ndarray) -> np.ndarray:
     """The twist [phi; dp] taking placement ``a`` to ``b`` in the chart of
-    :func:`pm2e_pin.model.poses.displaced`: rotation exp(phi) about the reference point, which moves by dp."""
+    :func:`pm2e_pin.model.poses.displaced`: rotation exp(phi) about the reference point, which moves by dp
+    (phi = log(R_b R_a^T), the rotation vector; to first order the twist x of K = -dW/dx, Eq. 2.23)."""
     return np.concatenate((pin.log3(b.rotation @ a.rotation.T), ref_b - ref_a))
 
 
@@ -117,9 +122,15 @@ def _increment(mech, free, state, rest, applied, s0: float, s1: float, warm: boo
 
 def deflect(mech: Mechanism, cfg: Configuration, loads: Loads, steps: int = DEFAULT_STEPS, structural: bool = True,
             torsion: str | None = None) -> LargeDeflection:
-    """Apply ``loads`` at ``cfg`` in ``steps`` increments (see the module docstring)."""
-    if not (isinstance(steps, int) and steps >= 1):
-        raise StiffnessError(None, "--steps", f"{steps!r} is not a positive whole number of increments")
+    """Apply ``loads`` at ``cfg`` in ``steps`` increments (see the module docstring).
+
+    Where the equilibrium reached is unstable although the start was stable (load control jumped
+    a limit point onto a saddle), the load is applied again in 4 and 16 times as many increments;
+    if it still is, :class:`StiffnessError`. An unstable start (a preload the holding wrench keeps
+    in place, the 6-UPS at GD) is said in a note."""
+    if isinstance(steps, bool) or not isinstance(steps, numbers.Integral) or not 1 <= steps <= MAX_STEPS:
+        raise StiffnessError(None, "--steps", f"{steps!r} is not a whole number of increments from 1 to {MAX_STEPS}")
+    steps = int(steps)
     check_loads(mech, loads)
     layout = elastic_layout(mech, structural, torsion)
     rest = rest_values(mech, cfg)
@@ -134,6 +145,11 @@ def deflect(mech: Mechanism, cfg: Configuration, loads: Loads, steps: int = DEFA
         state = sol0.state
     else:
         hold, state = {name: np.zeros(6) for name in mech.end_effectors}, start
+    notes = []
+    if held is not None and _negative_curvature(mech, elastic_stiffness(mech, state.cfg, structural, torsion, "ee",
+                                                                         NO_LOADS, rest)) is not None:
+        notes.append("the start pose is an unstable equilibrium under the wrench that holds it (the symmetric part "
+                     "of K there has a negative eigenvalue): the deflection follows one branch of it")
     free = system(layout, free_ees=True)
 
     def applied(s: float) -> Loads:  # the holding wrench and the fraction s of the loads
@@ -142,11 +158,45 @@ def deflect(mech: Mechanism, cfg: Configuration, loads: Loads, steps: int = DEFA
                      None if loads.gravity is None else s * np.asarray(loads.gravity, dtype=float),
                      {j: s * v for j, v in loads.torques.items()})
 
-    increments, path, warm = [], [], held is not None
+    for n in (steps, 4 * steps, 16 * steps):
+        end, K, increments, path = _follow(mech, free, state, rest, applied, n, held is not None, structural, torsion)
+        curvature = _negative_curvature(mech, K)
+        if curvature is None or notes:
+            break
+    if curvature is not None and not notes:
+        raise StiffnessError(mech.files, "the deflected equilibrium", f"the equilibrium reached is unstable (the "
+                             f"symmetric part of K has the eigenvalue {curvature:.3g}, lengths scaled by the "
+                             f"mechanism's size), also in {n} increments: the load passes a limit point (snap-through, "
+                             "buckling) that load control cannot follow")
+    if n != steps:
+        notes.append(f"in {steps} increments the equilibrium reached was unstable (a limit point jumped); the load "
+                     f"was applied again in {n}")
+    if curvature is not None:
+        notes.append(f"the deflected equilibrium is unstable too (the symmetric part of K has the eigenvalue "
+                     f"{curvature:.3g}, lengths scaled by the mechanism's size)")
+    rows = analysis_rows(mech.planar)
+    disp = np.concatenate([finite_twist(cfg.ee[n], end.cfg.ee[n], cfg.reference_point(n),
+                                        end.cfg.reference_point(n))[list(rows)] for n in mech.end_effectors])
+    deformation = {ec.element.name: ec.U @ end.eta[ec.element.name] for c in layout.chains for _, ec in c.elements}
+    axes = pm2e_axes(mech, mechanism_graph(mech))
+    deflected = with_kinematics(mech, replace(end.cfg, pose_name=None))
+    displacement, _ = split_vector(mech, LabelledVector(disp, axes))  # on the declared directions, if any
+    K = replace(K, notes=tuple(K.notes) + tuple(notes))
+    try:
+        restricted = restrict(mech, deflected, K)
+    except ModelError as exc:
+        raise StiffnessError(mech.files, "the deflected equilibrium", f"{exc.problem}: the load takes the "
+                             "mechanism to a singular pose") from None
+    return LargeDeflection(cfg, deflected, displacement, restricted, hold, loads, tuple(increments),
+                           increments[-1].residual, deformation, tuple(path))
+
+
+def _follow(mech, free, state, rest, applied, steps: int, warm: bool, structural: bool, torsion):
+    """The load in ``steps`` increments from ``state``: the end state, K there, the increments, the path."""
+    increments, path = [], []
     for k in range(1, steps + 1):
-        where = f"increment {k} of {steps}"
         state, iterations, residual, tries = _increment(mech, free, state, rest, applied, (k - 1) / steps, k / steps,
-                                                        warm, where)
+                                                        warm, f"increment {k} of {steps}")
         warm = True
         increments.append(Increment(k / steps, iterations, residual, tries))
         path.append(replace(state.cfg, pose_name=None, data=None))
@@ -156,12 +206,21 @@ def deflect(mech: Mechanism, cfg: Configuration, loads: Loads, steps: int = DEFA
                               (f"at the equilibrium under the load, reached in {steps} increments",))
     except StiffnessError as exc:
         raise StiffnessError(mech.files, "the deflected equilibrium", exc.problem) from None
-    rows = analysis_rows(mech.planar)
-    disp = np.concatenate([finite_twist(cfg.ee[n], state.cfg.ee[n], cfg.reference_point(n),
-                                        state.cfg.reference_point(n))[list(rows)] for n in mech.end_effectors])
-    deformation = {ec.element.name: ec.U @ state.eta[ec.element.name] for c in layout.chains for _, ec in c.elements}
-    axes = pm2e_axes(mech, mechanism_graph(mech))
-    deflected = with_kinematics(mech, replace(state.cfg, pose_name=None))
-    displacement, _ = split_vector(mech, LabelledVector(disp, axes))  # on the declared directions, if any
-    return LargeDeflection(cfg, deflected, displacement, restrict(mech, deflected, K), hold, loads,
-                           tuple(increments), increments[-1].residual, deformation, tuple(path))
+    return state, K, increments, path
+
+
+def _negative_curvature(mech: Mechanism, result) -> float | None:
+    """The most negative eigenvalue of K's symmetric part (on the declared directions, translations
+    scaled by the mechanism's size), or None where it is positive semi-definite to round-off. For a
+    conservative system that symmetric part is the Hessian of the potential (docs/loading-term.md,
+    the symmetry law), so a negative eigenvalue is an unstable equilibrium."""
+    from ..kinematics.assembly import mechanism_size
+    from ..labelled import is_rotational
+    from .subspace import declared_axes
+    K = result.K
+    keep = [K.rows.index(a) for a in declared_axes(mech)]
+    size = mechanism_size(mech, result.configuration.q)
+    S = np.diag([1.0 if is_rotational(K.rows[i]) else size for i in keep])
+    Ks = S @ K.values[np.ix_(keep, keep)] @ S
+    w = np.linalg.eigvalsh((Ks + Ks.T) / 2)
+    return float(w[0]) if w[0] < -STABILITY_TOL * max(abs(w[-1]), abs(w[0])) else None

@@ -48,20 +48,28 @@ class Loads:
     def __bool__(self) -> bool:
         return bool(self.wrenches) or self.gravity is not None or bool(self.torques)
 
-    def describe(self) -> dict:
-        """Each source as given, for output (JSON ``loads``)."""
+    def describe(self, planar: bool | None = None) -> dict:
+        """Each source as given, for output (JSON ``loads``): with ``planar`` known, every component
+        of the analysis (``mz fx fy`` or all six, zeros too) and gravity in the plane as 2 numbers;
+        without, the non-zero components."""
         out = {}
+        names = ("mx", "my", "mz", "fx", "fy", "fz")
+        shown = None if planar is None else {n for n in names if WRENCH_NAMES[n] in axes_for(planar)}
         if self.wrenches:
-            out["wrenches"] = {ee: {a: float(v) for a, v in zip(("mx", "my", "mz", "fx", "fy", "fz"), w) if v}
+            out["wrenches"] = {ee: {a: float(v) for a, v in zip(names, w) if (v if shown is None else a in shown)}
                                for ee, w in self.wrenches.items()}
         if self.gravity is not None:
-            out["gravity"] = [float(v) for v in self.gravity]
+            out["gravity"] = [float(v) for v in (self.gravity[:2] if planar else self.gravity)]
         if self.torques:
             out["torques"] = {k: float(v) for k, v in self.torques.items()}
         return out
 
 
 NO_LOADS = Loads()
+
+#: who holds the pose against the loads: the mechanism's actuated joints (servos), or a clamp on the
+#: end-effectors (the thesis's measurements)
+HOLDS = ("actuators", "fixture")
 
 
 def parse_wrench_text(mech: Mechanism, text: str, where: str) -> np.ndarray:

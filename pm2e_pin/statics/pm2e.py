@@ -22,7 +22,7 @@ from ..labelled import LabelledMatrix, LabelledVector, analysis_rows
 from ..model.elements import chain_items
 from ..model.mechanism import Mechanism
 from .elastic import weight_rate
-from .frames import FRAMES, frame_adjoint, frame_points, moment_arm_term
+from .frames import check_frame, frame_adjoint, frame_points, moment_arm_term
 from .joint_space import chain_torques, elastic_joint_stiffness
 from .loading import (
     EXACT,
@@ -46,9 +46,6 @@ from .pm2e_jacobian import (
 )
 from .result import StiffnessResult
 from .structural import deformation_shares, element_compliances
-
-#: a PM2E's result was called this; it is the same result as a PM's
-Pm2eStiffness = StiffnessResult
 
 
 def static_wrenches(mech: Mechanism, cfg: Configuration, frame: str = "ee", torques: dict | None = None
@@ -97,8 +94,7 @@ def graph_stiffness(mech: Mechanism, cfg: Configuration, loading: str = "thesis"
     Pinocchio), and the bodies' weights, their moment arms about points fixed in space.
     """
     check_options(loading, moment_arm, torsion)
-    if frame not in FRAMES:
-        raise StiffnessError(None, "frame", f"'{frame}' is not one of {', '.join(FRAMES)}")
+    check_frame(frame)
     one = len(mech.end_effectors) == 1
     if moment_arm != "ee" and not one:
         raise StiffnessError(None, "moment arm", "the base-point moment arm is for single end-effector PMs")
@@ -197,7 +193,6 @@ def leg_torques(mech, jac: Pm2eJacobian, wrenches: dict) -> dict:
 
 
 def _point_frame(jac: Pm2eJacobian):
-    import pinocchio as pin
     return pin.SE3(np.eye(3), np.asarray(jac.point, dtype=float))
 
 

@@ -59,7 +59,7 @@ def arm_jacobian(mech: Mechanism, cfg: Configuration) -> tuple[np.ndarray, np.nd
     J = twists_at(S, r)[analysis_rows(mech.planar)]
     cond = condition_number(mech, J, chain_length(cfg, chain))
     if not cond <= SINGULAR_CONDITION:
-        where = f"pose '{cfg.pose_name}'" if cfg.pose_name else "the given pose"
+        where = cfg.label
         raise SingularityError(mech.files, f"chain '{chain.name}'", f"its twists of permission do not span the "
                                f"analysis space at {where} (singular configuration, condition number {cond:.3g})")
     return S, J, r
@@ -72,7 +72,7 @@ def balancing_wrench(mech: Mechanism, cfg: Configuration, J: np.ndarray) -> np.n
     W = np.linalg.lstsq(J.T, tau, rcond=None)[0]
     unbalanced = float(np.linalg.norm(tau - J.T @ W))
     if unbalanced > BALANCE_TOL * max(float(np.linalg.norm(tau)), np.finfo(float).tiny):
-        where = f"pose '{cfg.pose_name}'" if cfg.pose_name else "the given pose"
+        where = cfg.label
         raise StiffnessError(mech.files, f"chain '{mech.chains[0].name}'",
                              f"is redundant and its joint torques at {where} are not in equilibrium: "
                              f"{unbalanced:.3g} (N m, N) of them act along its self-motion, which no end-effector "

@@ -102,7 +102,7 @@ def check_directions(mech: Mechanism, cfg: Configuration) -> None:
             if np.linalg.norm(u - B @ (B.T @ u)) > MOBILITY_TOL * np.linalg.norm(u):
                 missing.append(axis)
         if missing:
-            where = f"pose '{cfg.pose_name}'" if cfg.pose_name else "the given pose"
+            where = cfg.label
             raise ModelError(mech.files, ee.where if ee.directions else "--ee-directions",
                              f"declares directions {' '.join(mech.directions[name])} but the mechanism cannot move "
                              f"end-effector '{name}' along {' '.join(missing)} at {where} (mobility {mob.dof}: "
@@ -119,7 +119,7 @@ class RestrictedStiffness:
     result (``loading``, ``configuration``, ``frame``, ...) is the full result's.
     """
 
-    full: object  # StiffnessResult or Pm2eStiffness
+    full: object  # StiffnessResult
     K: LabelledMatrix
     wrench: LabelledVector
     constraint_wrench: LabelledVector

@@ -38,7 +38,7 @@ from .equilibrium import (
     solve,
     system,
 )
-from .frames import FRAMES, frame_adjoint, frame_points, moment_arm_term
+from .frames import check_frame, frame_adjoint, frame_points, moment_arm_term
 from .loads import NO_LOADS, Loads
 from .pm2e_jacobian import pm2e_axes
 from .result import StiffnessResult
@@ -53,8 +53,7 @@ def elastic_stiffness(mech: Mechanism, cfg: Configuration, structural: bool = Tr
     actuators' moved set points). Loads on the end-effectors themselves act on the hold, not on
     the mechanism, and add nothing to K at the body-fixed reference point.
     """
-    if frame not in FRAMES:
-        raise StiffnessError(None, "frame", f"'{frame}' is not one of {', '.join(FRAMES)}")
+    check_frame(frame)
     layout = elastic_layout(mech, structural, torsion)
     sys = system(layout)
     rest = rest_values(mech, cfg) if rest is None else rest
@@ -93,7 +92,8 @@ def _ee_weights(sys: System, state, loads: Loads) -> np.ndarray:
 
 def coordinate_torques(sys: System, ev) -> dict:
     """Every real joint's torque at the state (N m or N): what acts on it besides the chain's wrench,
-    i.e. Lambda_k . t_k, which a held joint's actuator supplies."""
+    i.e. Lambda_k . t_k (tau = J^T W of Eq. 2.10 with the weights downstream of k taken off), which a
+    held joint's actuator supplies."""
     out = {}
     for cl in sys.layout.chains:
         name = cl.chain.name
@@ -115,7 +115,9 @@ def actuated_coordinates(sys: System) -> frozenset:
 def loaded_equilibrium(mech: Mechanism, cfg: Configuration, loads: Loads, structural: bool = True,
                        torsion: str | None = None) -> tuple[Solution, dict, System]:
     """The mechanism holding ``loads`` at ``cfg``: the actuated joints kept at their values (servos
-    holding position), every other coordinate, the free bodies and the end-effectors settling.
+    holding position), every other coordinate, the free bodies and the end-effectors settling
+    (the equilibrium equations of :mod:`.equilibrium` with the servo coordinates' balances
+    replaced by dy = 0; their torques are then tau = Lambda_k . t_k, Eq. 2.10).
 
     Returns the solution, the rest values that make it an equilibrium of the springs (the
     actuators' set points moved by their torque over their stiffness) and the system. A mechanism
@@ -123,7 +125,7 @@ def loaded_equilibrium(mech: Mechanism, cfg: Configuration, loads: Loads, struct
     """
     layout = elastic_layout(mech, structural, torsion)
     held = actuated_coordinates(system(layout, free_ees=True))
-    pose = f"pose '{cfg.pose_name}'" if cfg.pose_name else "the given pose"
+    pose = cfg.label
     if not held:
         raise StiffnessError(mech.files, "loads", f"the mechanism has no actuated joint, so it cannot hold the load "
                              f"at {pose} (no equilibrium there); `pm2e deflect` finds where the load takes it")
@@ -145,10 +147,11 @@ def loaded_equilibrium(mech: Mechanism, cfg: Configuration, loads: Loads, struct
     return sol, moved, sys
 
 
-def holding_notes(mech: Mechanism, cfg: Configuration, sol: Solution) -> tuple:
+def holding_notes(mech: Mechanism, cfg: Configuration, sol: Solution, loading: str = "exact") -> tuple:
     """Who decided the actuators' torques (the elastic model, where statics alone cannot: redundant
     actuation, overconstrained legs) and what holding the load did to the pose: how far each
-    end-effector's reference point settled (the structure deflecting, passive joints giving way)."""
+    end-effector's reference point settled (the structure deflecting, passive joints giving way),
+    and where K is taken (``exact``: there; ``thesis``, ``none``: at the pose, their rigid legs)."""
     from ..kinematics.jacobians import mobility
     notes = []
     mob = mobility(mech, cfg)
@@ -164,5 +167,7 @@ def holding_notes(mech: Mechanism, cfg: Configuration, sol: Solution) -> tuple:
     for name in mech.end_effectors:
         d = float(np.linalg.norm(sol.state.cfg.reference_point(name) - cfg.reference_point(name)))
         if d > 1e-12:
-            notes.append(f"holding the load, {name} settled {d:.3g} m from the pose; K is taken there")
+            where = ("K is taken there" if loading == "exact" else f"{loading} keeps the pose's geometry (its rigid "
+                     "legs) with the wrenches of that equilibrium")
+            notes.append(f"holding the load, {name} settled {d:.3g} m from the pose in the elastic model; {where}")
     return tuple(notes)

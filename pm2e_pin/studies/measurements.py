@@ -46,10 +46,10 @@ import numpy as np
 import pinocchio as pin
 
 from ..errors import Pm2eError, PoseError
+from ..files import write_atomic
 from ..labelled import axes_for, is_rotational
 from ..model.mechanism import Mechanism
 from ..model.poses import Pose, named_pose, parse_pose_text, pose_text
-from ..files import write_atomic
 
 
 class MeasurementError(Pm2eError):

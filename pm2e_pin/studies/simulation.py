@@ -29,11 +29,10 @@ from ..errors import Pm2eError
 from ..labelled import is_rotational
 from ..model.mechanism import Mechanism
 from ..model.poses import Pose
-from . import published
-from .measurements import UNITS, Record, displacement_axes, pose_cell, sensor_axes, sensor_frame
 from ..statics.frames import wrench_map
+from . import published
 from .differential import wrenches_in
-from .measurements import parse_pose_cell
+from .measurements import UNITS, Record, displacement_axes, parse_pose_cell, pose_cell, sensor_axes, sensor_frame
 from .validation import (
     Poses,
     Unavailable,

@@ -706,7 +706,7 @@ def draw_ellipsoids(scene: Scene, root: str, cfg: Configuration, ellipsoids: dic
 
 def legend_lines(v: View) -> list[tuple[str, int | None]]:
     mech, cfg = v.mechanism, v.configuration
-    pose = f"pose '{cfg.pose_name}'" if cfg.pose_name else "the given pose"
+    pose = cfg.label
     lines: list[tuple[str, int | None]] = [(f"{mech.name}, {pose}", None)]
     roles = sorted({j.role.role for c in mech.chains for j in c.joints}, key=list(ROLE_COLORS).index)
     lines += [(ROLE_TEXT[r], ROLE_COLORS[r]) for r in roles]

@@ -78,7 +78,7 @@ def test_a_spring_loaded_mechanism_I_holding_an_external_force(pose, load):
     theta = float(np.arctan2(M.rotation[1, 0], M.rotation[0, 0]))
     grad, hess = spring_energy_derivatives(legs, theta, d.configuration.reference_point("ee")[:2])
     assert np.abs(grad - (hold + w[[2, 3, 4]])).max() < 1e-12 * np.abs(grad).max()
-    assert np.abs(d.stiffness.K.values - hess).max() < 1e-10 * np.abs(hess).max()
+    assert np.abs(d.stiffness.K.values - hess).max() < 1e-13 * np.abs(hess).max()  # measured: 4e-16
     assert d.displacement.as_dict()["rz"] == pytest.approx(theta - theta0, abs=1e-15)
 
 
@@ -91,7 +91,7 @@ def test_a_zero_load_leaves_the_mechanism_at_the_pose():
         d = deflect(mech, cfg, loads, steps=2)
         assert np.abs(d.displacement.values).max() < 1e-12, name
         K0 = stiffness(mech, cfg, "exact")
-        assert np.abs(d.stiffness.K.values - K0.K.values).max() < 1e-9 * np.abs(K0.K.values).max(), name
+        assert np.abs(d.stiffness.K.values - K0.K.values).max() < 1e-12 * np.abs(K0.K.values).max(), name  # 3e-15
 
 
 def convergence(mech, cfg, w: dict, scales=(1.0, 0.5, 0.25)) -> list:
@@ -158,7 +158,8 @@ def test_cli_json():
         assert key in data, key
     assert set(data["pose"]) == {"ee1", "ee2"}
     assert list(data["displacement"]) == data["axes"] and data["axes"][0].startswith("e1.")
-    assert data["loads"] == {"wrenches": {"ee1": {"mz": 0.001, "fx": 0.1}, "ee2": {"fy": -0.05}}}
+    zero = dict.fromkeys(("mx", "my", "mz", "fx", "fy", "fz"), 0.0)
+    assert data["loads"] == {"wrenches": {"ee1": {**zero, "mz": 0.001, "fx": 0.1}, "ee2": {**zero, "fy": -0.05}}}
     assert [i["fraction"] for i in data["increments"]] == pytest.approx([1 / 3, 2 / 3, 1.0])
     assert data["start"]["pose_name"] == "IV-b" and data["residual"] < 1e-12
     same = json.loads(run("stiffness", MODELS / "mechanism_IV.urdf", "--pose", "IV-b", "--json").stdout)
@@ -170,3 +171,36 @@ def test_cli_error_for_a_load_it_cannot_reach():
     assert out.returncode == 2 and out.stdout == ""
     assert len(out.stderr.strip().splitlines()) == 1
     assert "mechanism_II.urdf: increment 1 of 1: the equilibrium does not converge" in out.stderr
+
+
+def test_an_unstable_equilibrium_reached_is_not_returned_as_the_deflection():
+    """The 2R arm under a weight it cannot hold: in 10 increments load control jumps onto the
+    folded saddle (the symmetric part of K indefinite); deflect applies the load again in 40 and
+    reaches the stable hanging pose, and says so."""
+    mech = pm2e_pin.load_mechanism(MODELS / "arm_2r.urdf")
+    d = deflect(mech, pm2e_pin.assemble(mech, "reach"), Loads(gravity=[0.0, -2e5, 0.0]), steps=10)
+    shoulder, elbow = (d.configuration.q[j.idx_q] for j in mech.chains[0].joints)
+    assert len(d.increments) == 40 and abs(shoulder + np.pi / 2) < 0.01 and abs(elbow) < 0.01
+    assert any("was applied again in 40" in n for n in d.stiffness.notes)
+    assert np.linalg.eigvalsh((d.stiffness.K.values + d.stiffness.K.values.T) / 2).min() > 0
+
+
+def test_an_unstable_start_is_said():
+    mech = pm2e_pin.load_mechanism(MODELS / "griffis_duffy_6ups.urdf")
+    d = deflect(mech, pm2e_pin.assemble(mech, "GD"), Loads({"ee": [0, 0, 0, 0, 0, 1.0]}), steps=2)
+    assert any(n.startswith("the start pose is an unstable equilibrium") for n in d.stiffness.notes)
+
+
+@pytest.mark.parametrize("steps", [0, -1, 1.5, True, 10_001])
+def test_steps_are_a_whole_number_from_1_to_10000(steps):
+    mech = pm2e_pin.load_mechanism(MODELS / "mechanism_I.urdf")
+    with pytest.raises(StiffnessError, match="is not a whole number of increments from 1 to 10000"):
+        deflect(mech, pm2e_pin.assemble(mech, "I-a"), Loads({"ee": [0, 0, 0, 0.1, 0, 0]}), steps=steps)
+    assert deflect(mech, pm2e_pin.assemble(mech, "I-a"), Loads({"ee": [0, 0, 0, 0.1, 0, 0]}),
+                   steps=np.int64(2)).increments[-1].fraction == 1.0
+
+
+@pytest.mark.parametrize("option", [["--hold", "fixture"], ["--frame", "world"]])
+def test_deflect_takes_no_option_it_would_ignore(option):
+    out = run("deflect", MODELS / "mechanism_I.urdf", "--load", "fx=0.1", *option, check=False)
+    assert out.returncode == 2 and f"unrecognized arguments: {' '.join(option)}" in out.stderr

@@ -74,7 +74,7 @@ def test_a_2r_arm_holding_its_weight_a_payload_and_a_force(loading):
         K, tau = closed_form(a, q1, q2, f)
         result = stiffness(mech, cfg, loading, loads=loads)
         assert result.axes == ("x", "y")
-        assert np.abs(result.K.values - K).max() < 1e-12 * np.abs(K).max(), pose
+        assert np.abs(result.K.values - K).max() < 1e-14 * np.abs(K).max(), pose  # measured: 7e-16
         torques = [result.joint_torques[n] for n in ("shoulder", "elbow")]
         assert np.abs(np.array(torques) - tau).max() < 1e-12 * np.abs(tau).max(), pose
         # the mechanism's wrench on the tip: the payload's weight and the force, held
@@ -179,8 +179,8 @@ def test_bad_loads_are_one_line_and_exit_2(args, message):
 def test_json_names_each_load_source_and_every_joint_torque():
     data = json.loads(run("stiffness", MODELS / "arm_2r.urdf", "--loading", "exact", "--gravity", "0,-9.81",
                           "--load", "fx=1.5,fy=-2", "--torques", "elbow=0.25", "--json").stdout)
-    assert data["loads"] == {"wrenches": {"tip": {"fx": 1.5, "fy": -2.0}}, "gravity": [0.0, -9.81, 0.0],
-                             "torques": {"elbow": 0.25}}
+    assert data["loads"] == {"wrenches": {"tip": {"mz": 0.0, "fx": 1.5, "fy": -2.0}}, "gravity": [0.0, -9.81],
+                             "torques": {"elbow": 0.25}}  # as given: the planar components, the plane's gravity
     assert data["hold"] == "actuators"
     assert set(data["joint_torques"]) == {"shoulder", "elbow"}
     mech, a = arm()
@@ -203,3 +203,30 @@ def test_a_torque_given_on_a_servo_joint_takes_its_share_and_leaves_K(loading):
     assert np.abs(a.K.values - b.K.values).max() < 1e-12 * np.abs(a.K.values).max()
     for name in ("shoulder", "elbow"):
         assert abs(a.joint_torques[name] - b.joint_torques[name]) < 1e-12 * abs(a.joint_torques[name])
+
+
+@pytest.mark.parametrize("hold", ["actuators", "fixture"])
+def test_finite_differences_hold_the_pose_as_the_analysis_does(hold):
+    """--finite-differences differentiates the same equilibrium: servos holding the settled pose,
+    or the end-effector clamped (the 2R arm under its weight and payload)."""
+    mech, _ = arm()
+    cfg = pm2e_pin.assemble(mech, "low")
+    loads = Loads(gravity=np.array([0.0, -G, 0.0]))
+    K = stiffness(mech, cfg, "exact", loads=loads, hold=hold).K
+    fd = pm2e_pin.stiffness_fd(mech, cfg, loads=loads, hold=hold)
+    block = fd.values[np.ix_([fd.rows.index(a) for a in K.rows], [fd.cols.index(a) for a in K.rows])]
+    assert np.abs(block - K.values).max() < 1e-7 * np.abs(K.values).max()
+    other = stiffness(mech, cfg, "exact", loads=loads, hold="fixture" if hold == "actuators" else "actuators").K
+    assert np.abs(other.values - K.values).max() > 1e-3 * np.abs(K.values).max()  # the two holds differ here
+
+
+def test_thesis_with_loads_says_which_pose_it_keeps():
+    mech = pm2e_pin.load_mechanism(MODELS / "rrr_1dof.urdf")
+    cfg = pm2e_pin.assemble(mech, "low")
+    loads = Loads({"ee": np.array([0, 0, 0.01, 0.5, -0.3, 0])})
+    thesis = stiffness(mech, cfg, "thesis", loads=loads)
+    exact = stiffness(mech, cfg, "exact", loads=loads)
+    assert any("thesis keeps the pose's geometry" in n for n in thesis.notes)
+    assert any(n.endswith("K is taken there") for n in exact.notes)
+    assert np.allclose(thesis.configuration.reference_point("ee"), cfg.reference_point("ee"), atol=1e-15)
+    assert not np.allclose(exact.configuration.reference_point("ee"), cfg.reference_point("ee"), atol=1e-6)

@@ -79,6 +79,32 @@ def test_exact_equals_finite_differences_of_the_elastic_equilibrium(model, poses
         assert scaled_error(mech, cfg, K, elastic_stiffness_fd(mech, cfg)) < 5e-8, pose
 
 
+def test_the_weights_of_the_elastic_model_are_pinocchios_generalized_gravity(tmp_path):
+    """The elastic model computes each link's weight as a wrench transmitted down its chain; on
+    the rigid state, with no chain wrench, the torque on each joint, Lambda_k . t_k,
+    is Pinocchio's computeGeneralizedGravity for that joint (its subtree in the URDF tree is the
+    chain downstream of it): g = dV/dq = -sum w . t = Lambda_k . t_k, to round-off."""
+    import pinocchio as pin
+    from pm2e_pin.statics.elastic import elastic_layout, rigid_state
+    from pm2e_pin.statics.equilibrium import evaluate, rest_values, system
+    gravity = np.array([0.0, 0.0, -9.81])
+    for name, pose in (("mechanism_II.urdf", "II-c"), ("mechanism_IV.urdf", "IV-b"), ("delta.urdf", "offset")):
+        mech = pm2e_pin.load_mechanism(with_inertials(MODELS / name, tmp_path))
+        cfg = pm2e_pin.assemble(mech, pose)
+        layout = elastic_layout(mech)
+        ev = evaluate(system(layout), rigid_state(layout, cfg), rest_values(mech, cfg), Loads(gravity=gravity),
+                      jacobian=False)
+        model = pin.Model(mech.model)
+        model.gravity = pin.Motion(gravity, np.zeros(3))
+        g = pin.computeGeneralizedGravity(model, model.createData(), cfg.q)
+        worst = 0.0
+        for cl in layout.chains:
+            Lam, T = ev.transmitted[cl.chain.name], ev.kin[cl.chain.name].twists
+            for k, j in zip(cl.joint_coordinate, cl.chain.joints):
+                worst = max(worst, abs(Lam[:, k] @ T[:, k] - g[j.idx_v]))
+        assert worst < 1e-15 * np.abs(g).max(), name  # measured: 3e-17
+
+
 def test_exact_with_gravity_equals_finite_differences(tmp_path):
     """Gravity on every link: the weights' terms of the closed form (a link's weight turning with
     every coordinate upstream of it) against the finite differences of the weighted equilibrium."""
@@ -187,9 +213,9 @@ def ee_weights(mech, cfg, gravity) -> dict:
 BUNDLED = sorted(p.name for p in MODELS.glob("*.urdf")) + ["ur10.pm2e.xml"]
 
 
-def symmetry_defect(model: str, folder) -> float:
+def symmetry_defect(model: str, folder, hold: str = "fixture") -> float:
     """max |K - K^T - [[ [m]x, 0 ], [0, 0]]| / max |K| over 20 poses of a bundled model with every
-    load source on (see the test below)."""
+    load source on, the pose held by ``hold`` (see the test below)."""
     src = MODELS / model
     mech = pm2e_pin.load_mechanism(with_inertials(src, folder) if src.suffix == ".urdf" else src)
     g = np.array([0.0, -9.81, 0.0]) if mech.planar else np.array([0.0, 0.0, -9.81])
@@ -204,7 +230,7 @@ def symmetry_defect(model: str, folder) -> float:
     dim = len(analysis_rows(mech.planar))
     worst = 0.0
     for cfg in cfgs:
-        result = full(stiffness(mech, cfg, "exact", loads=loads, hold="fixture"))
+        result = full(stiffness(mech, cfg, "exact", loads=loads, hold=hold))
         K, at = result.K.values, result.configuration
         weights = ee_weights(mech, at, loads.gravity if loads.gravity is not None else np.zeros(3))
         expected = np.zeros_like(K)
@@ -216,8 +242,16 @@ def symmetry_defect(model: str, folder) -> float:
     return worst
 
 
-@pytest.mark.parametrize("model", BUNDLED)
-def test_the_symmetry_law_of_exact_with_every_load_source_on(model, tmp_path):
+def has_actuators(model: str) -> bool:
+    mech = pm2e_pin.load_mechanism(MODELS / model)
+    return any(j.role.role == "actuated" for c in mech.chains for j in c.joints)
+
+
+SYMMETRY = [(m, "fixture") for m in BUNDLED] + [(m, "actuators") for m in BUNDLED if has_actuators(m)]
+
+
+@pytest.mark.parametrize("model, hold", SYMMETRY, ids=[f"{m}-{h}" for m, h in SYMMETRY])
+def test_the_symmetry_law_of_exact_with_every_load_source_on(model, hold, tmp_path):
     """K = -dW/dx of a conservative wrench field (springs, elastic structure, weights, dead forces)
     in the package's twist coordinates (x = [phi; p] of the body-fixed reference point, W about it,
     world axes): with Pi(x) its potential and J_l = I + [phi]x / 2 + ... the left Jacobian of SO(3),
@@ -228,9 +262,10 @@ def test_the_symmetry_law_of_exact_with_every_load_source_on(model, tmp_path):
 
     Sources on: gravity on every link, a torque on each chain's first joint, and a wrench on each
     end-effector; the end-effectors clamped at the pose (the wrenches on them go to the clamp, and
-    a dead load at the reference point adds nothing to K). 20 poses along the permitted motions
-    (measured: 1e-16 to 7e-14 of max |K|)."""
-    assert symmetry_defect(model, tmp_path) < 1e-12
+    a dead load at the reference point adds nothing to K) or, for a mechanism with actuators, the
+    pose held by them and the end-effectors settled under their loads. 20 poses along the
+    permitted motions (measured: 1e-16 to 7e-14 of max |K|)."""
+    assert symmetry_defect(model, tmp_path, hold) < 1e-12
 
 
 # ----------------------------------------------------------------------------- the rigid limit
