@@ -16,7 +16,7 @@ from ..errors import StiffnessError
 from ..kinematics.assembly import Configuration
 from ..labelled import LabelledVector
 from ..model.mechanism import Mechanism
-from .equilibrium import held_equilibrium
+from .equilibrium import RigidChainError, held_equilibrium
 from .loading import check_options
 from .loads import HOLDS, NO_LOADS, Loads, check_loads
 from .pm2e import graph_stiffness, static_wrenches
@@ -92,8 +92,8 @@ def analyse(mech: Mechanism, cfg: Configuration, loading: str = "thesis", moment
         if loading == "exact":
             try:
                 return elastic_stiffness(mech, cfg, structural, torsion, frame)
-            except StiffnessError as exc:
-                if structural or not _rigid_chain(exc):
+            except RigidChainError:
+                if structural:
                     raise
             return _with(graph_stiffness(mech, cfg, loading, moment_arm, structural, torsion, frame), None,
                          (RIGID_EXACT_NOTE,))
@@ -112,8 +112,8 @@ def analyse(mech: Mechanism, cfg: Configuration, loading: str = "thesis", moment
     if loading == "exact":
         try:
             return replace(elastic_stiffness(mech, at, structural, torsion, frame, loads, rest, notes), hold=hold)
-        except StiffnessError as exc:
-            if structural or not _rigid_chain(exc):
+        except RigidChainError:
+            if structural:
                 raise
         if hold == "actuators":  # the rigid legs' K is taken at the pose, as thesis's
             notes = holding_notes(mech, cfg, sol, "exact with rigid legs")
@@ -125,11 +125,6 @@ def analyse(mech: Mechanism, cfg: Configuration, loading: str = "thesis", moment
                              wrenches=sol.state.wrenches, gravity=loads.gravity)
     # every joint's torque is the statics of the equilibrium (the legs' weights included)
     return replace(_with(result, loads, notes), hold=hold, joint_torques=coordinate_torques(sys, sol.evaluation))
-
-
-def _rigid_chain(exc: StiffnessError) -> bool:
-    """Is this the elastic model's refusal of a rigid lower-mobility chain between held bodies?"""
-    return "constrained directions is infinite" in exc.problem
 
 
 def _with(result: StiffnessResult, loads, notes: tuple) -> StiffnessResult:

@@ -55,6 +55,12 @@ ROUND_OFF_FLOOR = 1e-9  # a residual below this that stops halving (STALL steps)
 STALL = 3
 
 
+class RigidChainError(StiffnessError):
+    """A chain with fewer coordinates than the analysis space and no structural compliance runs
+    between two held bodies: its stiffness in the constrained directions is infinite, and the
+    elastic model has no solution (the rigid-leg analysis still has one)."""
+
+
 @dataclass(frozen=True, eq=False)
 class System:
     """Which unknowns and equations a problem has: chains (coordinates, wrench), free bodies."""
@@ -88,7 +94,7 @@ def system(layout: ElasticLayout, free_ees: bool = False, held: frozenset = froz
     prescribed = tuple(b for b in bodies if b in used and b != base and b not in free)
     for c in layout.chains:
         if c.n < len(layout.rows) and c.chain.start not in free and c.chain.end not in free:
-            raise StiffnessError(mech.files, f"chain '{c.chain.name}'",
+            raise RigidChainError(mech.files, f"chain '{c.chain.name}'",
                                  f"has {c.chain.connectivity} joints and no structural compliance for a "
                                  f"{len(layout.rows)}-dimensional analysis: its stiffness in the constrained "
                                  "directions is infinite; add <pm2e:beam>, <pm2e:cross_flexure> or <pm2e:compliance> "

@@ -22,12 +22,12 @@ from ..labelled import LabelledVector, analysis_rows
 from ..model.graph import mechanism_graph
 from ..model.mechanism import Mechanism
 from .elastic import elastic_layout, rigid_state
-from .equilibrium import origin_wrench, rest_values, solve, system
+from .equilibrium import RigidChainError, origin_wrench, rest_values, solve, system
 from .loads import NO_LOADS, Loads, check_loads
 from .pm2e_jacobian import pm2e_axes
 from .result import StiffnessResult
 from .subspace import restrict, split_vector
-from .tangent import elastic_stiffness
+from .tangent import elastic_stiffness, tangent_result
 
 DEFAULT_STEPS = 10
 MAX_HALVINGS = 5  # an increment Newton cannot solve is retried in up to 32 sub-steps
@@ -54,9 +54,13 @@ class LargeDeflection:
     holding: dict  # end-effector -> the holding wrench (6, at its reference point, world axes)
     loads: Loads
     increments: tuple  # Increment per step
-    residual: float  # of the last equilibrium (relative)
     deformation: dict  # element name -> delta (6, its frame) at the deflected equilibrium
     path: tuple = ()  # the equilibrium configuration after each increment (joint values, EE placements; no Data)
+
+    @property
+    def residual(self) -> float:
+        """The last equilibrium's residual (relative)."""
+        return self.increments[-1].residual
 
 
 def holding_wrenches(mech: Mechanism, sys, sol) -> dict:
@@ -99,7 +103,7 @@ def _increment(mech, free, state, rest, applied, s0: float, s1: float, warm: boo
     joint passes its limits, halve the step (down to 1/2^MAX_HALVINGS of it) before giving up.
     Returns the state, the Newton steps taken, the last residual and the sub-steps used."""
     parts, iterations, done = 1, 0, 0
-    start = state
+    start, warm_start = state, warm
     while done < parts:
         s = s0 + (s1 - s0) * (done + 1) / parts
         try:
@@ -116,7 +120,7 @@ def _increment(mech, free, state, rest, applied, s0: float, s1: float, warm: boo
         if parts >= 2 ** MAX_HALVINGS:
             halved = f" (also in {parts} sub-steps)" if parts > 1 else ""
             raise StiffnessError(mech.files, where, problem + halved)
-        parts, done, state = 2 * parts, 0, start  # start the increment again, in twice as many steps
+        parts, done, state, warm = 2 * parts, 0, start, warm_start  # the increment again, in twice as many steps
     return state, iterations, sol.residual, parts
 
 
@@ -136,7 +140,7 @@ def deflect(mech: Mechanism, cfg: Configuration, loads: Loads, steps: int = DEFA
     rest = rest_values(mech, cfg)
     try:
         held = system(layout, free_ees=False)
-    except StiffnessError:  # a rigid lower-mobility chain: the pose is taken as it is, held by nothing
+    except RigidChainError:  # a rigid lower-mobility chain: the pose is taken as it is, held by nothing
         held = None
     start = rigid_state(layout, cfg)
     if held is not None:
@@ -146,8 +150,7 @@ def deflect(mech: Mechanism, cfg: Configuration, loads: Loads, steps: int = DEFA
     else:
         hold, state = {name: np.zeros(6) for name in mech.end_effectors}, start
     notes = []
-    if held is not None and _negative_curvature(mech, elastic_stiffness(mech, state.cfg, structural, torsion, "ee",
-                                                                         NO_LOADS, rest)) is not None:
+    if held is not None and _negative_curvature(mech, tangent_result(mech, held, sol0)) is not None:
         notes.append("the start pose is an unstable equilibrium under the wrench that holds it (the symmetric part "
                      "of K there has a negative eigenvalue): the deflection follows one branch of it")
     free = system(layout, free_ees=True)
@@ -158,25 +161,26 @@ def deflect(mech: Mechanism, cfg: Configuration, loads: Loads, steps: int = DEFA
                      None if loads.gravity is None else s * np.asarray(loads.gravity, dtype=float),
                      {j: s * v for j, v in loads.torques.items()})
 
-    for n in (steps, 4 * steps, 16 * steps):
-        end, K, increments, path = _follow(mech, free, state, rest, applied, n, held is not None, structural, torsion)
+    for count in sorted({min(k * steps, MAX_STEPS) for k in (1, 4, 16)}):
+        end, K, increments, path = _follow(mech, free, state, rest, applied, count, held is not None, structural,
+                                           torsion)
         curvature = _negative_curvature(mech, K)
         if curvature is None or notes:
             break
     if curvature is not None and not notes:
         raise StiffnessError(mech.files, "the deflected equilibrium", f"the equilibrium reached is unstable (the "
                              f"symmetric part of K has the eigenvalue {curvature:.3g}, lengths scaled by the "
-                             f"mechanism's size), also in {n} increments: the load passes a limit point (snap-through, "
-                             "buckling) that load control cannot follow")
-    if n != steps:
+                             f"mechanism's size), also in {count} increments: the load passes a limit point "
+                             "(snap-through, buckling) that load control cannot follow")
+    if count != steps:
         notes.append(f"in {steps} increments the equilibrium reached was unstable (a limit point jumped); the load "
-                     f"was applied again in {n}")
+                     f"was applied again in {count}")
     if curvature is not None:
         notes.append(f"the deflected equilibrium is unstable too (the symmetric part of K has the eigenvalue "
                      f"{curvature:.3g}, lengths scaled by the mechanism's size)")
     rows = analysis_rows(mech.planar)
-    disp = np.concatenate([finite_twist(cfg.ee[n], end.cfg.ee[n], cfg.reference_point(n),
-                                        end.cfg.reference_point(n))[list(rows)] for n in mech.end_effectors])
+    disp = np.concatenate([finite_twist(cfg.ee[e], end.cfg.ee[e], cfg.reference_point(e),
+                                        end.cfg.reference_point(e))[list(rows)] for e in mech.end_effectors])
     deformation = {ec.element.name: ec.U @ end.eta[ec.element.name] for c in layout.chains for _, ec in c.elements}
     axes = pm2e_axes(mech, mechanism_graph(mech))
     deflected = with_kinematics(mech, replace(end.cfg, pose_name=None))
@@ -187,8 +191,8 @@ def deflect(mech: Mechanism, cfg: Configuration, loads: Loads, steps: int = DEFA
     except ModelError as exc:
         raise StiffnessError(mech.files, "the deflected equilibrium", f"{exc.problem}: the load takes the "
                              "mechanism to a singular pose") from None
-    return LargeDeflection(cfg, deflected, displacement, restricted, hold, loads, tuple(increments),
-                           increments[-1].residual, deformation, tuple(path))
+    return LargeDeflection(cfg, deflected, displacement, restricted, hold, loads, tuple(increments), deformation,
+                           tuple(path))
 
 
 def _follow(mech, free, state, rest, applied, steps: int, warm: bool, structural: bool, torsion):

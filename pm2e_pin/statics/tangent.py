@@ -57,13 +57,22 @@ def elastic_stiffness(mech: Mechanism, cfg: Configuration, structural: bool = Tr
     layout = elastic_layout(mech, structural, torsion)
     sys = system(layout)
     rest = rest_values(mech, cfg) if rest is None else rest
+    sol = solve(sys, rigid_state(layout, cfg), rest, replace(loads, wrenches={}))
+    return tangent_result(mech, sys, sol, frame, loads, notes)
+
+
+def tangent_result(mech: Mechanism, sys: System, sol: Solution, frame: str = "ee", loads: Loads = NO_LOADS,
+                   notes: tuple = ()) -> StiffnessResult:
+    """The result of :func:`elastic_stiffness` from a solved equilibrium with the end-effectors
+    held (``sys``): K_O = Y A^-1 B - Z condensed on them, mapped to ``frame`` (Eq. 6.26) with the
+    moment-arm term of the body-fixed reference points."""
+    layout = sys.layout
     interior = replace(loads, wrenches={})
-    sol = solve(sys, rigid_state(layout, cfg), rest, interior)
     state, ev = sol.state, sol.evaluation
     K0 = origin_stiffness(sys, ev)
     K0_el = origin_stiffness(sys, ev, elastic=True)
     W0 = origin_wrench(sys, ev)  # the chains and the end-effectors' own weights
-    W0_chains = W0 - _ee_weights(sys, state, interior)
+    W0_chains = W0 - _ee_weights(sys, ev, interior)
     frames = frame_points(mech, state.cfg, frame)
     Ad = frame_adjoint(mech, frames)
     K = Ad.T @ K0 @ Ad + moment_arm_term(mech, frames, W0)
@@ -71,21 +80,17 @@ def elastic_stiffness(mech: Mechanism, cfg: Configuration, structural: bool = Tr
     axes = pm2e_axes(mech, mechanism_graph(mech))
     return StiffnessResult(LabelledMatrix(K, axes, axes), LabelledVector(Ad.T @ W0_chains, axes),
                            LabelledMatrix(K_el, axes, axes), LabelledMatrix(K - K_el, axes, axes), "exact", "ee",
-                           with_kinematics(mech, state.cfg), {}, structural, torsion, frame,
+                           with_kinematics(mech, state.cfg), {}, layout.structural, layout.torsion, frame,
                            coordinate_torques(sys, ev), loads if loads else None, notes, state)
 
 
-
-def _ee_weights(sys: System, state, loads: Loads) -> np.ndarray:
-    """The end-effectors' own weights at the origin, stacked like :func:`origin_wrench`."""
-    import pinocchio as pin
+def _ee_weights(sys: System, ev, loads: Loads) -> np.ndarray:
+    """The end-effectors' own weights at the origin, stacked like :func:`origin_wrench` (from the
+    evaluation's kinematics)."""
     rows = list(sys.layout.rows)
-    model = sys.layout.mech.model
-    data = pin.Data(model)
-    pin.forwardKinematics(model, data, state.cfg.q)
     out = []
     for b in end_effector_blocks(sys):
-        w = body_weight(sys.layout.mech, data, sys.bodies[b], loads.gravity)
+        w = body_weight(sys.layout.mech, ev.data, sys.bodies[b], loads.gravity)
         out.append(np.zeros(len(rows)) if w is None else w[0][rows])
     return np.concatenate(out)
 
@@ -106,9 +111,9 @@ def coordinate_torques(sys: System, ev) -> dict:
 # ----------------------------------------------------------------------------- holding a load
 
 
-def actuated_coordinates(sys: System) -> frozenset:
-    """(chain, coordinate) of every actuated joint."""
-    return frozenset((cl.chain.name, k) for cl in sys.layout.chains
+def actuated_coordinates(layout) -> frozenset:
+    """(chain, coordinate) of every actuated joint of an :class:`~.elastic.ElasticLayout`."""
+    return frozenset((cl.chain.name, k) for cl in layout.chains
                      for k, j in zip(cl.joint_coordinate, cl.chain.joints) if j.role.role == "actuated")
 
 
@@ -124,7 +129,7 @@ def loaded_equilibrium(mech: Mechanism, cfg: Configuration, loads: Loads, struct
     without an actuated joint cannot hold an arbitrary load at a pose: :class:`StiffnessError`.
     """
     layout = elastic_layout(mech, structural, torsion)
-    held = actuated_coordinates(system(layout, free_ees=True))
+    held = actuated_coordinates(layout)
     pose = cfg.label
     if not held:
         raise StiffnessError(mech.files, "loads", f"the mechanism has no actuated joint, so it cannot hold the load "
@@ -158,9 +163,8 @@ def holding_notes(mech: Mechanism, cfg: Configuration, sol: Solution, loading: s
     actuated = sum(1 for c in mech.chains for j in c.joints if j.role.role == "actuated")
     if actuated > mob.dof:
         notes.append(f"redundant actuation ({actuated} actuated joints for {mob.dof} degree{'s' * (mob.dof != 1)} of "
-                     "freedom): statics "
-                     "alone leaves the actuators' torques indeterminate; the elastic model decides them by "
-                     "compatibility (the servo, joint and structural stiffnesses)")
+                     "freedom): statics alone leaves the actuators' torques indeterminate; the elastic model decides "
+                     "them by compatibility (the servo, joint and structural stiffnesses)")
     if mob.overconstrained:
         notes.append(f"overconstrained legs ({mob.redundant} redundant constraints): the wrenches in the constrained "
                      "directions are statically indeterminate; the elastic model decides them by compatibility")
