@@ -76,14 +76,15 @@ def ee_prefix(mech: Mechanism, ee: str) -> str:
     return "" if len(names) == 1 else f"e{names.index(ee) + 1}."
 
 
-def parse_wrench(mech: Mechanism, text: str, where: str = "--wrench", ee: str | None = None) -> LabelledVector:
+def parse_wrench(mech: Mechanism, text: str, where: str = "--wrench", ee: str | None = None,
+                 error=WrenchError) -> LabelledVector:
     """``fx=..,fy=..,mz=..`` (N, N m) into a wrench on the axes of one end-effector.
 
     Omitted components are zero; names outside the analysis space (``fz`` for a planar
-    model) are errors naming the allowed ones.
+    model) are errors (``error``) naming the allowed ones.
     """
     names = wrench_names(mech.planar)
-    values = parse_assignments(text, names, where, "wrench component", WrenchError)
+    values = parse_assignments(text, names, where, "wrench component", error)
     prefix = ee_prefix(mech, ee) if ee is not None else ""
     axes = axes_for(mech.planar, prefix)
     by_axis = {prefix + WRENCH_NAMES[n]: v for n, v in values.items()}

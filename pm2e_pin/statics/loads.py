@@ -17,13 +17,11 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import LoadError
-from ..labelled import axes_for
+from ..labelled import SPATIAL_AXES, axes_for
 from ..model.mechanism import Mechanism
 from ..model.poses import parse_assignments
+from .deflection import WRENCH_NAMES, parse_wrench
 
-#: wrench component names -> axis labels of the analysis space
-WRENCH_NAMES = {"mx": "rx", "my": "ry", "mz": "rz", "fx": "x", "fy": "y", "fz": "z"}
-_SPATIAL_INDEX = {"rx": 0, "ry": 1, "rz": 2, "x": 3, "y": 4, "z": 5}
 
 
 @dataclass(frozen=True)
@@ -74,12 +72,10 @@ HOLDS = ("actuators", "fixture")
 
 def parse_wrench_text(mech: Mechanism, text: str, where: str) -> np.ndarray:
     """``fx=..,mz=..`` into a 6-vector [m; f] (thesis order); planar models take fx, fy, mz."""
-    names = tuple(n for n, a in WRENCH_NAMES.items() if a in axes_for(mech.planar))
-    values = parse_assignments(text, names, where, "wrench component", LoadError)
-    w = np.zeros(6)
-    for name, v in values.items():
-        w[_SPATIAL_INDEX[WRENCH_NAMES[name]]] = v
-    return w
+    w = parse_wrench(mech, text, where, error=LoadError)
+    out = np.zeros(6)
+    out[[SPATIAL_AXES.index(a) for a in w.axes]] = w.values
+    return out
 
 
 def parse_gravity(mech: Mechanism, text: str, where: str = "--gravity") -> np.ndarray:

@@ -21,7 +21,7 @@ from ..kinematics.screws import brackets, skew, twist_shift, twists_at, wrench_s
 from ..labelled import LabelledMatrix, LabelledVector, analysis_rows
 from ..model.elements import chain_items
 from ..model.mechanism import Mechanism
-from .elastic import weight_rate
+from .elastic import body_weight, weight_rate
 from .frames import check_frame, frame_adjoint, frame_points, moment_arm_term
 from .joint_space import chain_torques, elastic_joint_stiffness
 from .loading import (
@@ -104,10 +104,12 @@ def graph_stiffness(mech: Mechanism, cfg: Configuration, loading: str = "thesis"
     n = len(mech.end_effectors) * mech.dim
     elastic = _elastic_part(mech, cfg, jac, structural, torsion)
     W_n = leg_wrenches(cfg, jac, torques)
-    if gravity is not None:  # the other terminal links' weights reach the end-effectors through M_t
-        for t, w in body_weights(mech, cfg, jac, gravity).items():
-            if t not in jac.graph.ee_links:
-                W_n[t] = W_n[t] + w
+    weights = terminal_weights(mech, cfg, jac, gravity) if gravity is not None else {}
+    rows = list(analysis_rows(mech.planar))
+    shift = wrench_shift(np.asarray(jac.point, dtype=float))
+    for t, (w, _, _) in weights.items():  # the other terminal links' weights reach the end-effectors through M_t
+        if t not in jac.graph.ee_links:
+            W_n[t] = W_n[t] + (shift @ w)[rows]
     W0 = ee_wrenches_at_origin(jac, W_n)
     load = np.zeros((n, n))
     if loading != "none":
@@ -117,7 +119,7 @@ def graph_stiffness(mech: Mechanism, cfg: Configuration, loading: str = "thesis"
     frames = frame_points(mech, cfg, frame)
     Ad = frame_adjoint(mech, frames, jac.point)
     if gravity is not None and loading != "none":  # a loading term: the weights turn with the legs
-        load = load + gravity_stiffness(mech, cfg, jac, gravity)
+        load = load + gravity_stiffness(mech, cfg, jac, gravity, weights)
     if one and frame == "ee":  # the analysis point already: Ad = I (and no inf * 0 where K overflows)
         K_el, K_ld = elastic, load
     else:
@@ -134,11 +136,12 @@ def graph_stiffness(mech: Mechanism, cfg: Configuration, loading: str = "thesis"
                            joint_torques(mech, jac, cfg, torques))
 
 
-def gravity_stiffness(mech, cfg, jac: Pm2eJacobian, gravity: np.ndarray) -> np.ndarray:
+def gravity_stiffness(mech, cfg, jac: Pm2eJacobian, gravity: np.ndarray, weights: dict) -> np.ndarray:
     """The weights' part of K at the analysis point (Eq. 2.25 with tau_e including -g(q)):
     B_b^T J_i^-T (dg/dq)_i J_i^-1 B_b over the legs (Pinocchio's derivative of the generalized
     gravity, on the legs' real joints), and each terminal link's weight w = [c x f; f] as it turns
-    about the analysis point (fixed in space): -d w / dt = -Gamma(f, c)."""
+    about the analysis point (fixed in space): -d w / dt = -Gamma(f, c); ``weights`` those of
+    :func:`terminal_weights`."""
     model = pin.Model(mech.model)
     model.gravity = pin.Motion(np.asarray(gravity, dtype=float), np.zeros(3))
     data = pin.Data(model)
@@ -151,33 +154,24 @@ def gravity_stiffness(mech, cfg, jac: Pm2eJacobian, gravity: np.ndarray) -> np.n
         nj = len(c.idx_v)  # virtual joints after them carry no weight of their own
         G[:nj, :nj] = dg[np.ix_(c.idx_v, c.idx_v)]
         K += B.T @ s.inverse_jacobian.T @ G @ s.inverse_jacobian @ B
-    pin.forwardKinematics(model, data, cfg.q)
     X = twist_shift(-np.asarray(jac.point, dtype=float))  # twists at the point -> at the origin
-    for t in jac.graph.terminal_links:
-        body = mech.bodies.get(t)
-        if body is None or body.is_base or model.inertias[body.joint_id].mass <= 0:
-            continue
-        inertia = model.inertias[body.joint_id]
-        c = data.oMi[body.joint_id].act(inertia.lever)
-        Kw = -(np.linalg.inv(X).T @ weight_rate(inertia.mass * np.asarray(gravity), c) @ X)[np.ix_(rows, rows)]
+    for t, (_, f, c) in weights.items():
+        Kw = -(np.linalg.inv(X).T @ weight_rate(f, c) @ X)[np.ix_(rows, rows)]
         K += jac.B(t).T @ Kw @ jac.B(t)
     return K
 
 
-def body_weights(mech, cfg, jac: Pm2eJacobian, gravity: np.ndarray) -> dict:
-    """terminal link -> its weight as a wrench at the analysis point (analysis rows)."""
-    rows = list(analysis_rows(mech.planar))
+def terminal_weights(mech, cfg, jac: Pm2eJacobian, gravity: np.ndarray) -> dict:
+    """terminal link -> (its weight as a wrench at the world origin, the force, the centre of mass),
+    for the terminal links with a mass (the elastic model's :func:`~.elastic.body_weight`)."""
     data = pin.Data(mech.model)
     pin.forwardKinematics(mech.model, data, cfg.q)
     out = {}
     for t in jac.graph.terminal_links:
         body = mech.bodies.get(t)
-        inertia = mech.model.inertias[body.joint_id] if body is not None and not body.is_base else None
-        if inertia is None or inertia.mass <= 0:
-            continue
-        c = data.oMi[body.joint_id].act(inertia.lever)
-        f = inertia.mass * np.asarray(gravity, dtype=float)
-        out[t] = (wrench_shift(np.asarray(jac.point, dtype=float)) @ np.concatenate((np.cross(c, f), f)))[rows]
+        weight = body_weight(mech, data, body, np.asarray(gravity, dtype=float)) if body is not None else None
+        if weight is not None:
+            out[t] = weight
     return out
 
 
