@@ -115,11 +115,17 @@ def applied_wrench(mech: Mechanism, wrench: str | None = None, ee_wrenches: tupl
 # ----------------------------------------------------------------------------- analysis
 
 
+def length_scaling(mech: Mechanism, axes, q: np.ndarray) -> np.ndarray:
+    """S = diag(1 for a rotation, the mechanism's size for a translation): S K S is all in N m,
+    so that its entries, eigenvalues and condition number compare."""
+    length = mechanism_size(mech, q)
+    return np.diag([1.0 if is_rotational(a) else length for a in axes])
+
+
 def _scaled(mech: Mechanism, result) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
     """(S, K' = S K S with lengths scaled by the mechanism's size, its singular values, its condition number)."""
     K = result.K
-    length = mechanism_size(mech, result.configuration.q)
-    S = np.diag([1.0 if is_rotational(a) else length for a in K.rows])  # K' = S K S, all in N m
+    S = length_scaling(mech, K.rows, result.configuration.q)
     Ks = S @ K.values @ S
     s = np.linalg.svd(Ks, compute_uv=False)
     return S, Ks, s, float(s[0] / s[-1]) if s[-1] > 0 else float("inf")

@@ -44,7 +44,9 @@ from .elastic import (
     body_placement,
     body_weight,
     chain_kinematics,
+    elastic_layout,
     graph_bodies,
+    rigid_state,
     weight_rate,
 )
 from .loads import NO_LOADS, Loads
@@ -542,7 +544,6 @@ def held_equilibrium(mech, cfg: Configuration, structural: bool = True, torsion:
                      loads: Loads = NO_LOADS, geometric: bool = True) -> tuple[System, Solution]:
     """The elastic equilibrium with the end-effectors held at ``cfg`` (every other coordinate and
     free body settles), from the rigid assembly."""
-    from .elastic import elastic_layout, rigid_state
     layout = elastic_layout(mech, structural, torsion)
     sys = system(layout)
     return sys, solve(sys, rigid_state(layout, cfg), rest_values(mech, cfg), loads, geometric=geometric)

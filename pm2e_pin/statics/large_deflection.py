@@ -21,12 +21,13 @@ from ..kinematics.assembly import Configuration, with_kinematics
 from ..labelled import LabelledVector, analysis_rows
 from ..model.graph import mechanism_graph
 from ..model.mechanism import Mechanism
+from .deflection import length_scaling
 from .elastic import elastic_layout, rigid_state
 from .equilibrium import RigidChainError, origin_wrench, rest_values, solve, system
 from .loads import NO_LOADS, Loads, check_loads
 from .pm2e_jacobian import pm2e_axes
 from .result import StiffnessResult
-from .subspace import restrict, split_vector
+from .subspace import restrict, restrict_matrix, split_vector
 from .tangent import elastic_stiffness, tangent_result
 
 DEFAULT_STEPS = 10
@@ -218,13 +219,8 @@ def _negative_curvature(mech: Mechanism, result) -> float | None:
     scaled by the mechanism's size), or None where it is positive semi-definite to round-off. For a
     conservative system that symmetric part is the Hessian of the potential (docs/loading-term.md,
     the symmetry law), so a negative eigenvalue is an unstable equilibrium."""
-    from ..kinematics.assembly import mechanism_size
-    from ..labelled import is_rotational
-    from .subspace import declared_axes
-    K = result.K
-    keep = [K.rows.index(a) for a in declared_axes(mech)]
-    size = mechanism_size(mech, result.configuration.q)
-    S = np.diag([1.0 if is_rotational(K.rows[i]) else size for i in keep])
-    Ks = S @ K.values[np.ix_(keep, keep)] @ S
+    K = restrict_matrix(mech, result.K)
+    S = length_scaling(mech, K.rows, result.configuration.q)
+    Ks = S @ K.values @ S
     w = np.linalg.eigvalsh((Ks + Ks.T) / 2)
     return float(w[0]) if w[0] < -STABILITY_TOL * max(abs(w[-1]), abs(w[0])) else None

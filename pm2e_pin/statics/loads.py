@@ -23,7 +23,6 @@ from ..model.poses import parse_assignments
 from .deflection import WRENCH_NAMES, parse_wrench
 
 
-
 @dataclass(frozen=True)
 class Loads:
     """What acts on the mechanism besides its springs.

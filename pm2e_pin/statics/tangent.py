@@ -24,6 +24,7 @@ import numpy as np
 
 from ..errors import StiffnessError
 from ..kinematics.assembly import Configuration, with_kinematics
+from ..kinematics.jacobians import mobility
 from ..labelled import LabelledMatrix, LabelledVector
 from ..model.graph import mechanism_graph
 from ..model.mechanism import Mechanism
@@ -157,7 +158,6 @@ def holding_notes(mech: Mechanism, cfg: Configuration, sol: Solution, loading: s
     actuation, overconstrained legs) and what holding the load did to the pose: how far each
     end-effector's reference point settled (the structure deflecting, passive joints giving way),
     and where K is taken (``exact``: there; ``thesis``, ``none``: at the pose, their rigid legs)."""
-    from ..kinematics.jacobians import mobility
     notes = []
     mob = mobility(mech, cfg)
     actuated = sum(1 for c in mech.chains for j in c.joints if j.role.role == "actuated")
