@@ -56,9 +56,10 @@ class Configuration:
         return float(self.q[mech.model.idx_qs[jid]])
 
 
-def with_kinematics(mech: Mechanism, cfg: Configuration) -> Configuration:
-    """``cfg`` with its Pinocchio data computed (joint and frame placements, joint Jacobians)."""
-    data = pin.Data(mech.model)
+def with_kinematics(mech: Mechanism, cfg: Configuration, data: pin.Data | None = None) -> Configuration:
+    """``cfg`` with its Pinocchio data computed (joint and frame placements, joint Jacobians), in
+    ``data`` if given (a ``Data`` of the model that nothing else uses any more)."""
+    data = pin.Data(mech.model) if data is None else data
     pin.computeJointJacobians(mech.model, data, cfg.q)
     pin.updateFramePlacements(mech.model, data)
     return replace(cfg, data=data)

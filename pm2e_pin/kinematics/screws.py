@@ -11,6 +11,7 @@ inverse (Eqs. 2.4-2.6).
 """
 from __future__ import annotations
 
+import math
 from functools import lru_cache
 
 import numpy as np
@@ -173,40 +174,104 @@ def log_twist(M: pin.SE3) -> np.ndarray:
     return pin.log6(M).vector[_PIN]
 
 
-def right_jacobian(xi: np.ndarray) -> np.ndarray:
-    """J_r(xi) with exp(xi + d) = exp(xi) exp(J_r(xi) d) (thesis order), Pinocchio's Jexp6."""
-    return pin.Jexp6(pin.Motion(np.asarray(xi, dtype=float)[_PIN]))[np.ix_(_PIN, _PIN)]
-
-
 def adjoint(M: pin.SE3) -> np.ndarray:
-    """6x6 map of twists in the frame M (at its origin, its axes) to twists at the world origin."""
-    return adjoint_to(M, np.zeros(3))
+    """6x6 map of twists in the frame M (at its origin, its axes) to twists at the world origin
+    (Pinocchio's action matrix, reordered)."""
+    return M.action[_PIN][:, _PIN]
 
 
-def right_jacobian_derivatives(xi: np.ndarray, directions: np.ndarray, tol: float = 1e-17) -> np.ndarray:
-    """``D[b] = d J_r(xi) / d xi . directions[:, b]`` (r x 6 x 6).
+def skews(vs: np.ndarray) -> np.ndarray:
+    """skew(v) of each row of ``vs`` (n x 3): n x 3 x 3."""
+    S = np.zeros((vs.shape[0], 3, 3))
+    S[:, 0, 1], S[:, 0, 2], S[:, 1, 2] = -vs[:, 2], vs[:, 1], -vs[:, 0]
+    S[:, 1, 0], S[:, 2, 0], S[:, 2, 1] = vs[:, 2], -vs[:, 1], vs[:, 0]
+    return S
 
-    J_r(xi) = phi(A) with A = -ad(xi) and phi(A) = sum_k A^k / (k+1)!; its derivative along
-    E = -ad(d) is the upper-right block of phi([[A, E], [0, A]]), i.e. sum_k Q_k / (k+1)! with
-    Q_1 = E, Q_(k+1) = A Q_k + E A^k, summed until a term falls below ``tol`` (a few terms for the
-    small deformations of structural elements).
+
+def adjoints(H: np.ndarray) -> np.ndarray:
+    """:func:`adjoint` of each placement (n x 4 x 4 homogeneous matrices): n x 6 x 6, thesis order,
+    [[R, 0], [[p]x R, R]]."""
+    R, p = H[:, :3, :3], H[:, :3, 3]
+    Ad = np.zeros((H.shape[0], 6, 6))
+    Ad[:, :3, :3] = Ad[:, 3:, 3:] = R
+    Ad[:, 3:, :3] = skews(p) @ R
+    return Ad
+
+
+def inverses(H: np.ndarray) -> np.ndarray:
+    """The inverse of each placement (n x 4 x 4 homogeneous matrices)."""
+    Rt = np.swapaxes(H[:, :3, :3], 1, 2)
+    out = np.zeros_like(H)
+    out[:, :3, :3] = Rt
+    out[:, :3, 3] = -np.einsum("nij,nj->ni", Rt, H[:, :3, 3])
+    out[:, 3, 3] = 1.0
+    return out
+
+
+def ads(xis: np.ndarray) -> np.ndarray:
+    """ad(xi) of each row of ``xis`` (n x 6): n x 6 x 6 (:func:`ad`, batched)."""
+    A = np.zeros((xis.shape[0], 6, 6))
+    A[:, :3, :3] = A[:, 3:, 3:] = skews(xis[:, :3])
+    A[:, 3:, :3] = skews(xis[:, 3:])
+    return A
+
+
+#: -ad(e_c) of the unit twists e_c: the derivative of -ad(xi) along xi_c
+_MINUS_AD_UNIT = -ads(np.eye(6))
+SERIES_TOL = 1e-17  # what the terms left out of a power series may add up to, relative
+SERIES_TERMS = 60  # at most; enough for |rotation| up to about 2 pi (elements deform far less)
+
+
+def _series_terms(A: np.ndarray, derivative: bool) -> int:
+    """How many terms of sum_k A^k / (k+1)! (its derivative: sum_k k A^(k-1) / (k+1)!) leave out less
+    than SERIES_TOL: with a = max |A| (the row-sum norm, submultiplicative), the terms after K add up
+    to at most a^(K+1) e^a / (K+2)! (the derivative: (K+1) a^K e^a / (K+2)!)."""
+    a = float(np.abs(A).sum(axis=-1).max(initial=0.0))
+    if not a < 20.0:  # a diverging Newton step (or non-finite): as many terms as allowed, refused by the caller
+        return SERIES_TERMS
+    bound, K = np.exp(a), 0
+    while K < SERIES_TERMS:
+        tail = (K + 1) * a ** K if derivative else a ** (K + 1)
+        if tail * bound / math.factorial(K + 2) < SERIES_TOL:
+            break
+        K += 1
+    return K
+
+
+def right_jacobians(xis: np.ndarray) -> np.ndarray:
+    """J_r(xi) of each row of ``xis`` (n x 6, thesis order): n x 6 x 6, with
+    exp(xi + d) = exp(xi) exp(J_r(xi) d).
+
+    J_r(xi) = sum_k A^k / (k+1)!, A = -ad(xi) (Pinocchio's Jexp6, reordered, to round-off; a test
+    compares them), by Horner's rule to as many terms as :func:`_series_terms` asks, for all the
+    elements of a mechanism at once (the elastic model evaluates them in every Newton step).
     """
-    r = directions.shape[1]
-    A = -ad(xi)
-    E = np.empty((r, 6, 6))
-    for b in range(r):
-        E[b] = -ad(directions[:, b])
-    P = np.eye(6)  # A^(k-1)
-    Q = E.copy()  # the upper-right block of B^k
-    total = Q / 2.0
-    scale = 2.0
+    A = -ads(np.asarray(xis, dtype=float))
+    eye = np.eye(6)
     with np.errstate(over="ignore", invalid="ignore"):  # a diverging Newton step: non-finite, refused by its caller
-        for k in range(2, 40):
-            P = P @ A
-            Q = A @ Q + E @ P
+        J = np.broadcast_to(eye, A.shape)
+        for k in range(_series_terms(A, False), 0, -1):  # I + A/2 (I + A/3 (I + ...))
+            J = eye + (A @ J) / (k + 1)
+    return np.array(J)
+
+
+def right_jacobian_form_derivatives(xis: np.ndarray, mus: np.ndarray) -> np.ndarray:
+    """N[i, c, j] = d (mu_i . J_r(xi_i))_j / d xi_c for each row of ``xis`` and ``mus`` (n x 6):
+    the derivative of the work of the wrench mu_i (the element's frame) on J_r(xi_i), n x 6 x 6.
+
+    With A = -ad(xi) and E_c = -ad(e_c), d J_r / d xi_c = sum_k S_k(E_c) / (k+1)!, S_k the
+    upper-right block of [[A, E_c], [0, A]]^k: S_1 = E_c, S_(k+1) = S_k A + A^k E_c. Contracted with
+    mu from the left, mu S_(k+1) = (mu S_k) A + (mu A^k) E_c needs row vectors only.
+    """
+    A = -ads(np.asarray(xis, dtype=float))
+    p = np.asarray(mus, dtype=float)  # mu A^(k-1)
+    s = np.einsum("ni,cij->ncj", p, _MINUS_AD_UNIT)  # mu S_1
+    total = s / 2.0
+    scale = 2.0
+    with np.errstate(over="ignore", invalid="ignore"):
+        for k in range(2, _series_terms(A, True) + 1):
+            p = np.einsum("ni,nij->nj", p, A)
+            s = s @ A + np.einsum("ni,cij->ncj", p, _MINUS_AD_UNIT)
             scale *= k + 1
-            term = Q / scale
-            total += term
-            if not np.abs(term).max() >= tol:  # converged (or not finite)
-                break
+            total += s / scale
     return total

@@ -29,21 +29,31 @@ with t_k its twist (world origin) and tau_k = -dU/dy_k plus given joint torques;
 balances the wrenches of its chains and its weight. Nothing is assumed about the constrained
 directions: the wrenches there follow from compatibility of the elements.
 
-This module gives the model's coordinates (:class:`ElasticLayout`), a state
+This module gives the model's coordinates (:class:`ElasticLayout`) and a state
 (:class:`ElasticState`: joint values, element deformations, chain wrenches) with its deformed
-kinematics (:func:`chain_kinematics`) and its equilibrium residuals (:func:`residuals`);
-:mod:`.equilibrium` solves it and :mod:`.tangent` differentiates it.
+kinematics (:func:`deformed_kinematics`); :mod:`.equilibrium` writes its equilibrium equations and
+solves them, :mod:`.tangent` differentiates them.
 """
 from __future__ import annotations
 
 import weakref
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 import pinocchio as pin
 
 from ..kinematics.assembly import Configuration
-from ..kinematics.screws import adjoint, exp_twist, from_pinocchio, log_twist, right_jacobian, skew
+from ..kinematics.screws import (
+    adjoint,
+    adjoints,
+    exp_twist,
+    from_pinocchio,
+    inverses,
+    log_twist,
+    right_jacobians,
+    skew,
+)
 from ..labelled import analysis_rows
 from ..model.elements import StructuralElement, chain_items
 from ..model.mechanism import Mechanism
@@ -83,9 +93,35 @@ class ChainLayout:
     joint_coordinate: tuple  # coordinate index of each real joint (chain order)
     joint_axes: tuple  # each real joint's motion in its own frame (Pinocchio order, 6)
 
-    @property
+    @cached_property
     def elements(self) -> list[tuple[int, ElementCoordinates]]:
         return [(i, it) for i, (kind, it) in enumerate(self.items) if kind == "element"]
+
+    @cached_property
+    def upstream(self) -> np.ndarray:
+        """1 where coordinate l moves coordinate k's twist ([k, l]: l's item upstream of k's, or the same
+        element), else 0 (n x n)."""
+        return (self.item_of[None, :] <= self.item_of[:, None]).astype(float)
+
+    @cached_property
+    def stiffness(self) -> np.ndarray:
+        """H = -d tau / dy: the joints' spring stiffnesses (Eq. 2.27) and the elements' K_eta (Eq. 3.12), n x n."""
+        H = np.zeros((self.n, self.n))
+        for i, (kind, it) in enumerate(self.items):
+            o = self.offsets[i]
+            if kind == "joint":
+                j = self.chain.joints[it]
+                H[o, o] = j.role.stiffness if j.role.elastic else 0.0
+            elif kind == "element":
+                H[o:o + it.size, o:o + it.size] = it.stiffness
+        return H
+
+    @cached_property
+    def springs(self) -> tuple:
+        """The elastic joints as (coordinate indices, stiffnesses, q indices, names)."""
+        js = [(k, j) for k, j in zip(self.joint_coordinate, self.chain.joints) if j.role.elastic]
+        return (np.array([k for k, _ in js], dtype=int), np.array([j.role.stiffness for _, j in js]),
+                np.array([j.idx_q for _, j in js], dtype=int), [j.name for _, j in js])
 
 
 @dataclass(frozen=True, eq=False)
@@ -102,7 +138,7 @@ class ElasticLayout:
     def size(self) -> int:
         return sum(c.n for c in self.chains)
 
-    @property
+    @cached_property
     def stiffest(self) -> float:
         """The largest joint stiffness or element stiffness (N m/rad, N/m): a scale for residuals."""
         values = [j.role.stiffness for c in self.chains for j in c.chain.joints if j.role.elastic]
@@ -111,6 +147,84 @@ class ElasticLayout:
 
     def chain(self, name: str) -> ChainLayout:
         return next(c for c in self.chains if c.chain.name == name)
+
+    @cached_property
+    def plan(self) -> KinematicPlan:
+        return _kinematic_plan(self)
+
+
+@dataclass(frozen=True, eq=False)
+class KinematicPlan:
+    """Where every chain's joints and elements sit among the stacked coordinates of all chains (the
+    chains' coordinates one after the other), so that :func:`chain_kinematics` computes them for the
+    whole mechanism at once."""
+
+    chain_columns: tuple  # per chain: the slice of its coordinates
+    joint_ids: np.ndarray  # Pinocchio joint of every real joint (chain order, chain after chain)
+    joint_axes: np.ndarray  # nj x 6: each one's motion in its own frame, thesis order
+    joint_columns: np.ndarray  # its column
+    joint_after: np.ndarray  # the element whose displacement it follows (its chain's last one upstream; ne: none)
+    weights: tuple  # (joint index, chain index, item index, mass, COM in the joint's frame) of massive links
+    carriers: tuple  # per element: (True, frame id) for a frame, (False, joint id) for a joint's parent side
+    local: np.ndarray  # ne x 4 x 4: each element's frame on its carrier
+    element_chain: np.ndarray  # the chain of each element
+    first: np.ndarray  # is it its chain's first element
+    element_columns: tuple  # the slice of its coordinates
+    last_element: tuple  # per chain: its last element (ne: none)
+    U: np.ndarray  # ne x 6 x 6: each element's compliant directions, padded with zero columns
+    element_coordinates: tuple  # (coordinate, element, column of U) of every element coordinate
+    element_blocks: tuple  # (coordinate k, coordinate l, element, a, b) of every entry of the elements' r x r blocks
+
+
+def _kinematic_plan(layout: ElasticLayout) -> KinematicPlan:
+    model = layout.mech.model
+    cols, ids, axes, jcols, after, weights = [], [], [], [], [], []
+    carriers, local, echain, first, ecols, last, Us = [], [], [], [], [], [], []
+    start = 0
+    for c, cl in enumerate(layout.chains):
+        cols.append(slice(start, start + cl.n))
+        previous = None
+        for i, (kind, it) in enumerate(cl.items):
+            o = start + cl.offsets[i]
+            if kind == "joint":
+                j = cl.chain.joints[it]
+                inertia = model.inertias[j.joint_id]
+                if inertia.mass > 0:
+                    weights.append((len(ids), c, i, float(inertia.mass), np.array(inertia.lever)))
+                ids.append(j.joint_id)
+                axes.append(from_pinocchio(cl.joint_axes[it]))
+                jcols.append(o)
+                after.append(previous)
+            elif kind == "element":
+                el = it.element
+                carriers.append((True, el.frame_id) if el.frame_id is not None else (False, model.parents[el.joint_id]))
+                Us.append(np.pad(it.U, ((0, 0), (0, 6 - it.size))))
+                local.append(el.placement.homogeneous)
+                echain.append(c)
+                first.append(previous is None)
+                ecols.append(slice(o, o + it.size))
+                previous = len(local) - 1
+        last.append(previous)
+        start += cl.n
+    ne = len(local)
+    return KinematicPlan(tuple(cols), np.array(ids, dtype=int), np.array(axes).reshape(-1, 6),
+                         np.array(jcols, dtype=int), np.array([ne if a is None else a for a in after], dtype=int),
+                         tuple(weights), tuple(carriers),
+                         np.array(local).reshape(-1, 4, 4), np.array(echain, dtype=int), np.array(first, dtype=bool),
+                         tuple(ecols), tuple(ne if a is None else a for a in last), np.array(Us).reshape(-1, 6, 6),
+                         _indices([(c.start + a, e, a) for e, c in enumerate(ecols) for a in _span(c)], 3),
+                         _indices([(c.start + a, c.start + b, e, a, b) for e, c in enumerate(ecols)
+                                   for a in _span(c) for b in _span(c)], 5))
+
+
+def _span(cols: slice) -> range:
+    return range(cols.stop - cols.start)
+
+
+def _indices(rows: list, width: int) -> tuple:
+    """Columns of integer index arrays from a list of index tuples."""
+    table = np.array(rows, dtype=int).reshape(-1, width)
+    return tuple(table[:, i] for i in range(width))
 
 
 _LAYOUTS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
@@ -195,6 +309,12 @@ class ElasticState:
     wrenches: dict = field(default_factory=dict)  # chain name -> lambda (6, thesis order, world origin)
     pairs: dict = field(default_factory=dict)  # chain name -> rotation (3x3, world) of its closure's pair
 
+    @cached_property
+    def deformations(self) -> np.ndarray:
+        """delta = U eta of every element, in the layout's order (chain after chain; n_elements x 6)."""
+        deltas = [ec.U @ self.eta[ec.element.name] for c in self.layout.chains for _, ec in c.elements]
+        return np.array(deltas).reshape(-1, 6)
+
     def deformation(self, name: str) -> np.ndarray:
         """delta = U eta of an element (6, its frame, thesis order)."""
         for c in self.layout.chains:
@@ -235,70 +355,83 @@ def joint_axis_local(model: pin.Model, joint_id: int) -> np.ndarray:
 
 
 @dataclass(frozen=True, eq=False)
-class ChainKinematics:
-    """One chain at a state, all at the world origin, thesis order: what its equilibrium needs."""
+class Kinematics:
+    """The deformed mechanism at a state, all at the world origin, thesis order, every chain's
+    coordinates stacked (:class:`KinematicPlan`): what the equilibrium equations need."""
 
-    layout: ChainLayout
-    twists: np.ndarray  # 6 x n: t_k, the twist of each coordinate
-    closure: np.ndarray  # 6: the twist taking the chain's end body frame to the chain's tip (zero when closed)
-    weights: list  # (item index, weight wrench w at the origin, force f, COM c) of the chain's links
-    element_frames: dict  # element name -> world placement of its downstream frame F_e exp(delta)
-    jr: dict  # element name -> J_r(delta_e)
+    layout: ElasticLayout
+    twists: np.ndarray  # 6 x coordinates: t_k, the twist of each coordinate
+    closures: np.ndarray  # chains x 6: the twist taking each chain's end body frame to its tip (zero when closed)
+    weights: list  # with gravity, per massive link of the plan: (weight wrench w at the origin, force f, COM c)
+    element_adjoints: np.ndarray  # elements x 6 x 6: Ad of each one's downstream frame F_e exp(delta)
+
+    def chain_twists(self, name: str) -> np.ndarray:
+        """The twists of one chain's coordinates (6 x n)."""
+        c = next(i for i, cl in enumerate(self.layout.chains) if cl.chain.name == name)
+        return self.twists[:, self.layout.plan.chain_columns[c]]
 
 
-def chain_kinematics(state: ElasticState, data: pin.Data, gravity: np.ndarray | None = None) -> dict:
-    """Per chain (name -> :class:`ChainKinematics`): the deformed chain at the state.
+def deformed_kinematics(state: ElasticState, data: pin.Data, gravity: np.ndarray | None = None) -> Kinematics:
+    """The deformed mechanism at the state (:class:`Kinematics`).
 
     ``data`` holds the rigid kinematics at ``state.cfg.q`` (forward kinematics and frame
     placements). An element moves what is downstream of it by D_e = F_e exp(delta_e) F_e^-1 (F_e its
     frame at the rigid placement), so a frame downstream of the elements e1, e2, ... is
     D_e1 D_e2 ... times its rigid placement, and a joint's twist is the adjoint of that product
-    applied to its rigid twist. An element on the chain's end body is taken on the chain's last
-    link at the same place relative to the loop frame (the same deformation: D_e does not depend on
-    the side its frame is fixed to).
+    applied to its rigid twist; an element's twists are Ad(D F_e exp(delta_e)) J_r(delta_e) U
+    (Eq. 3.12's directions), D the product upstream of it. An element on the chain's end body is
+    taken on the chain's last link at the same place relative to the loop frame (the same
+    deformation: D_e does not depend on the side its frame is fixed to). All chains are computed
+    at once (:class:`KinematicPlan`).
     """
-    mech = state.layout.mech
-    model = mech.model
-    out = {}
-    for cl in state.layout.chains:
-        chain = cl.chain
-        goal = _goal(mech, state.cfg, data, chain)
-        D = pin.SE3.Identity()
-        twists = np.zeros((6, cl.n))
-        weights, frames, jrs = [], {}, {}
+    layout = state.layout
+    mech = layout.mech
+    plan = layout.plan
+    goals = [_goal(mech, state.cfg, data, cl.chain) for cl in layout.chains]
+    tips = [data.oMf[cl.chain.tip_frame] for cl in layout.chains]
+    T = np.empty((6, sum(cl.n for cl in layout.chains)))
+    Mj = np.array([data.oMi[int(j)].homogeneous for j in plan.joint_ids]).reshape(-1, 4, 4)
+    rigid = (adjoints(Mj) @ plan.joint_axes[:, :, None])[:, :, 0]  # each joint's twist, rigid chain
+    ne = len(plan.local)
+    D = np.broadcast_to(np.eye(4), (ne + 1, 4, 4)).copy()  # D[e]: the product up to element e; D[ne] = I
+    Ad_down = np.zeros((0, 6, 6))
+    if ne:
+        deltas = state.deformations
+        carrier = np.array([(data.oMf[i] if frame else data.oMi[i]).homogeneous for frame, i in plan.carriers])
+        F = carrier @ plan.local
+        for e in np.flatnonzero([ec.on_end_body for cl in layout.chains for _, ec in cl.elements]):
+            c = plan.element_chain[e]  # on the last link, where the rigid chain's tip meets the loop frame
+            F[e] = (tips[c] * goals[c].inverse()).homogeneous @ F[e]
+        E = np.array([exp_twist(d).homogeneous for d in deltas])
+        G = F @ E @ inverses(F)  # F exp(delta) F^-1
+        for e in range(ne):
+            D[e] = G[e] if plan.first[e] else D[e - 1] @ G[e]
+        before = np.where(plan.first[:, None, None], np.eye(4), D[np.arange(ne) - 1])
+        Ad_down = adjoints(before @ F @ E)
+        k, e, a = plan.element_coordinates
+        T[:, k] = (Ad_down @ right_jacobians(deltas) @ plan.U)[e, :, a].T
+        T[:, plan.joint_columns] = (adjoints(D)[plan.joint_after] @ rigid[:, :, None])[:, :, 0].T
+    else:
+        T[:, plan.joint_columns] = rigid.T
+    weights = []
+    if gravity is not None:
+        for jj, c, item, mass, lever in plan.weights:
+            com = (D[plan.joint_after[jj]] @ (Mj[jj] @ np.append(lever, 1.0)))[:3]
+            f = mass * gravity
+            weights.append((np.concatenate((np.cross(com, f), f)), f, com))
+    closures = np.empty((len(layout.chains), 6))
+    for c, cl in enumerate(layout.chains):
+        chain, goal = cl.chain, goals[c]
+        tip = pin.SE3(D[plan.last_element[c]] @ tips[c].homogeneous)
         for i, (kind, it) in enumerate(cl.items):
-            o = cl.offsets[i]
             if kind == "pair":  # a rotation about a world axis through the tip point
                 axis = np.eye(3)[:, it]
-                twists[:, o] = np.concatenate((axis, np.cross((D * data.oMf[chain.tip_frame]).translation, axis)))
-            elif kind == "joint":
-                j = chain.joints[it]
-                rigid = from_pinocchio(data.oMi[j.joint_id].act(pin.Motion(cl.joint_axes[it])).vector)
-                twists[:, o] = adjoint(D) @ rigid
-                inertia = model.inertias[j.joint_id]
-                if gravity is not None and inertia.mass > 0:
-                    c = D.act(data.oMi[j.joint_id].act(inertia.lever))
-                    f = inertia.mass * gravity
-                    weights.append((i, np.concatenate((np.cross(c, f), f)), f, c))
-            else:
-                ec = it
-                name = ec.element.name
-                delta = ec.U @ state.eta[name]
-                F = element_placement(model, data, ec.element)
-                if ec.on_end_body:  # on the last link, where the rigid chain's tip meets the loop frame
-                    F = data.oMf[chain.tip_frame] * (goal.inverse() * F)
-                E = exp_twist(delta)
-                jr = right_jacobian(delta)
-                F_down = D * F * E
-                twists[:, o:o + ec.size] = adjoint(F_down) @ jr @ ec.U
-                D = D * F * E * F.inverse()
-                frames[name], jrs[name] = F_down, jr
-        tip = D * data.oMf[chain.tip_frame]
+                o = plan.chain_columns[c].start + cl.offsets[i]
+                T[:3, o], T[3:, o] = axis, np.cross(tip.translation, axis)
         if chain.name in state.pairs:
             tip = pin.SE3(state.pairs[chain.name] @ tip.rotation, tip.translation)
-        closure = adjoint(goal) @ log_twist(goal.inverse() * tip)
-        out[chain.name] = ChainKinematics(cl, twists, closure, weights, frames, jrs)
-    return out
+        closures[c] = adjoint(goal) @ log_twist(goal.inverse() * tip)
+    return Kinematics(layout, T, closures, weights, Ad_down)
 
 
 def _goal(mech: Mechanism, cfg: Configuration, data: pin.Data, chain: Chain) -> pin.SE3:

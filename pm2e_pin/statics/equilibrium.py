@@ -20,7 +20,9 @@ differences, :func:`pm2e_pin.statics.finite_difference.elastic_stiffness_fd`).
 """
 from __future__ import annotations
 
+import weakref
 from dataclasses import dataclass, replace
+from functools import cached_property
 
 import numpy as np
 import pinocchio as pin
@@ -29,9 +31,9 @@ from ..errors import StiffnessError
 from ..kinematics.assembly import Configuration
 from ..kinematics.screws import (
     adjoint,
-    brackets,
+    cross,
     exp_twist,
-    right_jacobian_derivatives,
+    right_jacobian_form_derivatives,
     to_pinocchio,
     twist_shift,
     wrench_shift,
@@ -43,7 +45,7 @@ from .elastic import (
     ElasticState,
     body_placement,
     body_weight,
-    chain_kinematics,
+    deformed_kinematics,
     elastic_layout,
     graph_bodies,
     rigid_state,
@@ -84,10 +86,119 @@ class System:
     def size(self) -> int:
         return sum(c.n + self.m for c in self.layout.chains) + self.m * len(self.free)
 
+    @cached_property
+    def stacking(self) -> Stacking:
+        return _stacking(self)
+
+    def body_rows(self, name: str):
+        """("u", row) of a free body's balance and twist, ("p", row) of a prescribed body's wrench and
+        twist, or None (the base)."""
+        if name in self.body_offset:
+            return "u", self.body_offset[name]
+        if name in self.prescribed:
+            return "p", self.m * self.prescribed.index(name)
+        return None
+
+
+@dataclass(frozen=True, eq=False)
+class Stacking:
+    """The unknowns and equations of a :class:`System` for all chains at once: the chains'
+    coordinates stacked one after the other (:class:`~.elastic.KinematicPlan`), where each one's
+    increment and balance sit in the unknowns, and the parts of the Jacobian that do not change."""
+
+    cu: np.ndarray  # the unknown (and balance equation) of each coordinate
+    lu: np.ndarray  # chains x m: the unknowns of each chain's wrench (and its closure equations)
+    chain_of: np.ndarray  # the chain of each coordinate
+    upstream: np.ndarray  # [k, l] 1 where l moves k's twist within a chain (:attr:`ChainLayout.upstream`)
+    held: np.ndarray  # the coordinates kept at their value
+    weight_masks: np.ndarray  # massive links x coordinates: 1 where the link is downstream of the coordinate
+    springs: tuple  # (coordinates, stiffnesses, q indices, names) of the elastic joints
+    joint_coordinate: dict  # joint name -> its coordinate
+    joint_coordinates: np.ndarray  # every real joint's coordinate
+    joint_idx_v: np.ndarray  # and its velocity index in Pinocchio's model
+    pairs: dict  # chain name -> (coordinates, world axes) of its closure's pair
+    element_coordinates: np.ndarray  # every element's coordinates, element after element
+    element_slices: tuple  # (element name, its part of element_coordinates)
+    element_stiffness: np.ndarray  # the elements' K_eta, block-diagonal over element_coordinates
+    A0: np.ndarray  # the constant part of A: H (Eqs. 2.27, 3.12), the bodies' +-I in closures and balances
+    B0: np.ndarray
+    Y0: np.ndarray
+
+
+def _stacking(sys: System) -> Stacking:
+    layout, m = sys.layout, sys.m
+    plan = layout.plan
+    N, P = sys.size, len(sys.prescribed)
+    cu, lu, chain_of, held = [], [], [], []
+    Nc = sum(cl.n for cl in layout.chains)
+    upstream = np.zeros((Nc, Nc))
+    springs = ([], [], [], [])
+    joint_coordinate, el_coords, el_blocks, el_slices, joint_v, pairs = {}, [], [], [], [], {}
+    A0, B0, Y0 = np.zeros((N, N)), np.zeros((N, m * P)), np.zeros((m * P, N))
+    for c, cl in enumerate(layout.chains):
+        o, cols = sys.chain_offset[cl.chain.name], plan.chain_columns[c]
+        cu += range(o, o + cl.n)
+        lu.append(range(o + cl.n, o + cl.n + m))
+        chain_of += [c] * cl.n
+        upstream[cols, cols] = cl.upstream
+        A0[o:o + cl.n, o:o + cl.n] = cl.stiffness
+        held += [cols.start + kk for kk in range(cl.n) if (cl.chain.name, kk) in sys.held]
+        for kk, j in zip(cl.joint_coordinate, cl.chain.joints):
+            joint_coordinate[j.name] = cols.start + kk
+            joint_v.append(j.idx_v)
+            if j.role.elastic:
+                for part, value in zip(springs, (cols.start + kk, j.role.stiffness, j.idx_q, j.name)):
+                    part.append(value)
+        for i, ec in cl.elements:
+            el_slices.append((ec.element.name, slice(len(el_coords), len(el_coords) + ec.size)))
+            el_coords += range(cols.start + cl.offsets[i], cols.start + cl.offsets[i] + ec.size)
+            el_blocks.append(ec.stiffness)
+        pair = [(cols.start + cl.offsets[i], it) for i, (kind, it) in enumerate(cl.items) if kind == "pair"]
+        if pair:
+            coordinates, axes = zip(*pair)
+            pairs[cl.chain.name] = (np.array(coordinates, dtype=int), np.array(axes, dtype=int))
+        # closures T dy + V_start - V_end; the bodies' balances +lambda (end body), -lambda (start body)
+        closure = slice(o + cl.n, o + cl.n + m)
+        for name, sign in ((cl.chain.start, 1.0), (cl.chain.end, -1.0)):
+            where = sys.body_rows(name)
+            if where is None:
+                continue
+            kind, r0 = where
+            (A0 if kind == "u" else B0)[closure, r0:r0 + m] += sign * np.eye(m)
+            (A0 if kind == "u" else Y0)[r0:r0 + m, closure] -= sign * np.eye(m)
+    chain_of = np.array(chain_of, dtype=int)
+    masks = np.zeros((len(plan.weights), Nc))
+    for w, (_, c, item, _, _) in enumerate(plan.weights):
+        cols = plan.chain_columns[c]
+        masks[w, cols] = layout.chains[c].item_of <= item
+    K_el = np.zeros((len(el_coords), len(el_coords)))
+    a = 0
+    for Kb in el_blocks:
+        K_el[a:a + len(Kb), a:a + len(Kb)] = Kb
+        a += len(Kb)
+    return Stacking(np.array(cu, dtype=int), np.array([list(r) for r in lu], dtype=int).reshape(-1, m), chain_of,
+                    upstream, np.array(held, dtype=int), masks,
+                    (np.array(springs[0], dtype=int), np.array(springs[1], dtype=float),
+                     np.array(springs[2], dtype=int), springs[3]),
+                    joint_coordinate, np.array(list(joint_coordinate.values()), dtype=int),
+                    np.array(joint_v, dtype=int), pairs, np.array(el_coords, dtype=int), tuple(el_slices), K_el,
+                    A0, B0, Y0)
+
+
+_SYSTEMS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
 
 def system(layout: ElasticLayout, free_ees: bool = False, held: frozenset = frozenset()) -> System:
     """The unknowns of an equilibrium: end-effectors held (``free_ees`` False) or free, other
-    terminal links always free; ``held``: coordinates kept at their value."""
+    terminal links always free; ``held``: coordinates kept at their value (cached per layout)."""
+    cache = _SYSTEMS.setdefault(layout, {})
+    key = (free_ees, frozenset(held))
+    if key not in cache:
+        cache[key] = _system(layout, free_ees, frozenset(held))
+    return cache[key]
+
+
+def _system(layout: ElasticLayout, free_ees: bool, held: frozenset) -> System:
     mech = layout.mech
     bodies = graph_bodies(mech)
     base = mech.source.tree.root
@@ -128,7 +239,7 @@ class Evaluation:
     W: dict  # prescribed body -> wrench the mechanism applies on it (6, world origin), its loads included
     Y: np.ndarray | None
     Z: np.ndarray | None
-    torques: dict  # (chain, coordinate) -> tau_k (the generalized force the coordinate's balance uses)
+    torques: dict  # chain name -> tau_k per coordinate (the generalized force its balance uses)
     transmitted: dict  # chain name -> Lambda per coordinate (6 x n)
     load_terms: tuple | None = None  # (A, B, Y, Z) parts of the load terms (zero with geometric=False)
     data: object = None  # the pin.Data of the rigid kinematics at the state (for reuse within a solve)
@@ -145,9 +256,12 @@ def rest_values(mech, cfg: Configuration) -> dict:
 
 
 def evaluate(sys: System, state: ElasticState, rest: dict, loads: Loads = NO_LOADS, jacobian: bool = True,
-             geometric: bool = True, same_kinematics: Evaluation | None = None) -> Evaluation:
+             geometric: bool = True, same_kinematics: Evaluation | None = None,
+             data: pin.Data | None = None) -> Evaluation:
     """Residual (and Jacobian) of the equilibrium equations at ``state``; ``same_kinematics``: an
-    evaluation at a state that differs from this one in its wrenches only, whose kinematics are reused."""
+    evaluation at a state that differs from this one in its wrenches only, whose kinematics are reused;
+    ``data``: a Pinocchio ``Data`` of the model to compute the rigid kinematics in (a solve reuses
+    one; the evaluation's ``data`` is then valid until the next kinematics computed in it)."""
     layout, mech, m = sys.layout, sys.layout.mech, sys.m
     model = mech.model
     rows = list(layout.rows)
@@ -155,136 +269,119 @@ def evaluate(sys: System, state: ElasticState, rest: dict, loads: Loads = NO_LOA
     if same_kinematics is not None:
         data, kin = same_kinematics.data, same_kinematics.kin
     else:
-        data = pin.Data(model)
-        pin.forwardKinematics(model, data, state.cfg.q)
-        pin.updateFramePlacements(model, data)
-        kin = chain_kinematics(state, data, g)
+        data = pin.Data(model) if data is None else data
+        rigid_kinematics(model, data, state.cfg.q)
+        kin = deformed_kinematics(state, data, g)
+    st = sys.stacking
+    chains = layout.chains
     N, P = sys.size, len(sys.prescribed)
+    T = kin.twists  # 6 x all coordinates
+    lam = np.array([state.wrenches[cl.chain.name] for cl in chains]).T  # 6 x chains
+    weights = kin.weights  # massive links, in the plan's order
+    # the wrench transmitted through each coordinate: its chain's lambda minus the weights downstream of it
+    Lam = lam[:, st.chain_of]
+    if weights:
+        Lam = Lam - np.array([w for w, _, _ in weights]).T @ st.weight_masks
+    tau = _coordinate_torques(st, state, rest, loads)
     R = np.zeros(N)
-    A = np.zeros((N, N)) if jacobian else None
-    B = np.zeros((N, m * P)) if jacobian else None
-    Y = np.zeros((m * P, N)) if jacobian else None
-    Z = np.zeros((m * P, m * P)) if jacobian else None
-    # the load terms (G_Lambda, G_w, the end-effector loads' rates) apart, so that the elastic part
-    # of K (the same equations without them) comes from the same evaluation
-    Ag, Bg, Yg, Zg = (np.zeros_like(X) if jacobian else None for X in (A, B, Y, Z))
+    R[st.cu] = np.einsum("ik,ik->k", Lam, T) - tau  # Lambda_k . t_k = tau_k (Eq. 2.12 per coordinate)
+    R[st.cu[st.held]] = 0.0
+    R[st.lu] = kin.closures[:, rows]
     W = {b: np.zeros(6) for b in sys.prescribed}
-    body_rows = {b: sys.body_offset[b] for b in sys.free}
-    presc_rows = {b: m * i for i, b in enumerate(sys.prescribed)}
-    torques, transmitted = {}, {}
-
-    def body_cols(name):  # ("unknown", offset) / ("prescribed", offset) / None (the base)
-        if name in sys.body_offset:
-            return "u", sys.body_offset[name]
-        if name in presc_rows:
-            return "p", presc_rows[name]
-        return None
 
     def add_to_body(name, vec):
         """Add a wrench (6) to a body's balance (a free body) or to its output wrench (a prescribed one)."""
-        if name in body_rows:
-            R[body_rows[name]:body_rows[name] + m] += vec[rows]
+        if name in sys.body_offset:
+            R[sys.body_offset[name]:sys.body_offset[name] + m] += vec[rows]
         elif name in W:
             W[name] += vec
 
-    for cl in layout.chains:
-        chain = cl.chain
-        k = kin[chain.name]
-        T6 = k.twists
-        T = T6[rows]
-        o = sys.chain_offset[chain.name]
-        n = cl.n
-        lam6 = state.wrenches[chain.name]
-        # transmitted wrench per coordinate: lambda minus the weights downstream of it
-        Lam = np.repeat(lam6[:, None], n, axis=1)
-        for item, w, f, c in k.weights:
-            Lam[:, cl.item_of <= item] -= w[:, None]
-        transmitted[chain.name] = Lam
-        tau = _coordinate_torques(cl, state, rest, loads)
-        balance = np.einsum("ik,ik->k", Lam, T6) - tau
-        for kk in range(n):
-            torques[(chain.name, kk)] = tau[kk]
-        R[o:o + n] = balance
-        R[o + n:o + n + m] = k.closure[rows]
-        held = [kk for kk in range(n) if (chain.name, kk) in sys.held]
-        for kk in held:
-            R[o + kk] = 0.0
-        # what the chain applies on its bodies: lambda on the end body, -Lambda_0 on the start body
-        lam0 = lam6 - sum((w for _, w, _, _ in k.weights), np.zeros(6))
-        add_to_body(chain.end, lam6)
-        add_to_body(chain.start, -lam0)
-        if not jacobian:
-            continue
-        # --- Jacobian: coordinate balances
-        A[o:o + n, o:o + n] = _stiffness_block(cl, state)
+    cols = layout.plan.chain_columns
+    for c, cl in enumerate(chains):  # lambda on the end body, -Lambda_0 on the start body
+        add_to_body(cl.chain.end, lam[:, c])
+        add_to_body(cl.chain.start, -Lam[:, cols[c].start])
+    transmitted = {cl.chain.name: Lam[:, cols[c]] for c, cl in enumerate(chains)}
+    torques = {cl.chain.name: tau[cols[c]] for c, cl in enumerate(chains)}
+    A = B = Y = Z = Ag = Bg = Yg = Zg = None
+    if jacobian:
+        A, B, Y, Z = st.A0.copy(), st.B0.copy(), st.Y0.copy(), np.zeros((m * P, m * P))
+        # the load terms (G_Lambda, G_w, the end-effector loads' rates) apart, so that the elastic part
+        # of K (the same equations without them) comes from the same evaluation
+        Ag, Bg, Yg, Zg = (np.zeros_like(X) for X in (A, B, Y, Z))
+        TT = T[rows].T  # coordinates x m
+        A[st.cu[:, None], st.lu[st.chain_of]] = TT  # the balances' lambda . t_k
+        A[st.lu[st.chain_of], st.cu[:, None]] = TT  # the closures' T dy
         if geometric:
-            Mg = _geometric_block(cl, k, Lam, state)
-            for item, w, f, c in k.weights:
-                Gm = weight_rate(f, c)
-                idx = np.flatnonzero(cl.item_of <= item)  # coordinates upstream of the link
-                Mg[np.ix_(idx, idx)] -= T6[:, idx].T @ Gm @ T6[:, idx]
-            Ag[o:o + n, o:o + n] = Mg
-        A[o:o + n, o + n:o + n + m] = T.T
-        # start body's motion turns every twist of the chain and moves its links
-        sc = body_cols(chain.start)
-        if sc is not None and geometric:
-            E = np.einsum("ck,ckd->kd", Lam, brackets(np.eye(6), T6))  # E[k] . V = Lambda_k . [V, t_k]
-            for item, w, f, c in k.weights:
-                Gm = weight_rate(f, c)
-                idx = np.flatnonzero(cl.item_of <= item)
-                E[idx] -= T6[:, idx].T @ Gm
-            _put(Ag, Bg, sc, slice(o, o + n), E[:, rows])
-        # closures: T dy + V_start - V_end
-        A[o + n:o + n + m, o:o + n] = T
-        if sc is not None:
-            _put(A, B, sc, slice(o + n, o + n + m), np.eye(m))
-        ec = body_cols(chain.end)
-        if ec is not None:
-            _put(A, B, ec, slice(o + n, o + n + m), -np.eye(m))
-        for kk in held:
-            A[o + kk, :] = Ag[o + kk, :] = 0.0
-            A[o + kk, o + kk] = 1.0
-            B[o + kk, :] = Bg[o + kk, :] = 0.0
-        # bodies' balances: +dlambda on the end body, -(dlambda - sum dw) on the start body
-        for name, sign in ((chain.end, 1.0), (chain.start, -1.0)):
-            cols = body_cols(name)
-            if cols is None:
-                continue
-            target_A, r0 = (A, body_rows[name]) if cols[0] == "u" else (Y, presc_rows[name])
-            target_A[r0:r0 + m, o + n:o + n + m] += sign * np.eye(m)
-        sname = chain.start
-        scols = body_cols(sname)
-        if scols is not None and k.weights and geometric:
-            target, r0 = (Ag, body_rows[sname]) if scols[0] == "u" else (Yg, presc_rows[sname])
-            total = np.zeros((6, 6))
-            for item, w, f, c in k.weights:
-                Gm = weight_rate(f, c)
-                total += Gm
-                idx = np.flatnonzero(cl.item_of <= item)
-                target[r0:r0 + m, o + idx] += (Gm @ T6[:, idx])[rows]
-            # the links move with the start body too
-            _put_body(Ag, Zg, scols, scols, r0, (total[np.ix_(rows, rows)]))
+            _load_terms(sys, st, kin, state, T, Lam, weights, Ag, Bg, Yg, Zg)
+        for X in (A, Ag, B, Bg):  # a held coordinate: dy = 0
+            X[st.cu[st.held]] = 0.0
+        A[st.cu[st.held], st.cu[st.held]] = 1.0
     # bodies' own weights and loads
     for name in sys.free + sys.prescribed:
         body = sys.bodies[name]
         wb = body_weight(mech, data, body, g)
         ext = _external_wrench(mech, state.cfg, data, body, loads) if name in sys.free else None
+        where = sys.body_rows(name)
         if wb is not None:
             add_to_body(name, wb[0])
             if jacobian and geometric:
-                cols = body_cols(name)
-                r0 = body_rows[name] if name in body_rows else presc_rows[name]
-                _put_body(Ag, Zg, cols, cols, r0, weight_rate(wb[1], wb[2])[np.ix_(rows, rows)])
+                _put_body(Ag, Zg, where, weight_rate(wb[1], wb[2])[np.ix_(rows, rows)])
         if ext is not None:
             add_to_body(name, ext[0])
             if jacobian and geometric and ext[1] is not None:
-                cols = body_cols(name)
-                _put_body(Ag, Zg, cols, cols, body_rows[name], ext[1][np.ix_(rows, rows)])
+                _put_body(Ag, Zg, where, ext[1][np.ix_(rows, rows)])
     if jacobian and geometric:
         _hold_undeclared_directions(sys, state, None, Ag, Bg, constrained=0.0)
         A, B, Y, Z = A + Ag, B + Bg, Y + Yg, Z + Zg
     _hold_undeclared_directions(sys, state, R, A, B)
     return Evaluation(state, kin, R, A, B, W, Y, Z, torques, transmitted, (Ag, Bg, Yg, Zg), data)
+
+
+def _load_terms(sys: System, st: Stacking, kin: dict, state: ElasticState, T: np.ndarray, Lam: np.ndarray,
+                weights: list, Ag, Bg, Yg, Zg) -> None:
+    """The load terms of the Jacobian: G_Lambda, G_w of the coordinates' balances, and what a start
+    body's motion does to its chains (it turns their twists and moves their links).
+
+    A coordinate l upstream of k turns t_k about t_l: d t_k / d y_l = [t_l, t_k], and
+    Lambda_k . [t_l, t_k] = t_l . Q_k with Q_k = M(Lambda_k) t_k = [w x m + v x f; w x f]
+    (:func:`~pm2e_pin.kinematics.screws.bracket_form`, (m, f) = Lambda_k, (w, v) = t_k): one product
+    for all chains. Within an element (twists Ad(F exp(delta)) J_r(delta) U), d xi_a / d eta_b =
+    [xi_b, xi_a] + Ad(F exp(delta)) (dJ_r / d eta_b) U e_a (:func:`_element_forms`).
+    """
+    layout, m = sys.layout, sys.m
+    rows = list(layout.rows)
+    plan = layout.plan
+    w, v, mo, f = T[:3], T[3:], Lam[:3], Lam[3:]
+    Q = np.concatenate((cross(w, mo) + cross(v, f), cross(w, f)))
+    G = (Q.T @ T) * st.upstream  # [k, l] = Lambda_k . [t_l, t_k]
+    if len(plan.local):
+        rows_k, cols_l, e, a, b = plan.element_blocks
+        G[rows_k, cols_l] += _element_forms(layout, state, kin, Lam)[e, a, b]
+    for wi, (_, fw, com) in enumerate(weights):  # the links' weights, moving with the coordinates upstream
+        idx = np.flatnonzero(st.weight_masks[wi])
+        Gm = weight_rate(fw, com)
+        G[np.ix_(idx, idx)] -= T[:, idx].T @ Gm @ T[:, idx]
+    Ag[np.ix_(st.cu, st.cu)] = G
+    for c, cl in enumerate(layout.chains):  # a start body's motion turns the chain and moves its links
+        where = sys.body_rows(cl.chain.start)
+        if where is None:
+            continue
+        cols = plan.chain_columns[c]
+        E = Q[:, cols].T.copy()  # E[k] . V = Lambda_k . [V, t_k]
+        total = np.zeros((6, 6))
+        for (_, wc, item, _, _), (_, fw, com) in zip(plan.weights, weights):
+            if wc != c:
+                continue
+            Gm = weight_rate(fw, com)
+            total += Gm
+            idx = np.flatnonzero(cl.item_of <= item)
+            E[idx] -= T[:, cols][:, idx].T @ Gm
+            target, r0 = (Ag, where[1]) if where[0] == "u" else (Yg, where[1])
+            target[r0:r0 + m, st.cu[cols][idx]] += (Gm @ T[:, cols][:, idx])[rows]
+        kind, c0 = where
+        (Ag if kind == "u" else Bg)[st.cu[cols], c0:c0 + m] += E[:, rows]
+        if total.any():  # the links move with the start body too
+            _put_body(Ag, Zg, where, total[np.ix_(rows, rows)])
 
 
 def _hold_undeclared_directions(sys: System, state: ElasticState, R, A, B, constrained: float = 1.0) -> None:
@@ -321,72 +418,45 @@ def _hold_undeclared_directions(sys: System, state: ElasticState, R, A, B, const
                 B[r0 + i] = 0.0
 
 
-def _put(A, B, cols, rows_slice, block):
-    kind, c0 = cols
-    width = block.shape[1]
-    (A if kind == "u" else B)[rows_slice, c0:c0 + width] += block
-
-
-def _put_body(A, Z, row_cols, col_cols, r0, block):
-    """A block in the balance of a body (rows r0:r0+m of A for a free body, of Z for a prescribed one)
-    against that body's own twist."""
-    kind, c0 = col_cols
+def _put_body(A, Z, where, block):
+    """A block in the balance of a body (``where``: :meth:`System.body_rows`) against that body's own
+    twist: in A for a free body, in Z for a prescribed one."""
+    kind, r0 = where
     m = block.shape[0]
-    if row_cols[0] == "u":
-        A[r0:r0 + m, c0:c0 + m] += block
-    else:
-        Z[r0:r0 + m, c0:c0 + m] += block
+    (A if kind == "u" else Z)[r0:r0 + m, r0:r0 + m] += block
 
 
-def _coordinate_torques(cl, state: ElasticState, rest: dict, loads: Loads) -> np.ndarray:
-    """tau_k of every coordinate: -k (q - q0) plus given torques for joints, -K_eta eta for elements."""
-    tau = np.zeros(cl.n)
-    q = state.cfg.q
-    for i, (kind, it) in enumerate(cl.items):
-        o = cl.offsets[i]
-        if kind == "joint":
-            j = cl.chain.joints[it]
-            if j.role.elastic:
-                tau[o] = -j.role.stiffness * (q[j.idx_q] - rest[j.name])
-            tau[o] += loads.torques.get(j.name, 0.0)
-        elif kind == "element":
-            tau[o:o + it.size] = -it.stiffness @ state.eta[it.element.name]
+def _coordinate_torques(st: Stacking, state: ElasticState, rest: dict, loads: Loads) -> np.ndarray:
+    """tau_k of every coordinate (stacked): -k (q - q0) plus given torques for joints (Eq. 2.27),
+    -K_eta eta for elements (Eq. 3.12)."""
+    tau = np.zeros(len(st.cu))
+    coords, k, idx_q, names = st.springs
+    if len(coords):
+        tau[coords] = -k * (state.cfg.q[idx_q] - np.array([rest[name] for name in names]))
+    for name, value in loads.torques.items():
+        if name in st.joint_coordinate:
+            tau[st.joint_coordinate[name]] += value
+    if len(st.element_coordinates):
+        eta = np.concatenate([state.eta[ec.element.name] for cl in state.layout.chains for _, ec in cl.elements])
+        tau[st.element_coordinates] = -st.element_stiffness @ eta
     return tau
 
 
-def _stiffness_block(cl, state: ElasticState) -> np.ndarray:
-    """H = -d tau / dy: the joints' stiffnesses and the elements' K_eta."""
-    H = np.zeros((cl.n, cl.n))
-    for i, (kind, it) in enumerate(cl.items):
-        o = cl.offsets[i]
-        if kind == "joint":
-            j = cl.chain.joints[it]
-            H[o, o] = j.role.stiffness if j.role.elastic else 0.0
-        elif kind == "element":
-            H[o:o + it.size, o:o + it.size] = it.stiffness
-    return H
+def _element_forms(layout: ElasticLayout, state: ElasticState, kin, Lam: np.ndarray) -> np.ndarray:
+    """Per element (in the plan's order, padded to 6 x 6): [a, b] = Lambda_e . Ad(F exp(delta))
+    (dJ_r / d eta_b) U e_a, the change of its twists' work through J_r, for every element of the
+    mechanism at once (:func:`~pm2e_pin.kinematics.screws.right_jacobian_form_derivatives`)."""
+    plan = layout.plan
+    first = [cols.start for cols in plan.element_columns]
+    mus = np.einsum("nji,jn->ni", kin.element_adjoints, Lam[:, first])  # the wrench in each element's frame
+    N = right_jacobian_form_derivatives(state.deformations, mus)
+    return np.swapaxes(plan.U, 1, 2) @ np.swapaxes(N, 1, 2) @ plan.U  # U^T N^T U
 
 
-def _geometric_block(cl, k, Lam: np.ndarray, state: ElasticState) -> np.ndarray:
-    """G[k, l] = Lambda_k . d t_k / d y_l.
-
-    A coordinate l upstream of k turns t_k about t_l: d t_k / d y_l = [t_l, t_k]. Within an
-    element (twists Ad(F exp(delta)) J_r(delta) U), d xi_a / d eta_b = [xi_b, xi_a] +
-    Ad(F exp(delta)) (dJ_r / d eta_b) U e_a.
-    """
-    T = k.twists
-    # br[:, k, l] = [t_l, t_k]; G[k, l] = Lambda_k . [t_l, t_k] for l upstream of k
-    br = brackets(T, T)
-    G = np.einsum("ck,ckl->kl", Lam, br) * (cl.item_of[None, :] < cl.item_of[:, None])
-    for i, ec in cl.elements:
-        o, r = cl.offsets[i], ec.size
-        name = ec.element.name
-        delta = ec.U @ state.eta[name]
-        dJ = right_jacobian_derivatives(delta, ec.U)  # r x 6 x 6
-        AdU = adjoint(k.element_frames[name]) @ dJ @ ec.U  # r x 6 x r: [b, :, a] = Ad dJ_b U e_a
-        lam = Lam[:, o:o + r]
-        G[o:o + r, o:o + r] = np.einsum("ca,cab->ab", lam, br[:, o:o + r, o:o + r]) + np.einsum("ca,bca->ab", lam, AdU)
-    return G
+def rigid_kinematics(model: pin.Model, data: pin.Data, q: np.ndarray) -> None:
+    """The rigid placements of every joint and frame at q, into ``data``."""
+    pin.forwardKinematics(model, data, q)
+    pin.updateFramePlacements(model, data)
 
 
 def _external_wrench(mech, cfg: Configuration, data, body: BodyRef, loads: Loads):
@@ -405,36 +475,33 @@ def _external_wrench(mech, cfg: Configuration, data, body: BodyRef, loads: Loads
 # ----------------------------------------------------------------------------- updates
 
 
-def apply_step(sys: System, state: ElasticState, du: np.ndarray, step: float = 1.0) -> ElasticState:
+def apply_step(sys: System, state: ElasticState, du: np.ndarray, step: float = 1.0,
+               data: pin.Data | None = None) -> ElasticState:
     """The state moved by ``step * du``: joint increments and body twists through Pinocchio's
-    integrate, element coordinates and wrenches added."""
+    integrate, element coordinates and wrenches added. ``data``: a ``Data`` of the model to compute
+    kinematics in (its content is overwritten)."""
     layout, m = sys.layout, sys.m
-    mech = layout.mech
-    model = mech.model
+    st = sys.stacking
+    model = layout.mech.model
     rows = list(layout.rows)
     dv = np.zeros(model.nv)
-    eta = dict(state.eta)
+    dv[st.joint_idx_v] = step * du[st.cu[st.joint_coordinates]]
+    d_eta = step * du[st.cu[st.element_coordinates]]
+    eta = {name: state.eta[name] + d_eta[cols] for name, cols in st.element_slices}
     wrenches = dict(state.wrenches)
-    pairs = dict(state.pairs)
-    for cl in layout.chains:
-        o = sys.chain_offset[cl.chain.name]
-        turn = np.zeros(3)
-        for i, (kind, it) in enumerate(cl.items):
-            a = o + cl.offsets[i]
-            if kind == "joint":
-                dv[cl.chain.joints[it].idx_v] = step * du[a]
-            elif kind == "pair":
-                turn[it] = step * du[a]
-            else:
-                eta[it.element.name] = eta[it.element.name] + step * du[a:a + it.size]
-        if cl.chain.name in pairs:
-            pairs[cl.chain.name] = pin.exp3(turn) @ pairs[cl.chain.name]
+    for c, cl in enumerate(layout.chains):
         lam = wrenches[cl.chain.name].copy()
-        lam[rows] += step * du[o + cl.n:o + cl.n + m]
+        lam[rows] += step * du[st.lu[c]]
         wrenches[cl.chain.name] = lam
-    data = pin.Data(model)
-    pin.forwardKinematics(model, data, state.cfg.q)
+    pairs = dict(state.pairs)
+    for name, (coordinates, axes) in st.pairs.items():
+        turn = np.zeros(3)
+        turn[axes] = step * du[st.cu[coordinates]]
+        pairs[name] = pin.exp3(turn) @ pairs[name]
     ee = dict(state.cfg.ee)
+    if sys.free:
+        data = pin.Data(model) if data is None else data
+        pin.forwardKinematics(model, data, state.cfg.q)
     for b in sys.free:
         body = sys.bodies[b]
         V = np.zeros(6)
@@ -447,27 +514,27 @@ def apply_step(sys: System, state: ElasticState, du: np.ndarray, step: float = 1
         dv[s:s + 6] = to_pinocchio(local)
     q = pin.integrate(model, state.cfg.q, dv)
     if sys.free:
-        data2 = pin.Data(model)
-        pin.forwardKinematics(model, data2, q)
+        pin.forwardKinematics(model, data, q)
         for b in sys.free:
             body = sys.bodies[b]
             if body.ee is not None and body.joint_id > 0:
-                ee[body.ee] = data2.oMi[body.joint_id].copy()
+                ee[body.ee] = data.oMi[body.joint_id].copy()
     cfg = replace(state.cfg, q=q, ee=ee, data=None)
     return ElasticState(layout, cfg, eta, wrenches, pairs)
 
 
-def initial_wrenches(sys: System, state: ElasticState, rest: dict, loads: Loads) -> tuple[ElasticState, Evaluation]:
+def initial_wrenches(sys: System, state: ElasticState, rest: dict, loads: Loads,
+                     data: pin.Data | None = None) -> tuple[ElasticState, Evaluation]:
     """Chain wrenches by least squares on the chains' balances at the state (a start for Newton):
     lambda . t_k = tau_k + (the weights downstream of k) . t_k. Returns the state and the
-    evaluation its kinematics came from."""
-    ev = evaluate(sys, state, rest, loads, jacobian=False)
+    evaluation its kinematics came from (computed in ``data``)."""
+    ev = evaluate(sys, state, rest, loads, jacobian=False, data=data)
     rows = list(sys.layout.rows)
     wrenches = {}
     for cl in sys.layout.chains:
         name = cl.chain.name
-        T6 = ev.kin[name].twists
-        tau = np.array([ev.torques[(name, kk)] for kk in range(cl.n)])
+        T6 = ev.kin.chain_twists(name)
+        tau = ev.torques[name]
         weights_downstream = state.wrenches[name][:, None] - ev.transmitted[name]
         rhs = tau + np.einsum("ik,ik->k", weights_downstream, T6)
         free = [kk for kk in range(cl.n) if (name, kk) not in sys.held]
@@ -494,7 +561,8 @@ def scale_of(ev: Evaluation, sys: System) -> np.ndarray:
     element gives for a micrometre (a microradian), so that an unloaded mechanism's round-off
     does not count as a residual."""
     wrench_scale = max([1e-9] + [float(np.abs(w).max()) for w in ev.state.wrenches.values()]
-                       + [abs(t) for t in ev.torques.values()] + [1e-6 * sys.layout.stiffest])
+                       + [float(np.abs(t).max(initial=0.0)) for t in ev.torques.values()]
+                       + [1e-6 * sys.layout.stiffest])
     s = np.full(sys.size, wrench_scale)
     for cl in sys.layout.chains:
         o = sys.chain_offset[cl.chain.name]
@@ -507,14 +575,22 @@ def solve(sys: System, state: ElasticState, rest: dict, loads: Loads = NO_LOADS,
           warm: bool = False) -> Solution:
     """Newton's method on the equilibrium equations from ``state`` (its wrenches first by least
     squares, unless ``warm``: from a neighbouring equilibrium). ``geometric=False``: only H and T in
-    the Jacobian (linear convergence)."""
+    the Jacobian (linear convergence). A diverging iterate overflows quietly and is refused by name."""
+    with np.errstate(over="ignore", invalid="ignore"):
+        return _newton(sys, state, rest, loads, geometric, tol, max_iter, what, warm)
+
+
+def _newton(sys: System, state: ElasticState, rest: dict, loads: Loads, geometric: bool, tol: float, max_iter: int,
+            what: str, warm: bool) -> Solution:
+    model = sys.layout.mech.model
+    data = pin.Data(model)  # one for the whole solve (creating one costs more than the kinematics in it)
     same = None
     if not warm:
-        state, same = initial_wrenches(sys, state, rest, loads)
+        state, same = initial_wrenches(sys, state, rest, loads, data)
     iters = max_iter if geometric else 20 * max_iter
     best, stalled = None, 0
     for it in range(iters + 1):
-        ev = evaluate(sys, state, rest, loads, jacobian=True, geometric=geometric, same_kinematics=same)
+        ev = evaluate(sys, state, rest, loads, jacobian=True, geometric=geometric, same_kinematics=same, data=data)
         same = None
         err = float(np.abs(ev.R / scale_of(ev, sys)).max(initial=0.0))
         if not np.isfinite(err):
@@ -526,13 +602,14 @@ def solve(sys: System, state: ElasticState, rest: dict, loads: Loads = NO_LOADS,
         else:
             stalled += 1
         if stalled >= STALL and best.residual < ROUND_OFF_FLOOR:  # the round-off floor, above the tolerance
+            rigid_kinematics(model, data, best.state.cfg.q)  # its evaluation's data, at its state again
             return best
         try:
             du = np.linalg.solve(ev.A, -ev.R)
         except np.linalg.LinAlgError:
             raise StiffnessError(sys.layout.mech.files, None, f"{what}: the equations are singular "
                                  "(a free motion without stiffness)") from None
-        state = apply_step(sys, state, du)
+        state = apply_step(sys, state, du, data=data)
     size = f"residual {err:.3g}" if np.isfinite(err) else "the residual overflows"
     raise StiffnessError(sys.layout.mech.files, None, f"{what} does not converge ({size} after {it} Newton steps)")
 

@@ -81,7 +81,7 @@ def tangent_result(mech: Mechanism, sys: System, sol: Solution, frame: str = "ee
     axes = pm2e_axes(mech, mechanism_graph(mech))
     return StiffnessResult(LabelledMatrix(K, axes, axes), LabelledVector(Ad.T @ W0_chains, axes),
                            LabelledMatrix(K_el, axes, axes), LabelledMatrix(K - K_el, axes, axes), "exact", "ee",
-                           with_kinematics(mech, state.cfg), {}, layout.structural, layout.torsion, frame,
+                           with_kinematics(mech, state.cfg, ev.data), {}, layout.structural, layout.torsion, frame,
                            coordinate_torques(sys, ev), loads if loads else None, notes, state)
 
 
@@ -103,7 +103,7 @@ def coordinate_torques(sys: System, ev) -> dict:
     out = {}
     for cl in sys.layout.chains:
         name = cl.chain.name
-        Lam, T = ev.transmitted[name], ev.kin[name].twists
+        Lam, T = ev.transmitted[name], ev.kin.chain_twists(name)
         for k, j in zip(cl.joint_coordinate, cl.chain.joints):
             out[j.name] = float(Lam[:, k] @ T[:, k])
     return out

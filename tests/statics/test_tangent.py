@@ -99,7 +99,7 @@ def test_the_weights_of_the_elastic_model_are_pinocchios_generalized_gravity(tmp
         g = pin.computeGeneralizedGravity(model, model.createData(), cfg.q)
         worst = 0.0
         for cl in layout.chains:
-            Lam, T = ev.transmitted[cl.chain.name], ev.kin[cl.chain.name].twists
+            Lam, T = ev.transmitted[cl.chain.name], ev.kin.chain_twists(cl.chain.name)
             for k, j in zip(cl.joint_coordinate, cl.chain.joints):
                 worst = max(worst, abs(Lam[:, k] @ T[:, k] - g[j.idx_v]))
         assert worst < 1e-15 * np.abs(g).max(), name  # measured: 3e-17
