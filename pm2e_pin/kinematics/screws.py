@@ -180,12 +180,12 @@ def adjoint(M: pin.SE3) -> np.ndarray:
     return M.action[_PIN][:, _PIN]
 
 
+_SKEW_MAP = np.array([skew(e).ravel() for e in np.eye(3)])  # skew(v).ravel() == v @ _SKEW_MAP
+
+
 def skews(vs: np.ndarray) -> np.ndarray:
     """skew(v) of each row of ``vs`` (n x 3): n x 3 x 3."""
-    S = np.zeros((vs.shape[0], 3, 3))
-    S[:, 0, 1], S[:, 0, 2], S[:, 1, 2] = -vs[:, 2], vs[:, 1], -vs[:, 0]
-    S[:, 1, 0], S[:, 2, 0], S[:, 2, 1] = vs[:, 2], -vs[:, 1], vs[:, 0]
-    return S
+    return (vs @ _SKEW_MAP).reshape(-1, 3, 3)
 
 
 def adjoints(H: np.ndarray) -> np.ndarray:
@@ -208,16 +208,17 @@ def inverses(H: np.ndarray) -> np.ndarray:
     return out
 
 
+_AD_MAP = np.array([ad(e).ravel() for e in np.eye(6)])  # ad(xi).ravel() == xi @ _AD_MAP
+
+
 def ads(xis: np.ndarray) -> np.ndarray:
     """ad(xi) of each row of ``xis`` (n x 6): n x 6 x 6 (:func:`ad`, batched)."""
-    A = np.zeros((xis.shape[0], 6, 6))
-    A[:, :3, :3] = A[:, 3:, 3:] = skews(xis[:, :3])
-    A[:, 3:, :3] = skews(xis[:, 3:])
-    return A
+    return (xis @ _AD_MAP).reshape(-1, 6, 6)
 
 
-#: -ad(e_c) of the unit twists e_c: the derivative of -ad(xi) along xi_c
-_MINUS_AD_UNIT = -ads(np.eye(6))
+#: -ad(e_c) of the unit twists e_c (the derivative of -ad(xi) along xi_c), as a 6 x 36 map:
+#: (p @ _MINUS_AD_ROWS)[n].reshape(6, 6)[c] == p[n] @ -ad(e_c)
+_MINUS_AD_ROWS = np.transpose(-ads(np.eye(6)), (1, 0, 2)).reshape(6, 36)
 SERIES_TOL = 1e-17  # what the terms left out of a power series may add up to, relative
 SERIES_TERMS = 60  # at most; enough for |rotation| up to about 2 pi (elements deform far less)
 
@@ -264,14 +265,14 @@ def right_jacobian_form_derivatives(xis: np.ndarray, mus: np.ndarray) -> np.ndar
     mu from the left, mu S_(k+1) = (mu S_k) A + (mu A^k) E_c needs row vectors only.
     """
     A = -ads(np.asarray(xis, dtype=float))
-    p = np.asarray(mus, dtype=float)  # mu A^(k-1)
-    s = np.einsum("ni,cij->ncj", p, _MINUS_AD_UNIT)  # mu S_1
+    p = np.asarray(mus, dtype=float)[:, None, :]  # mu A^(k-1), as rows
+    s = (p[:, 0] @ _MINUS_AD_ROWS).reshape(-1, 6, 6)  # mu S_1: [n, c] = mu E_c
     total = s / 2.0
     scale = 2.0
     with np.errstate(over="ignore", invalid="ignore"):
         for k in range(2, _series_terms(A, True) + 1):
-            p = np.einsum("ni,nij->nj", p, A)
-            s = s @ A + np.einsum("ni,cij->ncj", p, _MINUS_AD_UNIT)
+            p = p @ A
+            s = s @ A + (p[:, 0] @ _MINUS_AD_ROWS).reshape(-1, 6, 6)
             scale *= k + 1
             total += s / scale
     return total

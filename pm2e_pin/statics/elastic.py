@@ -45,7 +45,6 @@ import pinocchio as pin
 
 from ..kinematics.assembly import Configuration
 from ..kinematics.screws import (
-    adjoint,
     adjoints,
     exp_twist,
     from_pinocchio,
@@ -91,7 +90,6 @@ class ChainLayout:
     n: int  # number of coordinates
     item_of: np.ndarray  # item index of each coordinate
     joint_coordinate: tuple  # coordinate index of each real joint (chain order)
-    joint_axes: tuple  # each real joint's motion in its own frame (Pinocchio order, 6)
 
     @cached_property
     def elements(self) -> list[tuple[int, ElementCoordinates]]:
@@ -161,24 +159,28 @@ class KinematicPlan:
 
     chain_columns: tuple  # per chain: the slice of its coordinates
     joint_ids: np.ndarray  # Pinocchio joint of every real joint (chain order, chain after chain)
-    joint_axes: np.ndarray  # nj x 6: each one's motion in its own frame, thesis order
+    joint_v: np.ndarray  # its velocity index
     joint_columns: np.ndarray  # its column
     joint_after: np.ndarray  # the element whose displacement it follows (its chain's last one upstream; ne: none)
     weights: tuple  # (joint index, chain index, item index, mass, COM in the joint's frame) of massive links
     carriers: tuple  # per element: (True, frame id) for a frame, (False, joint id) for a joint's parent side
     local: np.ndarray  # ne x 4 x 4: each element's frame on its carrier
     element_chain: np.ndarray  # the chain of each element
-    first: np.ndarray  # is it its chain's first element
+    previous: np.ndarray  # the element before it in its chain (ne: none)
+    levels: tuple  # the elements that are first in their chain, second, ...
+    pairs: tuple  # (chain, coordinate, world axis) of every coordinate of a ball or point closure's pair
     element_columns: tuple  # the slice of its coordinates
     last_element: tuple  # per chain: its last element (ne: none)
     U: np.ndarray  # ne x 6 x 6: each element's compliant directions, padded with zero columns
     element_coordinates: tuple  # (coordinate, element, column of U) of every element coordinate
     element_blocks: tuple  # (coordinate k, coordinate l, element, a, b) of every entry of the elements' r x r blocks
+    U_stacked: np.ndarray  # 6 ne x (elements' coordinates): the U of every element, block-diagonal
+    identities: np.ndarray  # ne + 1 identity placements (4 x 4)
 
 
 def _kinematic_plan(layout: ElasticLayout) -> KinematicPlan:
     model = layout.mech.model
-    cols, ids, axes, jcols, after, weights = [], [], [], [], [], []
+    cols, ids, vs, jcols, after, weights = [], [], [], [], [], []
     carriers, local, echain, first, ecols, last, Us = [], [], [], [], [], [], []
     start = 0
     for c, cl in enumerate(layout.chains):
@@ -192,7 +194,7 @@ def _kinematic_plan(layout: ElasticLayout) -> KinematicPlan:
                 if inertia.mass > 0:
                     weights.append((len(ids), c, i, float(inertia.mass), np.array(inertia.lever)))
                 ids.append(j.joint_id)
-                axes.append(from_pinocchio(cl.joint_axes[it]))
+                vs.append(j.idx_v)
                 jcols.append(o)
                 after.append(previous)
             elif kind == "element":
@@ -207,14 +209,36 @@ def _kinematic_plan(layout: ElasticLayout) -> KinematicPlan:
         last.append(previous)
         start += cl.n
     ne = len(local)
-    return KinematicPlan(tuple(cols), np.array(ids, dtype=int), np.array(axes).reshape(-1, 6),
+    return KinematicPlan(tuple(cols), np.array(ids, dtype=int), np.array(vs, dtype=int),
                          np.array(jcols, dtype=int), np.array([ne if a is None else a for a in after], dtype=int),
                          tuple(weights), tuple(carriers),
-                         np.array(local).reshape(-1, 4, 4), np.array(echain, dtype=int), np.array(first, dtype=bool),
+                         np.array(local).reshape(-1, 4, 4), np.array(echain, dtype=int),
+                         np.array([ne if f else e - 1 for e, f in enumerate(first)], dtype=int), _levels(first),
+                         tuple((c, cols[c].start + cl.offsets[i], it) for c, cl in enumerate(layout.chains)
+                               for i, (kind, it) in enumerate(cl.items) if kind == "pair"),
                          tuple(ecols), tuple(ne if a is None else a for a in last), np.array(Us).reshape(-1, 6, 6),
                          _indices([(c.start + a, e, a) for e, c in enumerate(ecols) for a in _span(c)], 3),
                          _indices([(c.start + a, c.start + b, e, a, b) for e, c in enumerate(ecols)
-                                   for a in _span(c) for b in _span(c)], 5))
+                                   for a in _span(c) for b in _span(c)], 5),
+                         _block_diagonal([U[:, :c.stop - c.start] for U, c in zip(Us, ecols)]),
+                         np.broadcast_to(np.eye(4), (ne + 1, 4, 4)).copy())
+
+
+def _block_diagonal(blocks: list) -> np.ndarray:
+    out = np.zeros((sum(b.shape[0] for b in blocks), sum(b.shape[1] for b in blocks)))
+    r = c = 0
+    for b in blocks:
+        out[r:r + b.shape[0], c:c + b.shape[1]] = b
+        r, c = r + b.shape[0], c + b.shape[1]
+    return out
+
+
+def _levels(first: list) -> tuple:
+    """The elements by their place in their chain (its first elements, its second, ...)."""
+    place = []
+    for e, f in enumerate(first):
+        place.append(0 if f else place[e - 1] + 1)
+    return tuple(np.flatnonzero(np.array(place) == p) for p in range(max(place, default=-1) + 1))
 
 
 def _span(cols: slice) -> range:
@@ -265,9 +289,8 @@ def _layout(mech: Mechanism, structural: bool, torsion) -> ElasticLayout:
                 items.append(("element", ec))
                 item_of += [len(items) - 1] * ec.size
                 n += ec.size
-        axes = tuple(joint_axis_local(mech.model, j.joint_id)[:, 0] for j in chain.joints)
         layout = ChainLayout(chain, tuple(items), tuple(offsets), n, np.array(item_of, dtype=int),
-                             tuple(joint_coordinate), axes)
+                             tuple(joint_coordinate))
         chains.append(layout)
     return ElasticLayout(mech, tuple(chains), structural, torsion, rows)
 
@@ -310,10 +333,15 @@ class ElasticState:
     pairs: dict = field(default_factory=dict)  # chain name -> rotation (3x3, world) of its closure's pair
 
     @cached_property
+    def deformation_coordinates(self) -> np.ndarray:
+        """eta of every element, stacked in the layout's order (chain after chain)."""
+        etas = [self.eta[ec.element.name] for c in self.layout.chains for _, ec in c.elements]
+        return np.concatenate(etas) if etas else np.zeros(0)
+
+    @cached_property
     def deformations(self) -> np.ndarray:
-        """delta = U eta of every element, in the layout's order (chain after chain; n_elements x 6)."""
-        deltas = [ec.U @ self.eta[ec.element.name] for c in self.layout.chains for _, ec in c.elements]
-        return np.array(deltas).reshape(-1, 6)
+        """delta = U eta of every element, in the layout's order (n_elements x 6)."""
+        return (self.layout.plan.U_stacked @ self.deformation_coordinates).reshape(-1, 6)
 
     def deformation(self, name: str) -> np.ndarray:
         """delta = U eta of an element (6, its frame, thesis order)."""
@@ -343,14 +371,6 @@ def rigid_state(layout: ElasticLayout, cfg: Configuration) -> ElasticState:
     return ElasticState(layout, cfg, eta, {c.chain.name: np.zeros(6) for c in layout.chains}, pairs)
 
 
-def joint_axis_local(model: pin.Model, joint_id: int) -> np.ndarray:
-    """The joint's motion subspace in its own frame (Pinocchio order, 6 x nv)."""
-    jm = model.joints[joint_id]
-    jd = jm.createData()
-    jm.calc(jd, pin.neutral(model)[jm.idx_q:jm.idx_q + jm.nq])
-    return np.asarray(jd.S).reshape(6, -1)
-
-
 # ----------------------------------------------------------------------------- kinematics
 
 
@@ -371,13 +391,20 @@ class Kinematics:
         return self.twists[:, self.layout.plan.chain_columns[c]]
 
 
+def rigid_kinematics(model: pin.Model, data: pin.Data, q: np.ndarray) -> None:
+    """The rigid placements of every joint and frame at q and the joints' twists (world origin), into
+    ``data``."""
+    pin.computeJointJacobians(model, data, q)
+    pin.updateFramePlacements(model, data)
+
+
 def deformed_kinematics(state: ElasticState, data: pin.Data, gravity: np.ndarray | None = None) -> Kinematics:
     """The deformed mechanism at the state (:class:`Kinematics`).
 
-    ``data`` holds the rigid kinematics at ``state.cfg.q`` (forward kinematics and frame
-    placements). An element moves what is downstream of it by D_e = F_e exp(delta_e) F_e^-1 (F_e its
-    frame at the rigid placement), so a frame downstream of the elements e1, e2, ... is
-    D_e1 D_e2 ... times its rigid placement, and a joint's twist is the adjoint of that product
+    ``data`` holds the rigid kinematics at ``state.cfg.q`` (:func:`rigid_kinematics`). An element
+    moves what is downstream of it by D_e = F_e exp(delta_e) F_e^-1 (F_e its frame at the rigid
+    placement), so a frame downstream of the elements e1, e2, ... is D_e1 D_e2 ... times its rigid
+    placement, and a joint's twist is the adjoint of that product
     applied to its rigid twist; an element's twists are Ad(D F_e exp(delta_e)) J_r(delta_e) U
     (Eq. 3.12's directions), D the product upstream of it. An element on the chain's end body is
     taken on the chain's last link at the same place relative to the loop frame (the same
@@ -390,10 +417,9 @@ def deformed_kinematics(state: ElasticState, data: pin.Data, gravity: np.ndarray
     goals = [_goal(mech, state.cfg, data, cl.chain) for cl in layout.chains]
     tips = [data.oMf[cl.chain.tip_frame] for cl in layout.chains]
     T = np.empty((6, sum(cl.n for cl in layout.chains)))
-    Mj = np.array([data.oMi[int(j)].homogeneous for j in plan.joint_ids]).reshape(-1, 4, 4)
-    rigid = (adjoints(Mj) @ plan.joint_axes[:, :, None])[:, :, 0]  # each joint's twist, rigid chain
+    rigid = from_pinocchio(data.J[:, plan.joint_v]).T  # each joint's twist (world origin), rigid chain
     ne = len(plan.local)
-    D = np.broadcast_to(np.eye(4), (ne + 1, 4, 4)).copy()  # D[e]: the product up to element e; D[ne] = I
+    D = plan.identities.copy()  # D[e]: the product up to element e; D[ne] = I
     Ad_down = np.zeros((0, 6, 6))
     if ne:
         deltas = state.deformations
@@ -404,9 +430,9 @@ def deformed_kinematics(state: ElasticState, data: pin.Data, gravity: np.ndarray
             F[e] = (tips[c] * goals[c].inverse()).homogeneous @ F[e]
         E = np.array([exp_twist(d).homogeneous for d in deltas])
         G = F @ E @ inverses(F)  # F exp(delta) F^-1
-        for e in range(ne):
-            D[e] = G[e] if plan.first[e] else D[e - 1] @ G[e]
-        before = np.where(plan.first[:, None, None], np.eye(4), D[np.arange(ne) - 1])
+        for level in plan.levels:  # the first element of every chain, then the second, ...
+            D[level] = D[plan.previous[level]] @ G[level]
+        before = D[plan.previous]  # the product upstream of each element
         Ad_down = adjoints(before @ F @ E)
         k, e, a = plan.element_coordinates
         T[:, k] = (Ad_down @ right_jacobians(deltas) @ plan.U)[e, :, a].T
@@ -416,21 +442,20 @@ def deformed_kinematics(state: ElasticState, data: pin.Data, gravity: np.ndarray
     weights = []
     if gravity is not None:
         for jj, c, item, mass, lever in plan.weights:
-            com = (D[plan.joint_after[jj]] @ (Mj[jj] @ np.append(lever, 1.0)))[:3]
+            com = (D[plan.joint_after[jj]] @ np.append(data.oMi[int(plan.joint_ids[jj])].act(lever), 1.0))[:3]
             f = mass * gravity
             weights.append((np.concatenate((np.cross(com, f), f)), f, com))
-    closures = np.empty((len(layout.chains), 6))
+    # each chain's deformed tip, relative to the frame it closes on: the closure log(goal^-1 tip), at the origin
+    goal_h = np.array([g.homogeneous for g in goals])
+    tip_h = D[list(plan.last_element)] @ np.array([t.homogeneous for t in tips])
+    for c, o, axis in plan.pairs:  # a rotation about a world axis through the tip point
+        T[:3, o], T[3:, o] = np.eye(3)[axis], np.cross(tip_h[c, :3, 3], np.eye(3)[axis])
     for c, cl in enumerate(layout.chains):
-        chain, goal = cl.chain, goals[c]
-        tip = pin.SE3(D[plan.last_element[c]] @ tips[c].homogeneous)
-        for i, (kind, it) in enumerate(cl.items):
-            if kind == "pair":  # a rotation about a world axis through the tip point
-                axis = np.eye(3)[:, it]
-                o = plan.chain_columns[c].start + cl.offsets[i]
-                T[:3, o], T[3:, o] = axis, np.cross(tip.translation, axis)
-        if chain.name in state.pairs:
-            tip = pin.SE3(state.pairs[chain.name] @ tip.rotation, tip.translation)
-        closures[c] = adjoint(goal) @ log_twist(goal.inverse() * tip)
+        if cl.chain.name in state.pairs:
+            tip_h[c, :3, :3] = state.pairs[cl.chain.name] @ tip_h[c, :3, :3]
+    relative = inverses(goal_h) @ tip_h
+    logs = np.array([log_twist(pin.SE3(H)) for H in relative])
+    closures = (adjoints(goal_h) @ logs[:, :, None])[:, :, 0]
     return Kinematics(layout, T, closures, weights, Ad_down)
 
 

@@ -31,7 +31,7 @@ from ..errors import StiffnessError
 from ..kinematics.assembly import Configuration
 from ..kinematics.screws import (
     adjoint,
-    cross,
+    ads,
     exp_twist,
     right_jacobian_form_derivatives,
     to_pinocchio,
@@ -48,6 +48,7 @@ from .elastic import (
     deformed_kinematics,
     elastic_layout,
     graph_bodies,
+    rigid_kinematics,
     rigid_state,
     weight_rate,
 )
@@ -343,17 +344,15 @@ def _load_terms(sys: System, st: Stacking, kin: dict, state: ElasticState, T: np
     body's motion does to its chains (it turns their twists and moves their links).
 
     A coordinate l upstream of k turns t_k about t_l: d t_k / d y_l = [t_l, t_k], and
-    Lambda_k . [t_l, t_k] = t_l . Q_k with Q_k = M(Lambda_k) t_k = [w x m + v x f; w x f]
-    (:func:`~pm2e_pin.kinematics.screws.bracket_form`, (m, f) = Lambda_k, (w, v) = t_k): one product
-    for all chains. Within an element (twists Ad(F exp(delta)) J_r(delta) U), d xi_a / d eta_b =
+    Lambda_k . [t_l, t_k] = -Lambda_k . ad(t_k) t_l = t_l . Q_k with Q_k = -ad(t_k)^T Lambda_k: one
+    product for all chains. Within an element (twists Ad(F exp(delta)) J_r(delta) U), d xi_a / d eta_b =
     [xi_b, xi_a] + Ad(F exp(delta)) (dJ_r / d eta_b) U e_a (:func:`_element_forms`).
     """
     layout, m = sys.layout, sys.m
     rows = list(layout.rows)
     plan = layout.plan
-    w, v, mo, f = T[:3], T[3:], Lam[:3], Lam[3:]
-    Q = np.concatenate((cross(w, mo) + cross(v, f), cross(w, f)))
-    G = (Q.T @ T) * st.upstream  # [k, l] = Lambda_k . [t_l, t_k]
+    Q = -(Lam.T[:, None, :] @ ads(T.T))[:, 0, :].T  # Q_k = -ad(t_k)^T Lambda_k
+    G = (Q.T @ T) * st.upstream  # [k, l] = Lambda_k . [t_l, t_k] = t_l . Q_k
     if len(plan.local):
         rows_k, cols_l, e, a, b = plan.element_blocks
         G[rows_k, cols_l] += _element_forms(layout, state, kin, Lam)[e, a, b]
@@ -361,7 +360,9 @@ def _load_terms(sys: System, st: Stacking, kin: dict, state: ElasticState, T: np
         idx = np.flatnonzero(st.weight_masks[wi])
         Gm = weight_rate(fw, com)
         G[np.ix_(idx, idx)] -= T[:, idx].T @ Gm @ T[:, idx]
-    Ag[np.ix_(st.cu, st.cu)] = G
+    for c, cols in enumerate(plan.chain_columns):  # G is block-diagonal: each chain's coordinates
+        o = st.cu[cols.start]
+        Ag[o:o + cols.stop - cols.start, o:o + cols.stop - cols.start] = G[cols, cols]
     for c, cl in enumerate(layout.chains):  # a start body's motion turns the chain and moves its links
         where = sys.body_rows(cl.chain.start)
         if where is None:
@@ -437,8 +438,7 @@ def _coordinate_torques(st: Stacking, state: ElasticState, rest: dict, loads: Lo
         if name in st.joint_coordinate:
             tau[st.joint_coordinate[name]] += value
     if len(st.element_coordinates):
-        eta = np.concatenate([state.eta[ec.element.name] for cl in state.layout.chains for _, ec in cl.elements])
-        tau[st.element_coordinates] = -st.element_stiffness @ eta
+        tau[st.element_coordinates] = -st.element_stiffness @ state.deformation_coordinates
     return tau
 
 
@@ -448,15 +448,9 @@ def _element_forms(layout: ElasticLayout, state: ElasticState, kin, Lam: np.ndar
     mechanism at once (:func:`~pm2e_pin.kinematics.screws.right_jacobian_form_derivatives`)."""
     plan = layout.plan
     first = [cols.start for cols in plan.element_columns]
-    mus = np.einsum("nji,jn->ni", kin.element_adjoints, Lam[:, first])  # the wrench in each element's frame
+    mus = (np.swapaxes(kin.element_adjoints, 1, 2) @ Lam[:, first].T[:, :, None])[:, :, 0]  # in each element's frame
     N = right_jacobian_form_derivatives(state.deformations, mus)
     return np.swapaxes(plan.U, 1, 2) @ np.swapaxes(N, 1, 2) @ plan.U  # U^T N^T U
-
-
-def rigid_kinematics(model: pin.Model, data: pin.Data, q: np.ndarray) -> None:
-    """The rigid placements of every joint and frame at q, into ``data``."""
-    pin.forwardKinematics(model, data, q)
-    pin.updateFramePlacements(model, data)
 
 
 def _external_wrench(mech, cfg: Configuration, data, body: BodyRef, loads: Loads):
@@ -478,8 +472,8 @@ def _external_wrench(mech, cfg: Configuration, data, body: BodyRef, loads: Loads
 def apply_step(sys: System, state: ElasticState, du: np.ndarray, step: float = 1.0,
                data: pin.Data | None = None) -> ElasticState:
     """The state moved by ``step * du``: joint increments and body twists through Pinocchio's
-    integrate, element coordinates and wrenches added. ``data``: a ``Data`` of the model to compute
-    kinematics in (its content is overwritten)."""
+    integrate, element coordinates and wrenches added. ``data``: a ``Data`` of the model that holds
+    the kinematics at the state (an evaluation's), to compute the new ones in."""
     layout, m = sys.layout, sys.m
     st = sys.stacking
     model = layout.mech.model
@@ -499,8 +493,8 @@ def apply_step(sys: System, state: ElasticState, du: np.ndarray, step: float = 1
         turn[axes] = step * du[st.cu[coordinates]]
         pairs[name] = pin.exp3(turn) @ pairs[name]
     ee = dict(state.cfg.ee)
-    if sys.free:
-        data = pin.Data(model) if data is None else data
+    if sys.free and data is None:
+        data = pin.Data(model)
         pin.forwardKinematics(model, data, state.cfg.q)
     for b in sys.free:
         body = sys.bodies[b]
@@ -509,7 +503,7 @@ def apply_step(sys: System, state: ElasticState, du: np.ndarray, step: float = 1
         if body.joint_id < 0:  # a serial arm's end-effector: its target moves with the tip
             ee[body.ee] = exp_twist(V) * ee[body.ee]
             continue
-        local = np.linalg.solve(adjoint(data.oMi[body.joint_id]), V)  # body frame, thesis order
+        local = adjoint(data.oMi[body.joint_id].inverse()) @ V  # body frame, thesis order
         s = model.idx_vs[body.joint_id]
         dv[s:s + 6] = to_pinocchio(local)
     q = pin.integrate(model, state.cfg.q, dv)
@@ -530,17 +524,29 @@ def initial_wrenches(sys: System, state: ElasticState, rest: dict, loads: Loads,
     evaluation its kinematics came from (computed in ``data``)."""
     ev = evaluate(sys, state, rest, loads, jacobian=False, data=data)
     rows = list(sys.layout.rows)
+    st, plan = sys.stacking, sys.layout.plan
+    T = ev.kin.twists
+    lam = np.array([state.wrenches[cl.chain.name] for cl in sys.layout.chains]).T
+    downstream = lam[:, st.chain_of] - np.concatenate(list(ev.transmitted.values()), axis=1)
+    rhs = np.concatenate(list(ev.torques.values())) + np.einsum("ik,ik->k", downstream, T)
+    free = np.ones(len(rhs), dtype=bool)
+    free[st.held] = False
+    # one least-squares problem per chain, stacked (rows padded with zeros, which change nothing)
+    n = max(cl.n for cl in sys.layout.chains)
+    M, b = np.zeros((len(sys.layout.chains), n, len(rows))), np.zeros((len(sys.layout.chains), n))
+    for c, cols in enumerate(plan.chain_columns):
+        keep = np.flatnonzero(free[cols])
+        M[c, :len(keep)] = T[rows][:, cols][:, keep].T
+        b[c, :len(keep)] = rhs[cols][keep]
+    # the normal equations, regularised far below any stiffness so that a chain with fewer
+    # coordinates than wrench components gets its smallest wrench (as least squares would)
+    MtM = np.swapaxes(M, 1, 2) @ M
+    MtM += 1e-12 * np.trace(MtM, axis1=1, axis2=2).max(initial=1.0) * np.eye(len(rows))
+    solution = np.linalg.solve(MtM, (np.swapaxes(M, 1, 2) @ b[:, :, None]))[:, :, 0]
     wrenches = {}
-    for cl in sys.layout.chains:
-        name = cl.chain.name
-        T6 = ev.kin.chain_twists(name)
-        tau = ev.torques[name]
-        weights_downstream = state.wrenches[name][:, None] - ev.transmitted[name]
-        rhs = tau + np.einsum("ik,ik->k", weights_downstream, T6)
-        free = [kk for kk in range(cl.n) if (name, kk) not in sys.held]
-        lam = np.zeros(6)
-        lam[rows] = np.linalg.lstsq(T6[rows][:, free].T, rhs[free], rcond=None)[0]
-        wrenches[name] = lam
+    for c, cl in enumerate(sys.layout.chains):
+        wrenches[cl.chain.name] = np.zeros(6)
+        wrenches[cl.chain.name][rows] = solution[c]
     return replace(state, wrenches=wrenches), ev
 
 
@@ -560,32 +566,37 @@ def scale_of(ev: Evaluation, sys: System) -> np.ndarray:
     balances the largest joint torque or chain wrench, and at least what the stiffest joint or
     element gives for a micrometre (a microradian), so that an unloaded mechanism's round-off
     does not count as a residual."""
-    wrench_scale = max([1e-9] + [float(np.abs(w).max()) for w in ev.state.wrenches.values()]
-                       + [float(np.abs(t).max(initial=0.0)) for t in ev.torques.values()]
-                       + [1e-6 * sys.layout.stiffest])
+    wrench_scale = max(1e-9, 1e-6 * sys.layout.stiffest, float(np.abs(list(ev.state.wrenches.values())).max()),
+                       float(np.abs(np.concatenate(list(ev.torques.values()))).max(initial=0.0)))
     s = np.full(sys.size, wrench_scale)
-    for cl in sys.layout.chains:
-        o = sys.chain_offset[cl.chain.name]
-        s[o + cl.n:o + cl.n + sys.m] = 1.0
+    s[sys.stacking.lu] = 1.0
     return s
 
 
 def solve(sys: System, state: ElasticState, rest: dict, loads: Loads = NO_LOADS, geometric: bool = True,
           tol: float = NEWTON_TOL, max_iter: int = MAX_ITER, what: str = "the elastic equilibrium",
           warm: bool = False) -> Solution:
-    """Newton's method on the equilibrium equations from ``state`` (its wrenches first by least
-    squares, unless ``warm``: from a neighbouring equilibrium). ``geometric=False``: only H and T in
-    the Jacobian (linear convergence). A diverging iterate overflows quietly and is refused by name."""
+    """Newton's method on the equilibrium equations from ``state``, its chain wrenches as they are
+    (a rigid state's are zero: the equations are linear in them, so the first step finds them; on the
+    bundled models it takes as many steps as a least-squares start). Where that fails, and not
+    ``warm`` (from a neighbouring equilibrium), again with the wrenches first by least squares
+    (:func:`initial_wrenches`). ``geometric=False``: only H and T in the Jacobian (linear
+    convergence). A diverging iterate overflows quietly and is refused by name."""
     with np.errstate(over="ignore", invalid="ignore"):
-        return _newton(sys, state, rest, loads, geometric, tol, max_iter, what, warm)
+        try:
+            return _newton(sys, state, rest, loads, geometric, tol, max_iter, what, True)
+        except StiffnessError:
+            if warm:
+                raise
+            return _newton(sys, state, rest, loads, geometric, tol, max_iter, what, False)
 
 
 def _newton(sys: System, state: ElasticState, rest: dict, loads: Loads, geometric: bool, tol: float, max_iter: int,
-            what: str, warm: bool) -> Solution:
+            what: str, as_given: bool) -> Solution:
     model = sys.layout.mech.model
     data = pin.Data(model)  # one for the whole solve (creating one costs more than the kinematics in it)
     same = None
-    if not warm:
+    if not as_given:
         state, same = initial_wrenches(sys, state, rest, loads, data)
     iters = max_iter if geometric else 20 * max_iter
     best, stalled = None, 0
