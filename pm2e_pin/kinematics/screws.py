@@ -223,20 +223,22 @@ SERIES_TOL = 1e-17  # what the terms left out of a power series may add up to, r
 SERIES_TERMS = 60  # at most; enough for |rotation| up to about 2 pi (elements deform far less)
 
 
-def _series_terms(A: np.ndarray, derivative: bool) -> int:
-    """How many terms of sum_k A^k / (k+1)! (its derivative: sum_k k A^(k-1) / (k+1)!) leave out less
-    than SERIES_TOL: with a = max |A| (the row-sum norm, submultiplicative), the terms after K add up
-    to at most a^(K+1) e^a / (K+2)! (the derivative: (K+1) a^K e^a / (K+2)!)."""
+def _series_terms(A: np.ndarray, series: str) -> int:
+    """How many terms of a power series in A leave out less than SERIES_TOL: with a = max |A| (the
+    row-sum norm, submultiplicative), the terms after K add up to at most a^(K+1) e^a / (K+2)! for
+    ``jr`` (sum A^k / (k+1)!) and (K+1) a^K e^a / (K+2)! for its derivative ``djr``."""
     a = float(np.abs(A).sum(axis=-1).max(initial=0.0))
     if not a < 20.0:  # a diverging Newton step (or non-finite): as many terms as allowed, refused by the caller
         return SERIES_TERMS
-    bound, K = np.exp(a), 0
-    while K < SERIES_TERMS:
-        tail = (K + 1) * a ** K if derivative else a ** (K + 1)
-        if tail * bound / math.factorial(K + 2) < SERIES_TOL:
-            break
-        K += 1
-    return K
+    limit = SERIES_TOL / math.exp(a)
+    for K in range(SERIES_TERMS):
+        if series == "jr":
+            tail = a ** (K + 1) / math.factorial(K + 2)
+        else:
+            tail = (K + 1) * a ** K / math.factorial(K + 2)
+        if tail < limit:
+            return K
+    return SERIES_TERMS
 
 
 def right_jacobians(xis: np.ndarray) -> np.ndarray:
@@ -251,7 +253,7 @@ def right_jacobians(xis: np.ndarray) -> np.ndarray:
     eye = np.eye(6)
     with np.errstate(over="ignore", invalid="ignore"):  # a diverging Newton step: non-finite, refused by its caller
         J = np.broadcast_to(eye, A.shape)
-        for k in range(_series_terms(A, False), 0, -1):  # I + A/2 (I + A/3 (I + ...))
+        for k in range(_series_terms(A, "jr"), 0, -1):  # I + A/2 (I + A/3 (I + ...))
             J = eye + (A @ J) / (k + 1)
     return np.array(J)
 
@@ -270,7 +272,7 @@ def right_jacobian_form_derivatives(xis: np.ndarray, mus: np.ndarray) -> np.ndar
     total = s / 2.0
     scale = 2.0
     with np.errstate(over="ignore", invalid="ignore"):
-        for k in range(2, _series_terms(A, True) + 1):
+        for k in range(2, _series_terms(A, "djr") + 1):
             p = p @ A
             s = s @ A + (p[:, 0] @ _MINUS_AD_ROWS).reshape(-1, 6, 6)
             scale *= k + 1

@@ -166,6 +166,7 @@ class KinematicPlan:
     carriers: tuple  # per element: (True, frame id) for a frame, (False, joint id) for a joint's parent side
     local: np.ndarray  # ne x 4 x 4: each element's frame on its carrier
     element_chain: np.ndarray  # the chain of each element
+    on_end_body: np.ndarray  # the elements whose frame is on their chain's end body
     previous: np.ndarray  # the element before it in its chain (ne: none)
     levels: tuple  # the elements that are first in their chain, second, ...
     pairs: tuple  # (chain, coordinate, world axis) of every coordinate of a ball or point closure's pair
@@ -213,6 +214,7 @@ def _kinematic_plan(layout: ElasticLayout) -> KinematicPlan:
                          np.array(jcols, dtype=int), np.array([ne if a is None else a for a in after], dtype=int),
                          tuple(weights), tuple(carriers),
                          np.array(local).reshape(-1, 4, 4), np.array(echain, dtype=int),
+                         np.flatnonzero([ec.on_end_body for cl in layout.chains for _, ec in cl.elements]),
                          np.array([ne if f else e - 1 for e, f in enumerate(first)], dtype=int), _levels(first),
                          tuple((c, cols[c].start + cl.offsets[i], it) for c, cl in enumerate(layout.chains)
                                for i, (kind, it) in enumerate(cl.items) if kind == "pair"),
@@ -425,7 +427,7 @@ def deformed_kinematics(state: ElasticState, data: pin.Data, gravity: np.ndarray
         deltas = state.deformations
         carrier = np.array([(data.oMf[i] if frame else data.oMi[i]).homogeneous for frame, i in plan.carriers])
         F = carrier @ plan.local
-        for e in np.flatnonzero([ec.on_end_body for cl in layout.chains for _, ec in cl.elements]):
+        for e in plan.on_end_body:
             c = plan.element_chain[e]  # on the last link, where the rigid chain's tip meets the loop frame
             F[e] = (tips[c] * goals[c].inverse()).homogeneous @ F[e]
         E = np.array([exp_twist(d).homogeneous for d in deltas])
