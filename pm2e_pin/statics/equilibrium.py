@@ -242,7 +242,7 @@ class Evaluation:
     Z: np.ndarray | None
     torques: dict  # chain name -> tau_k per coordinate (the generalized force its balance uses)
     transmitted: dict  # chain name -> Lambda per coordinate (6 x n)
-    load_terms: tuple | None = None  # (A, B, Y, Z) parts of the load terms (zero with geometric=False)
+    elastic_part: tuple | None = None  # (A, B, Y, Z) without the load terms (the same with geometric=False)
     data: object = None  # the pin.Data of the rigid kinematics at the state (for reuse within a solve)
 
 
@@ -331,11 +331,12 @@ def evaluate(sys: System, state: ElasticState, rest: dict, loads: Loads = NO_LOA
             add_to_body(name, ext[0])
             if jacobian and geometric and ext[1] is not None:
                 _put_body(Ag, Zg, where, ext[1][np.ix_(rows, rows)])
+    _hold_undeclared_directions(sys, state, R, A, B)
+    elastic = (A, B, Y, Z)
     if jacobian and geometric:
         _hold_undeclared_directions(sys, state, None, Ag, Bg, constrained=0.0)
         A, B, Y, Z = A + Ag, B + Bg, Y + Yg, Z + Zg
-    _hold_undeclared_directions(sys, state, R, A, B)
-    return Evaluation(state, kin, R, A, B, W, Y, Z, torques, transmitted, (Ag, Bg, Yg, Zg), data)
+    return Evaluation(state, kin, R, A, B, W, Y, Z, torques, transmitted, elastic, data)
 
 
 def _load_terms(sys: System, st: Stacking, kin: dict, state: ElasticState, T: np.ndarray, Lam: np.ndarray,
@@ -649,14 +650,13 @@ def origin_wrench(sys: System, ev: Evaluation) -> np.ndarray:
     return np.concatenate([ev.W[b][rows] for b in end_effector_blocks(sys)])
 
 
-def origin_stiffness(sys: System, ev: Evaluation, elastic: bool = False) -> np.ndarray:
-    """K_O (end-effectors in the mechanism's order, analysis rows): Y A^-1 B - Z, reordered;
-    ``elastic``: of the equations without their load terms (the elastic part of K)."""
-    A, B, Y, Z = ev.A, ev.B, ev.Y, ev.Z
-    if elastic:
-        A, B, Y, Z = (X - Xg for X, Xg in zip((A, B, Y, Z), ev.load_terms))
+def origin_stiffnesses(sys: System, ev: Evaluation, which: tuple = (False, True)) -> list:
+    """K_O (end-effectors in the mechanism's order, analysis rows) = Y A^-1 B - Z, reordered, of the
+    full equations (False in ``which``) and of the equations without their load terms (True: the
+    elastic part of K), solved together."""
+    parts = [ev.elastic_part if elastic else (ev.A, ev.B, ev.Y, ev.Z) for elastic in which]
     try:
-        K = Y @ np.linalg.solve(A, B) - Z
+        X = np.linalg.solve(np.array([A for A, _, _, _ in parts]), np.array([B for _, B, _, _ in parts]))
     except np.linalg.LinAlgError:
         raise StiffnessError(sys.layout.mech.files, None, "the elastic model's equations are singular at this "
                              "equilibrium (a chain at a singular pose, or a motion nothing resists): K is not "
@@ -664,4 +664,4 @@ def origin_stiffness(sys: System, ev: Evaluation, elastic: bool = False) -> np.n
     m = sys.m
     order = [sys.prescribed.index(b) for b in end_effector_blocks(sys)]
     idx = np.concatenate([np.arange(m * i, m * (i + 1)) for i in order])
-    return K[np.ix_(idx, idx)]
+    return [(Y @ Xi - Z)[np.ix_(idx, idx)] for (_, _, Y, Z), Xi in zip(parts, X)]

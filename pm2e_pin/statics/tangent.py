@@ -5,7 +5,7 @@
     end-effector itself, x its twist at its reference point (world axes), the reference point
     fixed on the body.
 
-It is computed in closed form (:func:`pm2e_pin.statics.equilibrium.origin_stiffness`: the
+It is computed in closed form (:func:`pm2e_pin.statics.equilibrium.origin_stiffnesses`: the
 equilibrium's Jacobian condensed on the end-effectors' twists) and mapped to the frames of
 Eq. 6.26; the moment-arm term accounts for the body-fixed reference points. Being the derivative
 of a conservative wrench field (springs, elastic structure, weights, a dead force), it obeys the
@@ -33,7 +33,7 @@ from .equilibrium import (
     Solution,
     System,
     end_effector_blocks,
-    origin_stiffness,
+    origin_stiffnesses,
     origin_wrench,
     rest_values,
     solve,
@@ -70,8 +70,7 @@ def tangent_result(mech: Mechanism, sys: System, sol: Solution, frame: str = "ee
     layout = sys.layout
     interior = replace(loads, wrenches={})
     state, ev = sol.state, sol.evaluation
-    K0 = origin_stiffness(sys, ev)
-    K0_el = origin_stiffness(sys, ev, elastic=True)
+    K0, K0_el = origin_stiffnesses(sys, ev)
     W0 = origin_wrench(sys, ev)  # the chains and the end-effectors' own weights
     W0_chains = W0 - _ee_weights(sys, ev, interior)
     frames = frame_points(mech, state.cfg, frame)
@@ -100,13 +99,10 @@ def coordinate_torques(sys: System, ev) -> dict:
     """Every real joint's torque at the state (N m or N): what acts on it besides the chain's wrench,
     i.e. Lambda_k . t_k (tau = J^T W of Eq. 2.10 with the weights downstream of k taken off), which a
     held joint's actuator supplies."""
-    out = {}
-    for cl in sys.layout.chains:
-        name = cl.chain.name
-        Lam, T = ev.transmitted[name], ev.kin.chain_twists(name)
-        for k, j in zip(cl.joint_coordinate, cl.chain.joints):
-            out[j.name] = float(Lam[:, k] @ T[:, k])
-    return out
+    st = sys.stacking
+    Lam = np.concatenate(list(ev.transmitted.values()), axis=1)
+    k = st.joint_coordinates
+    return dict(zip(st.joint_coordinate, np.einsum("ik,ik->k", Lam[:, k], ev.kin.twists[:, k]).tolist()))
 
 
 # ----------------------------------------------------------------------------- holding a load
