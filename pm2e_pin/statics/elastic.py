@@ -114,13 +114,6 @@ class ChainLayout:
                 H[o:o + it.size, o:o + it.size] = it.stiffness
         return H
 
-    @cached_property
-    def springs(self) -> tuple:
-        """The elastic joints as (coordinate indices, stiffnesses, q indices, names)."""
-        js = [(k, j) for k, j in zip(self.joint_coordinate, self.chain.joints) if j.role.elastic]
-        return (np.array([k for k, _ in js], dtype=int), np.array([j.role.stiffness for _, j in js]),
-                np.array([j.idx_q for _, j in js], dtype=int), [j.name for _, j in js])
-
 
 @dataclass(frozen=True, eq=False)
 class ElasticLayout:
@@ -154,8 +147,8 @@ class ElasticLayout:
 @dataclass(frozen=True, eq=False)
 class KinematicPlan:
     """Where every chain's joints and elements sit among the stacked coordinates of all chains (the
-    chains' coordinates one after the other), so that :func:`chain_kinematics` computes them for the
-    whole mechanism at once."""
+    chains' coordinates one after the other), so that :func:`deformed_kinematics` computes them for
+    the whole mechanism at once."""
 
     chain_columns: tuple  # per chain: the slice of its coordinates
     joint_ids: np.ndarray  # Pinocchio joint of every real joint (chain order, chain after chain)
@@ -222,11 +215,12 @@ def _kinematic_plan(layout: ElasticLayout) -> KinematicPlan:
                          _indices([(c.start + a, e, a) for e, c in enumerate(ecols) for a in _span(c)], 3),
                          _indices([(c.start + a, c.start + b, e, a, b) for e, c in enumerate(ecols)
                                    for a in _span(c) for b in _span(c)], 5),
-                         _block_diagonal([U[:, :c.stop - c.start] for U, c in zip(Us, ecols)]),
+                         block_diagonal([U[:, :c.stop - c.start] for U, c in zip(Us, ecols)]),
                          np.broadcast_to(np.eye(4), (ne + 1, 4, 4)).copy())
 
 
-def _block_diagonal(blocks: list) -> np.ndarray:
+def block_diagonal(blocks: list) -> np.ndarray:
+    """The matrices of ``blocks`` along the diagonal of one matrix (zeros elsewhere)."""
     out = np.zeros((sum(b.shape[0] for b in blocks), sum(b.shape[1] for b in blocks)))
     r = c = 0
     for b in blocks:
@@ -406,9 +400,9 @@ def deformed_kinematics(state: ElasticState, data: pin.Data, gravity: np.ndarray
     ``data`` holds the rigid kinematics at ``state.cfg.q`` (:func:`rigid_kinematics`). An element
     moves what is downstream of it by D_e = F_e exp(delta_e) F_e^-1 (F_e its frame at the rigid
     placement), so a frame downstream of the elements e1, e2, ... is D_e1 D_e2 ... times its rigid
-    placement, and a joint's twist is the adjoint of that product
-    applied to its rigid twist; an element's twists are Ad(D F_e exp(delta_e)) J_r(delta_e) U
-    (Eq. 3.12's directions), D the product upstream of it. An element on the chain's end body is
+    placement, and a joint's twist is the adjoint of that product applied to its rigid twist; an
+    element's twists are Ad(D F_e exp(delta_e)) J_r(delta_e) U (Eq. 3.12's directions), D the
+    product upstream of it. An element on the chain's end body is
     taken on the chain's last link at the same place relative to the loop frame (the same
     deformation: D_e does not depend on the side its frame is fixed to). All chains are computed
     at once (:class:`KinematicPlan`).

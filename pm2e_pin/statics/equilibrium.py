@@ -43,6 +43,7 @@ from .elastic import (
     BodyRef,
     ElasticLayout,
     ElasticState,
+    block_diagonal,
     body_placement,
     body_weight,
     deformed_kinematics,
@@ -172,11 +173,7 @@ def _stacking(sys: System) -> Stacking:
     for w, (_, c, item, _, _) in enumerate(plan.weights):
         cols = plan.chain_columns[c]
         masks[w, cols] = layout.chains[c].item_of <= item
-    K_el = np.zeros((len(el_coords), len(el_coords)))
-    a = 0
-    for Kb in el_blocks:
-        K_el[a:a + len(Kb), a:a + len(Kb)] = Kb
-        a += len(Kb)
+    K_el = block_diagonal(el_blocks)
     return Stacking(np.array(cu, dtype=int), np.array([list(r) for r in lu], dtype=int).reshape(-1, m), chain_of,
                     upstream, np.array(held, dtype=int), masks,
                     (np.array(springs[0], dtype=int), np.array(springs[1], dtype=float),
@@ -578,11 +575,10 @@ def solve(sys: System, state: ElasticState, rest: dict, loads: Loads = NO_LOADS,
           tol: float = NEWTON_TOL, max_iter: int = MAX_ITER, what: str = "the elastic equilibrium",
           warm: bool = False) -> Solution:
     """Newton's method on the equilibrium equations from ``state``, its chain wrenches as they are
-    (a rigid state's are zero: the equations are linear in them, so the first step finds them; on the
-    bundled models it takes as many steps as a least-squares start). Where that fails, and not
-    ``warm`` (from a neighbouring equilibrium), again with the wrenches first by least squares
-    (:func:`initial_wrenches`). ``geometric=False``: only H and T in the Jacobian (linear
-    convergence). A diverging iterate overflows quietly and is refused by name."""
+    (a rigid state's are zero: the equations are linear in them, so the first step finds them).
+    Where that fails, and not ``warm`` (from a neighbouring equilibrium), again with the wrenches
+    first by least squares (:func:`initial_wrenches`). ``geometric=False``: only H and T in the
+    Jacobian (linear convergence). A diverging iterate overflows quietly and is refused by name."""
     with np.errstate(over="ignore", invalid="ignore"):
         try:
             return _newton(sys, state, rest, loads, geometric, tol, max_iter, what, True)
