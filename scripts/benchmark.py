@@ -20,13 +20,15 @@ slip of a pose typed in mm) as unreachable: the reach bound before the solve
 (``pm2e_pin.kinematics.assembly.reach_problem``).
 The best of several rounds is reported, to filter out the other load on the machine.
 
-``map`` (in the JSON, and a second table): per pose, assembly and K (thesis) over a 40 x 40 grid
-of each model's pose chart, by the sequential route of the single-pose API (``assemble`` from
-the previous pose of a serpentine traversal, then ``stiffness``; the first poses of the grid) and by
-``pm2e_pin.stiffness_map`` (the whole grid), and their ratio; ``memory``: the peak resident memory
-of a process that maps 10,000 poses (100 x 100) of Mechanism IV; ``startup``: the wall time of the
-whole process ``pm2e stiffness models/mechanism_I.urdf --pose I-a`` (the median of its runs, with
-Python's bytecode cache as an installation has it, whatever PYTHONDONTWRITEBYTECODE says).
+``map_exact``: ``exact`` over a 12 x 10 grid of Mechanism IV by ``stiffness_map`` (pose by pose,
+the route of ``exact``). ``map`` (in the JSON, and a second table): per pose, assembly and K
+(thesis) over a 40 x 40 grid of each model's pose chart, by the sequential route of the
+single-pose API (``assemble`` from the previous pose of a serpentine traversal, then
+``stiffness``; the first poses of the grid) and by ``pm2e_pin.stiffness_map`` (the whole grid),
+and their ratio; ``memory``: the peak resident memory of a process that maps 10,000 poses (100 x
+100) of Mechanism IV; ``startup``: the wall time of the whole process ``pm2e stiffness
+models/mechanism_I.urdf --pose I-a`` (the median of its runs, with Python's bytecode cache as an
+installation has it, whatever PYTHONDONTWRITEBYTECODE says).
 """
 from __future__ import annotations
 
@@ -186,6 +188,16 @@ def map_times(rounds: int) -> dict:
     return out
 
 
+def exact_map(rounds: int) -> dict:
+    """``exact`` over a 12 x 10 grid of Mechanism IV by stiffness_map (the per-pose route)."""
+    from pm2e_pin.studies.grids import make_grid
+    mech = pm2e_pin.load_mechanism(ROOT / "models" / "mechanism_IV.urdf")
+    grid = make_grid(mech, "dx=0.09:0.16:12,z=0.185:0.23:10")
+    ms = best_ms(lambda: pm2e_pin.stiffness_map(mech, grid, loading="exact", metrics=["e1.kmin-trans"],
+                                                 progress=False), 1, rounds)
+    return {"poses": grid.size, "total_s": ms / 1e3, "ms_per_pose": ms / grid.size}
+
+
 def memory_mb() -> dict:
     """Peak resident memory (MB) of a process that maps 10,000 poses of Mechanism IV."""
     out = subprocess.run([sys.executable, "-c", MEMORY_SCRIPT, str(ROOT / "models" / "mechanism_IV.urdf")],
@@ -218,6 +230,7 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     results = run(args.repeat)
     maps = map_times(args.map_rounds)
+    exact_grid = exact_map(args.map_rounds)
     memory, startup = memory_mb(), startup_s()
     if args.json:
         out = {m: {v: round(t, 4) for v, t in row.items()} for m, row in results.items()}
@@ -225,6 +238,7 @@ def main(argv=None) -> int:
                       for m, row in maps.items()}
         out["memory"], out["startup"] = memory, {k: round(v, 4) if isinstance(v, float) else v
                                                  for k, v in startup.items()}
+        out["map_exact"] = {k: round(v, 4) for k, v in exact_grid.items()}
         print(json.dumps(out))
         return 0
     if args.markdown:
@@ -242,6 +256,8 @@ def main(argv=None) -> int:
     for m, row in maps.items():
         print(f"{m:<20} {row['poses']:>6} {row['sequential_ms_per_pose']:>19.3f} "
               f"{row['stiffness_map_ms_per_pose']:>22.4f} {row['ratio']:>5.0f}x")
+    print(f"map (exact) mechanism_IV {exact_grid['poses']} poses: {exact_grid['total_s']:.2f} s, "
+          f"{exact_grid['ms_per_pose']:.1f} ms a pose")
     print(f"\npeak resident memory, 10,000-pose map of Mechanism IV: "
           f"{memory['mechanism_IV_10000_poses_peak_rss_mb']:.0f} MB")
     print(f"pm2e stiffness models/mechanism_I.urdf --pose I-a: {startup['pm2e_stiffness_I_a_median_s']:.3f} s "
