@@ -351,7 +351,7 @@ def _load_terms(sys: System, st: Stacking, kin: dict, state: ElasticState, T: np
     plan = layout.plan
     Q = -(Lam.T[:, None, :] @ ads(T.T))[:, 0, :].T  # Q_k = -ad(t_k)^T Lambda_k
     G = (Q.T @ T) * st.upstream  # [k, l] = Lambda_k . [t_l, t_k] = t_l . Q_k
-    if len(plan.local):
+    if plan.element_columns:
         rows_k, cols_l, e, a, b = plan.element_blocks
         G[rows_k, cols_l] += _element_forms(layout, state, kin, Lam)[e, a, b]
     for wi, (_, fw, com) in enumerate(weights):  # the links' weights, moving with the coordinates upstream
