@@ -31,13 +31,11 @@ directions: the wrenches there follow from compatibility of the elements.
 
 This module gives the model's coordinates (:class:`ElasticLayout`) and a state
 (:class:`ElasticState`: joint values, element deformations, chain wrenches) with its deformed
-kinematics (:func:`deformed_kinematics`, computed by Pinocchio on the mechanism's model with a
-6-DoF joint at every element, :class:`DeformableModel`); :mod:`.equilibrium` writes its
-equilibrium equations and solves them, :mod:`.tangent` differentiates them.
+kinematics (:func:`deformed_kinematics`); :mod:`.equilibrium` writes its equilibrium equations and
+solves them, :mod:`.tangent` differentiates them.
 """
 from __future__ import annotations
 
-import threading
 import weakref
 from dataclasses import dataclass, field
 from functools import cached_property
@@ -48,13 +46,13 @@ import pinocchio as pin
 from ..kinematics.assembly import Configuration
 from ..kinematics.screws import (
     adjoints,
+    exp_twist,
     from_pinocchio,
     inverses,
     log_twist,
     right_jacobians,
     skew,
 )
-from ..errors import ModelError
 from ..labelled import analysis_rows
 from ..model.elements import StructuralElement, chain_items
 from ..model.mechanism import Mechanism
@@ -145,10 +143,6 @@ class ElasticLayout:
     def plan(self) -> KinematicPlan:
         return _kinematic_plan(self)
 
-    @cached_property
-    def deformable(self) -> DeformableModel:
-        return _deformable_model(self)
-
 
 @dataclass(frozen=True, eq=False)
 class KinematicPlan:
@@ -157,133 +151,72 @@ class KinematicPlan:
     the whole mechanism at once."""
 
     chain_columns: tuple  # per chain: the slice of its coordinates
-    joint_columns: np.ndarray  # every real joint's column (chain order, chain after chain)
+    joint_ids: np.ndarray  # Pinocchio joint of every real joint (chain order, chain after chain)
+    joint_v: np.ndarray  # its velocity index
+    joint_columns: np.ndarray  # its column
+    joint_after: np.ndarray  # the element whose displacement it follows (its chain's last one upstream; ne: none)
     weights: tuple  # (joint index, chain index, item index, mass, COM in the joint's frame) of massive links
-    element_columns: tuple  # per element: the slice of its coordinates
+    carriers: tuple  # per element: (True, frame id) for a frame, (False, joint id) for a joint's parent side
+    local: np.ndarray  # ne x 4 x 4: each element's frame on its carrier
+    element_chain: np.ndarray  # the chain of each element
+    on_end_body: np.ndarray  # the elements whose frame is on their chain's end body
+    previous: np.ndarray  # the element before it in its chain (ne: none)
+    levels: tuple  # the elements that are first in their chain, second, ...
     pairs: tuple  # (chain, coordinate, world axis) of every coordinate of a ball or point closure's pair
+    element_columns: tuple  # the slice of its coordinates
+    last_element: tuple  # per chain: its last element (ne: none)
     U: np.ndarray  # ne x 6 x 6: each element's compliant directions, padded with zero columns
     element_coordinates: tuple  # (coordinate, element, column of U) of every element coordinate
     element_blocks: tuple  # (coordinate k, coordinate l, element, a, b) of every entry of the elements' r x r blocks
     U_stacked: np.ndarray  # 6 ne x (elements' coordinates): the U of every element, block-diagonal
+    identities: np.ndarray  # ne + 1 identity placements (4 x 4)
 
 
 def _kinematic_plan(layout: ElasticLayout) -> KinematicPlan:
     model = layout.mech.model
-    cols, jcols, weights, ecols, Us, pairs = [], [], [], [], [], []
+    cols, ids, vs, jcols, after, weights = [], [], [], [], [], []
+    carriers, local, echain, first, ecols, last, Us = [], [], [], [], [], [], []
     start = 0
     for c, cl in enumerate(layout.chains):
         cols.append(slice(start, start + cl.n))
+        previous = None
         for i, (kind, it) in enumerate(cl.items):
             o = start + cl.offsets[i]
             if kind == "joint":
-                inertia = model.inertias[cl.chain.joints[it].joint_id]
+                j = cl.chain.joints[it]
+                inertia = model.inertias[j.joint_id]
                 if inertia.mass > 0:
-                    weights.append((len(jcols), c, i, float(inertia.mass), np.array(inertia.lever)))
+                    weights.append((len(ids), c, i, float(inertia.mass), np.array(inertia.lever)))
+                ids.append(j.joint_id)
+                vs.append(j.idx_v)
                 jcols.append(o)
+                after.append(previous)
             elif kind == "element":
+                el = it.element
+                carriers.append((True, el.frame_id) if el.frame_id is not None else (False, model.parents[el.joint_id]))
                 Us.append(np.pad(it.U, ((0, 0), (0, 6 - it.size))))
+                local.append(el.placement.homogeneous)
+                echain.append(c)
+                first.append(previous is None)
                 ecols.append(slice(o, o + it.size))
-            else:
-                pairs.append((c, o, it))
+                previous = len(local) - 1
+        last.append(previous)
         start += cl.n
-    return KinematicPlan(tuple(cols), np.array(jcols, dtype=int), tuple(weights), tuple(ecols), tuple(pairs),
-                         np.array(Us).reshape(-1, 6, 6),
+    ne = len(local)
+    return KinematicPlan(tuple(cols), np.array(ids, dtype=int), np.array(vs, dtype=int),
+                         np.array(jcols, dtype=int), np.array([ne if a is None else a for a in after], dtype=int),
+                         tuple(weights), tuple(carriers),
+                         np.array(local).reshape(-1, 4, 4), np.array(echain, dtype=int),
+                         np.flatnonzero([ec.on_end_body for cl in layout.chains for _, ec in cl.elements]),
+                         np.array([ne if f else e - 1 for e, f in enumerate(first)], dtype=int), _levels(first),
+                         tuple((c, cols[c].start + cl.offsets[i], it) for c, cl in enumerate(layout.chains)
+                               for i, (kind, it) in enumerate(cl.items) if kind == "pair"),
+                         tuple(ecols), tuple(ne if a is None else a for a in last), np.array(Us).reshape(-1, 6, 6),
                          _indices([(c.start + a, e, a) for e, c in enumerate(ecols) for a in _span(c)], 3),
                          _indices([(c.start + a, c.start + b, e, a, b) for e, c in enumerate(ecols)
                                    for a in _span(c) for b in _span(c)], 5),
-                         block_diagonal([U[:, :c.stop - c.start] for U, c in zip(Us, ecols)]))
-
-
-@dataclass(frozen=True, eq=False)
-class DeformableModel:
-    """The mechanism's Pinocchio model with a 6-DoF joint (a free flyer) at the frame of every
-    structural element, between the part of its chain upstream of the element and the part
-    downstream. With these joints at exp(delta_e), Pinocchio's kinematics of this model are the
-    deformed mechanism's, and its joint Jacobian holds every twist of the elastic model.
-
-    An element on a chain's end body sits on the chain's last link, at its place relative to the
-    loop frame (the same deformation: D_e = F_e exp(delta_e) F_e^-1 does not depend on the side its
-    frame is fixed to). The loop frames themselves and the bodies are those of the mechanism."""
-
-    model: pin.Model
-    q_index: np.ndarray  # where the mechanism's q entries sit in this model's q
-    neutral: np.ndarray  # this model's q with no element deformed (the mechanism's entries to be set)
-    element_v: np.ndarray  # ne x 6: the velocity indices of each element's joint
-    joint_v: np.ndarray  # the velocity index of every real joint (plan order)
-    joint_ids: np.ndarray  # the joint id of every real joint (plan order)
-    tip_frames: tuple  # per chain: the frame id of its tip
-
-
-def _deformable_model(layout: ElasticLayout) -> DeformableModel:
-    mech = layout.mech
-    m = mech.model
-    out = pin.Model()
-    out.gravity = m.gravity
-    chain_of = {j.joint_id: cl for cl in layout.chains for j in cl.chain.joints}  # Pinocchio joint -> its chain
-    before, after = {}, {}  # the elements just before a chain joint; those after a chain's last joint
-    for cl in layout.chains:
-        pending = []
-        for kind, it in cl.items:
-            if kind == "element":
-                pending.append(it)
-            elif kind == "joint":
-                before[cl.chain.joints[it].joint_id], pending = pending, []
-        after[cl.chain.name] = pending
-    joint_of, element_joint, tips = {0: 0}, {}, {}
-    attach = {}  # chain name -> (joint of this model, placement of the chain's current link in it)
-
-    def add_elements(cl, elements, at, offset, link):
-        """Each element as a free flyer where the chain's next item attaches (``at``, ``offset``: the
-        chain's current link, the mechanism's joint ``link``, is at ``offset`` in the joint ``at``)."""
-        for ec in elements:
-            local = _element_on_link(mech, cl.chain, ec, link)
-            at = out.addJoint(at, pin.JointModelFreeFlyer(), offset * local, f"{ec.element.name}_deformation")
-            element_joint[ec.element.name], offset = at, local.inverse()
-        return at, offset
-
-    for j in range(1, m.njoints):  # parents first, as in the mechanism's model
-        parent, cl = m.parents[j], chain_of.get(j)
-        at, offset = joint_of[parent], pin.SE3.Identity()
-        if cl is not None:  # after the elements before it, from where its chain's previous item attaches
-            at, offset = add_elements(cl, before[j], *attach.get(cl.chain.name, (at, offset)), parent)
-        joint_of[j] = out.addJoint(at, m.joints[j], offset * m.jointPlacements[j], m.names[j])
-        out.appendBodyToJoint(joint_of[j], m.inertias[j], pin.SE3.Identity())
-        if cl is not None:
-            attach[cl.chain.name] = (joint_of[j], pin.SE3.Identity())
-            if j == cl.chain.joints[-1].joint_id:  # the elements after it, then the chain's tip
-                at, offset = add_elements(cl, after[cl.chain.name], joint_of[j], pin.SE3.Identity(), j)
-                tips[cl.chain.name] = out.addFrame(pin.Frame(f"{cl.chain.name}_deformed_tip", at,
-                                                             offset * m.frames[cl.chain.tip_frame].placement,
-                                                             pin.FrameType.OP_FRAME))
-    q_index = np.zeros(m.nq, dtype=int)
-    for j in range(1, m.njoints):
-        jm, jo = m.joints[j], out.joints[joint_of[j]]
-        q_index[jm.idx_q:jm.idx_q + jm.nq] = np.arange(jo.idx_q, jo.idx_q + jo.nq)
-    ids = [joint_of[jj.joint_id] for cl in layout.chains for jj in cl.chain.joints]
-    element_v = [out.joints[element_joint[ec.element.name]].idx_v + np.arange(6)
-                 for cl in layout.chains for _, ec in cl.elements]
-    return DeformableModel(out, q_index, pin.neutral(out), np.array(element_v, dtype=int).reshape(-1, 6),
-                           np.array([out.joints[i].idx_v for i in ids], dtype=int), np.array(ids, dtype=int),
-                           tuple(tips[cl.chain.name] for cl in layout.chains))
-
-
-def _element_on_link(mech: Mechanism, chain: Chain, ec: ElementCoordinates, link: int) -> pin.SE3:
-    """The element's frame relative to the frame of the chain's current link (the joint ``link``)."""
-    m = mech.model
-    el = ec.element
-    if el.frame_id is not None:
-        carrier, local = m.frames[el.frame_id].parentJoint, m.frames[el.frame_id].placement * el.placement
-    else:
-        carrier, local = m.parents[el.joint_id], el.placement
-    if ec.on_end_body:  # at its place relative to the loop frame, on the chain's last link
-        loop = m.frames[chain.end_frame]
-        if loop.parentJoint != carrier:
-            raise ModelError(mech.files, f"element '{el.name}'", "is on its chain's end body but not on the "
-                             "body of the loop frame")
-        return m.frames[chain.tip_frame].placement * (loop.placement.inverse() * local)
-    if carrier != link:
-        raise ModelError(mech.files, f"element '{el.name}'", f"is not on the link of chain '{chain.name}' it follows")
-    return local
+                         block_diagonal([U[:, :c.stop - c.start] for U, c in zip(Us, ecols)]),
+                         np.broadcast_to(np.eye(4), (ne + 1, 4, 4)).copy())
 
 
 def block_diagonal(blocks: list) -> np.ndarray:
@@ -461,62 +394,56 @@ def rigid_kinematics(model: pin.Model, data: pin.Data, q: np.ndarray) -> None:
     pin.updateFramePlacements(model, data)
 
 
-_SCRATCH = threading.local()
-
-
-def deformable_data(layout: ElasticLayout) -> pin.Data:
-    """This thread's ``Data`` of the layout's :class:`DeformableModel`, kept for the next call:
-    creating one costs far more than the kinematics computed in it (its size grows with the square
-    of the velocities, six per element). Nothing outside :func:`deformed_kinematics` holds it."""
-    cache = getattr(_SCRATCH, "data", None)
-    if cache is None:
-        cache = _SCRATCH.data = weakref.WeakKeyDictionary()
-    if layout not in cache:
-        cache[layout] = pin.Data(layout.deformable.model)
-    return cache[layout]
-
-
 def deformed_kinematics(state: ElasticState, data: pin.Data, gravity: np.ndarray | None = None) -> Kinematics:
     """The deformed mechanism at the state (:class:`Kinematics`).
 
-    ``data`` holds the mechanism's rigid kinematics at ``state.cfg.q`` (:func:`rigid_kinematics`),
-    for the frames the chains close on; the layout's :class:`DeformableModel` is computed here
-    (:func:`deformable_data`) at the state's joints and deformations: an element
+    ``data`` holds the rigid kinematics at ``state.cfg.q`` (:func:`rigid_kinematics`). An element
     moves what is downstream of it by D_e = F_e exp(delta_e) F_e^-1 (F_e its frame at the rigid
-    placement), so Pinocchio's joint Jacobian holds each joint's twist (the adjoint of the product
-    of the D upstream of it applied to its rigid twist) and each element's adjoint
-    Ad(D F_e exp(delta_e)); its twists are that times J_r(delta_e) U (Eq. 3.12's directions).
+    placement), so a frame downstream of the elements e1, e2, ... is D_e1 D_e2 ... times its rigid
+    placement, and a joint's twist is the adjoint of that product applied to its rigid twist; an
+    element's twists are Ad(D F_e exp(delta_e)) J_r(delta_e) U (Eq. 3.12's directions), D the
+    product upstream of it. An element on the chain's end body is
+    taken on the chain's last link at the same place relative to the loop frame (the same
+    deformation: D_e does not depend on the side its frame is fixed to). All chains are computed
+    at once (:class:`KinematicPlan`).
     """
     layout = state.layout
     mech = layout.mech
-    plan, dm = layout.plan, layout.deformable
-    deformed = deformable_data(layout)
-    q = dm.neutral.copy()
-    q[dm.q_index] = state.cfg.q
-    deltas = state.deformations
-    if len(deltas):
-        v = np.zeros(dm.model.nv)
-        v[dm.element_v] = deltas[:, [3, 4, 5, 0, 1, 2]]  # Pinocchio's [linear; angular]
-        q = pin.integrate(dm.model, q, v)  # each element's joint at exp(delta_e)
-    pin.computeJointJacobians(dm.model, deformed, q)
-    pin.updateFramePlacements(dm.model, deformed)
+    plan = layout.plan
+    goals = [_goal(mech, state.cfg, data, cl.chain) for cl in layout.chains]
+    tips = [data.oMf[cl.chain.tip_frame] for cl in layout.chains]
     T = np.empty((6, sum(cl.n for cl in layout.chains)))
-    T[:, plan.joint_columns] = from_pinocchio(deformed.J[:, dm.joint_v])
+    rigid = from_pinocchio(data.J[:, plan.joint_v]).T  # each joint's twist (world origin), rigid chain
+    ne = len(plan.local)
+    D = plan.identities.copy()  # D[e]: the product up to element e; D[ne] = I
     Ad_down = np.zeros((0, 6, 6))
-    if len(deltas):
-        J = deformed.J[:, dm.element_v]  # 6 x ne x 6: Pinocchio's world twists of each element's body velocities
-        Ad_down = np.transpose(J, (1, 0, 2))[:, [3, 4, 5, 0, 1, 2]][:, :, [3, 4, 5, 0, 1, 2]]  # thesis order
+    if ne:
+        deltas = state.deformations
+        carrier = np.array([(data.oMf[i] if frame else data.oMi[i]).homogeneous for frame, i in plan.carriers])
+        F = carrier @ plan.local
+        for e in plan.on_end_body:
+            c = plan.element_chain[e]  # on the last link, where the rigid chain's tip meets the loop frame
+            F[e] = (tips[c] * goals[c].inverse()).homogeneous @ F[e]
+        E = np.array([exp_twist(d).homogeneous for d in deltas])
+        G = F @ E @ inverses(F)  # F exp(delta) F^-1
+        for level in plan.levels:  # the first element of every chain, then the second, ...
+            D[level] = D[plan.previous[level]] @ G[level]
+        before = D[plan.previous]  # the product upstream of each element
+        Ad_down = adjoints(before @ F @ E)
         k, e, a = plan.element_coordinates
         T[:, k] = (Ad_down @ right_jacobians(deltas) @ plan.U)[e, :, a].T
+        T[:, plan.joint_columns] = (adjoints(D)[plan.joint_after] @ rigid[:, :, None])[:, :, 0].T
+    else:
+        T[:, plan.joint_columns] = rigid.T
     weights = []
     if gravity is not None:
         for jj, c, item, mass, lever in plan.weights:
-            com = deformed.oMi[int(dm.joint_ids[jj])].act(lever)
+            com = (D[plan.joint_after[jj]] @ np.append(data.oMi[int(plan.joint_ids[jj])].act(lever), 1.0))[:3]
             f = mass * gravity
             weights.append((np.concatenate((np.cross(com, f), f)), f, com))
     # each chain's deformed tip, relative to the frame it closes on: the closure log(goal^-1 tip), at the origin
-    goal_h = np.array([_goal(mech, state.cfg, data, cl.chain).homogeneous for cl in layout.chains])
-    tip_h = np.array([deformed.oMf[f].homogeneous for f in dm.tip_frames])
+    goal_h = np.array([g.homogeneous for g in goals])
+    tip_h = D[list(plan.last_element)] @ np.array([t.homogeneous for t in tips])
     for c, o, axis in plan.pairs:  # a rotation about a world axis through the tip point
         T[:3, o], T[3:, o] = np.eye(3)[axis], np.cross(tip_h[c, :3, 3], np.eye(3)[axis])
     for c, cl in enumerate(layout.chains):
