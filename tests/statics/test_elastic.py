@@ -1,6 +1,6 @@
-"""The elastic model's deformed kinematics (statics/elastic.py): the layout's DeformableModel (a
-6-DoF joint at every structural element) against the product formula it replaces, computed here
-with Pinocchio's SE3 algebra, chain by chain."""
+"""The elastic model's deformed kinematics (statics/elastic.py, all chains at once on stacked
+arrays) against the product of the element displacements computed here chain by chain with
+Pinocchio's SE3 algebra, J_r by central differences of log(exp)."""
 from __future__ import annotations
 
 import numpy as np
@@ -75,7 +75,7 @@ def right_jacobian_fd(delta, h=1e-7):
 
 
 @pytest.mark.parametrize("name,pose", WITH_ELEMENTS)
-def test_deformable_model_is_the_product_of_the_element_displacements(name, pose):
+def test_deformed_kinematics_is_the_product_of_the_element_displacements(name, pose):
     for seed in range(3):
         mech, layout, state = deformed_at_random(name, pose, seed)
         data = pin.Data(mech.model)
@@ -93,7 +93,7 @@ def test_deformable_model_is_the_product_of_the_element_displacements(name, pose
                 assert np.abs(kin.closures[c] - closure).max() < 1e-15, (name, cl.chain.name)  # measured: 9e-17
 
 
-def test_deformable_model_undeformed_is_the_mechanism():
+def test_undeformed_kinematics_are_the_mechanisms():
     """With no element deformed, every joint's twist is the mechanism's rigid one."""
     mech = pm2e_pin.load_mechanism(MODELS / "mechanism_IV.urdf")
     cfg = pm2e_pin.assemble(mech, "IV-a")
