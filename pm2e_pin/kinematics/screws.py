@@ -220,16 +220,17 @@ def ads(xis: np.ndarray) -> np.ndarray:
 #: (p @ _MINUS_AD_ROWS)[n].reshape(6, 6)[c] == p[n] @ -ad(e_c)
 _MINUS_AD_ROWS = np.transpose(-ads(np.eye(6)), (1, 0, 2)).reshape(6, 36)
 SERIES_TOL = 1e-17  # what the terms left out of a power series may add up to, relative
-SERIES_TERMS = 60  # at most; enough for |rotation| up to about 2 pi (elements deform far less)
+SERIES_TERMS = 60  # at most: enough for a row-sum norm of ad(xi) up to about 13 (elements deform far less)
 
 
-def _series_terms(A: np.ndarray, series: str) -> int:
-    """How many terms of a power series in A leave out less than SERIES_TOL: with a = max |A| (the
-    row-sum norm, submultiplicative), the terms after K add up to at most a^(K+1) e^a / (K+2)! for
-    ``jr`` (sum A^k / (k+1)!) and (K+1) a^K e^a / (K+2)! for its derivative ``djr``."""
+def _series_terms(A: np.ndarray, series: str) -> int | None:
+    """How many terms of a power series in A leave out less than SERIES_TOL (None: more than
+    SERIES_TERMS): with a = max |A| (the row-sum norm, submultiplicative), the terms after K add up
+    to at most a^(K+1) e^a / (K+2)! for ``jr`` (sum A^k / (k+1)!) and (K+1) a^K e^a / (K+2)! for
+    its derivative ``djr``."""
     a = float(np.abs(A).sum(axis=-1).max(initial=0.0))
-    if not a < 20.0:  # a diverging Newton step (or non-finite): as many terms as allowed, refused by the caller
-        return SERIES_TERMS
+    if not a < 20.0:  # far past what SERIES_TERMS can sum (or not finite)
+        return None
     limit = SERIES_TOL / math.exp(a)
     for K in range(SERIES_TERMS):
         if series == "jr":
@@ -238,7 +239,7 @@ def _series_terms(A: np.ndarray, series: str) -> int:
             tail = (K + 1) * a ** K / math.factorial(K + 2)
         if tail < limit:
             return K
-    return SERIES_TERMS
+    return None
 
 
 def right_jacobians(xis: np.ndarray) -> np.ndarray:
@@ -247,14 +248,18 @@ def right_jacobians(xis: np.ndarray) -> np.ndarray:
 
     J_r(xi) = sum_k A^k / (k+1)!, A = -ad(xi) (Pinocchio's Jexp6, reordered, to round-off; a test
     compares them), by Horner's rule to as many terms as :func:`_series_terms` asks, for all the
-    elements of a mechanism at once (the elastic model evaluates them in every Newton step).
+    elements of a mechanism at once (the elastic model evaluates them in every Newton step). An
+    argument too large for SERIES_TERMS terms (a diverging Newton step, not a deformation) gives
+    NaN, which the solve refuses, rather than a truncated sum.
     """
     A = -ads(np.asarray(xis, dtype=float))
+    terms = _series_terms(A, "jr")
+    if terms is None:
+        return np.full(A.shape, np.nan)
     eye = np.eye(6)
-    with np.errstate(over="ignore", invalid="ignore"):  # a diverging Newton step: non-finite, refused by its caller
-        J = np.broadcast_to(eye, A.shape)
-        for k in range(_series_terms(A, "jr"), 0, -1):  # I + A/2 (I + A/3 (I + ...))
-            J = eye + (A @ J) / (k + 1)
+    J = np.broadcast_to(eye, A.shape)
+    for k in range(terms, 0, -1):  # I + A/2 (I + A/3 (I + ...))
+        J = eye + (A @ J) / (k + 1)
     return np.array(J)
 
 
@@ -267,14 +272,16 @@ def right_jacobian_form_derivatives(xis: np.ndarray, mus: np.ndarray) -> np.ndar
     mu from the left, mu S_(k+1) = (mu S_k) A + (mu A^k) E_c needs row vectors only.
     """
     A = -ads(np.asarray(xis, dtype=float))
+    terms = _series_terms(A, "djr")
+    if terms is None:  # too large an argument (as in right_jacobians)
+        return np.full(A.shape, np.nan)
     p = np.asarray(mus, dtype=float)[:, None, :]  # mu A^(k-1), as rows
     s = (p[:, 0] @ _MINUS_AD_ROWS).reshape(-1, 6, 6)  # mu S_1: [n, c] = mu E_c
     total = s / 2.0
     scale = 2.0
-    with np.errstate(over="ignore", invalid="ignore"):
-        for k in range(2, _series_terms(A, "djr") + 1):
-            p = p @ A
-            s = s @ A + (p[:, 0] @ _MINUS_AD_ROWS).reshape(-1, 6, 6)
-            scale *= k + 1
-            total += s / scale
+    for k in range(2, terms + 1):
+        p = p @ A
+        s = s @ A + (p[:, 0] @ _MINUS_AD_ROWS).reshape(-1, 6, 6)
+        scale *= k + 1
+        total += s / scale
     return total

@@ -57,7 +57,7 @@ from ..labelled import analysis_rows
 from ..model.elements import StructuralElement, chain_items
 from ..model.mechanism import Mechanism
 from ..model.topology import Chain
-from .structural import element_placement
+from .structural import element_carrier, element_placement
 
 #: the compliance of an element below this fraction of its largest is a rigid direction
 RIGID_DIRECTION = 1e-12
@@ -117,9 +117,10 @@ class ChainLayout:
 
 @dataclass(frozen=True, eq=False)
 class ElasticLayout:
-    """The elastic model's coordinates for one mechanism, one set of options."""
+    """The elastic model's coordinates for one mechanism, one set of options (cached with the
+    mechanism, which it refers to weakly so that the cache does not keep it alive)."""
 
-    mech: Mechanism
+    mechanism: weakref.ReferenceType  # to the Mechanism
     chains: tuple  # ChainLayout, in the mechanism's chain order
     structural: bool
     torsion: str | None
@@ -139,9 +140,22 @@ class ElasticLayout:
     def chain(self, name: str) -> ChainLayout:
         return next(c for c in self.chains if c.chain.name == name)
 
+    @property
+    def mech(self) -> Mechanism:
+        mech = self.mechanism()
+        if mech is None:
+            raise ReferenceError("the mechanism of this elastic layout no longer exists (keep the Mechanism "
+                                 "while using a result's equilibrium state)")
+        return mech
+
     @cached_property
     def plan(self) -> KinematicPlan:
         return _kinematic_plan(self)
+
+    @cached_property
+    def systems(self) -> dict:
+        """The equilibrium problems on these coordinates (:func:`~.equilibrium.system` caches them here)."""
+        return {}
 
 
 @dataclass(frozen=True, eq=False)
@@ -193,7 +207,7 @@ def _kinematic_plan(layout: ElasticLayout) -> KinematicPlan:
                 after.append(previous)
             elif kind == "element":
                 el = it.element
-                carriers.append((True, el.frame_id) if el.frame_id is not None else (False, model.parents[el.joint_id]))
+                carriers.append(element_carrier(model, el))
                 Us.append(np.pad(it.U, ((0, 0), (0, 6 - it.size))))
                 local.append(el.placement.homogeneous)
                 echain.append(c)
@@ -203,20 +217,24 @@ def _kinematic_plan(layout: ElasticLayout) -> KinematicPlan:
         last.append(previous)
         start += cl.n
     ne = len(local)
-    return KinematicPlan(tuple(cols), np.array(ids, dtype=int), np.array(vs, dtype=int),
-                         np.array(jcols, dtype=int), np.array([ne if a is None else a for a in after], dtype=int),
-                         tuple(weights), tuple(carriers),
-                         np.array(local).reshape(-1, 4, 4), np.array(echain, dtype=int),
-                         np.flatnonzero([ec.on_end_body for cl in layout.chains for _, ec in cl.elements]),
-                         np.array([ne if f else e - 1 for e, f in enumerate(first)], dtype=int), _levels(first),
-                         tuple((c, cols[c].start + cl.offsets[i], it) for c, cl in enumerate(layout.chains)
-                               for i, (kind, it) in enumerate(cl.items) if kind == "pair"),
-                         tuple(ecols), tuple(ne if a is None else a for a in last), np.array(Us).reshape(-1, 6, 6),
-                         _indices([(c.start + a, e, a) for e, c in enumerate(ecols) for a in _span(c)], 3),
-                         _indices([(c.start + a, c.start + b, e, a, b) for e, c in enumerate(ecols)
-                                   for a in _span(c) for b in _span(c)], 5),
-                         block_diagonal([U[:, :c.stop - c.start] for U, c in zip(Us, ecols)]),
-                         np.broadcast_to(np.eye(4), (ne + 1, 4, 4)).copy())
+    ne = len(local)
+    pairs = tuple((c, cols[c].start + cl.offsets[i], it) for c, cl in enumerate(layout.chains)
+                  for i, (kind, it) in enumerate(cl.items) if kind == "pair")
+    return KinematicPlan(
+        chain_columns=tuple(cols), joint_ids=np.array(ids, dtype=int), joint_v=np.array(vs, dtype=int),
+        joint_columns=np.array(jcols, dtype=int),
+        joint_after=np.array([ne if a is None else a for a in after], dtype=int),
+        weights=tuple(weights), carriers=tuple(carriers), local=np.array(local).reshape(-1, 4, 4),
+        element_chain=np.array(echain, dtype=int),
+        on_end_body=np.flatnonzero([ec.on_end_body for cl in layout.chains for _, ec in cl.elements]),
+        previous=np.array([ne if f else e - 1 for e, f in enumerate(first)], dtype=int), levels=_levels(first),
+        pairs=pairs, element_columns=tuple(ecols), last_element=tuple(ne if a is None else a for a in last),
+        U=np.array(Us).reshape(-1, 6, 6),
+        element_coordinates=_indices([(c.start + a, e, a) for e, c in enumerate(ecols) for a in _span(c)], 3),
+        element_blocks=_indices([(c.start + a, c.start + b, e, a, b) for e, c in enumerate(ecols)
+                                 for a in _span(c) for b in _span(c)], 5),
+        U_stacked=block_diagonal([U[:, :c.stop - c.start] for U, c in zip(Us, ecols)]),
+        identities=np.broadcast_to(np.eye(4), (ne + 1, 4, 4)).copy())
 
 
 def block_diagonal(blocks: list) -> np.ndarray:
@@ -288,7 +306,7 @@ def _layout(mech: Mechanism, structural: bool, torsion) -> ElasticLayout:
         layout = ChainLayout(chain, tuple(items), tuple(offsets), n, np.array(item_of, dtype=int),
                              tuple(joint_coordinate))
         chains.append(layout)
-    return ElasticLayout(mech, tuple(chains), structural, torsion, rows)
+    return ElasticLayout(weakref.ref(mech), tuple(chains), structural, torsion, rows)
 
 
 def _element_coordinates(mech: Mechanism, chain: Chain, el: StructuralElement, torsion, rows) -> ElementCoordinates:
@@ -320,7 +338,9 @@ def _on_end_body(mech: Mechanism, chain: Chain, el: StructuralElement) -> bool:
 @dataclass(frozen=True, eq=False)
 class ElasticState:
     """A state of the elastic model: the configuration (joint values, body placements), every
-    element's deformation eta and every chain's wrench lambda on its end body (world origin)."""
+    element's deformation eta and every chain's wrench lambda on its end body (world origin). Its
+    dicts are not to be changed once it is made (its stacked deformations are cached): a new state
+    is made with :func:`dataclasses.replace`."""
 
     layout: ElasticLayout
     cfg: Configuration  # q: joints and bodies; ee: the end-effector placements

@@ -20,7 +20,6 @@ differences, :func:`pm2e_pin.statics.finite_difference.elastic_stiffness_fd`).
 """
 from __future__ import annotations
 
-import weakref
 from dataclasses import dataclass, replace
 from functools import cached_property
 
@@ -43,6 +42,7 @@ from .elastic import (
     BodyRef,
     ElasticLayout,
     ElasticState,
+    Kinematics,
     block_diagonal,
     body_placement,
     body_weight,
@@ -106,7 +106,8 @@ class System:
 class Stacking:
     """The unknowns and equations of a :class:`System` for all chains at once: the chains'
     coordinates stacked one after the other (:class:`~.elastic.KinematicPlan`), where each one's
-    increment and balance sit in the unknowns, and the parts of the Jacobian that do not change."""
+    increment and balance sit in the unknowns (``cu``: coordinate unknowns; ``lu``: the chain
+    wrenches' unknowns, lambda), and the parts of the Jacobian that do not change."""
 
     cu: np.ndarray  # the unknown (and balance equation) of each coordinate
     lu: np.ndarray  # chains x m: the unknowns of each chain's wrench (and its closure equations)
@@ -174,22 +175,20 @@ def _stacking(sys: System) -> Stacking:
         cols = plan.chain_columns[c]
         masks[w, cols] = layout.chains[c].item_of <= item
     K_el = block_diagonal(el_blocks)
-    return Stacking(np.array(cu, dtype=int), np.array([list(r) for r in lu], dtype=int).reshape(-1, m), chain_of,
-                    upstream, np.array(held, dtype=int), masks,
-                    (np.array(springs[0], dtype=int), np.array(springs[1], dtype=float),
-                     np.array(springs[2], dtype=int), springs[3]),
-                    joint_coordinate, np.array(list(joint_coordinate.values()), dtype=int),
-                    np.array(joint_v, dtype=int), pairs, np.array(el_coords, dtype=int), tuple(el_slices), K_el,
-                    A0, B0, Y0)
-
-
-_SYSTEMS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+    return Stacking(
+        cu=np.array(cu, dtype=int), lu=np.array([list(r) for r in lu], dtype=int).reshape(-1, m), chain_of=chain_of,
+        upstream=upstream, held=np.array(held, dtype=int), weight_masks=masks,
+        springs=(np.array(springs[0], dtype=int), np.array(springs[1], dtype=float),
+                 np.array(springs[2], dtype=int), springs[3]),
+        joint_coordinate=joint_coordinate, joint_coordinates=np.array(list(joint_coordinate.values()), dtype=int),
+        joint_idx_v=np.array(joint_v, dtype=int), pairs=pairs, element_coordinates=np.array(el_coords, dtype=int),
+        element_slices=tuple(el_slices), element_stiffness=K_el, A0=A0, B0=B0, Y0=Y0)
 
 
 def system(layout: ElasticLayout, free_ees: bool = False, held: frozenset = frozenset()) -> System:
     """The unknowns of an equilibrium: end-effectors held (``free_ees`` False) or free, other
     terminal links always free; ``held``: coordinates kept at their value (cached per layout)."""
-    cache = _SYSTEMS.setdefault(layout, {})
+    cache = layout.systems
     key = (free_ees, frozenset(held))
     if key not in cache:
         cache[key] = _system(layout, free_ees, frozenset(held))
@@ -230,7 +229,7 @@ class Evaluation:
     W on the prescribed bodies with their derivatives Y (unknowns) and Z (prescribed twists)."""
 
     state: ElasticState
-    kin: dict
+    kin: Kinematics
     R: np.ndarray
     A: np.ndarray | None
     B: np.ndarray | None
@@ -254,22 +253,17 @@ def rest_values(mech, cfg: Configuration) -> dict:
 
 
 def evaluate(sys: System, state: ElasticState, rest: dict, loads: Loads = NO_LOADS, jacobian: bool = True,
-             geometric: bool = True, same_kinematics: Evaluation | None = None,
-             data: pin.Data | None = None) -> Evaluation:
-    """Residual (and Jacobian) of the equilibrium equations at ``state``; ``same_kinematics``: an
-    evaluation at a state that differs from this one in its wrenches only, whose kinematics are reused;
-    ``data``: a Pinocchio ``Data`` of the model to compute the rigid kinematics in (a solve reuses
-    one; the evaluation's ``data`` is then valid until the next kinematics computed in it)."""
+             geometric: bool = True, data: pin.Data | None = None) -> Evaluation:
+    """Residual (and Jacobian) of the equilibrium equations at ``state``; ``data``: a Pinocchio
+    ``Data`` of the model to compute the rigid kinematics in (a solve reuses one; the evaluation's
+    ``data`` is then valid until the next kinematics computed in it)."""
     layout, mech, m = sys.layout, sys.layout.mech, sys.m
     model = mech.model
     rows = list(layout.rows)
     g = loads.gravity
-    if same_kinematics is not None:
-        data, kin = same_kinematics.data, same_kinematics.kin
-    else:
-        data = pin.Data(model) if data is None else data
-        rigid_kinematics(model, data, state.cfg.q)
-        kin = deformed_kinematics(state, data, g)
+    data = pin.Data(model) if data is None else data
+    rigid_kinematics(model, data, state.cfg.q)
+    kin = deformed_kinematics(state, data, g)
     st = sys.stacking
     chains = layout.chains
     N, P = sys.size, len(sys.prescribed)
@@ -336,7 +330,7 @@ def evaluate(sys: System, state: ElasticState, rest: dict, loads: Loads = NO_LOA
     return Evaluation(state, kin, R, A, B, W, Y, Z, torques, transmitted, elastic, data)
 
 
-def _load_terms(sys: System, st: Stacking, kin: dict, state: ElasticState, T: np.ndarray, Lam: np.ndarray,
+def _load_terms(sys: System, st: Stacking, kin: Kinematics, state: ElasticState, T: np.ndarray, Lam: np.ndarray,
                 weights: list, Ag, Bg, Yg, Zg) -> None:
     """The load terms of the Jacobian: G_Lambda, G_w of the coordinates' balances, and what a start
     body's motion does to its chains (it turns their twists and moves their links).
@@ -440,7 +434,7 @@ def _coordinate_torques(st: Stacking, state: ElasticState, rest: dict, loads: Lo
     return tau
 
 
-def _element_forms(layout: ElasticLayout, state: ElasticState, kin, Lam: np.ndarray) -> np.ndarray:
+def _element_forms(layout: ElasticLayout, state: ElasticState, kin: Kinematics, Lam: np.ndarray) -> np.ndarray:
     """Per element (in the plan's order, padded to 6 x 6): [a, b] = Lambda_e . Ad(F exp(delta))
     (dJ_r / d eta_b) U e_a, the change of its twists' work through J_r, for every element of the
     mechanism at once (:func:`~pm2e_pin.kinematics.screws.right_jacobian_form_derivatives`)."""
@@ -515,39 +509,6 @@ def apply_step(sys: System, state: ElasticState, du: np.ndarray, step: float = 1
     return ElasticState(layout, cfg, eta, wrenches, pairs)
 
 
-def initial_wrenches(sys: System, state: ElasticState, rest: dict, loads: Loads,
-                     data: pin.Data | None = None) -> tuple[ElasticState, Evaluation]:
-    """Chain wrenches by least squares on the chains' balances at the state (a start for Newton):
-    lambda . t_k = tau_k + (the weights downstream of k) . t_k. Returns the state and the
-    evaluation its kinematics came from (computed in ``data``)."""
-    ev = evaluate(sys, state, rest, loads, jacobian=False, data=data)
-    rows = list(sys.layout.rows)
-    st, plan = sys.stacking, sys.layout.plan
-    T = ev.kin.twists
-    lam = np.array([state.wrenches[cl.chain.name] for cl in sys.layout.chains]).T
-    downstream = lam[:, st.chain_of] - np.concatenate(list(ev.transmitted.values()), axis=1)
-    rhs = np.concatenate(list(ev.torques.values())) + np.einsum("ik,ik->k", downstream, T)
-    free = np.ones(len(rhs), dtype=bool)
-    free[st.held] = False
-    # one least-squares problem per chain, stacked (rows padded with zeros, which change nothing)
-    n = max(cl.n for cl in sys.layout.chains)
-    M, b = np.zeros((len(sys.layout.chains), n, len(rows))), np.zeros((len(sys.layout.chains), n))
-    for c, cols in enumerate(plan.chain_columns):
-        keep = np.flatnonzero(free[cols])
-        M[c, :len(keep)] = T[rows][:, cols][:, keep].T
-        b[c, :len(keep)] = rhs[cols][keep]
-    # the normal equations, regularised far below any stiffness so that a chain with fewer
-    # coordinates than wrench components gets its smallest wrench (as least squares would)
-    MtM = np.swapaxes(M, 1, 2) @ M
-    MtM += 1e-12 * np.trace(MtM, axis1=1, axis2=2).max(initial=1.0) * np.eye(len(rows))
-    solution = np.linalg.solve(MtM, (np.swapaxes(M, 1, 2) @ b[:, :, None]))[:, :, 0]
-    wrenches = {}
-    for c, cl in enumerate(sys.layout.chains):
-        wrenches[cl.chain.name] = np.zeros(6)
-        wrenches[cl.chain.name][rows] = solution[c]
-    return replace(state, wrenches=wrenches), ev
-
-
 # ----------------------------------------------------------------------------- Newton
 
 
@@ -572,34 +533,23 @@ def scale_of(ev: Evaluation, sys: System) -> np.ndarray:
 
 
 def solve(sys: System, state: ElasticState, rest: dict, loads: Loads = NO_LOADS, geometric: bool = True,
-          tol: float = NEWTON_TOL, max_iter: int = MAX_ITER, what: str = "the elastic equilibrium",
-          warm: bool = False) -> Solution:
-    """Newton's method on the equilibrium equations from ``state``, its chain wrenches as they are
-    (a rigid state's are zero: the equations are linear in them, so the first step finds them).
-    Where that fails, and not ``warm`` (from a neighbouring equilibrium), again with the wrenches
-    first by least squares (:func:`initial_wrenches`). ``geometric=False``: only H and T in the
-    Jacobian (linear convergence). A diverging iterate overflows quietly and is refused by name."""
+          tol: float = NEWTON_TOL, max_iter: int = MAX_ITER, what: str = "the elastic equilibrium") -> Solution:
+    """Newton's method on the equilibrium equations from ``state``, its chain wrenches as they are (a
+    rigid state's are zero: the equations are linear in them, so the first step finds them).
+    ``geometric=False``: only H and T in the Jacobian (linear convergence). A diverging iterate
+    overflows quietly and is refused by name."""
     with np.errstate(over="ignore", invalid="ignore"):
-        try:
-            return _newton(sys, state, rest, loads, geometric, tol, max_iter, what, True)
-        except StiffnessError:
-            if warm:
-                raise
-            return _newton(sys, state, rest, loads, geometric, tol, max_iter, what, False)
+        return _newton(sys, state, rest, loads, geometric, tol, max_iter, what)
 
 
 def _newton(sys: System, state: ElasticState, rest: dict, loads: Loads, geometric: bool, tol: float, max_iter: int,
-            what: str, as_given: bool) -> Solution:
+            what: str) -> Solution:
     model = sys.layout.mech.model
     data = pin.Data(model)  # one for the whole solve (creating one costs more than the kinematics in it)
-    same = None
-    if not as_given:
-        state, same = initial_wrenches(sys, state, rest, loads, data)
     iters = max_iter if geometric else 20 * max_iter
     best, stalled = None, 0
     for it in range(iters + 1):
-        ev = evaluate(sys, state, rest, loads, jacobian=True, geometric=geometric, same_kinematics=same, data=data)
-        same = None
+        ev = evaluate(sys, state, rest, loads, jacobian=True, geometric=geometric, data=data)
         err = float(np.abs(ev.R / scale_of(ev, sys)).max(initial=0.0))
         if not np.isfinite(err):
             break
@@ -646,11 +596,11 @@ def origin_wrench(sys: System, ev: Evaluation) -> np.ndarray:
     return np.concatenate([ev.W[b][rows] for b in end_effector_blocks(sys)])
 
 
-def origin_stiffnesses(sys: System, ev: Evaluation, which: tuple = (False, True)) -> list:
-    """K_O (end-effectors in the mechanism's order, analysis rows) = Y A^-1 B - Z, reordered, of the
-    full equations (False in ``which``) and of the equations without their load terms (True: the
-    elastic part of K), solved together."""
-    parts = [ev.elastic_part if elastic else (ev.A, ev.B, ev.Y, ev.Z) for elastic in which]
+def origin_stiffnesses(sys: System, ev: Evaluation) -> tuple[np.ndarray, np.ndarray]:
+    """K_O (end-effectors in the mechanism's order, analysis rows) = Y A^-1 B - Z, reordered (the
+    implicit function theorem on the equilibrium equations), of the full equations and of the
+    equations without their load terms (the elastic part of K), solved together."""
+    parts = [(ev.A, ev.B, ev.Y, ev.Z), ev.elastic_part]
     try:
         X = np.linalg.solve(np.array([A for A, _, _, _ in parts]), np.array([B for _, B, _, _ in parts]))
     except np.linalg.LinAlgError:
@@ -660,4 +610,5 @@ def origin_stiffnesses(sys: System, ev: Evaluation, which: tuple = (False, True)
     m = sys.m
     order = [sys.prescribed.index(b) for b in end_effector_blocks(sys)]
     idx = np.concatenate([np.arange(m * i, m * (i + 1)) for i in order])
-    return [(Y @ Xi - Z)[np.ix_(idx, idx)] for (_, _, Y, Z), Xi in zip(parts, X)]
+    full, elastic = ((Y @ Xi - Z)[np.ix_(idx, idx)] for (_, _, Y, Z), Xi in zip(parts, X))
+    return full, elastic

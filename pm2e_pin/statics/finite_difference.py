@@ -76,7 +76,7 @@ def elastic_stiffness_fd(mech: Mechanism, cfg: Configuration, step: float = 1e-6
                 s = mech.model.idx_qs[body.joint_id]
                 q[s:s + 7] = pin.SE3ToXYZQUAT(M)
         state = replace(base, cfg=replace(base.cfg, q=q, ee=dict(moved.ee)))
-        sol = solve(sys, state, rest, interior, geometric=False, warm=True)
+        sol = solve(sys, state, rest, interior, geometric=False)
         frames = frame_points(mech, sol.state.cfg, "ee")
         return frame_adjoint(mech, frames).T @ origin_wrench(sys, sol.evaluation)
 

@@ -99,16 +99,16 @@ def joints_outside_limits(mech: Mechanism, cfg: Configuration) -> list[str]:
     return out
 
 
-def _increment(mech, free, state, rest, applied, s0: float, s1: float, warm: bool, where: str):
+def _increment(mech, free, state, rest, applied, s0: float, s1: float, where: str):
     """Solve the equilibrium at load fraction ``s1`` from the one at ``s0``; where Newton fails or a
     joint passes its limits, halve the step (down to 1/2^MAX_HALVINGS of it) before giving up.
     Returns the state, the Newton steps taken, the last residual and the sub-steps used."""
     parts, iterations, done = 1, 0, 0
-    start, warm_start = state, warm
+    start = state
     while done < parts:
         s = s0 + (s1 - s0) * (done + 1) / parts
         try:
-            sol = solve(free, state, rest, applied(s), warm=warm, what="the equilibrium")
+            sol = solve(free, state, rest, applied(s), what="the equilibrium")
             outside = joints_outside_limits(mech, sol.state.cfg)
             problem = None if not outside else ("the equilibrium puts " + "; ".join(outside) + ": the load takes the "
                                                 "mechanism past its joint limits (give a smaller load)")
@@ -116,12 +116,12 @@ def _increment(mech, free, state, rest, applied, s0: float, s1: float, warm: boo
             sol, problem = None, (f"{exc.problem}; the load may pass a limit point (buckling, a singular pose) or "
                                   "need a smaller load")
         if problem is None:
-            state, iterations, done, warm = sol.state, iterations + sol.iterations, done + 1, True
+            state, iterations, done = sol.state, iterations + sol.iterations, done + 1
             continue
         if parts >= 2 ** MAX_HALVINGS:
             halved = f" (also in {parts} sub-steps)" if parts > 1 else ""
             raise StiffnessError(mech.files, where, problem + halved)
-        parts, done, state, warm = 2 * parts, 0, start, warm_start  # the increment again, in twice as many steps
+        parts, done, state = 2 * parts, 0, start  # the increment again, in twice as many steps
     return state, iterations, sol.residual, parts
 
 
@@ -163,8 +163,7 @@ def deflect(mech: Mechanism, cfg: Configuration, loads: Loads, steps: int = DEFA
                      {j: s * v for j, v in loads.torques.items()})
 
     for count in sorted({min(k * steps, MAX_STEPS) for k in (1, 4, 16)}):
-        end, K, increments, path = _follow(mech, free, state, rest, applied, count, held is not None, structural,
-                                           torsion)
+        end, K, increments, path = _follow(mech, free, state, rest, applied, count, structural, torsion)
         curvature = _negative_curvature(mech, K)
         if curvature is None or notes:
             break
@@ -196,13 +195,12 @@ def deflect(mech: Mechanism, cfg: Configuration, loads: Loads, steps: int = DEFA
                            tuple(path))
 
 
-def _follow(mech, free, state, rest, applied, steps: int, warm: bool, structural: bool, torsion):
+def _follow(mech, free, state, rest, applied, steps: int, structural: bool, torsion):
     """The load in ``steps`` increments from ``state``: the end state, K there, the increments, the path."""
     increments, path = [], []
     for k in range(1, steps + 1):
         state, iterations, residual, tries = _increment(mech, free, state, rest, applied, (k - 1) / steps, k / steps,
-                                                        warm, f"increment {k} of {steps}")
-        warm = True
+                                                        f"increment {k} of {steps}")
         increments.append(Increment(k / steps, iterations, residual, tries))
         path.append(replace(state.cfg, pose_name=None, data=None))
     final = replace(applied(1.0), wrenches={})

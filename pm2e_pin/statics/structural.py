@@ -15,11 +15,19 @@ from ..kinematics.screws import adjoint_to
 from ..model.elements import StructuralElement
 
 
+def element_carrier(model: pin.Model, el: StructuralElement) -> tuple[bool, int]:
+    """What the element's frame is fixed to: (True, frame id) for a frame on a link, (False, joint
+    id) for the parent side of a flexure's joint; its frame is that one's placement times
+    ``el.placement``."""
+    if el.frame_id is not None:
+        return True, el.frame_id
+    return False, model.parents[el.joint_id]
+
+
 def element_placement(model: pin.Model, data: pin.Data, el: StructuralElement) -> pin.SE3:
     """World placement of the element's compliance frame (kinematics must be up to date)."""
-    if el.frame_id is not None:
-        return data.oMf[el.frame_id] * el.placement
-    return data.oMi[model.parents[el.joint_id]] * el.placement
+    frame, i = element_carrier(model, el)
+    return (data.oMf[i] if frame else data.oMi[i]) * el.placement
 
 
 def element_compliances(model: pin.Model, data: pin.Data, elements, r: np.ndarray,

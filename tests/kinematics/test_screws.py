@@ -114,8 +114,12 @@ def test_right_jacobians_are_the_series_to_round_off_and_pinocchios_jexp6():
     large = rng.normal(size=(5, 6)) * 0.8
     jexp6 = np.array([pin.Jexp6(pin.Motion(to_pinocchio(x))) for x in large])
     order = [3, 4, 5, 0, 1, 2]
-    assert np.abs(right_jacobians(large) - jexp6[:, order][:, :, order]).max() < 1e-14
+    assert np.abs(right_jacobians(large) - jexp6[:, order][:, :, order]).max() < 3e-15  # measured: 2.8e-16
     assert np.array_equal(right_jacobians(np.zeros((2, 6))), np.broadcast_to(np.eye(6), (2, 6, 6)))
+    # an argument the series cannot sum in SERIES_TERMS terms (a diverging Newton step) is refused as NaN
+    huge = np.array([[30.0, -20.0, 10.0, 0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 50.0, 0.0, 0.0]])
+    assert np.isnan(right_jacobians(huge)).all()
+    assert np.isnan(right_jacobian_form_derivatives(huge, np.ones((2, 6)))).all()
 
 
 def test_right_jacobian_form_derivatives_equal_central_differences():
@@ -130,7 +134,7 @@ def test_right_jacobian_form_derivatives_equal_central_differences():
             e[c] = h
             fd = (np.einsum("ni,nij->nj", mus, right_jacobians(xis + e))
                   - np.einsum("ni,nij->nj", mus, right_jacobians(xis - e))) / (2 * h)
-            assert np.abs(N[:, c] - fd).max() < 1e-8 * np.abs(mus).max()
+            assert np.abs(N[:, c] - fd).max() < 2e-9 * np.abs(mus).max()  # measured: 1.4e-10
 
 
 def test_batched_adjoints_are_the_adjoint_of_each_placement():
