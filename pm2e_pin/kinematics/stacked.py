@@ -7,7 +7,11 @@ Twists stay ``[rotation; translation]`` (thesis order), wrenches ``[m; f]``.
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
+
+from .screws import ad
 
 SMALL_ANGLE = 1e-4  # rad: below it the series of the rotation formulas are used
 
@@ -136,3 +140,92 @@ def rpy_matrices(roll: np.ndarray, pitch: np.ndarray, yaw: np.ndarray) -> np.nda
     R[..., 1, 0], R[..., 1, 1], R[..., 1, 2] = sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr
     R[..., 2, 0], R[..., 2, 1], R[..., 2, 2] = -sp, cp * sr, cp * cr
     return R
+
+
+def se3_inverses(H: np.ndarray) -> np.ndarray:
+    """The inverse of each placement (N x 4 x 4 homogeneous matrices)."""
+    Rt = np.swapaxes(H[:, :3, :3], 1, 2)
+    out = np.zeros_like(H)
+    out[:, :3, :3] = Rt
+    out[:, :3, 3] = -np.einsum("nij,nj->ni", Rt, H[:, :3, 3])
+    out[:, 3, 3] = 1.0
+    return out
+
+
+_AD_MAP = np.array([ad(e).ravel() for e in np.eye(6)])  # ad(xi).ravel() == xi @ _AD_MAP
+
+
+def ads(xis: np.ndarray) -> np.ndarray:
+    """ad(xi) of each row of ``xis`` (N x 6): N x 6 x 6 (:func:`pm2e_pin.kinematics.screws.ad`, stacked)."""
+    return (xis @ _AD_MAP).reshape(-1, 6, 6)
+
+
+#: -ad(e_c) of the unit twists e_c (the derivative of -ad(xi) along xi_c), as a 6 x 36 map:
+#: (p @ _MINUS_AD_ROWS)[n].reshape(6, 6)[c] == p[n] @ -ad(e_c)
+_MINUS_AD_ROWS = np.transpose(-ads(np.eye(6)), (1, 0, 2)).reshape(6, 36)
+SERIES_TOL = 1e-17  # what the terms left out of a power series may add up to, relative
+SERIES_TERMS = 60  # at most: enough for a row-sum norm of ad(xi) up to about 13 (elements deform far less)
+
+
+def _series_terms(A: np.ndarray, series: str) -> int | None:
+    """How many terms of a power series in A leave out less than SERIES_TOL (None: more than
+    SERIES_TERMS): with a = max |A| (the row-sum norm, submultiplicative), the terms after K add up
+    to at most a^(K+1) e^a / (K+2)! for ``jr`` (sum A^k / (k+1)!) and (K+1) a^K e^a / (K+2)! for
+    its derivative ``djr``."""
+    a = float(np.abs(A).sum(axis=-1).max(initial=0.0))
+    if not a < 20.0:  # far past what SERIES_TERMS can sum (or not finite)
+        return None
+    limit = SERIES_TOL / math.exp(a)
+    for K in range(SERIES_TERMS):
+        if series == "jr":
+            tail = a ** (K + 1) / math.factorial(K + 2)
+        else:
+            tail = (K + 1) * a ** K / math.factorial(K + 2)
+        if tail < limit:
+            return K
+    return None
+
+
+def right_jacobians(xis: np.ndarray) -> np.ndarray:
+    """J_r(xi) of each row of ``xis`` (n x 6, thesis order): n x 6 x 6, with
+    exp(xi + d) = exp(xi) exp(J_r(xi) d).
+
+    J_r(xi) = sum_k A^k / (k+1)!, A = -ad(xi) (Pinocchio's Jexp6, reordered, to round-off; a test
+    compares them), by Horner's rule to as many terms as :func:`_series_terms` asks, for all the
+    elements of a mechanism at once (the elastic model evaluates them in every Newton step). An
+    argument too large for SERIES_TERMS terms (a diverging Newton step, not a deformation) gives
+    NaN, which the solve refuses, rather than a truncated sum.
+    """
+    A = -ads(np.asarray(xis, dtype=float))
+    terms = _series_terms(A, "jr")
+    if terms is None:
+        return np.full(A.shape, np.nan)
+    eye = np.eye(6)
+    J = np.broadcast_to(eye, A.shape)
+    for k in range(terms, 0, -1):  # I + A/2 (I + A/3 (I + ...))
+        J = eye + (A @ J) / (k + 1)
+    return np.array(J)
+
+
+def right_jacobian_form_derivatives(xis: np.ndarray, mus: np.ndarray) -> np.ndarray:
+    """N[i, c, j] = d (mu_i . J_r(xi_i))_j / d xi_c for each row of ``xis`` and ``mus`` (n x 6):
+    the derivative of the work of the wrench mu_i (the element's frame) on J_r(xi_i), n x 6 x 6.
+
+    With A = -ad(xi) and E_c = -ad(e_c), d J_r / d xi_c = sum_k S_k(E_c) / (k+1)!, S_k the
+    upper-right block of [[A, E_c], [0, A]]^k: S_1 = E_c, S_(k+1) = S_k A + A^k E_c. Contracted with
+    mu from the left, mu S_(k+1) = (mu S_k) A + (mu A^k) E_c needs row vectors only.
+    """
+    A = -ads(np.asarray(xis, dtype=float))
+    terms = _series_terms(A, "djr")
+    if terms is None:  # too large an argument (as in right_jacobians)
+        return np.full(A.shape, np.nan)
+    p = np.asarray(mus, dtype=float)[:, None, :]  # mu A^(k-1), as rows
+    s = (p[:, 0] @ _MINUS_AD_ROWS).reshape(-1, 6, 6)  # mu S_1: [n, c] = mu E_c
+    total = s / 2.0
+    scale = 2.0
+    for k in range(2, terms + 1):
+        p = p @ A
+        s = s @ A + (p[:, 0] @ _MINUS_AD_ROWS).reshape(-1, 6, 6)
+        scale *= k + 1
+        total += s / scale
+    return total

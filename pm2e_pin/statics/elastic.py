@@ -44,15 +44,8 @@ import numpy as np
 import pinocchio as pin
 
 from ..kinematics.assembly import Configuration
-from ..kinematics.screws import (
-    adjoints,
-    exp_twist,
-    from_pinocchio,
-    inverses,
-    log_twist,
-    right_jacobians,
-    skew,
-)
+from ..kinematics.screws import exp_twist, from_pinocchio, log_twist, skew
+from ..kinematics.stacked import adjoint_to, right_jacobians, se3_inverses
 from ..labelled import analysis_rows
 from ..model.elements import StructuralElement, chain_items
 from ..model.mechanism import Mechanism
@@ -407,6 +400,11 @@ class Kinematics:
         return self.twists[:, self.layout.plan.chain_columns[c]]
 
 
+def _adjoints(H: np.ndarray) -> np.ndarray:
+    """The adjoint (to the world origin, thesis order) of each placement (N x 4 x 4)."""
+    return adjoint_to(H[:, :3, :3], H[:, :3, 3], np.zeros(3))
+
+
 def rigid_kinematics(model: pin.Model, data: pin.Data, q: np.ndarray) -> None:
     """The rigid placements of every joint and frame at q and the joints' twists (world origin), into
     ``data``."""
@@ -445,14 +443,14 @@ def deformed_kinematics(state: ElasticState, data: pin.Data, gravity: np.ndarray
             c = plan.element_chain[e]  # on the last link, where the rigid chain's tip meets the loop frame
             F[e] = (tips[c] * goals[c].inverse()).homogeneous @ F[e]
         E = np.array([exp_twist(d).homogeneous for d in deltas])
-        G = F @ E @ inverses(F)  # F exp(delta) F^-1
+        G = F @ E @ se3_inverses(F)  # F exp(delta) F^-1
         for level in plan.levels:  # the first element of every chain, then the second, ...
             D[level] = D[plan.previous[level]] @ G[level]
         before = D[plan.previous]  # the product upstream of each element
-        Ad_down = adjoints(before @ F @ E)
+        Ad_down = _adjoints(before @ F @ E)
         k, e, a = plan.element_coordinates
         T[:, k] = (Ad_down @ right_jacobians(deltas) @ plan.U)[e, :, a].T
-        T[:, plan.joint_columns] = (adjoints(D)[plan.joint_after] @ rigid[:, :, None])[:, :, 0].T
+        T[:, plan.joint_columns] = (_adjoints(D)[plan.joint_after] @ rigid[:, :, None])[:, :, 0].T
     else:
         T[:, plan.joint_columns] = rigid.T
     weights = []
@@ -469,9 +467,9 @@ def deformed_kinematics(state: ElasticState, data: pin.Data, gravity: np.ndarray
     for c, cl in enumerate(layout.chains):
         if cl.chain.name in state.pairs:
             tip_h[c, :3, :3] = state.pairs[cl.chain.name] @ tip_h[c, :3, :3]
-    relative = inverses(goal_h) @ tip_h
+    relative = se3_inverses(goal_h) @ tip_h
     logs = np.array([log_twist(pin.SE3(H)) for H in relative])
-    closures = (adjoints(goal_h) @ logs[:, :, None])[:, :, 0]
+    closures = (_adjoints(goal_h) @ logs[:, :, None])[:, :, 0]
     return Kinematics(layout, T, closures, weights, Ad_down)
 
 

@@ -28,15 +28,8 @@ import pinocchio as pin
 
 from ..errors import StiffnessError
 from ..kinematics.assembly import Configuration
-from ..kinematics.screws import (
-    adjoint,
-    ads,
-    exp_twist,
-    right_jacobian_form_derivatives,
-    to_pinocchio,
-    twist_shift,
-    wrench_shift,
-)
+from ..kinematics.screws import adjoint, exp_twist, to_pinocchio, twist_shift, wrench_shift
+from ..kinematics.stacked import ads, right_jacobian_form_derivatives
 from ..labelled import axes_for
 from .elastic import (
     BodyRef,
@@ -348,9 +341,9 @@ def _load_terms(sys: System, st: Stacking, kin: Kinematics, state: ElasticState,
     if plan.element_columns:
         rows_k, cols_l, e, a, b = plan.element_blocks
         G[rows_k, cols_l] += _element_forms(layout, state, kin, Lam)[e, a, b]
-    for wi, (_, fw, com) in enumerate(weights):  # the links' weights, moving with the coordinates upstream
-        idx = np.flatnonzero(st.weight_masks[wi])
-        Gm = weight_rate(fw, com)
+    rates = [weight_rate(fw, com) for _, fw, com in weights]  # Gamma of each massive link
+    upstream_of = [np.flatnonzero(mask) for mask in st.weight_masks[:len(weights)]]  # the coordinates moving it
+    for Gm, idx in zip(rates, upstream_of):  # the links' weights, moving with the coordinates upstream
         G[np.ix_(idx, idx)] -= T[:, idx].T @ Gm @ T[:, idx]
     for c, cols in enumerate(plan.chain_columns):  # G is block-diagonal: each chain's coordinates
         o = st.cu[cols.start]
@@ -359,20 +352,17 @@ def _load_terms(sys: System, st: Stacking, kin: Kinematics, state: ElasticState,
         where = sys.body_rows(cl.chain.start)
         if where is None:
             continue
+        kind, r0 = where
         cols = plan.chain_columns[c]
         E = Q[:, cols].T.copy()  # E[k] . V = Lambda_k . [V, t_k]
         total = np.zeros((6, 6))
-        for (_, wc, item, _, _), (_, fw, com) in zip(plan.weights, weights):
+        for (_, wc, _, _, _), Gm, idx in zip(plan.weights, rates, upstream_of):
             if wc != c:
                 continue
-            Gm = weight_rate(fw, com)
             total += Gm
-            idx = np.flatnonzero(cl.item_of <= item)
-            E[idx] -= T[:, cols][:, idx].T @ Gm
-            target, r0 = (Ag, where[1]) if where[0] == "u" else (Yg, where[1])
-            target[r0:r0 + m, st.cu[cols][idx]] += (Gm @ T[:, cols][:, idx])[rows]
-        kind, c0 = where
-        (Ag if kind == "u" else Bg)[st.cu[cols], c0:c0 + m] += E[:, rows]
+            E[idx - cols.start] -= T[:, idx].T @ Gm
+            (Ag if kind == "u" else Yg)[r0:r0 + m, st.cu[idx]] += (Gm @ T[:, idx])[rows]
+        (Ag if kind == "u" else Bg)[st.cu[cols], r0:r0 + m] += E[:, rows]
         if total.any():  # the links move with the start body too
             _put_body(Ag, Zg, where, total[np.ix_(rows, rows)])
 
@@ -437,7 +427,7 @@ def _coordinate_torques(st: Stacking, state: ElasticState, rest: dict, loads: Lo
 def _element_forms(layout: ElasticLayout, state: ElasticState, kin: Kinematics, Lam: np.ndarray) -> np.ndarray:
     """Per element (in the plan's order, padded to 6 x 6): [a, b] = Lambda_e . Ad(F exp(delta))
     (dJ_r / d eta_b) U e_a, the change of its twists' work through J_r, for every element of the
-    mechanism at once (:func:`~pm2e_pin.kinematics.screws.right_jacobian_form_derivatives`)."""
+    mechanism at once (:func:`~pm2e_pin.kinematics.stacked.right_jacobian_form_derivatives`)."""
     plan = layout.plan
     first = [cols.start for cols in plan.element_columns]
     mus = (np.swapaxes(kin.element_adjoints, 1, 2) @ Lam[:, first].T[:, :, None])[:, :, 0]  # in each element's frame
