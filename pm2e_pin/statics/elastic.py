@@ -437,20 +437,26 @@ def deformed_kinematics(state: ElasticState, data: pin.Data, gravity: np.ndarray
     Ad_down = np.zeros((0, 6, 6))
     if ne:
         deltas = state.deformations
+        undeformed = not deltas.any()  # the rigid assembly, where a solve starts: exp(0) = J_r(0) = I
         carrier = np.array([(data.oMf[i] if frame else data.oMi[i]).homogeneous for frame, i in plan.carriers])
         F = carrier @ plan.local
         for e in plan.on_end_body:
             c = plan.element_chain[e]  # on the last link, where the rigid chain's tip meets the loop frame
             F[e] = (tips[c] * goals[c].inverse()).homogeneous @ F[e]
-        E = np.array([exp_twist(d).homogeneous for d in deltas])
-        G = F @ E @ se3_inverses(F)  # F exp(delta) F^-1
-        for level in plan.levels:  # the first element of every chain, then the second, ...
-            D[level] = D[plan.previous[level]] @ G[level]
-        before = D[plan.previous]  # the product upstream of each element
-        Ad_down = _adjoints(before @ F @ E)
         k, e, a = plan.element_coordinates
-        T[:, k] = (Ad_down @ right_jacobians(deltas) @ plan.U)[e, :, a].T
-        T[:, plan.joint_columns] = (_adjoints(D)[plan.joint_after] @ rigid[:, :, None])[:, :, 0].T
+        if undeformed:
+            Ad_down = _adjoints(F)
+            T[:, k] = (Ad_down @ plan.U)[e, :, a].T
+            T[:, plan.joint_columns] = rigid.T
+        else:
+            E = np.array([exp_twist(d).homogeneous for d in deltas])
+            G = F @ E @ se3_inverses(F)  # F exp(delta) F^-1
+            for level in plan.levels:  # the first element of every chain, then the second, ...
+                D[level] = D[plan.previous[level]] @ G[level]
+            before = D[plan.previous]  # the product upstream of each element
+            Ad_down = _adjoints(before @ F @ E)
+            T[:, k] = (Ad_down @ right_jacobians(deltas) @ plan.U)[e, :, a].T
+            T[:, plan.joint_columns] = (_adjoints(D)[plan.joint_after] @ rigid[:, :, None])[:, :, 0].T
     else:
         T[:, plan.joint_columns] = rigid.T
     weights = []

@@ -85,6 +85,26 @@ class System:
     def stacking(self) -> Stacking:
         return _stacking(self)
 
+    @cached_property
+    def blocks(self) -> tuple:
+        """The unknowns in groups that no equation couples (index arrays, ascending): the chains
+        joined by the free bodies they start or end on, with those bodies. The Jacobian A is
+        block-diagonal over them, so :func:`factorise` factorises each group alone."""
+        group = {cl.chain.name: {cl.chain.name} for cl in self.layout.chains}
+        for b in self.free:  # every chain on a free body joins one group
+            on = [cl.chain.name for cl in self.layout.chains if b in (cl.chain.start, cl.chain.end)]
+            merged = set().union(*(group[c] for c in on))
+            for c in merged:
+                group[c] = merged
+        out, m = [], self.m
+        for g in {id(g): g for g in group.values()}.values():
+            idx = [range(self.chain_offset[cl.chain.name], self.chain_offset[cl.chain.name] + cl.n + m)
+                   for cl in self.layout.chains if cl.chain.name in g]
+            idx += [range(o, o + m) for b, o in self.body_offset.items()
+                    if any(cl.chain.name in g and b in (cl.chain.start, cl.chain.end) for cl in self.layout.chains)]
+            out.append(np.sort(np.concatenate([np.array(r, dtype=int) for r in idx])))
+        return tuple(sorted(out, key=lambda i: i[0]))
+
     def body_rows(self, name: str):
         """("u", row) of a free body's balance and twist, ("p", row) of a prescribed body's wrench and
         twist, or None (the base)."""
@@ -233,6 +253,7 @@ class Evaluation:
     transmitted: dict  # chain name -> Lambda per coordinate (6 x n)
     elastic_part: tuple | None = None  # (A, B, Y, Z) without the load terms (the same with geometric=False)
     data: object = None  # the pin.Data of the rigid kinematics at the state (for reuse within a solve)
+    Lam: np.ndarray | None = None  # 6 x coordinates: the wrench transmitted through each (stacked)
 
 
 def rest_values(mech, cfg: Configuration) -> dict:
@@ -247,9 +268,9 @@ def rest_values(mech, cfg: Configuration) -> dict:
 
 def evaluate(sys: System, state: ElasticState, rest: dict, loads: Loads = NO_LOADS, jacobian: bool = True,
              geometric: bool = True, data: pin.Data | None = None) -> Evaluation:
-    """Residual (and Jacobian) of the equilibrium equations at ``state``; ``data``: a Pinocchio
-    ``Data`` of the model to compute the rigid kinematics in (a solve reuses one; the evaluation's
-    ``data`` is then valid until the next kinematics computed in it)."""
+    """Residual (and Jacobian, :func:`with_jacobian`) of the equilibrium equations at ``state``;
+    ``data``: a Pinocchio ``Data`` of the model to compute the rigid kinematics in (a solve reuses
+    one; the evaluation's ``data`` is then valid until the next kinematics computed in it)."""
     layout, mech, m = sys.layout, sys.layout.mech, sys.m
     model = mech.model
     rows = list(layout.rows)
@@ -259,16 +280,14 @@ def evaluate(sys: System, state: ElasticState, rest: dict, loads: Loads = NO_LOA
     kin = deformed_kinematics(state, data, g)
     st = sys.stacking
     chains = layout.chains
-    N, P = sys.size, len(sys.prescribed)
     T = kin.twists  # 6 x all coordinates
     lam = np.array([state.wrenches[cl.chain.name] for cl in chains]).T  # 6 x chains
-    weights = kin.weights  # massive links, in the plan's order
     # the wrench transmitted through each coordinate: its chain's lambda minus the weights downstream of it
     Lam = lam[:, st.chain_of]
-    if weights:
-        Lam = Lam - np.array([w for w, _, _ in weights]).T @ st.weight_masks
+    if kin.weights:
+        Lam = Lam - np.array([w for w, _, _ in kin.weights]).T @ st.weight_masks
     tau = _coordinate_torques(st, state, rest, loads)
-    R = np.zeros(N)
+    R = np.zeros(sys.size)
     R[st.cu] = np.einsum("ik,ik->k", Lam, T) - tau  # Lambda_k . t_k = tau_k (Eq. 2.12 per coordinate)
     R[st.cu[st.held]] = 0.0
     R[st.lu] = kin.closures[:, rows]
@@ -285,42 +304,58 @@ def evaluate(sys: System, state: ElasticState, rest: dict, loads: Loads = NO_LOA
     for c, cl in enumerate(chains):  # lambda on the end body, -Lambda_0 on the start body
         add_to_body(cl.chain.end, lam[:, c])
         add_to_body(cl.chain.start, -Lam[:, cols[c].start])
+    for name, wrench, _ in _body_loads(sys, state, data, loads):  # bodies' own weights and loads
+        add_to_body(name, wrench)
+    _hold_undeclared_directions(sys, state, R, None, None)
     transmitted = {cl.chain.name: Lam[:, cols[c]] for c, cl in enumerate(chains)}
     torques = {cl.chain.name: tau[cols[c]] for c, cl in enumerate(chains)}
-    A = B = Y = Z = Ag = Bg = Yg = Zg = None
-    if jacobian:
-        A, B, Y, Z = st.A0.copy(), st.B0.copy(), st.Y0.copy(), np.zeros((m * P, m * P))
+    ev = Evaluation(state, kin, R, None, None, W, None, None, torques, transmitted, None, data, Lam)
+    return with_jacobian(sys, ev, loads, geometric) if jacobian else ev
+
+
+def with_jacobian(sys: System, ev: Evaluation, loads: Loads = NO_LOADS, geometric: bool = True) -> Evaluation:
+    """The evaluation with its Jacobian (A, B, Y, Z and their elastic part), from its kinematics;
+    ``ev.data`` must still hold its state's rigid kinematics. ``geometric=False``: H and T only."""
+    st, m, P = sys.stacking, sys.m, len(sys.prescribed)
+    state, kin, T, Lam = ev.state, ev.kin, ev.kin.twists, ev.Lam
+    rows = list(sys.layout.rows)
+    A, B, Y, Z = st.A0.copy(), st.B0.copy(), st.Y0.copy(), np.zeros((m * P, m * P))
+    TT = T[rows].T  # coordinates x m
+    A[st.cu[:, None], st.lu[st.chain_of]] = TT  # the balances' lambda . t_k
+    A[st.lu[st.chain_of], st.cu[:, None]] = TT  # the closures' T dy
+    for X in (A, B):  # a held coordinate: dy = 0
+        X[st.cu[st.held]] = 0.0
+    A[st.cu[st.held], st.cu[st.held]] = 1.0
+    _hold_undeclared_directions(sys, state, None, A, B)
+    elastic = (A, B, Y, Z)
+    if geometric:
         # the load terms (G_Lambda, G_w, the end-effector loads' rates) apart, so that the elastic part
         # of K (the same equations without them) comes from the same evaluation
-        Ag, Bg, Yg, Zg = (np.zeros_like(X) for X in (A, B, Y, Z))
-        TT = T[rows].T  # coordinates x m
-        A[st.cu[:, None], st.lu[st.chain_of]] = TT  # the balances' lambda . t_k
-        A[st.lu[st.chain_of], st.cu[:, None]] = TT  # the closures' T dy
-        if geometric:
-            _load_terms(sys, st, kin, state, T, Lam, weights, Ag, Bg, Yg, Zg)
-        for X in (A, Ag, B, Bg):  # a held coordinate: dy = 0
+        Ag, Bg, Yg, Zg = np.zeros_like(A), np.zeros_like(B), np.zeros_like(Y), np.zeros_like(Z)
+        _load_terms(sys, st, kin, state, T, Lam, kin.weights, Ag, Bg, Yg, Zg)
+        for name, _, rate in _body_loads(sys, state, ev.data, loads):
+            _put_body(Ag, Zg, sys.body_rows(name), rate[np.ix_(rows, rows)])
+        for X in (Ag, Bg):
             X[st.cu[st.held]] = 0.0
-        A[st.cu[st.held], st.cu[st.held]] = 1.0
-    # bodies' own weights and loads
-    for name in sys.free + sys.prescribed:
-        body = sys.bodies[name]
-        wb = body_weight(mech, data, body, g)
-        ext = _external_wrench(mech, state.cfg, data, body, loads) if name in sys.free else None
-        where = sys.body_rows(name)
-        if wb is not None:
-            add_to_body(name, wb[0])
-            if jacobian and geometric:
-                _put_body(Ag, Zg, where, weight_rate(wb[1], wb[2])[np.ix_(rows, rows)])
-        if ext is not None:
-            add_to_body(name, ext[0])
-            if jacobian and geometric and ext[1] is not None:
-                _put_body(Ag, Zg, where, ext[1][np.ix_(rows, rows)])
-    _hold_undeclared_directions(sys, state, R, A, B)
-    elastic = (A, B, Y, Z)
-    if jacobian and geometric:
         _hold_undeclared_directions(sys, state, None, Ag, Bg, constrained=0.0)
         A, B, Y, Z = A + Ag, B + Bg, Y + Yg, Z + Zg
-    return Evaluation(state, kin, R, A, B, W, Y, Z, torques, transmitted, elastic, data)
+    return replace(ev, A=A, B=B, Y=Y, Z=Z, elastic_part=elastic)
+
+
+def _body_loads(sys: System, state: ElasticState, data: pin.Data, loads: Loads):
+    """(body, wrench at the origin, its rate as the body moves) of every body's own weight and of the
+    given wrench on a free end-effector (a held one's acts on the hold, not on the equations)."""
+    mech = sys.layout.mech
+    out = []
+    for name in sys.free + sys.prescribed:
+        body = sys.bodies[name]
+        wb = body_weight(mech, data, body, loads.gravity)
+        if wb is not None:
+            out.append((name, wb[0], weight_rate(wb[1], wb[2])))
+        ext = _external_wrench(mech, state.cfg, data, body, loads) if name in sys.free else None
+        if ext is not None:
+            out.append((name, ext[0], ext[1]))
+    return out
 
 
 def _load_terms(sys: System, st: Stacking, kin: Kinematics, state: ElasticState, T: np.ndarray, Lam: np.ndarray,
@@ -338,7 +373,7 @@ def _load_terms(sys: System, st: Stacking, kin: Kinematics, state: ElasticState,
     plan = layout.plan
     Q = -(Lam.T[:, None, :] @ ads(T.T))[:, 0, :].T  # Q_k = -ad(t_k)^T Lambda_k
     G = (Q.T @ T) * st.upstream  # [k, l] = Lambda_k . [t_l, t_k] = t_l . Q_k
-    if plan.element_columns:
+    if plan.element_columns and Lam.any():  # (nothing is transmitted at a solve's rigid start without weights)
         rows_k, cols_l, e, a, b = plan.element_blocks
         G[rows_k, cols_l] += _element_forms(layout, state, kin, Lam)[e, a, b]
     rates = [weight_rate(fw, com) for _, fw, com in weights]  # Gamma of each massive link
@@ -526,10 +561,19 @@ def solve(sys: System, state: ElasticState, rest: dict, loads: Loads = NO_LOADS,
           tol: float = NEWTON_TOL, max_iter: int = MAX_ITER, what: str = "the elastic equilibrium") -> Solution:
     """Newton's method on the equilibrium equations from ``state``, its chain wrenches as they are (a
     rigid state's are zero: the equations are linear in them, so the first step finds them).
-    ``geometric=False``: only H and T in the Jacobian (linear convergence). A diverging iterate
-    overflows quietly and is refused by name."""
+
+    A step reuses the last Jacobian (a chord step) where that is predicted to converge: after a
+    step that contracted the residual by rho, the Jacobian's error relative to the present one is
+    about rho (quadratic convergence), so a chord step leaves about rho times the residual; where
+    that is below ``tol`` it saves forming and factorising a Jacobian, and where it does not reach
+    it the next step is a Newton step again. The solution's evaluation carries the Jacobian at the
+    solution (for K). ``geometric=False``: only H and T in the Jacobian (linear convergence). A
+    diverging iterate overflows quietly and is refused by name."""
     with np.errstate(over="ignore", invalid="ignore"):
         return _newton(sys, state, rest, loads, geometric, tol, max_iter, what)
+
+
+CHORD_CONTRACTION = 0.1  # a chord step only after a step that contracted the residual at least this much
 
 
 def _newton(sys: System, state: ElasticState, rest: dict, loads: Loads, geometric: bool, tol: float, max_iter: int,
@@ -537,29 +581,53 @@ def _newton(sys: System, state: ElasticState, rest: dict, loads: Loads, geometri
     model = sys.layout.mech.model
     data = pin.Data(model)  # one for the whole solve (creating one costs more than the kinematics in it)
     iters = max_iter if geometric else 20 * max_iter
-    best, stalled = None, 0
+    best, stalled, lu, last = None, 0, None, None
     for it in range(iters + 1):
-        ev = evaluate(sys, state, rest, loads, jacobian=True, geometric=geometric, data=data)
+        ev = evaluate(sys, state, rest, loads, jacobian=False, geometric=geometric, data=data)
         err = float(np.abs(ev.R / scale_of(ev, sys)).max(initial=0.0))
         if not np.isfinite(err):
             break
         if err < tol:
-            return Solution(state, ev, it, err)
+            return Solution(state, with_jacobian(sys, ev, loads, geometric), it, err)
         if best is None or err < 0.5 * best.residual:
             best, stalled = Solution(state, ev, it, err), 0
         else:
             stalled += 1
         if stalled >= STALL and best.residual < ROUND_OFF_FLOOR:  # the round-off floor, above the tolerance
             rigid_kinematics(model, data, best.state.cfg.q)  # its evaluation's data, at its state again
-            return best
-        try:
-            du = np.linalg.solve(ev.A, -ev.R)
-        except np.linalg.LinAlgError:
-            raise StiffnessError(sys.layout.mech.files, None, f"{what}: the equations are singular "
-                                 "(a free motion without stiffness)") from None
-        state = apply_step(sys, state, du, data=data)
+            return replace(best, evaluation=with_jacobian(sys, best.evaluation, loads, geometric))
+        rho = err / last if last else np.inf
+        if lu is None or rho > CHORD_CONTRACTION or rho * err >= tol:  # a Newton step
+            lu = factorise(with_jacobian(sys, ev, loads, geometric).A, sys, f"{what}: the equations are singular "
+                           "(a free motion without stiffness)")
+        last = err
+        state = apply_step(sys, state, lu_solve(lu, -ev.R), data=data)
     size = f"residual {err:.3g}" if np.isfinite(err) else "the residual overflows"
     raise StiffnessError(sys.layout.mech.files, None, f"{what} does not converge ({size} after {it} Newton steps)")
+
+
+def factorise(A: np.ndarray, sys: System, problem: str) -> tuple:
+    """The LU factors (LAPACK's getrf) of each diagonal block of A over :attr:`System.blocks`, or
+    StiffnessError(problem) where A is singular."""
+    from scipy.linalg import lapack  # here, not at import: scipy.linalg costs 0.15 s of start-up
+
+    out = []
+    for idx in sys.blocks:
+        lu, piv, info = lapack.dgetrf(A if len(idx) == len(A) else A[np.ix_(idx, idx)])
+        if info > 0:  # a zero pivot
+            raise StiffnessError(sys.layout.mech.files, None, problem)
+        out.append((idx, lu, piv))
+    return tuple(out)
+
+
+def lu_solve(factors: tuple, b: np.ndarray) -> np.ndarray:
+    """A^-1 b from :func:`factorise`'s factors (b a vector or a matrix of columns)."""
+    from scipy.linalg import lapack
+
+    x = np.empty_like(b)
+    for idx, lu, piv in factors:
+        x[idx] = lapack.dgetrs(lu, piv, b[idx])[0]
+    return x
 
 
 # ----------------------------------------------------------------------------- the tangent stiffness
@@ -589,14 +657,11 @@ def origin_wrench(sys: System, ev: Evaluation) -> np.ndarray:
 def origin_stiffnesses(sys: System, ev: Evaluation) -> tuple[np.ndarray, np.ndarray]:
     """K_O (end-effectors in the mechanism's order, analysis rows) = Y A^-1 B - Z, reordered (the
     implicit function theorem on the equilibrium equations), of the full equations and of the
-    equations without their load terms (the elastic part of K), solved together."""
+    equations without their load terms (the elastic part of K)."""
     parts = [(ev.A, ev.B, ev.Y, ev.Z), ev.elastic_part]
-    try:
-        X = np.linalg.solve(np.array([A for A, _, _, _ in parts]), np.array([B for _, B, _, _ in parts]))
-    except np.linalg.LinAlgError:
-        raise StiffnessError(sys.layout.mech.files, None, "the elastic model's equations are singular at this "
-                             "equilibrium (a chain at a singular pose, or a motion nothing resists): K is not "
-                             "defined there") from None
+    singular = ("the elastic model's equations are singular at this equilibrium (a chain at a singular pose, or a "
+                "motion nothing resists): K is not defined there")
+    X = [lu_solve(factorise(A, sys, singular), B) for A, B, _, _ in parts]
     m = sys.m
     order = [sys.prescribed.index(b) for b in end_effector_blocks(sys)]
     idx = np.concatenate([np.arange(m * i, m * (i + 1)) for i in order])
