@@ -12,9 +12,10 @@ only by structural deformation, which a rigid re-assembly cannot follow: there `
 is the time of the central-difference columns along their degrees of freedom, scaled to all the
 columns of K (a lower bound of what finite differences would cost). ``thesis_no_structural`` is
 Eq. 3.29's model for a mechanism with structural elements (the variants above include them).
-``exact_evaluations`` is how many evaluations of the elastic model's equations with their
-Jacobian ``exact`` makes (one per Newton step and the one K is taken from) and ``evaluation``
-the time of one.
+``exact_evaluations`` is how many evaluations of the elastic model's equations ``exact`` makes
+(one per step of its solve and the one K is taken from), ``exact_jacobians`` how many of them
+form the Jacobian as well (its Newton steps and K's; a chord step reuses the last one), and
+``evaluation`` the time of one evaluation with its Jacobian.
 ``refuse_far_pose`` is the time in which ``assemble`` refuses a pose 1e6 m away (the unit
 slip of a pose typed in mm) as unreachable: the reach bound before the solve
 (``pm2e_pin.kinematics.assembly.reach_problem``).
@@ -119,17 +120,18 @@ def refuse_far_pose(mech, cfg) -> None:
     raise AssertionError("a pose 1e6 m away was not refused")
 
 
-def exact_evaluations(mech, cfg, repeat: int) -> tuple[int, float]:
-    """How many evaluations of the elastic model's equations (and their Jacobian) ``exact`` makes
-    at ``cfg`` (its Newton steps and the one K is taken from), and the time of one (a new state
-    each time, as in a solve)."""
+def exact_evaluations(mech, cfg, repeat: int) -> tuple[int, int, float]:
+    """How many evaluations of the elastic model's equations ``exact`` makes at ``cfg`` (its steps
+    and the one K is taken from), how many Jacobians, and the time of one evaluation with its
+    Jacobian (a new state each time, as in a solve)."""
     layout = elastic_layout(mech)
     sys_ = system(layout)
     rest = rest_values(mech, cfg)
     sol = solve(sys_, rigid_state(layout, cfg), rest)
     s, data = sol.state, pin.Data(mech.model)
-    return sol.iterations + 1, best_ms(lambda: evaluate(sys_, ElasticState(layout, s.cfg, s.eta, s.wrenches, s.pairs),
-                                                        rest, data=data), repeat)
+    one = best_ms(lambda: evaluate(sys_, ElasticState(layout, s.cfg, s.eta, s.wrenches, s.pairs), rest, data=data),
+                  repeat)
+    return sol.iterations + 1, sol.jacobians, one
 
 
 def run(repeat: int) -> dict:
@@ -138,7 +140,7 @@ def run(repeat: int) -> dict:
         mech = pm2e_pin.load_mechanism(ROOT / "models" / file)
         cfg = pm2e_pin.assemble(mech, pose)
         row = {v: best_ms(lambda v=v: stiffness(mech, cfg, v), repeat) for v in ("thesis", "exact", "none")}
-        row["exact_evaluations"], row["evaluation"] = exact_evaluations(mech, cfg, repeat)
+        row["exact_evaluations"], row["exact_jacobians"], row["evaluation"] = exact_evaluations(mech, cfg, repeat)
         if mech.elements:
             row["thesis_no_structural"] = best_ms(lambda: stiffness(mech, cfg, "thesis", structural=False), repeat)
         if dofs is None:
@@ -248,7 +250,7 @@ def main(argv=None) -> int:
     for m, row in results.items():
         for v, t in row.items():
             extra = f"   {v} / thesis = {t / row['thesis']:.1f}x" if v.startswith("fd") or v == "exact" else ""
-            if v == "exact_evaluations":
+            if v in ("exact_evaluations", "exact_jacobians"):
                 print(f"{m:<20} {v:<22} {t:>10d}")
                 continue
             print(f"{m:<20} {v:<22} {t:>10.3f}{extra}")
@@ -267,14 +269,15 @@ def main(argv=None) -> int:
 
 def markdown(results: dict) -> str:
     """The table of docs/architecture.md."""
-    lines = ["| model | thesis | exact | exact / thesis | exact: evaluations x one | none | finite differences "
-             "| fd / thesis |",
+    lines = ["| model | thesis | exact | exact / thesis | exact: evaluations (with Jacobian) x one | none "
+             "| finite differences | fd / thesis |",
              "|---|---|---|---|---|---|---|---|"]
     for m, row in results.items():
         fd = row.get("fd", row.get("fd_estimate"))
         est = " (estimated)" if "fd_estimate" in row else ""
         lines.append(f"| {m} ({CASES[m][1]}) | {row['thesis']:.2f} ms | {row['exact']:.2f} ms | "
-                     f"{row['exact'] / row['thesis']:.1f}x | {row['exact_evaluations']} x {row['evaluation']:.2f} ms | "
+                     f"{row['exact'] / row['thesis']:.1f}x | {row['exact_evaluations']} ({row['exact_jacobians']}) x "
+                     f"{row['evaluation']:.2f} ms | "
                      f"{row['none']:.2f} ms | {fd:.1f} ms{est} | {fd / row['thesis']:.0f}x |")
     return "\n".join(lines)
 

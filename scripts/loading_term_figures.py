@@ -185,18 +185,24 @@ def symmetry_law(folder: Path) -> list[str]:
 
 
 def newton_steps() -> list[str]:
-    """Newton steps of the held equilibrium from the rigid assembly, per bundled model over its poses."""
+    """Steps of the held equilibrium from the rigid assembly, and the Jacobians formed, per bundled
+    model over its poses."""
     from pm2e_pin.statics.elastic import elastic_layout, rigid_state
     from pm2e_pin.statics.equilibrium import rest_values, solve, system
+
+    def span(values):
+        return f"{min(values)}" + (f" to {max(values)}" if max(values) > min(values) else "")
+
     parts = []
     for path in sorted(MODELS.glob("*.urdf")):
         m = pm.load_mechanism(path)
         layout = elastic_layout(m)
-        steps = [solve(system(layout), rigid_state(layout, cfg), rest_values(m, cfg)).iterations
-                 for cfg in (pm.assemble(m, pose) for pose in m.poses)]
-        parts.append(f"{path.stem} {min(steps)}" + (f" to {max(steps)}" if max(steps) > min(steps) else ""))
-    return ["- Newton steps from the rigid assembly (chain wrenches zero) to the equilibrium with the end-effectors "
-            "held, structure on, over each bundled model's named poses: " + ", ".join(parts) + "."]
+        sols = [solve(system(layout), rigid_state(layout, cfg), rest_values(m, cfg))
+                for cfg in (pm.assemble(m, pose) for pose in m.poses)]
+        parts.append(f"{path.stem} {span([s.iterations for s in sols])} ({span([s.jacobians for s in sols])})")
+    return ["- Steps from the rigid assembly (chain wrenches zero) to the equilibrium with the end-effectors held, "
+            "structure on, over each bundled model's named poses, and in brackets the Jacobians formed (one per "
+            "Newton step and the one K is taken from; a chord step reuses the last): " + ", ".join(parts) + "."]
 
 
 def block() -> str:

@@ -10,19 +10,22 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pinocchio as pin
 
 from .screws import ad
 
 SMALL_ANGLE = 1e-4  # rad: below it the series of the rotation formulas are used
 
 
+_SKEW_MAP = np.array([[[0.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]],
+                      [[0.0, 0.0, 1.0], [0.0, 0.0, 0.0], [-1.0, 0.0, 0.0]],
+                      [[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 0.0]]]).reshape(3, 9)  # skew(v).ravel() == v @ it
+
+
 def skew(v: np.ndarray) -> np.ndarray:
     """Cross-product matrices of vectors ``v`` (... x 3): ``skew(a) @ b == cross(a, b)`` (... x 3 x 3)."""
-    out = np.zeros(v.shape[:-1] + (3, 3))
-    out[..., 0, 1], out[..., 0, 2] = -v[..., 2], v[..., 1]
-    out[..., 1, 0], out[..., 1, 2] = v[..., 2], -v[..., 0]
-    out[..., 2, 0], out[..., 2, 1] = -v[..., 1], v[..., 0]
-    return out
+    v = np.asarray(v, dtype=float)
+    return (v @ _SKEW_MAP).reshape(v.shape[:-1] + (3, 3))
 
 
 def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -152,6 +155,20 @@ def se3_inverses(H: np.ndarray) -> np.ndarray:
     return out
 
 
+_PIN = np.array([3, 4, 5, 0, 1, 2])  # thesis order from Pinocchio's, and back
+
+
+def exps(xis: np.ndarray) -> np.ndarray:
+    """exp of each twist of ``xis`` (N x 6, thesis order) as a homogeneous matrix (N x 4 x 4): Pinocchio's
+    exp6, row by row (it is faster than a stacked formula for the few elements of a mechanism)."""
+    return np.array([pin.exp6(x).homogeneous for x in np.asarray(xis, dtype=float)[:, _PIN]]).reshape(-1, 4, 4)
+
+
+def logs(H: np.ndarray) -> np.ndarray:
+    """The twists (thesis order, N x 6) whose exp are the placements ``H`` (N x 4 x 4): Pinocchio's log6."""
+    return np.array([pin.log6(h).vector for h in H]).reshape(-1, 6)[:, _PIN]
+
+
 _AD_MAP = np.array([ad(e).ravel() for e in np.eye(6)])  # ad(xi).ravel() == xi @ _AD_MAP
 
 
@@ -167,6 +184,29 @@ SERIES_TOL = 1e-17  # what the terms left out of a power series may add up to, r
 SERIES_TERMS = 60  # at most: enough for a row-sum norm of ad(xi) up to about 13 (elements deform far less)
 
 
+def _tail(a: float, K: int, series: str) -> float:
+    """A bound on what the terms of :func:`_series_terms`'s series after K add up to, times e^-a."""
+    if series == "jr":
+        return a ** (K + 1) / math.factorial(K + 2)
+    return (K + 1) * a ** K / math.factorial(K + 2)
+
+
+def _largest_arguments(series: str) -> np.ndarray:
+    """For K = 0 .. SERIES_TERMS - 1, the largest a (to 1e-12 relative, by bisection) whose series
+    K terms sum to SERIES_TOL: the tail bound grows with a, so a table lookup gives the terms."""
+    out = []
+    for K in range(SERIES_TERMS):
+        lo, hi = 0.0, 20.0
+        for _ in range(60):
+            mid = 0.5 * (lo + hi)
+            lo, hi = (mid, hi) if _tail(mid, K, series) < SERIES_TOL / math.exp(mid) else (lo, mid)
+        out.append(lo)
+    return np.array(out)
+
+
+_LARGEST = {}
+
+
 def _series_terms(A: np.ndarray, series: str) -> int | None:
     """How many terms of a power series in A leave out less than SERIES_TOL (None: more than
     SERIES_TERMS): with a = max |A| (the row-sum norm, submultiplicative), the terms after K add up
@@ -175,15 +215,10 @@ def _series_terms(A: np.ndarray, series: str) -> int | None:
     a = float(np.abs(A).sum(axis=-1).max(initial=0.0))
     if not a < 20.0:  # far past what SERIES_TERMS can sum (or not finite)
         return None
-    limit = SERIES_TOL / math.exp(a)
-    for K in range(SERIES_TERMS):
-        if series == "jr":
-            tail = a ** (K + 1) / math.factorial(K + 2)
-        else:
-            tail = (K + 1) * a ** K / math.factorial(K + 2)
-        if tail < limit:
-            return K
-    return None
+    if series not in _LARGEST:
+        _LARGEST[series] = _largest_arguments(series)
+    K = int(np.searchsorted(_LARGEST[series], a, side="right"))  # the first K whose largest argument exceeds a
+    return K if K < SERIES_TERMS else None
 
 
 def right_jacobians(xis: np.ndarray) -> np.ndarray:

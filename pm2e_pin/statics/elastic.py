@@ -44,8 +44,8 @@ import numpy as np
 import pinocchio as pin
 
 from ..kinematics.assembly import Configuration
-from ..kinematics.screws import exp_twist, from_pinocchio, log_twist, skew
-from ..kinematics.stacked import adjoint_to, right_jacobians, se3_inverses
+from ..kinematics.screws import from_pinocchio, skew
+from ..kinematics.stacked import adjoint_to, exps, logs, right_jacobians, se3_inverses
 from ..labelled import analysis_rows
 from ..model.elements import StructuralElement, chain_items
 from ..model.mechanism import Mechanism
@@ -449,7 +449,7 @@ def deformed_kinematics(state: ElasticState, data: pin.Data, gravity: np.ndarray
             T[:, k] = (Ad_down @ plan.U)[e, :, a].T
             T[:, plan.joint_columns] = rigid.T
         else:
-            E = np.array([exp_twist(d).homogeneous for d in deltas])
+            E = exps(deltas)
             G = F @ E @ se3_inverses(F)  # F exp(delta) F^-1
             for level in plan.levels:  # the first element of every chain, then the second, ...
                 D[level] = D[plan.previous[level]] @ G[level]
@@ -474,8 +474,7 @@ def deformed_kinematics(state: ElasticState, data: pin.Data, gravity: np.ndarray
         if cl.chain.name in state.pairs:
             tip_h[c, :3, :3] = state.pairs[cl.chain.name] @ tip_h[c, :3, :3]
     relative = se3_inverses(goal_h) @ tip_h
-    logs = np.array([log_twist(pin.SE3(H)) for H in relative])
-    closures = (_adjoints(goal_h) @ logs[:, :, None])[:, :, 0]
+    closures = (_adjoints(goal_h) @ logs(relative)[:, :, None])[:, :, 0]
     return Kinematics(layout, T, closures, weights, Ad_down)
 
 

@@ -72,6 +72,7 @@ class System:
     base: str
     chain_offset: dict  # chain name -> offset of its unknowns (dy then lambda)
     body_offset: dict  # free body name -> offset of its twist
+    blocks: tuple  # slices of the unknowns that no equation couples: A is block-diagonal over them
 
     @property
     def m(self) -> int:
@@ -84,26 +85,6 @@ class System:
     @cached_property
     def stacking(self) -> Stacking:
         return _stacking(self)
-
-    @cached_property
-    def blocks(self) -> tuple:
-        """The unknowns in groups that no equation couples (index arrays, ascending): the chains
-        joined by the free bodies they start or end on, with those bodies. The Jacobian A is
-        block-diagonal over them, so :func:`factorise` factorises each group alone."""
-        group = {cl.chain.name: {cl.chain.name} for cl in self.layout.chains}
-        for b in self.free:  # every chain on a free body joins one group
-            on = [cl.chain.name for cl in self.layout.chains if b in (cl.chain.start, cl.chain.end)]
-            merged = set().union(*(group[c] for c in on))
-            for c in merged:
-                group[c] = merged
-        out, m = [], self.m
-        for g in {id(g): g for g in group.values()}.values():
-            idx = [range(self.chain_offset[cl.chain.name], self.chain_offset[cl.chain.name] + cl.n + m)
-                   for cl in self.layout.chains if cl.chain.name in g]
-            idx += [range(o, o + m) for b, o in self.body_offset.items()
-                    if any(cl.chain.name in g and b in (cl.chain.start, cl.chain.end) for cl in self.layout.chains)]
-            out.append(np.sort(np.concatenate([np.array(r, dtype=int) for r in idx])))
-        return tuple(sorted(out, key=lambda i: i[0]))
 
     def body_rows(self, name: str):
         """("u", row) of a free body's balance and twist, ("p", row) of a prescribed body's wrench and
@@ -222,15 +203,38 @@ def _system(layout: ElasticLayout, free_ees: bool, held: frozenset) -> System:
                                  f"{len(layout.rows)}-dimensional analysis: its stiffness in the constrained "
                                  "directions is infinite; add <pm2e:beam>, <pm2e:cross_flexure> or <pm2e:compliance> "
                                  "elements, or analyse without structural compliance")
-    offsets, a, m = {}, 0, len(layout.rows)
+    offsets, body_offset, blocks, a, m = {}, {}, [], 0, len(layout.rows)
+    for chains, group_free in _uncoupled_groups(layout, free):  # each group's unknowns one after the other
+        start = a
+        for c in chains:
+            offsets[c.chain.name] = a
+            a += c.n + m
+        for b in group_free:
+            body_offset[b] = a
+            a += m
+        blocks.append(slice(start, a))
+    return System(layout, bodies, free, prescribed, frozenset(held), base, offsets, body_offset, tuple(blocks))
+
+
+def _uncoupled_groups(layout: ElasticLayout, free: tuple) -> list:
+    """The chains (layout order) and free bodies in groups that no equation couples: the chains
+    joined by the free bodies they start or end on, with those bodies (in the order of their
+    first chain)."""
+    group = {c.chain.name: {c.chain.name} for c in layout.chains}
+    for b in free:  # every chain on a free body joins one group
+        merged = set().union(*(group[c.chain.name] for c in layout.chains if b in (c.chain.start, c.chain.end)))
+        for name in merged:
+            group[name] = merged
+    out, seen = [], set()
     for c in layout.chains:
-        offsets[c.chain.name] = a
-        a += c.n + m
-    body_offset = {}
-    for b in free:
-        body_offset[b] = a
-        a += m
-    return System(layout, bodies, free, prescribed, frozenset(held), base, offsets, body_offset)
+        if c.chain.name in seen:
+            continue
+        names = group[c.chain.name]
+        seen |= names
+        chains = [d for d in layout.chains if d.chain.name in names]
+        bodies = [b for b in free if any(b in (d.chain.start, d.chain.end) for d in chains)]
+        out.append((chains, bodies))
+    return out
 
 
 # ----------------------------------------------------------------------------- one evaluation
@@ -254,6 +258,7 @@ class Evaluation:
     elastic_part: tuple | None = None  # (A, B, Y, Z) without the load terms (the same with geometric=False)
     data: object = None  # the pin.Data of the rigid kinematics at the state (for reuse within a solve)
     Lam: np.ndarray | None = None  # 6 x coordinates: the wrench transmitted through each (stacked)
+    wrench_scale: float = 1.0  # the largest chain wrench or coordinate torque (:func:`scale_of`)
 
 
 def rest_values(mech, cfg: Configuration) -> dict:
@@ -309,7 +314,8 @@ def evaluate(sys: System, state: ElasticState, rest: dict, loads: Loads = NO_LOA
     _hold_undeclared_directions(sys, state, R, None, None)
     transmitted = {cl.chain.name: Lam[:, cols[c]] for c, cl in enumerate(chains)}
     torques = {cl.chain.name: tau[cols[c]] for c, cl in enumerate(chains)}
-    ev = Evaluation(state, kin, R, None, None, W, None, None, torques, transmitted, None, data, Lam)
+    scale = max(float(np.abs(lam).max(initial=0.0)), float(np.abs(tau).max(initial=0.0)))
+    ev = Evaluation(state, kin, R, None, None, W, None, None, torques, transmitted, None, data, Lam, scale)
     return with_jacobian(sys, ev, loads, geometric) if jacobian else ev
 
 
@@ -317,29 +323,29 @@ def with_jacobian(sys: System, ev: Evaluation, loads: Loads = NO_LOADS, geometri
     """The evaluation with its Jacobian (A, B, Y, Z and their elastic part), from its kinematics;
     ``ev.data`` must still hold its state's rigid kinematics. ``geometric=False``: H and T only."""
     st, m, P = sys.stacking, sys.m, len(sys.prescribed)
-    state, kin, T, Lam = ev.state, ev.kin, ev.kin.twists, ev.Lam
+    state, kin, T = ev.state, ev.kin, ev.kin.twists
     rows = list(sys.layout.rows)
     A, B, Y, Z = st.A0.copy(), st.B0.copy(), st.Y0.copy(), np.zeros((m * P, m * P))
     TT = T[rows].T  # coordinates x m
     A[st.cu[:, None], st.lu[st.chain_of]] = TT  # the balances' lambda . t_k
     A[st.lu[st.chain_of], st.cu[:, None]] = TT  # the closures' T dy
-    for X in (A, B):  # a held coordinate: dy = 0
-        X[st.cu[st.held]] = 0.0
-    A[st.cu[st.held], st.cu[st.held]] = 1.0
-    _hold_undeclared_directions(sys, state, None, A, B)
-    elastic = (A, B, Y, Z)
+    parts = [(A, B, Y, Z)]
     if geometric:
-        # the load terms (G_Lambda, G_w, the end-effector loads' rates) apart, so that the elastic part
-        # of K (the same equations without them) comes from the same evaluation
-        Ag, Bg, Yg, Zg = np.zeros_like(A), np.zeros_like(B), np.zeros_like(Y), np.zeros_like(Z)
-        _load_terms(sys, st, kin, state, T, Lam, kin.weights, Ag, Bg, Yg, Zg)
+        # the load terms (G_Lambda, G_w, the end-effector loads' rates) added to a copy, so that the
+        # elastic part of K (the same equations without them) comes from the same evaluation
+        parts.append(tuple(X.copy() for X in parts[0]))
+        Af, Bf, Yf, Zf = parts[1]
+        _load_terms(sys, st, kin, state, T, ev.Lam, kin.weights, Af, Bf, Yf, Zf)
         for name, _, rate in _body_loads(sys, state, ev.data, loads):
-            _put_body(Ag, Zg, sys.body_rows(name), rate[np.ix_(rows, rows)])
-        for X in (Ag, Bg):
-            X[st.cu[st.held]] = 0.0
-        _hold_undeclared_directions(sys, state, None, Ag, Bg, constrained=0.0)
-        A, B, Y, Z = A + Ag, B + Bg, Y + Yg, Z + Zg
-    return replace(ev, A=A, B=B, Y=Y, Z=Z, elastic_part=elastic)
+            _put_body(Af, Zf, sys.body_rows(name), rate[np.ix_(rows, rows)])
+    for X, Xb, _, _ in parts:  # a held coordinate: dy = 0; a free end-effector's undeclared directions
+        X[st.cu[st.held]] = 0.0
+        Xb[st.cu[st.held]] = 0.0
+        X[st.cu[st.held], st.cu[st.held]] = 1.0
+        _hold_undeclared_directions(sys, state, None, X, Xb)
+    A, B, Y, Z = parts[-1]
+    return Evaluation(state, kin, ev.R, A, B, ev.W, Y, Z, ev.torques, ev.transmitted, parts[0], ev.data, ev.Lam,
+                      ev.wrench_scale)
 
 
 def _body_loads(sys: System, state: ElasticState, data: pin.Data, loads: Loads):
@@ -360,8 +366,9 @@ def _body_loads(sys: System, state: ElasticState, data: pin.Data, loads: Loads):
 
 def _load_terms(sys: System, st: Stacking, kin: Kinematics, state: ElasticState, T: np.ndarray, Lam: np.ndarray,
                 weights: list, Ag, Bg, Yg, Zg) -> None:
-    """The load terms of the Jacobian: G_Lambda, G_w of the coordinates' balances, and what a start
-    body's motion does to its chains (it turns their twists and moves their links).
+    """The load terms of the Jacobian, added to A, B, Y, Z (``Ag`` ...): G_Lambda, G_w of the coordinates'
+    balances, and what a start body's motion does to its chains (it turns their twists and moves
+    their links).
 
     A coordinate l upstream of k turns t_k about t_l: d t_k / d y_l = [t_l, t_k], and
     Lambda_k . [t_l, t_k] = -Lambda_k . ad(t_k) t_l = t_l . Q_k with Q_k = -ad(t_k)^T Lambda_k: one
@@ -382,7 +389,7 @@ def _load_terms(sys: System, st: Stacking, kin: Kinematics, state: ElasticState,
         G[np.ix_(idx, idx)] -= T[:, idx].T @ Gm @ T[:, idx]
     for c, cols in enumerate(plan.chain_columns):  # G is block-diagonal: each chain's coordinates
         o = st.cu[cols.start]
-        Ag[o:o + cols.stop - cols.start, o:o + cols.stop - cols.start] = G[cols, cols]
+        Ag[o:o + cols.stop - cols.start, o:o + cols.stop - cols.start] += G[cols, cols]
     for c, cl in enumerate(layout.chains):  # a start body's motion turns the chain and moves its links
         where = sys.body_rows(cl.chain.start)
         if where is None:
@@ -499,11 +506,9 @@ def apply_step(sys: System, state: ElasticState, du: np.ndarray, step: float = 1
     dv[st.joint_idx_v] = step * du[st.cu[st.joint_coordinates]]
     d_eta = step * du[st.cu[st.element_coordinates]]
     eta = {name: state.eta[name] + d_eta[cols] for name, cols in st.element_slices}
-    wrenches = dict(state.wrenches)
-    for c, cl in enumerate(layout.chains):
-        lam = wrenches[cl.chain.name].copy()
-        lam[rows] += step * du[st.lu[c]]
-        wrenches[cl.chain.name] = lam
+    lam = np.array([state.wrenches[cl.chain.name] for cl in layout.chains])
+    lam[:, rows] += step * du[st.lu]
+    wrenches = {cl.chain.name: w for cl, w in zip(layout.chains, lam)}
     pairs = dict(state.pairs)
     for name, (coordinates, axes) in st.pairs.items():
         turn = np.zeros(3)
@@ -541,8 +546,9 @@ def apply_step(sys: System, state: ElasticState, du: np.ndarray, step: float = 1
 class Solution:
     state: ElasticState
     evaluation: Evaluation
-    iterations: int
+    iterations: int  # steps taken (Newton and chord)
     residual: float
+    jacobians: int = 0  # Jacobians formed: one per Newton step and the one at the solution (for K)
 
 
 def scale_of(ev: Evaluation, sys: System) -> np.ndarray:
@@ -550,9 +556,7 @@ def scale_of(ev: Evaluation, sys: System) -> np.ndarray:
     balances the largest joint torque or chain wrench, and at least what the stiffest joint or
     element gives for a micrometre (a microradian), so that an unloaded mechanism's round-off
     does not count as a residual."""
-    wrench_scale = max(1e-9, 1e-6 * sys.layout.stiffest, float(np.abs(list(ev.state.wrenches.values())).max()),
-                       float(np.abs(np.concatenate(list(ev.torques.values()))).max(initial=0.0)))
-    s = np.full(sys.size, wrench_scale)
+    s = np.full(sys.size, max(1e-9, 1e-6 * sys.layout.stiffest, ev.wrench_scale))
     s[sys.stacking.lu] = 1.0
     return s
 
@@ -581,23 +585,25 @@ def _newton(sys: System, state: ElasticState, rest: dict, loads: Loads, geometri
     model = sys.layout.mech.model
     data = pin.Data(model)  # one for the whole solve (creating one costs more than the kinematics in it)
     iters = max_iter if geometric else 20 * max_iter
-    best, stalled, lu, last = None, 0, None, None
+    best, stalled, lu, last, jacobians = None, 0, None, None, 0
     for it in range(iters + 1):
         ev = evaluate(sys, state, rest, loads, jacobian=False, geometric=geometric, data=data)
         err = float(np.abs(ev.R / scale_of(ev, sys)).max(initial=0.0))
         if not np.isfinite(err):
             break
         if err < tol:
-            return Solution(state, with_jacobian(sys, ev, loads, geometric), it, err)
+            return Solution(state, with_jacobian(sys, ev, loads, geometric), it, err, jacobians + 1)
         if best is None or err < 0.5 * best.residual:
-            best, stalled = Solution(state, ev, it, err), 0
+            best, stalled = Solution(state, ev, it, err, jacobians), 0
         else:
             stalled += 1
         if stalled >= STALL and best.residual < ROUND_OFF_FLOOR:  # the round-off floor, above the tolerance
             rigid_kinematics(model, data, best.state.cfg.q)  # its evaluation's data, at its state again
-            return replace(best, evaluation=with_jacobian(sys, best.evaluation, loads, geometric))
+            return replace(best, evaluation=with_jacobian(sys, best.evaluation, loads, geometric),
+                           jacobians=jacobians + 1)
         rho = err / last if last else np.inf
         if lu is None or rho > CHORD_CONTRACTION or rho * err >= tol:  # a Newton step
+            jacobians += 1
             lu = factorise(with_jacobian(sys, ev, loads, geometric).A, sys, f"{what}: the equations are singular "
                            "(a free motion without stiffness)")
         last = err
@@ -607,13 +613,13 @@ def _newton(sys: System, state: ElasticState, rest: dict, loads: Loads, geometri
 
 
 def factorise(A: np.ndarray, sys: System, problem: str) -> tuple:
-    """The LU factors (LAPACK's getrf) of each diagonal block of A over :attr:`System.blocks`, or
-    StiffnessError(problem) where A is singular."""
+    """The LU factors (LAPACK's getrf) of each diagonal block of A (:attr:`System.blocks`: the chains
+    joined by free bodies, with those bodies), or StiffnessError(problem) where A is singular."""
     from scipy.linalg import lapack  # here, not at import: scipy.linalg costs 0.15 s of start-up
 
     out = []
     for idx in sys.blocks:
-        lu, piv, info = lapack.dgetrf(A if len(idx) == len(A) else A[np.ix_(idx, idx)])
+        lu, piv, info = lapack.dgetrf(A[idx, idx])
         if info > 0:  # a zero pivot
             raise StiffnessError(sys.layout.mech.files, None, problem)
         out.append((idx, lu, piv))
