@@ -150,7 +150,7 @@ def se3_inverses(H: np.ndarray) -> np.ndarray:
     Rt = np.swapaxes(H[:, :3, :3], 1, 2)
     out = np.zeros_like(H)
     out[:, :3, :3] = Rt
-    out[:, :3, 3] = -np.einsum("nij,nj->ni", Rt, H[:, :3, 3])
+    out[:, :3, 3:] = -(Rt @ H[:, :3, 3:])
     out[:, 3, 3] = 1.0
     return out
 
@@ -238,7 +238,9 @@ def right_jacobians(xis: np.ndarray) -> np.ndarray:
     eye = np.eye(6)
     J = np.broadcast_to(eye, A.shape)
     for k in range(terms, 0, -1):  # I + A/2 (I + A/3 (I + ...))
-        J = eye + (A @ J) / (k + 1)
+        J = A @ J
+        J *= 1.0 / (k + 1)
+        J += eye
     return np.array(J)
 
 
@@ -260,7 +262,8 @@ def right_jacobian_form_derivatives(xis: np.ndarray, mus: np.ndarray) -> np.ndar
     scale = 2.0
     for k in range(2, terms + 1):
         p = p @ A
-        s = s @ A + (p[:, 0] @ _MINUS_AD_ROWS).reshape(-1, 6, 6)
+        s = s @ A
+        s += (p[:, 0] @ _MINUS_AD_ROWS).reshape(-1, 6, 6)
         scale *= k + 1
-        total += s / scale
+        total += s * (1.0 / scale)
     return total

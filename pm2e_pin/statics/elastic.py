@@ -171,11 +171,13 @@ class KinematicPlan:
     levels: tuple  # the elements that are first in their chain, second, ...
     pairs: tuple  # (chain, coordinate, world axis) of every coordinate of a ball or point closure's pair
     element_columns: tuple  # the slice of its coordinates
-    last_element: tuple  # per chain: its last element (ne: none)
+    last_element: np.ndarray  # per chain: its last element (ne: none)
+    chain_index: dict  # chain name -> its index
     U: np.ndarray  # ne x 6 x 6: each element's compliant directions, padded with zero columns
     element_coordinates: tuple  # (coordinate, element, column of U) of every element coordinate
     element_blocks: tuple  # (coordinate k, coordinate l, element, a, b) of every entry of the elements' r x r blocks
     U_stacked: np.ndarray  # 6 ne x (elements' coordinates): the U of every element, block-diagonal
+    element_names: tuple  # every element, in the layout's order (chain after chain)
     identities: np.ndarray  # ne + 1 identity placements (4 x 4)
 
 
@@ -221,12 +223,15 @@ def _kinematic_plan(layout: ElasticLayout) -> KinematicPlan:
         element_chain=np.array(echain, dtype=int),
         on_end_body=np.flatnonzero([ec.on_end_body for cl in layout.chains for _, ec in cl.elements]),
         previous=np.array([ne if f else e - 1 for e, f in enumerate(first)], dtype=int), levels=_levels(first),
-        pairs=pairs, element_columns=tuple(ecols), last_element=tuple(ne if a is None else a for a in last),
+        pairs=pairs, element_columns=tuple(ecols),
+        last_element=np.array([ne if a is None else a for a in last], dtype=int),
+        chain_index={cl.chain.name: c for c, cl in enumerate(layout.chains)},
         U=np.array(Us).reshape(-1, 6, 6),
         element_coordinates=_indices([(c.start + a, e, a) for e, c in enumerate(ecols) for a in _span(c)], 3),
         element_blocks=_indices([(c.start + a, c.start + b, e, a, b) for e, c in enumerate(ecols)
                                  for a in _span(c) for b in _span(c)], 5),
         U_stacked=block_diagonal([U[:, :c.stop - c.start] for U, c in zip(Us, ecols)]),
+        element_names=tuple(ec.element.name for cl in layout.chains for _, ec in cl.elements),
         identities=np.broadcast_to(np.eye(4), (ne + 1, 4, 4)).copy())
 
 
@@ -344,8 +349,8 @@ class ElasticState:
     @cached_property
     def deformation_coordinates(self) -> np.ndarray:
         """eta of every element, stacked in the layout's order (chain after chain)."""
-        etas = [self.eta[ec.element.name] for c in self.layout.chains for _, ec in c.elements]
-        return np.concatenate(etas) if etas else np.zeros(0)
+        names = self.layout.plan.element_names
+        return np.concatenate([self.eta[name] for name in names]) if names else np.zeros(0)
 
     @cached_property
     def deformations(self) -> np.ndarray:
@@ -430,7 +435,7 @@ def deformed_kinematics(state: ElasticState, data: pin.Data, gravity: np.ndarray
     plan = layout.plan
     goals = [_goal(mech, state.cfg, data, cl.chain) for cl in layout.chains]
     tips = [data.oMf[cl.chain.tip_frame] for cl in layout.chains]
-    T = np.empty((6, sum(cl.n for cl in layout.chains)))
+    T = np.empty((6, layout.size))
     rigid = from_pinocchio(data.J[:, plan.joint_v]).T  # each joint's twist (world origin), rigid chain
     ne = len(plan.local)
     D = plan.identities.copy()  # D[e]: the product up to element e; D[ne] = I
@@ -453,8 +458,7 @@ def deformed_kinematics(state: ElasticState, data: pin.Data, gravity: np.ndarray
             G = F @ E @ se3_inverses(F)  # F exp(delta) F^-1
             for level in plan.levels:  # the first element of every chain, then the second, ...
                 D[level] = D[plan.previous[level]] @ G[level]
-            before = D[plan.previous]  # the product upstream of each element
-            Ad_down = _adjoints(before @ F @ E)
+            Ad_down = _adjoints(D[:ne] @ F)  # D_e F_e = (the product upstream of e) F_e exp(delta_e)
             T[:, k] = (Ad_down @ right_jacobians(deltas) @ plan.U)[e, :, a].T
             T[:, plan.joint_columns] = (_adjoints(D)[plan.joint_after] @ rigid[:, :, None])[:, :, 0].T
     else:
@@ -467,12 +471,12 @@ def deformed_kinematics(state: ElasticState, data: pin.Data, gravity: np.ndarray
             weights.append((np.concatenate((np.cross(com, f), f)), f, com))
     # each chain's deformed tip, relative to the frame it closes on: the closure log(goal^-1 tip), at the origin
     goal_h = np.array([g.homogeneous for g in goals])
-    tip_h = D[list(plan.last_element)] @ np.array([t.homogeneous for t in tips])
+    tip_h = D[plan.last_element] @ np.array([t.homogeneous for t in tips])
     for c, o, axis in plan.pairs:  # a rotation about a world axis through the tip point
         T[:3, o], T[3:, o] = np.eye(3)[axis], np.cross(tip_h[c, :3, 3], np.eye(3)[axis])
-    for c, cl in enumerate(layout.chains):
-        if cl.chain.name in state.pairs:
-            tip_h[c, :3, :3] = state.pairs[cl.chain.name] @ tip_h[c, :3, :3]
+    for name, R in state.pairs.items():
+        c = plan.chain_index[name]
+        tip_h[c, :3, :3] = R @ tip_h[c, :3, :3]
     relative = se3_inverses(goal_h) @ tip_h
     closures = (_adjoints(goal_h) @ logs(relative)[:, :, None])[:, :, 0]
     return Kinematics(layout, T, closures, weights, Ad_down)

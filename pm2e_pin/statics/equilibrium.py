@@ -21,7 +21,7 @@ differences, :func:`pm2e_pin.statics.finite_difference.elastic_stiffness_fd`).
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
-from functools import cached_property
+from functools import cache, cached_property
 
 import numpy as np
 import pinocchio as pin
@@ -86,6 +86,12 @@ class System:
     def stacking(self) -> Stacking:
         return _stacking(self)
 
+    @cached_property
+    def declaring(self) -> tuple:
+        """The free bodies whose end-effector declares its directions (:func:`_hold_undeclared_directions`)."""
+        directions = self.layout.mech.directions
+        return tuple(b for b in self.free if self.bodies[b].ee is not None and self.bodies[b].ee in directions)
+
     def body_rows(self, name: str):
         """("u", row) of a free body's balance and twist, ("p", row) of a prescribed body's wrench and
         twist, or None (the base)."""
@@ -117,6 +123,11 @@ class Stacking:
     element_coordinates: np.ndarray  # every element's coordinates, element after element
     element_slices: tuple  # (element name, its part of element_coordinates)
     element_stiffness: np.ndarray  # the elements' K_eta, block-diagonal over element_coordinates
+    chain_first: np.ndarray  # each chain's first coordinate
+    ends: np.ndarray  # chains x bodies (free, then prescribed): 1 where the chain ends on the body
+    starts: np.ndarray  # chains x bodies: 1 where the chain starts on the body
+    body_index: dict  # free or prescribed body -> its column in ends and starts
+    free_rows: np.ndarray  # free bodies x m: the unknowns (and balance equations) of each one's twist
     A0: np.ndarray  # the constant part of A: H (Eqs. 2.27, 3.12), the bodies' +-I in closures and balances
     B0: np.ndarray
     Y0: np.ndarray
@@ -169,6 +180,15 @@ def _stacking(sys: System) -> Stacking:
         cols = plan.chain_columns[c]
         masks[w, cols] = layout.chains[c].item_of <= item
     K_el = block_diagonal(el_blocks)
+    bodies = sys.free + sys.prescribed
+    body_index = {b: i for i, b in enumerate(bodies)}
+    ends, starts = np.zeros((len(layout.chains), len(bodies))), np.zeros((len(layout.chains), len(bodies)))
+    for c, cl in enumerate(layout.chains):
+        for X, name in ((ends, cl.chain.end), (starts, cl.chain.start)):
+            if name in body_index:
+                X[c, body_index[name]] = 1.0
+    free_rows = np.array([range(sys.body_offset[b], sys.body_offset[b] + m) for b in sys.free], dtype=int)
+    free_rows = free_rows.reshape(-1, m)
     return Stacking(
         cu=np.array(cu, dtype=int), lu=np.array([list(r) for r in lu], dtype=int).reshape(-1, m), chain_of=chain_of,
         upstream=upstream, held=np.array(held, dtype=int), weight_masks=masks,
@@ -176,7 +196,9 @@ def _stacking(sys: System) -> Stacking:
                  np.array(springs[2], dtype=int), springs[3]),
         joint_coordinate=joint_coordinate, joint_coordinates=np.array(list(joint_coordinate.values()), dtype=int),
         joint_idx_v=np.array(joint_v, dtype=int), pairs=pairs, element_coordinates=np.array(el_coords, dtype=int),
-        element_slices=tuple(el_slices), element_stiffness=K_el, A0=A0, B0=B0, Y0=Y0)
+        element_slices=tuple(el_slices), element_stiffness=K_el,
+        chain_first=np.array([cols.start for cols in plan.chain_columns], dtype=int), ends=ends, starts=starts,
+        body_index=body_index, free_rows=free_rows, A0=A0, B0=B0, Y0=Y0)
 
 
 def system(layout: ElasticLayout, free_ees: bool = False, held: frozenset = frozenset()) -> System:
@@ -276,7 +298,7 @@ def evaluate(sys: System, state: ElasticState, rest: dict, loads: Loads = NO_LOA
     """Residual (and Jacobian, :func:`with_jacobian`) of the equilibrium equations at ``state``;
     ``data``: a Pinocchio ``Data`` of the model to compute the rigid kinematics in (a solve reuses
     one; the evaluation's ``data`` is then valid until the next kinematics computed in it)."""
-    layout, mech, m = sys.layout, sys.layout.mech, sys.m
+    layout, mech = sys.layout, sys.layout.mech
     model = mech.model
     rows = list(layout.rows)
     g = loads.gravity
@@ -296,21 +318,14 @@ def evaluate(sys: System, state: ElasticState, rest: dict, loads: Loads = NO_LOA
     R[st.cu] = np.einsum("ik,ik->k", Lam, T) - tau  # Lambda_k . t_k = tau_k (Eq. 2.12 per coordinate)
     R[st.cu[st.held]] = 0.0
     R[st.lu] = kin.closures[:, rows]
-    W = {b: np.zeros(6) for b in sys.prescribed}
-
-    def add_to_body(name, vec):
-        """Add a wrench (6) to a body's balance (a free body) or to its output wrench (a prescribed one)."""
-        if name in sys.body_offset:
-            R[sys.body_offset[name]:sys.body_offset[name] + m] += vec[rows]
-        elif name in W:
-            W[name] += vec
-
-    cols = layout.plan.chain_columns
-    for c, cl in enumerate(chains):  # lambda on the end body, -Lambda_0 on the start body
-        add_to_body(cl.chain.end, lam[:, c])
-        add_to_body(cl.chain.start, -Lam[:, cols[c].start])
+    # on every free and prescribed body: lambda of the chains ending on it, -Lambda_0 of those starting on it
+    on_bodies = lam @ st.ends - Lam[:, st.chain_first] @ st.starts  # 6 x (free, then prescribed)
     for name, wrench, _ in _body_loads(sys, state, data, loads):  # bodies' own weights and loads
-        add_to_body(name, wrench)
+        on_bodies[:, st.body_index[name]] += wrench
+    nf = len(sys.free)
+    R[st.free_rows] = on_bodies[rows, :nf].T
+    W = {b: on_bodies[:, nf + i] for i, b in enumerate(sys.prescribed)}
+    cols = layout.plan.chain_columns
     _hold_undeclared_directions(sys, state, R, None, None)
     transmitted = {cl.chain.name: Lam[:, cols[c]] for c, cl in enumerate(chains)}
     torques = {cl.chain.name: tau[cols[c]] for c, cl in enumerate(chains)}
@@ -375,12 +390,14 @@ def _load_terms(sys: System, st: Stacking, kin: Kinematics, state: ElasticState,
     product for all chains. Within an element (twists Ad(F exp(delta)) J_r(delta) U), d xi_a / d eta_b =
     [xi_b, xi_a] + Ad(F exp(delta)) (dJ_r / d eta_b) U e_a (:func:`_element_forms`).
     """
+    if not Lam.any():  # nothing transmitted (a solve's rigid start without weights): no load terms
+        return
     layout, m = sys.layout, sys.m
     rows = list(layout.rows)
     plan = layout.plan
     Q = -(Lam.T[:, None, :] @ ads(T.T))[:, 0, :].T  # Q_k = -ad(t_k)^T Lambda_k
     G = (Q.T @ T) * st.upstream  # [k, l] = Lambda_k . [t_l, t_k] = t_l . Q_k
-    if plan.element_columns and Lam.any():  # (nothing is transmitted at a solve's rigid start without weights)
+    if plan.element_columns:
         rows_k, cols_l, e, a, b = plan.element_blocks
         G[rows_k, cols_l] += _element_forms(layout, state, kin, Lam)[e, a, b]
     rates = [weight_rate(fw, com) for _, fw, com in weights]  # Gamma of each massive link
@@ -409,19 +426,15 @@ def _load_terms(sys: System, st: Stacking, kin: Kinematics, state: ElasticState,
             _put_body(Ag, Zg, where, total[np.ix_(rows, rows)])
 
 
-def _hold_undeclared_directions(sys: System, state: ElasticState, R, A, B, constrained: float = 1.0) -> None:
+def _hold_undeclared_directions(sys: System, state: ElasticState, R, A, B) -> None:
     """A free end-effector that declares its directions (``directions="x y"``: a point) is held in
     the others, as its K is (:mod:`.subspace`): its balance is taken about its reference point,
     and the balance along each undeclared direction is replaced by that twist component staying
-    zero (its wrench there goes to the constraint, :attr:`RestrictedStiffness.constraint_wrench`).
-    ``constrained=0``: the rows of a part of the Jacobian (its load terms), which the constraint
-    replaces by nothing."""
+    zero (its wrench there goes to the constraint, :attr:`RestrictedStiffness.constraint_wrench`)."""
     mech, rows = sys.layout.mech, list(sys.layout.rows)
     axes = axes_for(mech.planar)
-    for name in sys.free:
+    for name in sys.declaring:
         ee = sys.bodies[name].ee
-        if ee is None or ee not in mech.directions:
-            continue
         r0, m = sys.body_offset[name], sys.m
         point = state.cfg.reference_point(ee)
         S = wrench_shift(point)[np.ix_(rows, rows)]  # balance at the origin -> about the reference point
@@ -439,7 +452,7 @@ def _hold_undeclared_directions(sys: System, state: ElasticState, R, A, B, const
                 R[r0 + i] = 0.0
             if A is not None:
                 A[r0 + i] = 0.0
-                A[r0 + i, block] = constrained * X[i]
+                A[r0 + i, block] = X[i]
                 B[r0 + i] = 0.0
 
 
@@ -612,11 +625,18 @@ def _newton(sys: System, state: ElasticState, rest: dict, loads: Loads, geometri
     raise StiffnessError(sys.layout.mech.files, None, f"{what} does not converge ({size} after {it} Newton steps)")
 
 
+@cache
+def _lapack():
+    """scipy's LAPACK wrappers, imported on first use (scipy.linalg costs 0.15 s of start-up)."""
+    from scipy.linalg import lapack
+
+    return lapack
+
+
 def factorise(A: np.ndarray, sys: System, problem: str) -> tuple:
     """The LU factors (LAPACK's getrf) of each diagonal block of A (:attr:`System.blocks`: the chains
     joined by free bodies, with those bodies), or StiffnessError(problem) where A is singular."""
-    from scipy.linalg import lapack  # here, not at import: scipy.linalg costs 0.15 s of start-up
-
+    lapack = _lapack()
     out = []
     for idx in sys.blocks:
         lu, piv, info = lapack.dgetrf(A[idx, idx])
@@ -628,8 +648,7 @@ def factorise(A: np.ndarray, sys: System, problem: str) -> tuple:
 
 def lu_solve(factors: tuple, b: np.ndarray) -> np.ndarray:
     """A^-1 b from :func:`factorise`'s factors (b a vector or a matrix of columns)."""
-    from scipy.linalg import lapack
-
+    lapack = _lapack()
     x = np.empty_like(b)
     for idx, lu, piv in factors:
         x[idx] = lapack.dgetrs(lu, piv, b[idx])[0]
@@ -670,6 +689,8 @@ def origin_stiffnesses(sys: System, ev: Evaluation) -> tuple[np.ndarray, np.ndar
     X = [lu_solve(factorise(A, sys, singular), B) for A, B, _, _ in parts]
     m = sys.m
     order = [sys.prescribed.index(b) for b in end_effector_blocks(sys)]
-    idx = np.concatenate([np.arange(m * i, m * (i + 1)) for i in order])
-    full, elastic = ((Y @ Xi - Z)[np.ix_(idx, idx)] for (_, _, Y, Z), Xi in zip(parts, X))
+    full, elastic = (Y @ Xi - Z for (_, _, Y, Z), Xi in zip(parts, X))
+    if order != sorted(order):
+        idx = np.concatenate([np.arange(m * i, m * (i + 1)) for i in order])
+        full, elastic = full[np.ix_(idx, idx)], elastic[np.ix_(idx, idx)]
     return full, elastic

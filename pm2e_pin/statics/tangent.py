@@ -23,7 +23,7 @@ from dataclasses import replace
 import numpy as np
 
 from ..errors import StiffnessError
-from ..kinematics.assembly import Configuration, with_kinematics
+from ..kinematics.assembly import Configuration
 from ..kinematics.jacobians import mobility
 from ..labelled import LabelledMatrix, LabelledVector
 from ..model.graph import mechanism_graph
@@ -68,7 +68,7 @@ def tangent_result(mech: Mechanism, sys: System, sol: Solution, frame: str = "ee
     held (``sys``): K_O = Y A^-1 B - Z condensed on them, mapped to ``frame`` (Eq. 6.26) with the
     moment-arm term of the body-fixed reference points."""
     layout = sys.layout
-    interior = replace(loads, wrenches={})
+    interior = replace(loads, wrenches={}) if loads.wrenches else loads
     state, ev = sol.state, sol.evaluation
     K0, K0_el = origin_stiffnesses(sys, ev)
     W0 = origin_wrench(sys, ev)  # the chains and the end-effectors' own weights
@@ -80,7 +80,8 @@ def tangent_result(mech: Mechanism, sys: System, sol: Solution, frame: str = "ee
     axes = pm2e_axes(mech, mechanism_graph(mech))
     return StiffnessResult(LabelledMatrix(K, axes, axes), LabelledVector(Ad.T @ W0_chains, axes),
                            LabelledMatrix(K_el, axes, axes), LabelledMatrix(K - K_el, axes, axes), "exact", "ee",
-                           with_kinematics(mech, state.cfg, ev.data), {}, layout.structural, layout.torsion, frame,
+                           replace(state.cfg, data=ev.data),  # its rigid kinematics at the state (as with_kinematics)
+                           {}, layout.structural, layout.torsion, frame,
                            coordinate_torques(sys, ev), loads if loads else None, notes, state)
 
 
@@ -100,9 +101,8 @@ def coordinate_torques(sys: System, ev) -> dict:
     i.e. Lambda_k . t_k (tau = J^T W of Eq. 2.10 with the weights downstream of k taken off), which a
     held joint's actuator supplies."""
     st = sys.stacking
-    Lam = np.concatenate(list(ev.transmitted.values()), axis=1)
     k = st.joint_coordinates
-    return dict(zip(st.joint_coordinate, np.einsum("ik,ik->k", Lam[:, k], ev.kin.twists[:, k]).tolist()))
+    return dict(zip(st.joint_coordinate, np.einsum("ik,ik->k", ev.Lam[:, k], ev.kin.twists[:, k]).tolist()))
 
 
 # ----------------------------------------------------------------------------- holding a load
