@@ -164,11 +164,6 @@ def exps(xis: np.ndarray) -> np.ndarray:
     return np.array([pin.exp6(x).homogeneous for x in np.asarray(xis, dtype=float)[:, _PIN]]).reshape(-1, 4, 4)
 
 
-def logs(H: np.ndarray) -> np.ndarray:
-    """The twists (thesis order, N x 6) whose exp are the placements ``H`` (N x 4 x 4): Pinocchio's log6."""
-    return np.array([pin.log6(h).vector for h in H]).reshape(-1, 6)[:, _PIN]
-
-
 _AD_MAP = np.array([ad(e).ravel() for e in np.eye(6)])  # ad(xi).ravel() == xi @ _AD_MAP
 
 

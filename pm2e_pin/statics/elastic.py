@@ -44,8 +44,8 @@ import numpy as np
 import pinocchio as pin
 
 from ..kinematics.assembly import Configuration
-from ..kinematics.screws import from_pinocchio, skew
-from ..kinematics.stacked import adjoint_to, exps, logs, right_jacobians, se3_inverses
+from ..kinematics.screws import from_pinocchio
+from ..kinematics.stacked import exps, right_jacobians, se3_inverses, skew
 from ..labelled import analysis_rows
 from ..model.elements import StructuralElement, chain_items
 from ..model.mechanism import Mechanism
@@ -178,6 +178,7 @@ class KinematicPlan:
     element_blocks: tuple  # (coordinate k, coordinate l, element, a, b) of every entry of the elements' r x r blocks
     U_stacked: np.ndarray  # 6 ne x (elements' coordinates): the U of every element, block-diagonal
     element_names: tuple  # every element, in the layout's order (chain after chain)
+    element_first: np.ndarray  # each element's first coordinate
     identities: np.ndarray  # ne + 1 identity placements (4 x 4)
 
 
@@ -232,6 +233,7 @@ def _kinematic_plan(layout: ElasticLayout) -> KinematicPlan:
                                  for a in _span(c) for b in _span(c)], 5),
         U_stacked=block_diagonal([U[:, :c.stop - c.start] for U, c in zip(Us, ecols)]),
         element_names=tuple(ec.element.name for cl in layout.chains for _, ec in cl.elements),
+        element_first=np.array([c.start for c in ecols], dtype=int),
         identities=np.broadcast_to(np.eye(4), (ne + 1, 4, 4)).copy())
 
 
@@ -406,8 +408,13 @@ class Kinematics:
 
 
 def _adjoints(H: np.ndarray) -> np.ndarray:
-    """The adjoint (to the world origin, thesis order) of each placement (N x 4 x 4)."""
-    return adjoint_to(H[:, :3, :3], H[:, :3, 3], np.zeros(3))
+    """The adjoint (to the world origin, thesis order) of each placement (N x 4 x 4):
+    [[R, 0], [[p]x R, R]] (:func:`~pm2e_pin.kinematics.stacked.adjoint_to` with r = 0)."""
+    R = H[:, :3, :3]
+    Ad = np.zeros((len(H), 6, 6))
+    Ad[:, :3, :3] = Ad[:, 3:, 3:] = R
+    Ad[:, 3:, :3] = skew(H[:, :3, 3]) @ R
+    return Ad
 
 
 def rigid_kinematics(model: pin.Model, data: pin.Data, q: np.ndarray) -> None:
@@ -470,15 +477,14 @@ def deformed_kinematics(state: ElasticState, data: pin.Data, gravity: np.ndarray
             f = mass * gravity
             weights.append((np.concatenate((np.cross(com, f), f)), f, com))
     # each chain's deformed tip, relative to the frame it closes on: the closure log(goal^-1 tip), at the origin
-    goal_h = np.array([g.homogeneous for g in goals])
     tip_h = D[plan.last_element] @ np.array([t.homogeneous for t in tips])
     for c, o, axis in plan.pairs:  # a rotation about a world axis through the tip point
         T[:3, o], T[3:, o] = np.eye(3)[axis], np.cross(tip_h[c, :3, 3], np.eye(3)[axis])
     for name, R in state.pairs.items():
         c = plan.chain_index[name]
         tip_h[c, :3, :3] = R @ tip_h[c, :3, :3]
-    relative = se3_inverses(goal_h) @ tip_h
-    closures = (_adjoints(goal_h) @ logs(relative)[:, :, None])[:, :, 0]
+    closures = np.array([g.act(pin.log6(g.actInv(pin.SE3(h)))).vector for g, h in zip(goals, tip_h)])
+    closures = from_pinocchio(closures.T).T  # chain by chain: Pinocchio's SE3 ops beat stacked ones for a few chains
     return Kinematics(layout, T, closures, weights, Ad_down)
 
 

@@ -128,6 +128,8 @@ class Stacking:
     starts: np.ndarray  # chains x bodies: 1 where the chain starts on the body
     body_index: dict  # free or prescribed body -> its column in ends and starts
     free_rows: np.ndarray  # free bodies x m: the unknowns (and balance equations) of each one's twist
+    balance_twists: np.ndarray  # where (flat, in A) each coordinate's twist multiplies its chain's lambda
+    closure_twists: np.ndarray  # where (flat, in A) it multiplies the coordinate's increment in the closure
     A0: np.ndarray  # the constant part of A: H (Eqs. 2.27, 3.12), the bodies' +-I in closures and balances
     B0: np.ndarray
     Y0: np.ndarray
@@ -180,6 +182,7 @@ def _stacking(sys: System) -> Stacking:
         cols = plan.chain_columns[c]
         masks[w, cols] = layout.chains[c].item_of <= item
     K_el = block_diagonal(el_blocks)
+    lu_of = np.array([list(lu[c]) for c in chain_of], dtype=int).reshape(-1, m)  # each coordinate's chain's lambda
     bodies = sys.free + sys.prescribed
     body_index = {b: i for i, b in enumerate(bodies)}
     ends, starts = np.zeros((len(layout.chains), len(bodies))), np.zeros((len(layout.chains), len(bodies)))
@@ -198,7 +201,10 @@ def _stacking(sys: System) -> Stacking:
         joint_idx_v=np.array(joint_v, dtype=int), pairs=pairs, element_coordinates=np.array(el_coords, dtype=int),
         element_slices=tuple(el_slices), element_stiffness=K_el,
         chain_first=np.array([cols.start for cols in plan.chain_columns], dtype=int), ends=ends, starts=starts,
-        body_index=body_index, free_rows=free_rows, A0=A0, B0=B0, Y0=Y0)
+        body_index=body_index, free_rows=free_rows,
+        balance_twists=(np.array(cu)[:, None] * N + lu_of).ravel(),
+        closure_twists=(lu_of * N + np.array(cu)[:, None]).ravel(),
+        A0=A0, B0=B0, Y0=Y0)
 
 
 def system(layout: ElasticLayout, free_ees: bool = False, held: frozenset = frozenset()) -> System:
@@ -341,9 +347,9 @@ def with_jacobian(sys: System, ev: Evaluation, loads: Loads = NO_LOADS, geometri
     state, kin, T = ev.state, ev.kin, ev.kin.twists
     rows = list(sys.layout.rows)
     A, B, Y, Z = st.A0.copy(), st.B0.copy(), st.Y0.copy(), np.zeros((m * P, m * P))
-    TT = T[rows].T  # coordinates x m
-    A[st.cu[:, None], st.lu[st.chain_of]] = TT  # the balances' lambda . t_k
-    A[st.lu[st.chain_of], st.cu[:, None]] = TT  # the closures' T dy
+    TT = T[rows].T.ravel()  # coordinates x m
+    A.flat[st.balance_twists] = TT  # the balances' lambda . t_k
+    A.flat[st.closure_twists] = TT  # the closures' T dy
     parts = [(A, B, Y, Z)]
     if geometric:
         # the load terms (G_Lambda, G_w, the end-effector loads' rates) added to a copy, so that the
@@ -484,7 +490,7 @@ def _element_forms(layout: ElasticLayout, state: ElasticState, kin: Kinematics, 
     (dJ_r / d eta_b) U e_a, the change of its twists' work through J_r, for every element of the
     mechanism at once (:func:`~pm2e_pin.kinematics.stacked.right_jacobian_form_derivatives`)."""
     plan = layout.plan
-    first = [cols.start for cols in plan.element_columns]
+    first = plan.element_first
     mus = (np.swapaxes(kin.element_adjoints, 1, 2) @ Lam[:, first].T[:, :, None])[:, :, 0]  # in each element's frame
     N = right_jacobian_form_derivatives(state.deformations, mus)
     return np.swapaxes(plan.U, 1, 2) @ np.swapaxes(N, 1, 2) @ plan.U  # U^T N^T U
@@ -542,12 +548,11 @@ def apply_step(sys: System, state: ElasticState, du: np.ndarray, step: float = 1
         s = model.idx_vs[body.joint_id]
         dv[s:s + 6] = to_pinocchio(local)
     q = pin.integrate(model, state.cfg.q, dv)
-    if sys.free:
+    moved = [sys.bodies[b] for b in sys.free if sys.bodies[b].ee is not None and sys.bodies[b].joint_id > 0]
+    if moved:  # a free end-effector's placement, from its floating joint
         pin.forwardKinematics(model, data, q)
-        for b in sys.free:
-            body = sys.bodies[b]
-            if body.ee is not None and body.joint_id > 0:
-                ee[body.ee] = data.oMi[body.joint_id].copy()
+        for body in moved:
+            ee[body.ee] = data.oMi[body.joint_id].copy()
     cfg = replace(state.cfg, q=q, ee=ee, data=None)
     return ElasticState(layout, cfg, eta, wrenches, pairs)
 
