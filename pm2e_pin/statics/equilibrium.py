@@ -128,6 +128,9 @@ class Stacking:
     starts: np.ndarray  # chains x bodies: 1 where the chain starts on the body
     body_index: dict  # free or prescribed body -> its column in ends and starts
     free_rows: np.ndarray  # free bodies x m: the unknowns (and balance equations) of each one's twist
+    chain_blocks: tuple  # (flat in A, flat in G) of every pair of coordinates of one chain (:func:`_load_terms`)
+    turned: tuple  # per kind of start body (free, held): (coordinates, rows, columns) of their turning in A, B
+    start_rows: tuple  # per chain, :meth:`System.body_rows` of its start body
     balance_twists: np.ndarray  # where (flat, in A) each coordinate's twist multiplies its chain's lambda
     closure_twists: np.ndarray  # where (flat, in A) it multiplies the coordinate's increment in the closure
     A0: np.ndarray  # the constant part of A: H (Eqs. 2.27, 3.12), the bodies' +-I in closures and balances
@@ -192,6 +195,19 @@ def _stacking(sys: System) -> Stacking:
                 X[c, body_index[name]] = 1.0
     free_rows = np.array([range(sys.body_offset[b], sys.body_offset[b] + m) for b in sys.free], dtype=int)
     free_rows = free_rows.reshape(-1, m)
+    cu_arr, blocks_a, blocks_g = np.array(cu, dtype=int), [], []
+    for cols in plan.chain_columns:
+        k = np.arange(cols.start, cols.stop)
+        blocks_g.append((k[:, None] * Nc + k[None, :]).ravel())
+        blocks_a.append((cu_arr[k][:, None] * N + cu_arr[k][None, :]).ravel())
+    start_rows = tuple(sys.body_rows(cl.chain.start) for cl in layout.chains)
+    turned = []
+    for kind in ("u", "p"):  # the coordinates of the chains starting on a free (a held) body, and its twist's columns
+        on = [(cols, start_rows[c][1]) for c, cols in enumerate(plan.chain_columns)
+              if start_rows[c] and start_rows[c][0] == kind]
+        k = np.array([kk for cols, _ in on for kk in range(cols.start, cols.stop)], dtype=int)
+        r0 = np.array([r for cols, r in on for _ in range(cols.start, cols.stop)], dtype=int)
+        turned.append((k, np.repeat(cu_arr[k][:, None], m, axis=1), r0[:, None] + np.arange(m)))
     return Stacking(
         cu=np.array(cu, dtype=int), lu=np.array([list(r) for r in lu], dtype=int).reshape(-1, m), chain_of=chain_of,
         upstream=upstream, held=np.array(held, dtype=int), weight_masks=masks,
@@ -202,6 +218,7 @@ def _stacking(sys: System) -> Stacking:
         element_slices=tuple(el_slices), element_stiffness=K_el,
         chain_first=np.array([cols.start for cols in plan.chain_columns], dtype=int), ends=ends, starts=starts,
         body_index=body_index, free_rows=free_rows,
+        chain_blocks=(np.concatenate(blocks_a), np.concatenate(blocks_g)), turned=tuple(turned), start_rows=start_rows,
         balance_twists=(np.array(cu)[:, None] * N + lu_of).ravel(),
         closure_twists=(lu_of * N + np.array(cu)[:, None]).ravel(),
         A0=A0, B0=B0, Y0=Y0)
@@ -340,9 +357,11 @@ def evaluate(sys: System, state: ElasticState, rest: dict, loads: Loads = NO_LOA
     return with_jacobian(sys, ev, loads, geometric) if jacobian else ev
 
 
-def with_jacobian(sys: System, ev: Evaluation, loads: Loads = NO_LOADS, geometric: bool = True) -> Evaluation:
-    """The evaluation with its Jacobian (A, B, Y, Z and their elastic part), from its kinematics;
-    ``ev.data`` must still hold its state's rigid kinematics. ``geometric=False``: H and T only."""
+def with_jacobian(sys: System, ev: Evaluation, loads: Loads = NO_LOADS, geometric: bool = True,
+                  elastic_part: bool = True) -> Evaluation:
+    """The evaluation with its Jacobian (A, B, Y, Z and, with ``elastic_part``, the same without the
+    load terms), from its kinematics; ``ev.data`` must still hold its state's rigid kinematics.
+    ``geometric=False``: H and T only."""
     st, m, P = sys.stacking, sys.m, len(sys.prescribed)
     state, kin, T = ev.state, ev.kin, ev.kin.twists
     rows = list(sys.layout.rows)
@@ -354,8 +373,9 @@ def with_jacobian(sys: System, ev: Evaluation, loads: Loads = NO_LOADS, geometri
     if geometric:
         # the load terms (G_Lambda, G_w, the end-effector loads' rates) added to a copy, so that the
         # elastic part of K (the same equations without them) comes from the same evaluation
-        parts.append(tuple(X.copy() for X in parts[0]))
-        Af, Bf, Yf, Zf = parts[1]
+        if elastic_part:
+            parts.append(tuple(X.copy() for X in parts[0]))
+        Af, Bf, Yf, Zf = parts[-1]
         _load_terms(sys, st, kin, state, T, ev.Lam, kin.weights, Af, Bf, Yf, Zf)
         for name, _, rate in _body_loads(sys, state, ev.data, loads):
             _put_body(Af, Zf, sys.body_rows(name), rate[np.ix_(rows, rows)])
@@ -365,8 +385,8 @@ def with_jacobian(sys: System, ev: Evaluation, loads: Loads = NO_LOADS, geometri
         X[st.cu[st.held], st.cu[st.held]] = 1.0
         _hold_undeclared_directions(sys, state, None, X, Xb)
     A, B, Y, Z = parts[-1]
-    return Evaluation(state, kin, ev.R, A, B, ev.W, Y, Z, ev.torques, ev.transmitted, parts[0], ev.data, ev.Lam,
-                      ev.wrench_scale)
+    return Evaluation(state, kin, ev.R, A, B, ev.W, Y, Z, ev.torques, ev.transmitted,
+                      parts[0] if elastic_part else None, ev.data, ev.Lam, ev.wrench_scale)
 
 
 def _body_loads(sys: System, state: ElasticState, data: pin.Data, loads: Loads):
@@ -410,26 +430,18 @@ def _load_terms(sys: System, st: Stacking, kin: Kinematics, state: ElasticState,
     upstream_of = [np.flatnonzero(mask) for mask in st.weight_masks[:len(weights)]]  # the coordinates moving it
     for Gm, idx in zip(rates, upstream_of):  # the links' weights, moving with the coordinates upstream
         G[np.ix_(idx, idx)] -= T[:, idx].T @ Gm @ T[:, idx]
-    for c, cols in enumerate(plan.chain_columns):  # G is block-diagonal: each chain's coordinates
-        o = st.cu[cols.start]
-        Ag[o:o + cols.stop - cols.start, o:o + cols.stop - cols.start] += G[cols, cols]
-    for c, cl in enumerate(layout.chains):  # a start body's motion turns the chain and moves its links
-        where = sys.body_rows(cl.chain.start)
+    Ag.flat[st.chain_blocks[0]] += G.ravel()[st.chain_blocks[1]]  # G is block-diagonal: each chain's coordinates
+    # a start body's motion V turns its chains' twists: Lambda_k . [V, t_k] = Q_k . V (free body: in A; held: in B)
+    for X, (k, r, c) in zip((Ag, Bg), st.turned):
+        X[r, c] += Q[rows][:, k].T
+    for (_, wc, _, _, _), Gm, idx in zip(plan.weights, rates, upstream_of):  # and moves their links
+        where = st.start_rows[wc]
         if where is None:
             continue
         kind, r0 = where
-        cols = plan.chain_columns[c]
-        E = Q[:, cols].T.copy()  # E[k] . V = Lambda_k . [V, t_k]
-        total = np.zeros((6, 6))
-        for (_, wc, _, _, _), Gm, idx in zip(plan.weights, rates, upstream_of):
-            if wc != c:
-                continue
-            total += Gm
-            E[idx - cols.start] -= T[:, idx].T @ Gm
-            (Ag if kind == "u" else Yg)[r0:r0 + m, st.cu[idx]] += (Gm @ T[:, idx])[rows]
-        (Ag if kind == "u" else Bg)[st.cu[cols], r0:r0 + m] += E[:, rows]
-        if total.any():  # the links move with the start body too
-            _put_body(Ag, Zg, where, total[np.ix_(rows, rows)])
+        (Ag if kind == "u" else Bg)[st.cu[idx], r0:r0 + m] -= (T[:, idx].T @ Gm)[:, rows]
+        (Ag if kind == "u" else Yg)[r0:r0 + m, st.cu[idx]] += (Gm @ T[:, idx])[rows]
+        _put_body(Ag, Zg, where, Gm[np.ix_(rows, rows)])
 
 
 def _hold_undeclared_directions(sys: System, state: ElasticState, R, A, B) -> None:
@@ -622,8 +634,8 @@ def _newton(sys: System, state: ElasticState, rest: dict, loads: Loads, geometri
         rho = err / last if last else np.inf
         if lu is None or rho > CHORD_CONTRACTION or rho * err >= tol:  # a Newton step
             jacobians += 1
-            lu = factorise(with_jacobian(sys, ev, loads, geometric).A, sys, f"{what}: the equations are singular "
-                           "(a free motion without stiffness)")
+            A = with_jacobian(sys, ev, loads, geometric, elastic_part=False).A
+            lu = factorise(A, sys, f"{what}: the equations are singular (a free motion without stiffness)")
         last = err
         state = apply_step(sys, state, lu_solve(lu, -ev.R), data=data)
     size = f"residual {err:.3g}" if np.isfinite(err) else "the residual overflows"
