@@ -7,6 +7,7 @@ Twists stay ``[rotation; translation]`` (thesis order), wrenches ``[m; f]``.
 """
 from __future__ import annotations
 
+import bisect
 import math
 
 import numpy as np
@@ -186,7 +187,7 @@ def _tail(a: float, K: int, series: str) -> float:
     return (K + 1) * a ** K / math.factorial(K + 2)
 
 
-def _largest_arguments(series: str) -> np.ndarray:
+def _largest_arguments(series: str) -> list:
     """For K = 0 .. SERIES_TERMS - 1, the largest a (to 1e-12 relative, by bisection) whose series
     K terms sum to SERIES_TOL: the tail bound grows with a, so a table lookup gives the terms."""
     out = []
@@ -196,7 +197,7 @@ def _largest_arguments(series: str) -> np.ndarray:
             mid = 0.5 * (lo + hi)
             lo, hi = (mid, hi) if _tail(mid, K, series) < SERIES_TOL / math.exp(mid) else (lo, mid)
         out.append(lo)
-    return np.array(out)
+    return out
 
 
 _LARGEST = {}
@@ -212,7 +213,7 @@ def _series_terms(A: np.ndarray, series: str) -> int | None:
         return None
     if series not in _LARGEST:
         _LARGEST[series] = _largest_arguments(series)
-    K = int(np.searchsorted(_LARGEST[series], a, side="right"))  # the first K whose largest argument exceeds a
+    K = bisect.bisect_right(_LARGEST[series], a)  # the first K whose largest argument exceeds a
     return K if K < SERIES_TERMS else None
 
 
@@ -231,12 +232,13 @@ def right_jacobians(xis: np.ndarray) -> np.ndarray:
     if terms is None:
         return np.full(A.shape, np.nan)
     eye = np.eye(6)
-    J = np.broadcast_to(eye, A.shape)
-    for k in range(terms, 0, -1):  # I + A/2 (I + A/3 (I + ...))
+    J = A * (1.0 / (terms + 1)) if terms else np.zeros_like(A)  # the innermost bracket, less its I
+    J += eye
+    for k in range(terms - 1, 0, -1):  # I + A/2 (I + A/3 (I + ...))
         J = A @ J
         J *= 1.0 / (k + 1)
         J += eye
-    return np.array(J)
+    return J
 
 
 def right_jacobian_form_derivatives(xis: np.ndarray, mus: np.ndarray) -> np.ndarray:

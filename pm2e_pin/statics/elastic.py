@@ -178,6 +178,7 @@ class KinematicPlan:
     element_blocks: tuple  # (coordinate k, coordinate l, element, a, b) of every entry of the elements' r x r blocks
     U_stacked: np.ndarray  # 6 ne x (elements' coordinates): the U of every element, block-diagonal
     element_names: tuple  # every element, in the layout's order (chain after chain)
+    element_slices: tuple  # (element name, the slice of its coordinates among all elements' stacked)
     element_first: np.ndarray  # each element's first coordinate
     identities: np.ndarray  # ne + 1 identity placements (4 x 4)
 
@@ -233,8 +234,18 @@ def _kinematic_plan(layout: ElasticLayout) -> KinematicPlan:
                                  for a in _span(c) for b in _span(c)], 5),
         U_stacked=block_diagonal([U[:, :c.stop - c.start] for U, c in zip(Us, ecols)]),
         element_names=tuple(ec.element.name for cl in layout.chains for _, ec in cl.elements),
+        element_slices=_element_slices(layout),
         element_first=np.array([c.start for c in ecols], dtype=int),
         identities=np.broadcast_to(np.eye(4), (ne + 1, 4, 4)).copy())
+
+
+def _element_slices(layout: ElasticLayout) -> tuple:
+    out, start = [], 0
+    for cl in layout.chains:
+        for _, ec in cl.elements:
+            out.append((ec.element.name, slice(start, start + ec.size)))
+            start += ec.size
+    return tuple(out)
 
 
 def block_diagonal(blocks: list) -> np.ndarray:
@@ -347,6 +358,15 @@ class ElasticState:
     eta: dict = field(default_factory=dict)  # element name -> eta (r)
     wrenches: dict = field(default_factory=dict)  # chain name -> lambda (6, thesis order, world origin)
     pairs: dict = field(default_factory=dict)  # chain name -> rotation (3x3, world) of its closure's pair
+
+    @classmethod
+    def from_coordinates(cls, layout: ElasticLayout, cfg: Configuration, coordinates: np.ndarray, wrenches: dict,
+                         pairs: dict) -> ElasticState:
+        """A state from its elements' coordinates stacked (:attr:`deformation_coordinates`, which it keeps)."""
+        plan = layout.plan
+        state = cls(layout, cfg, {name: coordinates[cols] for name, cols in plan.element_slices}, wrenches, pairs)
+        state.__dict__["deformation_coordinates"] = coordinates  # the cached property, already known
+        return state
 
     @cached_property
     def deformation_coordinates(self) -> np.ndarray:

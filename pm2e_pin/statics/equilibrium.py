@@ -28,7 +28,7 @@ import pinocchio as pin
 
 from ..errors import StiffnessError
 from ..kinematics.assembly import Configuration
-from ..kinematics.screws import adjoint, exp_twist, to_pinocchio, twist_shift, wrench_shift
+from ..kinematics.screws import exp_twist, to_pinocchio, twist_shift, wrench_shift
 from ..kinematics.stacked import ads, right_jacobian_form_derivatives
 from ..labelled import axes_for
 from .elastic import (
@@ -121,7 +121,6 @@ class Stacking:
     joint_idx_v: np.ndarray  # and its velocity index in Pinocchio's model
     pairs: dict  # chain name -> (coordinates, world axes) of its closure's pair
     element_coordinates: np.ndarray  # every element's coordinates, element after element
-    element_slices: tuple  # (element name, its part of element_coordinates)
     element_stiffness: np.ndarray  # the elements' K_eta, block-diagonal over element_coordinates
     chain_first: np.ndarray  # each chain's first coordinate
     ends: np.ndarray  # chains x bodies (free, then prescribed): 1 where the chain ends on the body
@@ -146,7 +145,7 @@ def _stacking(sys: System) -> Stacking:
     Nc = sum(cl.n for cl in layout.chains)
     upstream = np.zeros((Nc, Nc))
     springs = ([], [], [], [])
-    joint_coordinate, el_coords, el_blocks, el_slices, joint_v, pairs = {}, [], [], [], [], {}
+    joint_coordinate, el_coords, el_blocks, joint_v, pairs = {}, [], [], [], {}
     A0, B0, Y0 = np.zeros((N, N)), np.zeros((N, m * P)), np.zeros((m * P, N))
     for c, cl in enumerate(layout.chains):
         o, cols = sys.chain_offset[cl.chain.name], plan.chain_columns[c]
@@ -163,7 +162,6 @@ def _stacking(sys: System) -> Stacking:
                 for part, value in zip(springs, (cols.start + kk, j.role.stiffness, j.idx_q, j.name)):
                     part.append(value)
         for i, ec in cl.elements:
-            el_slices.append((ec.element.name, slice(len(el_coords), len(el_coords) + ec.size)))
             el_coords += range(cols.start + cl.offsets[i], cols.start + cl.offsets[i] + ec.size)
             el_blocks.append(ec.stiffness)
         pair = [(cols.start + cl.offsets[i], it) for i, (kind, it) in enumerate(cl.items) if kind == "pair"]
@@ -215,7 +213,7 @@ def _stacking(sys: System) -> Stacking:
                  np.array(springs[2], dtype=int), springs[3]),
         joint_coordinate=joint_coordinate, joint_coordinates=np.array(list(joint_coordinate.values()), dtype=int),
         joint_idx_v=np.array(joint_v, dtype=int), pairs=pairs, element_coordinates=np.array(el_coords, dtype=int),
-        element_slices=tuple(el_slices), element_stiffness=K_el,
+        element_stiffness=K_el,
         chain_first=np.array([cols.start for cols in plan.chain_columns], dtype=int), ends=ends, starts=starts,
         body_index=body_index, free_rows=free_rows,
         chain_blocks=(np.concatenate(blocks_a), np.concatenate(blocks_g)), turned=tuple(turned), start_rows=start_rows,
@@ -298,8 +296,6 @@ class Evaluation:
     W: dict  # prescribed body -> wrench the mechanism applies on it (6, world origin), its loads included
     Y: np.ndarray | None
     Z: np.ndarray | None
-    torques: dict  # chain name -> tau_k per coordinate (the generalized force its balance uses)
-    transmitted: dict  # chain name -> Lambda per coordinate (6 x n)
     elastic_part: tuple | None = None  # (A, B, Y, Z) without the load terms (the same with geometric=False)
     data: object = None  # the pin.Data of the rigid kinematics at the state (for reuse within a solve)
     Lam: np.ndarray | None = None  # 6 x coordinates: the wrench transmitted through each (stacked)
@@ -348,12 +344,9 @@ def evaluate(sys: System, state: ElasticState, rest: dict, loads: Loads = NO_LOA
     nf = len(sys.free)
     R[st.free_rows] = on_bodies[rows, :nf].T
     W = {b: on_bodies[:, nf + i] for i, b in enumerate(sys.prescribed)}
-    cols = layout.plan.chain_columns
     _hold_undeclared_directions(sys, state, R, None, None)
-    transmitted = {cl.chain.name: Lam[:, cols[c]] for c, cl in enumerate(chains)}
-    torques = {cl.chain.name: tau[cols[c]] for c, cl in enumerate(chains)}
     scale = max(float(np.abs(lam).max(initial=0.0)), float(np.abs(tau).max(initial=0.0)))
-    ev = Evaluation(state, kin, R, None, None, W, None, None, torques, transmitted, None, data, Lam, scale)
+    ev = Evaluation(state, kin, R, None, None, W, None, None, None, data, Lam, scale)
     return with_jacobian(sys, ev, loads, geometric) if jacobian else ev
 
 
@@ -385,8 +378,8 @@ def with_jacobian(sys: System, ev: Evaluation, loads: Loads = NO_LOADS, geometri
         X[st.cu[st.held], st.cu[st.held]] = 1.0
         _hold_undeclared_directions(sys, state, None, X, Xb)
     A, B, Y, Z = parts[-1]
-    return Evaluation(state, kin, ev.R, A, B, ev.W, Y, Z, ev.torques, ev.transmitted,
-                      parts[0] if elastic_part else None, ev.data, ev.Lam, ev.wrench_scale)
+    return Evaluation(state, kin, ev.R, A, B, ev.W, Y, Z, parts[0] if elastic_part else None, ev.data, ev.Lam,
+                      ev.wrench_scale)
 
 
 def _body_loads(sys: System, state: ElasticState, data: pin.Data, loads: Loads):
@@ -535,8 +528,7 @@ def apply_step(sys: System, state: ElasticState, du: np.ndarray, step: float = 1
     rows = list(layout.rows)
     dv = np.zeros(model.nv)
     dv[st.joint_idx_v] = step * du[st.cu[st.joint_coordinates]]
-    d_eta = step * du[st.cu[st.element_coordinates]]
-    eta = {name: state.eta[name] + d_eta[cols] for name, cols in st.element_slices}
+    eta = state.deformation_coordinates + step * du[st.cu[st.element_coordinates]]
     lam = np.array([state.wrenches[cl.chain.name] for cl in layout.chains])
     lam[:, rows] += step * du[st.lu]
     wrenches = {cl.chain.name: w for cl, w in zip(layout.chains, lam)}
@@ -556,9 +548,8 @@ def apply_step(sys: System, state: ElasticState, du: np.ndarray, step: float = 1
         if body.joint_id < 0:  # a serial arm's end-effector: its target moves with the tip
             ee[body.ee] = exp_twist(V) * ee[body.ee]
             continue
-        local = adjoint(data.oMi[body.joint_id].inverse()) @ V  # body frame, thesis order
         s = model.idx_vs[body.joint_id]
-        dv[s:s + 6] = to_pinocchio(local)
+        dv[s:s + 6] = data.oMi[body.joint_id].actInv(pin.Motion(to_pinocchio(V))).vector  # in the body's frame
     q = pin.integrate(model, state.cfg.q, dv)
     moved = [sys.bodies[b] for b in sys.free if sys.bodies[b].ee is not None and sys.bodies[b].joint_id > 0]
     if moved:  # a free end-effector's placement, from its floating joint
@@ -566,7 +557,7 @@ def apply_step(sys: System, state: ElasticState, du: np.ndarray, step: float = 1
         for body in moved:
             ee[body.ee] = data.oMi[body.joint_id].copy()
     cfg = replace(state.cfg, q=q, ee=ee, data=None)
-    return ElasticState(layout, cfg, eta, wrenches, pairs)
+    return ElasticState.from_coordinates(layout, cfg, eta, wrenches, pairs)
 
 
 # ----------------------------------------------------------------------------- Newton
