@@ -87,21 +87,19 @@ def test_the_weights_of_the_elastic_model_are_pinocchios_generalized_gravity(tmp
     import pinocchio as pin
     from pm2e_pin.statics.elastic import elastic_layout, rigid_state
     from pm2e_pin.statics.equilibrium import evaluate, rest_values, system
+    from pm2e_pin.statics.tangent import coordinate_torques
     gravity = np.array([0.0, 0.0, -9.81])
     for name, pose in (("mechanism_II.urdf", "II-c"), ("mechanism_IV.urdf", "IV-b"), ("delta.urdf", "offset")):
         mech = pm2e_pin.load_mechanism(with_inertials(MODELS / name, tmp_path))
         cfg = pm2e_pin.assemble(mech, pose)
         layout = elastic_layout(mech)
-        ev = evaluate(system(layout), rigid_state(layout, cfg), rest_values(mech, cfg), Loads(gravity=gravity),
-                      jacobian=False)
+        sys_ = system(layout)
+        ev = evaluate(sys_, rigid_state(layout, cfg), rest_values(mech, cfg), Loads(gravity=gravity), jacobian=False)
         model = pin.Model(mech.model)
         model.gravity = pin.Motion(gravity, np.zeros(3))
         g = pin.computeGeneralizedGravity(model, model.createData(), cfg.q)
-        worst = 0.0
-        for cl in layout.chains:
-            Lam, T = ev.transmitted[cl.chain.name], ev.kin.chain_twists(cl.chain.name)
-            for k, j in zip(cl.joint_coordinate, cl.chain.joints):
-                worst = max(worst, abs(Lam[:, k] @ T[:, k] - g[j.idx_v]))
+        torques = coordinate_torques(sys_, ev)  # Lambda_k . t_k of every joint
+        worst = max(abs(torques[j.name] - g[j.idx_v]) for c in mech.chains for j in c.joints)
         assert worst < 1e-15 * np.abs(g).max(), name  # measured: 3e-17
 
 
