@@ -421,6 +421,11 @@ class Kinematics:
     weights: list  # with gravity, per massive link of the plan: (weight wrench w at the origin, force f, COM c)
     element_adjoints: np.ndarray  # elements x 6 x 6: Ad of each one's downstream frame F_e exp(delta)
 
+    def chain_twists(self, name: str) -> np.ndarray:
+        """The twists of one chain's coordinates (6 x n)."""
+        c = next(i for i, cl in enumerate(self.layout.chains) if cl.chain.name == name)
+        return self.twists[:, self.layout.plan.chain_columns[c]]
+
 
 def _adjoints(H: np.ndarray) -> np.ndarray:
     """The adjoint (to the world origin, thesis order) of each placement (N x 4 x 4):
