@@ -360,13 +360,20 @@ class ElasticState:
     pairs: dict = field(default_factory=dict)  # chain name -> rotation (3x3, world) of its closure's pair
 
     @classmethod
-    def from_coordinates(cls, layout: ElasticLayout, cfg: Configuration, coordinates: np.ndarray, wrenches: dict,
-                         pairs: dict) -> ElasticState:
-        """A state from its elements' coordinates stacked (:attr:`deformation_coordinates`, which it keeps)."""
-        plan = layout.plan
-        state = cls(layout, cfg, {name: coordinates[cols] for name, cols in plan.element_slices}, wrenches, pairs)
-        state.__dict__["deformation_coordinates"] = coordinates  # the cached property, already known
+    def from_stacked(cls, layout: ElasticLayout, cfg: Configuration, coordinates: np.ndarray, lambdas: np.ndarray,
+                     pairs: dict) -> ElasticState:
+        """A state from its elements' coordinates and its chain wrenches stacked
+        (:attr:`deformation_coordinates`, :attr:`chain_wrenches`, which it keeps)."""
+        eta = {name: coordinates[cols] for name, cols in layout.plan.element_slices}
+        state = cls(layout, cfg, eta, {cl.chain.name: w for cl, w in zip(layout.chains, lambdas)}, pairs)
+        state.__dict__["deformation_coordinates"] = coordinates  # the cached properties, already known
+        state.__dict__["chain_wrenches"] = lambdas
         return state
+
+    @cached_property
+    def chain_wrenches(self) -> np.ndarray:
+        """lambda of every chain, stacked in the layout's order (chains x 6)."""
+        return np.array([self.wrenches[cl.chain.name] for cl in self.layout.chains]).reshape(-1, 6)
 
     @cached_property
     def deformation_coordinates(self) -> np.ndarray:

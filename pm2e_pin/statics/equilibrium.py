@@ -325,9 +325,8 @@ def evaluate(sys: System, state: ElasticState, rest: dict, loads: Loads = NO_LOA
     rigid_kinematics(model, data, state.cfg.q)
     kin = deformed_kinematics(state, data, g)
     st = sys.stacking
-    chains = layout.chains
     T = kin.twists  # 6 x all coordinates
-    lam = np.array([state.wrenches[cl.chain.name] for cl in chains]).T  # 6 x chains
+    lam = state.chain_wrenches.T  # 6 x chains
     # the wrench transmitted through each coordinate: its chain's lambda minus the weights downstream of it
     Lam = lam[:, st.chain_of]
     if kin.weights:
@@ -385,6 +384,8 @@ def with_jacobian(sys: System, ev: Evaluation, loads: Loads = NO_LOADS, geometri
 def _body_loads(sys: System, state: ElasticState, data: pin.Data, loads: Loads):
     """(body, wrench at the origin, its rate as the body moves) of every body's own weight and of the
     given wrench on a free end-effector (a held one's acts on the hold, not on the equations)."""
+    if loads.gravity is None and not loads.wrenches:
+        return []
     mech = sys.layout.mech
     out = []
     for name in sys.free + sys.prescribed:
@@ -442,6 +443,8 @@ def _hold_undeclared_directions(sys: System, state: ElasticState, R, A, B) -> No
     the others, as its K is (:mod:`.subspace`): its balance is taken about its reference point,
     and the balance along each undeclared direction is replaced by that twist component staying
     zero (its wrench there goes to the constraint, :attr:`RestrictedStiffness.constraint_wrench`)."""
+    if not sys.declaring:
+        return
     mech, rows = sys.layout.mech, list(sys.layout.rows)
     axes = axes_for(mech.planar)
     for name in sys.declaring:
@@ -529,9 +532,8 @@ def apply_step(sys: System, state: ElasticState, du: np.ndarray, step: float = 1
     dv = np.zeros(model.nv)
     dv[st.joint_idx_v] = step * du[st.cu[st.joint_coordinates]]
     eta = state.deformation_coordinates + step * du[st.cu[st.element_coordinates]]
-    lam = np.array([state.wrenches[cl.chain.name] for cl in layout.chains])
+    lam = state.chain_wrenches.copy()
     lam[:, rows] += step * du[st.lu]
-    wrenches = {cl.chain.name: w for cl, w in zip(layout.chains, lam)}
     pairs = dict(state.pairs)
     for name, (coordinates, axes) in st.pairs.items():
         turn = np.zeros(3)
@@ -557,7 +559,7 @@ def apply_step(sys: System, state: ElasticState, du: np.ndarray, step: float = 1
         for body in moved:
             ee[body.ee] = data.oMi[body.joint_id].copy()
     cfg = replace(state.cfg, q=q, ee=ee, data=None)
-    return ElasticState.from_coordinates(layout, cfg, eta, wrenches, pairs)
+    return ElasticState.from_stacked(layout, cfg, eta, lam, pairs)
 
 
 # ----------------------------------------------------------------------------- Newton
