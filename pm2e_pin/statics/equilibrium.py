@@ -21,7 +21,7 @@ differences, :func:`pm2e_pin.statics.finite_difference.elastic_stiffness_fd`).
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
-from functools import cache, cached_property
+from functools import cached_property
 
 import numpy as np
 import pinocchio as pin
@@ -592,8 +592,8 @@ def solve(sys: System, state: ElasticState, rest: dict, loads: Loads = NO_LOADS,
     A step reuses the last Jacobian (a chord step) where that is predicted to converge: after a
     step that contracted the residual by rho, the Jacobian's error relative to the present one is
     about rho (quadratic convergence), so a chord step leaves about rho times the residual; where
-    that is below ``tol`` it saves forming and factorising a Jacobian, and where it does not reach
-    it the next step is a Newton step again. The solution's evaluation carries the Jacobian at the
+    that is below ``tol`` it saves forming a Jacobian, and where it does not reach it the next
+    step is a Newton step again. The solution's evaluation carries the Jacobian at the
     solution (for K). ``geometric=False``: only H and T in the Jacobian (linear convergence). A
     diverging iterate overflows quietly and is refused by name."""
     with np.errstate(over="ignore", invalid="ignore"):
@@ -608,7 +608,7 @@ def _newton(sys: System, state: ElasticState, rest: dict, loads: Loads, geometri
     model = sys.layout.mech.model
     data = pin.Data(model)  # one for the whole solve (creating one costs more than the kinematics in it)
     iters = max_iter if geometric else 20 * max_iter
-    best, stalled, lu, last, jacobians = None, 0, None, None, 0
+    best, stalled, A, last, jacobians = None, 0, None, None, 0
     for it in range(iters + 1):
         ev = evaluate(sys, state, rest, loads, jacobian=False, geometric=geometric, data=data)
         err = float(np.abs(ev.R / scale_of(ev, sys)).max(initial=0.0))
@@ -625,43 +625,27 @@ def _newton(sys: System, state: ElasticState, rest: dict, loads: Loads, geometri
             return replace(best, evaluation=with_jacobian(sys, best.evaluation, loads, geometric),
                            jacobians=jacobians + 1)
         rho = err / last if last else np.inf
-        if lu is None or rho > CHORD_CONTRACTION or rho * err >= tol:  # a Newton step
+        if A is None or rho > CHORD_CONTRACTION or rho * err >= tol:  # a Newton step (else a chord step: the last A)
             jacobians += 1
             A = with_jacobian(sys, ev, loads, geometric, elastic_part=False).A
-            lu = factorise(A, sys, f"{what}: the equations are singular (a free motion without stiffness)")
         last = err
-        state = apply_step(sys, state, lu_solve(lu, -ev.R), data=data)
+        du = block_solve(A, -ev.R, sys, f"{what}: the equations are singular (a free motion without stiffness)")
+        state = apply_step(sys, state, du, data=data)
     size = f"residual {err:.3g}" if np.isfinite(err) else "the residual overflows"
     raise StiffnessError(sys.layout.mech.files, None, f"{what} does not converge ({size} after {it} Newton steps)")
 
 
-@cache
-def _lapack():
-    """scipy's LAPACK wrappers, imported on first use (scipy.linalg costs 0.15 s of start-up)."""
-    from scipy.linalg import lapack
-
-    return lapack
-
-
-def factorise(A: np.ndarray, sys: System, problem: str) -> tuple:
-    """The LU factors (LAPACK's getrf) of each diagonal block of A (:attr:`System.blocks`: the chains
-    joined by free bodies, with those bodies), or StiffnessError(problem) where A is singular."""
-    lapack = _lapack()
-    out = []
-    for idx in sys.blocks:
-        lu, piv, info = lapack.dgetrf(A[idx, idx])
-        if info > 0:  # a zero pivot
-            raise StiffnessError(sys.layout.mech.files, None, problem)
-        out.append((idx, lu, piv))
-    return tuple(out)
-
-
-def lu_solve(factors: tuple, b: np.ndarray) -> np.ndarray:
-    """A^-1 b from :func:`factorise`'s factors (b a vector or a matrix of columns)."""
-    lapack = _lapack()
+def block_solve(A: np.ndarray, b: np.ndarray, sys: System, problem: str) -> np.ndarray:
+    """A^-1 b (b a vector or a matrix of columns), block by block over :attr:`System.blocks` (the
+    chains joined by free bodies, with those bodies: A is block-diagonal over them), by numpy's LAPACK
+    (scipy.linalg would cost a single ``exact`` run 0.17 s of imports); StiffnessError(problem)
+    where A is singular."""
     x = np.empty_like(b)
-    for idx, lu, piv in factors:
-        x[idx] = lapack.dgetrs(lu, piv, b[idx])[0]
+    try:
+        for idx in sys.blocks:
+            x[idx] = np.linalg.solve(A[idx, idx], b[idx])
+    except np.linalg.LinAlgError:
+        raise StiffnessError(sys.layout.mech.files, None, problem) from None
     return x
 
 
@@ -696,7 +680,7 @@ def origin_stiffnesses(sys: System, ev: Evaluation) -> tuple[np.ndarray, np.ndar
     parts = [(ev.A, ev.B, ev.Y, ev.Z), ev.elastic_part]
     singular = ("the elastic model's equations are singular at this equilibrium (a chain at a singular pose, or a "
                 "motion nothing resists): K is not defined there")
-    X = [lu_solve(factorise(A, sys, singular), B) for A, B, _, _ in parts]
+    X = [block_solve(A, B, sys, singular) for A, B, _, _ in parts]
     m = sys.m
     order = [sys.prescribed.index(b) for b in end_effector_blocks(sys)]
     full, elastic = (Y @ Xi - Z for (_, _, Y, Z), Xi in zip(parts, X))
