@@ -131,7 +131,7 @@ def exact_evaluations(mech, cfg, repeat: int) -> tuple[int, int, float]:
     s, data = sol.state, pin.Data(mech.model)
     one = best_ms(lambda: evaluate(sys_, ElasticState(layout, s.cfg, s.eta, s.wrenches, s.pairs), rest, data=data),
                   repeat)
-    return sol.iterations + 1, sol.jacobians, one
+    return sol.evaluations, sol.jacobians, one
 
 
 def run(repeat: int) -> dict:

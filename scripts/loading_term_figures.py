@@ -185,8 +185,8 @@ def symmetry_law(folder: Path) -> list[str]:
 
 
 def newton_steps() -> list[str]:
-    """Steps of the held equilibrium from the rigid assembly, and the Jacobians formed, per bundled
-    model over its poses."""
+    """Evaluations of the held equilibrium's equations from the rigid assembly, and the Jacobians
+    formed, per bundled model over its poses."""
     from pm2e_pin.statics.elastic import elastic_layout, rigid_state
     from pm2e_pin.statics.equilibrium import rest_values, solve, system
 
@@ -199,10 +199,11 @@ def newton_steps() -> list[str]:
         layout = elastic_layout(m)
         sols = [solve(system(layout), rigid_state(layout, cfg), rest_values(m, cfg))
                 for cfg in (pm.assemble(m, pose) for pose in m.poses)]
-        parts.append(f"{path.stem} {span([s.iterations for s in sols])} ({span([s.jacobians for s in sols])})")
-    return ["- Steps from the rigid assembly (chain wrenches zero) to the equilibrium with the end-effectors held, "
-            "structure on, over each bundled model's named poses, and in brackets the Jacobians formed (one per "
-            "Newton step and the one K is taken from; a chord step reuses the last): " + ", ".join(parts) + "."]
+        parts.append(f"{path.stem} {span([s.evaluations for s in sols])} ({span([s.jacobians for s in sols])})")
+    return ["- Evaluations of the equations from the rigid assembly (chain wrenches zero) to the equilibrium with the "
+            "end-effectors held, structure on, over each bundled model's named poses, and in brackets how many of "
+            "them formed the Jacobian (one per Newton step and the one K is taken from; a chord step reuses the "
+            "last): " + ", ".join(parts) + "."]
 
 
 def block() -> str:

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import bisect
 import math
+from functools import cache
 
 import numpy as np
 import pinocchio as pin
@@ -111,7 +112,7 @@ def adjoint_to(R: np.ndarray, p: np.ndarray, r: np.ndarray) -> np.ndarray:
     ``r``, world axes (:func:`pm2e_pin.kinematics.screws.adjoint_to`, stacked): N x 6 x 6."""
     Ad = np.zeros((len(R), 6, 6))
     Ad[:, :3, :3] = Ad[:, 3:, 3:] = R
-    Ad[:, 3:, :3] = -skew(r - p) @ R
+    Ad[:, 3:, :3] = skew(p - r) @ R
     return Ad
 
 
@@ -187,9 +188,11 @@ def _tail(a: float, K: int, series: str) -> float:
     return (K + 1) * a ** K / math.factorial(K + 2)
 
 
+@cache
 def _largest_arguments(series: str) -> list:
-    """For K = 0 .. SERIES_TERMS - 1, the largest a (to 1e-12 relative, by bisection) whose series
-    K terms sum to SERIES_TOL: the tail bound grows with a, so a table lookup gives the terms."""
+    """For K = 0 .. SERIES_TERMS - 1, the largest a whose series K terms sum to SERIES_TOL (by 60
+    halvings of [0, 20], so from below to about 2e-17): the tail bound grows with a, so a table
+    lookup gives the terms."""
     out = []
     for K in range(SERIES_TERMS):
         lo, hi = 0.0, 20.0
@@ -200,9 +203,6 @@ def _largest_arguments(series: str) -> list:
     return out
 
 
-_LARGEST = {}
-
-
 def _series_terms(A: np.ndarray, series: str) -> int | None:
     """How many terms of a power series in A leave out less than SERIES_TOL (None: more than
     SERIES_TERMS): with a = max |A| (the row-sum norm, submultiplicative), the terms after K add up
@@ -211,9 +211,7 @@ def _series_terms(A: np.ndarray, series: str) -> int | None:
     a = float(np.abs(A).sum(axis=-1).max(initial=0.0))
     if not a < 20.0:  # far past what SERIES_TERMS can sum (or not finite)
         return None
-    if series not in _LARGEST:
-        _LARGEST[series] = _largest_arguments(series)
-    K = bisect.bisect_right(_LARGEST[series], a)  # the first K whose largest argument exceeds a
+    K = bisect.bisect_right(_largest_arguments(series), a)  # the first K whose largest argument exceeds a
     return K if K < SERIES_TERMS else None
 
 

@@ -45,7 +45,7 @@ import pinocchio as pin
 
 from ..kinematics.assembly import Configuration
 from ..kinematics.screws import from_pinocchio
-from ..kinematics.stacked import exps, right_jacobians, se3_inverses, skew
+from ..kinematics.stacked import adjoint_to, exps, right_jacobians, se3_inverses, skew
 from ..labelled import analysis_rows
 from ..model.elements import StructuralElement, chain_items
 from ..model.mechanism import Mechanism
@@ -54,6 +54,7 @@ from .structural import element_carrier, element_placement
 
 #: the compliance of an element below this fraction of its largest is a rigid direction
 RIGID_DIRECTION = 1e-12
+ORIGIN = np.zeros(3)
 
 
 # ----------------------------------------------------------------------------- layout
@@ -177,8 +178,7 @@ class KinematicPlan:
     element_coordinates: tuple  # (coordinate, element, column of U) of every element coordinate
     element_blocks: tuple  # (coordinate k, coordinate l, element, a, b) of every entry of the elements' r x r blocks
     U_stacked: np.ndarray  # 6 ne x (elements' coordinates): the U of every element, block-diagonal
-    element_names: tuple  # every element, in the layout's order (chain after chain)
-    element_slices: tuple  # (element name, the slice of its coordinates among all elements' stacked)
+    element_slices: tuple  # (element name, the slice of its coordinates among all elements' stacked), layout order
     element_first: np.ndarray  # each element's first coordinate
     identities: np.ndarray  # ne + 1 identity placements (4 x 4)
 
@@ -233,7 +233,6 @@ def _kinematic_plan(layout: ElasticLayout) -> KinematicPlan:
         element_blocks=_indices([(c.start + a, c.start + b, e, a, b) for e, c in enumerate(ecols)
                                  for a in _span(c) for b in _span(c)], 5),
         U_stacked=block_diagonal([U[:, :c.stop - c.start] for U, c in zip(Us, ecols)]),
-        element_names=tuple(ec.element.name for cl in layout.chains for _, ec in cl.elements),
         element_slices=_element_slices(layout),
         element_first=np.array([c.start for c in ecols], dtype=int),
         identities=np.broadcast_to(np.eye(4), (ne + 1, 4, 4)).copy())
@@ -364,9 +363,11 @@ class ElasticState:
                      pairs: dict) -> ElasticState:
         """A state from its elements' coordinates and its chain wrenches stacked
         (:attr:`deformation_coordinates`, :attr:`chain_wrenches`, which it keeps)."""
-        eta = {name: coordinates[cols] for name, cols in layout.plan.element_slices}
+        eta = {name: coordinates[cols] for name, cols in layout.plan.element_slices}  # views of coordinates
         state = cls(layout, cfg, eta, {cl.chain.name: w for cl, w in zip(layout.chains, lambdas)}, pairs)
-        state.__dict__["deformation_coordinates"] = coordinates  # the cached properties, already known
+        # the cached properties, already known (a cached_property keeps its value in the instance's __dict__;
+        # the arrays are shared with eta and wrenches, which is safe as a state is not changed once made)
+        state.__dict__["deformation_coordinates"] = coordinates
         state.__dict__["chain_wrenches"] = lambdas
         return state
 
@@ -378,8 +379,8 @@ class ElasticState:
     @cached_property
     def deformation_coordinates(self) -> np.ndarray:
         """eta of every element, stacked in the layout's order (chain after chain)."""
-        names = self.layout.plan.element_names
-        return np.concatenate([self.eta[name] for name in names]) if names else np.zeros(0)
+        slices = self.layout.plan.element_slices
+        return np.concatenate([self.eta[name] for name, _ in slices]) if slices else np.zeros(0)
 
     @cached_property
     def deformations(self) -> np.ndarray:
@@ -430,18 +431,13 @@ class Kinematics:
 
     def chain_twists(self, name: str) -> np.ndarray:
         """The twists of one chain's coordinates (6 x n)."""
-        c = next(i for i, cl in enumerate(self.layout.chains) if cl.chain.name == name)
-        return self.twists[:, self.layout.plan.chain_columns[c]]
+        plan = self.layout.plan
+        return self.twists[:, plan.chain_columns[plan.chain_index[name]]]
 
 
 def _adjoints(H: np.ndarray) -> np.ndarray:
-    """The adjoint (to the world origin, thesis order) of each placement (N x 4 x 4):
-    [[R, 0], [[p]x R, R]] (:func:`~pm2e_pin.kinematics.stacked.adjoint_to` with r = 0)."""
-    R = H[:, :3, :3]
-    Ad = np.zeros((len(H), 6, 6))
-    Ad[:, :3, :3] = Ad[:, 3:, 3:] = R
-    Ad[:, 3:, :3] = skew(H[:, :3, 3]) @ R
-    return Ad
+    """The adjoint (to the world origin, thesis order) of each placement (N x 4 x 4)."""
+    return adjoint_to(H[:, :3, :3], H[:, :3, 3], ORIGIN)
 
 
 def rigid_kinematics(model: pin.Model, data: pin.Data, q: np.ndarray) -> None:

@@ -14,9 +14,15 @@ prescribed bodies (the end-effectors held at the pose). The Jacobian A holds
 
 and the tangent stiffness at the world origin is K_O = -dW/dV = Y A^-1 B - Z, W the wrenches the
 mechanism applies on the prescribed bodies (implicit function theorem: no finite difference).
-:func:`solve` finds the equilibrium by Newton's method with this Jacobian; with ``geometric=False``
-it uses only H and T (a separate, slower route used to check the closed form by finite
-differences, :func:`pm2e_pin.statics.finite_difference.elastic_stiffness_fd`).
+:func:`solve` finds the equilibrium by Newton's method with this Jacobian (a chord step, reusing the
+last Jacobian, where that is predicted to converge); with ``geometric=False`` it uses only H and T
+(a separate, slower route used to check the closed form by finite differences,
+:func:`pm2e_pin.statics.finite_difference.elastic_stiffness_fd`). No equation couples chains other
+than through the free bodies, so A is block-diagonal over the groups of chains joined by free
+bodies (:attr:`System.blocks`) and every solve goes block by block (:func:`block_solve`).
+
+An evaluation is split in two: :func:`evaluate`, the deformed kinematics and the residual, and
+:func:`with_jacobian`, the Jacobian from the same kinematics (a chord step needs only the first).
 """
 from __future__ import annotations
 
@@ -52,6 +58,7 @@ NEWTON_TOL = 1e-13  # relative: closures in m and rad, balances relative to the 
 MAX_ITER = 30
 ROUND_OFF_FLOOR = 1e-9  # a residual below this that stops halving (STALL steps) is round-off
 STALL = 3
+CHORD_CONTRACTION = 0.1  # a chord step only after a step that contracted the residual at least this much
 
 
 class RigidChainError(StiffnessError):
@@ -285,21 +292,24 @@ def _uncoupled_groups(layout: ElasticLayout, free: tuple) -> list:
 
 @dataclass(frozen=True, eq=False)
 class Evaluation:
-    """The equations at a state: residual R, Jacobian A, B (prescribed twists), and the wrenches
-    W on the prescribed bodies with their derivatives Y (unknowns) and Z (prescribed twists)."""
+    """The equations at a state: residual R, the wrenches W on the prescribed bodies, and (from
+    :func:`with_jacobian`) the Jacobian A, B (prescribed twists) with the derivatives of W, Y
+    (unknowns) and Z (prescribed twists)."""
 
     state: ElasticState
     kin: Kinematics
     R: np.ndarray
-    A: np.ndarray | None
-    B: np.ndarray | None
     W: dict  # prescribed body -> wrench the mechanism applies on it (6, world origin), its loads included
-    Y: np.ndarray | None
-    Z: np.ndarray | None
+    Lam: np.ndarray  # 6 x coordinates: the wrench transmitted through each (stacked)
+    wrench_scale: float  # the largest chain wrench or coordinate torque (:func:`scale_of`)
+    loads: Loads  # what the equations were written with (the Jacobian uses the same)
+    geometric: bool
+    data: pin.Data  # the rigid kinematics at the state (a solve's: valid until its next kinematics)
+    A: np.ndarray | None = None
+    B: np.ndarray | None = None
+    Y: np.ndarray | None = None
+    Z: np.ndarray | None = None
     elastic_part: tuple | None = None  # (A, B, Y, Z) without the load terms (the same with geometric=False)
-    data: object = None  # the pin.Data of the rigid kinematics at the state (for reuse within a solve)
-    Lam: np.ndarray | None = None  # 6 x coordinates: the wrench transmitted through each (stacked)
-    wrench_scale: float = 1.0  # the largest chain wrench or coordinate torque (:func:`scale_of`)
 
 
 def rest_values(mech, cfg: Configuration) -> dict:
@@ -345,24 +355,24 @@ def evaluate(sys: System, state: ElasticState, rest: dict, loads: Loads = NO_LOA
     W = {b: on_bodies[:, nf + i] for i, b in enumerate(sys.prescribed)}
     _hold_undeclared_directions(sys, state, R, None, None)
     scale = max(float(np.abs(lam).max(initial=0.0)), float(np.abs(tau).max(initial=0.0)))
-    ev = Evaluation(state, kin, R, None, None, W, None, None, None, data, Lam, scale)
-    return with_jacobian(sys, ev, loads, geometric) if jacobian else ev
+    ev = Evaluation(state=state, kin=kin, R=R, W=W, Lam=Lam, wrench_scale=scale, loads=loads, geometric=geometric,
+                    data=data)
+    return with_jacobian(sys, ev) if jacobian else ev
 
 
-def with_jacobian(sys: System, ev: Evaluation, loads: Loads = NO_LOADS, geometric: bool = True,
-                  elastic_part: bool = True) -> Evaluation:
+def with_jacobian(sys: System, ev: Evaluation, elastic_part: bool = True) -> Evaluation:
     """The evaluation with its Jacobian (A, B, Y, Z and, with ``elastic_part``, the same without the
-    load terms), from its kinematics; ``ev.data`` must still hold its state's rigid kinematics.
-    ``geometric=False``: H and T only."""
+    load terms), from its kinematics, loads and ``geometric`` (False: H and T only); ``ev.data``
+    must still hold its state's rigid kinematics."""
     st, m, P = sys.stacking, sys.m, len(sys.prescribed)
-    state, kin, T = ev.state, ev.kin, ev.kin.twists
+    state, kin, T, loads = ev.state, ev.kin, ev.kin.twists, ev.loads
     rows = list(sys.layout.rows)
     A, B, Y, Z = st.A0.copy(), st.B0.copy(), st.Y0.copy(), np.zeros((m * P, m * P))
     TT = T[rows].T.ravel()  # coordinates x m
     A.flat[st.balance_twists] = TT  # the balances' lambda . t_k
     A.flat[st.closure_twists] = TT  # the closures' T dy
     parts = [(A, B, Y, Z)]
-    if geometric:
+    if ev.geometric:
         # the load terms (G_Lambda, G_w, the end-effector loads' rates) added to a copy, so that the
         # elastic part of K (the same equations without them) comes from the same evaluation
         if elastic_part:
@@ -377,8 +387,9 @@ def with_jacobian(sys: System, ev: Evaluation, loads: Loads = NO_LOADS, geometri
         X[st.cu[st.held], st.cu[st.held]] = 1.0
         _hold_undeclared_directions(sys, state, None, X, Xb)
     A, B, Y, Z = parts[-1]
-    return Evaluation(state, kin, ev.R, A, B, ev.W, Y, Z, parts[0] if elastic_part else None, ev.data, ev.Lam,
-                      ev.wrench_scale)
+    return Evaluation(state=state, kin=kin, R=ev.R, W=ev.W, Lam=ev.Lam, wrench_scale=ev.wrench_scale, loads=loads,
+                      geometric=ev.geometric, data=ev.data, A=A, B=B, Y=Y, Z=Z,
+                      elastic_part=parts[0] if elastic_part else None)
 
 
 def _body_loads(sys: System, state: ElasticState, data: pin.Data, loads: Loads):
@@ -569,9 +580,10 @@ def apply_step(sys: System, state: ElasticState, du: np.ndarray, step: float = 1
 class Solution:
     state: ElasticState
     evaluation: Evaluation
-    iterations: int  # steps taken (Newton and chord)
+    iterations: int  # steps from the start to this state (Newton and chord)
     residual: float
-    jacobians: int = 0  # Jacobians formed: one per Newton step and the one at the solution (for K)
+    evaluations: int = 0  # of the equations, in the whole solve (at the round-off floor: past this state too)
+    jacobians: int = 0  # of them with the Jacobian: one per Newton step and the one at the solution (for K)
 
 
 def scale_of(ev: Evaluation, sys: System) -> np.ndarray:
@@ -590,17 +602,15 @@ def solve(sys: System, state: ElasticState, rest: dict, loads: Loads = NO_LOADS,
     rigid state's are zero: the equations are linear in them, so the first step finds them).
 
     A step reuses the last Jacobian (a chord step) where that is predicted to converge: after a
-    step that contracted the residual by rho, the Jacobian's error relative to the present one is
-    about rho (quadratic convergence), so a chord step leaves about rho times the residual; where
-    that is below ``tol`` it saves forming a Jacobian, and where it does not reach it the next
-    step is a Newton step again. The solution's evaluation carries the Jacobian at the
-    solution (for K). ``geometric=False``: only H and T in the Jacobian (linear convergence). A
+    step that contracted the residual by rho, the last Jacobian's error relative to the present
+    one is of the order of rho (quadratic convergence; with ``geometric=False`` rho is a linear
+    rate), so a chord step is predicted to leave about rho times the residual. Where that
+    prediction is below ``tol`` (or the residual is at the round-off floor already) the step forms
+    no Jacobian; every step is chosen by the same rule again, and only the residual decides
+    convergence. The solution's evaluation carries a Jacobian formed at the solution (for K). A
     diverging iterate overflows quietly and is refused by name."""
     with np.errstate(over="ignore", invalid="ignore"):
         return _newton(sys, state, rest, loads, geometric, tol, max_iter, what)
-
-
-CHORD_CONTRACTION = 0.1  # a chord step only after a step that contracted the residual at least this much
 
 
 def _newton(sys: System, state: ElasticState, rest: dict, loads: Loads, geometric: bool, tol: float, max_iter: int,
@@ -615,24 +625,25 @@ def _newton(sys: System, state: ElasticState, rest: dict, loads: Loads, geometri
         if not np.isfinite(err):
             break
         if err < tol:
-            return Solution(state, with_jacobian(sys, ev, loads, geometric), it, err, jacobians + 1)
+            return Solution(state, with_jacobian(sys, ev), it, err, it + 1, jacobians + 1)
         if best is None or err < 0.5 * best.residual:
-            best, stalled = Solution(state, ev, it, err, jacobians), 0
+            best, stalled = Solution(state, ev, it, err), 0
         else:
             stalled += 1
         if stalled >= STALL and best.residual < ROUND_OFF_FLOOR:  # the round-off floor, above the tolerance
             rigid_kinematics(model, data, best.state.cfg.q)  # its evaluation's data, at its state again
-            return replace(best, evaluation=with_jacobian(sys, best.evaluation, loads, geometric),
+            return replace(best, evaluation=with_jacobian(sys, best.evaluation), evaluations=it + 1,
                            jacobians=jacobians + 1)
         rho = err / last if last else np.inf
-        if A is None or rho > CHORD_CONTRACTION or rho * err >= tol:  # a Newton step (else a chord step: the last A)
+        chord = A is not None and (err < ROUND_OFF_FLOOR or (rho <= CHORD_CONTRACTION and rho * err < tol))
+        if not chord:  # a Newton step
             jacobians += 1
-            A = with_jacobian(sys, ev, loads, geometric, elastic_part=False).A
+            A = with_jacobian(sys, ev, elastic_part=False).A
         last = err
         du = block_solve(A, -ev.R, sys, f"{what}: the equations are singular (a free motion without stiffness)")
         state = apply_step(sys, state, du, data=data)
     size = f"residual {err:.3g}" if np.isfinite(err) else "the residual overflows"
-    raise StiffnessError(sys.layout.mech.files, None, f"{what} does not converge ({size} after {it} Newton steps)")
+    raise StiffnessError(sys.layout.mech.files, None, f"{what} does not converge ({size} after {it} steps)")
 
 
 def block_solve(A: np.ndarray, b: np.ndarray, sys: System, problem: str) -> np.ndarray:
