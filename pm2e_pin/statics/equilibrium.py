@@ -19,7 +19,7 @@ last Jacobian, where that is predicted to converge); with ``geometric=False`` it
 (a separate, slower route used to check the closed form by finite differences,
 :func:`pm2e_pin.statics.finite_difference.elastic_stiffness_fd`). No equation couples chains other
 than through the free bodies, so A is block-diagonal over the groups of chains joined by free
-bodies (:attr:`System.blocks`) and every solve goes block by block (:func:`block_solve`).
+bodies (:attr:`System.blocks`) and every solve goes block by block (:func:`factorise`).
 
 An evaluation is split in two: :func:`evaluate`, the deformed kinematics and the residual, and
 :func:`with_jacobian`, the Jacobian from the same kinematics (a chord step needs only the first).
@@ -29,6 +29,7 @@ from __future__ import annotations
 from dataclasses import dataclass, replace
 from functools import cached_property
 
+import eigenpy
 import numpy as np
 import pinocchio as pin
 
@@ -59,6 +60,7 @@ MAX_ITER = 30
 ROUND_OFF_FLOOR = 1e-9  # a residual below this that stops halving (STALL steps) is round-off
 STALL = 3
 CHORD_CONTRACTION = 0.1  # a chord step only after a step that contracted the residual at least this much
+CHORD_MARGIN = 100.0  # a chord step only where this many times its predicted residual is below the tolerance
 
 
 class RigidChainError(StiffnessError):
@@ -604,11 +606,13 @@ def solve(sys: System, state: ElasticState, rest: dict, loads: Loads = NO_LOADS,
     A step reuses the last Jacobian (a chord step) where that is predicted to converge: after a
     step that contracted the residual by rho, the last Jacobian's error relative to the present
     one is of the order of rho (quadratic convergence; with ``geometric=False`` rho is a linear
-    rate), so a chord step is predicted to leave about rho times the residual. Where that
-    prediction is below ``tol`` (or the residual is at the round-off floor already) the step forms
-    no Jacobian; every step is chosen by the same rule again, and only the residual decides
-    convergence. The solution's evaluation carries a Jacobian formed at the solution (for K). A
-    diverging iterate overflows quietly and is refused by name."""
+    rate), so a chord step leaves of the order of rho times the residual, and more where the
+    Jacobian changes faster than that (the margin CHORD_MARGIN allows for it). Where CHORD_MARGIN
+    x rho x the residual is below ``tol``, or where the solve waits at the round-off floor, the
+    step forms no Jacobian: on the bundled models' poses every chord step so chosen reaches the
+    tolerance (tests/statics/test_equilibrium.py). Every step is chosen by the same rule again, and
+    only the residual decides convergence. The solution's evaluation carries a Jacobian formed
+    at the solution (for K). A diverging iterate overflows quietly and is refused by name."""
     with np.errstate(over="ignore", invalid="ignore"):
         return _newton(sys, state, rest, loads, geometric, tol, max_iter, what)
 
@@ -618,7 +622,7 @@ def _newton(sys: System, state: ElasticState, rest: dict, loads: Loads, geometri
     model = sys.layout.mech.model
     data = pin.Data(model)  # one for the whole solve (creating one costs more than the kinematics in it)
     iters = max_iter if geometric else 20 * max_iter
-    best, stalled, A, last, jacobians = None, 0, None, None, 0
+    best, stalled, lu, last, jacobians = None, 0, None, None, 0
     for it in range(iters + 1):
         ev = evaluate(sys, state, rest, loads, jacobian=False, geometric=geometric, data=data)
         err = float(np.abs(ev.R / scale_of(ev, sys)).max(initial=0.0))
@@ -635,28 +639,34 @@ def _newton(sys: System, state: ElasticState, rest: dict, loads: Loads, geometri
             return replace(best, evaluation=with_jacobian(sys, best.evaluation), evaluations=it + 1,
                            jacobians=jacobians + 1)
         rho = err / last if last else np.inf
-        chord = A is not None and (err < ROUND_OFF_FLOOR or (rho <= CHORD_CONTRACTION and rho * err < tol))
+        at_floor = stalled and best.residual < ROUND_OFF_FLOOR  # waiting STALL steps: residuals are enough
+        chord = lu is not None and (at_floor or (rho <= CHORD_CONTRACTION and CHORD_MARGIN * rho * err < tol))
         if not chord:  # a Newton step
             jacobians += 1
-            A = with_jacobian(sys, ev, elastic_part=False).A
+            lu = factorise(with_jacobian(sys, ev, elastic_part=False).A, sys)
         last = err
-        du = block_solve(A, -ev.R, sys, f"{what}: the equations are singular (a free motion without stiffness)")
+        du = lu_solve(lu, -ev.R, sys, f"{what}: the equations are singular (a free motion without stiffness)")
         state = apply_step(sys, state, du, data=data)
     size = f"residual {err:.3g}" if np.isfinite(err) else "the residual overflows"
     raise StiffnessError(sys.layout.mech.files, None, f"{what} does not converge ({size} after {it} steps)")
 
 
-def block_solve(A: np.ndarray, b: np.ndarray, sys: System, problem: str) -> np.ndarray:
-    """A^-1 b (b a vector or a matrix of columns), block by block over :attr:`System.blocks` (the
-    chains joined by free bodies, with those bodies: A is block-diagonal over them), by numpy's LAPACK
-    (scipy.linalg would cost a single ``exact`` run 0.17 s of imports); StiffnessError(problem)
-    where A is singular."""
+def factorise(A: np.ndarray, sys: System) -> tuple:
+    """The LU factors (partial pivoting, Eigen's PartialPivLU through eigenpy, which Pinocchio
+    brings) of each diagonal block of A over :attr:`System.blocks` (the chains joined by free
+    bodies, with those bodies: A is block-diagonal over them). For these small blocks they are
+    faster than numpy's solve, and scipy.linalg would cost a single ``exact`` run 0.17 s of imports."""
+    return tuple((idx, eigenpy.PartialPivLU(A[idx, idx])) for idx in sys.blocks)
+
+
+def lu_solve(factors: tuple, b: np.ndarray, sys: System, problem: str) -> np.ndarray:
+    """A^-1 b from :func:`factorise`'s factors (b a vector or a matrix of columns);
+    StiffnessError(problem) where A is singular (a zero pivot: the solution is not finite)."""
     x = np.empty_like(b)
-    try:
-        for idx in sys.blocks:
-            x[idx] = np.linalg.solve(A[idx, idx], b[idx])
-    except np.linalg.LinAlgError:
-        raise StiffnessError(sys.layout.mech.files, None, problem) from None
+    for idx, lu in factors:
+        x[idx] = lu.solve(b[idx])
+    if not np.isfinite(x).all():
+        raise StiffnessError(sys.layout.mech.files, None, problem)
     return x
 
 
@@ -691,7 +701,7 @@ def origin_stiffnesses(sys: System, ev: Evaluation) -> tuple[np.ndarray, np.ndar
     parts = [(ev.A, ev.B, ev.Y, ev.Z), ev.elastic_part]
     singular = ("the elastic model's equations are singular at this equilibrium (a chain at a singular pose, or a "
                 "motion nothing resists): K is not defined there")
-    X = [block_solve(A, B, sys, singular) for A, B, _, _ in parts]
+    X = [lu_solve(factorise(A, sys), B, sys, singular) for A, B, _, _ in parts]
     m = sys.m
     order = [sys.prescribed.index(b) for b in end_effector_blocks(sys)]
     full, elastic = (Y @ Xi - Z for (_, _, Y, Z), Xi in zip(parts, X))
