@@ -192,31 +192,12 @@ def _stacking(sys: System) -> Stacking:
         cols = plan.chain_columns[c]
         masks[w, cols] = layout.chains[c].item_of <= item
     K_el = block_diagonal(el_blocks)
-    lu_of = np.array([list(lu[c]) for c in chain_of], dtype=int).reshape(-1, m)  # each coordinate's chain's lambda
-    bodies = sys.free + sys.prescribed
-    body_index = {b: i for i, b in enumerate(bodies)}
-    ends, starts = np.zeros((len(layout.chains), len(bodies))), np.zeros((len(layout.chains), len(bodies)))
-    for c, cl in enumerate(layout.chains):
-        for X, name in ((ends, cl.chain.end), (starts, cl.chain.start)):
-            if name in body_index:
-                X[c, body_index[name]] = 1.0
-    free_rows = np.array([range(sys.body_offset[b], sys.body_offset[b] + m) for b in sys.free], dtype=int)
-    free_rows = free_rows.reshape(-1, m)
-    cu_arr, blocks_a, blocks_g = np.array(cu, dtype=int), [], []
-    for cols in plan.chain_columns:
-        k = np.arange(cols.start, cols.stop)
-        blocks_g.append((k[:, None] * Nc + k[None, :]).ravel())
-        blocks_a.append((cu_arr[k][:, None] * N + cu_arr[k][None, :]).ravel())
-    start_rows = tuple(sys.body_rows(cl.chain.start) for cl in layout.chains)
-    turned = []
-    for kind in ("u", "p"):  # the coordinates of the chains starting on a free (a held) body, and its twist's columns
-        on = [(cols, start_rows[c][1]) for c, cols in enumerate(plan.chain_columns)
-              if start_rows[c] and start_rows[c][0] == kind]
-        k = np.array([kk for cols, _ in on for kk in range(cols.start, cols.stop)], dtype=int)
-        r0 = np.array([r for cols, r in on for _ in range(cols.start, cols.stop)], dtype=int)
-        turned.append((k, np.repeat(cu_arr[k][:, None], m, axis=1), r0[:, None] + np.arange(m)))
+    cu, lu = np.array(cu, dtype=int), np.array([list(r) for r in lu], dtype=int).reshape(-1, m)
+    lu_of = lu[chain_of]  # each coordinate's chain's lambda
+    body_index, ends, starts, free_rows = _body_incidence(sys)
+    chain_blocks, turned, start_rows = _load_term_places(sys, cu)
     return Stacking(
-        cu=np.array(cu, dtype=int), lu=np.array([list(r) for r in lu], dtype=int).reshape(-1, m), chain_of=chain_of,
+        cu=cu, lu=lu, chain_of=chain_of,
         upstream=upstream, held=np.array(held, dtype=int), weight_masks=masks,
         springs=(np.array(springs[0], dtype=int), np.array(springs[1], dtype=float),
                  np.array(springs[2], dtype=int), springs[3]),
@@ -225,10 +206,47 @@ def _stacking(sys: System) -> Stacking:
         element_stiffness=K_el,
         chain_first=np.array([cols.start for cols in plan.chain_columns], dtype=int), ends=ends, starts=starts,
         body_index=body_index, free_rows=free_rows,
-        chain_blocks=(np.concatenate(blocks_a), np.concatenate(blocks_g)), turned=tuple(turned), start_rows=start_rows,
-        balance_twists=(np.array(cu)[:, None] * N + lu_of).ravel(),
-        closure_twists=(lu_of * N + np.array(cu)[:, None]).ravel(),
+        chain_blocks=chain_blocks, turned=turned, start_rows=start_rows,
+        balance_twists=(cu[:, None] * N + lu_of).ravel(), closure_twists=(lu_of * N + cu[:, None]).ravel(),
         A0=A0, B0=B0, Y0=Y0)
+
+
+def _body_incidence(sys: System) -> tuple:
+    """Which chains end and start on each free and prescribed body (chains x bodies, the free
+    bodies first; for the body balances of :func:`evaluate`), the bodies' columns there, and the
+    free bodies' unknowns (free bodies x m)."""
+    chains, m = sys.layout.chains, sys.m
+    body_index = {b: i for i, b in enumerate(sys.free + sys.prescribed)}
+    ends, starts = np.zeros((len(chains), len(body_index))), np.zeros((len(chains), len(body_index)))
+    for c, cl in enumerate(chains):
+        for X, name in ((ends, cl.chain.end), (starts, cl.chain.start)):
+            if name in body_index:
+                X[c, body_index[name]] = 1.0
+    free_rows = np.array([range(sys.body_offset[b], sys.body_offset[b] + m) for b in sys.free], dtype=int)
+    return body_index, ends, starts, free_rows.reshape(-1, m)
+
+
+def _load_term_places(sys: System, cu: np.ndarray) -> tuple:
+    """Where :func:`_load_terms` puts its parts: (flat in A, flat in G) of every pair of coordinates
+    of one chain; per kind of start body (free: in A, held: in B) the coordinates of the chains
+    starting on one, with their rows and the body's twist's columns; and each chain's start body
+    (:meth:`System.body_rows`)."""
+    plan, m, N = sys.layout.plan, sys.m, sys.size
+    Nc = len(cu)
+    in_a, in_g = [], []
+    for cols in plan.chain_columns:
+        k = np.arange(cols.start, cols.stop)
+        in_g.append((k[:, None] * Nc + k[None, :]).ravel())
+        in_a.append((cu[k][:, None] * N + cu[k][None, :]).ravel())
+    start_rows = tuple(sys.body_rows(cl.chain.start) for cl in sys.layout.chains)
+    turned = []
+    for kind in ("u", "p"):
+        on = [(cols, start_rows[c][1]) for c, cols in enumerate(plan.chain_columns)
+              if start_rows[c] and start_rows[c][0] == kind]
+        k = np.array([kk for cols, _ in on for kk in range(cols.start, cols.stop)], dtype=int)
+        r0 = np.array([r for cols, r in on for _ in range(cols.start, cols.stop)], dtype=int)
+        turned.append((k, np.repeat(cu[k][:, None], m, axis=1), r0[:, None] + np.arange(m)))
+    return (np.concatenate(in_a), np.concatenate(in_g)), tuple(turned), start_rows
 
 
 def system(layout: ElasticLayout, free_ees: bool = False, held: frozenset = frozenset()) -> System:
@@ -639,7 +657,7 @@ def _newton(sys: System, state: ElasticState, rest: dict, loads: Loads, geometri
             return replace(best, evaluation=with_jacobian(sys, best.evaluation), evaluations=it + 1,
                            jacobians=jacobians + 1)
         rho = err / last if last else np.inf
-        at_floor = stalled and best.residual < ROUND_OFF_FLOOR  # waiting STALL steps: residuals are enough
+        at_floor = stalled > 0 and best.residual < ROUND_OFF_FLOOR  # waiting STALL steps: residuals are enough
         chord = lu is not None and (at_floor or (rho <= CHORD_CONTRACTION and CHORD_MARGIN * rho * err < tol))
         if not chord:  # a Newton step
             jacobians += 1
