@@ -239,6 +239,7 @@ def _kinematic_plan(layout: ElasticLayout) -> KinematicPlan:
 
 
 def _element_slices(layout: ElasticLayout) -> tuple:
+    """(element name, the slice of its coordinates among all elements' coordinates stacked)."""
     out, start = [], 0
     for cl in layout.chains:
         for _, ec in cl.elements:
