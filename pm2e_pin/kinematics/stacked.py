@@ -14,7 +14,7 @@ from functools import cache
 import numpy as np
 import pinocchio as pin
 
-from .screws import ad
+from .screws import ad, to_pinocchio
 
 SMALL_ANGLE = 1e-4  # rad: below it the series of the rotation formulas are used
 
@@ -157,13 +157,11 @@ def se3_inverses(H: np.ndarray) -> np.ndarray:
     return out
 
 
-_PIN = np.array([3, 4, 5, 0, 1, 2])  # thesis order from Pinocchio's, and back
-
-
 def exps(xis: np.ndarray) -> np.ndarray:
     """exp of each twist of ``xis`` (N x 6, thesis order) as a homogeneous matrix (N x 4 x 4): Pinocchio's
     exp6, row by row (it is faster than a stacked formula for the few elements of a mechanism)."""
-    return np.array([pin.exp6(x).homogeneous for x in np.asarray(xis, dtype=float)[:, _PIN]]).reshape(-1, 4, 4)
+    motions = to_pinocchio(np.asarray(xis, dtype=float).T).T
+    return np.array([pin.exp6(x).homogeneous for x in motions]).reshape(-1, 4, 4)
 
 
 _AD_MAP = np.array([ad(e).ravel() for e in np.eye(6)])  # ad(xi).ravel() == xi @ _AD_MAP

@@ -325,6 +325,7 @@ class Evaluation:
     loads: Loads  # what the equations were written with (the Jacobian uses the same)
     geometric: bool
     data: pin.Data  # the rigid kinematics at the state (a solve's: valid until its next kinematics)
+    body_loads: list  # (body, wrench at the origin, its rate) of the bodies' weights and loads (:func:`_body_loads`)
     A: np.ndarray | None = None
     B: np.ndarray | None = None
     Y: np.ndarray | None = None
@@ -368,7 +369,8 @@ def evaluate(sys: System, state: ElasticState, rest: dict, loads: Loads = NO_LOA
     R[st.lu] = kin.closures[:, rows]
     # on every free and prescribed body: lambda of the chains ending on it, -Lambda_0 of those starting on it
     on_bodies = lam @ st.ends - Lam[:, st.chain_first] @ st.starts  # 6 x (free, then prescribed)
-    for name, wrench, _ in _body_loads(sys, state, data, loads):  # bodies' own weights and loads
+    body_loads = _body_loads(sys, state, data, loads)
+    for name, wrench, _ in body_loads:  # bodies' own weights and loads
         on_bodies[:, st.body_index[name]] += wrench
     nf = len(sys.free)
     R[st.free_rows] = on_bodies[rows, :nf].T
@@ -376,7 +378,7 @@ def evaluate(sys: System, state: ElasticState, rest: dict, loads: Loads = NO_LOA
     _hold_undeclared_directions(sys, state, R, None, None)
     scale = max(float(np.abs(lam).max(initial=0.0)), float(np.abs(tau).max(initial=0.0)))
     ev = Evaluation(state=state, kin=kin, R=R, W=W, Lam=Lam, wrench_scale=scale, loads=loads, geometric=geometric,
-                    data=data)
+                    data=data, body_loads=body_loads)
     return with_jacobian(sys, ev) if jacobian else ev
 
 
@@ -385,7 +387,7 @@ def with_jacobian(sys: System, ev: Evaluation, elastic_part: bool = True) -> Eva
     load terms), from its kinematics, loads and ``geometric`` (False: H and T only); ``ev.data``
     must still hold its state's rigid kinematics."""
     st, m, P = sys.stacking, sys.m, len(sys.prescribed)
-    state, kin, T, loads = ev.state, ev.kin, ev.kin.twists, ev.loads
+    state, T = ev.state, ev.kin.twists
     rows = list(sys.layout.rows)
     A, B, Y, Z = st.A0.copy(), st.B0.copy(), st.Y0.copy(), np.zeros((m * P, m * P))
     TT = T[rows].T.ravel()  # coordinates x m
@@ -398,8 +400,8 @@ def with_jacobian(sys: System, ev: Evaluation, elastic_part: bool = True) -> Eva
         if elastic_part:
             parts.append(tuple(X.copy() for X in parts[0]))
         Af, Bf, Yf, Zf = parts[-1]
-        _load_terms(sys, st, kin, state, T, ev.Lam, kin.weights, Af, Bf, Yf, Zf)
-        for name, _, rate in _body_loads(sys, state, ev.data, loads):
+        _load_terms(sys, ev, Af, Bf, Yf, Zf)
+        for name, _, rate in ev.body_loads:
             _put_body(Af, Zf, sys.body_rows(name), rate[np.ix_(rows, rows)])
     for X, Xb, _, _ in parts:  # a held coordinate: dy = 0; a free end-effector's undeclared directions
         X[st.cu[st.held]] = 0.0
@@ -407,9 +409,7 @@ def with_jacobian(sys: System, ev: Evaluation, elastic_part: bool = True) -> Eva
         X[st.cu[st.held], st.cu[st.held]] = 1.0
         _hold_undeclared_directions(sys, state, None, X, Xb)
     A, B, Y, Z = parts[-1]
-    return Evaluation(state=state, kin=kin, R=ev.R, W=ev.W, Lam=ev.Lam, wrench_scale=ev.wrench_scale, loads=loads,
-                      geometric=ev.geometric, data=ev.data, A=A, B=B, Y=Y, Z=Z,
-                      elastic_part=parts[0] if elastic_part else None)
+    return replace(ev, A=A, B=B, Y=Y, Z=Z, elastic_part=parts[0] if elastic_part else None)
 
 
 def _body_loads(sys: System, state: ElasticState, data: pin.Data, loads: Loads):
@@ -430,27 +430,27 @@ def _body_loads(sys: System, state: ElasticState, data: pin.Data, loads: Loads):
     return out
 
 
-def _load_terms(sys: System, st: Stacking, kin: Kinematics, state: ElasticState, T: np.ndarray, Lam: np.ndarray,
-                weights: list, Ag, Bg, Yg, Zg) -> None:
-    """The load terms of the Jacobian, added to A, B, Y, Z (``Ag`` ...): G_Lambda, G_w of the coordinates'
-    balances, and what a start body's motion does to its chains (it turns their twists and moves
-    their links).
+def _load_terms(sys: System, ev: Evaluation, Ag, Bg, Yg, Zg) -> None:
+    """The load terms of the Jacobian at ``ev``, added to A, B, Y, Z (``Ag`` ...): G_Lambda, G_w of
+    the coordinates' balances, and what a start body's motion does to its chains (it turns their
+    twists and moves their links).
 
     A coordinate l upstream of k turns t_k about t_l: d t_k / d y_l = [t_l, t_k], and
     Lambda_k . [t_l, t_k] = -Lambda_k . ad(t_k) t_l = t_l . Q_k with Q_k = -ad(t_k)^T Lambda_k: one
     product for all chains. Within an element (twists Ad(F exp(delta)) J_r(delta) U), d xi_a / d eta_b =
     [xi_b, xi_a] + Ad(F exp(delta)) (dJ_r / d eta_b) U e_a (:func:`_element_forms`).
     """
+    T, Lam, weights = ev.kin.twists, ev.Lam, ev.kin.weights
     if not Lam.any():  # nothing transmitted (a solve's rigid start without weights): no load terms
         return
-    layout, m = sys.layout, sys.m
+    st, layout, m = sys.stacking, sys.layout, sys.m
     rows = list(layout.rows)
     plan = layout.plan
     Q = -(Lam.T[:, None, :] @ ads(T.T))[:, 0, :].T  # Q_k = -ad(t_k)^T Lambda_k
     G = (Q.T @ T) * st.upstream  # [k, l] = Lambda_k . [t_l, t_k] = t_l . Q_k
     if plan.element_columns:
         rows_k, cols_l, e, a, b = plan.element_blocks
-        G[rows_k, cols_l] += _element_forms(layout, state, kin, Lam)[e, a, b]
+        G[rows_k, cols_l] += _element_forms(layout, ev.state, ev.kin, Lam)[e, a, b]
     rates = [weight_rate(fw, com) for _, fw, com in weights]  # Gamma of each massive link
     upstream_of = [np.flatnonzero(mask) for mask in st.weight_masks[:len(weights)]]  # the coordinates moving it
     for Gm, idx in zip(rates, upstream_of):  # the links' weights, moving with the coordinates upstream
