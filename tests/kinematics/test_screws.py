@@ -81,4 +81,3 @@ def test_serial_loading_form_is_the_wrench_contracted_with_the_twist_derivatives
     rng = np.random.default_rng(6)
     S, W = rng.normal(size=(6, 5)), rng.normal(size=6)
     assert np.allclose(serial_loading_form(S, W), np.einsum("ajk,a->jk", serial_twist_derivatives(S), W))
-

@@ -67,6 +67,3 @@ def test_stacked_adjoints_and_inverses_are_those_of_each_placement():
     xi = rng.normal(size=6)
     M = placements[0]
     assert np.allclose(adjoint(M) @ xi, from_pinocchio(M.act(pin.Motion(to_pinocchio(xi))).vector), atol=1e-15)
-    xi = rng.normal(size=6)
-    M = placements[0]
-    assert np.allclose(adjoint(M) @ xi, from_pinocchio(M.act(pin.Motion(to_pinocchio(xi))).vector), atol=1e-15)

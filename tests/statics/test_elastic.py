@@ -121,19 +121,26 @@ def test_an_element_on_its_chains_end_body_deforms_the_chain(mechanism_IV_end_bo
 
 @pytest.mark.parametrize("name,pose", CASES)
 def test_undeformed_kinematics_are_the_mechanisms(name, pose):
-    """With no element deformed, every joint's and pair's twist is the rigid chain's
-    (:func:`~pm2e_pin.kinematics.jacobians.spatial_twists`, the rigid-leg analyses' twists)."""
+    """With no element deformed (where a solve starts, and where deformed_kinematics skips its
+    identity products), every joint's and pair's twist is the rigid chain's
+    (:func:`~pm2e_pin.kinematics.jacobians.spatial_twists`, the rigid-leg analyses' twists), and
+    every twist and closure is the product formula's at zero deformation."""
     mech = pm2e_pin.load_mechanism(MODELS / name)
     cfg = pm2e_pin.assemble(mech, pose)
     layout = elastic_layout(mech)
     data = pin.Data(mech.model)
     rigid_kinematics(mech.model, data, cfg.q)
-    kin = deformed_kinematics(rigid_state(layout, cfg), data)
-    for cl in layout.chains:
+    state = rigid_state(layout, cfg)
+    kin = deformed_kinematics(state, data)
+    reference = product_formula(mech, layout, state, data)
+    for c, cl in enumerate(layout.chains):
         pairs = [cl.offsets[i] for i, (kind, _) in enumerate(cl.items) if kind == "pair"]
         columns = list(cl.joint_coordinate) + pairs
         rigid = spatial_twists(mech, cfg, cl.chain)
         assert np.abs(kin.chain_twists(cl.chain.name)[:, columns] - rigid).max() < 1e-15, (name, cl.chain.name)
+        twists, _ = reference[cl.chain.name]
+        assert np.abs(kin.chain_twists(cl.chain.name) - twists).max() < 1e-14, (name, cl.chain.name)  # 4.4e-16
+    assert np.abs(kin.closures).max() < 1e-14  # the assembly closes (measured: 6.8e-16)
 
 
 def test_the_caches_do_not_keep_a_mechanism_alive():
