@@ -672,8 +672,9 @@ def _newton(sys: System, state: ElasticState, rest: dict, loads: Loads, geometri
 def factorise(A: np.ndarray, sys: System) -> tuple:
     """The LU factors (partial pivoting, Eigen's PartialPivLU through eigenpy, which Pinocchio
     brings) of each diagonal block of A over :attr:`System.blocks` (the chains joined by free
-    bodies, with those bodies: A is block-diagonal over them). For these small blocks they are
-    faster than numpy's solve, and scipy.linalg would cost a single ``exact`` run 0.17 s of imports."""
+    bodies, with those bodies: A is block-diagonal over them). For blocks of a few tens of unknowns
+    they are faster than numpy's solve (docs/architecture.md), and scipy.linalg would cost a
+    single ``exact`` run 0.17 s of imports."""
     return tuple((idx, eigenpy.PartialPivLU(A[idx, idx])) for idx in sys.blocks)
 
 
