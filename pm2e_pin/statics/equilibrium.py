@@ -674,7 +674,7 @@ def factorise(A: np.ndarray, sys: System) -> tuple:
     brings) of each diagonal block of A over :attr:`System.blocks` (the chains joined by free
     bodies, with those bodies: A is block-diagonal over them). For blocks of a few tens of unknowns
     they are faster than numpy's solve (docs/architecture.md), and scipy.linalg would cost a
-    single ``exact`` run 0.17 s of imports."""
+    single ``exact`` run 0.13 to 0.22 s of imports."""
     return tuple((idx, eigenpy.PartialPivLU(A[idx, idx])) for idx in sys.blocks)
 
 
