@@ -125,6 +125,12 @@ class ElasticLayout:
         return sum(c.n for c in self.chains)
 
     @cached_property
+    def row_slice(self) -> slice:
+        """The analysis rows as a slice of a 6-vector (they are contiguous: rz x y, or all six)."""
+        assert self.rows == tuple(range(self.rows[0], self.rows[-1] + 1))
+        return slice(self.rows[0], self.rows[-1] + 1)
+
+    @cached_property
     def stiffest(self) -> float:
         """The largest joint stiffness or element stiffness (N m/rad, N/m): a scale for residuals."""
         values = [j.role.stiffness for c in self.chains for j in c.chain.joints if j.role.elastic]

@@ -136,7 +136,6 @@ class Stacking:
     starts: np.ndarray  # chains x bodies: 1 where the chain starts on the body
     body_index: dict  # free or prescribed body -> its column in ends and starts
     free_rows: np.ndarray  # free bodies x m: the unknowns (and balance equations) of each one's twist
-    chain_blocks: tuple  # (flat in A, flat in G) of every pair of coordinates of one chain (:func:`_load_terms`)
     turned: tuple  # per kind of start body (free, held): (coordinates, rows, columns) of their turning in A, B
     start_rows: tuple  # per chain, :meth:`System.body_rows` of its start body
     balance_twists: np.ndarray  # where (flat, in A) each coordinate's twist multiplies its chain's lambda
@@ -195,7 +194,7 @@ def _stacking(sys: System) -> Stacking:
     cu, lu = np.array(cu, dtype=int), np.array([list(r) for r in lu], dtype=int).reshape(-1, m)
     lu_of = lu[chain_of]  # each coordinate's chain's lambda
     body_index, ends, starts, free_rows = _body_incidence(sys)
-    chain_blocks, turned, start_rows = _load_term_places(sys, cu)
+    turned, start_rows = _load_term_places(sys, cu)
     return Stacking(
         cu=cu, lu=lu, chain_of=chain_of,
         upstream=upstream, held=np.array(held, dtype=int), weight_masks=masks,
@@ -206,7 +205,7 @@ def _stacking(sys: System) -> Stacking:
         element_stiffness=K_el,
         chain_first=np.array([cols.start for cols in plan.chain_columns], dtype=int), ends=ends, starts=starts,
         body_index=body_index, free_rows=free_rows,
-        chain_blocks=chain_blocks, turned=turned, start_rows=start_rows,
+        turned=turned, start_rows=start_rows,
         balance_twists=(cu[:, None] * N + lu_of).ravel(), closure_twists=(lu_of * N + cu[:, None]).ravel(),
         A0=A0, B0=B0, Y0=Y0)
 
@@ -227,17 +226,10 @@ def _body_incidence(sys: System) -> tuple:
 
 
 def _load_term_places(sys: System, cu: np.ndarray) -> tuple:
-    """Where :func:`_load_terms` puts its parts: (flat in A, flat in G) of every pair of coordinates
-    of one chain; per kind of start body (free: in A, held: in B) the coordinates of the chains
-    starting on one, with their rows and the body's twist's columns; and each chain's start body
-    (:meth:`System.body_rows`)."""
-    plan, m, N = sys.layout.plan, sys.m, sys.size
-    Nc = len(cu)
-    in_a, in_g = [], []
-    for cols in plan.chain_columns:
-        k = np.arange(cols.start, cols.stop)
-        in_g.append((k[:, None] * Nc + k[None, :]).ravel())
-        in_a.append((cu[k][:, None] * N + cu[k][None, :]).ravel())
+    """Where :func:`_load_terms` puts a start body's turning of its chains: per kind of start body
+    (free: in A, held: in B) the coordinates of the chains starting on one, with their rows and the
+    body's twist's columns; and each chain's start body (:meth:`System.body_rows`)."""
+    plan, m = sys.layout.plan, sys.m
     start_rows = tuple(sys.body_rows(cl.chain.start) for cl in sys.layout.chains)
     turned = []
     for kind in ("u", "p"):
@@ -246,7 +238,7 @@ def _load_term_places(sys: System, cu: np.ndarray) -> tuple:
         k = np.array([kk for cols, _ in on for kk in range(cols.start, cols.stop)], dtype=int)
         r0 = np.array([r for cols, r in on for _ in range(cols.start, cols.stop)], dtype=int)
         turned.append((k, np.repeat(cu[k][:, None], m, axis=1), r0[:, None] + np.arange(m)))
-    return (np.concatenate(in_a), np.concatenate(in_g)), tuple(turned), start_rows
+    return tuple(turned), start_rows
 
 
 def system(layout: ElasticLayout, free_ees: bool = False, held: frozenset = frozenset()) -> System:
@@ -350,7 +342,7 @@ def evaluate(sys: System, state: ElasticState, rest: dict, loads: Loads = NO_LOA
     one; the evaluation's ``data`` is then valid until the next kinematics computed in it)."""
     layout, mech = sys.layout, sys.layout.mech
     model = mech.model
-    rows = list(layout.rows)
+    rows = layout.row_slice
     g = loads.gravity
     data = pin.Data(model) if data is None else data
     rigid_kinematics(model, data, state.cfg.q)
@@ -388,7 +380,7 @@ def with_jacobian(sys: System, ev: Evaluation, elastic_part: bool = True) -> Eva
     must still hold its state's rigid kinematics."""
     st, m, P = sys.stacking, sys.m, len(sys.prescribed)
     state, T = ev.state, ev.kin.twists
-    rows = list(sys.layout.rows)
+    rows = sys.layout.row_slice
     A, B, Y, Z = st.A0.copy(), st.B0.copy(), st.Y0.copy(), np.zeros((m * P, m * P))
     TT = T[rows].T.ravel()  # coordinates x m
     A.flat[st.balance_twists] = TT  # the balances' lambda . t_k
@@ -402,14 +394,16 @@ def with_jacobian(sys: System, ev: Evaluation, elastic_part: bool = True) -> Eva
         Af, Bf, Yf, Zf = parts[-1]
         _load_terms(sys, ev, Af, Bf, Yf, Zf)
         for name, _, rate in ev.body_loads:
-            _put_body(Af, Zf, sys.body_rows(name), rate[np.ix_(rows, rows)])
+            _put_body(Af, Zf, sys.body_rows(name), rate[rows, rows])
     for X, Xb, _, _ in parts:  # a held coordinate: dy = 0; a free end-effector's undeclared directions
         X[st.cu[st.held]] = 0.0
         Xb[st.cu[st.held]] = 0.0
         X[st.cu[st.held], st.cu[st.held]] = 1.0
         _hold_undeclared_directions(sys, state, None, X, Xb)
     A, B, Y, Z = parts[-1]
-    return replace(ev, A=A, B=B, Y=Y, Z=Z, elastic_part=parts[0] if elastic_part else None)
+    return Evaluation(state=state, kin=ev.kin, R=ev.R, W=ev.W, Lam=ev.Lam, wrench_scale=ev.wrench_scale,
+                      loads=ev.loads, geometric=ev.geometric, data=ev.data, body_loads=ev.body_loads, A=A, B=B,
+                      Y=Y, Z=Z, elastic_part=parts[0] if elastic_part else None)  # (dataclasses.replace: 3x slower)
 
 
 def _body_loads(sys: System, state: ElasticState, data: pin.Data, loads: Loads):
@@ -444,7 +438,7 @@ def _load_terms(sys: System, ev: Evaluation, Ag, Bg, Yg, Zg) -> None:
     if not Lam.any():  # nothing transmitted (a solve's rigid start without weights): no load terms
         return
     st, layout, m = sys.stacking, sys.layout, sys.m
-    rows = list(layout.rows)
+    rows = layout.row_slice
     plan = layout.plan
     Q = -(Lam.T[:, None, :] @ ads(T.T))[:, 0, :].T  # Q_k = -ad(t_k)^T Lambda_k
     G = (Q.T @ T) * st.upstream  # [k, l] = Lambda_k . [t_l, t_k] = t_l . Q_k
@@ -455,10 +449,13 @@ def _load_terms(sys: System, ev: Evaluation, Ag, Bg, Yg, Zg) -> None:
     upstream_of = [np.flatnonzero(mask) for mask in st.weight_masks[:len(weights)]]  # the coordinates moving it
     for Gm, idx in zip(rates, upstream_of):  # the links' weights, moving with the coordinates upstream
         G[np.ix_(idx, idx)] -= T[:, idx].T @ Gm @ T[:, idx]
-    Ag.flat[st.chain_blocks[0]] += G.ravel()[st.chain_blocks[1]]  # G is block-diagonal: each chain's coordinates
+    for cols in plan.chain_columns:  # G is block-diagonal: each chain's coordinates (contiguous in A too)
+        o = st.cu[cols.start]
+        Ag[o:o + cols.stop - cols.start, o:o + cols.stop - cols.start] += G[cols, cols]
     # a start body's motion V turns its chains' twists: Lambda_k . [V, t_k] = Q_k . V (free body: in A; held: in B)
     for X, (k, r, c) in zip((Ag, Bg), st.turned):
-        X[r, c] += Q[rows][:, k].T
+        if len(k):
+            X[r, c] += Q[rows][:, k].T
     for (_, wc, _, _, _), Gm, idx in zip(plan.weights, rates, upstream_of):  # and moves their links
         where = st.start_rows[wc]
         if where is None:
@@ -466,7 +463,7 @@ def _load_terms(sys: System, ev: Evaluation, Ag, Bg, Yg, Zg) -> None:
         kind, r0 = where
         (Ag if kind == "u" else Bg)[st.cu[idx], r0:r0 + m] -= (T[:, idx].T @ Gm)[:, rows]
         (Ag if kind == "u" else Yg)[r0:r0 + m, st.cu[idx]] += (Gm @ T[:, idx])[rows]
-        _put_body(Ag, Zg, where, Gm[np.ix_(rows, rows)])
+        _put_body(Ag, Zg, where, Gm[rows, rows])
 
 
 def _hold_undeclared_directions(sys: System, state: ElasticState, R, A, B) -> None:
@@ -559,7 +556,7 @@ def apply_step(sys: System, state: ElasticState, du: np.ndarray, step: float = 1
     layout, m = sys.layout, sys.m
     st = sys.stacking
     model = layout.mech.model
-    rows = list(layout.rows)
+    rows = layout.row_slice
     dv = np.zeros(model.nv)
     dv[st.joint_idx_v] = step * du[st.cu[st.joint_coordinates]]
     eta = state.deformation_coordinates + step * du[st.cu[st.element_coordinates]]
@@ -709,7 +706,7 @@ def end_effector_blocks(sys: System) -> list[str]:
 
 def origin_wrench(sys: System, ev: Evaluation) -> np.ndarray:
     """The wrenches the mechanism applies on the end-effectors, at the origin, stacked (analysis rows)."""
-    rows = list(sys.layout.rows)
+    rows = sys.layout.row_slice
     return np.concatenate([ev.W[b][rows] for b in end_effector_blocks(sys)])
 
 
