@@ -7,6 +7,7 @@ import shutil
 import subprocess
 import sys
 from importlib.metadata import entry_points
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -116,3 +117,45 @@ def scaled_error(mech, cfg, A, B) -> float:
     S = np.diag([1.0 if is_rotational(a) else length for a in B.rows])
     a, b = np.asarray(A.values if hasattr(A, "values") else A), np.asarray(B.values)
     return float(np.abs(S @ (a - b) @ S).max() / np.abs(S @ b @ S).max())
+
+
+# ----------------------------------------------------------------------------- the bad-input tables
+
+
+def pm2e(capfd, *args) -> tuple[int, list[str], list[str]]:
+    """Run ``pm2e ARGS`` in-process: (exit status, stdout lines, stderr lines)."""
+    from pm2e_pin.cli import main
+    try:
+        code = main([str(a) for a in args])
+    except SystemExit as exc:  # argparse's usage errors
+        code = exc.code
+    out, err = capfd.readouterr()
+    return code, out.splitlines(), err.splitlines()
+
+
+@dataclass(frozen=True)
+class Case:
+    """One row of a bad-input table: ``args(tmp_path)`` -> command line; the exit status and a
+    regex for the one line (``pm2e: error: ...`` for status 2, the ``FAIL`` line of ``pm2e check``
+    for status 1)."""
+
+    kind: str
+    id: str
+    args: object
+    status: int
+    line: str
+
+
+def assert_one_line(case: Case, tmp_path, capfd) -> None:
+    """Run a bad-input case and check the contract: its status, one line matching ``case.line``,
+    no traceback."""
+    code, out, err = pm2e(capfd, *case.args(tmp_path))
+    assert code == case.status, (code, out, err)
+    if case.status == 2:
+        assert len(err) == 1 and err[0].startswith("pm2e: error: "), err
+        assert re.search(case.line, err[0]), err[0]
+        assert not any("Traceback" in line for line in out)
+    else:
+        assert err == [], err
+        fail = [line for line in out if line.startswith("FAIL")]
+        assert len(fail) == 1 and re.search(case.line, fail[0]), fail

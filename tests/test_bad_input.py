@@ -15,14 +15,12 @@ import shutil
 import subprocess
 import tempfile
 import xml.etree.ElementTree as ET
-from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
 from conftest import MODELS
-from support import COMMAND
+from support import COMMAND, Case, assert_one_line, pm2e
 
-from pm2e_pin.cli import main
 from pm2e_pin.model.file_format import NS, example_robot_data_dir
 
 pytest_plugins = ["pytester"]
@@ -33,16 +31,6 @@ EXPECT_I = (MODELS / "mechanism_I.expect.toml").read_text()
 UR10 = f"{example_robot_data_dir()}/ur_description/urdf/ur10_robot.urdf"
 LEG1_P = '<axis xyz="1.0 0 0"/>\n    <limit lower="0.04" upper="0.3" effort="100" velocity="1"/>'
 assert LEG1_P in MECH_I
-
-
-def pm2e(capfd, *args) -> tuple[int, list[str], list[str]]:
-    """Run ``pm2e ARGS`` in-process: (exit status, stdout lines, stderr lines)."""
-    try:
-        code = main([str(a) for a in args])
-    except SystemExit as exc:  # argparse's usage errors
-        code = exc.code
-    out, err = capfd.readouterr()
-    return code, out.splitlines(), err.splitlines()
 
 
 def model(tmp_path: Path, old: str | None = None, new: str = "", text: str = MECH_I, name: str = "m.urdf") -> Path:
@@ -57,17 +45,6 @@ def model(tmp_path: Path, old: str | None = None, new: str = "", text: str = MEC
 
 def pm2e_in_link(tag: str) -> str:
     return f'<link name="base"><{tag}/></link>'
-
-
-@dataclass(frozen=True)
-class Case:
-    """``args(tmp_path)`` -> command line; the exit status and a regex for the one line."""
-
-    kind: str
-    id: str
-    args: object
-    status: int
-    line: str
 
 
 def _bad_model(kind, id, old, new, line, command=("stiffness",), extra=()):
@@ -430,17 +407,7 @@ def test_the_corpus_covers_every_class_with_sixty_cases_or_more():
 
 @pytest.mark.parametrize("case", CASES, ids=lambda c: f"{c.kind}: {c.id}")
 def test_bad_input_gives_one_line(case, tmp_path, capfd):
-    code, out, err = pm2e(capfd, *case.args(tmp_path))
-    assert code == case.status, (code, out, err)
-    if case.status == 2:
-        assert len(err) == 1 and err[0].startswith("pm2e: error: "), err
-        assert re.search(case.line, err[0]), err[0]
-        assert not any("Traceback" in line for line in out)
-    else:
-        assert err == [], err
-        fail = [line for line in out if line.startswith("FAIL")]
-        assert len(fail) == 1 and re.search(case.line, fail[0]), fail
-
+    assert_one_line(case, tmp_path, capfd)
 
 # ----------------------------------------------------------------------------- what the corpus cannot run in-process
 
