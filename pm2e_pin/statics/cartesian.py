@@ -16,14 +16,21 @@ from ..errors import StiffnessError
 from ..kinematics.assembly import Configuration
 from ..labelled import LabelledVector
 from ..model.mechanism import Mechanism
-from .equilibrium import RigidChainError, held_equilibrium
+from .equilibrium import RigidChainError
 from .loading import check_options
 from .loads import HOLDS, NO_LOADS, Loads, check_loads
 from .pm2e import graph_stiffness, static_wrenches
 from .redundant import is_redundant_arm, redundant_net_wrench, redundant_stiffness
 from .result import StiffnessResult
 from .subspace import restrict
-from .tangent import coordinate_torques, elastic_stiffness, holding_notes, loaded_equilibrium
+from .tangent import (
+    chain_wrenches,
+    elastic_stiffness,
+    equilibrium_configuration,
+    held_equilibrium,
+    holding_notes,
+    loaded_equilibrium,
+)
 
 RIGID_EXACT_NOTE = ("exact without structural compliance: the constrained directions neither deform nor carry load "
                     "(Eq. 3.18's model), so their twists of restriction enter the loading term; turn structural "
@@ -103,10 +110,10 @@ def analyse(mech: Mechanism, cfg: Configuration, loading: str = "thesis", moment
     if moment_arm != "ee":
         raise StiffnessError(None, "moment arm", "the base-point moment arm takes no loads")
     if hold == "actuators":
-        sol, rest, sys = loaded_equilibrium(mech, cfg, loads, structural, torsion)
-        at, notes = sol.state.cfg, holding_notes(mech, cfg, sol, loading)
+        eq, rest = loaded_equilibrium(mech, cfg, loads, structural, torsion)
+        at, notes = equilibrium_configuration(mech, eq, cfg), holding_notes(mech, cfg, eq, loading)
     else:
-        sys, sol = held_equilibrium(mech, cfg, structural, torsion, replace(loads, wrenches={}))
+        eq = held_equilibrium(mech, cfg, structural, torsion, loads)
         at, rest, notes = cfg, None, ("the end-effectors are clamped at the pose: the loads on the links go to "
                                       "the clamp, which also takes the wrenches on the end-effectors",)
     if loading == "exact":
@@ -116,15 +123,15 @@ def analyse(mech: Mechanism, cfg: Configuration, loading: str = "thesis", moment
             if structural:
                 raise
         if hold == "actuators":  # the rigid legs' K is taken at the pose, as thesis's
-            notes = holding_notes(mech, cfg, sol, "exact with rigid legs")
+            notes = holding_notes(mech, cfg, eq, "exact with rigid legs")
         notes += (RIGID_EXACT_NOTE,)
     if is_redundant_arm(mech):
         raise StiffnessError(mech.files, "loads", f"the {loading} variant of a redundant arm takes no loads: use "
                              "loading exact (the elastic model)")
     result = graph_stiffness(mech, cfg, loading, moment_arm, structural, torsion, frame,
-                             wrenches=sol.state.wrenches, gravity=loads.gravity)
+                             wrenches=chain_wrenches(mech, eq), gravity=loads.gravity)
     # every joint's torque is the statics of the equilibrium (the legs' weights included)
-    return replace(_with(result, loads, notes), hold=hold, joint_torques=coordinate_torques(sys, sol.evaluation))
+    return replace(_with(result, loads, notes), hold=hold, joint_torques=eq.joint_torques()[0])
 
 
 def _with(result: StiffnessResult, loads, notes: tuple) -> StiffnessResult:

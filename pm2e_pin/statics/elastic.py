@@ -1,51 +1,48 @@
-"""The elastic model of a mechanism: its coordinates, its deformed kinematics and its equilibrium
-equations (the model behind ``loading="exact"`` and ``pm2e deflect``; docs/loading-term.md).
+"""The elastic model of a mechanism as a kinematic tree with closures, for stacks of N poses.
 
-The model. Every chain is a serial sequence of coordinates from its start body to its end body:
+The mechanism is Pinocchio's kinematic tree plus closure constraints between pairs of frames.
+Its coordinates y (docs/loading-term.md, Eqs. 2.12, 2.27, 3.12) are
 
-- its real joints, 1 DoF each, with the spring energy 1/2 k (q - q0)^2 (Eq. 2.27; none for a
-  zero-stiffness joint);
-- with structural compliance, its structural elements (``<pm2e:beam>``, ``<pm2e:cross_flexure>``,
-  ``<pm2e:compliance>``), each an elastic body-fixed deformation of the element's frame: the part
-  downstream of the element is displaced by exp(delta) relative to the part upstream, with
-  delta = U eta in the exponential coordinates of SE(3) (thesis order [rotation; translation], the
-  element's frame), U a basis of the element's compliant directions (6 for a beam, 5 for a cross
-  flexure, whose joint axis is the joint's) and the energy 1/2 eta^T K_eta eta, K_eta = (U^T C U)^-1
-  (Eqs. 3.10, 3.12, 3.13). The exponential chart makes the element independent of how its frame's
-  axes are numbered; a link's own mass sits upstream of the elements on it.
+- ``joint``: every 1-DoF joint of the tree (revolute, prismatic), with the spring energy
+  1/2 k (q - q0)^2 (Eq. 2.27; none for a zero-stiffness joint);
+- ``body``: the six of every floating joint (a body of the mechanism graph), as a twist at the
+  world origin, world axes: the body moves by exp(V), so these coordinates' twists are the unit
+  twists and do not turn with themselves;
+- ``target``: the six of the target an end-effector that is a tree link (a serial arm's tool) is
+  welded to, the same way;
+- ``element``: the r compliant directions of every structural element (Eq. 3.12): the part of
+  the tree downstream of the element's frame F is displaced by F exp(U eta) F^-1, eta in the
+  exponential chart, energy 1/2 eta^T K_eta eta with K_eta = (U^T C U)^-1;
+- ``pair``: the rotations a ball (point) closure leaves free, about the world axes through the
+  closure's point, on its first frame's side.
 
-- the pair a ball (point) closure leaves free at the chain's tip: rotations about the world axes
-  x, y, z (about z) through the tip point, without stiffness, after every other coordinate.
+They hang on a tree of *nodes* (:class:`Node`): a Pinocchio joint, an element, a target, a pair.
+A coordinate moves everything on the nodes below its own (an element also its own later
+coordinates), so the twist t_k of coordinate k turns with every coordinate l above it,
+d t_k / d y_l = [t_l, t_k] (the product of exponentials). A frame sits on a node: closure frames,
+the end-effectors' reference frames, each massive body's centre of mass (a link's mass sits above
+the elements on it).
 
-The bodies are the base (fixed), the end-effectors and, in a PM2E, the other terminal links. Each
-chain closes on its end body (``<pm2e:loop>``; a serial arm's chain on its end-effector target).
-In equilibrium, with Lambda_k the wrench transmitted through coordinate k (the wrench lambda the chain
-applies on its end body, minus the weights of the links downstream of k, all at the world origin),
-every coordinate k of every chain balances
+A structural element sits in a chain (:func:`pm2e_pin.model.elements.chain_items` orders them):
+before the joint that follows it, or at the chain's end, before the frame the chain closes with;
+an element whose frame is on the chain's end body is taken at the same place relative to the
+closure on the chain's side (the same deformation in the loop).
 
-    Lambda_k . t_k = tau_k                                     (Eq. 2.12, one coordinate at a time)
-
-with t_k its twist (world origin) and tau_k = -dU/dy_k plus given joint torques; every free body
-balances the wrenches of its chains and its weight. Nothing is assumed about the constrained
-directions: the wrenches there follow from compatibility of the elements.
-
-This module gives the model's coordinates (:class:`ElasticLayout`) and a state
-(:class:`ElasticState`: joint values, element deformations, chain wrenches) with its deformed
-kinematics (:func:`deformed_kinematics`); :mod:`.equilibrium` writes its equilibrium equations and
-solves them, :mod:`.tangent` differentiates them.
+This module gives the model's coordinates (:class:`ElasticModel`, cached per mechanism and options)
+and the deformed kinematics of a stack of states (:func:`deformed_kinematics`);
+:mod:`.equilibrium` writes the equilibrium equations, solves them and takes their tangent.
 """
 from __future__ import annotations
 
 import weakref
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from functools import cached_property
 
 import numpy as np
 import pinocchio as pin
 
-from ..kinematics.assembly import Configuration
 from ..kinematics.screws import from_pinocchio
-from ..kinematics.stacked import adjoint_to, exps, right_jacobians, se3_inverses, skew
+from ..kinematics.stacked import adjoint_to, cross, exps, right_jacobians, se3_inverses
 from ..labelled import analysis_rows
 from ..model.elements import StructuralElement, chain_items
 from ..model.mechanism import Mechanism
@@ -55,280 +52,283 @@ from .structural import element_carrier, element_placement
 #: the compliance of an element below this fraction of its largest is a rigid direction
 RIGID_DIRECTION = 1e-12
 ORIGIN = np.zeros(3)
+PAIR_AXES = {3: (0, 1, 2), 1: (2,), 0: ()}  # a ball's rotations about x y z; a planar point's about z
 
 
-# ----------------------------------------------------------------------------- layout
+@dataclass(frozen=True)
+class Node:
+    """A node of the model's tree: what it is and the node above it (-1: the base)."""
+
+    kind: str  # "joint", "element", "target", "pair"
+    parent: int
+    ref: object  # joint id | element index | end-effector name | closure index
 
 
 @dataclass(frozen=True, eq=False)
-class ElementCoordinates:
+class Element:
     """A structural element as coordinates of the elastic model."""
 
     element: StructuralElement
     U: np.ndarray  # 6 x r: the compliant directions (element frame, thesis order)
     stiffness: np.ndarray  # r x r: K_eta = (U^T C U)^-1
-    on_end_body: bool  # its frame is on the chain's end body, not on a chain link or the start body
+    chain: int  # the chain it sits in
+    on_end_body: bool  # its frame is on the chain's end body
+    first: int  # its first coordinate
 
     @property
     def size(self) -> int:
         return self.U.shape[1]
 
 
-@dataclass(frozen=True, eq=False)
-class ChainLayout:
-    """The coordinates of one chain, in order from its start body: joints and elements."""
+@dataclass(frozen=True)
+class Closure:
+    """A closure: frame ``a`` (on node ``a_node``) meets frame ``b`` (on ``b_node``); ``b`` is a
+    Pinocchio frame id, or None for an end-effector target (``target``, its node)."""
 
-    chain: Chain
-    items: tuple  # ("joint", k), ("element", ElementCoordinates) or ("pair", axis 0..2) of a ball/point closure
-    offsets: tuple  # first coordinate of each item
-    n: int  # number of coordinates
-    item_of: np.ndarray  # item index of each coordinate
-    joint_coordinate: tuple  # coordinate index of each real joint (chain order)
-
-    @cached_property
-    def elements(self) -> list[tuple[int, ElementCoordinates]]:
-        return [(i, it) for i, (kind, it) in enumerate(self.items) if kind == "element"]
-
-    @cached_property
-    def upstream(self) -> np.ndarray:
-        """1 where coordinate l moves coordinate k's twist ([k, l]: l's item upstream of k's, or the same
-        element), else 0 (n x n)."""
-        return (self.item_of[None, :] <= self.item_of[:, None]).astype(float)
-
-    @cached_property
-    def stiffness(self) -> np.ndarray:
-        """H = -d tau / dy: the joints' spring stiffnesses (Eq. 2.27) and the elements' K_eta (Eq. 3.12), n x n."""
-        H = np.zeros((self.n, self.n))
-        for i, (kind, it) in enumerate(self.items):
-            o = self.offsets[i]
-            if kind == "joint":
-                j = self.chain.joints[it]
-                H[o, o] = j.role.stiffness if j.role.elastic else 0.0
-            elif kind == "element":
-                H[o:o + it.size, o:o + it.size] = it.stiffness
-        return H
+    name: str
+    a: int
+    a_node: int
+    b: int | None
+    b_node: int
+    chain: int  # the chain it closes (-1: none)
+    pair_dofs: int  # rotations left free at the point (ball: 3, planar point: 1)
+    pair: int  # first coordinate of its pair, or -1
+    target: str | None = None  # the end-effector whose target frame b is
 
 
 @dataclass(frozen=True, eq=False)
-class ElasticLayout:
-    """The elastic model's coordinates for one mechanism, one set of options (cached with the
-    mechanism, which it refers to weakly so that the cache does not keep it alive)."""
+class ElasticModel:
+    """The elastic model's coordinates for one mechanism and one set of options (cached with the
+    mechanism, which it refers to weakly, so that the cache does not keep it alive)."""
 
-    mechanism: weakref.ReferenceType  # to the Mechanism
-    chains: tuple  # ChainLayout, in the mechanism's chain order
+    mechanism: weakref.ReferenceType
     structural: bool
     torsion: str | None
     rows: tuple  # the analysis rows (planar: rz x y)
-
-    @property
-    def size(self) -> int:
-        return sum(c.n for c in self.chains)
-
-    @cached_property
-    def row_slice(self) -> slice:
-        """The analysis rows as a slice of a 6-vector (they are contiguous: rz x y, or all six)."""
-        assert self.rows == tuple(range(self.rows[0], self.rows[-1] + 1))
-        return slice(self.rows[0], self.rows[-1] + 1)
-
-    @cached_property
-    def stiffest(self) -> float:
-        """The largest joint stiffness or element stiffness (N m/rad, N/m): a scale for residuals."""
-        values = [j.role.stiffness for c in self.chains for j in c.chain.joints if j.role.elastic]
-        values += [float(np.abs(ec.stiffness).max()) for c in self.chains for _, ec in c.elements]
-        return max(values, default=0.0)
-
-    def chain(self, name: str) -> ChainLayout:
-        return next(c for c in self.chains if c.chain.name == name)
+    nodes: tuple  # Node
+    node_of_joint: dict  # Pinocchio joint id -> node
+    kind: tuple  # per coordinate: "joint", "body", "target", "element", "pair"
+    node: np.ndarray  # per coordinate, its node
+    joint_coordinate: dict  # 1-DoF joint name -> its coordinate
+    joints: tuple  # (coordinate, joint id, idx_q, idx_v) of every 1-DoF joint
+    bodies: dict  # floating joint id -> its first coordinate
+    targets: dict  # end-effector name -> (its node, its first coordinate)
+    elements: tuple  # Element
+    closures: tuple  # Closure
+    weights: tuple  # (node, joint id) of every massive Pinocchio body (its COM on the joint's node)
+    ee_nodes: dict  # end-effector name -> node of its body (floating joint or target)
 
     @property
     def mech(self) -> Mechanism:
         mech = self.mechanism()
         if mech is None:
-            raise ReferenceError("the mechanism of this elastic layout no longer exists (keep the Mechanism "
-                                 "while using a result's equilibrium state)")
+            raise ReferenceError("the mechanism of this elastic model no longer exists")
         return mech
 
-    @cached_property
-    def plan(self) -> KinematicPlan:
-        return _kinematic_plan(self)
+    @property
+    def n(self) -> int:
+        return len(self.kind)
+
+    @property
+    def m(self) -> int:
+        return len(self.rows)
 
     @cached_property
-    def systems(self) -> dict:
-        """The equilibrium problems on these coordinates (:func:`~.equilibrium.system` caches them here)."""
+    def row_slice(self) -> slice:
+        return slice(self.rows[0], self.rows[-1] + 1)
+
+    @cached_property
+    def ancestry(self) -> np.ndarray:
+        """[a, b] True where node b is node a or above it (nodes x nodes)."""
+        N = len(self.nodes)
+        out = np.eye(N, dtype=bool)
+        for a in range(N):
+            b = self.nodes[a].parent
+            while b >= 0:
+                out[a, b] = True
+                b = self.nodes[b].parent
+        return out
+
+    @cached_property
+    def moves(self) -> np.ndarray:
+        """[node, k] 1 where coordinate k moves what sits on the node (nodes + 1 x coordinates; the
+        last row, node -1, is the base, which nothing moves)."""
+        return np.vstack((self.ancestry[:, self.node].astype(float), np.zeros((1, self.n))))
+
+    @cached_property
+    def upstream(self) -> np.ndarray:
+        """[k, l] 1 where coordinate l turns coordinate k's twist: l's node strictly above k's, or the
+        same element (n x n)."""
+        A = self.ancestry[np.ix_(self.node, self.node)].copy()
+        same = self.node[:, None] == self.node[None, :]
+        element = np.array([k == "element" for k in self.kind])
+        A[same & ~(element[:, None] & element[None, :])] = False
+        return A.astype(float)
+
+    @cached_property
+    def stiffness(self) -> np.ndarray:
+        """H = -d tau / dy of the springs: joints (Eq. 2.27) and elements (Eq. 3.12), n x n."""
+        H = np.zeros((self.n, self.n))
+        roles = self._roles
+        for name, k in self.joint_coordinate.items():
+            role = roles.get(name)
+            if role is not None and role.elastic:
+                H[k, k] = role.stiffness
+        for e in self.elements:
+            s = slice(e.first, e.first + e.size)
+            H[s, s] = e.stiffness
+        return H
+
+    @cached_property
+    def _roles(self) -> dict:
+        return {j.name: j.role for c in self.mech.chains for j in c.joints}
+
+    @cached_property
+    def element_coordinates(self) -> np.ndarray:
+        return np.array([e.first + a for e in self.elements for a in range(e.size)], dtype=int)
+
+    @cached_property
+    def stiffest(self) -> float:
+        """The largest joint or element stiffness (N m/rad, N/m): a scale for residuals."""
+        values = [r.stiffness for r in self._roles.values() if r is not None and r.elastic]
+        values += [float(np.abs(e.stiffness).max()) for e in self.elements]
+        return max(values, default=0.0)
+
+    @cached_property
+    def element_plan(self) -> ElementPlan:
+        return _element_plan(self)
+
+    @cached_property
+    def cache(self) -> dict:
+        """Per kind of problem, its equations' constant parts (:mod:`.equilibrium` fills it)."""
         return {}
 
 
 @dataclass(frozen=True, eq=False)
-class KinematicPlan:
-    """Where every chain's joints and elements sit among the stacked coordinates of all chains (the
-    chains' coordinates one after the other), so that :func:`deformed_kinematics` computes them for
-    the whole mechanism at once."""
+class ElementPlan:
+    """Where the elements sit, for computing all of them for a stack at once."""
 
-    chain_columns: tuple  # per chain: the slice of its coordinates
-    joint_ids: np.ndarray  # Pinocchio joint of every real joint (chain order, chain after chain)
-    joint_v: np.ndarray  # its velocity index
-    joint_columns: np.ndarray  # its column
-    joint_after: np.ndarray  # the element whose displacement it follows (its chain's last one upstream; ne: none)
-    weights: tuple  # (joint index, chain index, item index, mass, COM in the joint's frame) of massive links
-    carriers: tuple  # per element: (True, frame id) for a frame, (False, joint id) for a joint's parent side
+    carriers: tuple  # per element: (True, frame id) or (False, joint id)
     local: np.ndarray  # ne x 4 x 4: each element's frame on its carrier
-    element_chain: np.ndarray  # the chain of each element
-    on_end_body: np.ndarray  # the elements whose frame is on their chain's end body
-    previous: np.ndarray  # the element before it in its chain (ne: none)
-    levels: tuple  # the elements that are first in their chain, second, ...
-    pairs: tuple  # (chain, coordinate, world axis) of every coordinate of a ball or point closure's pair
-    element_columns: tuple  # the slice of its coordinates
-    last_element: np.ndarray  # per chain: its last element (ne: none)
-    chain_index: dict  # chain name -> its index
-    U: np.ndarray  # ne x 6 x 6: each element's compliant directions, padded with zero columns
-    element_coordinates: tuple  # (coordinate, element, column of U) of every element coordinate
-    element_blocks: tuple  # (coordinate k, coordinate l, element, a, b) of every entry of the elements' r x r blocks
-    U_stacked: np.ndarray  # 6 ne x (elements' coordinates): the U of every element, block-diagonal
-    element_slices: tuple  # (element name, the slice of its coordinates among all elements' stacked), layout order
-    element_first: np.ndarray  # each element's first coordinate
-    identities: np.ndarray  # ne + 1 identity placements (4 x 4)
+    previous: np.ndarray  # the element above it (ne: none)
+    levels: tuple  # the elements with no element above, one above, ...
+    deformation_of_node: np.ndarray  # per node (and -1, the base, last), the element whose product D moves it (ne: none)
+    U: np.ndarray  # ne x 6 x 6, padded with zero columns
+    coordinates: tuple  # (coordinate, element, column of U) of every element coordinate
 
 
-def _kinematic_plan(layout: ElasticLayout) -> KinematicPlan:
-    model = layout.mech.model
-    cols, ids, vs, jcols, after, weights = [], [], [], [], [], []
-    carriers, local, echain, first, ecols, last, Us = [], [], [], [], [], [], []
-    start = 0
-    for c, cl in enumerate(layout.chains):
-        cols.append(slice(start, start + cl.n))
-        previous = None
-        for i, (kind, it) in enumerate(cl.items):
-            o = start + cl.offsets[i]
-            if kind == "joint":
-                j = cl.chain.joints[it]
-                inertia = model.inertias[j.joint_id]
-                if inertia.mass > 0:
-                    weights.append((len(ids), c, i, float(inertia.mass), np.array(inertia.lever)))
-                ids.append(j.joint_id)
-                vs.append(j.idx_v)
-                jcols.append(o)
-                after.append(previous)
-            elif kind == "element":
-                el = it.element
-                carriers.append(element_carrier(model, el))
-                Us.append(np.pad(it.U, ((0, 0), (0, 6 - it.size))))
-                local.append(el.placement.homogeneous)
-                echain.append(c)
-                first.append(previous is None)
-                ecols.append(slice(o, o + it.size))
-                previous = len(local) - 1
-        last.append(previous)
-        start += cl.n
-    ne = len(local)
-    ne = len(local)
-    pairs = tuple((c, cols[c].start + cl.offsets[i], it) for c, cl in enumerate(layout.chains)
-                  for i, (kind, it) in enumerate(cl.items) if kind == "pair")
-    return KinematicPlan(
-        chain_columns=tuple(cols), joint_ids=np.array(ids, dtype=int), joint_v=np.array(vs, dtype=int),
-        joint_columns=np.array(jcols, dtype=int),
-        joint_after=np.array([ne if a is None else a for a in after], dtype=int),
-        weights=tuple(weights), carriers=tuple(carriers), local=np.array(local).reshape(-1, 4, 4),
-        element_chain=np.array(echain, dtype=int),
-        on_end_body=np.flatnonzero([ec.on_end_body for cl in layout.chains for _, ec in cl.elements]),
-        previous=np.array([ne if f else e - 1 for e, f in enumerate(first)], dtype=int), levels=_levels(first),
-        pairs=pairs, element_columns=tuple(ecols),
-        last_element=np.array([ne if a is None else a for a in last], dtype=int),
-        chain_index={cl.chain.name: c for c, cl in enumerate(layout.chains)},
-        U=np.array(Us).reshape(-1, 6, 6),
-        element_coordinates=_indices([(c.start + a, e, a) for e, c in enumerate(ecols) for a in _span(c)], 3),
-        element_blocks=_indices([(c.start + a, c.start + b, e, a, b) for e, c in enumerate(ecols)
-                                 for a in _span(c) for b in _span(c)], 5),
-        U_stacked=block_diagonal([U[:, :c.stop - c.start] for U, c in zip(Us, ecols)]),
-        element_slices=_element_slices(layout),
-        element_first=np.array([c.start for c in ecols], dtype=int),
-        identities=np.broadcast_to(np.eye(4), (ne + 1, 4, 4)).copy())
+_MODELS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 
-def _element_slices(layout: ElasticLayout) -> tuple:
-    """(element name, the slice of its coordinates among all elements' coordinates stacked)."""
-    out, start = [], 0
-    for cl in layout.chains:
-        for _, ec in cl.elements:
-            out.append((ec.element.name, slice(start, start + ec.size)))
-            start += ec.size
-    return tuple(out)
-
-
-def block_diagonal(blocks: list) -> np.ndarray:
-    """The matrices of ``blocks`` along the diagonal of one matrix (zeros elsewhere)."""
-    out = np.zeros((sum(b.shape[0] for b in blocks), sum(b.shape[1] for b in blocks)))
-    r = c = 0
-    for b in blocks:
-        out[r:r + b.shape[0], c:c + b.shape[1]] = b
-        r, c = r + b.shape[0], c + b.shape[1]
-    return out
-
-
-def _levels(first: list) -> tuple:
-    """The elements by their place in their chain (its first elements, its second, ...)."""
-    place = []
-    for e, f in enumerate(first):
-        place.append(0 if f else place[e - 1] + 1)
-    return tuple(np.flatnonzero(np.array(place) == p) for p in range(max(place, default=-1) + 1))
-
-
-def _span(cols: slice) -> range:
-    return range(cols.stop - cols.start)
-
-
-def _indices(rows: list, width: int) -> tuple:
-    """Columns of integer index arrays from a list of index tuples."""
-    table = np.array(rows, dtype=int).reshape(-1, width)
-    return tuple(table[:, i] for i in range(width))
-
-
-_LAYOUTS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
-
-
-def elastic_layout(mech: Mechanism, structural: bool = True, torsion: str | None = None) -> ElasticLayout:
-    """The coordinates of the elastic model (cached per mechanism and options).
-
-    A chain may have fewer coordinates than the analysis space (a lower-mobility chain without
-    structural compliance): it is then rigid in its constrained directions, which a free body at
-    one of its ends can follow (:func:`pm2e_pin.statics.equilibrium.system` refuses it between two
-    held bodies).
-    """
+def elastic_model(mech: Mechanism, structural: bool = True, torsion: str | None = None) -> ElasticModel:
+    """The coordinates of the elastic model (cached per mechanism and options)."""
+    cache = _MODELS.setdefault(mech, {})
     key = (structural, torsion)
-    cache = _LAYOUTS.setdefault(mech, {})
     if key not in cache:
-        cache[key] = _layout(mech, structural, torsion)
+        cache[key] = _build(mech, structural, torsion)
     return cache[key]
 
 
-def _layout(mech: Mechanism, structural: bool, torsion) -> ElasticLayout:
+def _build(mech: Mechanism, structural: bool, torsion) -> ElasticModel:
+    model = mech.model
     rows = tuple(analysis_rows(mech.planar))
-    chains = []
-    for chain in mech.chains:
+    nodes: list[Node] = []
+    node_of_joint: dict[int, int] = {}
+    # the elements of each chain, keyed by the joint they sit before (None: the chain's end)
+    before: dict[int, list] = {}
+    at_end: dict[int, list] = {}
+    for c, chain in enumerate(mech.chains):
         elements = mech.elements_of(chain) if structural else ()
-        items, offsets, item_of, joint_coordinate, n = [], [], [], [], 0
-        pair = [("pair", a) for a in ((0, 1, 2) if chain.pair_dofs == 3 else (2,) if chain.pair_dofs else ())]
-        for kind, it in chain_items(mech.model, chain, elements) + pair:
-            offsets.append(n)
-            if kind in ("joint", "pair"):
-                items.append((kind, it))
-                if kind == "joint":
-                    joint_coordinate.append(n)
-                item_of.append(len(items) - 1)
-                n += 1
+        pending = []
+        for kind, it in chain_items(model, chain, elements):
+            if kind == "joint":
+                before[chain.joints[it].joint_id] = [(c, el) for el in pending]
+                pending = []
             else:
-                ec = _element_coordinates(mech, chain, it, torsion, rows)
-                items.append(("element", ec))
-                item_of += [len(items) - 1] * ec.size
-                n += ec.size
-        layout = ChainLayout(chain, tuple(items), tuple(offsets), n, np.array(item_of, dtype=int),
-                             tuple(joint_coordinate))
-        chains.append(layout)
-    return ElasticLayout(weakref.ref(mech), tuple(chains), structural, torsion, rows)
+                pending.append(it)
+        at_end[c] = pending
+    element_specs = []  # (element, chain, node)
+
+    def add(kind, parent, ref) -> int:
+        nodes.append(Node(kind, parent, ref))
+        return len(nodes) - 1
+
+    for jid in range(1, model.njoints):  # Pinocchio's order: a parent before its children
+        parent = node_of_joint.get(model.parents[jid], -1)
+        for c, el in before.get(jid, ()):
+            parent = add("element", parent, len(element_specs))
+            element_specs.append((el, c, parent))
+        node_of_joint[jid] = add("joint", parent, jid)
+    bodies = {b.joint_id: b for b in mech.bodies.values() if not b.is_base}
+    ee_nodes, targets_nodes = {}, {}
+    for name, ee in mech.end_effectors.items():
+        body = mech.bodies.get(ee.link)
+        if body is not None:
+            ee_nodes[name] = node_of_joint.get(body.joint_id, -1)
+        else:
+            ee_nodes[name] = targets_nodes[name] = add("target", -1, name)
+    closures = []
+    for c, chain in enumerate(mech.chains):
+        a_node = node_of_joint[chain.tip_joint]
+        for el in at_end[c]:
+            a_node = add("element", a_node, len(element_specs))
+            element_specs.append((el, c, a_node))
+        pair_dofs = chain.pair_dofs
+        if pair_dofs:
+            a_node = add("pair", a_node, len(closures))
+        if chain.end_frame is not None:
+            b, b_node, target = chain.end_frame, node_of_joint.get(model.frames[chain.end_frame].parentJoint, -1), None
+        else:
+            target = next(n for n, e in mech.end_effectors.items() if e.link == chain.end)
+            b, b_node = None, targets_nodes[target]
+        closures.append(Closure(chain.loop.name if chain.loop is not None else chain.name, chain.tip_frame, a_node,
+                                b, b_node, c, pair_dofs, -1, target))
+    # the coordinates, node by node
+    kind, node_of, joint_coordinate, joints, body_first, target_first, elements = [], [], {}, [], {}, {}, []
+    pair_first = {}
+    for i, nd in enumerate(nodes):
+        k = len(kind)
+        if nd.kind == "joint":
+            jid = nd.ref
+            if jid in bodies:
+                body_first[jid] = k
+                kind += ["body"] * 6
+                node_of += [i] * 6
+            else:
+                name = model.names[jid]
+                joint_coordinate[name] = k
+                joints.append((k, jid, model.idx_qs[jid], model.idx_vs[jid]))
+                kind.append("joint")
+                node_of.append(i)
+        elif nd.kind == "target":
+            target_first[nd.ref] = (i, k)
+            kind += ["target"] * 6
+            node_of += [i] * 6
+        elif nd.kind == "element":
+            el, c, _ = element_specs[nd.ref]
+            chain = mech.chains[c]
+            U, K = _element_coordinates(mech, el, torsion, rows)
+            elements.append(Element(el, U, K, c, _on_end_body(mech, chain, el), k))
+            kind += ["element"] * U.shape[1]
+            node_of += [i] * U.shape[1]
+        else:  # a pair
+            closure = closures[nd.ref]
+            pair_first[nd.ref] = k
+            kind += ["pair"] * closure.pair_dofs
+            node_of += [i] * closure.pair_dofs
+    from dataclasses import replace
+    closures = tuple(replace(cl, pair=pair_first.get(i, -1)) for i, cl in enumerate(closures))
+    weights = tuple((node_of_joint[jid], jid) for jid in range(1, model.njoints) if model.inertias[jid].mass > 0)
+    return ElasticModel(weakref.ref(mech), structural, torsion, rows, tuple(nodes), node_of_joint, tuple(kind),
+                     np.array(node_of, dtype=int), joint_coordinate, tuple(joints), body_first, target_first,
+                     tuple(elements), closures, weights, ee_nodes)
 
 
-def _element_coordinates(mech: Mechanism, chain: Chain, el: StructuralElement, torsion, rows) -> ElementCoordinates:
+def _element_coordinates(mech: Mechanism, el: StructuralElement, torsion, rows) -> tuple[np.ndarray, np.ndarray]:
+    """U (the compliant directions) and K_eta of an element (Eq. 3.12); a planar analysis keeps the
+    in-plane deformations only."""
     C = el.compliance(torsion)
-    if mech.planar:  # in-plane deformations only, as a planar analysis keeps the rows rz x y
+    if mech.planar:
         data = pin.Data(mech.model)
         pin.framesForwardKinematics(mech.model, data, pin.neutral(mech.model))
         R = element_placement(mech.model, data, el).rotation
@@ -337,8 +337,7 @@ def _element_coordinates(mech: Mechanism, chain: Chain, el: StructuralElement, t
         basis = np.eye(6)
     w, V = np.linalg.eigh(basis.T @ C @ basis)
     keep = w > RIGID_DIRECTION * w.max()
-    U = basis @ V[:, keep]
-    return ElementCoordinates(el, U, np.diag(1.0 / w[keep]), _on_end_body(mech, chain, el))
+    return basis @ V[:, keep], np.diag(1.0 / w[keep])
 
 
 def _on_end_body(mech: Mechanism, chain: Chain, el: StructuralElement) -> bool:
@@ -349,77 +348,103 @@ def _on_end_body(mech: Mechanism, chain: Chain, el: StructuralElement) -> bool:
     return carrier not in chain_joints
 
 
-# ----------------------------------------------------------------------------- state
+def _element_plan(em: ElasticModel) -> ElementPlan:
+    model = em.mech.model
+    ne = len(em.elements)
+    node_element = {}
+    for i, nd in enumerate(em.nodes):
+        if nd.kind == "element":
+            node_element[i] = nd.ref
+    deformation = np.full(len(em.nodes) + 1, ne, dtype=int)  # the nearest element at or above each node (-1: base)
+    for i, nd in enumerate(em.nodes):  # a parent comes before its children
+        deformation[i] = node_element[i] if i in node_element else deformation[nd.parent]
+    previous = np.array([deformation[em.nodes[i].parent] for i in sorted(node_element, key=node_element.get)],
+                        dtype=int).reshape(-1)
+    depth = np.zeros(ne, dtype=int)
+    for e in range(ne):
+        depth[e] = 0 if previous[e] == ne else depth[previous[e]] + 1
+    levels = tuple(np.flatnonzero(depth == d) for d in range(int(depth.max(initial=-1)) + 1))
+    U = np.array([np.pad(e.U, ((0, 0), (0, 6 - e.size))) for e in em.elements]).reshape(-1, 6, 6)
+    coords = [(e.first + a, i, a) for i, e in enumerate(em.elements) for a in range(e.size)]
+    table = np.array(coords, dtype=int).reshape(-1, 3)
+    return ElementPlan(tuple(element_carrier(model, e.element) for e in em.elements),
+                       np.array([e.element.placement.homogeneous for e in em.elements]).reshape(-1, 4, 4),
+                       previous, levels, deformation, U, tuple(table[:, i] for i in range(3)))
+
+
+# ----------------------------------------------------------------------------- states
 
 
 @dataclass(frozen=True, eq=False)
 class ElasticState:
-    """A state of the elastic model: the configuration (joint values, body placements), every
-    element's deformation eta and every chain's wrench lambda on its end body (world origin). Its
-    dicts are not to be changed once it is made (its stacked deformations are cached): a new state
-    is made with :func:`dataclasses.replace`."""
+    """States of the elastic model for a stack of N poses: the tree's joint values, every element's
+    deformation, every closure's wrench (world origin, thesis order) and pair rotation, every
+    end-effector target's placement. Not changed once made."""
 
-    layout: ElasticLayout
-    cfg: Configuration  # q: joints and bodies; ee: the end-effector placements
-    eta: dict = field(default_factory=dict)  # element name -> eta (r)
-    wrenches: dict = field(default_factory=dict)  # chain name -> lambda (6, thesis order, world origin)
-    pairs: dict = field(default_factory=dict)  # chain name -> rotation (3x3, world) of its closure's pair
+    q: np.ndarray  # N x nq
+    eta: np.ndarray  # N x (element coordinates)
+    lam: np.ndarray  # N x closures x 6
+    pairs: np.ndarray  # N x closures x 3 x 3 (identity for a closure without a pair)
+    targets: np.ndarray  # N x targets x 4 x 4 (the model's order of targets)
 
-    @classmethod
-    def from_stacked(cls, layout: ElasticLayout, cfg: Configuration, coordinates: np.ndarray, lambdas: np.ndarray,
-                     pairs: dict) -> ElasticState:
-        """A state from its elements' coordinates and its chain wrenches stacked
-        (:attr:`deformation_coordinates`, :attr:`chain_wrenches`, which it keeps)."""
-        eta = {name: coordinates[cols] for name, cols in layout.plan.element_slices}  # views of coordinates
-        state = cls(layout, cfg, eta, {cl.chain.name: w for cl, w in zip(layout.chains, lambdas)}, pairs)
-        # the cached properties, already known (a cached_property keeps its value in the instance's __dict__;
-        # the arrays are shared with eta and wrenches, which is safe as a state is not changed once made)
-        state.__dict__["deformation_coordinates"] = coordinates
-        state.__dict__["chain_wrenches"] = lambdas
-        return state
+    @property
+    def size(self) -> int:
+        return len(self.q)
 
-    @cached_property
-    def chain_wrenches(self) -> np.ndarray:
-        """lambda of every chain, stacked in the layout's order (chains x 6)."""
-        return np.array([self.wrenches[cl.chain.name] for cl in self.layout.chains]).reshape(-1, 6)
-
-    @cached_property
-    def deformation_coordinates(self) -> np.ndarray:
-        """eta of every element, stacked in the layout's order (chain after chain)."""
-        slices = self.layout.plan.element_slices
-        return np.concatenate([self.eta[name] for name, _ in slices]) if slices else np.zeros(0)
-
-    @cached_property
-    def deformations(self) -> np.ndarray:
-        """delta = U eta of every element, in the layout's order (n_elements x 6)."""
-        return (self.layout.plan.U_stacked @ self.deformation_coordinates).reshape(-1, 6)
-
-    def deformation(self, name: str) -> np.ndarray:
-        """delta = U eta of an element (6, its frame, thesis order)."""
-        for c in self.layout.chains:
-            for _, ec in c.elements:
-                if ec.element.name == name:
-                    return ec.U @ self.eta[name]
-        raise KeyError(name)
+    def take(self, idx) -> ElasticState:
+        return ElasticState(self.q[idx], self.eta[idx], self.lam[idx], self.pairs[idx], self.targets[idx])
 
 
-def rigid_state(layout: ElasticLayout, cfg: Configuration) -> ElasticState:
-    """The undeformed state at a configuration (no chain wrench yet); a closure's pair turns the
-    chain's tip onto its end body's frame."""
-    eta = {ec.element.name: np.zeros(ec.size) for c in layout.chains for _, ec in c.elements}
-    pairs = {}
-    model = layout.mech.model
-    if any(c.chain.pair_dofs for c in layout.chains):
+def rigid_states(em: ElasticModel, cfgs: list) -> ElasticState:
+    """The undeformed states at assembled configurations (no closure wrench yet): a ball (point)
+    closure's pair turns its a frame onto its b frame (a point: the in-plane turn only)."""
+    mech = em.mech
+    model = mech.model
+    N, nc = len(cfgs), len(em.closures)
+    pairs = np.broadcast_to(np.eye(3), (N, nc, 3, 3)).copy()
+    if any(cl.pair_dofs for cl in em.closures):
         data = pin.Data(model)
-        pin.framesForwardKinematics(model, data, cfg.q)
-        for c in layout.chains:
-            if c.chain.pair_dofs:
-                R = _goal(layout.mech, cfg, data, c.chain).rotation @ data.oMf[c.chain.tip_frame].rotation.T
-                if c.chain.pair_dofs == 1:  # a revolute about z: keep only the in-plane turn
+        for n, cfg in enumerate(cfgs):
+            pin.framesForwardKinematics(model, data, cfg.q)
+            for i, cl in enumerate(em.closures):
+                if not cl.pair_dofs:
+                    continue
+                goal = cfg.ee[cl.target] if cl.b is None else data.oMf[cl.b]
+                R = goal.rotation @ data.oMf[cl.a].rotation.T
+                if cl.pair_dofs == 1:  # a revolute about z: keep only the in-plane turn
                     a = np.arctan2(R[1, 0], R[0, 0])
                     R = np.array([[np.cos(a), -np.sin(a), 0.0], [np.sin(a), np.cos(a), 0.0], [0.0, 0.0, 1.0]])
-                pairs[c.chain.name] = R
-    return ElasticState(layout, cfg, eta, {c.chain.name: np.zeros(6) for c in layout.chains}, pairs)
+                pairs[n, i] = R
+    targets = np.array([[cfg.ee[name].homogeneous for name in em.targets] for cfg in cfgs]).reshape(N, -1, 4, 4)
+    ne = sum(e.size for e in em.elements)
+    return ElasticState(np.array([cfg.q for cfg in cfgs]), np.zeros((N, ne)), np.zeros((N, nc, 6)), pairs, targets)
+
+
+def rest_values(mech: Mechanism, cfg) -> dict:
+    """Each elastic joint's rest value; a joint without one holds the value it has at ``cfg``."""
+    out = {}
+    for c in mech.chains:
+        for j in c.joints:
+            if j.role.elastic:
+                out[j.name] = j.role.rest if j.role.rest is not None else float(cfg.q[j.idx_q])
+    return out
+
+
+def rest_array(em: ElasticModel, rests: list) -> np.ndarray:
+    """The rest values (one dict per pose) at the joints' coordinates: N x n (zero elsewhere)."""
+    out = np.zeros((len(rests), em.n))
+    for n, rest in enumerate(rests):
+        for name, value in rest.items():
+            if name in em.joint_coordinate:
+                out[n, em.joint_coordinate[name]] = value
+    return out
+
+
+def chain_coordinates(em: ElasticModel, chain: int) -> int:
+    """How many coordinates chain ``chain`` has: its joints, its elements' and its closure's pair."""
+    mech = em.mech
+    count = len(mech.chains[chain].joints) + sum(e.size for e in em.elements if e.chain == chain)
+    return count + sum(cl.pair_dofs for cl in em.closures if cl.chain == chain)
 
 
 # ----------------------------------------------------------------------------- kinematics
@@ -427,150 +452,150 @@ def rigid_state(layout: ElasticLayout, cfg: Configuration) -> ElasticState:
 
 @dataclass(frozen=True, eq=False)
 class Kinematics:
-    """The deformed mechanism at a state, all at the world origin, thesis order, every chain's
-    coordinates stacked (:class:`KinematicPlan`): what the equilibrium equations need."""
+    """The deformed mechanism for a stack of states, at the world origin, thesis order."""
 
-    layout: ElasticLayout
-    twists: np.ndarray  # 6 x coordinates: t_k, the twist of each coordinate
-    closures: np.ndarray  # chains x 6: the twist taking each chain's end body frame to its tip (zero when closed)
-    weights: list  # with gravity, per massive link of the plan: (weight wrench w at the origin, force f, COM c)
-    element_adjoints: np.ndarray  # elements x 6 x 6: Ad of each one's downstream frame F_e exp(delta)
-
-    def chain_twists(self, name: str) -> np.ndarray:
-        """The twists of one chain's coordinates (6 x n)."""
-        plan = self.layout.plan
-        return self.twists[:, plan.chain_columns[plan.chain_index[name]]]
+    twists: np.ndarray  # N x 6 x n: t_k of each coordinate
+    closures: np.ndarray  # N x closures x 6: the twist taking each closure's b frame to its a frame (0: closed)
+    coms: np.ndarray  # N x weights x 3: each massive body's centre of mass
+    ee_placements: np.ndarray  # N x ees x 4 x 4: each end-effector body's placement (its floating joint or target)
+    element_adjoints: np.ndarray  # N x elements x 6 x 6: Ad of each one's downstream frame F_e exp(delta_e)
+    deformations: np.ndarray  # N x elements x 6: delta_e = U eta
 
 
 def _adjoints(H: np.ndarray) -> np.ndarray:
-    """The adjoint (to the world origin, thesis order) of each placement (N x 4 x 4)."""
-    return adjoint_to(H[:, :3, :3], H[:, :3, 3], ORIGIN)
+    """The adjoint (to the world origin, thesis order) of each placement (... x 4 x 4)."""
+    shape = H.shape[:-2]
+    H = H.reshape(-1, 4, 4)
+    return adjoint_to(H[:, :3, :3], H[:, :3, 3], ORIGIN).reshape(shape + (6, 6))
 
 
-def rigid_kinematics(model: pin.Model, data: pin.Data, q: np.ndarray) -> None:
-    """The rigid placements of every joint and frame at q and the joints' twists (world origin), into
-    ``data``."""
-    pin.computeJointJacobians(model, data, q)
-    pin.updateFramePlacements(model, data)
+def rigid_data(em: ElasticModel, q: np.ndarray, data: pin.Data) -> dict:
+    """Pinocchio's rigid kinematics of every pose of ``q`` (N x nq): the joints' twists (world origin,
+    thesis order), the placements of the joints and frames the model needs."""
+    model = em.mech.model
+    N = len(q)
+    joint_v = [j[3] for j in em.joints]
+    needed_joints = sorted({jid for _, jid in em.weights} | set(em.bodies)
+                           | {i for f, i in em.element_plan.carriers if not f})
+    needed_frames = sorted({cl.a for cl in em.closures} | {cl.b for cl in em.closures if cl.b is not None}
+                           | {i for f, i in em.element_plan.carriers if f})
+    J = np.empty((N, 6, len(joint_v)))
+    oMi = np.empty((N, len(needed_joints), 4, 4))
+    oMf = np.empty((N, len(needed_frames), 4, 4))
+    for n in range(N):
+        pin.computeJointJacobians(model, data, q[n])
+        pin.updateFramePlacements(model, data)
+        J[n] = data.J[:, joint_v]
+        for i, jid in enumerate(needed_joints):
+            oMi[n, i] = data.oMi[jid].homogeneous
+        for i, fid in enumerate(needed_frames):
+            oMf[n, i] = data.oMf[fid].homogeneous
+    J = J[:, [3, 4, 5, 0, 1, 2]]  # thesis order
+    return {"J": J, "oMi": oMi, "joint_index": {j: i for i, j in enumerate(needed_joints)},
+            "oMf": oMf, "frame_index": {f: i for i, f in enumerate(needed_frames)}}
 
 
-def deformed_kinematics(state: ElasticState, data: pin.Data, gravity: np.ndarray | None = None) -> Kinematics:
-    """The deformed mechanism at the state (:class:`Kinematics`).
+def deformed_kinematics(em: ElasticModel, state: ElasticState, rigid: dict) -> Kinematics:
+    """The deformed mechanism for the stack of states (:class:`Kinematics`), from Pinocchio's
+    rigid kinematics at ``state.q`` (:func:`rigid_data`).
 
-    ``data`` holds the rigid kinematics at ``state.cfg.q`` (:func:`rigid_kinematics`). An element
-    moves what is downstream of it by D_e = F_e exp(delta_e) F_e^-1 (F_e its frame at the rigid
-    placement), so a frame downstream of the elements e1, e2, ... is D_e1 D_e2 ... times its rigid
-    placement, and a joint's twist is the adjoint of that product applied to its rigid twist; an
-    element's twists are Ad(D F_e exp(delta_e)) J_r(delta_e) U (Eq. 3.12's directions), D the
-    product upstream of it. An element on the chain's end body is
-    taken on the chain's last link at the same place relative to the loop frame (the same
-    deformation: D_e does not depend on the side its frame is fixed to). All chains are computed
-    at once (:class:`KinematicPlan`).
+    An element moves what is below it by D_e = F_e exp(delta_e) F_e^-1 (F_e its frame at the rigid
+    placement), so a frame below the elements e1, e2, ... is D_e1 D_e2 ... times its rigid placement
+    and a joint's twist is the adjoint of that product applied to its rigid twist; an element's
+    twists are Ad(D F_e exp(delta_e)) J_r(delta_e) U, D the product above it.
     """
-    layout = state.layout
-    mech = layout.mech
-    plan = layout.plan
-    goals = [_goal(mech, state.cfg, data, cl.chain) for cl in layout.chains]
-    tips = [data.oMf[cl.chain.tip_frame] for cl in layout.chains]
-    T = np.empty((6, layout.size))
-    rigid = from_pinocchio(data.J[:, plan.joint_v]).T  # each joint's twist (world origin), rigid chain
-    ne = len(plan.local)
-    D = plan.identities.copy()  # D[e]: the product up to element e; D[ne] = I
-    Ad_down = np.zeros((0, 6, 6))
+    N, n = state.size, em.n
+    plan = em.element_plan
+    ne = len(em.elements)
+    ji, fi = rigid["joint_index"], rigid["frame_index"]
+    oMi, oMf = rigid["oMi"], rigid["oMf"]
+    T = np.zeros((N, 6, n))
+    D = np.broadcast_to(np.eye(4), (N, ne + 1, 4, 4)).copy()  # D[:, e]: the product down to element e; D[:, ne] = I
+    Ad_down = np.zeros((N, ne, 6, 6))
+    deltas = np.zeros((N, ne, 6))
     if ne:
-        deltas = state.deformations
-        undeformed = not deltas.any()  # the rigid assembly, where a solve starts: exp(0) = J_r(0) = I
-        carrier = np.array([(data.oMf[i] if frame else data.oMi[i]).homogeneous for frame, i in plan.carriers])
-        F = carrier @ plan.local
-        for e in plan.on_end_body:
-            c = plan.element_chain[e]  # on the last link, where the rigid chain's tip meets the loop frame
-            F[e] = (tips[c] * goals[c].inverse()).homogeneous @ F[e]
-        k, e, a = plan.element_coordinates
-        if undeformed:
-            Ad_down = _adjoints(F)
-            T[:, k] = (Ad_down @ plan.U)[e, :, a].T
-            T[:, plan.joint_columns] = rigid.T
+        deltas = np.einsum("eab,neb->nea", plan.U, _padded_eta(em, state.eta))
+        F = np.stack([(oMf[:, fi[i]] if frame else oMi[:, ji[i]]) for frame, i in plan.carriers], axis=1) @ plan.local
+        for e, el in enumerate(em.elements):
+            if el.on_end_body:  # taken on the chain's side, at the same place relative to the closure
+                cl = next(c for c in em.closures if c.chain == el.chain)
+                a, b = oMf[:, fi[cl.a]], oMf[:, fi[cl.b]]
+                F[:, e] = a @ se3_inverses(b) @ F[:, e]
+        flat = deltas.reshape(-1, 6)
+        E = exps(flat).reshape(N, ne, 4, 4)
+        G = F @ E @ se3_inverses(F.reshape(-1, 4, 4)).reshape(N, ne, 4, 4)
+        for level in plan.levels:
+            D[:, level] = D[:, plan.previous[level]] @ G[:, level]
+        Ad_down = _adjoints(D[:, :ne] @ F)
+        Jr = right_jacobians(flat).reshape(N, ne, 6, 6)
+        k, e, a = plan.coordinates
+        M = Ad_down @ Jr @ plan.U  # N x elements x 6 x 6: column a is the twist of the element's coordinate a
+        T[:, :, k] = M[:, e, :, a].transpose(1, 2, 0)  # (advanced indices first: coordinates x N x 6)
+    Ad_node = _adjoints(D)[:, plan.deformation_of_node]  # N x nodes x 6 x 6
+    # the 1-DoF joints: the adjoint of the product above them times their rigid twist
+    if em.joints:
+        kj = np.array([j[0] for j in em.joints], dtype=int)
+        nodes = em.node[kj]
+        T[:, :, kj] = np.einsum("njab,nbj->naj", Ad_node[:, nodes], rigid["J"])
+    for jid, k in em.bodies.items():  # a body's world twists, turned by the product above it
+        T[:, :, k:k + 6] = Ad_node[:, em.node_of_joint[jid]]
+    for _, (node, k) in em.targets.items():
+        T[:, :, k:k + 6] = np.eye(6)
+    # closures: the a frame (deformed, turned by its pair) relative to the b frame
+    def placed(frame, node):
+        return D[:, plan.deformation_of_node[node]] @ oMf[:, fi[frame]]
+    target_order = list(em.targets)
+    closures = np.zeros((N, len(em.closures), 6))
+    for i, cl in enumerate(em.closures):
+        a = placed(cl.a, cl.a_node)
+        if cl.pair_dofs:
+            p = a[:, :3, 3]
+            for j, axis in enumerate(PAIR_AXES[cl.pair_dofs]):
+                e = np.eye(3)[axis]
+                T[:, :3, cl.pair + j] = e
+                T[:, 3:, cl.pair + j] = cross(p, np.broadcast_to(e, p.shape))
+            a = a.copy()
+            a[:, :3, :3] = state.pairs[:, i] @ a[:, :3, :3]
+        b = state.targets[:, target_order.index(cl.target)] if cl.b is None else placed(cl.b, cl.b_node)
+        closures[:, i] = _relative_twists(a, b)
+    coms = np.zeros((N, len(em.weights), 3))
+    model = em.mech.model
+    for w, (node, jid) in enumerate(em.weights):
+        lever = np.append(model.inertias[jid].lever, 1.0)
+        c = oMi[:, ji[jid]] @ lever
+        coms[:, w] = (D[:, plan.deformation_of_node[node]] @ c[:, :, None])[:, :3, 0]
+    ees = []
+    for name, node in em.ee_nodes.items():
+        if name in em.targets:
+            ees.append(state.targets[:, target_order.index(name)])
         else:
-            E = exps(deltas)
-            G = F @ E @ se3_inverses(F)  # F exp(delta) F^-1
-            for level in plan.levels:  # the first element of every chain, then the second, ...
-                D[level] = D[plan.previous[level]] @ G[level]
-            Ad_down = _adjoints(D[:ne] @ F)  # D_e F_e = (the product upstream of e) F_e exp(delta_e)
-            T[:, k] = (Ad_down @ right_jacobians(deltas) @ plan.U)[e, :, a].T
-            T[:, plan.joint_columns] = (_adjoints(D)[plan.joint_after] @ rigid[:, :, None])[:, :, 0].T
-    else:
-        T[:, plan.joint_columns] = rigid.T
-    weights = []
-    if gravity is not None:
-        for jj, c, item, mass, lever in plan.weights:
-            com = (D[plan.joint_after[jj]] @ np.append(data.oMi[int(plan.joint_ids[jj])].act(lever), 1.0))[:3]
-            f = mass * gravity
-            weights.append((np.concatenate((np.cross(com, f), f)), f, com))
-    # each chain's deformed tip, relative to the frame it closes on: the closure log(goal^-1 tip), at the origin
-    tip_h = D[plan.last_element] @ np.array([t.homogeneous for t in tips])
-    for c, o, axis in plan.pairs:  # a rotation about a world axis through the tip point
-        T[:3, o], T[3:, o] = np.eye(3)[axis], np.cross(tip_h[c, :3, 3], np.eye(3)[axis])
-    for name, R in state.pairs.items():
-        c = plan.chain_index[name]
-        tip_h[c, :3, :3] = R @ tip_h[c, :3, :3]
-    closures = np.array([g.act(pin.log6(g.actInv(pin.SE3(h)))).vector for g, h in zip(goals, tip_h)])
-    closures = from_pinocchio(closures.T).T  # chain by chain: Pinocchio's SE3 ops beat stacked ones for a few chains
-    return Kinematics(layout, T, closures, weights, Ad_down)
+            body = em.mech.bodies[em.mech.end_effectors[name].link]
+            ees.append(D[:, plan.deformation_of_node[node]] @ oMi[:, ji[body.joint_id]])
+    ee = np.stack(ees, axis=1) if ees else np.zeros((N, 0, 4, 4))
+    return Kinematics(T, closures, coms, ee, Ad_down, deltas)
 
 
-def _goal(mech: Mechanism, cfg: Configuration, data: pin.Data, chain: Chain) -> pin.SE3:
-    """The frame the chain's tip closes on: its loop frame, or a serial arm's end-effector target."""
-    if chain.end_frame is not None:
-        return data.oMf[chain.end_frame]
-    return cfg.ee[next(n for n, e in mech.end_effectors.items() if e.link == chain.end)]
+def end_effector_placements(em: ElasticModel, state: ElasticState) -> np.ndarray:
+    """Each end-effector's placement in each state of the stack (N x ees x 4 x 4, the model's order)."""
+    return deformed_kinematics(em, state, rigid_data(em, state.q, pin.Data(em.mech.model))).ee_placements
 
 
-# ----------------------------------------------------------------------------- bodies
-
-
-@dataclass(frozen=True)
-class BodyRef:
-    """A body of the mechanism graph as the equations see it."""
-
-    name: str  # link name
-    joint_id: int  # its floating joint (0: the base, -1: a serial arm's end-effector target)
-    ee: str | None  # the end-effector it carries
-
-
-def graph_bodies(mech: Mechanism) -> dict:
-    """Every body chains start or end on: the base, floating bodies, a serial arm's end-effector."""
-    out = {b.name: BodyRef(b.name, b.joint_id, b.end_effector) for b in mech.bodies.values()}
-    for name, e in mech.end_effectors.items():
-        if e.link not in out:
-            out[e.link] = BodyRef(e.link, -1, name)
+def _padded_eta(em: ElasticModel, eta: np.ndarray) -> np.ndarray:
+    """The element coordinates (N x all elements' coordinates, element after element) as
+    N x elements x 6, zero past each element's size."""
+    out = np.zeros((len(eta), len(em.elements), 6))
+    start = 0
+    for i, e in enumerate(em.elements):
+        out[:, i, :e.size] = eta[:, start:start + e.size]
+        start += e.size
     return out
 
 
-def body_placement(mech: Mechanism, cfg: Configuration, data: pin.Data, body: BodyRef) -> pin.SE3:
-    if body.joint_id > 0:
-        return data.oMi[body.joint_id]
-    if body.joint_id == 0:
-        return pin.SE3.Identity()
-    return cfg.ee[body.ee]
-
-
-def body_weight(mech: Mechanism, data: pin.Data, body: BodyRef, gravity) -> tuple | None:
-    """(weight wrench at the origin, force, COM) of a floating body, or None."""
-    if gravity is None or body.joint_id <= 0:
-        return None
-    inertia = mech.model.inertias[body.joint_id]
-    if inertia.mass <= 0:
-        return None
-    c = data.oMi[body.joint_id].act(inertia.lever)
-    f = inertia.mass * gravity
-    return np.concatenate((np.cross(c, f), f)), f, c
-
-
-def weight_rate(f: np.ndarray, c: np.ndarray) -> np.ndarray:
-    """Gamma: the change of a weight's wrench at the origin, [c x f; f], as its body moves by a twist
-    V = [w; v] (world origin): d(c x f) = (v + w x c) x f = [f]x[c]x w - [f]x v."""
-    G = np.zeros((6, 6))
-    F = skew(f)
-    G[:3, :3] = F @ skew(c)
-    G[:3, 3:] = -F
-    return G
+def _relative_twists(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Per pose, the twist at the world origin (thesis order) that takes placement b to placement a:
+    Ad(b) log6(b^-1 a)."""
+    out = np.empty((len(a), 6))
+    for n in range(len(a)):
+        g = pin.SE3(b[n])
+        out[n] = g.act(pin.log6(g.actInv(pin.SE3(a[n])))).vector
+    return from_pinocchio(out.T).T

@@ -29,13 +29,13 @@ from ..model.graph import mechanism_graph
 from ..model.mechanism import Mechanism
 from ..model.poses import Pose, displaced
 from .cartesian import net_wrench
-from .elastic import elastic_layout, rigid_state
-from .equilibrium import origin_wrench, rest_values, solve, system
+from .elastic import ElasticState
+from .equilibrium import equilibrium
 from .frames import frame_adjoint, frame_points
 from .loads import NO_LOADS, Loads
 from .pm2e_jacobian import pm2e_axes
 from .redundant import is_redundant_arm
-from .tangent import loaded_equilibrium
+from .tangent import equilibrium_configuration, held_equilibrium, loaded_equilibrium
 
 
 def stiffness_fd(mech: Mechanism, cfg: Configuration, step: float = 1e-6, structural: bool = True,
@@ -46,8 +46,9 @@ def stiffness_fd(mech: Mechanism, cfg: Configuration, step: float = 1e-6, struct
     mechanism settles, or ``hold="fixture"``, clamped at the pose), of the re-assembled rigid
     chains otherwise (see the module docstring)."""
     if loads and hold == "actuators":
-        sol, rest, _ = loaded_equilibrium(mech, cfg, loads, structural, torsion)
-        return elastic_stiffness_fd(mech, sol.state.cfg, step, structural, torsion, loads, rest)
+        eq, rest = loaded_equilibrium(mech, cfg, loads, structural, torsion)
+        return elastic_stiffness_fd(mech, equilibrium_configuration(mech, eq, cfg), step, structural, torsion, loads,
+                                    rest)
     if loads:
         return elastic_stiffness_fd(mech, cfg, step, structural, torsion, loads)
     if (structural and mech.elements) or is_redundant_arm(mech):  # re-assembly leaves the self-motion open
@@ -62,25 +63,26 @@ def elastic_stiffness_fd(mech: Mechanism, cfg: Configuration, step: float = 1e-6
     """K by central differences of the elastic model's equilibrium wrench, the end-effectors held at
     each displaced pose (the wrench on them: the chains' and their own weights'); ``loads``' wrenches
     on the end-effectors act on the hold and are left out, as in ``exact``."""
-    layout = elastic_layout(mech, structural, torsion)
-    sys = system(layout)
-    rest = rest_values(mech, cfg) if rest is None else rest
-    interior = replace(loads, wrenches={})
-    base = solve(sys, rigid_state(layout, cfg), rest, interior, geometric=False).state
+    base = held_equilibrium(mech, cfg, structural, torsion, loads, rest, geometric=False)
+    em, interior = base.model, base.loads
 
     def wrench(moved: Pose) -> np.ndarray:
-        q = base.cfg.q.copy()
+        q = base.state.q.copy()
+        targets = base.state.targets.copy()
         for name, M in moved.ee.items():
             body = mech.body_of_ee(mech.end_effectors[name])
             if body is not None:
                 s = mech.model.idx_qs[body.joint_id]
-                q[s:s + 7] = pin.SE3ToXYZQUAT(M)
-        state = replace(base, cfg=replace(base.cfg, q=q, ee=dict(moved.ee)))
-        sol = solve(sys, state, rest, interior, geometric=False)
-        frames = frame_points(mech, sol.state.cfg, "ee")
-        return frame_adjoint(mech, frames).T @ origin_wrench(sys, sol.evaluation)
+                q[0, s:s + 7] = pin.SE3ToXYZQUAT(M)
+            else:
+                targets[0, list(em.targets).index(name)] = M.homogeneous
+        st = base.state
+        eq = equilibrium(em, ElasticState(q, st.eta, st.lam, st.pairs, targets), base.rest, interior,
+                         cfg.reference_local, geometric=False)
+        frames = frame_points(mech, equilibrium_configuration(mech, eq, cfg), "ee")
+        return frame_adjoint(mech, frames).T @ eq.wrenches()[0]
 
-    return _columns(mech, base.cfg, step, wrench)
+    return _columns(mech, equilibrium_configuration(mech, base, cfg), step, wrench)
 
 
 def _columns(mech: Mechanism, cfg: Configuration, step: float, wrench) -> LabelledMatrix:

@@ -22,13 +22,13 @@ from ..labelled import LabelledVector, analysis_rows
 from ..model.graph import mechanism_graph
 from ..model.mechanism import Mechanism
 from .deflection import length_scaling
-from .elastic import elastic_layout, rigid_state
-from .equilibrium import RigidChainError, origin_wrench, rest_values, solve, system
+from .elastic import elastic_model, rest_array, rest_values, rigid_states
+from .equilibrium import RigidChainError, equilibrium
 from .loads import NO_LOADS, Loads, check_loads
 from .pm2e_jacobian import pm2e_axes
 from .result import StiffnessResult
 from .subspace import restrict, restrict_matrix, split_vector
-from .tangent import elastic_stiffness, tangent_result
+from .tangent import equilibrium_configuration, state_configuration, tangent_result
 
 DEFAULT_STEPS = 10
 MAX_HALVINGS = 5  # an increment Newton cannot solve is retried in up to 32 sub-steps
@@ -64,17 +64,18 @@ class LargeDeflection:
         return self.increments[-1].residual
 
 
-def holding_wrenches(mech: Mechanism, sys, sol) -> dict:
-    """What holds each end-effector at the solved held equilibrium: minus the chains' wrench (and the
-    end-effector's weight), as a wrench at its reference point, world axes (6, thesis order): the
-    balance of the end-effector body (Eqs. 2.20, 5.62) with the wrench shifted by m' = m - r x f."""
-    rows = list(sys.layout.rows)
-    W0 = origin_wrench(sys, sol.evaluation)
+def holding_wrenches(mech: Mechanism, eq, cfg: Configuration) -> dict:
+    """What holds each end-effector at the solved held equilibrium ``eq`` (of ``cfg``): minus the
+    chains' wrench (and the end-effector's weight), as a wrench at its reference point, world axes (6,
+    thesis order): the balance of the end-effector body (Eqs. 2.20, 5.62) with the wrench shifted by
+    m' = m - r x f."""
+    rows = list(eq.model.rows)
+    W0 = eq.wrenches()[0]
     out, m = {}, len(rows)
     for i, name in enumerate(mech.end_effectors):
         w = np.zeros(6)
         w[rows] = -W0[i * m:(i + 1) * m]
-        r = sol.state.cfg.reference_point(name)
+        r = cfg.reference_point(name)
         w[:3] -= np.cross(r, w[3:])  # the moment about the reference point
         out[name] = w
     return out
@@ -99,7 +100,7 @@ def joints_outside_limits(mech: Mechanism, cfg: Configuration) -> list[str]:
     return out
 
 
-def _increment(mech, free, state, rest, applied, s0: float, s1: float, where: str):
+def _increment(mech, em, cfg, state, rest, applied, s0: float, s1: float, where: str):
     """Solve the equilibrium at load fraction ``s1`` from the one at ``s0``; where Newton fails or a
     joint passes its limits, halve the step (down to 1/2^MAX_HALVINGS of it) before giving up.
     Returns the state, the Newton steps taken, the last residual and the sub-steps used."""
@@ -108,21 +109,21 @@ def _increment(mech, free, state, rest, applied, s0: float, s1: float, where: st
     while done < parts:
         s = s0 + (s1 - s0) * (done + 1) / parts
         try:
-            sol = solve(free, state, rest, applied(s), what="the equilibrium")
-            outside = joints_outside_limits(mech, sol.state.cfg)
+            sol = equilibrium(em, state, rest, applied(s), cfg.reference_local, free_ees=True, what="the equilibrium")
+            outside = joints_outside_limits(mech, equilibrium_configuration(mech, sol, cfg))
             problem = None if not outside else ("the equilibrium puts " + "; ".join(outside) + ": the load takes the "
                                                 "mechanism past its joint limits (give a smaller load)")
         except StiffnessError as exc:
             sol, problem = None, (f"{exc.problem}; the load may pass a limit point (buckling, a singular pose) or "
                                   "need a smaller load")
         if problem is None:
-            state, iterations, done = sol.state, iterations + sol.iterations, done + 1
+            state, iterations, done = sol.state, iterations + int(sol.solution.iterations[0]), done + 1
             continue
         if parts >= 2 ** MAX_HALVINGS:
             halved = f" (also in {parts} sub-steps)" if parts > 1 else ""
             raise StiffnessError(mech.files, where, problem + halved)
         parts, done, state = 2 * parts, 0, start  # the increment again, in twice as many steps
-    return state, iterations, sol.residual, parts
+    return state, iterations, float(sol.solution.residual[0]), parts
 
 
 def deflect(mech: Mechanism, cfg: Configuration, loads: Loads, steps: int = DEFAULT_STEPS, structural: bool = True,
@@ -137,24 +138,22 @@ def deflect(mech: Mechanism, cfg: Configuration, loads: Loads, steps: int = DEFA
         raise StiffnessError(None, "--steps", f"{steps!r} is not a whole number of increments from 1 to {MAX_STEPS}")
     steps = int(steps)
     check_loads(mech, loads)
-    layout = elastic_layout(mech, structural, torsion)
-    rest = rest_values(mech, cfg)
+    em = elastic_model(mech, structural, torsion)
+    rest = rest_array(em, [rest_values(mech, cfg)])
+    start = rigid_states(em, [cfg])
     try:
-        held = system(layout, free_ees=False)
+        eq0 = equilibrium(em, start, rest, NO_LOADS, cfg.reference_local)
     except RigidChainError:  # a rigid lower-mobility chain: the pose is taken as it is, held by nothing
-        held = None
-    start = rigid_state(layout, cfg)
-    if held is not None:
-        sol0 = solve(held, start, rest, NO_LOADS)
-        hold = holding_wrenches(mech, held, sol0)
-        state = sol0.state
+        eq0 = None
+    if eq0 is not None:
+        hold = holding_wrenches(mech, eq0, cfg)
+        state = eq0.state
     else:
         hold, state = {name: np.zeros(6) for name in mech.end_effectors}, start
     notes = []
-    if held is not None and _negative_curvature(mech, tangent_result(mech, held, sol0)) is not None:
+    if eq0 is not None and _negative_curvature(mech, tangent_result(mech, eq0, cfg)) is not None:
         notes.append("the start pose is an unstable equilibrium under the wrench that holds it (the symmetric part "
                      "of K there has a negative eigenvalue): the deflection follows one branch of it")
-    free = system(layout, free_ees=True)
 
     def applied(s: float) -> Loads:  # the holding wrench and the fraction s of the loads
         return Loads({name: hold[name] + s * np.asarray(loads.wrenches.get(name, np.zeros(6)), dtype=float)
@@ -163,7 +162,7 @@ def deflect(mech: Mechanism, cfg: Configuration, loads: Loads, steps: int = DEFA
                      {j: s * v for j, v in loads.torques.items()})
 
     for count in sorted({min(k * steps, MAX_STEPS) for k in (1, 4, 16)}):
-        end, K, increments, path = _follow(mech, free, state, rest, applied, count, structural, torsion)
+        end, K, increments, path = _follow(mech, em, cfg, state, rest, applied, count)
         curvature = _negative_curvature(mech, K)
         if curvature is None or notes:
             break
@@ -179,11 +178,12 @@ def deflect(mech: Mechanism, cfg: Configuration, loads: Loads, steps: int = DEFA
         notes.append(f"the deflected equilibrium is unstable too (the symmetric part of K has the eigenvalue "
                      f"{curvature:.3g}, lengths scaled by the mechanism's size)")
     rows = analysis_rows(mech.planar)
-    disp = np.concatenate([finite_twist(cfg.ee[e], end.cfg.ee[e], cfg.reference_point(e),
-                                        end.cfg.reference_point(e))[list(rows)] for e in mech.end_effectors])
-    deformation = {ec.element.name: ec.U @ end.eta[ec.element.name] for c in layout.chains for _, ec in c.elements}
+    end_cfg = K.configuration
+    disp = np.concatenate([finite_twist(cfg.ee[e], end_cfg.ee[e], cfg.reference_point(e),
+                                        end_cfg.reference_point(e))[list(rows)] for e in mech.end_effectors])
+    deformation = element_deformations(em, end)
     axes = pm2e_axes(mech, mechanism_graph(mech))
-    deflected = with_kinematics(mech, replace(end.cfg, pose_name=None))
+    deflected = with_kinematics(mech, replace(end_cfg, pose_name=None))
     displacement, _ = split_vector(mech, LabelledVector(disp, axes))  # on the declared directions, if any
     K = replace(K, notes=tuple(K.notes) + tuple(notes))
     try:
@@ -195,18 +195,28 @@ def deflect(mech: Mechanism, cfg: Configuration, loads: Loads, steps: int = DEFA
                            tuple(path))
 
 
-def _follow(mech, free, state, rest, applied, steps: int, structural: bool, torsion):
+def element_deformations(em, state, n: int = 0) -> dict:
+    """Element name -> its deformation delta = U eta (6, its frame) at pose ``n`` of a state."""
+    out, start = {}, 0
+    for e in em.elements:
+        out[e.element.name] = e.U @ state.eta[n, start:start + e.size]
+        start += e.size
+    return out
+
+
+def _follow(mech, em, cfg, state, rest, applied, steps: int):
     """The load in ``steps`` increments from ``state``: the end state, K there, the increments, the path."""
     increments, path = [], []
     for k in range(1, steps + 1):
-        state, iterations, residual, tries = _increment(mech, free, state, rest, applied, (k - 1) / steps, k / steps,
-                                                        f"increment {k} of {steps}")
+        state, iterations, residual, tries = _increment(mech, em, cfg, state, rest, applied, (k - 1) / steps,
+                                                        k / steps, f"increment {k} of {steps}")
         increments.append(Increment(k / steps, iterations, residual, tries))
-        path.append(replace(state.cfg, pose_name=None, data=None))
+        path.append(state_configuration(mech, em, state, replace(cfg, pose_name=None), kinematics=False))
     final = replace(applied(1.0), wrenches={})
     try:
-        K = elastic_stiffness(mech, state.cfg, structural, torsion, "ee", final, rest,
-                              (f"at the equilibrium under the load, reached in {steps} increments",))
+        eq = equilibrium(em, state, rest, final, cfg.reference_local)
+        K = tangent_result(mech, eq, replace(cfg, pose_name=None), "ee", final,
+                           (f"at the equilibrium under the load, reached in {steps} increments",))
     except StiffnessError as exc:
         raise StiffnessError(mech.files, "the deflected equilibrium", exc.problem) from None
     return state, K, increments, path

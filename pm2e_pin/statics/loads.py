@@ -64,6 +64,32 @@ class Loads:
 
 NO_LOADS = Loads()
 
+
+def weight_rate(f: np.ndarray, c: np.ndarray) -> np.ndarray:
+    """Gamma: the change of the wrench [c x f; f] at the origin of a force f at a point c as the point
+    moves with a twist V = [w; v] (world origin): d(c x f) = (v + w x c) x f = [f]x[c]x w - [f]x v.
+    Stacked: f, c (... x 3) give ... x 6 x 6."""
+    from ..kinematics.stacked import skew
+    f, c = np.asarray(f, dtype=float), np.asarray(c, dtype=float)
+    F = skew(f)
+    out = np.zeros(f.shape[:-1] + (6, 6))
+    out[..., :3, :3] = F @ skew(c)
+    out[..., :3, 3:] = -F
+    return out
+
+
+def body_weight(mech: Mechanism, data, body, gravity) -> tuple | None:
+    """(weight wrench at the origin, force, centre of mass) of a floating body (``data``: its
+    placements), or None without gravity or mass."""
+    if gravity is None or body.joint_id <= 0:
+        return None
+    inertia = mech.model.inertias[body.joint_id]
+    if inertia.mass <= 0:
+        return None
+    c = data.oMi[body.joint_id].act(inertia.lever)
+    f = inertia.mass * np.asarray(gravity, dtype=float)
+    return np.concatenate((np.cross(c, f), f)), f, c
+
 #: who holds the pose against the loads: the mechanism's actuated joints (servos), or a clamp on the
 #: end-effectors (the thesis's measurements)
 HOLDS = ("actuators", "fixture")

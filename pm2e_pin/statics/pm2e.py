@@ -21,9 +21,9 @@ from ..kinematics.screws import brackets, skew, twist_shift, twists_at, wrench_s
 from ..labelled import LabelledMatrix, LabelledVector, analysis_rows
 from ..model.elements import chain_items
 from ..model.mechanism import Mechanism
-from .elastic import body_weight, weight_rate
 from .frames import check_frame, frame_adjoint, frame_points, moment_arm_term
 from .joint_space import chain_torques, elastic_joint_stiffness
+from .loads import body_weight, weight_rate
 from .loading import (
     EXACT,
     SPATIAL,
@@ -163,7 +163,7 @@ def gravity_stiffness(mech, cfg, jac: Pm2eJacobian, gravity: np.ndarray, weights
 
 def terminal_weights(mech, cfg, jac: Pm2eJacobian, gravity: np.ndarray) -> dict:
     """terminal link -> (its weight as a wrench at the world origin, the force, the centre of mass),
-    for the terminal links with a mass (the elastic model's :func:`~.elastic.body_weight`)."""
+    for the terminal links with a mass (:func:`~.loads.body_weight`)."""
     data = pin.Data(mech.model)
     pin.forwardKinematics(mech.model, data, cfg.q)
     out = {}

@@ -5,7 +5,7 @@
     end-effector itself, x its twist at its reference point (world axes), the reference point
     fixed on the body.
 
-It is computed in closed form (:func:`pm2e_pin.statics.equilibrium.origin_stiffnesses`: the
+It is computed in closed form (:meth:`pm2e_pin.statics.equilibrium.Equilibrium.stiffness`: the
 equilibrium's Jacobian condensed on the end-effectors' twists) and mapped to the frames of
 Eq. 6.26; the moment-arm term accounts for the body-fixed reference points. Being the derivative
 of a conservative wrench field (springs, elastic structure, weights, a dead force), it obeys the
@@ -21,28 +21,30 @@ from __future__ import annotations
 from dataclasses import replace
 
 import numpy as np
+import pinocchio as pin
 
 from ..errors import StiffnessError
-from ..kinematics.assembly import Configuration
+from ..kinematics.assembly import Configuration, with_kinematics
 from ..kinematics.jacobians import mobility
 from ..labelled import LabelledMatrix, LabelledVector
 from ..model.graph import mechanism_graph
 from ..model.mechanism import Mechanism
-from .elastic import body_weight, elastic_layout, rigid_state
-from .equilibrium import (
-    Solution,
-    System,
-    end_effector_blocks,
-    origin_stiffnesses,
-    origin_wrench,
-    rest_values,
-    solve,
-    system,
-)
+from .elastic import elastic_model, end_effector_placements, rest_array, rest_values, rigid_states
+from .equilibrium import Equilibrium, equilibrium
 from .frames import check_frame, frame_adjoint, frame_points, moment_arm_term
 from .loads import NO_LOADS, Loads
 from .pm2e_jacobian import pm2e_axes
 from .result import StiffnessResult
+
+
+def held_equilibrium(mech: Mechanism, cfg: Configuration, structural: bool = True, torsion: str | None = None,
+                     loads: Loads = NO_LOADS, rest: dict | None = None, geometric: bool = True) -> Equilibrium:
+    """The elastic equilibrium with the end-effectors held at ``cfg`` (every other coordinate and free
+    body settles), from the rigid assembly; loads on the end-effectors themselves act on the hold."""
+    em = elastic_model(mech, structural, torsion)
+    rest = rest_values(mech, cfg) if rest is None else rest
+    return equilibrium(em, rigid_states(em, [cfg]), rest_array(em, [rest]), replace(loads, wrenches={}),
+                       cfg.reference_local, geometric=geometric)
 
 
 def elastic_stiffness(mech: Mechanism, cfg: Configuration, structural: bool = True, torsion: str | None = None,
@@ -55,101 +57,117 @@ def elastic_stiffness(mech: Mechanism, cfg: Configuration, structural: bool = Tr
     the mechanism, and add nothing to K at the body-fixed reference point.
     """
     check_frame(frame)
-    layout = elastic_layout(mech, structural, torsion)
-    sys = system(layout)
-    rest = rest_values(mech, cfg) if rest is None else rest
-    sol = solve(sys, rigid_state(layout, cfg), rest, replace(loads, wrenches={}))
-    return tangent_result(mech, sys, sol, frame, loads, notes)
+    return tangent_result(mech, held_equilibrium(mech, cfg, structural, torsion, loads, rest), cfg, frame, loads,
+                          notes)
 
 
-def tangent_result(mech: Mechanism, sys: System, sol: Solution, frame: str = "ee", loads: Loads = NO_LOADS,
+def state_configuration(mech: Mechanism, em, state, like: Configuration, n: int = 0, placements=None,
+                        kinematics: bool = True) -> Configuration:
+    """Pose ``n`` of a stack of elastic states as a :class:`Configuration` like ``like`` (its reference
+    points and name): the joint values and the end-effectors' placements (``placements``: N x ees x
+    4 x 4, if known), with its Pinocchio kinematics where ``kinematics``."""
+    placements = end_effector_placements(em, state.take([n]))[0] if placements is None else placements[n]
+    ee = {name: pin.SE3(M) for name, M in zip(em.ee_nodes, placements)}
+    cfg = replace(like, q=state.q[n].copy(), ee=ee, data=None)
+    return with_kinematics(mech, cfg) if kinematics else cfg
+
+
+def equilibrium_configuration(mech: Mechanism, eq: Equilibrium, like: Configuration, n: int = 0) -> Configuration:
+    """Pose ``n`` of a solved equilibrium as a :class:`Configuration` like ``like`` (with its kinematics)."""
+    return state_configuration(mech, eq.model, eq.state, like, n, eq.placements())
+
+
+def tangent_result(mech: Mechanism, eq: Equilibrium, like: Configuration, frame: str = "ee", loads: Loads = NO_LOADS,
                    notes: tuple = ()) -> StiffnessResult:
-    """The result of :func:`elastic_stiffness` from a solved equilibrium with the end-effectors
-    held (``sys``): K_O = Y A^-1 B - Z condensed on them, mapped to ``frame`` (Eq. 6.26) with the
-    moment-arm term of the body-fixed reference points."""
-    layout = sys.layout
+    """The result of :func:`elastic_stiffness` from a solved equilibrium with the end-effectors held:
+    K_O = Y A^-1 B - Z condensed on them, mapped to ``frame`` (Eq. 6.26) with the moment-arm term of
+    the body-fixed reference points."""
+    em = eq.model
     interior = replace(loads, wrenches={}) if loads.wrenches else loads
-    state, ev = sol.state, sol.evaluation
-    K0, K0_el = origin_stiffnesses(sys, ev)
-    W0 = origin_wrench(sys, ev)  # the chains and the end-effectors' own weights
-    W0_chains = W0 - _ee_weights(sys, ev, interior)
-    frames = frame_points(mech, state.cfg, frame)
+    K0, K0_el = (K[0] for K in eq.stiffness())
+    W0 = eq.wrenches()[0]  # the chains and the end-effectors' own weights
+    W0_chains = W0 - _ee_weights(mech, eq, interior)
+    cfg = equilibrium_configuration(mech, eq, like)
+    frames = frame_points(mech, cfg, frame)
     Ad = frame_adjoint(mech, frames)
     K = Ad.T @ K0 @ Ad + moment_arm_term(mech, frames, W0)
     K_el = Ad.T @ K0_el @ Ad
     axes = pm2e_axes(mech, mechanism_graph(mech))
     return StiffnessResult(LabelledMatrix(K, axes, axes), LabelledVector(Ad.T @ W0_chains, axes),
                            LabelledMatrix(K_el, axes, axes), LabelledMatrix(K - K_el, axes, axes), "exact", "ee",
-                           replace(state.cfg, data=ev.data),  # its rigid kinematics at the state (as with_kinematics)
-                           {}, layout.structural, layout.torsion, frame,
-                           coordinate_torques(sys, ev), loads if loads else None, notes, state)
+                           cfg, {}, em.structural, em.torsion, frame, eq.joint_torques()[0],
+                           loads if loads else None, notes, None)
 
 
-def _ee_weights(sys: System, ev, loads: Loads) -> np.ndarray:
-    """The end-effectors' own weights at the origin, stacked like :func:`origin_wrench` (from the
-    evaluation's kinematics)."""
-    rows = list(sys.layout.rows)
+def _ee_weights(mech: Mechanism, eq: Equilibrium, loads: Loads) -> np.ndarray:
+    """The end-effectors' own weights at the origin, stacked like :meth:`Equilibrium.wrenches`."""
+    em = eq.model
+    rows = list(em.rows)
     out = []
-    for b in end_effector_blocks(sys):
-        w = body_weight(sys.layout.mech, ev.data, sys.bodies[b], loads.gravity)
-        out.append(np.zeros(len(rows)) if w is None else w[0][rows])
+    for e, name in enumerate(em.ee_nodes):
+        body = mech.bodies.get(mech.end_effectors[name].link)
+        w = np.zeros(6)
+        if loads.gravity is not None and body is not None and not body.is_base:
+            inertia = mech.model.inertias[body.joint_id]
+            if inertia.mass > 0:
+                M = eq.placements()[0, e]
+                c = M[:3, :3] @ inertia.lever + M[:3, 3]
+                f = inertia.mass * np.asarray(loads.gravity, dtype=float)
+                w = np.concatenate((np.cross(c, f), f))
+        out.append(w[rows])
     return np.concatenate(out)
 
 
-def coordinate_torques(sys: System, ev) -> dict:
-    """Every real joint's torque at the state (N m or N): what acts on it besides the chain's wrench,
-    i.e. Lambda_k . t_k (tau = J^T W of Eq. 2.10 with the weights downstream of k taken off), which a
-    held joint's actuator supplies."""
-    st = sys.stacking
-    k = st.joint_coordinates
-    return dict(zip(st.joint_coordinate, np.einsum("ik,ik->k", ev.Lam[:, k], ev.kin.twists[:, k]).tolist()))
+def chain_wrenches(mech: Mechanism, eq: Equilibrium, n: int = 0) -> dict:
+    """Per chain, the wrench it applies on its end body at pose ``n`` (6, world origin, thesis order):
+    minus its closure's wrench, which acts on the chain's side."""
+    return {mech.chains[cl.chain].name: -eq.state.lam[n, i] for i, cl in enumerate(eq.model.closures) if cl.chain >= 0}
 
 
 # ----------------------------------------------------------------------------- holding a load
 
 
-def actuated_coordinates(layout) -> frozenset:
-    """(chain, coordinate) of every actuated joint of an :class:`~.elastic.ElasticLayout`."""
-    return frozenset((cl.chain.name, k) for cl in layout.chains
-                     for k, j in zip(cl.joint_coordinate, cl.chain.joints) if j.role.role == "actuated")
+def actuated_joints(mech: Mechanism) -> frozenset:
+    """The names of the actuated joints."""
+    return frozenset(j.name for c in mech.chains for j in c.joints if j.role.role == "actuated")
 
 
 def loaded_equilibrium(mech: Mechanism, cfg: Configuration, loads: Loads, structural: bool = True,
-                       torsion: str | None = None) -> tuple[Solution, dict, System]:
+                       torsion: str | None = None) -> tuple[Equilibrium, dict]:
     """The mechanism holding ``loads`` at ``cfg``: the actuated joints kept at their values (servos
     holding position), every other coordinate, the free bodies and the end-effectors settling
     (the equilibrium equations of :mod:`.equilibrium` with the servo coordinates' balances
-    replaced by dy = 0; their torques are then tau = Lambda_k . t_k, Eq. 2.10).
+    replaced by dy = 0; their torques are then tau = -t_k . Lambda_k, Eq. 2.10).
 
-    Returns the solution, the rest values that make it an equilibrium of the springs (the
-    actuators' set points moved by their torque over their stiffness) and the system. A mechanism
-    without an actuated joint cannot hold an arbitrary load at a pose: :class:`StiffnessError`.
+    Returns the equilibrium and the rest values that make it an equilibrium of the springs (the
+    actuators' set points moved by their torque over their stiffness). A mechanism without an
+    actuated joint cannot hold an arbitrary load at a pose: :class:`StiffnessError`.
     """
-    layout = elastic_layout(mech, structural, torsion)
-    held = actuated_coordinates(layout)
+    em = elastic_model(mech, structural, torsion)
+    held = actuated_joints(mech)
     pose = cfg.label
     if not held:
         raise StiffnessError(mech.files, "loads", f"the mechanism has no actuated joint, so it cannot hold the load "
                              f"at {pose} (no equilibrium there); `pm2e deflect` finds where the load takes it")
-    sys = system(layout, free_ees=True, held=held)
     rest = rest_values(mech, cfg)
     try:
-        sol = solve(sys, rigid_state(layout, cfg), rest, loads, what=f"holding the load at {pose}")
+        eq = equilibrium(em, rigid_states(em, [cfg]), rest_array(em, [rest]), loads, cfg.reference_local,
+                         free_ees=True, held=held, what=f"holding the load at {pose}")
     except StiffnessError as exc:
         raise StiffnessError(mech.files, "loads", f"the actuated joints cannot hold the load at {pose}: {exc.problem} "
                              "(a direction no actuator or structure resists, or constraint wrenches that are "
                              "statically indeterminate without structural compliance)") from None
-    torques = coordinate_torques(sys, sol.evaluation)
+    torques = eq.joint_torques()[0]
     moved = dict(rest)
-    for cl in layout.chains:
-        for k, j in zip(cl.joint_coordinate, cl.chain.joints):
-            if (cl.chain.name, k) in held:
+    for c in mech.chains:
+        for j in c.joints:
+            if j.name in held:
                 servo = torques[j.name] - loads.torques.get(j.name, 0.0)  # the given torque does its part
-                moved[j.name] = float(sol.state.cfg.q[j.idx_q]) + servo / j.role.stiffness
-    return sol, moved, sys
+                moved[j.name] = float(eq.state.q[0, j.idx_q]) + servo / j.role.stiffness
+    return eq, moved
 
 
-def holding_notes(mech: Mechanism, cfg: Configuration, sol: Solution, loading: str = "exact") -> tuple:
+def holding_notes(mech: Mechanism, cfg: Configuration, eq: Equilibrium, loading: str = "exact") -> tuple:
     """Who decided the actuators' torques (the elastic model, where statics alone cannot: redundant
     actuation, overconstrained legs) and what holding the load did to the pose: how far each
     end-effector's reference point settled (the structure deflecting, passive joints giving way),
@@ -164,8 +182,9 @@ def holding_notes(mech: Mechanism, cfg: Configuration, sol: Solution, loading: s
     if mob.overconstrained:
         notes.append(f"overconstrained legs ({mob.redundant} redundant constraints): the wrenches in the constrained "
                      "directions are statically indeterminate; the elastic model decides them by compatibility")
+    settled = equilibrium_configuration(mech, eq, cfg)
     for name in mech.end_effectors:
-        d = float(np.linalg.norm(sol.state.cfg.reference_point(name) - cfg.reference_point(name)))
+        d = float(np.linalg.norm(settled.reference_point(name) - cfg.reference_point(name)))
         if d > 1e-12:
             where = ("K is taken there" if loading == "exact" else f"{loading} keeps the pose's geometry (its rigid "
                      "legs) with the wrenches of that equilibrium")
