@@ -24,7 +24,6 @@ from .redundant import is_redundant_arm, redundant_net_wrench, redundant_stiffne
 from .result import StiffnessResult
 from .subspace import restrict
 from .tangent import (
-    chain_wrenches,
     elastic_stiffness,
     equilibrium_configuration,
     held_equilibrium,
@@ -129,7 +128,7 @@ def analyse(mech: Mechanism, cfg: Configuration, loading: str = "thesis", moment
         raise StiffnessError(mech.files, "loads", f"the {loading} variant of a redundant arm takes no loads: use "
                              "loading exact (the elastic model)")
     result = graph_stiffness(mech, cfg, loading, moment_arm, structural, torsion, frame,
-                             wrenches=chain_wrenches(mech, eq), gravity=loads.gravity)
+                             wrenches=eq.closure_wrenches(), gravity=loads.gravity)
     # every joint's torque is the statics of the equilibrium (the legs' weights included)
     return replace(_with(result, loads, notes), hold=hold, joint_torques=eq.joint_torques()[0])
 

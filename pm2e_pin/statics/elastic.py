@@ -1,35 +1,37 @@
-"""The elastic model of a mechanism as a kinematic tree with closures, for stacks of N poses.
+"""The elastic model of a mechanism: a kinematic tree with closures, for stacks of N poses.
 
-The mechanism is Pinocchio's kinematic tree plus closure constraints between pairs of frames.
-Its coordinates y (docs/loading-term.md, Eqs. 2.12, 2.27, 3.12) are
+The mechanism is Pinocchio's kinematic tree plus closures between pairs of frames (docs/loading-term.md).
+Its coordinates y are
 
 - ``joint``: every 1-DoF joint of the tree (revolute, prismatic), with the spring energy
   1/2 k (q - q0)^2 (Eq. 2.27; none for a zero-stiffness joint);
 - ``body``: the six of every floating joint (a body of the mechanism graph), as a twist at the
   world origin, world axes: the body moves by exp(V), so these coordinates' twists are the unit
-  twists and do not turn with themselves;
+  twists, turned only by what is above the body;
 - ``target``: the six of the target an end-effector that is a tree link (a serial arm's tool) is
   welded to, the same way;
-- ``element``: the r compliant directions of every structural element (Eq. 3.12): the part of
-  the tree downstream of the element's frame F is displaced by F exp(U eta) F^-1, eta in the
-  exponential chart, energy 1/2 eta^T K_eta eta with K_eta = (U^T C U)^-1;
-- ``pair``: the rotations a ball (point) closure leaves free, about the world axes through the
-  closure's point, on its first frame's side.
+- ``element``: the r compliant directions of every structural element (Eqs. 3.10-3.13): the part
+  of the tree below the element's frame F is displaced by F exp(U eta) F^-1, eta in the
+  exponential chart, energy 1/2 eta^T K_eta eta with K_eta = (U^T C U)^-1.
 
-They hang on a tree of *nodes* (:class:`Node`): a Pinocchio joint, an element, a target, a pair.
-A coordinate moves everything on the nodes below its own (an element also its own later
-coordinates), so the twist t_k of coordinate k turns with every coordinate l above it,
-d t_k / d y_l = [t_l, t_k] (the product of exponentials). A frame sits on a node: closure frames,
-the end-effectors' reference frames, each massive body's centre of mass (a link's mass sits above
-the elements on it).
+They hang on a tree of *nodes* (:class:`Node`): a Pinocchio joint, an element, a target. A
+coordinate moves everything on the nodes at and below its own, and the twist t_k of coordinate k
+turns with every coordinate l above it: d t_k / d y_l = [t_l, t_k] (the product of exponentials;
+within an element, the change of its right Jacobian J_r). Frames sit on nodes: the closures'
+frames, the end-effectors', each massive body's centre of mass (a link's mass sits above the
+elements on it).
+
+A closure makes two frames meet: a *weld* all their axes (the analysis rows: ``rz x y`` in a
+planar model), transmitting a wrench; a *point* (a ball, or a planar model's point) only their
+origins, transmitting a force through the point.
 
 A structural element sits in a chain (:func:`pm2e_pin.model.elements.chain_items` orders them):
 before the joint that follows it, or at the chain's end, before the frame the chain closes with;
 an element whose frame is on the chain's end body is taken at the same place relative to the
 closure on the chain's side (the same deformation in the loop).
 
-This module gives the model's coordinates (:class:`ElasticModel`, cached per mechanism and options)
-and the deformed kinematics of a stack of states (:func:`deformed_kinematics`);
+This module gives the model's coordinates (:class:`ElasticModel`, cached per mechanism and
+options), its states and their deformed kinematics (:func:`deformed_kinematics`);
 :mod:`.equilibrium` writes the equilibrium equations, solves them and takes their tangent.
 """
 from __future__ import annotations
@@ -42,7 +44,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..kinematics.screws import from_pinocchio
-from ..kinematics.stacked import adjoint_to, cross, exps, right_jacobians, se3_inverses
+from ..kinematics.stacked import adjoint_to, exps, right_jacobians, se3_inverses
 from ..labelled import analysis_rows
 from ..model.elements import StructuralElement, chain_items
 from ..model.mechanism import Mechanism
@@ -52,16 +54,17 @@ from .structural import element_carrier, element_placement
 #: the compliance of an element below this fraction of its largest is a rigid direction
 RIGID_DIRECTION = 1e-12
 ORIGIN = np.zeros(3)
-PAIR_AXES = {3: (0, 1, 2), 1: (2,), 0: ()}  # a ball's rotations about x y z; a planar point's about z
+#: the rows of the 6-vector (thesis order rx ry rz x y z) a point closure constrains
+POINT_ROWS = {False: (3, 4, 5), True: (3, 4)}
 
 
 @dataclass(frozen=True)
 class Node:
     """A node of the model's tree: what it is and the node above it (-1: the base)."""
 
-    kind: str  # "joint", "element", "target", "pair"
+    kind: str  # "joint", "element", "target"
     parent: int
-    ref: object  # joint id | element index | end-effector name | closure index
+    ref: object  # joint id | element index | end-effector name
 
 
 @dataclass(frozen=True, eq=False)
@@ -83,7 +86,7 @@ class Element:
 @dataclass(frozen=True)
 class Closure:
     """A closure: frame ``a`` (on node ``a_node``) meets frame ``b`` (on ``b_node``); ``b`` is a
-    Pinocchio frame id, or None for an end-effector target (``target``, its node)."""
+    Pinocchio frame id, or None for an end-effector's target (``target``)."""
 
     name: str
     a: int
@@ -91,9 +94,9 @@ class Closure:
     b: int | None
     b_node: int
     chain: int  # the chain it closes (-1: none)
-    pair_dofs: int  # rotations left free at the point (ball: 3, planar point: 1)
-    pair: int  # first coordinate of its pair, or -1
-    target: str | None = None  # the end-effector whose target frame b is
+    kind: str  # "weld" or "point"
+    rows: tuple  # the rows of the 6-vector it constrains (and its wrench has)
+    target: str | None = None
 
 
 @dataclass(frozen=True, eq=False)
@@ -107,7 +110,7 @@ class ElasticModel:
     rows: tuple  # the analysis rows (planar: rz x y)
     nodes: tuple  # Node
     node_of_joint: dict  # Pinocchio joint id -> node
-    kind: tuple  # per coordinate: "joint", "body", "target", "element", "pair"
+    kind: tuple  # per coordinate: "joint", "body", "target", "element"
     node: np.ndarray  # per coordinate, its node
     joint_coordinate: dict  # 1-DoF joint name -> its coordinate
     joints: tuple  # (coordinate, joint id, idx_q, idx_v) of every 1-DoF joint
@@ -122,7 +125,8 @@ class ElasticModel:
     def mech(self) -> Mechanism:
         mech = self.mechanism()
         if mech is None:
-            raise ReferenceError("the mechanism of this elastic model no longer exists")
+            raise ReferenceError("the mechanism of this elastic model no longer exists (keep the Mechanism "
+                                 "while using its equilibria)")
         return mech
 
     @property
@@ -132,10 +136,6 @@ class ElasticModel:
     @property
     def m(self) -> int:
         return len(self.rows)
-
-    @cached_property
-    def row_slice(self) -> slice:
-        return slice(self.rows[0], self.rows[-1] + 1)
 
     @cached_property
     def ancestry(self) -> np.ndarray:
@@ -166,12 +166,16 @@ class ElasticModel:
         return A.astype(float)
 
     @cached_property
+    def roles(self) -> dict:
+        """1-DoF joint name -> its role (None for a joint of no chain)."""
+        return {j.name: j.role for c in self.mech.chains for j in c.joints}
+
+    @cached_property
     def stiffness(self) -> np.ndarray:
         """H = -d tau / dy of the springs: joints (Eq. 2.27) and elements (Eq. 3.12), n x n."""
         H = np.zeros((self.n, self.n))
-        roles = self._roles
         for name, k in self.joint_coordinate.items():
-            role = roles.get(name)
+            role = self.roles.get(name)
             if role is not None and role.elastic:
                 H[k, k] = role.stiffness
         for e in self.elements:
@@ -180,8 +184,15 @@ class ElasticModel:
         return H
 
     @cached_property
-    def _roles(self) -> dict:
-        return {j.name: j.role for c in self.mech.chains for j in c.joints}
+    def dangling(self) -> tuple:
+        """The 1-DoF joints on branches that hold no closure frame and no end-effector (a gripper's
+        fingers on an arm analysed at its hand): they carry no load to an end-effector and are held
+        rigid where they are (their links' weights still act)."""
+        carrying = {cl.a_node for cl in self.closures} | {cl.b_node for cl in self.closures}
+        carrying |= set(self.ee_nodes.values())
+        carrying.discard(-1)
+        below = self.ancestry[sorted(carrying)].any(axis=0) if carrying else np.zeros(len(self.nodes), dtype=bool)
+        return tuple(name for name, k in self.joint_coordinate.items() if not below[self.node[k]])
 
     @cached_property
     def element_coordinates(self) -> np.ndarray:
@@ -190,7 +201,7 @@ class ElasticModel:
     @cached_property
     def stiffest(self) -> float:
         """The largest joint or element stiffness (N m/rad, N/m): a scale for residuals."""
-        values = [r.stiffness for r in self._roles.values() if r is not None and r.elastic]
+        values = [r.stiffness for r in self.roles.values() if r is not None and r.elastic]
         values += [float(np.abs(e.stiffness).max()) for e in self.elements]
         return max(values, default=0.0)
 
@@ -198,9 +209,15 @@ class ElasticModel:
     def element_plan(self) -> ElementPlan:
         return _element_plan(self)
 
+    def first_coordinate(self, ee: str) -> int:
+        """The first of the six coordinates of an end-effector's body (its floating joint or target)."""
+        if ee in self.targets:
+            return self.targets[ee][1]
+        return self.bodies[self.mech.bodies[self.mech.end_effectors[ee].link].joint_id]
+
     @cached_property
     def cache(self) -> dict:
-        """Per kind of problem, its equations' constant parts (:mod:`.equilibrium` fills it)."""
+        """Per kind of problem, its layout (:mod:`.equilibrium` fills it)."""
         return {}
 
 
@@ -212,7 +229,7 @@ class ElementPlan:
     local: np.ndarray  # ne x 4 x 4: each element's frame on its carrier
     previous: np.ndarray  # the element above it (ne: none)
     levels: tuple  # the elements with no element above, one above, ...
-    deformation_of_node: np.ndarray  # per node (and -1, the base, last), the element whose product D moves it (ne: none)
+    deformation_of_node: np.ndarray  # per node (the base last), the element whose product D moves it (ne: none)
     U: np.ndarray  # ne x 6 x 6, padded with zero columns
     coordinates: tuple  # (coordinate, element, column of U) of every element coordinate
 
@@ -229,25 +246,28 @@ def elastic_model(mech: Mechanism, structural: bool = True, torsion: str | None 
     return cache[key]
 
 
-def _build(mech: Mechanism, structural: bool, torsion) -> ElasticModel:
-    model = mech.model
-    rows = tuple(analysis_rows(mech.planar))
-    nodes: list[Node] = []
-    node_of_joint: dict[int, int] = {}
-    # the elements of each chain, keyed by the joint they sit before (None: the chain's end)
-    before: dict[int, list] = {}
-    at_end: dict[int, list] = {}
+def _chain_elements(mech: Mechanism, structural: bool) -> tuple[dict, dict]:
+    """The elements of each chain: keyed by the joint id they sit before, and those at its end."""
+    before, at_end = {}, {}
     for c, chain in enumerate(mech.chains):
-        elements = mech.elements_of(chain) if structural else ()
         pending = []
-        for kind, it in chain_items(model, chain, elements):
+        for kind, it in chain_items(mech.model, chain, mech.elements_of(chain) if structural else ()):
             if kind == "joint":
                 before[chain.joints[it].joint_id] = [(c, el) for el in pending]
                 pending = []
             else:
                 pending.append(it)
         at_end[c] = pending
-    element_specs = []  # (element, chain, node)
+    return before, at_end
+
+
+def _build(mech: Mechanism, structural: bool, torsion) -> ElasticModel:
+    model = mech.model
+    rows = tuple(analysis_rows(mech.planar))
+    nodes: list[Node] = []
+    node_of_joint: dict[int, int] = {}
+    before, at_end = _chain_elements(mech, structural)
+    placed = []  # (element, chain) in node order
 
     def add(kind, parent, ref) -> int:
         nodes.append(Node(kind, parent, ref))
@@ -256,72 +276,58 @@ def _build(mech: Mechanism, structural: bool, torsion) -> ElasticModel:
     for jid in range(1, model.njoints):  # Pinocchio's order: a parent before its children
         parent = node_of_joint.get(model.parents[jid], -1)
         for c, el in before.get(jid, ()):
-            parent = add("element", parent, len(element_specs))
-            element_specs.append((el, c, parent))
+            parent = add("element", parent, len(placed))
+            placed.append((el, c))
         node_of_joint[jid] = add("joint", parent, jid)
-    bodies = {b.joint_id: b for b in mech.bodies.values() if not b.is_base}
-    ee_nodes, targets_nodes = {}, {}
+    ee_nodes, target_nodes = {}, {}
     for name, ee in mech.end_effectors.items():
         body = mech.bodies.get(ee.link)
-        if body is not None:
-            ee_nodes[name] = node_of_joint.get(body.joint_id, -1)
-        else:
-            ee_nodes[name] = targets_nodes[name] = add("target", -1, name)
+        ee_nodes[name] = node_of_joint.get(body.joint_id, -1) if body is not None else add("target", -1, name)
+        if body is None:
+            target_nodes[name] = ee_nodes[name]
     closures = []
     for c, chain in enumerate(mech.chains):
         a_node = node_of_joint[chain.tip_joint]
         for el in at_end[c]:
-            a_node = add("element", a_node, len(element_specs))
-            element_specs.append((el, c, a_node))
-        pair_dofs = chain.pair_dofs
-        if pair_dofs:
-            a_node = add("pair", a_node, len(closures))
+            a_node = add("element", a_node, len(placed))
+            placed.append((el, c))
         if chain.end_frame is not None:
-            b, b_node, target = chain.end_frame, node_of_joint.get(model.frames[chain.end_frame].parentJoint, -1), None
+            b, target = chain.end_frame, None
+            b_node = node_of_joint.get(model.frames[chain.end_frame].parentJoint, -1)
         else:
             target = next(n for n, e in mech.end_effectors.items() if e.link == chain.end)
-            b, b_node = None, targets_nodes[target]
+            b, b_node = None, target_nodes[target]
+        point = chain.pair_dofs > 0
         closures.append(Closure(chain.loop.name if chain.loop is not None else chain.name, chain.tip_frame, a_node,
-                                b, b_node, c, pair_dofs, -1, target))
-    # the coordinates, node by node
-    kind, node_of, joint_coordinate, joints, body_first, target_first, elements = [], [], {}, [], {}, {}, []
-    pair_first = {}
-    for i, nd in enumerate(nodes):
+                                b, b_node, c, "point" if point else "weld",
+                                POINT_ROWS[mech.planar] if point else rows, target))
+    kind, node_of, joint_coordinate, joints, bodies, targets, elements = [], [], {}, [], {}, {}, []
+    floating = {b.joint_id for b in mech.bodies.values() if not b.is_base}
+    for i, nd in enumerate(nodes):  # the coordinates, node by node
         k = len(kind)
-        if nd.kind == "joint":
-            jid = nd.ref
-            if jid in bodies:
-                body_first[jid] = k
-                kind += ["body"] * 6
-                node_of += [i] * 6
-            else:
-                name = model.names[jid]
-                joint_coordinate[name] = k
-                joints.append((k, jid, model.idx_qs[jid], model.idx_vs[jid]))
-                kind.append("joint")
-                node_of.append(i)
+        if nd.kind == "joint" and nd.ref in floating:
+            bodies[nd.ref] = k
+            kind += ["body"] * 6
+            node_of += [i] * 6
+        elif nd.kind == "joint":
+            joint_coordinate[model.names[nd.ref]] = k
+            joints.append((k, nd.ref, model.idx_qs[nd.ref], model.idx_vs[nd.ref]))
+            kind.append("joint")
+            node_of.append(i)
         elif nd.kind == "target":
-            target_first[nd.ref] = (i, k)
+            targets[nd.ref] = (i, k)
             kind += ["target"] * 6
             node_of += [i] * 6
-        elif nd.kind == "element":
-            el, c, _ = element_specs[nd.ref]
-            chain = mech.chains[c]
+        else:
+            el, c = placed[nd.ref]
             U, K = _element_coordinates(mech, el, torsion, rows)
-            elements.append(Element(el, U, K, c, _on_end_body(mech, chain, el), k))
+            elements.append(Element(el, U, K, c, _on_end_body(mech, mech.chains[c], el), k))
             kind += ["element"] * U.shape[1]
             node_of += [i] * U.shape[1]
-        else:  # a pair
-            closure = closures[nd.ref]
-            pair_first[nd.ref] = k
-            kind += ["pair"] * closure.pair_dofs
-            node_of += [i] * closure.pair_dofs
-    from dataclasses import replace
-    closures = tuple(replace(cl, pair=pair_first.get(i, -1)) for i, cl in enumerate(closures))
     weights = tuple((node_of_joint[jid], jid) for jid in range(1, model.njoints) if model.inertias[jid].mass > 0)
     return ElasticModel(weakref.ref(mech), structural, torsion, rows, tuple(nodes), node_of_joint, tuple(kind),
-                     np.array(node_of, dtype=int), joint_coordinate, tuple(joints), body_first, target_first,
-                     tuple(elements), closures, weights, ee_nodes)
+                        np.array(node_of, dtype=int), joint_coordinate, tuple(joints), bodies, targets,
+                        tuple(elements), tuple(closures), weights, ee_nodes)
 
 
 def _element_coordinates(mech: Mechanism, el: StructuralElement, torsion, rows) -> tuple[np.ndarray, np.ndarray]:
@@ -349,25 +355,20 @@ def _on_end_body(mech: Mechanism, chain: Chain, el: StructuralElement) -> bool:
 
 
 def _element_plan(em: ElasticModel) -> ElementPlan:
-    model = em.mech.model
     ne = len(em.elements)
-    node_element = {}
-    for i, nd in enumerate(em.nodes):
-        if nd.kind == "element":
-            node_element[i] = nd.ref
-    deformation = np.full(len(em.nodes) + 1, ne, dtype=int)  # the nearest element at or above each node (-1: base)
+    deformation = np.full(len(em.nodes) + 1, ne, dtype=int)  # the nearest element at or above each node
     for i, nd in enumerate(em.nodes):  # a parent comes before its children
-        deformation[i] = node_element[i] if i in node_element else deformation[nd.parent]
-    previous = np.array([deformation[em.nodes[i].parent] for i in sorted(node_element, key=node_element.get)],
-                        dtype=int).reshape(-1)
+        deformation[i] = nd.ref if nd.kind == "element" else deformation[nd.parent]
+    element_nodes = sorted((nd.ref, i) for i, nd in enumerate(em.nodes) if nd.kind == "element")
+    previous = np.array([deformation[em.nodes[i].parent] for _, i in element_nodes], dtype=int).reshape(-1)
     depth = np.zeros(ne, dtype=int)
     for e in range(ne):
         depth[e] = 0 if previous[e] == ne else depth[previous[e]] + 1
     levels = tuple(np.flatnonzero(depth == d) for d in range(int(depth.max(initial=-1)) + 1))
     U = np.array([np.pad(e.U, ((0, 0), (0, 6 - e.size))) for e in em.elements]).reshape(-1, 6, 6)
-    coords = [(e.first + a, i, a) for i, e in enumerate(em.elements) for a in range(e.size)]
-    table = np.array(coords, dtype=int).reshape(-1, 3)
-    return ElementPlan(tuple(element_carrier(model, e.element) for e in em.elements),
+    table = np.array([(e.first + a, i, a) for i, e in enumerate(em.elements) for a in range(e.size)],
+                     dtype=int).reshape(-1, 3)
+    return ElementPlan(tuple(element_carrier(em.mech.model, e.element) for e in em.elements),
                        np.array([e.element.placement.homogeneous for e in em.elements]).reshape(-1, 4, 4),
                        previous, levels, deformation, U, tuple(table[:, i] for i in range(3)))
 
@@ -378,13 +379,13 @@ def _element_plan(em: ElasticModel) -> ElementPlan:
 @dataclass(frozen=True, eq=False)
 class ElasticState:
     """States of the elastic model for a stack of N poses: the tree's joint values, every element's
-    deformation, every closure's wrench (world origin, thesis order) and pair rotation, every
-    end-effector target's placement. Not changed once made."""
+    deformation (element after element), every closure's wrench (world origin, thesis order: a
+    weld's in its rows, a point's force in its rows), every end-effector target's placement. Not
+    changed once made."""
 
     q: np.ndarray  # N x nq
     eta: np.ndarray  # N x (element coordinates)
     lam: np.ndarray  # N x closures x 6
-    pairs: np.ndarray  # N x closures x 3 x 3 (identity for a closure without a pair)
     targets: np.ndarray  # N x targets x 4 x 4 (the model's order of targets)
 
     @property
@@ -392,32 +393,15 @@ class ElasticState:
         return len(self.q)
 
     def take(self, idx) -> ElasticState:
-        return ElasticState(self.q[idx], self.eta[idx], self.lam[idx], self.pairs[idx], self.targets[idx])
+        return ElasticState(self.q[idx], self.eta[idx], self.lam[idx], self.targets[idx])
 
 
 def rigid_states(em: ElasticModel, cfgs: list) -> ElasticState:
-    """The undeformed states at assembled configurations (no closure wrench yet): a ball (point)
-    closure's pair turns its a frame onto its b frame (a point: the in-plane turn only)."""
-    mech = em.mech
-    model = mech.model
+    """The undeformed states at assembled configurations, no closure wrench yet."""
     N, nc = len(cfgs), len(em.closures)
-    pairs = np.broadcast_to(np.eye(3), (N, nc, 3, 3)).copy()
-    if any(cl.pair_dofs for cl in em.closures):
-        data = pin.Data(model)
-        for n, cfg in enumerate(cfgs):
-            pin.framesForwardKinematics(model, data, cfg.q)
-            for i, cl in enumerate(em.closures):
-                if not cl.pair_dofs:
-                    continue
-                goal = cfg.ee[cl.target] if cl.b is None else data.oMf[cl.b]
-                R = goal.rotation @ data.oMf[cl.a].rotation.T
-                if cl.pair_dofs == 1:  # a revolute about z: keep only the in-plane turn
-                    a = np.arctan2(R[1, 0], R[0, 0])
-                    R = np.array([[np.cos(a), -np.sin(a), 0.0], [np.sin(a), np.cos(a), 0.0], [0.0, 0.0, 1.0]])
-                pairs[n, i] = R
     targets = np.array([[cfg.ee[name].homogeneous for name in em.targets] for cfg in cfgs]).reshape(N, -1, 4, 4)
     ne = sum(e.size for e in em.elements)
-    return ElasticState(np.array([cfg.q for cfg in cfgs]), np.zeros((N, ne)), np.zeros((N, nc, 6)), pairs, targets)
+    return ElasticState(np.array([cfg.q for cfg in cfgs]), np.zeros((N, ne)), np.zeros((N, nc, 6)), targets)
 
 
 def rest_values(mech: Mechanism, cfg) -> dict:
@@ -441,10 +425,8 @@ def rest_array(em: ElasticModel, rests: list) -> np.ndarray:
 
 
 def chain_coordinates(em: ElasticModel, chain: int) -> int:
-    """How many coordinates chain ``chain`` has: its joints, its elements' and its closure's pair."""
-    mech = em.mech
-    count = len(mech.chains[chain].joints) + sum(e.size for e in em.elements if e.chain == chain)
-    return count + sum(cl.pair_dofs for cl in em.closures if cl.chain == chain)
+    """How many coordinates chain ``chain`` has: its joints and its elements'."""
+    return len(em.mech.chains[chain].joints) + sum(e.size for e in em.elements if e.chain == chain)
 
 
 # ----------------------------------------------------------------------------- kinematics
@@ -455,7 +437,8 @@ class Kinematics:
     """The deformed mechanism for a stack of states, at the world origin, thesis order."""
 
     twists: np.ndarray  # N x 6 x n: t_k of each coordinate
-    closures: np.ndarray  # N x closures x 6: the twist taking each closure's b frame to its a frame (0: closed)
+    closures: np.ndarray  # N x closures x 6: a weld's twist taking its b frame to its a frame; a point's [0; p_a - p_b]
+    points: np.ndarray  # N x closures x 2 x 3: each closure's a and b frame origins
     coms: np.ndarray  # N x weights x 3: each massive body's centre of mass
     ee_placements: np.ndarray  # N x ees x 4 x 4: each end-effector body's placement (its floating joint or target)
     element_adjoints: np.ndarray  # N x elements x 6 x 6: Ad of each one's downstream frame F_e exp(delta_e)
@@ -470,34 +453,32 @@ def _adjoints(H: np.ndarray) -> np.ndarray:
 
 
 def rigid_data(em: ElasticModel, q: np.ndarray, data: pin.Data) -> dict:
-    """Pinocchio's rigid kinematics of every pose of ``q`` (N x nq): the joints' twists (world origin,
-    thesis order), the placements of the joints and frames the model needs."""
+    """Pinocchio's rigid kinematics of every pose of ``q`` (N x nq): the 1-DoF joints' twists (world
+    origin, thesis order) and the placements of the joints and frames the model needs."""
     model = em.mech.model
-    N = len(q)
     joint_v = [j[3] for j in em.joints]
-    needed_joints = sorted({jid for _, jid in em.weights} | set(em.bodies)
-                           | {i for f, i in em.element_plan.carriers if not f})
-    needed_frames = sorted({cl.a for cl in em.closures} | {cl.b for cl in em.closures if cl.b is not None}
-                           | {i for f, i in em.element_plan.carriers if f})
+    joints = sorted({jid for _, jid in em.weights} | set(em.bodies) | {i for f, i in em.element_plan.carriers if not f})
+    frames = sorted({cl.a for cl in em.closures} | {cl.b for cl in em.closures if cl.b is not None}
+                    | {i for f, i in em.element_plan.carriers if f})
+    N = len(q)
     J = np.empty((N, 6, len(joint_v)))
-    oMi = np.empty((N, len(needed_joints), 4, 4))
-    oMf = np.empty((N, len(needed_frames), 4, 4))
+    oMi = np.empty((N, len(joints), 4, 4))
+    oMf = np.empty((N, len(frames), 4, 4))
     for n in range(N):
         pin.computeJointJacobians(model, data, q[n])
         pin.updateFramePlacements(model, data)
         J[n] = data.J[:, joint_v]
-        for i, jid in enumerate(needed_joints):
+        for i, jid in enumerate(joints):
             oMi[n, i] = data.oMi[jid].homogeneous
-        for i, fid in enumerate(needed_frames):
+        for i, fid in enumerate(frames):
             oMf[n, i] = data.oMf[fid].homogeneous
-    J = J[:, [3, 4, 5, 0, 1, 2]]  # thesis order
-    return {"J": J, "oMi": oMi, "joint_index": {j: i for i, j in enumerate(needed_joints)},
-            "oMf": oMf, "frame_index": {f: i for i, f in enumerate(needed_frames)}}
+    return {"J": J[:, [3, 4, 5, 0, 1, 2]], "oMi": oMi, "joint_index": {j: i for i, j in enumerate(joints)},
+            "oMf": oMf, "frame_index": {f: i for i, f in enumerate(frames)}}
 
 
 def deformed_kinematics(em: ElasticModel, state: ElasticState, rigid: dict) -> Kinematics:
-    """The deformed mechanism for the stack of states (:class:`Kinematics`), from Pinocchio's
-    rigid kinematics at ``state.q`` (:func:`rigid_data`).
+    """The deformed mechanism for the stack of states (:class:`Kinematics`), from Pinocchio's rigid
+    kinematics at ``state.q`` (:func:`rigid_data`).
 
     An element moves what is below it by D_e = F_e exp(delta_e) F_e^-1 (F_e its frame at the rigid
     placement), so a frame below the elements e1, e2, ... is D_e1 D_e2 ... times its rigid placement
@@ -507,72 +488,63 @@ def deformed_kinematics(em: ElasticModel, state: ElasticState, rigid: dict) -> K
     N, n = state.size, em.n
     plan = em.element_plan
     ne = len(em.elements)
-    ji, fi = rigid["joint_index"], rigid["frame_index"]
-    oMi, oMf = rigid["oMi"], rigid["oMf"]
+    ji, fi, oMi, oMf = rigid["joint_index"], rigid["frame_index"], rigid["oMi"], rigid["oMf"]
     T = np.zeros((N, 6, n))
     D = np.broadcast_to(np.eye(4), (N, ne + 1, 4, 4)).copy()  # D[:, e]: the product down to element e; D[:, ne] = I
     Ad_down = np.zeros((N, ne, 6, 6))
-    deltas = np.zeros((N, ne, 6))
+    deltas = np.einsum("eab,neb->nea", plan.U, _padded_eta(em, state.eta))
     if ne:
-        deltas = np.einsum("eab,neb->nea", plan.U, _padded_eta(em, state.eta))
         F = np.stack([(oMf[:, fi[i]] if frame else oMi[:, ji[i]]) for frame, i in plan.carriers], axis=1) @ plan.local
         for e, el in enumerate(em.elements):
             if el.on_end_body:  # taken on the chain's side, at the same place relative to the closure
                 cl = next(c for c in em.closures if c.chain == el.chain)
-                a, b = oMf[:, fi[cl.a]], oMf[:, fi[cl.b]]
-                F[:, e] = a @ se3_inverses(b) @ F[:, e]
+                F[:, e] = oMf[:, fi[cl.a]] @ se3_inverses(oMf[:, fi[cl.b]]) @ F[:, e]
         flat = deltas.reshape(-1, 6)
         E = exps(flat).reshape(N, ne, 4, 4)
         G = F @ E @ se3_inverses(F.reshape(-1, 4, 4)).reshape(N, ne, 4, 4)
         for level in plan.levels:
             D[:, level] = D[:, plan.previous[level]] @ G[:, level]
         Ad_down = _adjoints(D[:, :ne] @ F)
-        Jr = right_jacobians(flat).reshape(N, ne, 6, 6)
+        M = Ad_down @ right_jacobians(flat).reshape(N, ne, 6, 6) @ plan.U  # column a: the twist of coordinate a
         k, e, a = plan.coordinates
-        M = Ad_down @ Jr @ plan.U  # N x elements x 6 x 6: column a is the twist of the element's coordinate a
         T[:, :, k] = M[:, e, :, a].transpose(1, 2, 0)  # (advanced indices first: coordinates x N x 6)
-    Ad_node = _adjoints(D)[:, plan.deformation_of_node]  # N x nodes x 6 x 6
-    # the 1-DoF joints: the adjoint of the product above them times their rigid twist
-    if em.joints:
+    Ad_node = _adjoints(D)[:, plan.deformation_of_node]  # N x nodes + 1 x 6 x 6
+    if em.joints:  # the 1-DoF joints: the adjoint of the product above them times their rigid twist
         kj = np.array([j[0] for j in em.joints], dtype=int)
-        nodes = em.node[kj]
-        T[:, :, kj] = np.einsum("njab,nbj->naj", Ad_node[:, nodes], rigid["J"])
+        T[:, :, kj] = np.einsum("njab,nbj->naj", Ad_node[:, em.node[kj]], rigid["J"])
     for jid, k in em.bodies.items():  # a body's world twists, turned by the product above it
         T[:, :, k:k + 6] = Ad_node[:, em.node_of_joint[jid]]
-    for _, (node, k) in em.targets.items():
+    for _, k in em.targets.values():
         T[:, :, k:k + 6] = np.eye(6)
-    # closures: the a frame (deformed, turned by its pair) relative to the b frame
+
     def placed(frame, node):
         return D[:, plan.deformation_of_node[node]] @ oMf[:, fi[frame]]
-    target_order = list(em.targets)
+
+    targets = list(em.targets)
     closures = np.zeros((N, len(em.closures), 6))
+    points = np.zeros((N, len(em.closures), 2, 3))
     for i, cl in enumerate(em.closures):
         a = placed(cl.a, cl.a_node)
-        if cl.pair_dofs:
-            p = a[:, :3, 3]
-            for j, axis in enumerate(PAIR_AXES[cl.pair_dofs]):
-                e = np.eye(3)[axis]
-                T[:, :3, cl.pair + j] = e
-                T[:, 3:, cl.pair + j] = cross(p, np.broadcast_to(e, p.shape))
-            a = a.copy()
-            a[:, :3, :3] = state.pairs[:, i] @ a[:, :3, :3]
-        b = state.targets[:, target_order.index(cl.target)] if cl.b is None else placed(cl.b, cl.b_node)
-        closures[:, i] = _relative_twists(a, b)
-    coms = np.zeros((N, len(em.weights), 3))
+        b = state.targets[:, targets.index(cl.target)] if cl.b is None else placed(cl.b, cl.b_node)
+        points[:, i, 0], points[:, i, 1] = a[:, :3, 3], b[:, :3, 3]
+        if cl.kind == "weld":
+            closures[:, i] = _relative_twists(a, b)
+        else:
+            closures[:, i, 3:] = a[:, :3, 3] - b[:, :3, 3]
     model = em.mech.model
+    coms = np.zeros((N, len(em.weights), 3))
     for w, (node, jid) in enumerate(em.weights):
-        lever = np.append(model.inertias[jid].lever, 1.0)
-        c = oMi[:, ji[jid]] @ lever
+        c = oMi[:, ji[jid]] @ np.append(model.inertias[jid].lever, 1.0)
         coms[:, w] = (D[:, plan.deformation_of_node[node]] @ c[:, :, None])[:, :3, 0]
     ees = []
     for name, node in em.ee_nodes.items():
         if name in em.targets:
-            ees.append(state.targets[:, target_order.index(name)])
+            ees.append(state.targets[:, targets.index(name)])
         else:
             body = em.mech.bodies[em.mech.end_effectors[name].link]
             ees.append(D[:, plan.deformation_of_node[node]] @ oMi[:, ji[body.joint_id]])
     ee = np.stack(ees, axis=1) if ees else np.zeros((N, 0, 4, 4))
-    return Kinematics(T, closures, coms, ee, Ad_down, deltas)
+    return Kinematics(T, closures, points, coms, ee, Ad_down, deltas)
 
 
 def end_effector_placements(em: ElasticModel, state: ElasticState) -> np.ndarray:

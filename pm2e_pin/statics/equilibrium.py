@@ -1,11 +1,12 @@
-"""Equilibrium of the elastic tree model (:mod:`.elastic_model`) for stacks of poses, and its tangent.
+"""Equilibrium of the elastic model (:mod:`.elastic`) for stacks of poses, and its tangent stiffness.
 
 The unknowns are the increments of the coordinates that are neither held (servos holding a
-position, locked joints) nor prescribed (the end-effectors held at the pose), and every closure's
-wrench lambda (the wrench on the closure's a side; its b side takes -lambda). The equations are,
-per coordinate, the balance of virtual work (Eq. 2.12 one coordinate at a time)
+position, locked joints, branches that carry nothing) nor prescribed (the end-effectors held at
+the pose), and every closure's wrench: a weld's wrench lambda on its a side (its b side takes
+-lambda), a point closure's force f through its point. The equations are, per coordinate, the
+balance of virtual work (Eq. 2.12 one coordinate at a time)
 
-    t_k . Lambda_k + tau_k = 0,    Lambda_k = sum of the wrenches on what coordinate k moves
+    t_k . Lambda_k + tau_k = 0,    Lambda_k = the sum of the wrenches on what coordinate k moves
 
 (tau_k = -dU/dy_k plus given joint torques; wrenches at the world origin, thesis order) and, per
 closure, that its two frames meet. Linearised at a state, with u the unknowns and V the prescribed
@@ -15,12 +16,15 @@ K_O = -dW/dV = Y A^-1 B - Z (the implicit function theorem). The Jacobian holds
 
     -H       the springs: joint stiffnesses and the elements' K_eta        (Eqs. 2.27, 3.12)
     G        Lambda_k . [t_l, t_k] for l above k (the twists turning), within an element the
-             change of its J_r, and t_k . Gamma_s t_l for every point load s (weights, dead
-             end-effector loads) that both move: the load terms; without them, the elastic part
-    C, C^T   the closures' twists (the wrenches' work, and the closures' first order)
+             change of its J_r, and t_k . Gamma_s t_l for every force s at a point that both move
+             (weights, dead end-effector loads, point closures' forces): the load terms; without
+             them, the elastic part of K
+    C, C^T   the closures' first order and their wrenches' work: B_s^T t_l, B_s the wrench a
+             closure's unit wrench or force puts on its side s (a point's: [[p]x; I])
 
 Everything is computed for a stack of N poses at once (a leading axis), Pinocchio's rigid
-kinematics pose by pose.
+kinematics pose by pose; every derivative is exact at any state (tests/statics/test_equilibrium.py),
+but a weld's first order, exact where the weld is closed.
 """
 from __future__ import annotations
 
@@ -32,35 +36,27 @@ import pinocchio as pin
 
 from ..errors import StiffnessError
 from ..kinematics.screws import to_pinocchio
-from ..kinematics.stacked import ads, exp3, right_jacobian_form_derivatives, skew
+from ..kinematics.stacked import ads, right_jacobian_form_derivatives, skew
 from ..labelled import axes_for
-from .loads import NO_LOADS, Loads, weight_rate
-from .elastic import PAIR_AXES, ElasticModel, ElasticState, Kinematics, chain_coordinates, deformed_kinematics, rigid_data
-
-NEWTON_TOL = 1e-13  # relative: closures in m and rad, balances relative to the largest wrench
-MAX_ITER = 30
-ROUND_OFF_FLOOR = 1e-9
-STALL = 3
-
-
-# ----------------------------------------------------------------------------- the problem
-
+from .elastic import ElasticModel, ElasticState, Kinematics, chain_coordinates, deformed_kinematics, rigid_data
+from .loads import Loads, weight_rate
 
 class RigidChainError(StiffnessError):
-    """A chain with fewer coordinates than the analysis space and no structural compliance runs
-    between two held bodies: its stiffness in the constrained directions is infinite, and the
+    """A chain with fewer coordinates than its closure constrains, and no structural compliance,
+    runs between two held bodies: its stiffness in the constrained directions is infinite, and the
     elastic model has no solution (the rigid-leg analysis still has one)."""
 
 
 def check_rigid_chains(em: ElasticModel, free_ees: bool) -> None:
-    """:class:`RigidChainError` where a chain with fewer coordinates than the analysis space runs
+    """:class:`RigidChainError` where a chain with fewer coordinates than its closure's rows runs
     between two bodies that are not free (the base, held end-effectors)."""
     mech = em.mech
     free = {b.name for b in mech.bodies.values() if not b.is_base and (free_ees or b.end_effector is None)}
     if free_ees:
         free |= {e.link for e in mech.end_effectors.values()}
-    for c, chain in enumerate(mech.chains):
-        if chain_coordinates(em, c) < em.m and chain.start not in free and chain.end not in free:
+    for cl in em.closures:
+        chain = mech.chains[cl.chain]
+        if chain_coordinates(em, cl.chain) < len(cl.rows) and chain.start not in free and chain.end not in free:
             raise RigidChainError(mech.files, f"chain '{chain.name}'",
                                   f"has {chain.connectivity} joints and no structural compliance for a "
                                   f"{em.m}-dimensional analysis: its stiffness in the constrained "
@@ -68,41 +64,42 @@ def check_rigid_chains(em: ElasticModel, free_ees: bool) -> None:
                                   "elements, or analyse without structural compliance")
 
 
+# ----------------------------------------------------------------------------- the problem
+
+
 @dataclass(frozen=True, eq=False)
 class Problem:
-    """Which coordinates are unknown, held (increment zero) or prescribed (given twists), and the
-    layout of the unknowns: the unknown coordinates, then every closure's m wrench components."""
+    """Which coordinates are unknown, held (increment zero) or prescribed (given twists). The full
+    layout of equations and variables is every coordinate, then every closure's components (its
+    rows); the unknowns are the unknown coordinates and every closure's components."""
 
     em: ElasticModel
     unknown: np.ndarray  # coordinates solved for
-    held: np.ndarray  # coordinates kept at their value (servos, locks, a planar model's out-of-plane ones)
+    held: np.ndarray  # coordinates kept at their value
     prescribed: np.ndarray  # coordinates whose twist is given: the held end-effectors' (their order, m each)
-
-    @property
-    def m(self) -> int:
-        return self.em.m
+    free_ees: bool
 
     @cached_property
-    def size(self) -> int:
-        return len(self.unknown) + self.m * len(self.em.closures)
+    def closure_columns(self) -> tuple:
+        """Per closure, the slice of its components in the full layout."""
+        out, start = [], self.em.n
+        for cl in self.em.closures:
+            out.append(slice(start, start + len(cl.rows)))
+            start += len(cl.rows)
+        return tuple(out)
 
     @cached_property
-    def lam_index(self) -> np.ndarray:
-        """closures x m: the place of each closure's wrench components among the unknowns."""
-        return len(self.unknown) + np.arange(self.m * len(self.em.closures)).reshape(-1, self.m)
+    def full(self) -> int:
+        return self.em.n + sum(len(cl.rows) for cl in self.em.closures)
 
     @cached_property
     def equations(self) -> np.ndarray:
-        """The rows (and columns) of the full Jacobian that are the unknowns' equations (and unknowns):
-        the unknown coordinates, then every closure wrench."""
-        n = self.em.n
-        return np.concatenate((self.unknown, n + np.arange(self.size - len(self.unknown))))
+        """The places in the full layout of the unknowns (and of their equations)."""
+        return np.concatenate((self.unknown, np.arange(self.em.n, self.full)))
 
-    @cached_property
-    def closure_moves(self) -> np.ndarray:
-        """closures x n: +1 where a coordinate moves the closure's a frame, -1 its b frame (C's pattern)."""
-        em = self.em
-        return np.array([em.moves[cl.a_node] - em.moves[cl.b_node] for cl in em.closures]).reshape(-1, em.n)
+    @property
+    def size(self) -> int:
+        return len(self.equations)
 
 
 def problem(em: ElasticModel, free_ees: bool = False, held: frozenset = frozenset()) -> Problem:
@@ -115,69 +112,93 @@ def problem(em: ElasticModel, free_ees: bool = False, held: frozenset = frozense
 
 
 def _problem(em: ElasticModel, free_ees: bool, held: frozenset) -> Problem:
-    rows = set(em.rows)
-    kept, given = [], []
-    for name in held:
-        kept.append(em.joint_coordinate[name])
-    body_of = {em.node_of_joint[jid]: k for jid, k in em.bodies.items()}
-    ee_first = {}
-    for name, node in em.ee_nodes.items():
-        ee_first[name] = em.targets[name][1] if name in em.targets else body_of[node]
-    firsts = list(em.bodies.values()) + [k for _, k in em.targets.values()]
-    for k in firsts:  # a planar analysis: a body's out-of-plane twists stay zero
-        kept += [k + r for r in range(6) if r not in rows]
-    if not free_ees:
-        for name in em.mech.end_effectors:
-            k = ee_first[name]
-            given += [k + r for r in em.rows]
+    kept = [em.joint_coordinate[name] for name in set(held) | set(em.dangling)]
+    for k in list(em.bodies.values()) + [k for _, k in em.targets.values()]:
+        kept += [k + r for r in range(6) if r not in em.rows]  # a planar analysis: out-of-plane twists stay zero
+    given = [] if free_ees else [em.first_coordinate(name) + r for name in em.mech.end_effectors for r in em.rows]
     taken = set(kept) | set(given)
     unknown = [k for k in range(em.n) if k not in taken]
     return Problem(em, np.array(unknown, dtype=int), np.array(sorted(set(kept)), dtype=int),
-                   np.array(given, dtype=int))
+                   np.array(given, dtype=int), free_ees)
 
 
-# ----------------------------------------------------------------------------- loads on points
+# ----------------------------------------------------------------------------- wrenches at points
 
 
 @dataclass(frozen=True, eq=False)
-class PointLoads:
-    """The wrenches of forces at points of the mechanism, for a stack: the weights at the centres of
-    mass and the dead loads on free end-effectors. ``moves``: sources x n, which coordinates move
-    each; ``W``: N x sources x 6 at the origin; ``rates``: N x sources x 6 x 6, Gamma (the change of
-    W as the point moves by a twist at the origin)."""
+class Sources:
+    """The wrenches on the mechanism for a stack, each on what some coordinates move: ``moves``
+    (sources x n), ``W`` (N x sources x 6, at the origin) and, for a force at a point, ``rates``
+    (N x sources x 6 x 6: Gamma, the change of W as the point moves by a twist at the origin; zero
+    for a weld's wrench, which keeps its line)."""
 
     moves: np.ndarray
     W: np.ndarray
     rates: np.ndarray
 
 
-def point_loads(em: ElasticModel, kin: Kinematics, loads: Loads, free_ees: bool, reference_local: dict) -> PointLoads:
-    """The weights of every massive body (gravity) and the given wrenches on the free end-effectors."""
+def closure_bases(em: ElasticModel, kin: Kinematics) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Per closure, (B_a, B_b): N x 6 x r, the wrench at the origin that each of its components puts on
+    its a side and (with the opposite sign) on its b side: a weld's rows; a point's force through the
+    point, [[p]x; I]."""
     N = len(kin.twists)
-    moves, W, f, c = [], [], [], []
+    out = []
+    for i, cl in enumerate(em.closures):
+        E = np.eye(6)[:, list(cl.rows)]
+        if cl.kind == "weld":
+            B = np.broadcast_to(E, (N, 6, len(cl.rows)))
+            out.append((B, B))
+            continue
+        sides = []
+        for s in (0, 1):
+            B = np.zeros((N, 6, 3))
+            B[:, :3] = skew(kin.points[:, i, s])
+            B[:, 3:] = np.eye(3)
+            sides.append(B[:, :, [r - 3 for r in cl.rows]])
+        out.append(tuple(sides))
+    return out
+
+
+def sources(pb: Problem, state: ElasticState, kin: Kinematics, bases: list, loads: Loads,
+            reference_local: dict) -> Sources:
+    """Every wrench on the mechanism: the closures' (both sides), the weights of the massive bodies
+    (gravity) and the given wrenches on free end-effectors (dead loads at their reference points)."""
+    em = pb.em
+    N = state.size
+    moves, W, rates = [], [], []
+
+    def point(node, f, c, sign=1.0):
+        moves.append(em.moves[node])
+        W.append(sign * np.concatenate((np.cross(c, f), f), axis=1))
+        rates.append(sign * weight_rate(f, c))
+
+    for i, cl in enumerate(em.closures):
+        f = state.lam[:, i, list(cl.rows)]
+        if cl.kind == "weld":
+            for node, sign in ((cl.a_node, 1.0), (cl.b_node, -1.0)):
+                moves.append(em.moves[node])
+                W.append(sign * np.einsum("nij,nj->ni", bases[i][0], f))
+                rates.append(np.zeros((N, 6, 6)))
+        else:
+            f3 = np.zeros((N, 3))
+            f3[:, [r - 3 for r in cl.rows]] = f
+            point(cl.a_node, f3, kin.points[:, i, 0])
+            point(cl.b_node, f3, kin.points[:, i, 1], -1.0)
     if loads.gravity is not None:
         g = np.asarray(loads.gravity, dtype=float)
-        model = em.mech.model
         for w, (node, jid) in enumerate(em.weights):
-            moves.append(em.moves[node])
-            force = np.broadcast_to(model.inertias[jid].mass * g, (N, 3))
-            f.append(force)
-            c.append(kin.coms[:, w])
-            W.append(np.concatenate((np.cross(kin.coms[:, w], force), force), axis=1))
-    if free_ees and loads.wrenches:
+            point(node, np.broadcast_to(em.mech.model.inertias[jid].mass * g, (N, 3)), kin.coms[:, w])
+    if pb.free_ees and loads.wrenches:
         names = list(em.ee_nodes)
         for name, w in loads.wrenches.items():
-            e = names.index(name)
-            M = kin.ee_placements[:, e]
-            r = (M[:, :3, :3] @ reference_local[name] + M[:, :3, 3])
+            M = kin.ee_placements[:, names.index(name)]
+            r = M[:, :3, :3] @ reference_local[name] + M[:, :3, 3]
             w = np.broadcast_to(np.asarray(w, dtype=float), (N, 6))
-            moves.append(em.moves[em.ee_nodes[name]])
-            f.append(w[:, 3:])
-            c.append(r)
-            W.append(np.concatenate((w[:, :3] + np.cross(r, w[:, 3:]), w[:, 3:]), axis=1))
+            point(em.ee_nodes[name], w[:, 3:], r)
+            W[-1] = W[-1] + np.concatenate((w[:, :3], np.zeros((N, 3))), axis=1)  # the given moment
     if not moves:
-        return PointLoads(np.zeros((0, em.n)), np.zeros((N, 0, 6)), np.zeros((N, 0, 6, 6)))
-    return PointLoads(np.array(moves), np.stack(W, axis=1), weight_rate(np.stack(f, axis=1), np.stack(c, axis=1)))
+        return Sources(np.zeros((0, em.n)), np.zeros((N, 0, 6)), np.zeros((N, 0, 6, 6)))
+    return Sources(np.array(moves), np.stack(W, axis=1), np.stack(rates, axis=1))
 
 
 # ----------------------------------------------------------------------------- one evaluation
@@ -185,49 +206,44 @@ def point_loads(em: ElasticModel, kin: Kinematics, loads: Loads, free_ees: bool,
 
 @dataclass(frozen=True, eq=False)
 class Evaluation:
-    """The equations for a stack of states: the residual R of the unknowns' equations, the wrenches
-    W on the prescribed coordinates, the transmitted wrenches Lambda, and (:func:`jacobian`) the
-    full Jacobian over coordinates and closure wrenches."""
+    """The equations for a stack of states: the full residual (every balance, every closure), the
+    transmitted wrenches Lambda and what the Jacobian is made of."""
 
     state: ElasticState
     kin: Kinematics
     tau: np.ndarray  # N x n: the springs' and given torques
     Lam: np.ndarray  # N x 6 x n
     balances: np.ndarray  # N x n: t_k . Lambda_k + tau_k
-    R_full: np.ndarray  # N x (n + closures m): every balance, then every closure (analysis rows)
-    points: PointLoads
+    R_full: np.ndarray  # N x full: every balance, then every closure's rows
+    sources: Sources
+    bases: list  # closure_bases
     wrench_scale: np.ndarray  # N: the largest closure wrench or coordinate torque
 
 
 def evaluate(pb: Problem, state: ElasticState, rest: np.ndarray, loads: Loads, reference_local: dict,
-             data: pin.Data, free_ees: bool) -> Evaluation:
-    """The residual of the equilibrium equations for the stack of states; ``rest``: N x n, the
-    springs' rest values at the joint coordinates (zero elsewhere)."""
+             data: pin.Data) -> Evaluation:
+    """The equilibrium equations for the stack of states; ``rest``: N x n, the springs' rest values
+    at the joint coordinates (zero elsewhere); ``data``: a Pinocchio Data of the model to work in."""
     em = pb.em
     kin = deformed_kinematics(em, state, rigid_data(em, state.q, data))
-    T = kin.twists
-    N = state.size
-    points = point_loads(em, kin, loads, free_ees, reference_local)
-    # the wrench on what each coordinate moves: the closures' (a side +lambda, b side -lambda) and the point loads'
-    Lam = np.einsum("nci,ck->nik", state.lam, pb.closure_moves)
-    if len(points.moves):
-        Lam += np.einsum("nsi,sk->nik", points.W, points.moves)
+    bases = closure_bases(em, kin)
+    src = sources(pb, state, kin, bases, loads, reference_local)
+    Lam = np.einsum("nsi,sk->nik", src.W, src.moves)
     tau = _torques(em, state, rest, loads)
-    balances = np.einsum("nik,nik->nk", T, Lam) + tau
-    R_full = np.concatenate((balances, kin.closures[:, :, list(em.rows)].reshape(N, -1)), axis=1)
+    balances = np.einsum("nik,nik->nk", kin.twists, Lam) + tau
+    R_full = np.concatenate([balances] + [kin.closures[:, i, list(cl.rows)] for i, cl in enumerate(em.closures)],
+                            axis=1)
     scale = np.maximum(np.abs(state.lam).max(axis=(1, 2), initial=0.0), np.abs(tau).max(axis=1, initial=0.0))
-    return Evaluation(state, kin, tau, Lam, balances, R_full, points, scale)
+    return Evaluation(state, kin, tau, Lam, balances, R_full, src, bases, scale)
 
 
 def _torques(em: ElasticModel, state: ElasticState, rest: np.ndarray, loads: Loads) -> np.ndarray:
     """tau of every coordinate: -k (q - q0) plus given torques for joints (Eq. 2.27), -K_eta eta for
     elements (Eq. 3.12)."""
-    N = state.size
-    tau = np.zeros((N, em.n))
+    tau = np.zeros((state.size, em.n))
     if em.joints:
         k, _, iq, _ = (np.array(x, dtype=int) for x in zip(*em.joints))
-        H = np.diag(em.stiffness)[k]
-        tau[:, k] = -H * (state.q[:, iq] - rest[:, k])
+        tau[:, k] = -np.diag(em.stiffness)[k] * (state.q[:, iq] - rest[:, k])
     for name, value in loads.torques.items():
         if name in em.joint_coordinate:
             tau[:, em.joint_coordinate[name]] += value
@@ -238,41 +254,39 @@ def _torques(em: ElasticModel, state: ElasticState, rest: np.ndarray, loads: Loa
 
 
 def jacobian(pb: Problem, ev: Evaluation, load_terms: bool = True) -> np.ndarray:
-    """The Jacobian of every balance and closure with respect to every coordinate and closure wrench:
-    N x (n + closures m) x (n + closures m), coordinates first (in the model's order), then the
-    closures' wrenches. ``load_terms`` False: the elastic part (-H and the closures only)."""
+    """The Jacobian of every balance and closure with respect to every coordinate and closure
+    component (N x full x full, the full layout of :class:`Problem`); ``load_terms`` False: its
+    elastic part (-H and the closures)."""
     em = pb.em
-    N, n, m = ev.state.size, em.n, em.m
-    rows = list(em.rows)
+    N, n = ev.state.size, em.n
     T = ev.kin.twists
-    size = n + m * len(em.closures)
-    J = np.zeros((N, size, size))
+    J = np.zeros((N, pb.full, pb.full))
     J[:, :n, :n] = -em.stiffness
-    # the closures: C (their first order) and C^T (the wrenches' work)
-    Ct = (pb.closure_moves[None, :, None, :] * T[:, None, rows, :]).reshape(N, -1, n)  # N x (closures m) x n
-    J[:, n:, :n] = Ct
-    J[:, :n, n:] = np.swapaxes(Ct, 1, 2)
+    for cl, cols, (Ba, Bb) in zip(em.closures, pb.closure_columns, ev.bases):
+        C = (em.moves[cl.a_node] * (np.swapaxes(Ba, 1, 2) @ T) - em.moves[cl.b_node] * (np.swapaxes(Bb, 1, 2) @ T))
+        J[:, cols, :n] = C
+        J[:, :n, cols] = np.swapaxes(C, 1, 2)
     if load_terms:
-        J[:, :n, :n] += load_term_matrix(pb, ev)
+        J[:, :n, :n] += load_term_matrix(em, ev)
     return J
 
 
-def load_term_matrix(pb: Problem, ev: Evaluation) -> np.ndarray:
+def load_term_matrix(em: ElasticModel, ev: Evaluation) -> np.ndarray:
     """G: N x n x n, the load terms of the balances' Jacobian (see the module docstring)."""
-    em = pb.em
     T, Lam = ev.kin.twists, ev.Lam
     N, n = T.shape[0], em.n
-    # Lambda_k . [t_l, t_k] = t_l . Q_k with Q_k = -ad(t_k)^T Lambda_k
     adT = ads(np.swapaxes(T, 1, 2).reshape(-1, 6)).reshape(N, n, 6, 6)
-    Q = -np.einsum("nkji,njk->nki", adT, Lam)  # N x n x 6
+    Q = -np.einsum("nkji,njk->nki", adT, Lam)  # Q_k = -ad(t_k)^T Lambda_k: Lambda_k . [t_l, t_k] = t_l . Q_k
     G = np.einsum("nki,nil->nkl", Q, T) * em.upstream
     if em.elements:
         _add_element_forms(em, ev, G)
-    pts = ev.points
-    for s in range(len(pts.moves)):  # a point load moving with both coordinates: t_k . Gamma t_l
-        idx = np.flatnonzero(pts.moves[s])
+    src = ev.sources
+    for s in range(len(src.moves)):  # a force at a point moving with both coordinates: t_k . Gamma t_l
+        if not src.rates[:, s].any():
+            continue
+        idx = np.flatnonzero(src.moves[s])
         Ti = T[:, :, idx]
-        G[:, idx[:, None], idx[None, :]] += np.swapaxes(Ti, 1, 2) @ pts.rates[:, s] @ Ti
+        G[:, idx[:, None], idx[None, :]] += np.swapaxes(Ti, 1, 2) @ src.rates[:, s] @ Ti
     return G
 
 
@@ -284,82 +298,25 @@ def _add_element_forms(em: ElasticModel, ev: Evaluation, G: np.ndarray) -> None:
     Lam_e = np.swapaxes(ev.Lam[:, :, firsts], 1, 2)  # N x elements x 6
     mus = np.einsum("neji,nej->nei", ev.kin.element_adjoints, Lam_e)  # in each element's frame
     D = right_jacobian_form_derivatives(ev.kin.deformations.reshape(-1, 6), mus.reshape(-1, 6))
-    D = D.reshape(N, len(em.elements), 6, 6)
     U = em.element_plan.U
-    forms = np.swapaxes(U, 1, 2)[None] @ np.swapaxes(D, 2, 3) @ U[None]  # U^T N^T U
+    forms = np.swapaxes(U, 1, 2)[None] @ np.swapaxes(D.reshape(N, len(em.elements), 6, 6), 2, 3) @ U[None]
     for i, e in enumerate(em.elements):
         s = slice(e.first, e.first + e.size)
         G[:, s, s] += forms[:, i, :e.size, :e.size]
 
 
-# ----------------------------------------------------------------------------- steps
-
-
-def apply_step(pb: Problem, state: ElasticState, du: np.ndarray, data: pin.Data) -> ElasticState:
-    """The states moved by the increments ``du`` (N x size): joints and bodies through Pinocchio's
-    integrate, element coordinates and wrenches added, pairs and targets turned by exp."""
-    em = pb.em
-    model = em.mech.model
-    N = state.size
-    dy = np.zeros((N, em.n))
-    dy[:, pb.unknown] = du[:, :len(pb.unknown)]
-    q = state.q.copy()
-    targets = state.targets.copy()
-    pairs = state.pairs.copy()
-    for n in range(N):
-        dv = np.zeros(model.nv)
-        for k, _, _, iv in em.joints:
-            dv[iv] = dy[n, k]
-        if em.bodies:
-            pin.forwardKinematics(model, data, state.q[n])
-            for jid, k in em.bodies.items():
-                s = model.idx_vs[jid]
-                dv[s:s + 6] = data.oMi[jid].actInv(pin.Motion(to_pinocchio(dy[n, k:k + 6]))).vector
-        q[n] = pin.integrate(model, state.q[n], dv)
-    for t, (name, (_, k)) in enumerate(em.targets.items()):
-        V = dy[:, k:k + 6]
-        for n in range(N):
-            targets[n, t] = (pin.exp6(pin.Motion(to_pinocchio(V[n]))) * pin.SE3(state.targets[n, t])).homogeneous
-    for i, cl in enumerate(em.closures):
-        if cl.pair_dofs:
-            turn = np.zeros((N, 3))
-            turn[:, list(PAIR_AXES[cl.pair_dofs])] = dy[:, cl.pair:cl.pair + cl.pair_dofs]
-            pairs[:, i] = exp3(turn) @ state.pairs[:, i]
-    eta = state.eta + dy[:, em.element_coordinates] if em.elements else state.eta
-    lam = state.lam.copy()
-    lam[:, :, list(em.rows)] += du[:, pb.lam_index.ravel()].reshape(N, len(em.closures), -1)
-    return ElasticState(q, eta, lam, pairs, targets)
-
-
-# ----------------------------------------------------------------------------- Newton
-
-
-@dataclass(frozen=True, eq=False)
-class Solution:
-    state: ElasticState
-    evaluation: Evaluation
-    iterations: np.ndarray  # per pose
-    residual: np.ndarray  # per pose
-    converged: np.ndarray  # per pose (bool)
-
-
-def _hold_undeclared_directions(pb: Problem, ev: Evaluation, reference_local: dict, R, J) -> bool:
+def hold_undeclared_directions(pb: Problem, ev: Evaluation, reference_local: dict, R, J) -> bool:
     """A free end-effector that declares its directions (``directions="x y"``: a point) is held in
     the others, as its K is (:mod:`.subspace`): its balance is taken about its reference point and
     the balance along each undeclared direction is replaced by that twist component staying zero
     (its wrench there goes to the constraint). Changes R and J (full layout) in place; False when no
-    end-effector declares its directions."""
+    end-effector does."""
     em = pb.em
     mech = em.mech
-    declaring = [name for name in mech.end_effectors if name in mech.directions]
-    if not declaring:
-        return False
-    rows, m = list(em.rows), em.m
-    axes = axes_for(mech.planar)
-    names = list(em.ee_nodes)
+    declaring = [name for name in mech.end_effectors if name in mech.directions] if pb.free_ees else []
+    rows, axes, names = list(em.rows), axes_for(mech.planar), list(em.ee_nodes)
     for name in declaring:
-        k0 = em.targets[name][1] if name in em.targets else em.bodies[mech.bodies[mech.end_effectors[name].link].joint_id]
-        block = k0 + np.array(rows)
+        block = em.first_coordinate(name) + np.array(rows)
         M = ev.kin.ee_placements[:, names.index(name)]
         p = M[:, :3, :3] @ reference_local[name] + M[:, :3, 3]  # N x 3
         S = np.broadcast_to(np.eye(6), (len(p), 6, 6)).copy()
@@ -367,176 +324,47 @@ def _hold_undeclared_directions(pb: Problem, ev: Evaluation, reference_local: di
         X = np.broadcast_to(np.eye(6), (len(p), 6, 6)).copy()
         X[:, 3:, :3] = -skew(p)  # a twist at the origin -> at the reference point: v + w x p
         S, X = S[:, rows][:, :, rows], X[:, rows][:, :, rows]
+        undeclared = [block[i] for i, axis in enumerate(axes) if axis not in mech.directions[name]]
         if R is not None:
             R[:, block] = np.einsum("nij,nj->ni", S, R[:, block])
+            R[:, undeclared] = 0.0
         if J is not None:
             J[:, block] = S @ J[:, block]
-        for i, axis in enumerate(axes):
-            if axis in mech.directions[name]:
-                continue
-            if R is not None:
-                R[:, block[i]] = 0.0
-            if J is not None:
-                J[:, block[i]] = 0.0
-                J[:, block[i], block] = X[:, i]
-    return True
+            for i, axis in enumerate(axes):
+                if axis not in mech.directions[name]:
+                    J[:, block[i]] = 0.0
+                    J[:, block[i], block] = X[:, i]
+    return bool(declaring)
 
 
-def residual_scale(pb: Problem, ev: Evaluation) -> np.ndarray:
-    """Per pose and equation, the scale against which a residual is small (as :mod:`.equilibrium`)."""
-    N = ev.state.size
-    s = np.empty((N, pb.size))
-    s[:] = np.maximum(np.maximum(1e-9, 1e-6 * pb.em.stiffest), ev.wrench_scale)[:, None]
-    s[:, pb.lam_index.ravel()] = 1.0
-    return s
+# ----------------------------------------------------------------------------- steps
 
 
-def solve(pb: Problem, state: ElasticState, rest: np.ndarray, loads: Loads = NO_LOADS, reference_local=None,
-          free_ees: bool = False, geometric: bool = True, tol: float = NEWTON_TOL, max_iter: int = MAX_ITER,
-          what: str = "the elastic equilibrium") -> Solution:
-    """Newton's method on the equilibrium equations of every pose of the stack, from ``state``; a
-    pose that has converged is left as it is. ``geometric`` False: steps with the elastic part of the
-    Jacobian only (no second-order terms), converging linearly (the finite-difference check)."""
-    with np.errstate(over="ignore", invalid="ignore"):
-        return _newton(pb, state, rest, loads, reference_local or {}, free_ees, geometric, tol,
-                       max_iter if geometric else 20 * max_iter, what)
-
-
-def _newton(pb, state, rest, loads, reference_local, free_ees, geometric, tol, max_iter, what) -> Solution:
-    model = pb.em.mech.model
-    data = pin.Data(model)
-    N = state.size
-    iters = np.zeros(N, dtype=int)
-    best_err = np.full(N, np.inf)
-    stalled = np.zeros(N, dtype=int)
-    done = np.zeros(N, dtype=bool)
-    failed = np.zeros(N, dtype=bool)
-    sel = pb.equations
-    for it in range(max_iter + 1):
-        ev = evaluate(pb, state, rest, loads, reference_local, data, free_ees)
-        R_full = ev.R_full.copy()
-        declared = free_ees and _hold_undeclared_directions(pb, ev, reference_local, R_full, None)
-        R = R_full[:, sel]
-        err = np.abs(R / residual_scale(pb, ev)).max(axis=1, initial=0.0)
-        done |= err < tol
-        improved = err < 0.5 * best_err
-        stalled = np.where(improved, 0, stalled + 1)
-        best_err = np.where(improved, err, best_err)
-        done |= (stalled >= STALL) & (best_err < ROUND_OFF_FLOOR)
-        failed |= ~done & ~np.isfinite(err)  # a diverging iterate overflows quietly, and is refused by name
-        if (done | failed).all() or it == max_iter:
-            break
-        active = np.flatnonzero(~done & ~failed)
-        J_full = jacobian(pb, ev, load_terms=geometric)
-        if declared:
-            _hold_undeclared_directions(pb, ev, reference_local, None, J_full)
-        J = J_full[active][:, sel[:, None], sel[None, :]]
-        rhs = -R[active]
-        du = _solve(J, rhs, pb, f"{what}: the equations are singular (a free motion without stiffness)")
-        full = np.zeros((N, pb.size))
-        full[active] = du
-        state = apply_step(pb, state, full, data)
-        iters[active] += 1
-    if not done.all():
-        bad = int(np.flatnonzero(~done)[0])
-        size = f"residual {err[bad]:.3g}" if np.isfinite(err[bad]) else "the residual overflows"
-        raise StiffnessError(pb.em.mech.files, None, f"{what} does not converge ({size} after {iters[bad]} steps)")
-    return Solution(state, ev, iters, err, done)
-
-
-def _solve(A: np.ndarray, b: np.ndarray, pb: Problem, problem: str) -> np.ndarray:
-    """A^-1 b for a stack (b: N x size or N x size x k); StiffnessError(problem) where A is singular."""
-    vector = b.ndim == 2
-    try:
-        x = np.linalg.solve(A, b[:, :, None] if vector else b)
-    except np.linalg.LinAlgError:
-        raise StiffnessError(pb.em.mech.files, None, problem) from None
-    if not np.isfinite(x).all():
-        raise StiffnessError(pb.em.mech.files, None, problem)
-    return x[:, :, 0] if vector else x
-
-
-# ----------------------------------------------------------------------------- the tangent stiffness
-
-
-def tangent_stiffness(pb: Problem, ev: Evaluation) -> tuple[np.ndarray, np.ndarray]:
-    """K_O = Y A^-1 B - Z on the prescribed coordinates (N x P m x P m), of the full equations and of
-    the elastic part (without the load terms)."""
+def apply_step(pb: Problem, state: ElasticState, du: np.ndarray, data: pin.Data) -> ElasticState:
+    """The states moved by the increments ``du`` of the unknowns (N x size): joints and bodies through
+    Pinocchio's integrate, targets by exp, element coordinates and closure components added."""
     em = pb.em
-    n = em.n
-    u = np.concatenate((pb.unknown, n + np.arange(pb.size - len(pb.unknown))))
-    p = pb.prescribed
-    out = []
-    for load_terms in (True, False):
-        J = jacobian(pb, ev, load_terms)
-        A = J[:, u[:, None], u[None, :]]
-        B = J[:, u[:, None], p[None, :]]
-        Y = J[:, p[:, None], u[None, :]]
-        Z = J[:, p[:, None], p[None, :]]
-        X = _solve(A, B, pb, "the elastic model's equations are singular at this equilibrium (a chain at a singular "
-                   "pose, or a motion nothing resists): K is not defined there")
-        out.append(Y @ X - Z)
-    return out[0], out[1]
-
-
-def prescribed_wrenches(pb: Problem, ev: Evaluation) -> np.ndarray:
-    """The wrenches the mechanism applies on the prescribed coordinates (N x P m): their balances."""
-    return ev.balances[:, pb.prescribed]
-
-
-# ----------------------------------------------------------------------------- the entry point
-
-
-@dataclass(frozen=True, eq=False)
-class Equilibrium:
-    """A solved equilibrium of the elastic model for a stack of poses: what :func:`equilibrium`
-    returns, and every analysis of the elastic model starts from."""
-
-    model: ElasticModel
-    problem: Problem
-    solution: Solution
-    rest: np.ndarray  # N x n
-    loads: Loads
-    reference_local: dict
-    free_ees: bool
-
-    @property
-    def state(self) -> ElasticState:
-        return self.solution.state
-
-    @property
-    def evaluation(self) -> Evaluation:
-        return self.solution.evaluation
-
-    def stiffness(self) -> tuple[np.ndarray, np.ndarray]:
-        """K_O and its elastic part at the world origin (N x P m x P m, the end-effectors' order)."""
-        return tangent_stiffness(self.problem, self.evaluation)
-
-    def wrenches(self) -> np.ndarray:
-        """The wrenches the mechanism applies on the held end-effectors, at the origin (N x P m)."""
-        return prescribed_wrenches(self.problem, self.evaluation)
-
-    def joint_torques(self) -> list[dict]:
-        """Per pose, every 1-DoF joint's torque (N m or N): what acts on it besides the wrenches it
-        transmits, tau = -t_k . Lambda_k, which a held joint's actuator supplies (Eq. 2.10)."""
-        ev = self.evaluation
-        names = list(self.model.joint_coordinate)
-        k = np.array([self.model.joint_coordinate[n] for n in names], dtype=int)
-        torques = (ev.tau - ev.balances)[:, k]
-        return [dict(zip(names, row.tolist())) for row in torques]
-
-    def placements(self) -> np.ndarray:
-        """Each end-effector's placement (N x ees x 4 x 4, the model's order)."""
-        return self.evaluation.kin.ee_placements
-
-
-def equilibrium(em: ElasticModel, state: ElasticState, rest: np.ndarray, loads: Loads = NO_LOADS,
-                reference_local: dict | None = None, free_ees: bool = False, held: frozenset = frozenset(),
-                geometric: bool = True, what: str = "the elastic equilibrium") -> Equilibrium:
-    """The elastic model's equilibrium from ``state`` (a stack): the end-effectors held at their
-    placements in it (``free_ees`` False) or free under ``loads``; ``held``: 1-DoF joints kept at
-    their values (servos holding position); ``rest``: N x n, the springs' rest values."""
-    check_rigid_chains(em, free_ees)
-    pb = problem(em, free_ees, held)
-    sol = solve(pb, state, rest, loads, reference_local, free_ees, geometric, what=what)
-    return Equilibrium(em, pb, sol, rest, loads, reference_local or {}, free_ees)
+    model = em.mech.model
+    N = state.size
+    dy = np.zeros((N, pb.full))
+    dy[:, pb.equations] = du
+    q = state.q.copy()
+    for n in range(N):
+        dv = np.zeros(model.nv)
+        for k, _, _, iv in em.joints:
+            dv[iv] = dy[n, k]
+        if em.bodies:
+            pin.forwardKinematics(model, data, state.q[n])
+            for jid, k in em.bodies.items():  # a world twist V at the origin, in the body's frame
+                s = model.idx_vs[jid]
+                dv[s:s + 6] = data.oMi[jid].actInv(pin.Motion(to_pinocchio(dy[n, k:k + 6]))).vector
+        q[n] = pin.integrate(model, state.q[n], dv)
+    targets = state.targets.copy()
+    for t, (_, k) in enumerate(em.targets.values()):
+        for n in range(N):
+            targets[n, t] = (pin.exp6(pin.Motion(to_pinocchio(dy[n, k:k + 6]))) * pin.SE3(targets[n, t])).homogeneous
+    eta = state.eta + dy[:, em.element_coordinates] if em.elements else state.eta
+    lam = state.lam.copy()
+    for i, (cl, cols) in enumerate(zip(em.closures, pb.closure_columns)):
+        lam[:, i, list(cl.rows)] += dy[:, cols]
+    return ElasticState(q, eta, lam, targets)

@@ -18,7 +18,6 @@ Both agree with ``loading="exact"`` (tests/statics/test_finite_difference.py, te
 """
 from __future__ import annotations
 
-from dataclasses import replace
 
 import numpy as np
 import pinocchio as pin
@@ -30,7 +29,7 @@ from ..model.mechanism import Mechanism
 from ..model.poses import Pose, displaced
 from .cartesian import net_wrench
 from .elastic import ElasticState
-from .equilibrium import equilibrium
+from .newton import equilibrium
 from .frames import frame_adjoint, frame_points
 from .loads import NO_LOADS, Loads
 from .pm2e_jacobian import pm2e_axes
@@ -77,7 +76,7 @@ def elastic_stiffness_fd(mech: Mechanism, cfg: Configuration, step: float = 1e-6
             else:
                 targets[0, list(em.targets).index(name)] = M.homogeneous
         st = base.state
-        eq = equilibrium(em, ElasticState(q, st.eta, st.lam, st.pairs, targets), base.rest, interior,
+        eq = equilibrium(em, ElasticState(q, st.eta, st.lam, targets), base.rest, interior,
                          cfg.reference_local, geometric=False)
         frames = frame_points(mech, equilibrium_configuration(mech, eq, cfg), "ee")
         return frame_adjoint(mech, frames).T @ eq.wrenches()[0]

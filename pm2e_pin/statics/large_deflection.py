@@ -23,7 +23,8 @@ from ..model.graph import mechanism_graph
 from ..model.mechanism import Mechanism
 from .deflection import length_scaling
 from .elastic import elastic_model, rest_array, rest_values, rigid_states
-from .equilibrium import RigidChainError, equilibrium
+from .equilibrium import RigidChainError
+from .newton import equilibrium
 from .loads import NO_LOADS, Loads, check_loads
 from .pm2e_jacobian import pm2e_axes
 from .result import StiffnessResult
@@ -181,7 +182,7 @@ def deflect(mech: Mechanism, cfg: Configuration, loads: Loads, steps: int = DEFA
     end_cfg = K.configuration
     disp = np.concatenate([finite_twist(cfg.ee[e], end_cfg.ee[e], cfg.reference_point(e),
                                         end_cfg.reference_point(e))[list(rows)] for e in mech.end_effectors])
-    deformation = element_deformations(em, end)
+    deformation = K.equilibrium.deformations() if K.equilibrium is not None else {}
     axes = pm2e_axes(mech, mechanism_graph(mech))
     deflected = with_kinematics(mech, replace(end_cfg, pose_name=None))
     displacement, _ = split_vector(mech, LabelledVector(disp, axes))  # on the declared directions, if any
@@ -193,15 +194,6 @@ def deflect(mech: Mechanism, cfg: Configuration, loads: Loads, steps: int = DEFA
                              "mechanism to a singular pose") from None
     return LargeDeflection(cfg, deflected, displacement, restricted, hold, loads, tuple(increments), deformation,
                            tuple(path))
-
-
-def element_deformations(em, state, n: int = 0) -> dict:
-    """Element name -> its deformation delta = U eta (6, its frame) at pose ``n`` of a state."""
-    out, start = {}, 0
-    for e in em.elements:
-        out[e.element.name] = e.U @ state.eta[n, start:start + e.size]
-        start += e.size
-    return out
 
 
 def _follow(mech, em, cfg, state, rest, applied, steps: int):

@@ -31,7 +31,7 @@ class StiffnessResult:
     joint_torques: dict = field(default_factory=dict)  # joint name -> torque
     loads: object = None  # pm2e_pin.statics.loads.Loads, or None
     notes: tuple = ()  # what the variant assumed here, in words (printed with the result)
-    equilibrium: object = None  # the elastic model's state (exact), or None
+    equilibrium: object = None  # the elastic model's equilibrium (exact: pm2e_pin.statics.newton.Equilibrium), or None
     hold: str | None = None  # with loads: who holds the pose ("actuators" or "fixture")
 
     @property

@@ -5,7 +5,7 @@
     end-effector itself, x its twist at its reference point (world axes), the reference point
     fixed on the body.
 
-It is computed in closed form (:meth:`pm2e_pin.statics.equilibrium.Equilibrium.stiffness`: the
+It is computed in closed form (:meth:`pm2e_pin.statics.newton.Equilibrium.stiffness`: the
 equilibrium's Jacobian condensed on the end-effectors' twists) and mapped to the frames of
 Eq. 6.26; the moment-arm term accounts for the body-fixed reference points. Being the derivative
 of a conservative wrench field (springs, elastic structure, weights, a dead force), it obeys the
@@ -30,7 +30,7 @@ from ..labelled import LabelledMatrix, LabelledVector
 from ..model.graph import mechanism_graph
 from ..model.mechanism import Mechanism
 from .elastic import elastic_model, end_effector_placements, rest_array, rest_values, rigid_states
-from .equilibrium import Equilibrium, equilibrium
+from .newton import Equilibrium, equilibrium
 from .frames import check_frame, frame_adjoint, frame_points, moment_arm_term
 from .loads import NO_LOADS, Loads
 from .pm2e_jacobian import pm2e_axes
@@ -96,7 +96,7 @@ def tangent_result(mech: Mechanism, eq: Equilibrium, like: Configuration, frame:
     return StiffnessResult(LabelledMatrix(K, axes, axes), LabelledVector(Ad.T @ W0_chains, axes),
                            LabelledMatrix(K_el, axes, axes), LabelledMatrix(K - K_el, axes, axes), "exact", "ee",
                            cfg, {}, em.structural, em.torsion, frame, eq.joint_torques()[0],
-                           loads if loads else None, notes, None)
+                           loads if loads else None, notes, eq)
 
 
 def _ee_weights(mech: Mechanism, eq: Equilibrium, loads: Loads) -> np.ndarray:
@@ -116,12 +116,6 @@ def _ee_weights(mech: Mechanism, eq: Equilibrium, loads: Loads) -> np.ndarray:
                 w = np.concatenate((np.cross(c, f), f))
         out.append(w[rows])
     return np.concatenate(out)
-
-
-def chain_wrenches(mech: Mechanism, eq: Equilibrium, n: int = 0) -> dict:
-    """Per chain, the wrench it applies on its end body at pose ``n`` (6, world origin, thesis order):
-    minus its closure's wrench, which acts on the chain's side."""
-    return {mech.chains[cl.chain].name: -eq.state.lam[n, i] for i, cl in enumerate(eq.model.closures) if cl.chain >= 0}
 
 
 # ----------------------------------------------------------------------------- holding a load

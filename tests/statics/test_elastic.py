@@ -1,11 +1,10 @@
-"""The elastic model's deformed kinematics (statics/elastic.py, all chains at once on stacked
-arrays) against the product of the element displacements computed here chain by chain with
-Pinocchio's SE3 algebra, J_r by central differences of log(exp)."""
+"""The elastic model's deformed kinematics (statics/elastic.py: the tree and its closures, a stack
+of poses at once) against the product of the element displacements computed here chain by chain
+with Pinocchio's SE3 algebra, J_r by central differences of log(exp)."""
 from __future__ import annotations
 
 import gc
 import weakref
-from dataclasses import replace
 
 import numpy as np
 import pinocchio as pin
@@ -15,7 +14,8 @@ from conftest import MODELS
 import pm2e_pin
 from pm2e_pin.kinematics.jacobians import spatial_twists
 from pm2e_pin.kinematics.screws import adjoint, exp_twist, from_pinocchio
-from pm2e_pin.statics.elastic import deformed_kinematics, elastic_layout, rigid_kinematics, rigid_state
+from pm2e_pin.model.elements import chain_items
+from pm2e_pin.statics.elastic import ElasticState, deformed_kinematics, elastic_model, rigid_data, rigid_states
 from pm2e_pin.statics.structural import element_placement
 
 # elements on chain links and start bodies (II, IV, the 1-DoF RRR), with ball closures (3-RPS); a
@@ -36,44 +36,62 @@ def mechanism_IV_end_body_element(tmp_path):
 
 
 def deformed_at_random(model, pose, seed):
-    """A layout and a state with every element deformed at random (1e-3 rad or m)."""
+    """A model and a stack of one state with every element deformed at random (1e-3 rad or m)."""
     mech = pm2e_pin.load_mechanism(model)
     cfg = pm2e_pin.assemble(mech, pose)
-    layout = elastic_layout(mech)
+    em = elastic_model(mech)
     rng = np.random.default_rng(seed)
-    eta = {ec.element.name: rng.normal(size=ec.size) * 1e-3 for c in layout.chains for _, ec in c.elements}
-    return mech, layout, replace(rigid_state(layout, cfg), eta=eta)
+    st = rigid_states(em, [cfg])
+    return mech, em, cfg, ElasticState(st.q, rng.normal(size=st.eta.shape) * 1e-3, st.lam, st.targets)
 
 
-def product_formula(mech, layout, state, data):
+def columns(em, c: int) -> list[int]:
+    """The coordinates of chain c in the model, in the chain's order from its start body: joints and
+    elements (:func:`~pm2e_pin.model.elements.chain_items`)."""
+    mech = em.mech
+    chain = mech.chains[c]
+    first = {e.element.name: (e.first, e.size) for e in em.elements}
+    out = []
+    for kind, it in chain_items(mech.model, chain, mech.elements_of(chain)):
+        if kind == "joint":
+            out.append(em.joint_coordinate[chain.joints[it].name])
+        else:
+            k, size = first[it.name]
+            out += range(k, k + size)
+    return out
+
+
+def eta_of(em, state, name):
+    start = 0
+    for e in em.elements:
+        if e.element.name == name:
+            return e, state.eta[0, start:start + e.size]
+        start += e.size
+    raise KeyError(name)
+
+
+def product_formula(mech, em, state, data):
     """Per chain: its twists and its deformed tip by D_e = F_e exp(delta_e) F_e^-1 composed along the
-    chain (F_e at the rigid placement), the joints' twists Ad(D) of their rigid ones, a closure's
-    pair rotating about the world axes through the tip."""
+    chain (F_e at the rigid placement), the joints' twists Ad(D) of their rigid ones."""
     out = {}
-    for cl in layout.chains:
-        chain = cl.chain
+    for c, chain in enumerate(mech.chains):
         goal = data.oMf[chain.end_frame] if chain.end_frame is not None else None  # (an end body has a frame)
-        D, twists = pin.SE3.Identity(), np.zeros((6, cl.n))
-        for i, (kind, it) in enumerate(cl.items):
-            o = cl.offsets[i]
+        D, twists = pin.SE3.Identity(), []
+        for kind, it in chain_items(mech.model, chain, mech.elements_of(chain)):
             if kind == "joint":
                 j = chain.joints[it]
-                twists[:, o] = adjoint(D) @ from_pinocchio(pin.getJointJacobian(mech.model, data, j.joint_id,
-                                                                                 pin.WORLD)[:, j.idx_v])
-            elif kind == "element":
-                F = element_placement(mech.model, data, it.element)
-                if it.on_end_body:
+                twists.append(adjoint(D) @ from_pinocchio(pin.getJointJacobian(mech.model, data, j.joint_id,
+                                                                               pin.WORLD)[:, j.idx_v]))
+            else:
+                e, eta = eta_of(em, state, it.name)
+                F = element_placement(mech.model, data, it)
+                if e.on_end_body:
                     F = data.oMf[chain.tip_frame] * (goal.inverse() * F)
-                delta = it.U @ state.eta[it.element.name]
+                delta = e.U @ eta
                 F_down = D * F * exp_twist(delta)
-                twists[:, o:o + it.size] = adjoint(F_down) @ right_jacobian_fd(delta) @ it.U
+                twists += list((adjoint(F_down) @ right_jacobian_fd(delta) @ e.U).T)
                 D = F_down * F.inverse()
-        tip = D * data.oMf[chain.tip_frame]
-        for i, (kind, it) in enumerate(cl.items):
-            if kind == "pair":  # a rotation about a world axis through the deformed tip point
-                axis = np.eye(3)[it]
-                twists[:, cl.offsets[i]] = np.concatenate((axis, np.cross(tip.translation, axis)))
-        out[chain.name] = (twists, tip)
+        out[chain.name] = (np.array(twists).T, D * data.oMf[chain.tip_frame])
     return out
 
 
@@ -91,21 +109,24 @@ def right_jacobian_fd(delta, h=1e-7):
 
 def check_against_product_formula(model, pose):
     for seed in range(3):
-        mech, layout, state = deformed_at_random(model, pose, seed)
+        mech, em, cfg, state = deformed_at_random(model, pose, seed)
         data = pin.Data(mech.model)
-        rigid_kinematics(mech.model, data, state.cfg.q)
-        kin = deformed_kinematics(state, data)
-        reference = product_formula(mech, layout, state, data)
-        for c, cl in enumerate(layout.chains):
-            twists, tip = reference[cl.chain.name]
+        kin = deformed_kinematics(em, state, rigid_data(em, state.q, data))
+        pin.computeJointJacobians(mech.model, data, cfg.q)
+        pin.updateFramePlacements(mech.model, data)
+        reference = product_formula(mech, em, state, data)
+        targets = list(em.targets)
+        for i, cl in enumerate(em.closures):
+            chain = mech.chains[cl.chain]
+            twists, tip = reference[chain.name]
             # measured: 1.3e-9, the central differences of J_r in the reference
-            assert np.abs(kin.chain_twists(cl.chain.name) - twists).max() < 1e-8, (model.name, cl.chain.name)
-            goal = (data.oMf[cl.chain.end_frame] if cl.chain.end_frame is not None else
-                    next(state.cfg.ee[n] for n, e in mech.end_effectors.items() if e.link == cl.chain.end))
-            if cl.chain.name in state.pairs:
-                tip = pin.SE3(state.pairs[cl.chain.name] @ tip.rotation, tip.translation)
-            closure = adjoint(goal) @ from_pinocchio(pin.log6(goal.inverse() * tip).vector)
-            assert np.abs(kin.closures[c] - closure).max() < 1e-15, (model.name, cl.chain.name)  # measured: 1.3e-16
+            assert np.abs(kin.twists[0][:, columns(em, cl.chain)] - twists).max() < 1e-8, (model.name, chain.name)
+            goal = pin.SE3(state.targets[0, targets.index(cl.target)]) if cl.b is None else data.oMf[cl.b]
+            if cl.kind == "weld":
+                closure = adjoint(goal) @ from_pinocchio(pin.log6(goal.inverse() * tip).vector)
+            else:  # a point: the a frame's origin less the b frame's
+                closure = np.concatenate((np.zeros(3), tip.translation - goal.translation))
+            assert np.abs(kin.closures[0, i] - closure).max() < 1e-15, (model.name, chain.name)  # measured: 1.3e-16
 
 
 @pytest.mark.parametrize("name,pose", CASES)
@@ -114,8 +135,8 @@ def test_deformed_kinematics_is_the_product_of_the_element_displacements(name, p
 
 
 def test_an_element_on_its_chains_end_body_deforms_the_chain(mechanism_IV_end_body_element):
-    layout = elastic_layout(pm2e_pin.load_mechanism(mechanism_IV_end_body_element))
-    assert [ec.element.name for c in layout.chains for _, ec in c.elements if ec.on_end_body] == ["loop12_end_beam"]
+    em = elastic_model(pm2e_pin.load_mechanism(mechanism_IV_end_body_element))
+    assert [e.element.name for e in em.elements if e.on_end_body] == ["loop12_end_beam"]
     check_against_product_formula(mechanism_IV_end_body_element, "IV-e")
 
 
@@ -127,25 +148,26 @@ def test_undeformed_kinematics_are_the_mechanisms(name, pose):
     every twist and closure is the product formula's at zero deformation."""
     mech = pm2e_pin.load_mechanism(MODELS / name)
     cfg = pm2e_pin.assemble(mech, pose)
-    layout = elastic_layout(mech)
+    em = elastic_model(mech)
     data = pin.Data(mech.model)
-    rigid_kinematics(mech.model, data, cfg.q)
-    state = rigid_state(layout, cfg)
-    kin = deformed_kinematics(state, data)
-    reference = product_formula(mech, layout, state, data)
-    for c, cl in enumerate(layout.chains):
-        pairs = [cl.offsets[i] for i, (kind, _) in enumerate(cl.items) if kind == "pair"]
-        columns = list(cl.joint_coordinate) + pairs
-        rigid = spatial_twists(mech, cfg, cl.chain)
-        assert np.abs(kin.chain_twists(cl.chain.name)[:, columns] - rigid).max() < 1e-15, (name, cl.chain.name)
-        twists, _ = reference[cl.chain.name]
-        assert np.abs(kin.chain_twists(cl.chain.name) - twists).max() < 1e-14, (name, cl.chain.name)  # 4.4e-16
+    state = rigid_states(em, [cfg])
+    kin = deformed_kinematics(em, state, rigid_data(em, state.q, data))
+    pin.computeJointJacobians(mech.model, data, cfg.q)
+    pin.updateFramePlacements(mech.model, data)
+    reference = product_formula(mech, em, state, data)
+    for cl in em.closures:
+        chain = mech.chains[cl.chain]
+        joints = [em.joint_coordinate[j.name] for j in chain.joints]
+        rigid = spatial_twists(mech, cfg, chain)[:, :len(joints)]  # (then the twists of a closure's pair)
+        assert np.abs(kin.twists[0][:, joints] - rigid).max() < 1e-15, (name, chain.name)
+        twists, _ = reference[chain.name]
+        assert np.abs(kin.twists[0][:, columns(em, cl.chain)] - twists).max() < 1e-14, (name, chain.name)  # 4.4e-16
     assert np.abs(kin.closures).max() < 1e-14  # the assembly closes (measured: 6.8e-16)
 
 
 def test_the_caches_do_not_keep_a_mechanism_alive():
-    """The layouts and systems cached for ``exact`` refer to their mechanism weakly: a design sweep
-    that loads a mechanism per value does not keep them all."""
+    """The elastic models cached for ``exact`` refer to their mechanism weakly: a design sweep that
+    loads a mechanism per value does not keep them all."""
     from pm2e_pin.statics.cartesian import stiffness
     mech = pm2e_pin.load_mechanism(MODELS / "mechanism_IV.urdf")
     stiffness(mech, pm2e_pin.assemble(mech, "IV-a"), "exact")

@@ -80,25 +80,28 @@ def test_exact_equals_finite_differences_of_the_elastic_equilibrium(model, poses
 
 
 def test_the_weights_of_the_elastic_model_are_pinocchios_generalized_gravity(tmp_path):
-    """The elastic model computes each link's weight as a wrench transmitted down its chain; on
-    the rigid state, with no chain wrench, the torque on each joint, Lambda_k . t_k,
-    is Pinocchio's computeGeneralizedGravity for that joint (its subtree in the URDF tree is the
-    chain downstream of it): g = dV/dq = -sum w . t = Lambda_k . t_k, to round-off."""
+    """The elastic model computes each link's weight as a wrench on what the coordinates above it
+    move; on the rigid state, with no closure wrench, the torque on each joint, -t_k . Lambda_k, is
+    Pinocchio's computeGeneralizedGravity for that joint (its subtree in the URDF tree):
+    g = dV/dq = -sum w . t, to round-off."""
     import pinocchio as pin
-    from pm2e_pin.statics.elastic import elastic_layout, rigid_state
-    from pm2e_pin.statics.equilibrium import evaluate, rest_values, system
-    from pm2e_pin.statics.tangent import coordinate_torques
+    from pm2e_pin.statics.elastic import elastic_model, rest_array, rest_values, rigid_states
+    from pm2e_pin.statics.equilibrium import evaluate, problem
+    from pm2e_pin.statics.newton import Equilibrium, Solution
     gravity = np.array([0.0, 0.0, -9.81])
     for name, pose in (("mechanism_II.urdf", "II-c"), ("mechanism_IV.urdf", "IV-b"), ("delta.urdf", "offset")):
         mech = pm2e_pin.load_mechanism(with_inertials(MODELS / name, tmp_path))
         cfg = pm2e_pin.assemble(mech, pose)
-        layout = elastic_layout(mech)
-        sys_ = system(layout)
-        ev = evaluate(sys_, rigid_state(layout, cfg), rest_values(mech, cfg), Loads(gravity=gravity), jacobian=False)
+        em = elastic_model(mech)
+        pb = problem(em)
+        rest = rest_array(em, [rest_values(mech, cfg)])
+        loads = Loads(gravity=gravity)
+        ev = evaluate(pb, rigid_states(em, [cfg]), rest, loads, cfg.reference_local, pin.Data(mech.model))
+        eq = Equilibrium(em, pb, Solution(ev.state, ev, np.zeros(1), np.zeros(1)), rest, loads, cfg.reference_local)
         model = pin.Model(mech.model)
         model.gravity = pin.Motion(gravity, np.zeros(3))
         g = pin.computeGeneralizedGravity(model, model.createData(), cfg.q)
-        torques = coordinate_torques(sys_, ev)  # Lambda_k . t_k of every joint
+        torques = eq.joint_torques()[0]  # -t_k . Lambda_k of every joint
         worst = max(abs(torques[j.name] - g[j.idx_v]) for c in mech.chains for j in c.joints)
         assert worst < 1e-15 * np.abs(g).max(), name  # measured: 3e-17
 
