@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import contextlib
 import os
+import shutil
 import stat
 import sys
 import tempfile
@@ -159,27 +160,218 @@ def quiet_stderr():
                 captured.append(sink.read().decode("utf-8", "replace"))
 
 
-@contextlib.contextmanager
-def atomic_directory(path: str | os.PathLike):
-    """``with atomic_directory(DIR) as tmp:`` write everything into ``tmp``; on success ``tmp``
-    replaces ``DIR`` (an existing ``DIR`` is kept until the new one is complete), on an error
-    ``DIR`` is left as it was and ``tmp`` removed."""
-    import shutil
-    from pathlib import Path
-    path = Path(path)
-    parent = path.parent if str(path.parent) else Path(".")
-    parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(dir=parent, prefix=f".{path.name}.", suffix=".pm2e-tmp"))
+# ----------------------------------------------------------------------------- outputs, checked before any work
+
+
+def same_file(a: str | os.PathLike, b: str | os.PathLike) -> bool:
+    """Whether two paths name one file: the same inode (a hard link too) or, where one does not
+    exist yet, the same real path."""
     try:
-        yield tmp
+        return os.path.samefile(a, b)
+    except OSError:
+        return os.path.realpath(a) == os.path.realpath(b)
+
+
+def _device(path: str) -> bool:
+    """An existing path that is neither a regular file nor a folder (/dev/null, a pipe): written in place."""
+    try:
+        mode = os.stat(path).st_mode
+    except OSError:
+        return False
+    return not (stat.S_ISREG(mode) or stat.S_ISDIR(mode))
+
+
+def folder_problem(shown: str) -> str | None:
+    """Why no file can be written at ``shown``: its folder does not exist, or may not be written in."""
+    folder = os.path.dirname(os.path.realpath(shown))
+    named = os.path.dirname(shown) or "."
+    if not os.path.isdir(folder):
+        return f"the directory '{named}' does not exist"
+    if not os.access(folder, os.W_OK | os.X_OK):
+        return f"cannot write in the directory '{named}' (Permission denied)"
+    return None
+
+
+def check_outputs(outputs, inputs=()) -> None:
+    """Refuse, before any work, output files that cannot be written or would be written over an
+    input or over each other.
+
+    ``outputs``: ``(option, path)`` pairs as the user gave them (a path of None: not given);
+    ``inputs``: ``(what, path)`` pairs, e.g. ``("the model file", "m.urdf")``. Paths are compared
+    as files (:func:`same_file`: links and hard links too); a device or a pipe (``/dev/null``,
+    ``/dev/stdout`` on a terminal) is written in place and never compared.
+    """
+    given = [(option, os.fspath(path)) for option, path in outputs if path is not None]
+    for k, (option, path) in enumerate(given):
+        if os.path.isdir(path):
+            raise Pm2eError(path, option, "is a directory, not a file")
+        if _device(path):
+            continue
+        for what, source in inputs:
+            if source is not None and same_file(path, source):
+                raise Pm2eError(path, option, f"is {what}: an output is never written over a file the command "
+                                "reads; give another path")
+        for other, earlier in given[:k]:
+            if not _device(earlier) and same_file(path, earlier):
+                raise Pm2eError(path, f"{other} and {option}", "name the same file: give each output its own path")
+        problem = folder_problem(path)
+        if problem:
+            raise Pm2eError(path, option, problem)
+
+
+def already_written(exc: Pm2eError, written) -> Pm2eError:
+    """The error of a write that failed, saying which files were written before it (``written``)."""
+    if not written:
+        return exc
+    problem = exc.problem.replace("; nothing was written", "")
+    return Pm2eError(exc.file, exc.element, f"{problem}; already written: {', '.join(map(str, written))}")
+
+
+def write_each(writes) -> list[str]:
+    """Run ``(path, write)`` pairs in turn (a path of None: not asked for); the paths written. A
+    write that fails says which files were written before it."""
+    written = []
+    for path, write in writes:
+        if path is None:
+            continue
+        try:
+            write()
+        except Pm2eError as exc:
+            raise already_written(exc, written) from None
+        written.append(path)
+    return written
+
+
+# ----------------------------------------------------------------------------- report folders
+
+#: the file that marks a folder as a report pm2e wrote, naming the command and its files
+REPORT_MARKER = ".pm2e-report"
+_MARKER_HEAD = "# pm2e report folder: "
+
+
+def _holds(folder: str, path: str) -> bool:
+    return path == folder or path.startswith(folder.rstrip(os.sep) + os.sep)
+
+
+def check_report_folder(path: str | os.PathLike, command: str, option: str | None = None,
+                        inputs=()) -> tuple[str, ...] | None:
+    """Refuse a report folder ``command`` may not write: it is written new, or over an earlier report of
+    ``command`` (marked by :data:`REPORT_MARKER`) that holds nothing but the files that report wrote.
+    Returns the earlier report's files (None: there is none). ``inputs`` as for :func:`check_outputs`:
+    the folder may not hold any of them."""
+    shown = os.fspath(path)
+    real = os.path.realpath(shown)
+    if _holds(real, os.getcwd()):
+        raise Pm2eError(shown, option, "is the current folder or holds it: give a new folder's name for the report")
+    if os.path.lexists(shown) and not os.path.isdir(shown):
+        raise Pm2eError(shown, option, "exists and is not a folder: give a new folder's name for the report")
+    for what, source in inputs:
+        if source is not None and _holds(real, os.path.realpath(source)):
+            raise Pm2eError(shown, option, f"holds {what} ({source}): give a new folder's name for the report")
+    problem = folder_problem(shown.rstrip(os.sep))
+    if problem:
+        raise Pm2eError(shown, option, problem)
+    if not os.path.isdir(real):
+        return None
+    return _earlier_report(shown, real, command, option)
+
+
+def _earlier_report(shown: str, real: str, command: str, option: str | None) -> tuple[str, ...]:
+    """The files an earlier report of ``command`` in folder ``real`` wrote; an error if it is not one."""
+    try:
+        with open(os.path.join(real, REPORT_MARKER), encoding="utf-8") as f:
+            lines = f.read(1 << 16).splitlines()
+    except (OSError, UnicodeDecodeError):
+        lines = []
+    if not lines or not lines[0].startswith(_MARKER_HEAD):
+        raise Pm2eError(shown, option, f"is a folder that {command} did not write (it holds no {REPORT_MARKER}); "
+                        "pm2e replaces only its own reports: give a new folder's name for the report")
+    writer = lines[0][len(_MARKER_HEAD):].strip()
+    if writer != command:
+        raise Pm2eError(shown, option, f"is a report folder of {writer}, not of {command}: give a new folder's "
+                        "name for the report")
+    own = {n for n in lines[1:] if n and not n.startswith("#") and os.path.basename(n) == n and n not in (".", "..")}
+    own.add(REPORT_MARKER)
+    entries = sorted(os.listdir(real))
+    foreign = [n for n in entries if n not in own or os.path.isdir(os.path.join(real, n))]
+    if foreign:
+        more = f" (and {len(foreign) - 1} more)" if len(foreign) > 1 else ""
+        raise Pm2eError(os.path.join(shown, foreign[0]), option, f"is not a file of the report {command} wrote "
+                        f"in this folder{more}: move it away, or give a new folder's name for the report")
+    return tuple(entries)
+
+
+class FolderWriter:
+    """The files of a folder being built by :func:`atomic_directory`: ``write(NAME, DATA)``."""
+
+    def __init__(self, tmp: str, shown: str, unchanged: str):
+        self._tmp, self._shown, self._unchanged = tmp, shown, unchanged
+        self.names: list[str] = []
+
+    def write(self, name: str, data: str | bytes) -> None:
+        blob = data.encode("utf-8") if isinstance(data, str) else data
+        try:
+            with open(os.path.join(self._tmp, name), "wb") as f:
+                f.write(blob)
+        except OSError as exc:
+            raise Pm2eError(os.path.join(self._shown, name), None,
+                            f"cannot write it ({os_problem(exc)}); {self._unchanged}") from None
+        self.names.append(name)
+
+
+@contextlib.contextmanager
+def atomic_directory(path: str | os.PathLike, command: str):
+    """``with atomic_directory(DIR, "pm2e validate") as folder: folder.write(NAME, DATA)``: the report
+    folder DIR, whole or not at all.
+
+    The files go into a temporary folder beside DIR, with :data:`REPORT_MARKER` naming ``command``
+    and them; on success it is renamed to DIR, which may be new or an earlier report of ``command``
+    holding only its own files (:func:`check_report_folder`; anything else is an error that changes
+    nothing). On any error, DIR is as it was and the temporary folder is removed. The folder's
+    permissions are those the umask allows (an earlier report's, when it is replaced).
+    """
+    shown = os.fspath(path)
+    old = check_report_folder(shown, command)
+    real = os.path.realpath(shown)
+    unchanged = "the previous report is unchanged" if old is not None else "nothing was written"
+    mode = stat.S_IMODE(os.stat(real).st_mode) if old is not None else 0o777 & ~_umask()
+    try:
+        tmp = tempfile.mkdtemp(dir=os.path.dirname(real), prefix=f".{os.path.basename(real)}.", suffix=".pm2e-tmp")
+    except OSError as exc:
+        raise Pm2eError(shown, None, f"cannot write the report folder ({os_problem(exc)}); {unchanged}") from None
+    try:
+        folder = FolderWriter(tmp, shown, unchanged)
+        yield folder
+        folder.write(REPORT_MARKER, f"{_MARKER_HEAD}{command}\n# {command} replaces this folder whole when it "
+                     "writes the report again, and refuses to if it holds any file but these:\n"
+                     + "".join(f"{n}\n" for n in sorted(folder.names)))
+        os.chmod(tmp, mode)
+        _replace_folder(real, tmp, old)
+    except OSError as exc:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise Pm2eError(shown, None, f"cannot write the report folder ({os_problem(exc)}); {unchanged}") from None
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
-    old = None
-    if path.exists():
-        old = Path(tempfile.mkdtemp(dir=parent, prefix=f".{path.name}.", suffix=".old"))
-        old.rmdir()
-        os.replace(path, old)
-    os.replace(tmp, path)
-    if old is not None:
-        shutil.rmtree(old, ignore_errors=True)
+    _sync_directory(os.path.dirname(real))
+
+
+def _replace_folder(real: str, tmp: str, old: tuple[str, ...] | None) -> None:
+    """Rename ``tmp`` to ``real``; an earlier report there is moved aside first, and removed (its
+    own files only) once the new one is in place, or put back if that fails."""
+    if old is None:
+        os.rename(tmp, real)
+        return
+    aside = tempfile.mkdtemp(dir=os.path.dirname(real), prefix=f".{os.path.basename(real)}.", suffix=".pm2e-old")
+    os.rmdir(aside)
+    os.rename(real, aside)
+    try:
+        os.rename(tmp, real)
+    except BaseException:  # an error or an interrupt: the earlier report back in its place
+        os.rename(aside, real)
+        raise
+    for name in old:
+        with contextlib.suppress(OSError):
+            os.unlink(os.path.join(aside, name))
+    with contextlib.suppress(OSError):
+        os.rmdir(aside)  # not removed if something new appeared in it meanwhile: nothing is lost

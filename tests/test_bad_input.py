@@ -272,9 +272,9 @@ CASES = [
     # ------------------------------------------------------------------ JUnit
     Case("JUnit", "--junit-xml into a missing folder", lambda t: ["check", MODELS / "rrr_1dof.urdf", "--junit-xml",
                                                                   t / "reports" / "r.xml"], 2,
-         r"r\.xml: cannot write the JUnit XML report: the directory '.*reports' does not exist$"),
+         r"r\.xml: --junit-xml: the directory '.*reports' does not exist$"),
     Case("JUnit", "--junit-xml into a directory", lambda t: ["check", MODELS / "rrr_1dof.urdf", "--junit-xml", t], 2,
-         r": cannot write the JUnit XML report: it is a directory$"),
+         r": --junit-xml: is a directory, not a file$"),
     Case("JUnit", "--junit-xml on a full device", lambda t: ["check", MODELS / "rrr_1dof.urdf", "--junit-xml",
                                                              "/dev/full"], 2,
          r"^pm2e: error: /dev/full: cannot write the JUnit XML report \(No space left on device\)$"),
@@ -296,9 +296,9 @@ CASES = [
                                               t / "v.html"], 2, r"--scale: -inf is not a positive finite"),
     Case("viewer", "--html into a missing folder", lambda t: ["view", MODELS / "mechanism_I.urdf", "--html",
                                                               t / "no" / "v.html"], 2,
-         r"v\.html: cannot write the page: the directory '.*no' does not exist$"),
+         r"v\.html: --html: the directory '.*no' does not exist$"),
     Case("viewer", "--html into a directory", lambda t: ["view", MODELS / "mechanism_I.urdf", "--html", t], 2,
-         r": cannot write the page: it is a directory$"),
+         r": --html: is a directory, not a file$"),
     Case("viewer", "--html on a full device", lambda t: ["view", MODELS / "mechanism_I.urdf", "--html", "/dev/full"],
          2, r"^pm2e: error: /dev/full: cannot write the page \(No space left on device\)$"),
     Case("viewer", "a planar model's fz", lambda t: ["view", MODELS / "mechanism_I.urdf", "--wrench", "fz=1",
@@ -356,7 +356,7 @@ CASES = [
          r"^pm2e: error: --chunk-size: 0: give at least 1 pose per chunk$"),
     Case("maps and sweeps", "--csv into a missing folder", lambda t: _map("x=0.17:0.19:2", "--csv",
                                                                           t / "no" / "m.csv"), 2,
-         r"m\.csv: cannot write the CSV table: the directory '.*no' does not exist$"),
+         r"m\.csv: --csv: the directory '.*no' does not exist$"),
 ]
 
 

@@ -217,6 +217,6 @@ def test_info_of_an_mjcf_file_says_what_was_imported():
 
 def test_export_writes_atomically_and_reports_bad_output(tmp_path):
     out = run("export", MODELS / "three_rps.mjcf.xml", "-o", tmp_path / "x.urdf")
-    assert "wrote" in out.stdout and not [p for p in tmp_path.iterdir() if p.name.startswith(".pm2e-export")]
+    assert "wrote" in out.stdout and [p.name for p in tmp_path.iterdir()] == ["x.urdf"]
     bad = run("export", MODELS / "three_rps.mjcf.xml", "-o", tmp_path / "missing" / "x.urdf", check=False)
-    assert bad.returncode == 2 and "cannot write it" in bad.stderr
+    assert bad.returncode == 2 and "-o: the directory" in bad.stderr and "does not exist" in bad.stderr

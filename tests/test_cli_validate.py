@@ -22,7 +22,7 @@ def test_report_directory_and_json_contract(data, tmp_path):
     out = run("validate", MODEL, data, "--report", tmp_path / "rep", "--ignore", "rz")
     assert "report: " in out.stdout and "normalised errors along the degrees of freedom" in out.stdout
     files = sorted(p.name for p in (tmp_path / "rep").iterdir())
-    assert files == ["boxplot.png", "report.json", "report.md", "scatter.png"]
+    assert files == [".pm2e-report", "boxplot.png", "report.json", "report.md", "scatter.png"]
     for png in ("boxplot.png", "scatter.png"):
         assert (tmp_path / "rep" / png).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     rep = json.loads((tmp_path / "rep/report.json").read_text())

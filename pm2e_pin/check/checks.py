@@ -26,7 +26,7 @@ import numpy as np
 
 from .. import __version__
 from ..errors import ModelError, Pm2eError, PoseError, SingularityError, StiffnessError
-from ..files import write_atomic
+from ..files import already_written, check_outputs, write_atomic
 from ..formats import load_mechanism
 from ..kinematics.assembly import assemble
 from ..kinematics.jacobians import chain_length, chain_screws, condition_number, mobility
@@ -248,6 +248,9 @@ def check_model(model, expect=None, update: bool = False, label: str | None = No
         report.add(None, "expectation file", FAIL, problem_text(problem, report.model))
     if mech is None or (problem is not None and update):  # never overwrite a file that cannot be read
         return report
+    if update and dropped_poses(mech, expectations):  # nor drop a table of the user's
+        report.add(None, "expectation file", FAIL, str(refusal_to_drop(mech, expectations, path)))
+        return report
     settings = expectations.settings
     analyses = [analyse_pose(mech, p, expectations.for_pose(p).settings, settings["residual_tol"])
                 for p in mech.poses]
@@ -320,6 +323,36 @@ def _check_expectation_file(report: ModelReport, mech: Mechanism, ef: Expectatio
         report.add(None, "expectation file", FAIL, f"{ef.path}: no expectations, so nothing would be checked; {how}")
         return
     report.add(None, "expectation file", PASS, f"{ef.path}: {n} expectations at {len(ef.poses)} poses")
+
+
+def dropped_poses(mech: Mechanism, ef: ExpectationFile) -> list[str]:
+    """The poses of an expectation file that the model does not name: --update would drop their tables."""
+    return [p for p in ef.poses if p not in mech.poses]
+
+
+def refusal_to_drop(mech: Mechanism, ef: ExpectationFile, path) -> Pm2eError:
+    """Why --update does not rewrite an expectation file with tables of poses the model does not name."""
+    dropped = dropped_poses(mech, ef)
+    tables = ", ".join(f"[pose.{p}]" for p in dropped)
+    named = f"named poses: {', '.join(mech.poses)}" if mech.poses else "it names no pose"
+    return Pm2eError(str(path), tables, f"{'is not a named pose' if len(dropped) == 1 else 'are not named poses'} "
+                     f"of {mech.files} ({named}): --update would drop {'its table' if len(dropped) == 1 else 'them'}, "
+                     "so nothing was written (rename or remove the table)")
+
+
+def refuse_to_drop_poses(models, expect) -> None:
+    """``pm2e check --update``: refuse, before any file is written, an expectation file with a table of a
+    pose its model does not name (a file or model that cannot be read is left to check_model to report)."""
+    for model in models:
+        path = Path(expect) if expect is not None else expectation_path(model)
+        if not path.is_file():
+            continue
+        try:
+            ef, mech = read_expectations(path), load_mechanism(str(model))
+        except Exception:  # noqa: BLE001 - check_model reports it, as one failing check
+            continue
+        if dropped_poses(mech, ef):
+            raise refusal_to_drop(mech, ef, path)
 
 
 def update_command(model: str, expect: str) -> str:
@@ -573,6 +606,12 @@ def run_check(args) -> int:
     if args.expect and len(args.models) > 1:
         raise Pm2eError(None, "--expect", "names the expectation file of one model; for several models, put "
                         "MODEL.expect.toml beside each")
+    if args.junit_xml:
+        check_outputs([("--junit-xml", args.junit_xml)], [("a model file", m) for m in args.models] +
+                      [("an expectation file", str(Path(args.expect) if args.expect else expectation_path(m)))
+                       for m in args.models])
+    if args.update:
+        refuse_to_drop_poses(args.models, args.expect)
     reports = [_checked(m, args.expect, args.update) for m in args.models]
     junit_problem = None
     if args.junit_xml:
@@ -587,7 +626,7 @@ def run_check(args) -> int:
             print("\n".join(summary_lines(r)))
         print(totals_line(reports))
     if junit_problem is not None:  # the summary above is complete; the report could not be written
-        raise junit_problem
+        raise already_written(junit_problem, [r.written for r in reports if r.written])
     return 0 if all(r.ok for r in reports) else 1
 
 

@@ -24,6 +24,7 @@ given is imported (``pm2e stiffness`` does not import matplotlib, Dask or the vi
 from __future__ import annotations
 
 import argparse
+import errno
 import importlib
 import sys
 
@@ -88,7 +89,9 @@ def main(argv: list[str] | None = None) -> int:
     try:
         check_not_empty(args)
         with np.errstate(over="ignore", invalid="ignore"):  # what overflows is refused by name (finite)
-            return args.func(args)
+            code = args.func(args)
+        sys.stdout.flush()  # a full disk or a file-size limit on stdout: reported here, by name
+        return code
     except Pm2eError as exc:
         print(f"pm2e: error: {_one_line(str(exc))}", file=sys.stderr)
         return 2
@@ -96,6 +99,9 @@ def main(argv: list[str] | None = None) -> int:
         if isinstance(exc, BrokenPipeError):  # e.g. `pm2e ... | head`: the reader went away
             _silence_stdout()
             return 1
+        if exc.filename is None and exc.errno in (errno.EFBIG, errno.ENOSPC, getattr(errno, "EDQUOT", None)):
+            _silence_stdout()  # every file pm2e writes is named by its own error: this is the standard output
+            exc.filename = "standard output"
         where = f"{exc.filename}: " if exc.filename else ""
         print(f"pm2e: error: {where}{exc.strerror or exc}", file=sys.stderr)
         return 2

@@ -275,3 +275,33 @@ def joint_values(mech: Mechanism, cfg) -> dict:
 def loads_json(mech: Mechanism, loads) -> dict:
     """``loads``: each source as given (empty without loads)."""
     return loads.describe(mech.planar) if loads else {}
+
+
+# ----------------------------------------------------------------------------- the files a command writes
+
+#: the options that name a file a command writes, by their names in argparse's namespace
+OUTPUT_OPTIONS = {"out": "--out", "csv": "--csv", "plot": "--plot", "output": "-o", "html": "--html"}
+
+
+def input_files(args, mech: Mechanism | None = None) -> list[tuple[str, str]]:
+    """What a command reads, as ``(what, path)``: the model's files (those it was read from, with
+    ``mech``), the expectation file beside the model, the data file."""
+    from ..check.checks import expectation_path
+    model = getattr(args, "model", None)
+    inputs = [("the model file" if f == model else "a file of the model", f)
+              for f in (mech.source.files if mech is not None else [model] if model else [])]
+    if model and expectation_path(model).is_file():
+        inputs.append(("the model's expectation file", str(expectation_path(model))))
+    if getattr(args, "data", None):
+        inputs.append(("the data file", args.data))
+    return inputs
+
+
+def check_output_paths(args, mech: Mechanism | None = None, inputs=()) -> None:
+    """Before any computation: every file the command line names to write (--out, --csv, --plot, -o,
+    --html) can be written, and is neither an input (:func:`input_files`, and ``inputs``) nor another
+    output (:func:`pm2e_pin.files.check_outputs`)."""
+    from ..files import check_outputs
+    outputs = [(option, getattr(args, key, None)) for key, option in OUTPUT_OPTIONS.items()]
+    check_outputs(outputs, input_files(args, mech) + list(inputs))
+

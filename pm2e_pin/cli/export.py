@@ -1,17 +1,14 @@
 """``pm2e export MODEL -o FILE``: the pm2e URDF form of any mechanism (MJCF, Gepetto, xacro, Drake,
 a sidecar with its URDF, or options given on the command line), so that a user can move to the
-native format. The file is written to a temporary file beside FILE and renamed: never half-written."""
+native format. FILE is written whole or not at all (pm2e_pin.files.write_atomic), never over the model's files."""
 from __future__ import annotations
-
-import os
-import tempfile
 
 from lxml import etree
 
-from ..errors import Pm2eError
+from ..files import write_atomic
 from ..model.file_format import NS
 from ..model.mechanism import Mechanism
-from .common import load_model, model_args
+from .common import check_output_paths, load_model, model_args
 
 
 def _n(v) -> str:
@@ -83,25 +80,10 @@ def export_text(mech: Mechanism) -> str:
     return '<?xml version="1.0"?>\n' + etree.tostring(root, encoding="unicode") + "\n"
 
 
-def write_atomically(path: str, text: str) -> None:
-    """Write ``text`` to a temporary file beside ``path``, then rename it into place."""
-    folder = os.path.dirname(os.path.abspath(path))
-    try:
-        fd, tmp = tempfile.mkstemp(prefix=".pm2e-export-", suffix=".urdf", dir=folder)
-    except OSError as exc:
-        raise Pm2eError(path, None, f"cannot write it ({exc.strerror})") from None
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as f:
-            f.write(text)
-        os.replace(tmp, path)
-    except OSError as exc:
-        os.unlink(tmp)
-        raise Pm2eError(path, None, f"cannot write it ({exc.strerror})") from None
-
-
 def run(args) -> int:
     mech = load_model(args)
-    write_atomically(args.output, export_text(mech))
+    check_output_paths(args, mech)
+    write_atomic(args.output, export_text(mech), "URDF")
     print(f"wrote {args.output} (the pm2e URDF form of {mech.files})")
     return 0
 

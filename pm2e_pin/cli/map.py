@@ -11,8 +11,9 @@ import json
 import sys
 
 from ..errors import Pm2eError
+from ..files import write_each
 from ..model.file_format import TORSION_RULES
-from .common import LOADING_HELP, finite, load_args, load_model, loads_from_args, model_args
+from .common import LOADING_HELP, check_output_paths, finite, load_args, load_model, loads_from_args, model_args
 
 EXIT_INTERRUPTED = 130
 
@@ -63,6 +64,7 @@ def run(args) -> int:
     from ..studies.metrics import parse_metrics, split_metrics
     check_outputs(args)
     mech = load_model(args)
+    check_output_paths(args, mech)
     grid = make_grid(mech, args.grid, args.fixed, args.pose)
     names = split_metrics(args.metric)
     parse_metrics(mech, names)  # an unknown metric before any work
@@ -93,17 +95,9 @@ def write_outputs(mech, m, names, args) -> list[str]:
     from ..studies.map_plots import plot_map
     from ..studies.tables import write_map_csv, write_map_npz
     chart = m.grid.chart.describe()
-    written = []
-    if args.out:
-        write_map_npz(m, args.out, mech.name, chart)
-        written.append(args.out)
-    if args.csv:
-        write_map_csv(m, names, args.csv)
-        written.append(args.csv)
-    if args.plot:
-        plot_map(m, args.plot, names, mech.name, chart)
-        written.append(args.plot)
-    return written
+    return write_each([(args.out, lambda: write_map_npz(m, args.out, mech.name, chart)),
+                       (args.csv, lambda: write_map_csv(m, names, args.csv)),
+                       (args.plot, lambda: plot_map(m, args.plot, names, mech.name, chart))])
 
 
 def _where(m, k: int) -> str:

@@ -10,9 +10,10 @@ def run(args) -> int:
     from ..studies import measurements
     from ..studies import simulation as S
     from ..studies.validation import model_names
-    from .common import load_model
+    from .common import check_output_paths, load_model
 
     mech = load_model(args)
+    check_output_paths(args, mech)
     eps = S.parse_resolutions(args.resolutions)
     noise = S.parse_noise(args.noise, eps)
     sensor = parse_sensor(args.sensor)

@@ -11,7 +11,8 @@ import json
 import numpy as np
 
 from ..errors import Pm2eError
-from .common import finite, load_model_design, loads_from_args, model_args
+from ..files import write_each
+from .common import check_output_paths, finite, load_model_design, loads_from_args, model_args
 from .map import EXIT_INTERRUPTED, add_study_args, check_outputs
 
 
@@ -29,6 +30,7 @@ def run(args) -> int:
     check_outputs(args)
     from ..studies.sweeps import design_sweep
     mech = design.mechanism(base)
+    check_output_paths(args, mech)
     s = design_sweep(design, args.vary, args.over, args.metric, args.fixed, args.pose, base, args.workers,
                      args.scheduler, loading=args.loading, structural=args.structural,
                      loads=loads_from_args(mech, args), moment_arm=args.moment_arm, torsion=args.torsion,
@@ -47,17 +49,9 @@ def run(args) -> int:
 def write_outputs(mech, s, args) -> list[str]:
     from ..studies.map_plots import plot_sweep
     from ..studies.tables import write_sweep_csv, write_sweep_npz
-    written = []
-    if args.out:
-        write_sweep_npz(s, args.out)
-        written.append(args.out)
-    if args.csv:
-        write_sweep_csv(s, args.csv)
-        written.append(args.csv)
-    if args.plot:
-        plot_sweep(s, args.plot, mech.name)
-        written.append(args.plot)
-    return written
+    return write_each([(args.out, lambda: write_sweep_npz(s, args.out)),
+                       (args.csv, lambda: write_sweep_csv(s, args.csv)),
+                       (args.plot, lambda: plot_sweep(s, args.plot, mech.name))])
 
 
 def _num(v) -> str:

@@ -2,13 +2,18 @@
 6.4): thresholds, filter, normalised errors, Wilcoxon tests, R^2, box and scatter plots."""
 from __future__ import annotations
 
+import os
+
 
 def run(args) -> int:
     from ..errors import Pm2eError
+    from ..files import check_report_folder
     from ..studies import measurements, report, validation
-    from .common import load_model
+    from .common import input_files, load_model
 
     mech = load_model(args)
+    if args.report:
+        check_report_folder(args.report, report.COMMAND, "--report", input_files(args, mech))
     if args.static and (args.models or args.frame != "measurement"):
         raise Pm2eError(None, "--models" if args.models else "--frame", "a static validation compares the static "
                         "analysis (Eq. 5.62) in the sensor frames: no --models, no --frame")
@@ -28,7 +33,7 @@ def run(args) -> int:
     else:
         print(report.report_text(result), end="")
         if args.report:
-            print(f"report: {args.report}/ ({', '.join(names)})")
+            print(f"report: {os.path.join(args.report, '')} ({', '.join(names)})")
     return 0
 
 
@@ -42,7 +47,8 @@ def add_parser(sub) -> None:
     p.add_argument("--models", metavar="LIST", help=f"models to compare (default {','.join(MODELS)}; also "
                    f"{', '.join(m + '-rigid' for m in LOADINGS)}: without structural compliance)")
     p.add_argument("--report", metavar="DIR", help="write report.md, report.json, boxplot.png and scatter.png to "
-                   "DIR (replaced whole)")
+                   "DIR: a new folder, or an earlier report of pm2e validate, replaced whole (any other folder is "
+                   "refused)")
     p.add_argument("--static", action="store_true", help="the records are static interaction wrenches, compared "
                    "with the static analysis (Eq. 5.62, Sect. 5.7)")
     p.add_argument("--power", action="store_true", help="also estimate, by resampling the records, how many are "

@@ -7,7 +7,7 @@ import sys
 
 from ..errors import Pm2eError
 from ..statics.loading import LOADINGS
-from .common import load_model, model_args
+from .common import check_output_paths, load_model, model_args
 
 
 def run(args) -> int:
@@ -24,6 +24,7 @@ def run(args) -> int:
     if args.scale is not None and not (math.isfinite(args.scale) and args.scale > 0):
         raise Pm2eError(None, "--scale", f"{args.scale:g} is not a positive finite amplification")
     mech = load_model(args)
+    check_output_paths(args, mech)
     if args.nonlinear and args.scale is not None:
         raise Pm2eError(None, "--scale", "--nonlinear draws the solved deflection as it is: give no --scale")
     if args.nonlinear and not (args.wrench or args.ee1_wrench or args.ee2_wrench):

@@ -1,9 +1,9 @@
 """A validation report as text, markdown, strict JSON and figures (``pm2e validate --report DIR``)."""
 from __future__ import annotations
 
+import io
 import json
 import os
-from pathlib import Path
 
 from ..files import atomic_directory
 from .validation import POOLS, Report
@@ -146,18 +146,24 @@ def report_json_text(report: Report) -> str:
     return json.dumps(report.as_json(), indent=2, allow_nan=False) + "\n"
 
 
+#: the command whose report folders write_report writes (named in the folder's marker, files.REPORT_MARKER)
+COMMAND = "pm2e validate"
+
+
 def write_report(directory: str | os.PathLike, report: Report, title: str = "") -> list[str]:
-    """report.md, report.json and the figures in ``directory``, replaced whole (a failure leaves
-    the previous report as it was)."""
+    """report.md, report.json and the figures in ``directory``, a new folder or an earlier report of
+    ``pm2e validate``, replaced whole (:func:`pm2e_pin.files.atomic_directory`: a failure leaves it as
+    it was)."""
     from . import plots
-    with atomic_directory(directory) as tmp:
-        tmp = Path(tmp)
+    with atomic_directory(directory, COMMAND) as folder:
         figures = {}
-        if plots.box_plot(report, tmp / "boxplot.png", title):
-            figures["Box plots of the normalised errors"] = "boxplot.png"
-        if plots.scatter_plot(report, tmp / "scatter.png", title):
-            figures["Predicted against measured"] = "scatter.png"
-        (tmp / "report.json").write_text(report_json_text(report))
-        (tmp / "report.md").write_text(report_markdown(report, figures))
-        names = sorted(p.name for p in tmp.iterdir())
+        for caption, name, plot in (("Box plots of the normalised errors", "boxplot.png", plots.box_plot),
+                                    ("Predicted against measured", "scatter.png", plots.scatter_plot)):
+            png = io.BytesIO()
+            if plot(report, png, title):
+                folder.write(name, png.getvalue())
+                figures[caption] = name
+        folder.write("report.json", report_json_text(report))
+        folder.write("report.md", report_markdown(report, figures))
+        names = sorted(folder.names)
     return names
