@@ -11,6 +11,11 @@ prints its own diagnostics (urdfdom's ``Error: ...`` lines), and hands back what
 
 :func:`read_bytes` reads a user's file, and says in one line why it cannot.
 
+:func:`check_outputs` and :func:`check_report_folder` refuse, before a command computes anything,
+an output that would overwrite an input or another output, or cannot be written; a report folder
+(:func:`atomic_directory`) is built beside its place and renamed, and only ever replaces a new
+folder or an earlier report of the same command (marked by :data:`REPORT_MARKER`).
+
 This module depends on :mod:`pm2e_pin.errors` and the standard library only.
 """
 from __future__ import annotations

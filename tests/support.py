@@ -84,6 +84,19 @@ def code_blocks(path, lang):
     return re.findall(rf"```{lang}\n(.*?)```", (ROOT / path).read_text(), re.S)
 
 
+def as_nobody() -> list[str] | None:
+    """A command prefix that runs as user nobody, if this machine can (CI runs as root, who may read and
+    write anything): [] for a user who is not root, None where it cannot."""
+    if os.geteuid() != 0:
+        return []
+    tool = shutil.which("setpriv")
+    if tool is None:
+        return None
+    prefix = [tool, "--reuid=65534", "--regid=65534", "--clear-groups"]
+    probe = subprocess.run(prefix + COMMAND + ["--version"], capture_output=True, text=True, check=False)
+    return prefix if probe.returncode == 0 else None
+
+
 needs_proc = pytest.mark.skipif(not os.path.exists("/proc/net/tcp"), reason="needs Linux /proc/net/tcp")
 
 

@@ -19,7 +19,7 @@ from pathlib import Path
 
 import pytest
 from conftest import MODELS
-from support import COMMAND, Case, assert_one_line, pm2e
+from support import COMMAND, Case, as_nobody, assert_one_line, pm2e
 
 from pm2e_pin.model.file_format import NS, example_robot_data_dir
 
@@ -412,18 +412,6 @@ def test_bad_input_gives_one_line(case, tmp_path, capfd):
 # ----------------------------------------------------------------------------- what the corpus cannot run in-process
 
 
-def _as_nobody() -> list[str] | None:
-    """A command prefix that runs as user nobody, if this machine can (CI runs as root)."""
-    if os.geteuid() != 0:
-        return []
-    tool = shutil.which("setpriv")
-    if tool is None:
-        return None
-    prefix = [tool, "--reuid=65534", "--regid=65534", "--clear-groups"]
-    probe = subprocess.run(prefix + COMMAND + ["--version"], capture_output=True, text=True, check=False)
-    return prefix if probe.returncode == 0 else None
-
-
 @pytest.fixture
 def unreadable_model():
     folder = Path(tempfile.mkdtemp(prefix="pm2e-unreadable-"))
@@ -443,7 +431,7 @@ def unreadable_model():
 def test_a_model_file_the_user_may_not_read(unreadable_model):
     """Run as a user without read permission (as nobody: root reads everything): pm2e stiffness
     gives one line, pm2e check a FAIL line, still checks the other model and writes its report."""
-    prefix = _as_nobody()
+    prefix = as_nobody()
     if prefix is None:
         pytest.skip("cannot run a command as another user here (no setpriv, or nobody cannot run pm2e)")
     m = unreadable_model / "m.urdf"

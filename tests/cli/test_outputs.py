@@ -6,14 +6,17 @@ computation, and the user's files stay byte for byte as they were, with nothing 
 from __future__ import annotations
 
 import os
+import re
+import resource
 import shutil
 import stat
 import subprocess
+import tempfile
 from pathlib import Path
 
 import pytest
 from conftest import MODELS
-from support import COMMAND, Case, assert_one_line
+from support import COMMAND, Case, as_nobody, assert_one_line, pm2e
 
 from pm2e_pin.files import REPORT_MARKER
 
@@ -210,3 +213,123 @@ def test_a_refused_output_changes_nothing(case, user, capfd):
     assert_one_line(Case(case.kind, case.id, lambda t: args, case.status, case.line), user, capfd)
     assert snapshot(user) == before
     assert set(os.listdir("/")) <= root
+
+
+# ----------------------------------------------------------------------------- what is written, and how
+
+
+def _run(*args, limit: int | None = None, umask: int | None = None, stdout=subprocess.PIPE):
+    """``pm2e ARGS`` in a process of its own, with a file-size limit (bytes) or a umask."""
+    def setup():
+        if limit is not None:
+            resource.setrlimit(resource.RLIMIT_FSIZE, (limit, limit))
+        if umask is not None:
+            os.umask(umask)
+    return subprocess.run(COMMAND + [str(a) for a in args], stdout=stdout, stderr=subprocess.PIPE, text=True,
+                          preexec_fn=setup, check=False)
+
+
+def _leftovers(folder: Path) -> list[str]:
+    return [p.name for p in folder.iterdir() if p.name.endswith((".pm2e-tmp", ".pm2e-old"))]
+
+
+def test_a_report_folder_is_replaced_whole_by_the_next_report_with_the_umask_s_permissions(user):
+    out = _run(*_validate("rep"), umask=0o027)
+    assert out.returncode == 0, out.stderr
+    assert "report: rep/ (boxplot.png, report.json, report.md, scatter.png)" in out.stdout
+    rep = user / "rep"
+    assert stat.S_IMODE(rep.stat().st_mode) == 0o750  # not mkdtemp's 0700
+    assert {p.name: stat.S_IMODE(p.stat().st_mode) for p in rep.iterdir()} == \
+        {n: 0o640 for n in (REPORT_MARKER, "boxplot.png", "report.json", "report.md", "scatter.png")}
+    marker = (rep / REPORT_MARKER).read_text().splitlines()
+    assert marker[0] == "# pm2e report folder: pm2e validate"
+    assert [n for n in marker if not n.startswith("#")] == ["boxplot.png", "report.json", "report.md", "scatter.png"]
+    # an earlier report: its own files replaced, one it no longer writes removed, its permissions kept
+    rep.chmod(0o700)
+    (rep / REPORT_MARKER).write_text((rep / REPORT_MARKER).read_text() + "old_figure.png\n")
+    (rep / "old_figure.png").write_bytes(b"an earlier figure")
+    (rep / "report.md").write_text("an earlier report\n")
+    out = _run(*_validate("rep/"))
+    assert out.returncode == 0, out.stderr
+    assert sorted(p.name for p in rep.iterdir()) == [REPORT_MARKER, "boxplot.png", "report.json", "report.md",
+                                                     "scatter.png"]
+    assert (rep / "report.md").read_text().startswith("# Validation of mechanism_III")
+    assert stat.S_IMODE(rep.stat().st_mode) == 0o700
+    assert _leftovers(user) == []
+
+
+def test_a_report_that_cannot_be_written_names_its_file_and_leaves_nothing(user):
+    """A file-size limit below a figure's size: the message names the file in the user's folder (not
+    the temporary one), a new report is not there at all, an earlier one is byte for byte as it was."""
+    out = _run(*_validate("new"), limit=8192)
+    assert out.returncode == 2
+    assert re.fullmatch(r"pm2e: error: new/\w+\.png: cannot write it \(File too large\); nothing was written\n",
+                        out.stderr), out.stderr
+    assert not (user / "new").exists() and _leftovers(user) == []
+    assert _run(*_validate("rep")).returncode == 0
+    before = snapshot(user)
+    out = _run(*_validate("rep"), limit=8192)
+    assert out.returncode == 2 and "pm2e-tmp" not in out.stderr
+    assert re.fullmatch(r"pm2e: error: rep/\w+\.png: cannot write it \(File too large\); the previous report is "
+                        r"unchanged\n", out.stderr), out.stderr
+    assert snapshot(user) == before
+
+
+def test_a_failed_output_says_which_outputs_were_written_before_it(user):
+    """--out, --csv, --plot are written in that order; a file-size limit between the sizes of the table
+    and the plot (measured here) stops the plot: the message says the other two were written."""
+    args = ["map", "mechanism_I.urdf", *GRID, "--out", "m.npz", "--csv", "m.csv", "--plot", "m.png"]
+    assert _run(*args).returncode == 0
+    sizes = {n: (user / n).stat().st_size for n in ("m.npz", "m.csv", "m.png")}
+    if sizes["m.png"] <= max(sizes["m.npz"], sizes["m.csv"]) + 1:
+        pytest.skip(f"the plot is not the largest output here: {sizes}")
+    for n in sizes:
+        (user / n).unlink()
+    out = _run(*args, limit=max(sizes["m.npz"], sizes["m.csv"]) + 1)
+    assert out.returncode == 2
+    assert out.stderr == "pm2e: error: m.png: cannot write the plot (File too large); already written: m.npz, " \
+        "m.csv\n"
+    assert not (user / "m.png").exists() and _leftovers(user) == []
+
+
+def test_a_file_size_limit_on_the_standard_output_is_named(user):
+    with open(user / "out.json", "w") as f:
+        out = _run("check", "mechanism_I.urdf", "--json", limit=1024, stdout=f)
+    assert out.returncode == 2 and out.stderr == "pm2e: error: standard output: File too large\n"
+
+
+def test_outputs_are_checked_before_any_computation(user, capfd, monkeypatch):
+    """Each command's computation replaced by one that fails the test: the output is refused first."""
+    from pm2e_pin.studies import maps, simulation, sweeps, validation
+
+    def computed(*args, **kwargs):
+        raise AssertionError("computed before the outputs were checked")
+    for module, name in ((maps, "stiffness_map"), (sweeps, "design_sweep"), (validation, "validate"),
+                         (simulation, "simulate")):
+        monkeypatch.setattr(module, name, computed)
+    for args in (["map", "mechanism_I.urdf", *GRID, "--csv", "gone/m.csv"],
+                 ["sweep", "mechanism_I.urdf", *SWEEP, "--csv", "mechanism_I.urdf"],
+                 _validate("results"),
+                 ["simulate-measurements", "mechanism_III.urdf", "--truth", "thesis", "-o", "mechanism_III.urdf"]):
+        code, _, err = pm2e(capfd, *args)
+        assert code == 2 and len(err) == 1 and err[0].startswith("pm2e: error: "), (args, err)
+
+
+def test_an_output_in_a_folder_that_cannot_be_written_is_refused_before_the_map():
+    prefix = as_nobody()
+    if prefix is None:
+        pytest.skip("cannot run a command as a user without write permission here")
+    folder = Path(tempfile.mkdtemp(prefix="pm2e-readonly-"))
+    try:
+        shutil.copy(MODELS / "mechanism_I.urdf", folder)
+        folder.chmod(0o555)
+        before = snapshot(folder)
+        out = subprocess.run(prefix + COMMAND + ["map", str(folder / "mechanism_I.urdf"), *GRID, "--out",
+                                                 str(folder / "m.npz")], capture_output=True, text=True, check=False)
+        assert out.returncode == 2
+        assert out.stderr == f"pm2e: error: {folder}/m.npz: --out: cannot write in the directory '{folder}' " \
+            "(Permission denied)\n"
+        assert out.stdout == "" and snapshot(folder) == before
+    finally:
+        folder.chmod(0o755)
+        shutil.rmtree(folder)
