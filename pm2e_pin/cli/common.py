@@ -304,4 +304,3 @@ def check_output_paths(args, mech: Mechanism | None = None, inputs=()) -> None:
     from ..files import check_outputs
     outputs = [(option, getattr(args, key, None)) for key, option in OUTPUT_OPTIONS.items()]
     check_outputs(outputs, input_files(args, mech) + list(inputs))
-

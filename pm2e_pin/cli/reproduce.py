@@ -12,8 +12,9 @@ def run(args) -> int:
     from ..studies import reproduction as R
     from .common import check_output_paths
 
-    models = R.models_dir(args.models)
-    check_output_paths(args, inputs=[("a model file it reads", str(f)) for f in models.iterdir() if f.is_file()])
+    if args.output:
+        models = R.models_dir(args.models)
+        check_output_paths(args, inputs=[("a model file it reads", str(f)) for f in models.iterdir() if f.is_file()])
     items = R.reproduce(args.models)
     if args.json:
         text = json.dumps(R.to_json(items), indent=2, allow_nan=False) + "\n"
