@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import __version__
-from ..errors import ModelError, Pm2eError, PoseError, SingularityError, StiffnessError
+from ..errors import ModelError, Pm2eError, PoseError, SingularityError, StiffnessError, printable
 from ..files import write_atomic
 from ..formats import load_mechanism
 from ..kinematics.assembly import assemble
@@ -59,7 +59,7 @@ def problem_text(exc: BaseException, model: str, pose: str | None = None) -> str
     """An error as one line, without the parts the outcome line already names."""
     if not isinstance(exc, Pm2eError):
         return _one_line(f"internal error ({type(exc).__name__}: {exc}); please report it")
-    parts = [exc.file if exc.file and model not in exc.file else None,
+    parts = [printable(exc.file) if exc.file and model not in exc.file else None,
              None if exc.element == f"pose '{pose}'" else exc.element, exc.problem]
     return _one_line(": ".join(p for p in parts if p))
 

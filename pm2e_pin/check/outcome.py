@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+from ..errors import printable
+
 PASS, FAIL, SKIP = "pass", "fail", "skip"
 
 
@@ -27,9 +29,11 @@ class Outcome:
 
     @property
     def line(self) -> str:
-        """One line naming the model, the pose, the check and the detail."""
+        """One line naming the model, the pose, the check and the detail (file names in it
+        :func:`~pm2e_pin.errors.printable`)."""
         where = self.model if self.pose is None else f"{self.model}: pose '{self.pose}'"
-        return f"{where}: {self.detail}" if self.check == "model" else f"{where}: {self.check}: {self.detail}"
+        line = f"{where}: {self.detail}" if self.check == "model" else f"{where}: {self.check}: {self.detail}"
+        return printable(line, keep_spaces=True)
 
 
 @dataclass

@@ -25,12 +25,14 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
+from pathlib import Path
 
 import numpy as np
 
 from .. import __version__
-from ..errors import Pm2eError
+from ..errors import Pm2eError, printable
 
 #: the commands, by the name of their module in this package (imported when used)
 COMMANDS = ("info", "stiffness", "wrench", "deflect", "view", "check", "export", "reproduce", "validate",
@@ -83,8 +85,51 @@ def check_not_empty(args: argparse.Namespace) -> None:
             raise Pm2eError(None, name, "is empty: give a value, or leave the option out")
 
 
+def writable_or_creatable(folder: Path) -> bool:
+    """Whether ``folder`` is a writable directory, or can be made one (``mkdir -p``)."""
+    while not os.path.lexists(folder) and folder != folder.parent:  # os.path: False, not an error, if denied
+        folder = folder.parent
+    return os.path.isdir(folder) and os.access(folder, os.W_OK | os.X_OK)
+
+
+def matplotlib_folders() -> list[Path]:
+    """Where matplotlib will write its configuration and font cache: ``MPLCONFIGDIR``, else (Linux)
+    ``$XDG_CONFIG_HOME/matplotlib`` and ``$XDG_CACHE_HOME/matplotlib`` (``~/.config``, ``~/.cache``),
+    else ``~/.matplotlib``."""
+    if os.environ.get("MPLCONFIGDIR"):
+        return [Path(os.environ["MPLCONFIGDIR"])]
+    try:
+        home = Path.home()
+    except RuntimeError:  # no HOME, no password entry
+        return []
+    if sys.platform.startswith(("linux", "freebsd")):
+        return [Path(os.environ.get(var) or home / sub) / "matplotlib"
+                for var, sub in (("XDG_CONFIG_HOME", ".config"), ("XDG_CACHE_HOME", ".cache"))]
+    return [home / ".matplotlib"]
+
+
+def quiet_matplotlib_folders() -> None:
+    """Where matplotlib's folders cannot be written (HOME not writable, MPLCONFIGDIR read-only),
+    matplotlib warns on stderr ("mkdir -p failed for path ~/.config/matplotlib") and makes a
+    temporary one it leaves behind: give it one (``MPLCONFIGDIR``), removed when pm2e exits. Set
+    before any command imports matplotlib; it costs a few stat calls and imports nothing."""
+    folders = matplotlib_folders()
+    if folders and all(writable_or_creatable(f) for f in folders):
+        return
+    import atexit
+    import shutil
+    import tempfile
+    try:
+        folder = tempfile.mkdtemp(prefix="pm2e-matplotlib-")
+    except OSError:  # no writable temporary folder either: matplotlib says so itself
+        return
+    atexit.register(shutil.rmtree, folder, True)
+    os.environ["MPLCONFIGDIR"] = folder
+
+
 def main(argv: list[str] | None = None) -> int:
     args = build_parser(sys.argv[1:] if argv is None else argv).parse_args(argv)
+    quiet_matplotlib_folders()
     try:
         check_not_empty(args)
         with np.errstate(over="ignore", invalid="ignore"):  # what overflows is refused by name (finite)
@@ -96,8 +141,9 @@ def main(argv: list[str] | None = None) -> int:
         if isinstance(exc, BrokenPipeError):  # e.g. `pm2e ... | head`: the reader went away
             _silence_stdout()
             return 1
-        where = f"{exc.filename}: " if exc.filename else ""
-        print(f"pm2e: error: {where}{exc.strerror or exc}", file=sys.stderr)
+        where = f"{printable(os.fsdecode(exc.filename))}: " if exc.filename else ""
+        print(f"pm2e: error: {where}{_one_line(printable(str(exc.strerror or exc), keep_spaces=True))}",
+              file=sys.stderr)
         return 2
     except KeyboardInterrupt:  # pragma: no cover
         return 130
@@ -109,7 +155,6 @@ def _one_line(text: str) -> str:
 
 def _silence_stdout() -> None:
     """After a broken pipe: point stdout at /dev/null so that Python's final flush is quiet."""
-    import os
     try:
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
     except (OSError, ValueError):  # pragma: no cover

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..errors import Pm2eError
+from ..errors import Pm2eError, printable
 from ..kinematics.assembly import home_configuration
 from ..kinematics.jacobians import chain_screws, mobility
 from ..model.elements import flexure_stiffness
@@ -17,7 +17,7 @@ from .common import load_model, model_args, vector_text
 
 def info_text(mech: Mechanism) -> str:
     ext = mech.source.extension
-    lines = [f"model: {mech.name}  ({mech.files})"]
+    lines = [f"model: {mech.name}  ({printable(mech.files)})"]
     lines += [f"  imported: {line}" for line in mech.source.imported]
     if ext.description:
         lines.append(f"  {ext.description}")
