@@ -104,12 +104,11 @@ def make_source(root: etree._Element, path: str, ext: Extension, files: tuple, i
 
 
 def placements_at_zero(root: etree._Element, file: str) -> tuple[pin.Model, pin.Data]:
-    """Pinocchio's model of the tree and its frames at the all-zero configuration (as drawn)."""
-    from ..model.file_format import pinocchio_urdf
-    try:
-        model = pin.buildModelFromXML(pinocchio_urdf(etree.tostring(root, encoding="unicode")))
-    except (RuntimeError, ValueError) as exc:
-        raise ModelError(file, None, f"Pinocchio cannot build the tree: {exc}") from None
+    """Pinocchio's model of the tree and its frames at the all-zero configuration (as drawn); the
+    tree is checked first as a native file's is (an error names the element, urdfdom stays quiet)."""
+    from ..model.mechanism import build_model
+    read_urdf_tree(root, file)
+    model = build_model(etree.tostring(root, encoding="unicode"), file)
     data = pin.Data(model)
     pin.framesForwardKinematics(model, data, pin.neutral(model))
     return model, data

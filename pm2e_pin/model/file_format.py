@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 from lxml import etree
 
-from ..errors import ModelError
+from ..errors import ModelError, printable
 from ..files import read_bytes
 
 NS = "https://pm2e-pin.github.io/ns/mechanism/1"
@@ -231,35 +231,48 @@ def read_xml(path: str | os.PathLike) -> etree._ElementTree:
     path = str(path)
     data = read_bytes(path, "model file", ModelError, MAX_XML_BYTES)  # a bound: /dev/zero is not a model
     try:
-        return etree.fromstring(data, _parser(), base_url=path).getroottree()
+        return etree.fromstring(data, _parser(), base_url=printable(path)).getroottree()  # lxml wants UTF-8
     except etree.XMLSyntaxError as exc:
         raise ModelError(path, f"line {exc.lineno}", f"not well-formed XML ({exc.msg})") from None
 
 
 def describe(el: etree._Element) -> str:
-    """``line N: <tag name="...">`` for error messages."""
+    """``line N: <tag name="...">`` for error messages (``<tag name="...">`` for an element of a
+    document built in memory, such as an expanded xacro file: it has no line of the user's file)."""
     tag = etree.QName(el).localname
     prefix = "pm2e:" if etree.QName(el).namespace == NS else ""
     name = el.get("name")
     label = f'<{prefix}{tag} name="{name}">' if name is not None else f"<{prefix}{tag}>"
-    return f"line {el.sourceline}: {label}"
+    return f"line {el.sourceline}: {label}" if el.sourceline else label
+
+
+def read_numbers(text: str | None, n: int | tuple[int, int], file: str, where: str, attr: str) -> tuple[float, ...]:
+    """The finite numbers of an attribute, ``n`` of them (or ``(least, most)``); an attribute that
+    is missing, not numeric (``1_000``, Python's own spelling, is not a number of an XML file
+    either), of another length or not finite raises :class:`ModelError` naming ``where``."""
+    if text is None:
+        raise ModelError(file, where, f"missing attribute '{attr}'")
+    shown = text if len(text) <= 60 else f"{text[:60]}..."
+    try:
+        if "_" in text:
+            raise ValueError(text)
+        values = tuple(float(v) for v in text.split())
+    except ValueError:
+        raise ModelError(file, where, f"attribute {attr}='{shown}' is not numeric") from None
+    least, most = (n, n) if isinstance(n, int) else n
+    if not least <= len(values) <= most:
+        count = f"{least}" if least == most else f"{least} to {most}"
+        raise ModelError(file, where, f"attribute {attr}='{shown}' needs {count} number{'s' if most > 1 else ''}")
+    if not all(np.isfinite(values)):
+        raise ModelError(file, where, f"attribute {attr}='{shown}' is not finite")
+    return values
 
 
 def _floats(text: str | None, n: int, file: str, el, attr: str, owner=None) -> tuple[float, ...]:
-    """``n`` finite numbers from an attribute; ``owner`` (e.g. the <joint> of an <origin>) is
-    named in the message too."""
+    """``n`` finite numbers from an attribute (:func:`read_numbers`); ``owner`` (e.g. the <joint>
+    of an <origin>) is named in the message too."""
     where = describe(el) if owner is None else f"{describe(el)} in <{owner.tag} name=\"{owner.get('name')}\">"
-    if text is None:
-        raise ModelError(file, where, f"missing attribute '{attr}'")
-    try:
-        values = tuple(float(v) for v in text.split())
-    except ValueError:
-        raise ModelError(file, where, f"attribute {attr}='{text}' is not numeric") from None
-    if len(values) != n:
-        raise ModelError(file, where, f"attribute {attr}='{text}' needs {n} number{'s' if n > 1 else ''}")
-    if not all(np.isfinite(values)):
-        raise ModelError(file, where, f"attribute {attr}='{text}' is not finite")
-    return values
+    return read_numbers(text, n, file, where, attr)
 
 
 def _float(el, attr: str, file: str, required: bool = False) -> float | None:

@@ -134,18 +134,25 @@ def load_mechanism(path: str | os.PathLike, extension: str | os.PathLike | None 
                                  ee_directions)
 
 
+def build_model(urdf_xml: str, file: str) -> pin.Model:
+    """Pinocchio's model of a URDF text (:func:`pinocchio_urdf`). urdfdom prints its own
+    multi-line ``Error: ...`` messages on stderr: they are kept off the console, and the first
+    one is said in the :class:`ModelError` naming ``file``."""
+    try:
+        with quiet_stderr() as noise:
+            return pin.buildModelFromXML(pinocchio_urdf(urdf_xml))
+    except (RuntimeError, ValueError) as exc:
+        said = [line.strip() for line in "".join(noise).splitlines() if line.strip().startswith("Error:")]
+        detail = f" (urdfdom: {said[0][len('Error:'):].strip()})" if said else ""
+        raise ModelError(file, None, f"Pinocchio cannot build the tree: {exc}{detail}") from None
+
+
 def mechanism_from_source(source: ModelSource, joint_stiffness: dict[str, JointRole] | None = None,
                           end_effector_link: str | None = None, ee_directions: str | None = None) -> Mechanism:
     """The :class:`Mechanism` of a model as read (:class:`ModelSource`), from any format."""
     if end_effector_link is not None:
         source = _with_end_effector(source, end_effector_link)
-    try:
-        with quiet_stderr() as noise:  # urdfdom prints its own "Error: ..." lines on stderr
-            model = pin.buildModelFromXML(pinocchio_urdf(source.urdf_xml))
-    except (RuntimeError, ValueError) as exc:
-        said = [line.strip() for line in "".join(noise).splitlines() if line.strip().startswith("Error:")]
-        detail = f" (urdfdom: {said[0][len('Error:'):].strip()})" if said else ""
-        raise ModelError(source.urdf_path, None, f"Pinocchio cannot build the tree: {exc}{detail}") from None
+    model = build_model(source.urdf_xml, source.urdf_path)
     files = " + ".join(source.files)
     ext = _with_flexure_stiffness(source.extension, files)
     bodies = find_bodies(model, source.tree, ext, source.urdf_path)
