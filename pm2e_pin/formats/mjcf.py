@@ -15,11 +15,16 @@ model does not keep:
   ``<pm2e:end_effector link="SITE">``; by default the site named ``effector``).
 
 A ball joint becomes three revolutes about the axes of its frame (zero stiffness). Equalities the
-package cannot represent (``joint``, ``tendon``, ``flex``, ``distance``) are errors, as is a joint
-``ref`` other than 0 (its zero would not be the model as drawn).
+package cannot represent (``joint``, ``tendon``, ``flex``, ``distance``) are errors, as are a joint
+``ref`` other than 0 (its zero would not be the model as drawn), a nonlinear or negative spring, a
+``springdamper``, and an actuator that does not act on a joint of the model. Before Pinocchio reads
+the file, its includes are resolved under the model's folder, and its elements and numbers checked
+(:mod:`.mjcf_schema`): Pinocchio reads the checked document, never the file itself.
 """
 from __future__ import annotations
 
+import os
+import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -27,7 +32,8 @@ import pinocchio as pin
 from lxml import etree
 
 from ..errors import ModelError
-from ..model.file_format import CONTINUOUS_LIMIT, EndEffector, Extension, JointRole, Loop, describe, read_xml
+from ..model.file_format import CONTINUOUS_LIMIT, EndEffector, Extension, JointRole, Loop, read_numbers, read_xml
+from .mjcf_schema import check_mjcf, resolve_includes, where, without_markers
 from .tree import add_frame, add_joint, add_link
 
 SUPPORTED_EQUALITIES = ("connect", "weld")
@@ -69,49 +75,58 @@ def joint_attribute(joint: etree._Element, attr: str, defaults: dict) -> str | N
     return None
 
 
-def _number(text: str | None, file: str, el, attr: str) -> float:
-    try:
-        v = float(text)
-    except (TypeError, ValueError):
-        raise ModelError(file, describe(el), f"{attr}='{text}' is not a number") from None
-    if not np.isfinite(v):
-        raise ModelError(file, describe(el), f"{attr}='{text}' is not finite")
-    return v
+def _number(text: str, file: str, el, attr: str) -> float:
+    return read_numbers(text, 1, file, where(el), attr)[0]
+
+
+def spring(el, defaults: dict, file: str) -> tuple[float, float]:
+    """(stiffness, springref) of an MJCF joint: a linear spring, or none (0)."""
+    values = read_numbers(joint_attribute(el, "stiffness", defaults) or "0", (1, 3), file, where(el), "stiffness")
+    if any(values[1:]):
+        raise ModelError(file, where(el), "a nonlinear spring (stiffness with polynomial terms) cannot be represented: "
+                         "pm2e-pin's joint springs are linear")
+    if values[0] < 0:
+        raise ModelError(file, where(el), f"stiffness={values[0]:g} is negative")
+    damper = joint_attribute(el, "springdamper", defaults)
+    if damper is not None and any(read_numbers(damper, 2, file, where(el), "springdamper")):
+        raise ModelError(file, where(el), "springdamper sets the stiffness from the bodies' masses and a time "
+                         "constant: give the joint's stiffness instead")
+    return values[0], _number(joint_attribute(el, "springref", defaults) or "0", file, el, "springref")
+
+
+def section_elements(doc: etree._Element, tag: str) -> list[etree._Element]:
+    """The elements of every ``<tag>`` section (``<equality>``, ``<actuator>``), comments left out."""
+    return [el for section in doc.findall(tag) for el in section if isinstance(el.tag, str)]
 
 
 def _check_equalities(root: etree._Element, file: str) -> list[etree._Element]:
     out = []
-    for eq in root.findall("equality"):
-        for el in eq:
-            if not isinstance(el.tag, str):
-                continue
-            if el.tag not in SUPPORTED_EQUALITIES:
-                raise ModelError(file, describe(el), f"an MJCF {el.tag} equality cannot be represented: pm2e-pin "
-                                 "closes loops with connect (a ball closure) and weld equalities only")
-            if el.get("active", "true") == "false":
-                raise ModelError(file, describe(el), "an inactive equality: remove it, or make it active")
-            out.append(el)
+    for el in section_elements(root, "equality"):
+        if el.tag not in SUPPORTED_EQUALITIES:
+            raise ModelError(file, where(el), f"an MJCF {el.tag} equality cannot be represented: pm2e-pin "
+                             "closes loops with connect (a ball closure) and weld equalities only")
+        if el.get("active", "true") == "false":
+            raise ModelError(file, where(el), "an inactive equality: remove it, or make it active")
+        out.append(el)
     return out
 
 
 def read_mjcf(path: str, planar: bool, ee_link: str | None) -> tuple[etree._Element, Extension, list[str]]:
     """(the URDF tree, the extension, notes on what was imported) of an MJCF file."""
-    doc = read_xml(path).getroot()
+    doc = resolve_includes(read_xml(path).getroot(), path)
+    ignored = check_mjcf(doc, path)
     equalities = _check_equalities(doc, path)
-    try:
-        model, connects, welds = pin.buildModelAndConstraintsFromMJCF(path)
-    except (RuntimeError, ValueError) as exc:
-        raise ModelError(path, None, f"Pinocchio cannot read the MJCF file: {exc}") from None
+    model, connects, welds = pinocchio_mjcf(doc, path)
     worldbody = doc.find("worldbody")
     tops = worldbody.findall("body") if worldbody is not None else []
     if len(tops) > 1:
-        raise ModelError(path, describe(tops[1]), "Pinocchio's MJCF parser reads only the first body of "
+        raise ModelError(path, where(tops[1]), "Pinocchio's MJCF parser reads only the first body of "
                          "<worldbody>: put the whole mechanism under one body (the base)")
     defaults = _defaults(doc)
     xml_joints = {el.get("name"): el for el in doc.iter("joint") if el.get("name")}
     for el in doc.iter("joint"):
         if el.getparent().tag == "body" and not el.get("name"):
-            raise ModelError(path, describe(el), "give every joint a name (the pm2e roles refer to it)")
+            raise ModelError(path, where(el), "give every joint a name (the pm2e roles refer to it)")
     root = etree.Element("robot", name=doc.get("model", Path(path).stem))
     add_link(root, "world")
     link_of = {0: "world"}
@@ -141,7 +156,21 @@ def read_mjcf(path: str, planar: bool, ee_link: str | None) -> tuple[etree._Elem
         ees = (EndEffector(site, site, where=f"site '{site}' (the default end-effector site)"),)
     notes.insert(0, f"MJCF through Pinocchio's parser: {Path(path).name}: {model.njoints - 1} joint(s), "
                  f"{len(connects)} connect and {len(welds)} weld equalities as closures")
-    return root, Extension(planar=planar, end_effectors=ees, loops=tuple(loops), joints=roles), notes
+    return root, Extension(planar=planar, end_effectors=ees, loops=tuple(loops), joints=roles), notes + ignored
+
+
+def pinocchio_mjcf(doc: etree._Element, path: str):
+    """(model, connects, welds) of the checked document, as Pinocchio's parser reads it (from a
+    temporary copy: the includes resolved, and a name Pinocchio can take whatever the user's is)."""
+    with tempfile.TemporaryDirectory(prefix="pm2e-mjcf-") as folder:
+        copy = os.path.join(folder, "model.xml")
+        with open(copy, "wb") as f:
+            f.write(without_markers(doc))
+        try:
+            return pin.buildModelAndConstraintsFromMJCF(copy)
+        except (RuntimeError, ValueError) as exc:
+            said = str(exc).split("message:")[-1].replace(copy, Path(path).name)
+            raise ModelError(path, None, f"Pinocchio cannot read the MJCF file: {said.strip()}") from None
 
 
 def _write_joint(root, model: pin.Model, jid: int, link_of: dict, path: str) -> str:
@@ -192,11 +221,7 @@ def _closure(root, c, link_of: dict, name: str, kind: str) -> Loop:
 
 def _roles(doc, model: pin.Model, xml_joints: dict, defaults: dict, path: str) -> tuple[dict, list[str]]:
     """The joint roles MJCF states: springs from stiffness/springref, actuated joints from <actuator>."""
-    actuated = {}
-    for act in doc.findall("actuator"):
-        for el in act:
-            if isinstance(el.tag, str) and el.tag in ACTUATORS and el.get("joint"):
-                actuated[el.get("joint")] = el
+    actuated = {el.get("joint"): el for el in actuators(doc, xml_joints, path)}
     roles, springs = {}, []
     for jid in range(1, model.njoints):
         name = model.names[jid]
@@ -208,29 +233,47 @@ def _roles(doc, model: pin.Model, xml_joints: dict, defaults: dict, path: str) -
             for a in "xyz":
                 joint = name if a == "z" else f"{name}_{a}"
                 roles[joint] = JointRole(joint, "zero_stiffness", where=f"ball joint '{name}'")
-            if el is not None and _number(joint_attribute(el, "stiffness", defaults) or "0", path, el, "stiffness"):
-                raise ModelError(path, describe(el), "a ball joint with stiffness: not supported")
+            if el is not None and spring(el, defaults, path)[0]:
+                raise ModelError(path, where(el), "a ball joint with stiffness: not supported")
             continue
-        where = describe(el) if el is not None else f"joint '{name}'"
+        at = where(el) if el is not None else f"joint '{name}'"
         ref = joint_attribute(el, "ref", defaults) if el is not None else None
         if ref is not None and _number(ref, path, el, "ref") != 0:
-            raise ModelError(path, where, f"ref={ref}: a joint reference other than 0 is not supported")
-        k = rest = 0.0
-        if el is not None:
-            k = _number(joint_attribute(el, "stiffness", defaults) or "0", path, el, "stiffness")
-            rest = _number(joint_attribute(el, "springref", defaults) or "0", path, el, "springref")
+            raise ModelError(path, at, f"ref={ref}: a joint reference other than 0 is not supported")
+        k, rest = spring(el, defaults, path) if el is not None else (0.0, 0.0)
         if name in actuated:
             act = actuated[name]
             if k == 0 and act.tag == "position":
                 k, rest = _number(act.get("kp", "1"), path, act, "kp"), None
             roles[name] = JointRole(name, "actuated", k if k > 0 else None, rest if k > 0 else None, None,
-                                    f"{Path(path).name}: {describe(act)}")
+                                    f"{Path(path).name}: {where(act)}")
             springs.append(f"{name} (actuated{f', k = {k:g}' if k > 0 else ', no stiffness'})")
         elif k > 0:
-            roles[name] = JointRole(name, "passive_compliant", k, rest, None, f"{Path(path).name}: {where}")
+            roles[name] = JointRole(name, "passive_compliant", k, rest, None, f"{Path(path).name}: {at}")
             springs.append(f"{name} (spring, k = {k:g}, springref {rest:g})")
         else:
-            roles[name] = JointRole(name, "zero_stiffness", where=f"{Path(path).name}: {where}")
+            roles[name] = JointRole(name, "zero_stiffness", where=f"{Path(path).name}: {at}")
     notes = [f"roles from joint stiffness/springref and <actuator>: {', '.join(springs) or 'no springs'}; "
              "the other joints of zero stiffness"]
     return roles, notes
+
+
+#: an actuator's transmissions other than a joint
+TRANSMISSIONS = ("tendon", "site", "body", "jointinparent", "cranksite", "slidersite", "refsite")
+
+
+def actuators(doc: etree._Element, joints: dict, path: str) -> list[etree._Element]:
+    """The ``<actuator>`` elements, each acting on a named joint of the model (an unknown element,
+    another transmission or an unknown joint is an error naming the actuator)."""
+    out = section_elements(doc, "actuator")
+    for el in out:
+        if el.tag not in ACTUATORS:
+            raise ModelError(path, where(el), f"<{el.tag}> is not an MJCF actuator that pm2e-pin reads "
+                             f"({', '.join(ACTUATORS)})")
+        other = next((a for a in TRANSMISSIONS if el.get(a) is not None), None)
+        if other is not None or el.get("joint") is None:
+            raise ModelError(path, where(el), f"an actuator {f'on a {other}' if other else 'without joint='}: "
+                             "pm2e-pin reads actuators that act on a joint")
+        if el.get("joint") not in joints:
+            raise ModelError(path, where(el), f"acts on joint '{el.get('joint')}', which the model does not have")
+    return out
