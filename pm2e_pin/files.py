@@ -9,7 +9,8 @@ line naming the file, what went wrong and that the old file is unchanged.
 :func:`quiet_stderr` silences file descriptor 2 around a call into a C++ library that
 prints its own diagnostics (urdfdom's ``Error: ...`` lines), and hands back what it printed.
 
-:func:`read_bytes` reads a user's file, and says in one line why it cannot.
+:func:`read_bytes` reads a user's file, and says in one line why it cannot; :func:`read_text`
+the same for a text file, which must be UTF-8.
 
 This module depends on :mod:`pm2e_pin.errors` and the standard library only.
 """
@@ -50,6 +51,18 @@ def read_bytes(path: str | os.PathLike, what: str, error=Pm2eError, limit: int |
     if limit is not None and len(data) > limit:
         raise error(shown, None, f"larger than {limit >> 20} MiB: not a {what}")
     return data
+
+
+def read_text(path: str | os.PathLike, what: str, error=Pm2eError, limit: int | None = None,
+              missing: str = "file not found", hint: str = "") -> str:
+    """The UTF-8 text of a user's file (:func:`read_bytes`); text that is not UTF-8 raises ``error``
+    naming the line and the byte, then ``hint`` (why it must be UTF-8)."""
+    data = read_bytes(path, what, error, limit, missing)
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        line = data[:exc.start].count(b"\n") + 1
+        raise error(os.fspath(path), f"line {line}", f"not UTF-8 text (byte 0x{data[exc.start]:02x}){hint}") from None
 
 
 def write_atomic(path: str | os.PathLike, data: str | bytes, what: str = "file") -> None:

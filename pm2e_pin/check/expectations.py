@@ -25,7 +25,7 @@ import sys
 from dataclasses import dataclass, field
 
 from ..errors import Pm2eError
-from ..files import read_bytes
+from ..files import read_text
 from ..statics.loading import LOADINGS
 
 if sys.version_info >= (3, 11):
@@ -157,13 +157,8 @@ def empty_file() -> ExpectationFile:
 def read_expectations(path) -> ExpectationFile:
     """Read and check an expectation file; any problem raises :class:`ExpectationError`."""
     path = str(path)
-    data = read_bytes(path, "expectation file", ExpectationError, missing="expectation file not found")
-    try:
-        text = data.decode("utf-8")
-    except UnicodeDecodeError as exc:
-        line = data[:exc.start].count(b"\n") + 1
-        raise ExpectationError(path, f"line {line}", f"not UTF-8 text (byte 0x{data[exc.start]:02x}); TOML files "
-                               "are UTF-8") from None
+    text = read_text(path, "expectation file", ExpectationError, missing="expectation file not found",
+                     hint="; TOML files are UTF-8")
     try:
         doc = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:

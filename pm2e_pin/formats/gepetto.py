@@ -16,12 +16,15 @@ from pathlib import Path
 from lxml import etree
 
 from ..errors import ModelError
+from ..files import read_text
 from ..model.file_format import CONTINUOUS_LIMIT, Extension, JointRole, Loop, read_xml
 from .tree import check_coincide, placements_at_zero
 
 KNOWN_KEYS = ("closed_loop", "type", "name_mot", "joint_name", "joint_type")
 TYPES = {"6d": ("weld", "planar"), "3d": ("ball", "point")}  # (spatial, planar)
 EFFECTOR_NAMES = ("effector", "eff")
+#: a closures file is a few lines; more than this is not one
+MAX_YAML_BYTES = 1 << 20
 
 
 def closures_file(urdf: str) -> str | None:
@@ -33,23 +36,32 @@ def closures_file(urdf: str) -> str | None:
     return None
 
 
+def read_yaml(path: str):
+    """The YAML document of a file (``yaml.safe_load``: no Python objects), read whole up to
+    :data:`MAX_YAML_BYTES` (``/dev/urandom`` is not a closures file); a file that is not UTF-8,
+    not YAML or nested too deeply raises :class:`ModelError` naming its line."""
+    import yaml
+    text = read_text(path, "closures file", ModelError, MAX_YAML_BYTES, hint=": not a YAML closures file")
+    try:
+        return yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None) or getattr(exc, "context_mark", None)
+        problem = getattr(exc, "problem", None) or getattr(exc, "reason", None) or str(exc)
+        line = f"line {mark.line + 1}" if mark else (f"line {text[:exc.position].count(chr(10)) + 1}"
+                                                    if isinstance(getattr(exc, "position", None), int) else None)
+        raise ModelError(path, line, f"not valid YAML ({problem})") from None
+    except RecursionError:
+        raise ModelError(path, None, "the YAML is nested too deeply for a closures file") from None
+
+
 def read_closures(path: str) -> dict:
     """The YAML, checked: lists of the right lengths and kinds; each problem names the key."""
-    import yaml
-    try:
-        with open(path, encoding="utf-8") as f:
-            data = yaml.safe_load(f)
-    except FileNotFoundError:
-        raise ModelError(path, None, "file not found") from None
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        problem = getattr(exc, "problem", None) or str(exc)
-        raise ModelError(path, f"line {mark.line + 1}" if mark else None, f"not valid YAML ({problem})") from None
+    data = read_yaml(path)
     if not isinstance(data, dict):
         raise ModelError(path, None, "the closures file must be a mapping with closed_loop, type and name_mot")
     unknown = [k for k in data if k not in KNOWN_KEYS]
     if unknown:
-        raise ModelError(path, unknown[0], f"unknown key (known: {', '.join(KNOWN_KEYS)})")
+        raise ModelError(path, short(unknown[0]), f"unknown key (known: {', '.join(KNOWN_KEYS)})")
     loops = data.get("closed_loop") or []
     types = data.get("type") or []
     if not isinstance(loops, list) or not all(isinstance(p, list) and len(p) == 2 and all(isinstance(f, str) for f in p)
@@ -58,15 +70,22 @@ def read_closures(path: str) -> dict:
     if not isinstance(types, list) or len(types) != len(loops):
         raise ModelError(path, "type", f"must list one type ('6d' or '3d') per closed loop ({len(loops)})")
     for k, t in enumerate(types):
-        if str(t).lower() not in TYPES:
-            raise ModelError(path, f"type[{k}]", f"'{t}' is not '6d' or '3d'")
+        if not isinstance(t, str) or t.lower() not in TYPES:
+            shown = f"'{short(t)}'" if isinstance(t, str) else short(t)
+            raise ModelError(path, f"type[{k}]", f"{shown} is not '6d' or '3d'")
     motors = data.get("name_mot") or []
     if not isinstance(motors, list) or not all(isinstance(m, str) for m in motors):
         raise ModelError(path, "name_mot", "must be a list of joint names")
     if data.get("joint_name") or data.get("joint_type"):
         raise ModelError(path, "joint_name", "replacing joints (joint_name / joint_type) is not supported: write "
                          "the joint in the URDF (a spherical joint as three revolutes whose axes meet)")
-    return {"closed_loop": loops, "type": [str(t).lower() for t in types], "name_mot": motors}
+    return {"closed_loop": loops, "type": [t.lower() for t in types], "name_mot": motors}
+
+
+def short(value) -> str:
+    """A YAML value as a short text (aliases may make a small file a huge structure: it is not
+    expanded)."""
+    return value[:60] if isinstance(value, str) else f"a {type(value).__name__}"
 
 
 def read_gepetto(urdf: str, yaml_path: str, planar: bool) -> tuple[etree._Element, Extension, list[str]]:
