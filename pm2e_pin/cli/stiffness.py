@@ -11,7 +11,14 @@ from ..statics.cartesian import stiffness
 from ..statics.deflection import stiffness_warning
 from ..statics.finite_difference import stiffness_fd
 from ..statics.loading import LOADINGS, MOMENT_ARMS
-from ..statics.subspace import RestrictedStiffness, constrained_text, restrict_matrix
+from ..statics.subspace import (
+    RestrictedStiffness,
+    constrained_text,
+    on_freedoms,
+    restrict_matrix,
+    rigid_constraints,
+    with_note,
+)
 from .common import (
     LOADING_HELP,
     configuration_from_args,
@@ -103,12 +110,17 @@ def run(args) -> int:
     mech = load_model(args)
     cfg = configuration_from_args(mech, args)
     loads = loads_from_args(mech, args)
-    result = stiffness(mech, cfg, args.loading, args.moment_arm, args.structural, args.torsion, args.frame, loads,
+    structural, note = args.structural, None
+    if structural and rigid_constraints(mech):  # K on all axes is infinite: on the freedoms instead
+        (mech, note), structural = on_freedoms(mech, cfg), False
+    result = stiffness(mech, cfg, args.loading, args.moment_arm, structural, args.torsion, args.frame, loads,
                        args.hold)
+    if note:
+        result = with_note(result, note)
     if args.finite_differences and args.frame != "ee":
         raise PoseError(None, "--finite-differences", "finite differences are taken at the EE reference points "
                         "(--frame ee)")
-    fd = restrict_matrix(mech, stiffness_fd(mech, cfg, structural=args.structural, torsion=args.torsion, loads=loads,
+    fd = restrict_matrix(mech, stiffness_fd(mech, cfg, structural=structural, torsion=args.torsion, loads=loads,
                                             hold=args.hold)) if args.finite_differences else None
     warning = stiffness_warning(mech, result)
     if warning:

@@ -28,13 +28,18 @@ row and column vanish when the reference point is there), the two forms agree: K
 A pure translation moves every point of the body alike, so with ``translations`` declared
 K_D does not depend on where the reference point is.
 
+A model without structural compliance whose chains constrain the end-effector (a 3-RPS drawn
+with rigid links) has no K on all axes: its constrained directions are infinitely stiff. Its K
+on the end-effector's freedoms is defined; :func:`on_freedoms` gives it where the freedoms lie
+along axes (``pm2e stiffness`` uses it when structural compliance is asked for, the default).
+
 The declared directions must be motions the mechanism permits (its mobility at the analysed
 pose, :func:`pm2e_pin.kinematics.jacobians.mobility`): a direction outside it is an error that
 names it (a 3-RPS platform cannot translate along x or y).
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -78,6 +83,28 @@ def split_vector(mech: Mechanism, v: LabelledVector) -> tuple[LabelledVector, La
             LabelledVector(np.array([v[a] for a in held]), held))
 
 
+def permitted_axes(mech: Mechanism, cfg: Configuration, mob=None) -> dict[str, tuple[str, ...]]:
+    """Per end-effector, the axes of the analysis space along which the chains let it move at
+    ``cfg`` (the unit twist at its reference point, world axes, within their permitted twists)."""
+    mob = mob or mobility(mech, cfg)
+    rows = analysis_rows(mech.planar)
+    dim = len(rows)
+    B = mob.twists  # orthonormal, at the world origin, analysis rows, end-effectors stacked in model order
+    out = {}
+    for k, name in enumerate(mech.end_effectors):
+        r = cfg.reference_point(name)
+        out[name] = []
+        for axis in axes_for(mech.planar):
+            t = np.zeros(6)
+            t[SPATIAL_AXES.index(axis)] = 1.0
+            t[3:] += np.cross(r, t[:3])  # the same twist at the world origin
+            u = np.zeros(B.shape[0])
+            u[k * dim:(k + 1) * dim] = t[rows]
+            if np.linalg.norm(u - B @ (B.T @ u)) <= MOBILITY_TOL * np.linalg.norm(u):
+                out[name].append(axis)
+    return {name: tuple(axes) for name, axes in out.items()}
+
+
 def check_directions(mech: Mechanism, cfg: Configuration) -> None:
     """Raise :class:`ModelError` naming the declared directions the mechanism cannot move its
     end-effector(s) along at ``cfg`` (outside the twists its chains permit, as a unit twist at
@@ -85,28 +112,53 @@ def check_directions(mech: Mechanism, cfg: Configuration) -> None:
     if not mech.directions:
         return
     mob = mobility(mech, cfg)
-    rows = analysis_rows(mech.planar)
-    dim = len(rows)
-    B = mob.twists  # orthonormal, at the world origin, analysis rows, end-effectors stacked in model order
-    for k, (name, ee) in enumerate(mech.end_effectors.items()):
+    permitted = permitted_axes(mech, cfg, mob)
+    for name, ee in mech.end_effectors.items():
         if name not in mech.directions:
             continue
-        r = cfg.reference_point(name)
-        missing = []
-        for axis in mech.directions[name]:
-            t = np.zeros(6)
-            t[SPATIAL_AXES.index(axis)] = 1.0
-            t[3:] += np.cross(r, t[:3])  # the same twist at the world origin
-            u = np.zeros(B.shape[0])
-            u[k * dim:(k + 1) * dim] = t[rows]
-            if np.linalg.norm(u - B @ (B.T @ u)) > MOBILITY_TOL * np.linalg.norm(u):
-                missing.append(axis)
+        missing = [axis for axis in mech.directions[name] if axis not in permitted[name]]
         if missing:
             where = cfg.label
             raise ModelError(mech.files, ee.where if ee.directions else "--ee-directions",
                              f"declares directions {' '.join(mech.directions[name])} but the mechanism cannot move "
                              f"end-effector '{name}' along {' '.join(missing)} at {where} (mobility {mob.dof}: "
                              f"{' '.join(missing)} missing)")
+
+
+def rigid_constraints(mech: Mechanism) -> bool:
+    """Whether some chain constrains the end-effector (fewer freedoms than the analysis space) and
+    the model has no structural compliance at all: its constrained directions are then rigid."""
+    dim = len(axes_for(mech.planar))
+    return not mech.elements and any(c.connectivity < dim for c in mech.chains)
+
+
+def on_freedoms(mech: Mechanism, cfg: Configuration) -> tuple[Mechanism, str]:
+    """A mechanism whose chains hold their constrained directions rigidly (:func:`rigid_constraints`)
+    as one whose end-effectors declare the directions they have at ``cfg``, and a note saying so.
+
+    With infinite structural stiffness K is not defined on all axes (Sect. 2.4.2: it is infinite
+    along the constrained directions); on the end-effector's freedoms it is, and it is the block of
+    Eq. 3.18's K there (the constraint wrenches do no work on permitted twists). This is that
+    block when the freedoms at ``cfg`` lie along axes of the analysis space (a 3-RPS platform at a
+    symmetric pose: rx ry z); otherwise (or with directions already declared that need it) the
+    answer is a :class:`StiffnessError` that says how to proceed."""
+    from ..errors import StiffnessError
+    note = ("no structural compliance in the model, so its chains hold their constrained directions rigidly "
+            "(infinite stiffness, Sect. 2.4.2): K is given on the end-effector's freedoms at this pose")
+    if mech.directions:
+        return mech, f"{note}, its declared directions"
+    mob = mobility(mech, cfg)
+    permitted = permitted_axes(mech, cfg, mob)
+    if sum(len(a) for a in permitted.values()) != mob.dof:
+        raise StiffnessError(mech.files, cfg.label, f"no structural compliance in the model, so K is infinite along "
+                             f"its constrained directions (Sect. 2.4.2), and its {mob.dof} freedom(s) at this pose "
+                             "are not along axes of the analysis space: add structural elements, or analyse "
+                             "without structural compliance (--no-structural: Eq. 3.18, zero stiffness in the "
+                             "constrained directions)")
+    shown = "; ".join(f"{ee}: {' '.join(axes)}" for ee, axes in permitted.items())
+    return replace(mech, directions=dict(permitted)), (
+        f"{note} ({shown}), as if declared with --ee-directions; --no-structural gives Eq. 3.18's K on all axes "
+        "(zero stiffness in the constrained directions)")
 
 
 @dataclass(frozen=True)
@@ -144,6 +196,13 @@ class RestrictedStiffness:
         if name.startswith("__"):
             raise AttributeError(name)
         return getattr(self.full, name)
+
+
+def with_note(result, note: str):
+    """``result`` (a stiffness result, full or restricted) with one more note."""
+    if isinstance(result, RestrictedStiffness):
+        return replace(result, full=with_note(result.full, note))
+    return replace(result, notes=tuple(result.notes) + (note,))
 
 
 def restrict(mech: Mechanism, cfg: Configuration, result):
