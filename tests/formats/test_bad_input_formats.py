@@ -1,0 +1,418 @@
+"""Bad input to the importers, per format: MJCF (its numbers, elements and includes, with MuJoCo's own
+verdict as the reference), xacro (a zero axis, expansion bombs, urdfdom's messages), Gepetto's YAML
+(binary, not UTF-8, nested, endless) and file names no terminal should see raw. Every case runs the
+``pm2e`` command in-process with the file descriptors captured and asserts exit status 2 and the one
+line ``pm2e: error: FILE: ELEMENT: PROBLEM``; the MJCF cases also that nothing else was printed (no
+LAPACK ``On entry to DLASCL`` on either descriptor)."""
+from __future__ import annotations
+
+import os
+import re
+import shlex
+import shutil
+import subprocess
+import sys
+from dataclasses import dataclass
+
+import pytest
+from conftest import MODELS, ROOT
+from support import COMMAND, Case, assert_one_line, pm2e
+from test_formats import XACRO
+
+MJCF = (MODELS / "three_rps.mjcf.xml").read_text()
+LEG1 = '<body name="leg1_cylinder" pos="0.15 0 0"'
+LEG1_QUAT = 'quat="-0.4273084583997927 0.4273084583997927 0.5633892804979455 0.5633892804979456"'
+LEG1_P = 'stiffness="5000.0"'
+SITE = '<site name="effector"/>'
+MOTOR = '<motor name="leg1_motor" joint="leg1_p"/>'
+COMPILER = '<compiler angle="radian"/>'
+#: MuJoCo refuses a free joint below the top level, which Pinocchio's parser needs: its verdicts are
+#: taken on the model without it (the platform welded to the base)
+FREE = '<freejoint name="platform_free"/>'
+
+
+@dataclass(frozen=True)
+class Edit:
+    """One bad MJCF: ``old`` replaced by ``new`` in the bundled 3-RPS (``files``: other files beside
+    it), the line pm2e prints, and whether MuJoCo refuses it too (False: pm2e is stricter, and why)."""
+
+    id: str
+    old: str
+    new: str
+    line: str
+    mujoco: bool | str = True
+    files: tuple = ()
+
+
+def mjcf_file(folder, edit: Edit, text: str = MJCF):
+    folder.mkdir(parents=True, exist_ok=True)
+    for name, content in edit.files:
+        (folder / name).parent.mkdir(parents=True, exist_ok=True)
+        (folder / name).write_text(content)
+    assert edit.old in text, edit.old
+    path = folder / "m.xml"
+    path.write_text(text.replace(edit.old, edit.new, 1))
+    return path
+
+
+INC = "<mujoco>{}</mujoco>"
+MJCF_EDITS = [
+    # ------------------------------------------------------------------ numbers
+    Edit("NaN position", LEG1, '<body name="leg1_cylinder" pos="nan 0 0"',
+         r'm\.xml: line 11: <body name="leg1_cylinder">: attribute pos=\'nan 0 0\' is not finite$',
+         "MuJoCo warns and goes on with a NaN position"),
+    Edit("inf position", LEG1, '<body name="leg1_cylinder" pos="0 inf 0"', r"attribute pos='0 inf 0' is not finite$",
+         "MuJoCo reads inf"),
+    Edit("a number too large for a double", LEG1, f'<body name="leg1_cylinder" pos="{"9" * 400} 0 0"',
+         r"line 11: <body name=\"leg1_cylinder\">: attribute pos='9{60}\.\.\.' is not finite$"),
+    Edit("1e400", LEG1, '<body name="leg1_cylinder" pos="1e400 0 0"', r"attribute pos='1e400 0 0' is not finite$"),
+    Edit("pos not numeric", LEG1, '<body name="leg1_cylinder" pos="abc"', r"attribute pos='abc' is not numeric$"),
+    Edit("1_000 is not a number of a file", LEG1, '<body name="leg1_cylinder" pos="1_000 0 0"',
+         r"attribute pos='1_000 0 0' is not numeric$"),
+    Edit("a short vector", LEG1, '<body name="leg1_cylinder" pos="0.15 0"',
+         r"attribute pos='0\.15 0' needs 3 numbers$"),
+    Edit("a long vector", LEG1, '<body name="leg1_cylinder" pos="0.15 0 0 1"',
+         r"attribute pos='0\.15 0 0 1' needs 3 numbers$"),
+    Edit("a huge attribute", LEG1, '<body name="leg1_cylinder" pos="' + " ".join(["0.15"] * 200000) + '"',
+         r"line 11: <body name=\"leg1_cylinder\">: attribute pos='0\.15 0\.15 [0-9. ]*\.\.\.' needs 3 numbers$"),
+    Edit("a zero quaternion", LEG1_QUAT, 'quat="0 0 0 0"',
+         r"line 11: <body name=\"leg1_cylinder\">: quat='0 0 0 0': a zero quaternion is no rotation$"),
+    Edit("a NaN quaternion", LEG1_QUAT, 'quat="nan 0 0 1"', r"attribute quat='nan 0 0 1' is not finite$",
+         "MuJoCo warns and goes on"),
+    Edit("two orientations", LEG1_QUAT, LEG1_QUAT + ' euler="0 0 1"',
+         r"line 11: <body name=\"leg1_cylinder\">: two orientations \(quat and euler\): MuJoCo takes one$"),
+    Edit("axisangle without an axis", LEG1_QUAT, 'axisangle="0 0 0 1"', r"axisangle: its axis has no direction"),
+    Edit("zaxis of zero length", LEG1_QUAT, 'zaxis="0 0 0"', r"zaxis has no direction \(zero length\)$"),
+    Edit("parallel xyaxes", LEG1_QUAT, 'xyaxes="1 0 0 2 0 0"', r"xyaxes: the two axes do not span a plane"),
+    Edit("a joint axis of zero length", '<joint name="leg1_r" type="hinge" axis="0 0 1"/>',
+         '<joint name="leg1_r" type="hinge" axis="0 0 0"/>',
+         r'line 12: <joint name="leg1_r">: axis=\'0 0 0\' has no direction \(zero length\)$'),
+    Edit("stiffness not numeric", LEG1_P, 'stiffness="stiff"',
+         r'line 16: <joint name="leg1_p">: attribute stiffness=\'stiff\' is not numeric$'),
+    Edit("a nonlinear spring", LEG1_P, 'stiffness="5000 10"', r"a nonlinear spring \(stiffness with polynomial terms\)",
+         "MuJoCo 3.3+ takes polynomial springs; pm2e-pin's joint springs are linear"),
+    Edit("a negative spring", LEG1_P, 'stiffness="-5000"', r"stiffness=-5000 is negative$",
+         "MuJoCo takes a negative stiffness"),
+    Edit("springdamper", LEG1_P, 'springdamper="0.1 1"', r"springdamper sets the stiffness from the bodies' masses",
+         "MuJoCo computes the stiffness from the masses"),
+    Edit("a NaN anchor", '<connect name="leg1" body1="leg1_rod" body2="platform" anchor="0 0 0"/>',
+         '<connect name="leg1" body1="leg1_rod" body2="platform" anchor="0 nan 0"/>',
+         r'line 49: <connect name="leg1">: attribute anchor=\'0 nan 0\' is not finite$', "MuJoCo warns and goes on"),
+    Edit("a NaN stiffness in a default", COMPILER, COMPILER + '<default><joint stiffness="nan"/></default>',
+         r"line 8: <joint>: attribute stiffness='nan' is not finite$", "MuJoCo warns and goes on"),
+    Edit("an unknown default class", LEG1, LEG1 + ' childclass="springy"',
+         r"line 11: <body name=\"leg1_cylinder\">: childclass='springy' is not a <default> class of the model$"),
+    # ------------------------------------------------------------------ elements
+    Edit("an actuator on an unknown joint", MOTOR, '<motor name="leg1_motor" joint="leg9_p"/>',
+         r'line 54: <motor name="leg1_motor">: acts on joint \'leg9_p\', which the model does not have$'),
+    Edit("an actuator on a site", MOTOR, '<motor name="leg1_motor" site="effector"/>',
+         r"<motor name=\"leg1_motor\">: an actuator on a site: pm2e-pin reads actuators that act on a joint$",
+         "MuJoCo drives a site; pm2e-pin's actuators are joints"),
+    Edit("an unknown actuator", MOTOR, '<servo name="s" joint="leg1_p"/>',
+         r"line 54: <servo name=\"s\">: <servo> is not an MJCF actuator that pm2e-pin reads"),
+    Edit("composite", SITE, SITE + '<composite type="grid" count="3 3 1" spacing="0.01"><geom size="0.001"/>'
+         '</composite>', r"line 41: <composite>: not supported: it makes bodies, joints and tendons of its own$"),
+    Edit("flexcomp", SITE, SITE + '<flexcomp name="fc" type="grid" count="3 3 1" spacing="0.01 0.01 0.01" dim="2">'
+         '<edge equality="true"/></flexcomp>', r"line 41: <flexcomp name=\"fc\">: not supported: it makes a deformable "
+         r"body$", "MuJoCo builds the flex; pm2e-pin has no deformable bodies"),
+    Edit("frame", '<body name="leg1_rod"', '<frame pos="0 0 0"/><body name="leg1_rod"',
+         r"<frame>: not supported: Pinocchio's parser skips the bodies in a <frame>$",
+         "MuJoCo places the bodies of a frame; Pinocchio's parser drops them"),
+    Edit("an unknown element in a body", SITE, SITE + "<spring/>",
+         r"line 41: <spring>: unknown MJCF element in a body \(MuJoCo refuses it too\)$"),
+    Edit("an unknown section", COMPILER, COMPILER + "<springs/>",
+         r"line 8: <springs>: unknown MJCF element \(MuJoCo refuses it too\)$"),
+    Edit("a tendon", "  <actuator>", '  <tendon><fixed name="t"><joint joint="leg1_r" coef="1"/>'
+         '<joint joint="leg2_r" coef="1"/></fixed></tendon>\n  <actuator>',
+         r"line 53: <tendon>: not supported: a tendon couples joints", "MuJoCo couples the joints"),
+    Edit("a plugin", COMPILER, COMPILER + '<extension><plugin plugin="mujoco.elasticity.cable"/></extension>',
+         r"line 8: <extension>: not supported: a plugin may add forces and elements$"),
+    # ------------------------------------------------------------------ includes
+    Edit("a missing include", COMPILER, COMPILER + '<include file="nope.xml"/>',
+         r"m\.xml: line 8: <include>: the included file 'nope\.xml' does not exist \(or is not a file\)$"),
+    Edit("an include of a system file", COMPILER, COMPILER + '<include file="/etc/passwd"/>',
+         r"line 8: <include>: includes '/etc/passwd', outside the model's folder .*: includes are resolved under "
+         r"the model's folder only$"),
+    Edit("an include out of the folder", COMPILER, COMPILER + '<include file="../other/acts.xml"/>',
+         r"<include>: includes '\.\./other/acts\.xml', outside the model's folder", "MuJoCo reads any file",
+         (("../other/acts.xml", INC.format("")),)),
+    Edit("an include twice", COMPILER, COMPILER + '<include file="a.xml"/><include file="a.xml"/>',
+         r"line 8: <include>: 'a\.xml' is already included \(MuJoCo includes a file once\)$", True,
+         (("a.xml", INC.format("<size/>")),)),
+    Edit("an include of itself", COMPILER, COMPILER + '<include file="m.xml"/>',
+         r"line 8: <include>: 'm\.xml' is already included"),
+    Edit("an included file that is not MJCF", COMPILER, COMPILER + '<include file="a.xml"/>',
+         r"a\.xml: line 1: <robot>: an included MJCF file's root must be <mujoco>$", "MuJoCo takes any root",
+         (("a.xml", "<robot/>"),)),
+    Edit("a bad number in an included file", "  <actuator>", '  <include file="sub/acts.xml"/>\n  <actuator>',
+         r"m\.xml: sub/acts\.xml: line 1: <position name=\"p\">: attribute kp='nan' is not finite$",
+         "MuJoCo warns and goes on", (("sub/acts.xml", INC.format('<actuator><position name="p" joint="leg2_p" '
+                                                                  'kp="nan"/></actuator>')),)),
+    Edit("an included actuator on an unknown joint", "  <actuator>", '  <include file="a.xml"/>\n  <actuator>',
+         r"m\.xml: a\.xml: line 1: <motor name=\"x\">: acts on joint 'nosuch', which the model does not have$", True,
+         (("a.xml", INC.format('<actuator><motor name="x" joint="nosuch"/></actuator>')),)),
+]
+
+
+def _assert_mjcf(edit: Edit, tmp_path, capfd) -> None:
+    code, out, err = pm2e(capfd, "stiffness", mjcf_file(tmp_path / "model", edit))
+    assert (code, out) == (2, []), (code, out, err)
+    assert len(err) == 1 and err[0].startswith("pm2e: error: "), err
+    assert re.search(edit.line, err[0]), err[0]
+    assert not any("On entry to" in line for line in out + err)  # LAPACK's complaint of a NaN
+
+
+@pytest.mark.parametrize("edit", MJCF_EDITS, ids=lambda e: e.id)
+def test_bad_mjcf_is_one_line(edit, tmp_path, capfd):
+    _assert_mjcf(edit, tmp_path, capfd)
+
+
+@pytest.mark.parametrize("edit", [e for e in MJCF_EDITS if e.mujoco is True], ids=lambda e: e.id)
+def test_mujoco_refuses_the_same_mjcf(edit, tmp_path):
+    """MuJoCo's own verdict on each case pm2e refuses as MuJoCo does (on the model without its nested
+    free joint, which MuJoCo does not take; the includes in the same folder)."""
+    mujoco = pytest.importorskip("mujoco")
+    path = mjcf_file(tmp_path / "model", edit, MJCF.replace(FREE, ""))
+    mujoco.MjModel.from_xml_string(MJCF.replace(FREE, ""))  # the model itself is valid MuJoCo
+    with pytest.raises(ValueError):
+        mujoco.MjModel.from_xml_path(str(path))
+
+
+def test_the_sections_that_cannot_change_the_mechanism_are_ignored_with_a_note(tmp_path, capfd):
+    edit = Edit("harmless", COMPILER, COMPILER + '<visual><global offwidth="800"/></visual><sensor>'
+                '<jointpos joint="leg1_p"/></sensor><option gravity="0 0 -9.81"/>', "")
+    code, out, err = pm2e(capfd, "info", mjcf_file(tmp_path, edit))
+    assert code == 0 and err == []
+    assert any("MJCF sections not part of the analysis, ignored: <visual> (rendering), <sensor> (sensors), <option> "
+               "(simulation settings" in line for line in out)
+
+
+def test_an_included_part_is_read_as_if_written_in_place(tmp_path, capfd):
+    """The actuators moved to an included file (in a subfolder): the same roles, the same K."""
+    i, j = MJCF.index("  <actuator>"), MJCF.index("</mujoco>")
+    (tmp_path / "parts").mkdir()
+    (tmp_path / "parts" / "actuators.xml").write_text(f"<mujoco>\n{MJCF[i:j]}</mujoco>\n")
+    (tmp_path / "m.xml").write_text(MJCF[:i] + '  <include file="parts/actuators.xml"/>\n</mujoco>\n')
+    outs = []
+    for model in (tmp_path / "m.xml", MODELS / "three_rps.mjcf.xml"):
+        code, out, err = pm2e(capfd, "stiffness", model, "--json")
+        assert code == 0 and err == [], err
+        outs.append([line for line in out if '"model"' not in line])
+    assert outs[0] == outs[1]
+
+
+# ---------------------------------------------------------------------- the README's Gepetto example
+
+
+def test_the_readme_gepetto_example_gives_k_on_the_freedoms(capfd):
+    """The README's command, as written: the 3-RPS has no structural compliance, so its legs hold the
+    constrained directions rigidly; K is given on the platform's freedoms (rx ry z), with a note."""
+    text = (ROOT / "README.md").read_text()
+    (line,) = [c for c in re.findall(r"^pm2e stiffness models/three_rps_gepetto/robot\.urdf .*$", text, re.M)]
+    args = shlex.split(line.split("#")[0])[1:]
+    cwd = os.getcwd()
+    os.chdir(ROOT)
+    try:
+        code, out, err = pm2e(capfd, *args)
+    finally:
+        os.chdir(cwd)
+    assert code == 0 and err == [], err
+    assert "K = -dW/dx, twists [rx ry z]:" in out
+    assert any(line.startswith("note: no structural compliance in the model, so its chains hold their constrained "
+                               "directions rigidly") for line in out)
+
+
+def test_k_on_the_freedoms_is_the_limit_of_stiffer_and_stiffer_links(capfd):
+    """The 3-RPS in MJCF (rigid links) against the same mechanism with beams in its rods, the beams
+    made 1e6 times stiffer: K on rx ry z is the block of the latter's K, to 1e-6."""
+    import json
+
+    import numpy as np
+    code, out, _ = pm2e(capfd, "stiffness", MODELS / "three_rps.mjcf.xml", "--json")
+    rigid = json.loads("\n".join(out))
+    code2, out2, _ = pm2e(capfd, "stiffness", MODELS / "three_rps.urdf", "--pose", "home", "--json",
+                          "--set", "*.E=2e17,*.G=8e16")
+    stiff = json.loads("\n".join(out2))
+    assert (code, code2) == (0, 0) and rigid["axes"] == ["rx", "ry", "z"] and rigid["structural"] is False
+    idx = [stiff["axes"].index(a) for a in rigid["axes"]]
+    K, block = np.array(rigid["K"]), np.array(stiff["K"])[np.ix_(idx, idx)]
+    assert np.abs(K - block).max() <= 1e-6 * np.abs(block).max()
+
+
+def test_k_on_the_freedoms_needs_freedoms_along_axes(tmp_path, capfd):
+    """Away from the symmetric pose the 3-RPS's freedoms couple rotations and translations: no K on
+    axes, an error that says what to do (and --no-structural still gives Eq. 3.18's K)."""
+    pose = ["--joints", "leg1_p=0.02,leg2_p=0,leg3_p=0"]
+    code, out, err = pm2e(capfd, "stiffness", MODELS / "three_rps.mjcf.xml", *pose)
+    assert code == 2 and len(err) == 1, err
+    assert re.search(r"no structural compliance in the model, so K is infinite along its constrained directions "
+                     r"\(Sect\. 2\.4\.2\), and its 3 freedom\(s\) at this pose are not along axes", err[0])
+    code, out, err = pm2e(capfd, "stiffness", MODELS / "three_rps.mjcf.xml", *pose, "--no-structural")
+    assert code == 0
+
+
+# ---------------------------------------------------------------------- xacro and Gepetto
+
+
+
+def xacro_file(tmp_path, old="INCLUDE", new=""):
+    """The xacro arm of test_formats.py, ``old`` replaced by ``new`` (by default: more elements)."""
+    assert old in XACRO
+    path = tmp_path / "arm.urdf.xacro"
+    path.write_text(XACRO.replace(old, new, 1).replace("INCLUDE", ""))
+    return path
+
+
+def doubling_macros(levels: int = 27) -> str:
+    """2^levels links: each macro calls the one below twice."""
+    macros = "".join(f'<xacro:macro name="m{k}"><xacro:m{k - 1}/><xacro:m{k - 1}/></xacro:macro>'
+                     for k in range(1, levels + 1))
+    return f'<xacro:macro name="m0"><link name="x"/></xacro:macro>{macros}<xacro:m{levels}/>'
+
+
+def doubling_property(expression: str) -> str:
+    """A property of 8 * 2^39 characters: each doubles the one before."""
+    props = "".join(f'<xacro:property name="p{k}" value="{expression.format(p=f"p{k - 1}")}"/>' for k in range(1, 40))
+    return f'<xacro:property name="p0" value="aaaaaaaa"/>{props}<link name="${{p39}}"/>'
+
+
+GEPETTO = MODELS / "three_rps_gepetto"
+STIFF = ["--joint-stiffness", "leg1_p=5000,leg2_p=5000,leg3_p=5000"]
+
+
+def gepetto(tmp_path, yaml: bytes | None = None, urdf_old: str | None = None, urdf_new: str = ""):
+    folder = tmp_path / "robot"
+    shutil.copytree(GEPETTO, folder)
+    if yaml is not None:
+        (folder / "robot.yaml").write_bytes(yaml)
+    if urdf_old is not None:
+        text = (folder / "robot.urdf").read_text()
+        assert urdf_old in text
+        (folder / "robot.urdf").write_text(text.replace(urdf_old, urdf_new, 1))
+    return ["stiffness", folder / "robot.urdf", *STIFF]
+
+
+def alias_bomb() -> bytes:
+    """Ten lines of YAML that are 9^10 strings if expanded (YAML's 'billion laughs')."""
+    anchors = ["&a0 [x, x, x, x, x, x, x, x, x]"] + [f"&a{i} [{', '.join([f'*a{i - 1}'] * 9)}]" for i in range(1, 10)]
+    return (f"joint_name: [{', '.join(anchors)}]\nclosed_loop: [[closedloop2_A, closedloop2_B]]\n"
+            "type: [*a9]\nname_mot: []\n").encode()
+
+
+LEG1_ORIGIN = '<origin xyz="0.15 0 0"'
+BASE = '<link name="base"/>'
+BAD_COLOUR = ('<link name="base"><visual><geometry><box size="1 1 1"/></geometry><material name="m">'
+              '<color rgba="1 1 1 x"/></material></visual></link>')
+CASES = [
+    # ------------------------------------------------------------------ xacro
+    Case("xacro", "a zero joint axis", lambda t: ["info", xacro_file(t, 'xyz="0 0 1"', 'xyz="0 0 0"')], 2,
+         r'arm\.urdf\.xacro: <joint name="j1">: <axis xyz="0 0 0"> has zero length: a continuous joint needs a '
+         r"direction$"),
+    Case("xacro", "inf from a property (urdfdom would speak)", lambda t: ["info", xacro_file(
+        t, '<xacro:property name="L" value="0.3"/>', '<xacro:property name="L" value="inf"/>')], 2,
+         r"arm\.urdf\.xacro: <origin> in <joint name=\"j2\">: attribute xyz='inf 0 0' is not finite$"),
+    Case("xacro", "a macro doubling 27 times (2^27 links)", lambda t: ["info", xacro_file(t, new=doubling_macros())],
+         2, r"arm\.urdf\.xacro: xacro: the expansion evaluates more than 20,000 elements .*: pm2e stops there$"),
+    Case("xacro", "a property doubling by text", lambda t: ["info", xacro_file(
+        t, new=doubling_property("${{{p}}}${{{p}}}"))], 2,
+         r"arm\.urdf\.xacro: xacro: an evaluated text is longer than 1,048,576 characters .*: pm2e stops there$"),
+    Case("xacro", "a property doubling by expression", lambda t: ["info", xacro_file(
+        t, new=doubling_property("${{{p}+{p}}}"))], 2, r"an evaluated text is longer than 1,048,576 characters"),
+    Case("xacro", "a macro that calls itself", lambda t: ["info", xacro_file(
+        t, new='<xacro:macro name="again"><xacro:again/></xacro:macro><xacro:again/>')], 2,
+         r"arm\.urdf\.xacro: xacro: the expansion nests too deeply \(a macro that calls itself\?\)$"),
+    # ------------------------------------------------------------------ Gepetto
+    Case("Gepetto", "random bytes", lambda t: gepetto(t, bytes(range(256)) * 4), 2,
+         r"robot\.yaml: line 2: not UTF-8 text \(byte 0x80\): not a YAML closures file$"),
+    Case("Gepetto", "not UTF-8", lambda t: gepetto(t, b"closed_loop: []\nname_mot: [leg1_p\xe9]\n"), 2,
+         r"robot\.yaml: line 2: not UTF-8 text \(byte 0xe9\)"),
+    Case("Gepetto", "a NUL byte", lambda t: gepetto(t, b"closed_loop: []\x00\n"), 2,
+         r"robot\.yaml: line 1: not valid YAML \("),
+    Case("Gepetto", "/dev/urandom as --closures", lambda t: [*gepetto(t), "--closures", "/dev/urandom"], 2,
+         r"^pm2e: error: /dev/urandom: larger than 1 MiB: not a closures file$"),
+    Case("Gepetto", "/dev/zero as --closures", lambda t: [*gepetto(t), "--closures", "/dev/zero"], 2,
+         r"/dev/zero: larger than 1 MiB: not a closures file$"),
+    Case("Gepetto", "nested flow lists", lambda t: gepetto(t, b"closed_loop: " + b"[" * 50000 + b"]" * 50000), 2,
+         r"robot\.yaml: the YAML is nested too deeply for a closures file$"),
+    Case("Gepetto", "nested mappings", lambda t: gepetto(t, "".join(" " * i + "a:\n" for i in range(1200)).encode()),
+         2, r"robot\.yaml: the YAML is nested too deeply for a closures file$"),
+    Case("Gepetto", "a billion laughs", lambda t: gepetto(t, alias_bomb()), 2,
+         r"robot\.yaml: type\[0\]: a list is not '6d' or '3d'$"),
+    Case("Gepetto", "a Python object", lambda t: gepetto(t, b'!!python/object/apply:os.system ["echo hi"]\n'), 2,
+         r"robot\.yaml: line 1: not valid YAML \(could not determine a constructor"),
+    Case("Gepetto", "inf in the URDF (urdfdom would speak)", lambda t: gepetto(t, None, LEG1_ORIGIN,
+                                                                              '<origin xyz="inf 0 0"'), 2,
+         r"robot\.urdf: line \d+: <origin> in <joint name=\"leg1_r\">: attribute xyz='inf 0 0' is not finite$"),
+    Case("Gepetto", "a colour urdfdom would refuse", lambda t: gepetto(t, None, BASE, BAD_COLOUR), 2,
+         r"robot\.urdf: line \d+: <color> in <link name=\"base\">: attribute rgba='1 1 1 x' is not numeric$"),
+    # ------------------------------------------------------------------ file names
+    Case("names", "a byte that is not UTF-8, missing", lambda t: ["info", os.fsdecode(bytes(t) + b"/m\xff.urdf")], 2,
+         r"/m\\xff\.urdf: file not found$"),
+    Case("names", "a byte that is not UTF-8, a bad model", lambda t: ["info", _named(t, b"m\xff.urdf", "<robot/>")],
+         2,
+         r"/m\\xff\.urdf: line 1: <robot>: the URDF has no <link>$"),
+    Case("names", "an ESC, missing", lambda t: ["info", t / "m\x1b[31mred.urdf"], 2,
+         r"/m\\x1b\[31mred\.urdf: file not found$"),
+    Case("names", "an ESC, a bad model", lambda t: ["info", _named(t, "m\x1b]0;title\x07.urdf", "<robot/>")], 2,
+         r"/m\\x1b\]0;title\\x07\.urdf: line 1: <robot>: the URDF has no <link>$"),
+    Case("names", "a newline, a directory", lambda t: ["info", _folder(t, "a\nb")], 2,
+         r"/a\\nb: is a directory, not a model file$"),
+    Case("names", "an ESC in --closures", lambda t: [*gepetto(t), "--closures", t / "x\x1b[2J.yaml"], 2,
+         r"/x\\x1b\[2J\.yaml: file not found$"),
+]
+
+
+def _named(folder, name: bytes | str, text: str):
+    path = os.path.join(os.fsencode(folder), os.fsencode(name))
+    with open(path, "w") as f:
+        f.write(text)
+    return os.fsdecode(path)
+
+
+def _folder(folder, name: str):
+    (folder / name).mkdir()
+    return folder / name
+
+
+@pytest.mark.parametrize("case", CASES, ids=lambda c: f"{c.kind}: {c.id}")
+def test_bad_input_gives_one_line(case, tmp_path, capfd):
+    assert_one_line(case, tmp_path, capfd)
+
+
+def test_file_names_are_printed_escaped_in_normal_output_too(tmp_path, capfd):
+    model = tmp_path / "m\x1b[31m.urdf"
+    shutil.copy(MODELS / "rrr_1dof.urdf", model)
+    code, out, err = pm2e(capfd, "info", model)
+    assert code == 0 and out[0].endswith("/m\\x1b[31m.urdf)") and not any("\x1b" in line for line in out)
+
+
+def test_matplotlib_says_nothing_when_home_is_not_writable(tmp_path):
+    """HOME a file (so ~/.config/matplotlib cannot be made, even by root): a plot is written and stderr
+    is empty; the temporary folder pm2e gave matplotlib is gone afterwards."""
+    home = tmp_path / "home"
+    home.write_text("not a folder")
+    env = {k: v for k, v in os.environ.items() if k not in ("MPLCONFIGDIR", "XDG_CONFIG_HOME", "XDG_CACHE_HOME")}
+    env.update(HOME=str(home), TMPDIR=str(tmp_path), PYTHONPATH=str(ROOT))
+    out = subprocess.run(COMMAND + ["map", MODELS / "mechanism_I.urdf", "--grid", "x=0.16:0.2:2,y=0.13:0.15:2",
+                                    "--fixed", "rz=0", "--metric", "kmin-trans", "--plot", tmp_path / "map.png"],
+                         capture_output=True, text=True, env=env, cwd=tmp_path)
+    assert (out.returncode, out.stderr) == (0, ""), out.stderr
+    assert (tmp_path / "map.png").is_file()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["home", "map.png"]
+
+
+def test_a_writable_home_is_left_to_matplotlib(monkeypatch, tmp_path):
+    from pm2e_pin import cli
+    monkeypatch.delenv("MPLCONFIGDIR", raising=False)
+    monkeypatch.setenv("XDG_CONFIG_HOME", str(tmp_path / "config"))
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
+    cli.quiet_matplotlib_folders()
+    assert "MPLCONFIGDIR" not in os.environ and not (tmp_path / "config").exists()
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "file" / "cache"))
+    (tmp_path / "file").write_text("")
+    cli.quiet_matplotlib_folders()
+    assert os.environ["MPLCONFIGDIR"] != str(tmp_path) and os.path.isdir(os.environ["MPLCONFIGDIR"])
+
+
+if sys.platform == "win32":  # pragma: no cover
+    pytestmark = pytest.mark.skip("file names with any byte, /dev/urandom: POSIX")
