@@ -18,7 +18,7 @@ from .common import load_model, model_args, vector_text
 def info_text(mech: Mechanism) -> str:
     ext = mech.source.extension
     lines = [f"model: {mech.name}  ({printable(mech.files)})"]
-    lines += [f"  imported: {line}" for line in mech.source.imported]
+    lines += [f"  imported: {printable(line, keep_spaces=True)}" for line in mech.source.imported]  # file names
     if ext.description:
         lines.append(f"  {ext.description}")
     lines.append(f"analysis space: {'planar' if mech.planar else 'spatial'} ({' '.join(mech.axes)})")

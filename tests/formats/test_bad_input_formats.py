@@ -355,6 +355,11 @@ CASES = [
          r"/m\\x1b\[31mred\.urdf: file not found$"),
     Case("names", "an ESC, a bad model", lambda t: ["info", _named(t, "m\x1b]0;title\x07.urdf", "<robot/>")], 2,
          r"/m\\x1b\]0;title\\x07\.urdf: line 1: <robot>: the URDF has no <link>$"),
+    Case("names", "a byte that is not UTF-8, an MJCF model", lambda t: ["stiffness", _named(
+        t, b"m\xff.xml", MJCF.replace(MOTOR, '<motor name="leg1_motor" joint="leg9_p"/>'))], 2,
+         r"/m\\xff\.xml: line 54: <motor name=\"leg1_motor\">: acts on joint 'leg9_p'"),
+    Case("MJCF", "an include through a link out of the folder", lambda t: ["info", _linked(t)], 2,
+         r"line 8: <include>: includes 'parts\.xml', outside the model's folder"),
     Case("names", "a newline, a directory", lambda t: ["info", _folder(t, "a\nb")], 2,
          r"/a\\nb: is a directory, not a model file$"),
     Case("names", "an ESC in --closures", lambda t: [*gepetto(t), "--closures", t / "x\x1b[2J.yaml"], 2,
@@ -369,6 +374,15 @@ def _named(folder, name: bytes | str, text: str):
     return os.fsdecode(path)
 
 
+def _linked(folder):
+    """A model whose include is a symbolic link to a file outside its folder."""
+    (folder / "outside").mkdir()
+    (folder / "outside" / "parts.xml").write_text(INC.format("<size/>"))
+    (folder / "model").mkdir()
+    (folder / "model" / "parts.xml").symlink_to(folder / "outside" / "parts.xml")
+    return mjcf_file(folder / "model", Edit("", COMPILER, COMPILER + '<include file="parts.xml"/>', ""))
+
+
 def _folder(folder, name: str):
     (folder / name).mkdir()
     return folder / name
@@ -379,11 +393,14 @@ def test_bad_input_gives_one_line(case, tmp_path, capfd):
     assert_one_line(case, tmp_path, capfd)
 
 
-def test_file_names_are_printed_escaped_in_normal_output_too(tmp_path, capfd):
-    model = tmp_path / "m\x1b[31m.urdf"
-    shutil.copy(MODELS / "rrr_1dof.urdf", model)
-    code, out, err = pm2e(capfd, "info", model)
-    assert code == 0 and out[0].endswith("/m\\x1b[31m.urdf)") and not any("\x1b" in line for line in out)
+@pytest.mark.parametrize("name, bundled", [("m\x1b[31m.urdf", "rrr_1dof.urdf"), ("m\x9b2J.xml", "three_rps.mjcf.xml")])
+def test_file_names_are_printed_escaped_in_normal_output_too(tmp_path, capfd, name, bundled):
+    """pm2e info names the file, and an import's notes too: escaped (ESC, and the 8-bit CSI)."""
+    shutil.copy(MODELS / bundled, tmp_path / name)
+    code, out, err = pm2e(capfd, "info", tmp_path / name)
+    shown = name.encode("unicode_escape").decode()
+    assert code == 0 and out[0].endswith(f"/{shown})") and not any(name in line for line in out)
+    assert not any(c in line for line in out for c in "\x1b\x9b")
 
 
 def test_matplotlib_says_nothing_when_home_is_not_writable(tmp_path):
