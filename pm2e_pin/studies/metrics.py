@@ -90,11 +90,13 @@ class Metric:
         u = np.zeros(len(axes))
         for a, w in self.vector:
             u[axes.index(a)] = w
+        scale = float(np.abs(u).max())
+        u = u / scale  # its largest component 1: nothing overflows or underflows when it is squared
         if self.kind == "compliance":
             u = u / np.linalg.norm(u)
             dx, ok = _solve(K, u)
             return np.where(ok, dx @ u, np.inf)
-        dx, ok = _solve(K, u)
+        dx, ok = _solve(K, u)  # the deflection under the load / scale (it is linear in the load)
         rot = self.block == "rot"
         groups = [p for p in ("e1.", "e2.") if any(a.startswith(p) for a in axes)] or [""]
         if self.prefix in ("e1.", "e2."):
@@ -103,7 +105,22 @@ class Metric:
         for g in groups:
             cols = [k for k, a in enumerate(axes) if a.startswith(g) and is_rotational(a) == rot]
             out = np.maximum(out, np.linalg.norm(dx[:, cols], axis=1))
-        return np.where(ok, out, np.inf)
+        return self._times(np.where(ok, out, np.inf), scale)
+
+    def _times(self, values: np.ndarray, scale: float) -> np.ndarray:
+        """``values * scale``, refused by name where a finite value leaves the normal floats (it
+        overflows, or a non-zero value underflows)."""
+        with np.errstate(over="ignore", under="ignore"):
+            out = values * scale
+        finite = np.isfinite(values)
+        over = finite & ~np.isfinite(out)
+        under = finite & (values != 0) & (np.abs(out) < np.finfo(float).tiny)
+        for lost, problem in ((over, f"overflows a float (beyond {np.finfo(float).max:.3g} {self.unit})"),
+                              (under, f"is below the smallest normal float ({np.finfo(float).tiny:.3g} {self.unit})")):
+            if lost.any():
+                raise MetricError(None, "--metric", f"'{self.name}': the deflection {problem} at {int(lost.sum())} "
+                                  f"of {len(values)} poses: give a load of another size")
+        return out
 
     def worst(self, values: np.ndarray) -> float:
         """The worst of finite ``values`` (NaN if none): the least of a stiffness, the most of a
@@ -119,8 +136,17 @@ class Metric:
         return float(np.abs(v).max())
 
     def mean(self, values: np.ndarray) -> float:
-        v = values[np.isfinite(values)]
-        return float(v.mean()) if len(v) else float("nan")
+        return finite_mean(values)
+
+
+def finite_mean(values: np.ndarray) -> float:
+    """The mean of the finite ``values`` (NaN if none), summed as fractions of the largest magnitude:
+    values near the largest float do not overflow their sum."""
+    v = values[np.isfinite(values)]
+    if not len(v):
+        return float("nan")
+    top = float(np.abs(v).max())
+    return top * float(np.mean(v / top)) if top > 0 else 0.0
 
 
 def _block_axes(axes: tuple, prefix: str, block: str) -> list[int]:
