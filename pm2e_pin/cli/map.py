@@ -63,8 +63,8 @@ def run(args) -> int:
     from ..studies.metrics import parse_metrics, split_metrics
     check_outputs(args)
     mech = load_model(args)
-    grid = make_grid(mech, args.grid, args.fixed, args.pose)
     names = split_metrics(args.metric)
+    grid = make_grid(mech, args.grid, args.fixed, args.pose, metrics=len(names))
     parse_metrics(mech, names)  # an unknown metric before any work
     if args.plot and len(grid.shape) > 3:
         raise Pm2eError(None, "--plot", f"a plot shows 1-, 2- or 3-dimensional grids; --grid has {len(grid.shape)} "
@@ -112,6 +112,8 @@ def _where(m, k: int) -> str:
 
 def map_summary(mech, m, names) -> dict:
     import numpy as np
+
+    from ..studies.metrics import finite_mean
     s = m.summary()
     out = {"model": mech.files, "grid": m.grid.describe(), "pose_chart": m.grid.chart.describe(),
            "loading": m.loading, "structural": m.structural, "frame": m.frame, "loads": m.loads, "route": m.route,
@@ -125,7 +127,7 @@ def map_summary(mech, m, names) -> dict:
         if ok.any():
             lo, hi = int(np.nanargmin(np.where(ok, v, np.nan))), int(np.nanargmax(np.where(ok, v, np.nan)))
             entry.update({"min": float(v[lo]), "min_at": _where(m, lo), "max": float(v[hi]), "max_at": _where(m, hi),
-                          "mean": float(v[ok].mean())})
+                          "mean": finite_mean(v)})
         out["metrics"][name] = entry
     return out
 

@@ -13,10 +13,18 @@ Coordinates that the grid and ``--fixed`` leave out keep their values at the bas
 model's home pose, or ``--pose NAME``). ``--grid NAME=START:STOP:N,...`` gives N >= 2 values from
 START to STOP (STOP > START), both included; the poses are visited in the grid's order, the last
 coordinate fastest (the order of the CSV rows).
+
+A grid whose map would not fit in memory is refused before anything is allocated
+(:func:`check_size`): a map keeps :func:`pose_bytes` bytes a pose, and its result may take an
+eighth of the physical memory (docs/maps.md, "How large a map can be").
 """
 from __future__ import annotations
 
+import math
+import os
+import re
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
@@ -26,6 +34,13 @@ from ..model.mechanism import Mechanism
 from ..model.poses import PLANAR_KEYS, SPATIAL_KEYS, Pose, named_pose, parse_assignments, pose_dict
 
 PAIR_AXES = ("x", "y", "z")
+#: the share of the physical memory a map's (or a sweep's) result may take: a map process was measured
+#: to peak at 4.3 (Mechanism I) to 5.1 (Mechanism IV) times its result (docs/maps.md)
+MEMORY_SHARE = 1 / 8
+#: the physical memory assumed where the system does not say (os.sysconf)
+ASSUMED_MEMORY = 8 << 30
+#: N of START:STOP:N is written in at most this many digits (a larger N is beyond any memory)
+MAX_DIGITS = 30
 
 
 class GridError(Pm2eError):
@@ -71,9 +86,9 @@ class PoseChart:
         if name not in self.names:
             raise GridError(None, where, f"unknown coordinate '{name}' (the pose chart's: {', '.join(self.names)})")
 
-    def placements(self, base: dict, values: dict, N: int) -> dict:
+    def placements(self, base: dict, values: dict, N: int, where: str = "--grid") -> dict:
         """End-effector name -> (R: N x 3 x 3, p: N x 3): the base placements (ee name -> SE3)
-        with the coordinates in ``values`` (name -> array of N) changed."""
+        with the coordinates in ``values`` (name -> array of N) changed (``where``: the grid's option)."""
         own = {}
         for k, ee in enumerate(self.end_effectors):
             d = pose_dict(base[ee], self.planar)
@@ -85,7 +100,7 @@ class PoseChart:
                 pair = [n for n in (a, "d" + a) if n in values]
                 single = [n for n in (f"e1.{a}", f"e2.{a}") if n in values]
                 if pair and single:
-                    raise GridError(None, "--grid/--fixed", f"'{pair[0]}' and '{single[0]}' both set the "
+                    raise GridError(None, f"{where}/--fixed", f"'{pair[0]}' and '{single[0]}' both set the "
                                     f"end-effectors' {a}: give the pair coordinates ({a}, d{a}) or each "
                                     "end-effector's, not both")
                 if not pair:
@@ -113,12 +128,29 @@ def pose_chart(mech: Mechanism) -> PoseChart:
 
 
 @dataclass(frozen=True)
+class Range:
+    """``START:STOP:N`` as given: N >= 2 values from START to STOP > START, both included; nothing is
+    allocated until :meth:`values` (N is checked against the memory first)."""
+
+    start: float
+    stop: float
+    n: int
+
+    def values(self) -> np.ndarray:
+        return np.linspace(self.start, self.stop, self.n)
+
+
+@dataclass(frozen=True)
 class Axis:
-    """One coordinate of a grid: its name and its values (N >= 2, increasing)."""
+    """One coordinate of a grid: its name, its range (N >= 2 increasing values) and its text."""
 
     name: str
-    values: np.ndarray
+    range: Range
     text: str  # as given, START:STOP:N
+
+    @cached_property
+    def values(self) -> np.ndarray:
+        return self.range.values()
 
     @property
     def step(self) -> float:
@@ -136,11 +168,11 @@ class Grid:
 
     @property
     def shape(self) -> tuple[int, ...]:
-        return tuple(len(a.values) for a in self.axes)
+        return tuple(a.range.n for a in self.axes)
 
     @property
     def size(self) -> int:
-        return int(np.prod(self.shape))
+        return math.prod(self.shape)  # a Python int: no overflow, however large the grid
 
     @property
     def names(self) -> tuple[str, ...]:
@@ -194,8 +226,9 @@ def parse_axes(text: str, chart: PoseChart, where: str = "--grid") -> tuple:
     return tuple(axes)
 
 
-def parse_range(spec: str, where: str, unit: str = "") -> np.ndarray:
-    """``START:STOP:N``: N >= 2 values from START to STOP > START, both included."""
+def parse_range(spec: str, where: str, unit: str = "") -> Range:
+    """``START:STOP:N``: N >= 2 values from START to STOP > START, both included, their step a
+    number that a float resolves at both ends."""
     parts = [s.strip() for s in spec.split(":")]
     if len(parts) != 3:
         raise GridError(None, where, f"'{spec}' is not START:STOP:N")
@@ -203,19 +236,78 @@ def parse_range(spec: str, where: str, unit: str = "") -> np.ndarray:
         start, stop = float(parts[0]), float(parts[1])
     except ValueError:
         raise GridError(None, where, f"'{spec}': START and STOP must be numbers") from None
-    try:
-        n = int(parts[2])
-    except ValueError:
-        raise GridError(None, where, f"'{spec}': N must be a whole number of points") from None
+    n = _count(parts[2], spec, where)
     if not (np.isfinite(start) and np.isfinite(stop)):
         raise GridError(None, where, f"'{spec}': START and STOP must be finite")
     if n < 2:
         raise GridError(None, where, f"'{spec}': N = {n} points: a grid axis needs at least 2 (a single value "
                         "belongs in --fixed)")
+    step = (stop - start) / (n - 1)
     if not stop > start:
-        step = (stop - start) / (n - 1)
         raise GridError(None, where, f"'{spec}': the step is {step:g} {unit}: STOP must be greater than START".strip())
-    return np.linspace(start, stop, n)
+    if not math.isfinite(stop - start):
+        raise GridError(None, where, f"'{spec}': STOP - START overflows a float (beyond {np.finfo(float).max:.3g})")
+    if step < np.finfo(float).tiny:
+        raise GridError(None, where, f"'{spec}': the step {step:.3g} is below the smallest normal float "
+                        f"({np.finfo(float).tiny:.3g})")
+    if not (start + step > start and stop - step < stop):
+        raise GridError(None, where, f"'{spec}': the step {step:.3g} is below the resolution of a float at "
+                        f"{max(abs(start), abs(stop)):g}: the points would not be distinct")
+    return Range(start, stop, n)
+
+
+def _count(text: str, spec: str, where: str) -> int:
+    """N of START:STOP:N: digits only (``1e3``, ``1_000`` are not counts), at most MAX_DIGITS of them."""
+    if not re.fullmatch(r"[+-]?[0-9]+", text):
+        raise GridError(None, where, f"'{_short(spec)}': N must be a whole number of points, in digits")
+    digits = text.lstrip("+-").lstrip("0")
+    if len(digits) > MAX_DIGITS:
+        raise GridError(None, where, f"'{_short(spec)}': N has {len(digits)} digits: more points than any memory "
+                        f"holds (at most {MAX_DIGITS} digits)")
+    return int(text)
+
+
+def _short(text: str, width: int = 40) -> str:
+    return text if len(text) <= width else text[:width - 3] + "..."
+
+
+def memory_budget() -> int:
+    """The bytes a map's or a sweep's result may take: MEMORY_SHARE of the physical memory."""
+    try:
+        memory = os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    except (AttributeError, ValueError, OSError):  # pragma: no cover - a system that does not say
+        memory = ASSUMED_MEMORY
+    return int(memory * MEMORY_SHARE)
+
+
+def pose_bytes(mech: Mechanism, coordinates: int, metrics: int) -> int:
+    """The bytes a map keeps a pose (docs/maps.md): 8 each number of K, the wrench, q and the residual,
+    1 each the reachable flag and the route, 8 each coordinate and metric."""
+    from ..statics.subspace import declared_axes
+    n = len(declared_axes(mech))
+    return 8 * (n * n + n + mech.model.nq + 1) + 2 + 8 * (coordinates + metrics)
+
+
+def check_size(count: int, each: int, where: str, what: str) -> None:
+    """Refuse ``count`` items (poses, designs) of ``each`` bytes beyond :func:`memory_budget`,
+    before any is allocated: the message names the option, the size and the limit."""
+    budget = memory_budget()
+    if count * each > budget:
+        raise GridError(None, where, f"{_number(count)} {what}s would take {_bytes(count * each)} at {each} bytes "
+                        f"a {what}; the limit is {_bytes(budget)} (an eighth of the physical memory, "
+                        f"docs/maps.md): at most {_number(budget // each)} {what}s")
+
+
+def _number(n: int) -> str:
+    text = str(n)
+    return f"{n:,}" if len(text) <= 15 else f"{text[0]}.{text[1:3]}e{len(text) - 1}"
+
+
+def _bytes(n: int) -> str:
+    for unit, size in (("EiB", 1 << 60), ("PiB", 1 << 50), ("TiB", 1 << 40), ("GiB", 1 << 30), ("MiB", 1 << 20)):
+        if n >= size:
+            return f"{_number(n // size) if n // size >= 1000 else f'{n / size:.3g}'} {unit}"
+    return f"{n} bytes"
 
 
 def parse_fixed(text: str | None, chart: PoseChart, taken: tuple = ()) -> dict:
@@ -227,20 +319,23 @@ def parse_fixed(text: str | None, chart: PoseChart, taken: tuple = ()) -> dict:
     return values
 
 
-def make_grid(mech: Mechanism, grid: str, fixed: str | None = None, base: str | Pose | None = None) -> Grid:
+def make_grid(mech: Mechanism, grid: str, fixed: str | None = None, base: str | Pose | None = None,
+              where: str = "--grid", metrics: int = 0) -> Grid:
     """The grid of ``--grid``/``--fixed`` over the pose chart of ``mech``, other coordinates from ``base``
-    (a pose name or Pose; default: the home pose)."""
+    (a pose name or Pose; default: the home pose). ``where`` names the option in messages (a sweep's
+    ``--over``); a grid whose map (with ``metrics`` metrics) would not fit in memory is refused."""
     chart = pose_chart(mech)
-    axes = parse_axes(grid, chart)
+    axes = parse_axes(grid, chart, where)
     fixed_values = parse_fixed(fixed, chart, tuple(a.name for a in axes))
     if base is None:
         if mech.home_pose is None:
-            raise GridError(mech.files, "--grid", "the model has no named pose to take the other coordinates from")
+            raise GridError(mech.files, where, "the model has no named pose to take the other coordinates from")
         base = mech.home_pose
     pose = named_pose(mech, base) if isinstance(base, str) else base
     if any(n not in pose.ee for n in mech.end_effectors):  # a pose given by joint values: where it puts them
         from ..kinematics.assembly import assemble
         pose = Pose(dict(assemble(mech, pose).ee), pose.name)
     g = Grid(chart, axes, fixed_values, pose)
-    g.chart.placements(pose.ee, {k: np.zeros(1) for k in g.names}, 1)  # conflicts between coordinates
+    check_size(g.size, pose_bytes(mech, len(g.names), metrics), where, "pose")
+    g.chart.placements(pose.ee, {k: np.zeros(1) for k in g.names}, 1, where)  # conflicts between coordinates
     return g

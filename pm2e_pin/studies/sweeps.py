@@ -10,16 +10,21 @@ the designs that reach the most grid points. Designs are independent tasks: here
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from ..errors import Pm2eError
 from ..model.overrides import Design, ParameterError
-from .grids import make_grid, parse_range
+from .grids import check_size, make_grid, parse_range
 from .maps import INTERRUPTED, stiffness_map
-from .metrics import parse_metrics, split_metrics
+from .metrics import MetricError, parse_metrics, split_metrics
 from .scaleout import progress_bar, run_chunks
+
+#: the bytes a sweep keeps a design (its job, parameters, result and row: 1.35 kB measured with
+#: tracemalloc for two parameters and two metrics), against the memory budget of :func:`.grids.check_size`
+DESIGN_BYTES = 2048
 
 
 @dataclass(frozen=True)
@@ -36,7 +41,9 @@ def parse_vary(design: Design, text: str, base: dict) -> Varied:
     name, sep, spec = (s.strip() for s in text.rpartition("="))
     if not sep or not name:
         raise ParameterError(None, "--vary", f"'{text}' is not NAME=START:STOP:N")
-    values = parse_range(spec, f"--vary: {name}")
+    span = parse_range(spec, f"--vary: {name}")
+    check_size(span.n, DESIGN_BYTES, "--vary", "design")
+    values = span.values()
     patterns = [s.strip() for s in name.split(",") if s.strip()]
     resolved = {}
     for v in (values[0], values[-1]):  # both ends must be allowed (a positive stiffness, ...)
@@ -75,10 +82,10 @@ def sweep_design(job: SweepJob, progress=None) -> DesignResult:
     """One design: its mechanism, its map over the grid, each metric's worst and mean."""
     try:
         mech = job.design.mechanism(job.values)
-        grid = make_grid(mech, job.grid, job.fixed, job.pose)
+        grid = make_grid(mech, job.grid, job.fixed, job.pose, "--over", len(job.metrics))
         m = stiffness_map(mech, grid, metrics=list(job.metrics), progress=False, **job.options)
     except Pm2eError as exc:
-        if isinstance(exc, ParameterError):
+        if isinstance(exc, (ParameterError, MetricError)):  # the options, not the design
             raise
         reason = exc.problem if exc.element is None else f"{exc.element}: {exc.problem}"
         return DesignResult({}, {}, 0, f"design not analysed: {reason}")
@@ -155,7 +162,8 @@ def design_sweep(design: Design, varied: list, grid: str, metrics, fixed: str | 
     metric_names = tuple(split_metrics(metrics) if isinstance(metrics, str) else metrics)
     mech0 = design.mechanism(base)
     specs = parse_metrics(mech0, list(metric_names))
-    grid0 = make_grid(mech0, grid, fixed, pose)
+    grid0 = make_grid(mech0, grid, fixed, pose, "--over", len(metric_names))
+    check_size(math.prod(len(p.values) for p in params), DESIGN_BYTES, "--vary", "design")
     mesh = np.meshgrid(*[p.values for p in params], indexing="ij")
     values = {p.name: m.ravel() for p, m in zip(params, mesh)}
     D = mesh[0].size
