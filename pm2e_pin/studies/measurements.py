@@ -29,12 +29,17 @@ A record of a static measurement (Sect. 5.6, ``pm2e validate --static``) has ``w
 reading at the pose) instead of the displacement and the two readings, and optionally
 ``zero_pose``: the pose at which the sensor was zeroed.
 
-Every problem is a :class:`MeasurementError` that names the file, the line and the column.
+Every problem is a :class:`MeasurementError` that names the file, the line and the column. A
+file is UTF-8 text (a byte order mark is skipped) of at most MAX_DATA_BYTES (16 MiB, checked
+while it is read: ``/dev/zero`` is not read to the end); a number is written in decimal digits
+(``1.5e-3``; not ``1_000``, not ``inf``) and stays finite in SI units; a JSON lines record is one
+flat object of numbers, strings and nulls.
 """
 from __future__ import annotations
 
 import csv
 import io
+import itertools
 import json
 import math
 import os
@@ -46,7 +51,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..errors import Pm2eError, PoseError
-from ..files import write_atomic
+from ..files import read_bytes, write_atomic
 from ..labelled import axes_for, is_rotational
 from ..model.mechanism import Mechanism
 from ..model.poses import Pose, named_pose, parse_pose_text, pose_text
@@ -68,6 +73,10 @@ RESOLUTION_KINDS = {"eps_dphi": "angle", "eps_dp": "length", "eps_m": "moment", 
 TEXT = ("id", "model", "pose", "ee", "displacement", "zero_pose", "source", "note")
 DISPLACEMENT_KINDS = ("imposed", "measured")
 HEADER = re.compile(r"^\s*([^\[\]]*?)\s*(?:\[([^\[\]]*)\])?\s*$")
+#: a number as a data file writes it: decimal digits, an optional exponent (ASCII only)
+NUMBER = re.compile(r"[-+]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][-+]?[0-9]+)?")
+NOT_FINITE = ("nan", "inf", "infinity")
+MAX_DATA_BYTES = 16 << 20  # a data file's size at most (tens of thousands of records)
 
 
 @dataclass(frozen=True)
@@ -172,12 +181,7 @@ def read_measurements(path: str | os.PathLike, mech: Mechanism, static: bool = F
     """Read a measurement file (``.csv``, or ``.jsonl`` / ``.ndjson``: JSON lines) for ``mech``."""
     path = Path(path)
     file = str(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise MeasurementError(file, None, f"cannot be read ({exc.strerror})") from None
-    except UnicodeDecodeError:
-        raise MeasurementError(file, None, "is not UTF-8 text") from None
+    text = _text(read_bytes(path, "measurement file", MeasurementError, MAX_DATA_BYTES), file)
     rows, comments = (_json_rows(text, file) if path.suffix.lower() in (".jsonl", ".ndjson", ".json")
                       else _csv_rows(text, file))
     records = tuple(_record(mech, file, line, row, static) for line, row in rows)
@@ -186,47 +190,131 @@ def read_measurements(path: str | os.PathLike, mech: Mechanism, static: bool = F
     return MeasurementData(file, records, static, tuple(comments))
 
 
+def _text(data: bytes, file: str) -> str:
+    """The file's text: UTF-8 (a leading byte order mark skipped), no NUL character."""
+    try:
+        text = data.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        line, column = _position(data, exc.start, b"\n")
+        raise MeasurementError(file, f"line {line}, column {column}", f"not UTF-8 text (byte "
+                               f"0x{data[exc.start]:02x})") from None
+    nul = text.find("\x00")
+    if nul >= 0:
+        line, column = _position(text, nul, "\n")
+        raise MeasurementError(file, f"line {line}, column {column}", "a NUL character: a data file is text")
+    return text
+
+
+def _position(text, index: int, newline) -> tuple[int, int]:
+    """(line, column) of ``text[index]``, both from 1."""
+    return text.count(newline, 0, index) + 1, index - (text.rfind(newline, 0, index) + 1) + 1
+
+
 def _csv_rows(text: str, file: str):
-    lines = text.splitlines(keepends=True)
+    stream = io.StringIO(text, newline="")  # read line by line: a file of blank lines is not split whole
     comments, start = [], 0
-    while start < len(lines) and (lines[start].startswith("#") or not lines[start].strip()):
-        if lines[start].startswith("#"):
-            comments.append(lines[start][1:].strip())
+    for first in stream:
+        if not (first.startswith("#") or not first.strip()):
+            break
+        if first.startswith("#"):
+            comments.append(first[1:].strip())
         start += 1
-    if start == len(lines):
+    else:
         raise MeasurementError(file, None, "has no header line")
-    reader = csv.reader(io.StringIO("".join(lines[start:])))
-    header = next(reader)
-    seen = set()
-    for i, h in enumerate(header):
-        if h.strip() in seen:
-            raise MeasurementError(file, f"line {start + 1}, column {i + 1}", f"column '{h.strip()}' given twice")
-        seen.add(h.strip())
+    reader = csv.reader(itertools.chain([first], stream), strict=True)
     rows = []
-    for values in reader:
-        line = start + reader.line_num
-        if not any(v.strip() for v in values):
-            continue
-        if len(values) != len(header):
-            raise MeasurementError(file, f"line {line}", f"{len(values)} values for the {len(header)} columns of "
-                                   "the header")
-        rows.append((line, {h.strip(): v.strip() for h, v in zip(header, values)}))
+    try:
+        header = next(reader)
+        seen = set()
+        for i, h in enumerate(header):
+            if h.strip() in seen:
+                raise MeasurementError(file, f"line {start + 1}, column {i + 1}", f"column '{h.strip()}' given twice")
+            seen.add(h.strip())
+        for values in reader:
+            line = start + reader.line_num
+            if not any(v.strip() for v in values):
+                continue
+            if len(values) != len(header):
+                cut = stream.tell() == len(text) and not text.endswith(("\n", "\r"))  # the last line
+                raise MeasurementError(file, f"line {line}", f"{len(values)} values for the {len(header)} columns "
+                                       "of the header" + ("; the last line has no end of line: is the file cut "
+                                                          "short?" if cut else ""))
+            rows.append((line, {h.strip(): v.strip() for h, v in zip(header, values)}))
+    except csv.Error as exc:
+        problem = ("the file ends inside a quoted value: is it cut short?" if "unexpected end" in str(exc) else
+                   f"not CSV ({exc})")
+        raise MeasurementError(file, f"line {start + reader.line_num}", problem) from None
     return rows, comments
+
+
+class _NotRepresentable(Exception):
+    """A JSON number beyond the floats."""
+
+
+def _json_number(text: str):
+    """A JSON number (``parse_int``, ``parse_float``): a float that must be finite; an int as an int
+    while it has a float's digits."""
+    value = float(text)
+    if not math.isfinite(value):
+        raise _NotRepresentable(text)
+    return int(text) if text.lstrip("-").isdigit() and len(text) <= 15 else value
+
+
+def _json_pairs(pairs: list) -> dict:
+    out = {}
+    for k, v in pairs:
+        if k.strip() in out:
+            raise _Duplicate(k)
+        out[k.strip()] = v
+    return out
+
+
+class _Duplicate(Exception):
+    """A key given twice in a JSON object."""
 
 
 def _json_rows(text: str, file: str):
     rows = []
-    for line, raw in enumerate(text.splitlines(), start=1):
+    for line, raw in enumerate(io.StringIO(text, newline=""), start=1):  # line by line, as _csv_rows
         if not raw.strip():
             continue
         try:
-            obj = json.loads(raw)
+            obj = json.loads(raw, parse_int=_json_number, parse_float=_json_number, object_pairs_hook=_json_pairs)
         except json.JSONDecodeError as exc:
             raise MeasurementError(file, f"line {line}", f"not JSON ({exc.msg}, column {exc.colno})") from None
+        except RecursionError:
+            raise MeasurementError(file, f"line {line}", "nested too deeply: a record is one flat object") from None
+        except _NotRepresentable as exc:
+            number = str(exc)
+            shown = number if len(number) <= 24 else f"{number[:12]}... ({len(number)} characters)"
+            raise MeasurementError(file, f"line {line}, column {raw.find(number) + 1}", f"the number {shown} "
+                                   f"overflows a float (beyond {np.finfo(float).max:.3g})") from None
+        except _Duplicate as exc:
+            raise MeasurementError(file, f"line {line}, column '{exc}'", "given twice") from None
         if not isinstance(obj, dict):
             raise MeasurementError(file, f"line {line}", "a JSON lines record is an object")
-        rows.append((line, {k.strip(): ("" if v is None else v) for k, v in obj.items()}))
+        for k, v in obj.items():
+            if isinstance(v, (dict, list)):
+                raise MeasurementError(file, f"line {line}, column '{k}'", f"a value is a number, a string or null, "
+                                       f"not {'an object' if isinstance(v, dict) else 'an array'}")
+        rows.append((line, {k: ("" if v is None else v) for k, v in obj.items()}))
     return rows, []
+
+
+def _number(text: str, file: str, where: str) -> float:
+    """A cell's number: decimal digits (``1_000``, full-width digits and ``inf`` are refused)."""
+    if text.lower().lstrip("+-") in NOT_FINITE:
+        raise MeasurementError(file, where, f"'{text}' is not finite")
+    if not NUMBER.fullmatch(text):
+        raise MeasurementError(file, where, f"'{_short(text)}' is not a number")
+    value = float(text)
+    if not math.isfinite(value):
+        raise MeasurementError(file, where, f"'{_short(text)}' overflows a float (beyond {np.finfo(float).max:.3g})")
+    return value
+
+
+def _short(text: str, width: int = 40) -> str:
+    return text if len(text) <= width else text[:width - 3] + "..."
 
 
 def _record(mech: Mechanism, file: str, line: int, row: dict, static: bool) -> Record:
@@ -272,14 +360,11 @@ def _record(mech: Mechanism, file: str, line: int, row: dict, static: bool) -> R
                 if allow_empty:
                     return math.nan
                 raise MeasurementError(file, where(name), "empty")
-            try:
-                raw = float(raw)
-            except ValueError:
-                raise MeasurementError(file, where(name), f"'{row[header]}' is not a number") from None
+            raw = _number(raw.strip(), file, where(name))
         if isinstance(raw, bool) or not isinstance(raw, (int, float)):
             raise MeasurementError(file, where(name), f"{raw!r} is not a number")
-        if not math.isfinite(raw):
-            raise MeasurementError(file, where(name), f"'{raw}' is not finite")
+        if not math.isfinite(raw * factor):
+            raise MeasurementError(file, where(name), f"'{raw:g} {unit}' overflows a float in SI units")
         return float(raw) * factor
 
     def text(name, default=""):
@@ -408,8 +493,10 @@ def write_measurements(path: str | os.PathLike, mech: Mechanism, rows: list[dict
 
 
 def _clean(v: float) -> float:
-    """No binary-fraction tails (502 * 0.01 = 5.0200000000000005) and no -0.0."""
-    return float(round(float(v), 12)) + 0.0
+    """No binary-fraction tails (502 * 0.01 = 5.0200000000000005) and no -0.0: 12 decimals (SI), or
+    12 significant digits below 1e-6 (a resolution of 1e-15 N is not written as 0)."""
+    v = float(v)
+    return (float(f"{v:.12g}") if abs(v) < 1e-6 else round(v, 12)) + 0.0
 
 
 def _csv_value(v) -> str:

@@ -175,7 +175,7 @@ def test_an_empty_file_and_a_missing_file(mech_I, tmp_path):
     (tmp_path / "e.csv").write_text("# only a comment\n")
     with pytest.raises(M.MeasurementError, match="has no header line"):
         M.read_measurements(tmp_path / "e.csv", mech_I)
-    with pytest.raises(M.MeasurementError, match="cannot be read"):
+    with pytest.raises(M.MeasurementError, match="none.csv: file not found$"):
         M.read_measurements(tmp_path / "none.csv", mech_I)
 
 
