@@ -69,8 +69,9 @@ def build_parser(argv: list[str] | None = None) -> argparse.ArgumentParser:
     return ap
 
 
-#: positional arguments, by their names in argparse's namespace, as the usage line names them
-POSITIONAL = {"model": "MODEL", "models": "MODEL"}
+#: positional arguments, by their names in argparse's namespace, as the usage line names them; by
+#: (command, name) where another command has an option of that name (``pm2e validate --models``)
+POSITIONAL = {"model": "MODEL", ("check", "models"): "MODEL"}
 
 
 def check_not_empty(args: argparse.Namespace) -> None:
@@ -79,7 +80,7 @@ def check_not_empty(args: argparse.Namespace) -> None:
     for key, value in vars(args).items():
         values = value if isinstance(value, list) else [value]
         if any(isinstance(v, str) and not v.strip() for v in values):
-            name = POSITIONAL.get(key, "--" + key.replace("_", "-"))
+            name = POSITIONAL.get((args.command, key)) or POSITIONAL.get(key) or "--" + key.replace("_", "-")
             raise Pm2eError(None, name, "is empty: give a value, or leave the option out")
 
 

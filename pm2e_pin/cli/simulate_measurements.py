@@ -9,9 +9,10 @@ def run(args) -> int:
     from ..model.poses import named_pose
     from ..studies import measurements
     from ..studies import simulation as S
-    from ..studies.validation import model_names
     from .common import load_model
 
+    from ..studies.validation import check_seed
+    check_seed(args.seed)  # before any work
     mech = load_model(args)
     eps = S.parse_resolutions(args.resolutions)
     noise = S.parse_noise(args.noise, eps)
@@ -24,12 +25,12 @@ def run(args) -> int:
         if args.displacements:
             raise Pm2eError(None, "--displacements", "a static data set has no displacements")
         zero = args.zero_pose if args.zero_pose is not None else plan.get("zero_pose")
-        zero_pose = S.parse_poses(mech, zero)[0] if zero else None
+        zero_pose = parse_zero_pose(mech, zero) if zero else None
         sim = S.simulate_static(mech, poses, eps, zero_pose, noise, args.seed, sensor, protocol)
     else:
         if args.zero_pose:
             raise Pm2eError(None, "--zero-pose", "only for --static")
-        (truth,) = model_names(args.truth)
+        truth = S.truth_model(args.truth)
         disps = S.parse_displacements(mech, args.displacements) if args.displacements else \
             [S.parse_displacement(mech, d) for d in plan["displacements"]]
         sim = S.simulate(mech, poses, disps, truth, eps, noise, args.seed, sensor, protocol)
@@ -40,6 +41,14 @@ def run(args) -> int:
     for rid, reason in sim.skipped:
         print(f"not simulated: {rid}: {reason}")
     return 0
+
+
+def parse_zero_pose(mech, text: str):
+    from ..studies.simulation import parse_poses
+    poses = parse_poses(mech, text, "--zero-pose")
+    if len(poses) != 1:
+        raise Pm2eError(None, "--zero-pose", f"give one pose, not {len(poses)}")
+    return poses[0]
 
 
 def parse_sensor(text: str | None):

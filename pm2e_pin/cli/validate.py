@@ -8,6 +8,8 @@ def run(args) -> int:
     from ..studies import measurements, report, validation
     from .common import load_model
 
+    if args.power:
+        validation.check_power(args.draws, args.seed)  # before any work
     mech = load_model(args)
     if args.static and (args.models or args.frame != "measurement"):
         raise Pm2eError(None, "--models" if args.models else "--frame", "a static validation compares the static "

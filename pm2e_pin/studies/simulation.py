@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import math
 import re
+import sys
 from dataclasses import dataclass
 
 import numpy as np
@@ -32,10 +33,11 @@ from ..model.poses import Pose
 from ..statics.frames import wrench_map
 from . import published
 from .differential import wrenches_in
-from .measurements import UNITS, Record, displacement_axes, parse_pose_cell, pose_cell, sensor_axes, sensor_frame
+from .measurements import SI, UNITS, Record, displacement_axes, parse_pose_cell, pose_cell, sensor_axes, sensor_frame
 from .validation import (
     Poses,
     Unavailable,
+    check_seed,
     displaced_placements,
     ee_index,
     frames_with,
@@ -61,9 +63,14 @@ def parse_quantity(text: str, kind: str, where: str) -> float:
         raise SimulationError(None, where, f"'{text}' has no unit ({kind} units: {', '.join(UNITS[kind])})")
     if unit not in UNITS[kind]:
         raise SimulationError(None, where, f"'{unit}' is not a {kind} unit (units: {', '.join(UNITS[kind])})")
-    value = float(m.group(1)) * UNITS[kind][unit]
+    number = float(m.group(1))
+    value = number * UNITS[kind][unit]
     if not math.isfinite(value):
-        raise SimulationError(None, where, f"'{text}' is not finite")
+        raise SimulationError(None, where, f"'{text}' overflows a float (beyond {sys.float_info.max:.3g} "
+                              f"{SI[kind]})")
+    if number != 0 and abs(value) < sys.float_info.min:
+        raise SimulationError(None, where, f"'{text}' is below the smallest normal float ({sys.float_info.min:.3g} "
+                              f"{SI[kind]}): not representable")
     return value
 
 
@@ -159,6 +166,8 @@ class Noise:
 
 
 NOISE_KINDS = {"m": "moment", "f": "force", "dphi": "angle", "dp": "length"}
+NOISE_SIGMAS = 8  # a normal draw beyond 8 standard deviations has a probability of 1e-15
+NOISE_LIMIT = sys.float_info.max / NOISE_SIGMAS  # larger noise makes the readings overflow
 
 
 def parse_noise(text: str | None, eps: dict) -> Noise:
@@ -174,6 +183,9 @@ def parse_noise(text: str | None, eps: dict) -> Noise:
         values[name] = parse_quantity(value, NOISE_KINDS[name], "--noise")
         if values[name] < 0:
             raise SimulationError(None, "--noise", f"'{name}' must not be negative")
+        if values[name] > NOISE_LIMIT:
+            raise SimulationError(None, "--noise", f"'{name}={value}': readings {NOISE_SIGMAS} standard deviations "
+                                  f"out would overflow a float: at most {NOISE_LIMIT:.3g} {SI[NOISE_KINDS[name]]}")
     return Noise(**values)
 
 
@@ -193,16 +205,27 @@ def parse_resolutions(text: str | None) -> dict:
     return eps
 
 
-def parse_poses(mech: Mechanism, text: str) -> list[Pose]:
+def parse_poses(mech: Mechanism, text: str, where: str = "--poses") -> list[Pose]:
     """Pose names separated by commas (``all``: every named pose), or pose coordinates (as in a
-    data file's ``pose`` column) separated by ``|``."""
+    data file's ``pose`` column) separated by ``|``; ``where`` names the option in messages."""
     if text.strip() == "all":
         names = list(mech.poses)
     elif "=" in text:
-        return [parse_pose_cell(mech, t.strip(), None, "--poses") for t in text.split("|") if t.strip()]
+        return [parse_pose_cell(mech, t.strip(), None, where) for t in text.split("|") if t.strip()]
     else:
         names = [t.strip() for t in text.split(",") if t.strip()]
-    return [parse_pose_cell(mech, n, None, "--poses") for n in names]
+    return [parse_pose_cell(mech, n, None, where) for n in names]
+
+
+def truth_model(text: str | None) -> str:
+    """The one true model of ``--truth`` (a name of :func:`.validation.model_names`)."""
+    if text is None:
+        raise SimulationError(None, "--truth", "give the true model: none, thesis, exact or differential (-rigid: "
+                              "without structural compliance)")
+    names = model_names(text, "--truth")
+    if len(names) != 1:
+        raise SimulationError(None, "--truth", f"give one true model, not {len(names)}")
+    return names[0]
 
 
 def default_plan(mech: Mechanism, static: bool = False) -> dict:
@@ -217,14 +240,25 @@ def default_plan(mech: Mechanism, static: bool = False) -> dict:
 
 
 def quantise(w: np.ndarray, axes, eps: dict) -> np.ndarray:
-    """Each component rounded to the sensor resolution (eps_m for moments, eps_f for forces)."""
+    """Each component rounded to the sensor resolution (eps_m for moments, eps_f for forces); one
+    too large to count in steps of it (w / eps overflows) is beyond the resolution, and kept."""
     step = np.array([eps["eps_m"] if is_rotational(a) else eps["eps_f"] for a in axes])
-    return np.round(w / step) * step
+    with np.errstate(over="ignore"):
+        steps = w / step
+    return np.where(np.isfinite(steps), np.round(steps) * step, w)
 
 
-def _noisy(w, axes, noise: Noise, rng) -> np.ndarray:
+def reading(w: np.ndarray, axes, eps: dict, noise: Noise, rng) -> np.ndarray:
+    """A sensor's reading of the wrench ``w``: with its noise, quantised. A reading that overflows
+    a float is refused (never written as a component not recorded)."""
     sd = np.array([noise.m if is_rotational(a) else noise.f for a in axes])
-    return w + rng.normal(size=len(w)) * sd if noise.m or noise.f else w
+    with np.errstate(over="ignore", invalid="ignore"):
+        out = quantise(w + rng.normal(size=len(w)) * sd if noise.m or noise.f else w, axes, eps)
+    if not np.isfinite(out).all():
+        raise SimulationError(None, None if noise.off else "--noise", f"a simulated reading overflows a float "
+                              f"(beyond {sys.float_info.max:.3g})" + ("" if noise.off else f": {noise.text()} is "
+                                                                      "too large"))
+    return out
 
 
 def _scale(twist: np.ndarray, mech: Mechanism, noise: Noise, rng) -> float:
@@ -233,11 +267,16 @@ def _scale(twist: np.ndarray, mech: Mechanism, noise: Noise, rng) -> float:
                           for i in range(len(mech.end_effectors))])
     trans = np.concatenate([twist[i * mech.dim:(i + 1) * mech.dim][1 if mech.planar else 3:]
                             for i in range(len(mech.end_effectors))])
-    if np.linalg.norm(trans) > 0 and noise.dp:
-        return 1.0 + rng.normal() * noise.dp / np.abs(trans).max()
-    if np.linalg.norm(rot) > 0 and noise.dphi:
-        return 1.0 + rng.normal() * noise.dphi / np.abs(rot).max()
-    return 1.0
+    factor = 1.0
+    with np.errstate(over="ignore", invalid="ignore"):
+        if np.abs(trans).max(initial=0) > 0 and noise.dp:
+            factor = 1.0 + rng.normal() * noise.dp / np.abs(trans).max()
+        elif np.abs(rot).max(initial=0) > 0 and noise.dphi:
+            factor = 1.0 + rng.normal() * noise.dphi / np.abs(rot).max()
+    if not math.isfinite(factor):
+        raise SimulationError(None, "--noise", f"the displacement's size with its noise overflows a float: "
+                              f"{noise.text()} is too large")
+    return factor
 
 
 @dataclass
@@ -251,7 +290,8 @@ def simulate(mech: Mechanism, poses: list[Pose], displacements: list[Displacemen
              noise: Noise = Noise(), seed: int = 0, sensor: tuple | None = None, plan: str = "") -> Simulated:
     """Synthetic displacement records (see the module docstring); ``sensor``: (h_s, theta) for
     every record, default the model's measurement frames."""
-    (truth,) = model_names(truth)
+    truth = truth_model(truth)
+    check_seed(seed)
     rng = np.random.default_rng(seed)
     cache = Poses(mech, None)
     rows, skipped = [], []
@@ -275,8 +315,8 @@ def simulate(mech: Mechanism, poses: list[Pose], displacements: list[Displacemen
                 i = ee_index(mech, ee)
                 before = wrenches_in(mech, cfg, frames_with(mech, cfg, i, A)).values[i * mech.dim:(i + 1) * mech.dim]
                 after = wrench_map(mech, [A], [B]) @ (before + dW)
-                before = quantise(_noisy(before, axes_w, noise, rng), axes_w, eps)
-                after = quantise(_noisy(after, axes_w, noise, rng), axes_w, eps)
+                before = reading(before, axes_w, eps, noise, rng)
+                after = reading(after, axes_w, eps, noise, rng)
                 row = _row(mech, rid, pose, ee, eps, sensor, source_text(mech, truth, noise, seed),
                            {"dx": (axes_d, nominal), "before": (axes_w, before), "after": (axes_w, after)})
                 rows.append({**row, "displacement": "imposed"})
@@ -287,6 +327,7 @@ def simulate_static(mech: Mechanism, poses: list[Pose], eps: dict, zero_pose: Po
                     noise: Noise = Noise(), seed: int = 0, sensor: tuple | None = None, plan: str = "") -> Simulated:
     """Synthetic static records (Sect. 5.6): the static wrench (Eq. 5.62) in the sensor frames,
     minus that at ``zero_pose`` (where the sensor was zeroed), noisy and quantised."""
+    check_seed(seed)
     rng = np.random.default_rng(seed)
     cache = Poses(mech, None)
     axes_w = sensor_axes(mech)
@@ -294,7 +335,7 @@ def simulate_static(mech: Mechanism, poses: list[Pose], eps: dict, zero_pose: Po
     for pose in poses:
         for ee in mech.end_effectors:
             r = Record(0, f"{pose.name}/{ee}", pose, ee, eps, kind="static", sensor=sensor, zero_pose=zero_pose)
-            w = quantise(_noisy(static_prediction(mech, cache, r), axes_w, noise, rng), axes_w, eps)
+            w = reading(static_prediction(mech, cache, r), axes_w, eps, noise, rng)
             row = _row(mech, r.id, pose, ee, eps, sensor, source_text(mech, "static", noise, seed),
                        {"w": (axes_w, w)})
             rows.append({**row, "zero_pose": pose_cell(mech, zero_pose) if zero_pose is not None else ""})

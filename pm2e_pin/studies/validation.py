@@ -58,18 +58,32 @@ COMPARISON_FRAMES = ("measurement", "ee")
 DOF_TOL = 1e-6  # relative residual below which a displacement is a motion the joints allow
 
 
-def model_names(text: str | None) -> list[str]:
-    """``none,thesis,exact,differential`` (and ``-rigid`` variants of the first three)."""
+def model_names(text: str | None, where: str = "--models") -> list[str]:
+    """``none,thesis,exact,differential`` (and ``-rigid`` variants of the first three); ``where``
+    names the option in messages."""
     if text is None:
         return list(MODELS)
     names = [t.strip() for t in text.split(",") if t.strip()]
     known = list(MODELS) + [f"{m}-rigid" for m in LOADINGS]
     for n in names:
         if n not in known:
-            raise Pm2eError(None, "--models", f"unknown model '{n}' (models: {', '.join(known)})")
+            raise Pm2eError(None, where, f"unknown model '{n}' (models: {', '.join(known)})")
     if len(set(names)) != len(names) or not names:
-        raise Pm2eError(None, "--models", "give each model once, at least one")
+        raise Pm2eError(None, where, "give each model once, at least one")
     return names
+
+
+def check_power(draws: int, seed: int) -> None:
+    """The options of :func:`power`: at least one draw, a seed >= 0."""
+    if isinstance(draws, bool) or not isinstance(draws, (int, np.integer)) or draws < 1:
+        raise Pm2eError(None, "--draws", f"{draws}: give at least 1 resampled data set per size")
+    check_seed(seed)
+
+
+def check_seed(seed: int, where: str = "--seed") -> None:
+    """A seed of numpy's generator: a whole number >= 0."""
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise Pm2eError(None, where, f"{seed}: a seed is a whole number >= 0")
 
 
 def variant(name: str) -> tuple[str, bool]:
@@ -467,6 +481,7 @@ def power(report: Report, alpha: float = 0.05, target: float = 0.8, draws: int =
     of the errors' sizes (p_abs) gives p < ``alpha`` (the power), and the smallest N whose power reaches ``target``. The
     records here stand for the experiment planned; simulated ones (pm2e simulate-measurements)
     assume their true model."""
+    check_power(draws, seed)
     rng = np.random.default_rng(seed)
     records = sorted({e.line for e in report.elements})  # a record is a line of the data file
     per_pose = len(records) / max(1, len({e.pose for e in report.elements}))
