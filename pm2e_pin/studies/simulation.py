@@ -63,12 +63,12 @@ def parse_quantity(text: str, kind: str, where: str) -> float:
         raise SimulationError(None, where, f"'{text}' has no unit ({kind} units: {', '.join(UNITS[kind])})")
     if unit not in UNITS[kind]:
         raise SimulationError(None, where, f"'{unit}' is not a {kind} unit (units: {', '.join(UNITS[kind])})")
-    number = float(m.group(1))
-    value = number * UNITS[kind][unit]
+    value = float(m.group(1)) * UNITS[kind][unit]
     if not math.isfinite(value):
         raise SimulationError(None, where, f"'{text}' overflows a float (beyond {sys.float_info.max:.3g} "
                               f"{SI[kind]})")
-    if number != 0 and abs(value) < sys.float_info.min:
+    mantissa = re.split("[eE]", m.group(1))[0]
+    if re.search("[1-9]", mantissa) and abs(value) < sys.float_info.min:  # not 0, but read as 0 or subnormal
         raise SimulationError(None, where, f"'{text}' is below the smallest normal float ({sys.float_info.min:.3g} "
                               f"{SI[kind]}): not representable")
     return value

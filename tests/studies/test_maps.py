@@ -9,7 +9,7 @@ from conftest import model_path
 
 import pm2e_pin
 from pm2e_pin.kinematics.assembly import home_configuration, mechanism_size
-from pm2e_pin.studies.grids import make_grid
+from pm2e_pin.studies.grids import make_grid, pose_bytes
 from pm2e_pin.statics.loads import Loads
 from pm2e_pin.studies.maps import BATCHED, INTERRUPTED, PER_POSE, stiffness_map
 
@@ -145,6 +145,9 @@ def test_a_map_keeps_arrays_only_and_its_size_is_linear_in_the_poses(mech_IV):
     per_pose = sum(a.nbytes for a in arrays) + sum(v.nbytes for v in m.metrics.values())
     n = len(m.axes)
     assert per_pose / len(m) == pytest.approx(8 * (n * n + n + 1 + mech_IV.model.nq + 1) + 1 + 1, rel=0.01)
+    # what grids.pose_bytes counts against the memory budget: these and the grid's coordinates
+    coordinates = sum(v.nbytes for v in m.coordinates.values())
+    assert pose_bytes(mech_IV, len(grid.names), 1) == pytest.approx((per_pose + coordinates) / len(m), rel=0.01)
     assert not any(isinstance(v, (pin.Data, pm2e_pin.Configuration)) for v in vars(m).values())
 
 

@@ -82,6 +82,45 @@ def test_deflection_under_a_load():
     assert value("deflection-rot:fz=-2,mx=1", spatial, SPATIAL) == pytest.approx(1.0, rel=1e-14)
 
 
+@pytest.mark.parametrize("weight", [1e-300, 1e-200, 1.0, 1e155, 1e300])
+def test_a_direction_is_scaled_to_unit_before_it_is_squared(weight):
+    """compliance-along=fx:W is a direction: the same compliance for any weight W (1e155 squared
+    overflows, 1e-200 squared underflows, neither may show)."""
+    K = planar_K(0.5, 120.0, 300.0, angle=0.0)
+    with np.errstate(all="raise"):  # no RuntimeWarning either
+        assert value(f"compliance-along=fx:{weight:g}", K) == pytest.approx(1 / 120.0, rel=1e-14)
+        assert value(f"compliance-along=fx:{weight:g},fy:{weight:g}", K) == pytest.approx((1 / 120 + 1 / 300) / 2,
+                                                                                         rel=1e-14)
+
+
+@pytest.mark.parametrize("load", [1e-300, 1e-200, 1.0, 1e160, 1e300])
+def test_a_deflection_is_linear_in_its_load_up_to_the_largest_float(load):
+    """deflection:fx=F is F / 120 m for K = 120 N/m along x: 8.3e157 m for 1e160 N, 8.3e-203 m for 1e-200 N."""
+    K = planar_K(0.5, 120.0, 300.0, angle=0.0)
+    with np.errstate(all="raise"):
+        assert value(f"deflection:fx={load:g}", K) == pytest.approx(load / 120.0, rel=1e-14)
+        assert value(f"deflection:fx={load:g},fy={-load:g}", K) == pytest.approx(load * math.hypot(1 / 120, 1 / 300),
+                                                                                rel=1e-14)
+
+
+@pytest.mark.parametrize("load, problem", [
+    ("fx=1e308", r"the deflection overflows a float \(beyond 1.8e\+308 m\) at 1 of 1 poses"),
+    ("fx=1e-307", r"the deflection is below the smallest normal float \(2.23e-308 m\) at 1 of 1 poses"),
+])
+def test_a_deflection_beyond_the_floats_is_refused_by_name(load, problem):
+    K = np.diag([1.0, 1e-3, 1e3])  # 1000 m/N along x, 1e-3 m/N along y
+    spec = f"deflection:{load}" if "e308" in load else f"deflection:fy={load[3:]}"
+    with pytest.raises(MetricError, match=rf"--metric: '{spec}': {problem}"):
+        value(spec, K)
+
+
+def test_the_mean_of_values_near_the_largest_float_does_not_overflow():
+    from pm2e_pin.studies.metrics import finite_mean
+    v = np.array([1e308, 1.5e308, np.nan, np.inf, 1.2e308])
+    assert finite_mean(v) == pytest.approx(1.2333333333333333e308, rel=1e-14)
+    assert finite_mean(np.array([0.0, 0.0])) == 0.0 and math.isnan(finite_mean(np.array([np.nan])))
+
+
 def test_a_free_direction_gives_no_value_where_the_load_reaches_it():
     """A singular K (a free rotation): loads that do not reach it have their compliance, others none."""
     K = np.diag([0.0, 100.0, 50.0])
