@@ -11,6 +11,8 @@ def run(args) -> int:
     from ..studies import measurements, report, validation
     from .common import input_files, load_model
 
+    if args.power:
+        validation.check_power(args.draws, args.seed)  # before any work
     mech = load_model(args)
     if args.report:
         check_report_folder(args.report, report.COMMAND, "--report", input_files(args, mech))
