@@ -11,8 +11,9 @@ import json
 import sys
 
 from ..errors import Pm2eError
+from ..files import write_each
 from ..model.file_format import TORSION_RULES
-from .common import LOADING_HELP, finite, load_args, load_model, loads_from_args, model_args
+from .common import LOADING_HELP, check_output_paths, finite, load_args, load_model, loads_from_args, model_args
 
 EXIT_INTERRUPTED = 130
 
@@ -63,8 +64,9 @@ def run(args) -> int:
     from ..studies.metrics import parse_metrics, split_metrics
     check_outputs(args)
     mech = load_model(args)
-    grid = make_grid(mech, args.grid, args.fixed, args.pose)
+    check_output_paths(args, mech)
     names = split_metrics(args.metric)
+    grid = make_grid(mech, args.grid, args.fixed, args.pose, metrics=len(names))
     parse_metrics(mech, names)  # an unknown metric before any work
     if args.plot and len(grid.shape) > 3:
         raise Pm2eError(None, "--plot", f"a plot shows 1-, 2- or 3-dimensional grids; --grid has {len(grid.shape)} "
@@ -93,17 +95,9 @@ def write_outputs(mech, m, names, args) -> list[str]:
     from ..studies.map_plots import plot_map
     from ..studies.tables import write_map_csv, write_map_npz
     chart = m.grid.chart.describe()
-    written = []
-    if args.out:
-        write_map_npz(m, args.out, mech.name, chart)
-        written.append(args.out)
-    if args.csv:
-        write_map_csv(m, names, args.csv)
-        written.append(args.csv)
-    if args.plot:
-        plot_map(m, args.plot, names, mech.name, chart)
-        written.append(args.plot)
-    return written
+    return write_each([(args.out, lambda: write_map_npz(m, args.out, mech.name, chart)),
+                       (args.csv, lambda: write_map_csv(m, names, args.csv)),
+                       (args.plot, lambda: plot_map(m, args.plot, names, mech.name, chart))])
 
 
 def _where(m, k: int) -> str:
@@ -112,6 +106,8 @@ def _where(m, k: int) -> str:
 
 def map_summary(mech, m, names) -> dict:
     import numpy as np
+
+    from ..studies.metrics import finite_mean
     s = m.summary()
     out = {"model": mech.files, "grid": m.grid.describe(), "pose_chart": m.grid.chart.describe(),
            "loading": m.loading, "structural": m.structural, "frame": m.frame, "loads": m.loads, "route": m.route,
@@ -125,7 +121,7 @@ def map_summary(mech, m, names) -> dict:
         if ok.any():
             lo, hi = int(np.nanargmin(np.where(ok, v, np.nan))), int(np.nanargmax(np.where(ok, v, np.nan)))
             entry.update({"min": float(v[lo]), "min_at": _where(m, lo), "max": float(v[hi]), "max_at": _where(m, hi),
-                          "mean": float(v[ok].mean())})
+                          "mean": finite_mean(v)})
         out["metrics"][name] = entry
     return out
 
