@@ -11,7 +11,7 @@ import pinocchio as pin
 from ..errors import Pm2eError, PoseError, StiffnessError
 from ..labelled import LabelledVector  # noqa: F401 - re-exported for the commands
 from ..model.file_format import JointRole
-from ..model.mechanism import Mechanism, chain_joint_problem
+from ..model.mechanism import Mechanism, joint_problem
 from ..model.poses import Pose, named_pose, parse_pose_text, pose_text
 from ..statics.frames import FRAMES, frame_points
 
@@ -73,13 +73,13 @@ def load_model_design(args):
 
 
 def parse_joint_values(mech: Mechanism, text: str) -> dict[str, float]:
-    """``NAME=VALUE,...`` (rad, m) for joints of the chains; each joint once, finite values."""
+    """``NAME=VALUE,...`` (rad, m) for revolute and prismatic joints; each joint once, finite values."""
     values = {}
     for item in filter(None, (s.strip() for s in text.split(","))):
         name, sep, value = (part.strip() for part in item.partition("="))
         if not sep:
             raise PoseError(None, "--joints", f"'{item}' is not NAME=VALUE")
-        problem = chain_joint_problem(mech.model, mech.chains, name)
+        problem = joint_problem(mech.model, mech.joints, name)
         if problem:
             raise PoseError(mech.files, "--joints", problem)
         if name in values:

@@ -23,6 +23,7 @@ from ..errors import ModelError, PoseError
 from ..model.file_format import CLOSURE_TEXT
 from ..model.mechanism import Mechanism, wrap_angle
 from ..model.poses import Pose, named_pose
+from ..model.topology import carrying_joints
 
 POSITION_TOL = 1e-9  # m: a loop that does not close better than this is not closed
 ROTATION_TOL = 1e-9  # rad
@@ -82,15 +83,43 @@ class _Closure:
     dofs: int = 6  # the chain's connectivity
 
 
-def _closures(mech: Mechanism) -> list[_Closure]:
+def _closures(mech: Mechanism, targets: bool = True) -> list[_Closure]:
+    """The closure equations: a mechanism of legs, each chain's tip on the frame it closes on (a
+    serial arm's on its end-effector target); any other, every loop's two frames and, with
+    ``targets``, each end-effector that is a link of the tree (not a body) on its target."""
     out = []
     ee_by_link = {e.link: e.name for e in mech.end_effectors.values()}
-    for c in mech.chains:
-        kind = c.loop.kind if c.loop is not None else "weld"
-        rows, checked = CLOSURE_ROWS[kind]
-        out.append(_Closure(c.name, c.tip_frame, c.end_frame, None if c.end_frame is not None else ee_by_link[c.end],
-                            rows, kind, checked, c.connectivity))
+    if mech.has_legs:
+        for c in mech.chains:
+            kind = c.loop.kind if c.loop is not None else "weld"
+            rows, checked = CLOSURE_ROWS[kind]
+            out.append(_Closure(c.name, c.tip_frame, c.end_frame,
+                                None if c.end_frame is not None else ee_by_link[c.end], rows, kind, checked,
+                                c.connectivity))
+        return out
+    for cl in mech.closures:
+        rows, checked = CLOSURE_ROWS[cl.kind]
+        out.append(_Closure(cl.name, cl.frame_a, cl.frame_b, None, rows, cl.kind, checked, len(rows)))
+    if targets:
+        kind = "planar" if mech.planar else "weld"
+        for name, e in mech.end_effectors.items():
+            if e.link not in mech.bodies:
+                rows, checked = CLOSURE_ROWS[kind]
+                out.append(_Closure(name, mech.model.getFrameId(e.link, pin.BODY), None, name, rows, kind, checked,
+                                    len(rows)))
     return out
+
+
+def solved_joints(mech: Mechanism) -> list:
+    """The revolute and prismatic joints assembly solves for: a mechanism of legs, its chains'
+    joints; any other, every joint that moves a closure's frame or an end-effector (the others
+    carry nothing and keep their values), but the locked ones."""
+    if mech.has_legs:
+        return [j for c in mech.chains for j in c.joints]
+    frames = [f for cl in mech.closures for f in (cl.frame_a, cl.frame_b)]
+    frames += [mech.model.getFrameId(e.link, pin.BODY) for e in mech.end_effectors.values()]
+    carrying = carrying_joints(mech.model, frames)
+    return [j for j in mech.joints if j.joint_id in carrying and j.role is not None and j.role.role != "locked"]
 
 
 #: closure type -> (rows of [x y z rx ry rz] solved, rows that must close: a planar model's loops close out of
@@ -102,7 +131,7 @@ ROW_NAMES = ("x", "y", "z", "rx", "ry", "rz")
 
 def _unknown_v(mech: Mechanism) -> np.ndarray:
     """Velocity indices solved by assembly: chain joints and non-EE floating bodies."""
-    idx = [j.idx_v for c in mech.chains for j in c.joints]
+    idx = [j.idx_v for j in solved_joints(mech)]
     for b in mech.bodies.values():
         if not b.is_base and b.end_effector is None:
             s = mech.model.idx_vs[b.joint_id]
@@ -249,12 +278,19 @@ def _interpolate(start: dict, target: dict, s: float) -> dict:
 
 
 def mechanism_size(mech, q) -> float:
-    """The largest extent (m) of the chains' first joints and last frames at ``q``: the mechanism's size."""
+    """The largest extent (m) of the chains' first joints and last frames at ``q`` (a mechanism
+    without legs: of its joints and its closures' frames): the mechanism's size."""
     data = pin.Data(mech.model)
     pin.framesForwardKinematics(mech.model, data, q)
-    pts = [data.oMf[c.tip_frame].translation for c in mech.chains]
-    pts += [data.oMi[c.base_joint.joint_id].translation for c in mech.chains]
-    pts = np.array(pts)
+    if mech.has_legs:
+        pts = [data.oMf[c.tip_frame].translation for c in mech.chains]
+        pts += [data.oMi[c.base_joint.joint_id].translation for c in mech.chains]
+    else:
+        pts = [data.oMf[f].translation for cl in mech.closures for f in (cl.frame_a, cl.frame_b)]
+        pts += [data.oMi[j.joint_id].translation for j in mech.joints]
+    pts = np.array(pts).reshape(-1, 3)
+    if not len(pts):
+        return 1e-3
     return max(float(np.ptp(pts, axis=0).max()), 1e-3)
 
 
@@ -264,10 +300,9 @@ def mechanism_size(mech, q) -> float:
 def seed_q(mech: Mechanism, pose: Pose | None = None) -> np.ndarray:
     """Neutral configuration with the joint seeds of the model file and of the pose."""
     q = pin.neutral(mech.model)
-    for c in mech.chains:
-        for j in c.joints:
-            if j.role is not None and j.role.seed is not None:
-                q[j.idx_q] = j.role.seed
+    for j in mech.joints:
+        if j.role is not None and j.role.seed is not None:
+            q[j.idx_q] = j.role.seed
     if pose is not None:
         for name, value in pose.joints.items():
             q[mech.model.idx_qs[mech.model.getJointId(name)]] = value
@@ -321,13 +356,13 @@ def _forward(mech: Mechanism, pose: Pose, q: np.ndarray, steps: int, reference: 
     model = mech.model
     held = {model.idx_qs[model.getJointId(n)]: v for n, v in pose.joints.items()}
     held_v = {model.idx_vs[model.getJointId(n)] for n in pose.joints}
-    unknown = [i for c in mech.chains for j in c.joints if j.idx_v not in held_v for i in [j.idx_v]]
+    unknown = [j.idx_v for j in solved_joints(mech) if j.idx_v not in held_v]
     for b in mech.bodies.values():
         if not b.is_base:
             start = model.idx_vs[b.joint_id]
             unknown += list(range(start, start + 6))
     unknown = np.array(sorted(unknown), dtype=int)
-    closures = _closures(mech)
+    closures = _closures(mech, targets=False)
     q0, res = q.copy(), 0.0
     for k in range(1, steps + 1):
         q_try = q.copy()
@@ -516,17 +551,18 @@ def _residual_text(cl: _Closure, e: np.ndarray) -> str:
 
 def _wrap_and_check_limits(mech, q, pose) -> np.ndarray:
     q = q.copy()
-    for c in mech.chains:
-        for j in c.joints:
-            lo, hi = mech.limits(j.joint_id)
-            v = q[j.idx_q]
-            if j.kind == "revolute":
-                rest = j.role.rest if (j.role.elastic and j.role.rest is not None) else 0.0
-                v = wrap_angle(v, lo, hi, rest)
-                q[j.idx_q] = v
-            if v < lo - 1e-9 or v > hi + 1e-9:
-                unit = "rad" if j.kind == "revolute" else "m"
-                raise PoseError(mech.files, pose.label,
-                                f"unreachable: joint '{j.name}' of chain '{c.name}' would be at {v:.6g} {unit}, "
-                                f"outside its limits [{lo:.6g}, {hi:.6g}]")
+    chain_of = {j.name: c.name for c in mech.chains for j in c.joints}
+    for j in solved_joints(mech):
+        lo, hi = mech.limits(j.joint_id)
+        v = q[j.idx_q]
+        if j.kind == "revolute":
+            rest = j.role.rest if (j.role.elastic and j.role.rest is not None) else 0.0
+            v = wrap_angle(v, lo, hi, rest)
+            q[j.idx_q] = v
+        if v < lo - 1e-9 or v > hi + 1e-9:
+            unit = "rad" if j.kind == "revolute" else "m"
+            of = f" of chain '{chain_of[j.name]}'" if j.name in chain_of else ""
+            raise PoseError(mech.files, pose.label,
+                            f"unreachable: joint '{j.name}'{of} would be at {v:.6g} {unit}, "
+                            f"outside its limits [{lo:.6g}, {hi:.6g}]")
     return q

@@ -54,7 +54,9 @@ class JointRole:
 
     @property
     def elastic(self) -> bool:
-        return self.role != "zero_stiffness"
+        """Has it a spring (an actuator's servo or a passive spring)? A zero-stiffness joint has none; a
+        locked one is held rigid."""
+        return self.role in ("actuated", "passive_compliant")
 
 
 @dataclass(frozen=True)

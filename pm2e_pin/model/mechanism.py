@@ -18,7 +18,17 @@ from ..files import quiet_stderr
 from ..labelled import axes_for
 from .elements import flexure_stiffness, place_elements
 from .file_format import EndEffector, JointRole, ModelSource, pinocchio_urdf, read_model_source, resolve_directions
-from .topology import Body, Chain, find_bodies, find_chains
+from .topology import (
+    Body,
+    Chain,
+    TopologyError,
+    carrying_joints,
+    check_roles,
+    find_bodies,
+    find_chains,
+    find_closures,
+    find_joints,
+)
 
 
 @dataclass(frozen=True, eq=False)
@@ -28,11 +38,14 @@ class Mechanism:
     source: ModelSource
     model: pin.Model
     bodies: dict  # link name -> Body
-    chains: tuple  # Chain, in file order
+    chains: tuple  # Chain, in file order: the legs (empty where the tree does not decompose into legs)
     end_effectors: dict  # name -> EndEffector
     elements: tuple = ()  # StructuralElement, per chain (see structural.py)
     restrictions: dict = field(default_factory=dict)  # chain name -> Restriction
     directions: dict = field(default_factory=dict)  # ee name -> declared axes (tuple), for a reduced-mobility EE
+    joints: tuple = ()  # ChainJoint: every revolute and prismatic joint of the tree, with its role
+    closures: tuple = ()  # Closure: every loop, between two frames of the tree
+    legs_problem: str | None = None  # why the tree does not decompose into legs (None: it does)
 
     # ------------------------------------------------------------------ description
     @property
@@ -71,6 +84,25 @@ class Mechanism:
 
     def elements_of(self, chain: Chain) -> tuple:
         return tuple(e for e in self.elements if e.chain == chain.name)
+
+    @property
+    def has_legs(self) -> bool:
+        """Does the mechanism decompose into the thesis's legs (chains from body to body)?"""
+        return self.legs_problem is None
+
+    def require_legs(self, what: str) -> None:
+        """:class:`ModelError` naming why ``what`` (an analysis of the thesis's legs) is not defined here."""
+        if self.legs_problem is not None:
+            raise ModelError(self.files, what, f"needs the mechanism as legs from body to body (Ch. 2), which this "
+                             f"one is not: {self.legs_problem}; the elastic model's loadings (none, exact) "
+                             "analyse any topology")
+
+    def joint(self, name: str):
+        """A revolute or prismatic joint of the tree, with its role."""
+        for j in self.joints:
+            if j.name == name:
+                return j
+        raise KeyError(name)
 
     def chain(self, name: str) -> Chain:
         for c in self.chains:
@@ -156,28 +188,43 @@ def mechanism_from_source(source: ModelSource, joint_stiffness: dict[str, JointR
     files = " + ".join(source.files)
     ext = _with_flexure_stiffness(source.extension, files)
     bodies = find_bodies(model, source.tree, ext, source.urdf_path)
-    chains = find_chains(model, ext, bodies, files, joint_stiffness)
-    for c in chains:
-        for j in c.joints:
-            if j.role.elastic and j.role.stiffness is None:
-                raise ModelError(files, j.role.where, f"{j.role.role} joint needs a stiffness (N/m or N m/rad) "
-                                 "or a <pm2e:cross_flexure> that realises it")
-    elements = place_elements(model, source.tree, ext, chains, files)
-    restrictions = _restrictions(ext, chains, 3 if ext.planar else 6, files)
+    closures = find_closures(model, ext, files)
+    joints = find_joints(model, ext, files, joint_stiffness)
     if not ext.end_effectors:
         raise ModelError(files, None, "no <pm2e:end_effector>")
+    ee_frames = []
+    for e in ext.end_effectors:
+        if not model.existFrame(e.link, pin.BODY):
+            raise ModelError(files, e.where, f"link '{e.link}' is not a link of the URDF")
+        ee_frames.append(model.getFrameId(e.link, pin.BODY))
+    check_roles(model, joints, carrying_joints(model, [f for c in closures for f in (c.frame_a, c.frame_b)]
+                                               + ee_frames), files)
+    for j in joints:
+        if j.role is not None and j.role.elastic and j.role.stiffness is None:
+            raise ModelError(files, j.role.where, f"{j.role.role} joint needs a stiffness (N/m or N m/rad) "
+                             "or a <pm2e:cross_flexure> that realises it")
+    try:
+        chains, legs_problem = find_chains(model, ext, bodies, files, joint_stiffness), None
+    except TopologyError as exc:
+        chains, legs_problem = [], exc.problem
+    if legs_problem is not None and (ext.structural_elements or ext.restrictions):
+        what = (ext.structural_elements or ext.restrictions)[0]
+        raise ModelError(files, what.where, f"structural elements and twists of restriction sit on legs, and this "
+                         f"mechanism has none: {legs_problem}")
+    elements = place_elements(model, source.tree, ext, chains, files)
+    restrictions = _restrictions(ext, chains, 3 if ext.planar else 6, files)
     ee = {e.name: e for e in ext.end_effectors}
     for pose in ext.poses.values():
         for name in pose.ee:
             if name not in ee:
                 raise ModelError(files, pose.where, f"unknown end-effector '{name}'")
         for jname in pose.joints:
-            problem = chain_joint_problem(model, chains, jname)
+            problem = joint_problem(model, joints, jname)
             if problem:
                 raise ModelError(files, pose.where, problem)
     directions = _directions(ext, ee_directions, files)
     return Mechanism(replace(source, extension=ext), model, bodies, tuple(chains), ee, elements, restrictions,
-                     directions)
+                     directions, tuple(joints), closures, legs_problem)
 
 
 def _directions(ext, override: str | None, files: str) -> dict:
@@ -196,18 +243,18 @@ def _directions(ext, override: str | None, files: str) -> dict:
     return out
 
 
-def chain_joint_problem(model: pin.Model, chains, name: str) -> str | None:
+def joint_problem(model: pin.Model, joints, name: str) -> str | None:
     """Why ``name`` cannot take a joint value (a pose's seed, ``--joints``), or None: only the
-    revolute and prismatic joints of the chains can; Pinocchio's root ``universe`` is not a
+    revolute and prismatic joints of the tree can; Pinocchio's root ``universe`` is not a
     joint of the model."""
-    if any(j.name == name for c in chains for j in c.joints):
+    if any(j.name == name for j in joints):
         return None
-    names = [j.name for c in chains for j in c.joints]
+    names = [j.name for j in joints]
     known = ", ".join(names[:12]) + (f", ... ({len(names)} in all)" if len(names) > 12 else "")
     if name == "universe" or not model.existJointName(name):
         root = " ('universe' is Pinocchio's root, not a joint of the model)" if name == "universe" else ""
-        return f"unknown joint '{name}'{root} (the chains' joints: {known})"
-    return f"joint '{name}' is not a revolute or prismatic joint of a chain (the chains' joints: {known})"
+        return f"unknown joint '{name}'{root} (the joints: {known})"
+    return f"joint '{name}' is not a revolute or prismatic joint (the joints: {known})"
 
 
 def _with_flexure_stiffness(ext, files: str):

@@ -1,10 +1,18 @@
-"""Bodies and serial chains of a mechanism, found from the tree and its loops (Fig. 5.3).
+"""Bodies, joints, closures and serial chains of a mechanism, found from the tree and its loops (Fig. 5.3).
 
-Bodies are the root link (the inertial base) and every link attached to it by a
-``floating`` joint (the end-effectors and, for a PM2E, the terminal links). A serial chain
-is a branch of 1-DoF joints that starts on one body and ends on another: either its last
-frame is welded to a frame of that body by a ``<pm2e:loop>``, or, for a serial arm, its
-last link is itself the end-effector.
+The mechanism is a kinematic tree plus closures: a ``<pm2e:loop>`` makes two frames of the tree
+meet (any two links: bodies, joint frames, fixed frames; behind moving joints or not). Every
+1-DoF joint of the tree has a role (:data:`ROLES`). This is all the elastic model needs
+(:mod:`pm2e_pin.statics.elastic`).
+
+The thesis's analyses (twists of permission, J_e^-1, the ``thesis`` loading) need more: the
+mechanism as *legs*. Bodies are the root link (the inertial base) and every link attached to it by
+a ``floating`` joint (the end-effectors and, for a PM2E, the terminal links). A serial chain is a
+branch of 1-DoF joints that starts on one body and ends on another: either its last frame is welded
+to a frame of that body by a ``<pm2e:loop>``, or, for a serial arm, its last link is itself the
+end-effector. Where the tree does not decompose so (a loop between two moving links, a joint in
+two loops), :func:`find_chains` raises :class:`TopologyError`, which names why: the mechanism has
+no legs, and the analyses that need them say so.
 """
 from __future__ import annotations
 
@@ -18,6 +26,10 @@ from ..errors import ModelError
 from .file_format import Extension, JointRole, Loop, UrdfTree
 
 CHAIN_JOINT_KINDS = {"revolute", "prismatic"}
+
+
+class TopologyError(ModelError):
+    """The mechanism does not decompose into the thesis's legs (the reason is the message)."""
 
 
 @dataclass(frozen=True)
@@ -42,6 +54,18 @@ class ChainJoint:
     idx_q: int
     idx_v: int
     role: JointRole | None
+
+
+@dataclass(frozen=True)
+class Closure:
+    """A closure of the tree: frame ``frame_a`` meets frame ``frame_b`` (Pinocchio frames of links;
+    a weld: all axes, a planar one: x y rz, a ball or point: the origins)."""
+
+    name: str
+    kind: str  # "weld", "planar", "ball", "point"
+    frame_a: int
+    frame_b: int
+    loop: Loop
 
 
 @dataclass(frozen=True)
@@ -144,15 +168,9 @@ def _frame(model: pin.Model, link: str, file: str, where: str, what: str) -> int
     return model.getFrameId(link, pin.BODY)
 
 
-def find_chains(model: pin.Model, ext: Extension, bodies: dict[str, Body], file: str,
-                overrides: dict[str, JointRole] | None = None) -> list[Chain]:
-    """One chain per loop, plus the chain of an end-effector that is not a body (serial arm).
-
-    ``overrides`` (e.g. from the command line) replace the roles of the named joints; the
-    key ``*`` gives a role to every chain joint that has none.
-    """
-    overrides = overrides or {}
-    chains: list[Chain] = []
+def find_closures(model: pin.Model, ext: Extension, file: str) -> tuple[Closure, ...]:
+    """Every loop of the extension as a closure between two frames of the tree."""
+    out = []
     for loop in ext.loops:
         if loop.kind == "ball" and ext.planar:
             raise ModelError(file, loop.where, "a ball closure in a planar model: use type=\"point\" (the origins "
@@ -160,19 +178,81 @@ def find_chains(model: pin.Model, ext: Extension, bodies: dict[str, Body], file:
         if loop.kind == "point" and not ext.planar:
             raise ModelError(file, loop.where, "a point closure needs a planar model (<pm2e:mechanism "
                              "planar=\"true\">); in space use type=\"ball\"")
+        fa = _frame(model, loop.link, file, loop.where, "link")
+        fb = _frame(model, loop.to, file, loop.where, "to")
+        if model.frames[fa].parentJoint == model.frames[fb].parentJoint:
+            raise ModelError(file, loop.where, f"no joint between '{loop.link}' and '{loop.to}': nothing to close")
+        out.append(Closure(loop.name, loop.kind, fa, fb, loop))
+    return tuple(out)
+
+
+def find_joints(model: pin.Model, ext: Extension, file: str,
+                overrides: dict[str, JointRole] | None = None) -> tuple[ChainJoint, ...]:
+    """Every revolute and prismatic joint of the tree (Pinocchio's order) with its role: from
+    ``overrides`` (the command line), else the extension, else the override ``*``; None if none."""
+    overrides = overrides or {}
+    for name, role in overrides.items():
+        if name != "*" and not model.existJointName(name):
+            raise ModelError(file, role.where or None, f"joint '{name}' is not a joint of the URDF")
+    for name, role in ext.joints.items():
+        if not model.existJointName(name):
+            raise ModelError(file, role.where, f"joint '{name}' is not a joint of the URDF")
+    out = []
+    for jid in range(1, model.njoints):
+        kind = _joint_kind(model, jid)
+        if kind in CHAIN_JOINT_KINDS:
+            name = model.names[jid]
+            role = overrides.get(name) or ext.joints.get(name) or overrides.get("*")
+            out.append(ChainJoint(name, kind, jid, model.idx_qs[jid], model.idx_vs[jid], role))
+    return tuple(out)
+
+
+def carrying_joints(model: pin.Model, frames) -> set[int]:
+    """The joints whose motion moves one of ``frames`` (frame ids): the joints above them in the tree."""
+    out = set()
+    for f in frames:
+        jid = model.frames[f].parentJoint
+        while jid > 0:
+            out.add(jid)
+            jid = model.parents[jid]
+    return out
+
+
+def check_roles(model: pin.Model, joints, carrying: set[int], file: str) -> None:
+    """Every joint that carries a closure or an end-effector needs a role."""
+    for j in joints:
+        if j.role is None and j.joint_id in carrying:
+            raise ModelError(file, f'<joint name="{j.name}">',
+                             f"has no role: add <pm2e:joint name=\"{j.name}\" role=\"...\"/> (actuated, "
+                             "passive_compliant, zero_stiffness or locked)")
+
+
+def find_chains(model: pin.Model, ext: Extension, bodies: dict[str, Body], file: str,
+                overrides: dict[str, JointRole] | None = None) -> list[Chain]:
+    """The legs: one chain per loop, plus the chain of an end-effector that is not a body (serial
+    arm); :class:`TopologyError` where the tree does not decompose so (:func:`find_closures` has
+    checked the loops).
+
+    ``overrides`` (e.g. from the command line) replace the roles of the named joints; the
+    key ``*`` gives a role to every chain joint that has none.
+    """
+    overrides = overrides or {}
+    chains: list[Chain] = []
+    for loop in ext.loops:
         f1 = _frame(model, loop.link, file, loop.where, "link")
         f2 = _frame(model, loop.to, file, loop.where, "to")
         j1, b1 = _walk(model, f1, bodies)
         j2, b2 = _walk(model, f2, bodies)
         if j1 and j2:
-            raise ModelError(file, loop.where, f"both '{loop.link}' and '{loop.to}' sit behind moving joints; "
-                             "'to' must be rigidly on a body (the base, an end-effector or a floating link)")
+            raise TopologyError(file, loop.where, f"both '{loop.link}' and '{loop.to}' sit behind moving joints "
+                                "(a leg closes on a frame rigidly on a body: the base, an end-effector or a "
+                                "floating link)")
         if not j1 and not j2:
-            raise ModelError(file, loop.where, f"no joint between '{loop.link}' and '{loop.to}': nothing to close")
+            raise TopologyError(file, loop.where, f"'{loop.link}' and '{loop.to}' are on bodies joined by no leg")
         if j2:  # the chain is on the 'to' side: swap so that the chain side comes first
             f1, f2, j1, b1, b2 = f2, f1, j2, b2, b1
         if b1 == b2:
-            raise ModelError(file, loop.where, f"the chain starts and ends on the same body '{b1}'")
+            raise TopologyError(file, loop.where, f"the chain starts and ends on the same body '{b1}'")
         chains.append(_chain(model, ext, overrides, loop.name, j1, b1, b2, f1, f2, loop, file))
     for ee in ext.end_effectors:
         if not model.existFrame(ee.link, pin.BODY):
@@ -184,11 +264,7 @@ def find_chains(model: pin.Model, ext: Extension, bodies: dict[str, Body], file:
         if not joints:
             raise ModelError(file, ee.where, f"link '{ee.link}' is rigidly fixed to body '{start}'")
         chains.append(_chain(model, ext, overrides, ee.name, joints, start, ee.link, fid, None, None, file))
-    for name, role in overrides.items():
-        if name != "*" and not model.existJointName(name):
-            raise ModelError(file, role.where or None, f"joint '{name}' is not a joint of the URDF")
     _check_shared_joints(model, chains, file)
-    _check_roles(model, ext, chains, file)
     return chains
 
 
@@ -210,23 +286,7 @@ def _check_shared_joints(model: pin.Model, chains: list[Chain], file: str) -> No
     for chain in chains:
         for j in chain.joints:
             if j.name in owner:
-                raise ModelError(file, f'<joint name="{j.name}">',
-                                 f"is shared by chains '{owner[j.name]}' and '{chain.name}'; "
-                                 "write each chain as its own branch")
+                raise TopologyError(file, f'<joint name="{j.name}">',
+                                    f"is shared by chains '{owner[j.name]}' and '{chain.name}' (a leg is a "
+                                    "branch of its own)")
             owner[j.name] = chain.name
-
-
-def _check_roles(model: pin.Model, ext: Extension, chains: list[Chain], file: str) -> None:
-    in_chain = {j.name for c in chains for j in c.joints}
-    for name, role in ext.joints.items():
-        if not model.existJointName(name):
-            raise ModelError(file, role.where, f"joint '{name}' is not a joint of the URDF")
-        if name not in in_chain:
-            raise ModelError(file, role.where, f"joint '{name}' is not in any chain (loop)")
-    for chain in chains:
-        for j in chain.joints:
-            if j.role is None:
-                raise ModelError(file, f'<joint name="{j.name}">',
-                                 f"joint of chain '{chain.name}' has no role: add "
-                                 f'<pm2e:joint name="{j.name}" role="..."/> (actuated, passive_compliant '
-                                 "or zero_stiffness)")

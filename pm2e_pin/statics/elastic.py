@@ -167,8 +167,13 @@ class ElasticModel:
 
     @cached_property
     def roles(self) -> dict:
-        """1-DoF joint name -> its role (None for a joint of no chain)."""
-        return {j.name: j.role for c in self.mech.chains for j in c.joints}
+        """1-DoF joint name -> its role (None for a joint without one: on a branch that carries nothing)."""
+        return {j.name: j.role for j in self.mech.joints}
+
+    @cached_property
+    def locked(self) -> tuple:
+        """The joints of role ``locked``: held rigid (a locked motor, a brake)."""
+        return tuple(name for name, role in self.roles.items() if role is not None and role.role == "locked")
 
     @cached_property
     def stiffness(self) -> np.ndarray:
@@ -285,22 +290,10 @@ def _build(mech: Mechanism, structural: bool, torsion) -> ElasticModel:
         ee_nodes[name] = node_of_joint.get(body.joint_id, -1) if body is not None else add("target", -1, name)
         if body is None:
             target_nodes[name] = ee_nodes[name]
-    closures = []
-    for c, chain in enumerate(mech.chains):
-        a_node = node_of_joint[chain.tip_joint]
-        for el in at_end[c]:
-            a_node = add("element", a_node, len(placed))
-            placed.append((el, c))
-        if chain.end_frame is not None:
-            b, target = chain.end_frame, None
-            b_node = node_of_joint.get(model.frames[chain.end_frame].parentJoint, -1)
-        else:
-            target = next(n for n, e in mech.end_effectors.items() if e.link == chain.end)
-            b, b_node = None, target_nodes[target]
-        point = chain.pair_dofs > 0
-        closures.append(Closure(chain.loop.name if chain.loop is not None else chain.name, chain.tip_frame, a_node,
-                                b, b_node, c, "point" if point else "weld",
-                                POINT_ROWS[mech.planar] if point else rows, target))
+    if mech.has_legs:
+        closures = _leg_closures(mech, node_of_joint, target_nodes, at_end, add, placed, rows)
+    else:
+        closures = _tree_closures(mech, node_of_joint, target_nodes, rows)
     kind, node_of, joint_coordinate, joints, bodies, targets, elements = [], [], {}, [], {}, {}, []
     floating = {b.joint_id for b in mech.bodies.values() if not b.is_base}
     for i, nd in enumerate(nodes):  # the coordinates, node by node
@@ -328,6 +321,50 @@ def _build(mech: Mechanism, structural: bool, torsion) -> ElasticModel:
     return ElasticModel(weakref.ref(mech), structural, torsion, rows, tuple(nodes), node_of_joint, tuple(kind),
                         np.array(node_of, dtype=int), joint_coordinate, tuple(joints), bodies, targets,
                         tuple(elements), tuple(closures), weights, ee_nodes)
+
+
+def _leg_closures(mech: Mechanism, node_of_joint: dict, target_nodes: dict, at_end: dict, add, placed: list,
+                  rows: tuple) -> list[Closure]:
+    """The closures of a mechanism of legs: each chain's tip meets the frame it closes on (its
+    elements at its end between them), a serial arm's tip its target."""
+    model = mech.model
+    out = []
+    for c, chain in enumerate(mech.chains):
+        a_node = node_of_joint[chain.tip_joint]
+        for el in at_end[c]:
+            a_node = add("element", a_node, len(placed))
+            placed.append((el, c))
+        if chain.end_frame is not None:
+            b, target = chain.end_frame, None
+            b_node = node_of_joint.get(model.frames[chain.end_frame].parentJoint, -1)
+        else:
+            target = next(n for n, e in mech.end_effectors.items() if e.link == chain.end)
+            b, b_node = None, target_nodes[target]
+        point = chain.pair_dofs > 0
+        out.append(Closure(chain.loop.name if chain.loop is not None else chain.name, chain.tip_frame, a_node,
+                           b, b_node, c, "point" if point else "weld", POINT_ROWS[mech.planar] if point else rows,
+                           target))
+    return out
+
+
+def _tree_closures(mech: Mechanism, node_of_joint: dict, target_nodes: dict, rows: tuple) -> list[Closure]:
+    """The closures of any mechanism: every loop's two frames, and each end-effector that is a link of
+    the tree (not a body) welded to its target."""
+    model = mech.model
+
+    def node(frame):
+        return node_of_joint.get(model.frames[frame].parentJoint, -1)
+
+    out = []
+    for cl in mech.closures:
+        point = cl.kind in ("ball", "point")
+        out.append(Closure(cl.name, cl.frame_a, node(cl.frame_a), cl.frame_b, node(cl.frame_b), -1,
+                           "point" if point else "weld", POINT_ROWS[mech.planar] if point else rows))
+    for name, ee in mech.end_effectors.items():
+        if name in target_nodes:
+            frame = model.getFrameId(ee.link, pin.BODY)
+            out.append(Closure(f"{name} (held)", frame, node(frame), None, target_nodes[name], -1, "weld", rows, name))
+    return out
 
 
 def _element_coordinates(mech: Mechanism, el: StructuralElement, torsion, rows) -> tuple[np.ndarray, np.ndarray]:
@@ -407,10 +444,9 @@ def rigid_states(em: ElasticModel, cfgs: list) -> ElasticState:
 def rest_values(mech: Mechanism, cfg) -> dict:
     """Each elastic joint's rest value; a joint without one holds the value it has at ``cfg``."""
     out = {}
-    for c in mech.chains:
-        for j in c.joints:
-            if j.role.elastic:
-                out[j.name] = j.role.rest if j.role.rest is not None else float(cfg.q[j.idx_q])
+    for j in mech.joints:
+        if j.role is not None and j.role.elastic:
+            out[j.name] = j.role.rest if j.role.rest is not None else float(cfg.q[j.idx_q])
     return out
 
 

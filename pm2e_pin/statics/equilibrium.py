@@ -55,6 +55,8 @@ def check_rigid_chains(em: ElasticModel, free_ees: bool) -> None:
     if free_ees:
         free |= {e.link for e in mech.end_effectors.values()}
     for cl in em.closures:
+        if cl.chain < 0:
+            continue
         chain = mech.chains[cl.chain]
         if chain_coordinates(em, cl.chain) < len(cl.rows) and chain.start not in free and chain.end not in free:
             raise RigidChainError(mech.files, f"chain '{chain.name}'",
@@ -112,7 +114,7 @@ def problem(em: ElasticModel, free_ees: bool = False, held: frozenset = frozense
 
 
 def _problem(em: ElasticModel, free_ees: bool, held: frozenset) -> Problem:
-    kept = [em.joint_coordinate[name] for name in set(held) | set(em.dangling)]
+    kept = [em.joint_coordinate[name] for name in set(held) | set(em.dangling) | set(em.locked)]
     for k in list(em.bodies.values()) + [k for _, k in em.targets.values()]:
         kept += [k + r for r in range(6) if r not in em.rows]  # a planar analysis: out-of-plane twists stay zero
     given = [] if free_ees else [em.first_coordinate(name) + r for name in em.mech.end_effectors for r in em.rows]

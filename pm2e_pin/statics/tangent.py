@@ -123,7 +123,7 @@ def _ee_weights(mech: Mechanism, eq: Equilibrium, loads: Loads) -> np.ndarray:
 
 def actuated_joints(mech: Mechanism) -> frozenset:
     """The names of the actuated joints."""
-    return frozenset(j.name for c in mech.chains for j in c.joints if j.role.role == "actuated")
+    return frozenset(j.name for j in mech.joints if j.role is not None and j.role.role == "actuated")
 
 
 def loaded_equilibrium(mech: Mechanism, cfg: Configuration, loads: Loads, structural: bool = True,
@@ -153,11 +153,10 @@ def loaded_equilibrium(mech: Mechanism, cfg: Configuration, loads: Loads, struct
                              "statically indeterminate without structural compliance)") from None
     torques = eq.joint_torques()[0]
     moved = dict(rest)
-    for c in mech.chains:
-        for j in c.joints:
-            if j.name in held:
-                servo = torques[j.name] - loads.torques.get(j.name, 0.0)  # the given torque does its part
-                moved[j.name] = float(eq.state.q[0, j.idx_q]) + servo / j.role.stiffness
+    for j in mech.joints:
+        if j.name in held:
+            servo = torques[j.name] - loads.torques.get(j.name, 0.0)  # the given torque does its part
+            moved[j.name] = float(eq.state.q[0, j.idx_q]) + servo / j.role.stiffness
     return eq, moved
 
 
