@@ -4,6 +4,10 @@
     python scripts/generate_models.py            # rewrite models/*.urdf
     python scripts/generate_models.py --check    # fail if a file differs (used by the tests)
 
+``--check`` compares by value: the text between the numbers must be the same, and each number
+equal to within float round-off (ROUND_OFF), since the last digit of a computed value differs
+between builds of libm and BLAS.
+
 Every number below is quoted from the thesis (section given); nothing is fitted. The joint
 seeds are rough starting values for the first assembly (rounded to 0.01), not solutions:
 the package solves every pose itself.
@@ -12,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import re
 import sys
 from pathlib import Path
 
@@ -888,6 +893,20 @@ def three_rps_gepetto_sidecar() -> TextFile:
 """)
 
 
+NUMBER = re.compile(r"(?<![\w.])[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?(?![\w.])")
+# what two builds of libm/BLAS may disagree on: relative 1e-12 (a double carries 16 digits), and 1e-14
+# absolute for a value that cancels to about zero (the smallest number in the models is 1e-6)
+ROUND_OFF = {"rel_tol": 1e-12, "abs_tol": 1e-14}
+
+
+def same_by_value(a: str, b: str) -> bool:
+    """Whether two generated texts are the same but for the round-off of their numbers: the text
+    between the numbers identical, the numbers pairwise equal to within ROUND_OFF."""
+    if NUMBER.split(a) != NUMBER.split(b):
+        return False
+    return all(math.isclose(float(x), float(y), **ROUND_OFF) for x, y in zip(NUMBER.findall(a), NUMBER.findall(b)))
+
+
 GENERATORS = {
     "mechanism_I.urdf": mechanism_I,
     "griffis_duffy_3rpr.urdf": griffis_duffy_3rpr,
@@ -910,7 +929,7 @@ GENERATORS = {
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--check", action="store_true", help="exit 1 if a model file is not up to date")
+    ap.add_argument("--check", action="store_true", help="exit 1 if a model file is not up to date (numbers compared to within round-off)")
     ap.add_argument("--out", type=Path, default=MODELS)
     args = ap.parse_args(argv)
     stale = []
@@ -918,7 +937,7 @@ def main(argv=None) -> int:
         text = gen().to_xml()
         path = args.out / fname
         if args.check:
-            if not path.is_file() or path.read_text() != text:
+            if not path.is_file() or not same_by_value(path.read_text(), text):
                 stale.append(fname)
         else:
             path.parent.mkdir(parents=True, exist_ok=True)

@@ -21,6 +21,19 @@ def test_bundled_models_are_generated_from_their_parameters():
     assert out.returncode == 0, out.stdout + out.stderr
 
 
+def test_the_generator_check_forgives_round_off_only():
+    sys.path.insert(0, str(ROOT / "scripts"))
+    from generate_models import same_by_value
+    text = '<joint name="leg1_motor" rest="0.47608069548516574" seed="0.48" xyz="0 -1e-6 2"/>'
+    assert same_by_value(text, text.replace("0.47608069548516574", "0.4760806954851655"))  # the last digit
+    assert same_by_value(text, text.replace('"0 ', '"1e-17 '))  # a value that cancels to about zero
+    assert not same_by_value(text, text.replace("0.47608069548516574", "0.4760806954"))  # a real change
+    assert not same_by_value(text, text.replace("-1e-6", "-2e-6"))
+    assert not same_by_value(text, text.replace("leg1_motor", "leg2_motor"))  # a name
+    assert not same_by_value(text, text.replace("rest=", "free="))  # the structure
+    assert not same_by_value(text, text.replace(" 2\"", " 2 3\""))  # one number more
+
+
 @pytest.mark.parametrize("path", URDFS, ids=lambda p: p.name)
 def test_bundled_model_loads_in_plain_pinocchio_and_yourdfpy(path):
     model = pin.buildModelFromUrdf(str(path))
