@@ -929,7 +929,8 @@ GENERATORS = {
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--check", action="store_true", help="exit 1 if a model file is not up to date (numbers compared to within round-off)")
+    ap.add_argument("--check", action="store_true", help="exit 1 if a model file is not up to date "
+                    "(numbers compared to within round-off)")
     ap.add_argument("--out", type=Path, default=MODELS)
     args = ap.parse_args(argv)
     stale = []

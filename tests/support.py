@@ -119,6 +119,48 @@ def scaled_error(mech, cfg, A, B) -> float:
     return float(np.abs(S @ (a - b) @ S).max() / np.abs(S @ b @ S).max())
 
 
+def interrupt_on_progress(args, done: str, limit: float = 600.0) -> tuple[int, str, str]:
+    """Run ``pm2e ARGS`` with its stderr on a pseudo-terminal, so that it draws its progress bar; send
+    SIGINT as soon as the bar matches the regex ``done`` (some work done, more to do), and return
+    (exit status, stdout, stderr). ``limit`` (s) only bounds a run that never shows that progress."""
+    import fcntl
+    import pty
+    import select
+    import signal
+    import struct
+    import tempfile
+    import termios
+    import time
+    master, terminal = pty.openpty()
+    fcntl.ioctl(terminal, termios.TIOCSWINSZ, struct.pack("HHHH", 24, 120, 0, 0))  # a bar needs a width
+    with tempfile.TemporaryFile("w+") as stdout:
+        proc = subprocess.Popen(COMMAND + [str(a) for a in args], stdout=stdout, stderr=terminal, text=True)
+        os.close(terminal)
+        seen, sent, deadline = b"", False, time.monotonic() + limit
+        try:
+            while select.select([master], [], [], max(0.0, deadline - time.monotonic()))[0]:
+                try:
+                    chunk = os.read(master, 65536)
+                except OSError:  # EIO: the command has closed the terminal (it exited)
+                    break
+                if not chunk:
+                    break
+                seen += chunk
+                if not sent and re.search(done, seen.decode(errors="replace")):
+                    proc.send_signal(signal.SIGINT)
+                    sent = True
+        finally:
+            os.close(master)
+            if proc.poll() is None and not sent:
+                proc.kill()
+        status = proc.wait(timeout=limit)
+        stdout.seek(0)
+        out = stdout.read()
+    err = seen.decode(errors="replace")
+    assert sent, f"no progress matching {done!r} was shown: {err[-2000:]}"
+    return status, out, err
+
+
 # ----------------------------------------------------------------------------- the bad-input tables
 
 

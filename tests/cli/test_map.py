@@ -5,16 +5,14 @@ import csv
 import io
 import json
 import os
-import signal
 import subprocess
 import sys
-import time
 
 import numpy as np
 import pytest
 from conftest import MODELS
 from PIL import Image
-from support import COMMAND, run
+from support import interrupt_on_progress, run
 
 import pm2e_pin
 from pm2e_pin.studies import map_plots as plots
@@ -99,25 +97,23 @@ def test_a_terminal_gets_a_progress_bar_with_rate_and_eta(mech_I, monkeypatch, c
 
 
 def test_ctrl_c_writes_what_is_done_marked_partial(tmp_path):
-    """SIGINT to a running map: the CSV and the NPZ hold the poses done, the others say why they are not."""
+    """SIGINT to a running map, sent once its progress bar shows a first chunk done: the CSV and the
+    NPZ hold the poses done, the others say why they are not."""
     table, npz = tmp_path / "m.csv", tmp_path / "m.npz"
-    proc = subprocess.Popen(COMMAND + ["map", str(MODELS / "mechanism_I.urdf"), "--grid",
-                                       "x=0.12:0.24:100,y=0.10:0.20:100", "--fixed", "rz=0", "--metric", "kmin-trans",
-                                       "--loading", "exact", "--chunk-size", "20", "--csv", str(table),
-                                       "--out", str(npz)],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    time.sleep(6)
-    proc.send_signal(signal.SIGINT)
-    out, err = proc.communicate(timeout=60)
-    assert proc.returncode == 130, (out, err)
+    N = 20000  # 1000 chunks of the exact route: far more than can be done between the bar and the signal
+    status, out, err = interrupt_on_progress(
+        ["map", MODELS / "mechanism_I.urdf", "--grid", "x=0.12:0.24:200,y=0.10:0.20:100", "--fixed", "rz=0",
+         "--metric", "kmin-trans", "--loading", "exact", "--chunk-size", "20",
+         "--csv", table, "--out", npz], rf"\| *[1-9]\d*/{N} \[")
+    assert status == 130, (out, err)
     assert "map interrupted" in err and "marked partial" in err
     rows = list(csv.DictReader(io.StringIO(table.read_text())))
-    assert len(rows) == 10000
+    assert len(rows) == N
     done = [r for r in rows if r["reachable"] == "1"]
-    assert 0 < len(done) < 10000
+    assert 0 < len(done) < N
     assert all(r["reason"] == "not computed (interrupted)" for r in rows if r["reachable"] == "0")
     meta = json.loads(str(np.load(npz)["meta"]))
-    assert meta["partial"] and meta["summary"]["not_computed"] == 10000 - len(done)
+    assert meta["partial"] and meta["summary"]["not_computed"] == N - len(done)
 
 
 @pytest.mark.parametrize("model, pose, loading", [("mechanism_I", "I-a", "thesis"), ("mechanism_IV", "IV-a", "exact")])
