@@ -7,6 +7,7 @@
 from __future__ import annotations
 
 import json
+import sys
 
 import numpy as np
 
@@ -41,7 +42,11 @@ def run(args) -> int:
         print(json.dumps(finite(sweep_json(mech, s, written), mech.files), indent=2, allow_nan=False))
     else:
         print(sweep_text(mech, s, args, written))
-    return EXIT_INTERRUPTED if s.partial else 0
+    if s.partial:
+        print(f"pm2e: sweep interrupted: {s.computed()} of {len(s)} designs computed; the outputs hold them "
+              "(marked partial)", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    return 0
 
 
 def write_outputs(mech, s, args) -> list[str]:
@@ -84,12 +89,12 @@ def sweep_text(mech, s, args, written) -> str:
     if s.best is not None:
         first = s.metric_names[0]
         setting = ",".join(f"{n}={v:.6g}" for n, v in s.settings(s.best).items())
-        lines.append(f"best design (the best worst {first} over the most reachable poses, {s.reachable[s.best]} of "
-                     f"{s.points}): {setting}: worst {first} {_num(s.worst[first][s.best])} {s.units[first]}")
+        among = " among the designs computed" if s.partial else ""
+        lines.append(f"best design{among} (the best worst {first} over the most reachable poses, {s.reachable[s.best]} "
+                     f"of {s.points}): {setting}: worst {first} {_num(s.worst[first][s.best])} {s.units[first]}")
         lines.append(f"inspect it: pm2e stiffness {args.model} --set '{setting}'")
     if s.partial:
-        lines.append(f"partial: interrupted after {sum(1 for r in s.reason if r != 'not computed (interrupted)')} "
-                     f"of {len(s)} designs")
+        lines.append(f"partial: interrupted after {s.computed()} of {len(s)} designs; the others are not computed")
     if written:
         lines.append("wrote " + ", ".join(written))
     return "\n".join(lines)

@@ -19,7 +19,7 @@ from ..model.overrides import Design, ParameterError
 from .grids import make_grid, parse_range
 from .maps import INTERRUPTED, stiffness_map
 from .metrics import parse_metrics, split_metrics
-from .scaleout import progress_bar, run_chunks
+from .scaleout import Interrupted, progress_bar, run_chunks
 
 
 @dataclass(frozen=True)
@@ -72,7 +72,8 @@ class DesignResult:
 
 
 def sweep_design(job: SweepJob, progress=None) -> DesignResult:
-    """One design: its mechanism, its map over the grid, each metric's worst and mean."""
+    """One design: its mechanism, its map over the grid, each metric's worst and mean. A map cut
+    short by Ctrl-C raises :class:`~.scaleout.Interrupted`: a design is done whole or not at all."""
     try:
         mech = job.design.mechanism(job.values)
         grid = make_grid(mech, job.grid, job.fixed, job.pose)
@@ -82,13 +83,19 @@ def sweep_design(job: SweepJob, progress=None) -> DesignResult:
             raise
         reason = exc.problem if exc.element is None else f"{exc.element}: {exc.problem}"
         return DesignResult({}, {}, 0, f"design not analysed: {reason}")
+    if m.partial:
+        raise Interrupted(None)
     specs = {s.name: s for s in parse_metrics(mech, list(job.metrics))}
     worst = {n: specs[n].worst(m.metrics[n][m.reachable]) for n in job.metrics}
     mean = {n: specs[n].mean(m.metrics[n][m.reachable]) for n in job.metrics}
     reachable = int(m.reachable.sum())
+    result = DesignResult(worst, mean, reachable, "" if reachable else "no grid point is reachable")
     if progress is not None:
-        progress(1)
-    return DesignResult(worst, mean, reachable, "" if reachable else "no grid point is reachable")
+        try:
+            progress(1)
+        except KeyboardInterrupt:  # while the bar is drawn: the design is done
+            raise Interrupted(result) from None
+    return result
 
 
 @dataclass(frozen=True, eq=False)
@@ -115,6 +122,10 @@ class Sweep:
 
     def __len__(self) -> int:
         return len(self.reachable)
+
+    def computed(self) -> int:
+        """The designs mapped whole (all of them unless the sweep was interrupted)."""
+        return sum(1 for r in self.reason if r != INTERRUPTED)
 
     def assignments(self, k: int) -> dict:
         """The parameters of design k, by name (the --set syntax)."""

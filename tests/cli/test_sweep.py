@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from conftest import MODELS
 from PIL import Image
-from support import copy_model, run, set_joint_stiffness
+from support import copy_model, interrupt_on_progress, run, set_joint_stiffness
 
 import pm2e_pin
 from pm2e_pin.formats import load_design
@@ -72,3 +72,30 @@ def test_the_parameters_are_listed_with_values_and_units():
     out = run("sweep", MODELS / "mechanism_IV.urdf", "--parameters").stdout
     assert "leg1_flexure.t = 0.002 m" in out and "loop12_link_beam.E = 1.95e+09 Pa" in out
     assert "leg1_r2.rest = 4.71239 rad" in out and "leg1_r1.origin.x =" in out
+
+
+def test_ctrl_c_stops_the_sweep_and_writes_the_designs_done_marked_partial(tmp_path):
+    """SIGINT once the first design is done: the sweep stops (no design after the one it cut), writes
+    the designs mapped whole, marks the others and the outputs partial, and exits 130. A design whose
+    map was cut short is never written as if it were done (it would show fewer reachable poses)."""
+    table, npz = tmp_path / "s.csv", tmp_path / "s.npz"
+    D = 6  # designs of 1600 poses of the exact route each: the signal comes during design 2's map
+    status, out, err = interrupt_on_progress(
+        ["sweep", MODELS / "mechanism_I.urdf", "--vary", f"leg*_p.stiffness=100:400:{D}", "--over",
+         "x=0.12:0.24:40,y=0.10:0.20:40", "--fixed", "rz=0", "--metric", "kmin-trans", "--loading", "exact",
+         "--csv", table, "--out", npz], rf"\| *[1-9]\d*/{D} \[")
+    assert status == 130, (out, err)
+    assert "sweep interrupted" in err and "marked partial" in err
+    assert "partial: interrupted after" in out
+    rows = list(csv.DictReader(io.StringIO(table.read_text())))
+    assert len(rows) == D
+    done = [r["reason"] != "not computed (interrupted)" for r in rows]
+    assert 0 < sum(done) < D and done == sorted(done, reverse=True)  # the designs done, then none
+    for r, whole in zip(rows, done):
+        if whole:  # every pose of this grid is reachable
+            assert r["reachable"] == r["points"] == "1600" and r["reason"] == "" and float(r["worst:kmin-trans"]) > 0
+        else:
+            assert r["reachable"] == "0" and r["worst:kmin-trans"] == r["mean:kmin-trans"] == ""
+    npz_data = np.load(npz)
+    assert json.loads(str(npz_data["meta"]))["partial"]
+    assert list(npz_data["reason"]) == [r["reason"] for r in rows]
