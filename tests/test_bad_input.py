@@ -340,11 +340,7 @@ CASES = [
     Case("maps and sweeps", "--set not NAME=VALUE", lambda t: ["stiffness", MODELS / "mechanism_I.urdf", "--set",
                                                                "leg1_p.stiffness"], 2,
          r"^pm2e: error: --set: 'leg1_p\.stiffness' is not NAME=VALUE$"),
-    Case("maps and sweeps", "unreachable scheduler", lambda t: _map("x=0.17:0.19:2", "--scheduler",
-                                                                    "tcp://127.0.0.1:9"), 2,
-         r"^pm2e: error: --scheduler: cannot reach the Dask scheduler at 'tcp://127\.0\.0\.1:9' within 5 s"),
-    Case("maps and sweeps", "no workers", lambda t: _map("x=0.17:0.19:2", "--workers", "0"), 2,
-         r"^pm2e: error: --workers: 0: the number of worker processes must be at least 1$"),
+    # --scheduler and --workers: tests/cli/test_bad_input_scaleout.py
     Case("maps and sweeps", "every pose unreachable", lambda t: _map("x=5:6:3"), 2,
          r"mechanism_I\.urdf: --grid: every one of the 3 poses is unreachable \(first: unreachable: loop 'leg\d' "
          r"cannot close: its end would be"),

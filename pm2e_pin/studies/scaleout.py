@@ -5,7 +5,9 @@ the same chunks give the same numbers whoever computes them: :func:`run_chunks` 
 the other here, or submits each as a task to a ``dask.distributed`` cluster, a ``LocalCluster`` of
 N worker processes (``workers=N``) or a running scheduler (``scheduler="tcp://host:8786"``), and
 gathers the results in chunk order. Dask is an optional extra (``pip install 'pm2e-pin[dask]'``),
-imported only here and only when asked for.
+imported only here and only when asked for. ``workers=N`` starts at most as many processes as there
+are tasks and cores; a scheduler's address is checked first (:func:`check_scheduler`: a Dask
+handshake within HANDSHAKE_TIMEOUT, or one line naming what answered instead).
 
 A progress bar (tqdm, with rate and ETA) goes to stderr when stderr is a terminal, and nothing
 otherwise. Ctrl-C (KeyboardInterrupt) stops the run: the chunks done so far are returned and the
@@ -15,12 +17,21 @@ from __future__ import annotations
 
 import contextlib
 import logging
+import os
+import socket
+import struct
 import sys
+import time
 from dataclasses import dataclass
 
 from ..errors import Pm2eError
 
-CONNECT_TIMEOUT = 5.0  # s: a scheduler that does not answer within this is reported as unreachable
+#: s: to connect to a ``--scheduler`` and read its Dask handshake (and then for Dask's own connection);
+#: an address that does not answer within it (non-routable, firewalled, a server that says nothing) is an error
+HANDSHAKE_TIMEOUT = 5.0
+HANDSHAKE_BYTES = 1 << 16  # a Dask handshake is about 60 bytes; an answer announcing more is not one
+SCHEMES = ("tcp", "tls")  # the schemes --scheduler takes (Dask's default: tcp)
+DEFAULT_PORT = 8786  # Dask's scheduler port
 
 
 class ScaleOutError(Pm2eError):
@@ -88,8 +99,25 @@ def run_chunks(fn, jobs: list, sizes: list, workers: int | None = None, schedule
     each job, for the progress bar."""
     if workers is None and scheduler is None:
         return _serial(fn, jobs, sizes, progress)
-    with dask_client(workers, scheduler) as client:
+    with dask_client(workers, scheduler, len(jobs)) as client:
         return _on_dask(client, fn, jobs, sizes, progress)
+
+
+def available_cores() -> int:
+    try:
+        return len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):  # not Linux
+        return os.cpu_count() or 1
+
+
+def worker_count(workers: int, tasks: int) -> int:
+    """``--workers N`` capped at the tasks and the cores (no process would have work), with a note on stderr."""
+    cores = available_cores()
+    n = max(1, min(workers, tasks, cores))
+    if n < workers:
+        print(f"pm2e: note: --workers {workers}: starting {n} worker process{'es' if n > 1 else ''} "
+              f"({tasks} task{'s' if tasks != 1 else ''}, {cores} core{'s' if cores != 1 else ''})", file=sys.stderr)
+    return n
 
 
 def _serial(fn, jobs, sizes, progress) -> Outcome:
@@ -123,9 +151,10 @@ def _on_dask(client, fn, jobs, sizes, progress) -> Outcome:
 
 
 @contextlib.contextmanager
-def dask_client(workers: int | None, scheduler: str | None):
-    """A ``distributed.Client``: on a new LocalCluster of ``workers`` processes, or connected to
-    ``scheduler`` (fails within CONNECT_TIMEOUT seconds, with one line, if it cannot be reached)."""
+def dask_client(workers: int | None, scheduler: str | None, tasks: int | None = None):
+    """A ``distributed.Client``: on a new LocalCluster of ``workers`` processes (at most ``tasks``
+    and the cores: :func:`worker_count`), or connected to ``scheduler`` (:func:`check_scheduler`:
+    one line within HANDSHAKE_TIMEOUT if no scheduler answers there)."""
     if workers is not None and scheduler is not None:
         raise ScaleOutError(None, "--workers/--scheduler", "give --workers N (local processes) or --scheduler "
                             "ADDRESS (a running cluster), not both")
@@ -139,12 +168,13 @@ def dask_client(workers: int | None, scheduler: str | None):
     for name in ("distributed", "distributed.worker", "distributed.nanny", "distributed.scheduler"):
         logging.getLogger(name).setLevel(logging.ERROR)
     if workers is not None:
+        workers = worker_count(workers, workers if tasks is None else tasks)
         try:
             cluster = distributed.LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
                                                dashboard_address=None, silence_logs=logging.ERROR)
         except (RuntimeError, OSError) as exc:
             raise ScaleOutError(None, "--workers", f"cannot start a Dask LocalCluster of {workers} worker processes "
-                                f"({str(exc).splitlines()[0] if str(exc) else type(exc).__name__})") from None
+                                f"({_first_line(exc)})") from None
         client = distributed.Client(cluster)
         try:
             yield client
@@ -152,13 +182,115 @@ def dask_client(workers: int | None, scheduler: str | None):
             client.close()
             cluster.close()
         return
+    address, security = check_scheduler(scheduler)
     try:
-        client = distributed.Client(scheduler, timeout=CONNECT_TIMEOUT)
-    except (OSError, TimeoutError, ValueError) as exc:
-        detail = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-        raise ScaleOutError(None, "--scheduler", f"cannot reach the Dask scheduler at '{scheduler}' within "
-                            f"{CONNECT_TIMEOUT:g} s ({detail})") from None
+        client = distributed.Client(address, timeout=HANDSHAKE_TIMEOUT, security=security)
+    except (OSError, TimeoutError, ValueError, TypeError, MemoryError) as exc:
+        raise SchedulerError(scheduler, f"cannot connect to the Dask scheduler ({_first_line(exc)})") from None
     try:
         yield client
     finally:
         client.close()
+
+
+class SchedulerError(ScaleOutError):
+    """``--scheduler ADDRESS``: the address is malformed or no Dask scheduler answers there."""
+
+    def __init__(self, address: str, problem: str):
+        super().__init__(None, f"--scheduler {address if address.isprintable() else ascii(address)}", problem)
+
+
+def _first_line(exc: BaseException) -> str:
+    return str(exc).splitlines()[0] if str(exc).strip() else type(exc).__name__
+
+
+def check_scheduler(scheduler: str, timeout: float | None = None):
+    """Connect to ``--scheduler`` and read the Dask handshake it sends, within ``timeout`` seconds and
+    HANDSHAKE_BYTES, before Dask connects: what is not a scheduler (nothing listening, no route, a
+    server that says nothing, an HTTP server) is an error here rather than a hang in Dask or an
+    allocation of the size an HTTP status line reads as. Returns Dask's address
+    (``scheme://host:port``) and its Security (TLS from the Dask configuration)."""
+    from distributed.security import Security
+    timeout = HANDSHAKE_TIMEOUT if timeout is None else timeout
+    scheme, sep, location = scheduler.rpartition("://")
+    scheme = scheme if sep else "tcp"
+    if scheme not in SCHEMES:
+        raise SchedulerError(scheduler, f"'{scheme}://' is not a scheme pm2e connects to (give tcp://HOST:PORT "
+                             "or tls://HOST:PORT)")
+    host, port = _host_port(scheduler, location)
+    security = Security()
+    context = None
+    if scheme == "tls":
+        context = security.get_connection_args("client")["ssl_context"]
+        if context is None:
+            raise SchedulerError(scheduler, "tls:// needs Dask's TLS configuration (distributed.comm.tls: ca-file, "
+                                 "client.cert, client.key)")
+    deadline = time.monotonic() + timeout
+    with _connect(scheduler, host, port, timeout) as sock:
+        try:
+            if context is None:
+                _read_handshake(scheduler, sock, deadline)
+            else:
+                sock.settimeout(_left(deadline))
+                with context.wrap_socket(sock, server_hostname=host if context.check_hostname else None) as tls:
+                    _read_handshake(scheduler, tls, deadline)
+        except TimeoutError:
+            raise SchedulerError(scheduler, f"connected, but no Dask handshake within {timeout:g} s: the server there "
+                                 "is not a Dask scheduler") from None
+        except OSError as exc:  # reset; a TLS handshake that fails (ssl.SSLError)
+            raise SchedulerError(scheduler, f"connected, but the server there is not a Dask scheduler "
+                                 f"({exc.strerror or _first_line(exc)})") from None
+    return f"{scheme}://{host if ':' not in host else f'[{host}]'}:{port}", security
+
+
+def _connect(scheduler: str, host: str, port: int, timeout: float) -> socket.socket:
+    try:
+        return socket.create_connection((host, port), timeout=timeout)
+    except socket.gaierror as exc:
+        raise SchedulerError(scheduler, f"unknown host {host!r} ({exc.strerror or exc})") from None
+    except TimeoutError:
+        raise SchedulerError(scheduler, f"no connection within {timeout:g} s (no route to that address, or a "
+                             "firewall)") from None
+    except OSError as exc:  # refused, unreachable
+        raise SchedulerError(scheduler, f"cannot connect ({exc.strerror or _first_line(exc)})") from None
+
+
+def _host_port(scheduler: str, location: str) -> tuple[str, int]:
+    host, sep, port = location.rpartition(":") if not location.endswith("]") else (location, "", "")
+    if not sep:
+        host, port = location, str(DEFAULT_PORT)
+    host = host[1:-1] if host.startswith("[") and host.endswith("]") else host
+    if not host or not (port.isascii() and port.isdigit()) or not 0 < int(port) < 65536:
+        raise SchedulerError(scheduler, "not an address: give [tcp://]HOST[:PORT] (PORT 1 to 65535, default "
+                             f"{DEFAULT_PORT})")
+    return host, int(port)
+
+
+def _read_handshake(scheduler: str, sock, deadline: float) -> None:
+    """The first message a Dask scheduler sends on a new connection: its length (8 bytes), then that
+    many bytes of frames, by ``deadline`` (time.monotonic)."""
+    head = _read_exactly(scheduler, sock, 8, deadline)
+    (size,) = struct.unpack("Q", head)  # as Dask's TCP comm writes it
+    if not 8 <= size <= HANDSHAKE_BYTES:
+        raise SchedulerError(scheduler, f"connected, but the server there is not a Dask scheduler: it answers "
+                             f"{ascii(head.decode('latin-1'))}")
+    _read_exactly(scheduler, sock, size, deadline)
+
+
+def _read_exactly(scheduler: str, sock, n: int, deadline: float) -> bytes:
+    data = b""
+    while len(data) < n:
+        sock.settimeout(_left(deadline))
+        chunk = sock.recv(n - len(data))
+        if not chunk:
+            raise SchedulerError(scheduler, "connected, but the server there closed the connection without a Dask "
+                                 "handshake")
+        data += chunk
+    return data
+
+
+def _left(deadline: float) -> float:
+    left = deadline - time.monotonic()
+    if left <= 0:
+        raise TimeoutError
+    return left
