@@ -7,16 +7,18 @@ import re
 import warnings
 import shlex
 import shutil
+import signal
 import subprocess
 import sys
 
 import numpy as np
 import pytest
 from conftest import ROOT
-from support import code_blocks, plugin_args
+from support import COMMAND, code_blocks, plugin_args
 
 import pm2e_pin
 from pm2e_pin.check.expectations import FILE_SETTINGS, LABELLED, SCALARS, parse_expectations, tomllib
+from pm2e_pin.model.file_format import example_robot_data_dir
 
 pytest_plugins = ["pytester"]
 
@@ -95,21 +97,110 @@ def test_example_workflow_commands_pass_on_a_copy_of_the_bundled_models(tmp_path
     assert (tmp_path / "pm2e-check.xml").is_file()
 
 
-def test_readme_loads_commands_run(tmp_path):
-    """Every command of the README's loads section runs (exit 0) from the repository."""
-    text = (ROOT / "README.md").read_text()
-    section = text[text.index("## Loads: payloads"):]
-    block = re.search(r"```bash\n(.*?)```", section, re.S).group(1)
-    commands = [line for line in block.splitlines() if line.startswith("pm2e ")]
-    assert len(commands) == 5
-    for line in commands:
-        args = [str(tmp_path / a) if a.endswith(".html") else a for a in shlex.split(line)[1:]]
-        out = subprocess.run([sys.executable, "-m", "pm2e_pin", *args], capture_output=True, text=True, cwd=ROOT)
-        assert out.returncode == 0, (line, out.stderr)
-
-
 def test_loading_term_figures_are_what_the_code_measures():
     sys.path.insert(0, str(ROOT / "scripts"))
     import loading_term_figures
     assert loading_term_figures.main(["--check"]) == 0, "run: python scripts/loading_term_figures.py"
 
+
+
+# ----------------------------------------------------------------------------- every pm2e command of the docs
+
+DOCS = ["README.md", *sorted(f"docs/{p.name}" for p in (ROOT / "docs").glob("*.md"))]
+# what a command names that the repository does not hold: the file a user would give, or the one the text describes
+PLACEHOLDERS = {"path/to/ur10_robot.urdf": f"{example_robot_data_dir()}/ur_description/urdf/ur10_robot.urdf",
+                "path/to/panda.urdf": f"{example_robot_data_dir()}/panda_description/urdf/panda.urdf",
+                "m.urdf": "models/mechanism_I.urdf", "signed.expect.toml": "models/mechanism_I.expect.toml"}
+# the commands that are shown but not run, each with the reason (a test keeps every one in the docs)
+NOT_RUN = {
+    "pm2e simulate-measurements MODEL --truth VARIANT -o DATA": "a synopsis: MODEL, VARIANT and DATA stand for "
+    "the user's (the runnable forms follow it)",
+    "pm2e check models/mechanism_I.urdf copy.urdf bad.urdf far.urdf two_ee.urdf": "a transcript of a failing run "
+    "(exit 1) on files the text describes and does not ship (tests/check/test_checks.py makes such files)",
+}
+LIVE = "meshcat viewer: "  # what the live viewer prints once it serves the scene (it then runs until stopped)
+
+
+def doc_commands() -> list[tuple[str, str]]:
+    """(where: FILE:LINE, command) of every ``pm2e ...`` command in a code block of the README and
+    docs/*.md, continuation lines joined and comments kept (shlex drops them)."""
+    found = []
+    for doc in DOCS:
+        text = (ROOT / doc).read_text()
+        for block in re.finditer(r"```[\w-]*\n(.*?)```", text, re.S):
+            first = text.count("\n", 0, block.start(1)) + 1
+            lines = block.group(1).replace("\\\n", "\\\0").split("\n")  # a continued line stays one line
+            transcript = any(line.startswith("$ ") for line in lines)  # then the other lines are output
+            for k, line in enumerate(lines):
+                if transcript and not line.startswith("$ "):
+                    continue
+                for part in re.split(r"&&|;", line.replace("\\\0", " ").removeprefix("$ ")):
+                    if part.strip().startswith("pm2e "):
+                        found.append((f"{doc}:{first + k}", part.strip()))
+    return found
+
+
+COMMANDS = doc_commands()
+
+
+def _run_in(work, line: str, scheduler: str | None = None) -> subprocess.CompletedProcess:
+    """Run a documented command in ``work`` (a copy of models/, examples/, docs/): globs expanded
+    there, placeholders replaced, a file that an earlier documented command writes (``-o my.csv``)
+    made first."""
+    args = []
+    for word in shlex.split(line, comments=True)[1:]:
+        word = PLACEHOLDERS.get(word, word)
+        if scheduler and word.startswith("tcp://127.0.0.1:8786"):
+            word = scheduler
+        if word in MADE_BY and MADE_BY[word] != line and not (work / word).exists():
+            out = _run_in(work, MADE_BY[word])
+            assert out.returncode == 0, (MADE_BY[word], out.stderr)
+        args += sorted(glob.glob(word, root_dir=work)) or [word]
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    if line.startswith("pm2e view ") and "--html" not in line:
+        return _run_live_viewer([*COMMAND, *args], work, env)
+    return subprocess.run([*COMMAND, *args], cwd=work, env=env, capture_output=True, text=True, timeout=1800)
+
+
+def _run_live_viewer(command, work, env) -> subprocess.CompletedProcess:
+    """The live viewer: started, stopped with SIGTERM (as a service manager does) once it prints its URL."""
+    proc = subprocess.Popen(command, cwd=work, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    first = proc.stdout.readline()
+    while first and not first.startswith(LIVE):
+        first = proc.stdout.readline()
+    proc.send_signal(signal.SIGTERM)
+    out, err = proc.communicate(timeout=120)
+    status = proc.returncode if first.startswith(LIVE) else f"no '{LIVE}' line"
+    return subprocess.CompletedProcess(command, status, first + out, err)
+
+
+RUN = [(where, line) for where, line in COMMANDS if not line.startswith(tuple(NOT_RUN))]
+MADE_BY = {line.split(" -o ")[1].split()[0]: line for _, line in RUN if " -o " in line}  # file -> the command
+
+
+@pytest.fixture(scope="module")
+def scheduler():
+    """A Dask scheduler for the command that names one (tcp://127.0.0.1:8786 in the text)."""
+    distributed = pytest.importorskip("distributed")
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, protocol="tcp://", host="127.0.0.1",
+                                  dashboard_address=None) as cluster:
+        yield cluster.scheduler_address
+
+
+@pytest.mark.parametrize("where, line", RUN, ids=[where for where, _ in RUN])
+def test_every_documented_command_runs(where, line, tmp_path, request):
+    """Each ``pm2e`` command of the README and docs/ exits 0, run in a copy of the repository's models,
+    examples and docs (what it writes goes there)."""
+    for folder in ("models", "examples", "docs"):
+        shutil.copytree(ROOT / folder, tmp_path / folder)
+    address = request.getfixturevalue("scheduler") if "--scheduler" in line else None
+    out = _run_in(tmp_path, line, address)
+    assert out.returncode == 0, f"{where}: {line}\n{out.stderr[-3000:]}"
+
+
+def test_the_commands_not_run_are_in_the_docs_and_say_why():
+    shown = [c for _, c in COMMANDS]
+    for start, reason in NOT_RUN.items():
+        assert any(c.startswith(start) for c in shown), start
+        assert len(reason) > 20
+    assert len(COMMANDS) >= 60 and any(c.startswith("pm2e view ") and "--html" not in c for c in shown)
