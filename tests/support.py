@@ -119,10 +119,11 @@ def scaled_error(mech, cfg, A, B) -> float:
     return float(np.abs(S @ (a - b) @ S).max() / np.abs(S @ b @ S).max())
 
 
-def interrupt_on_progress(args, done: str, limit: float = 600.0) -> tuple[int, str, str]:
+def interrupt_on_progress(args, done: str, limit: float = 600.0, group: bool = False) -> tuple[int, str, str]:
     """Run ``pm2e ARGS`` with its stderr on a pseudo-terminal, so that it draws its progress bar; send
     SIGINT as soon as the bar matches the regex ``done`` (some work done, more to do), and return
-    (exit status, stdout, stderr). ``limit`` (s) only bounds a run that never shows that progress."""
+    (exit status, stdout, stderr). ``group``: to every process of its process group (its own), as
+    Ctrl-C in a terminal does. ``limit`` (s) only bounds a run that never shows that progress."""
     import fcntl
     import pty
     import select
@@ -134,7 +135,8 @@ def interrupt_on_progress(args, done: str, limit: float = 600.0) -> tuple[int, s
     master, terminal = pty.openpty()
     fcntl.ioctl(terminal, termios.TIOCSWINSZ, struct.pack("HHHH", 24, 120, 0, 0))  # a bar needs a width
     with tempfile.TemporaryFile("w+") as stdout:
-        proc = subprocess.Popen(COMMAND + [str(a) for a in args], stdout=stdout, stderr=terminal, text=True)
+        proc = subprocess.Popen(COMMAND + [str(a) for a in args], stdout=stdout, stderr=terminal, text=True,
+                                start_new_session=group)
         os.close(terminal)
         seen, sent, deadline = b"", False, time.monotonic() + limit
         try:
@@ -147,7 +149,7 @@ def interrupt_on_progress(args, done: str, limit: float = 600.0) -> tuple[int, s
                     break
                 seen += chunk
                 if not sent and re.search(done, seen.decode(errors="replace")):
-                    proc.send_signal(signal.SIGINT)
+                    os.killpg(proc.pid, signal.SIGINT) if group else proc.send_signal(signal.SIGINT)
                     sent = True
         finally:
             os.close(master)

@@ -11,16 +11,19 @@ handshake within HANDSHAKE_TIMEOUT, or one line naming what answered instead).
 
 A progress bar (tqdm, with rate and ETA) goes to stderr when stderr is a terminal, and nothing
 otherwise. Ctrl-C (KeyboardInterrupt) stops the run: the chunks done so far are returned and the
-run is marked partial, so that the caller writes what it has.
+run is marked partial, so that the caller writes what it has. A LocalCluster's worker processes
+ignore SIGINT (:func:`_sigint_ignored`): this process stops them.
 """
 from __future__ import annotations
 
 import contextlib
 import logging
 import os
+import signal
 import socket
 import struct
 import sys
+import threading
 import time
 from dataclasses import dataclass
 
@@ -99,8 +102,13 @@ def run_chunks(fn, jobs: list, sizes: list, workers: int | None = None, schedule
     each job, for the progress bar."""
     if workers is None and scheduler is None:
         return _serial(fn, jobs, sizes, progress)
-    with dask_client(workers, scheduler, len(jobs)) as client:
-        return _on_dask(client, fn, jobs, sizes, progress)
+    outcome = Outcome([None] * len(jobs), True)
+    try:
+        with dask_client(workers, scheduler, len(jobs)) as client:
+            outcome = _on_dask(client, fn, jobs, sizes, progress)
+    except KeyboardInterrupt:  # while the cluster starts or stops: what is done is kept
+        outcome.partial = True
+    return outcome
 
 
 def available_cores() -> int:
@@ -169,18 +177,17 @@ def dask_client(workers: int | None, scheduler: str | None, tasks: int | None = 
         logging.getLogger(name).setLevel(logging.ERROR)
     if workers is not None:
         workers = worker_count(workers, workers if tasks is None else tasks)
-        try:
-            cluster = distributed.LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                               dashboard_address=None, silence_logs=logging.ERROR)
-        except (RuntimeError, OSError) as exc:
-            raise ScaleOutError(None, "--workers", f"cannot start a Dask LocalCluster of {workers} worker processes "
-                                f"({_first_line(exc)})") from None
-        client = distributed.Client(cluster)
-        try:
+        with contextlib.ExitStack() as stack:
+            with _sigint_ignored():
+                try:
+                    cluster = stack.enter_context(distributed.LocalCluster(
+                        n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
+                        silence_logs=logging.ERROR))
+                except (RuntimeError, OSError) as exc:
+                    raise ScaleOutError(None, "--workers", f"cannot start a Dask LocalCluster of {workers} worker "
+                                        f"processes ({_first_line(exc)})") from None
+                client = stack.enter_context(distributed.Client(cluster))
             yield client
-        finally:
-            client.close()
-            cluster.close()
         return
     address, security = check_scheduler(scheduler)
     try:
@@ -191,6 +198,21 @@ def dask_client(workers: int | None, scheduler: str | None, tasks: int | None = 
         yield client
     finally:
         client.close()
+
+
+@contextlib.contextmanager
+def _sigint_ignored():
+    """SIGINT ignored while a LocalCluster starts: its worker processes inherit that, so that a Ctrl-C
+    in the terminal (which signals every process of the group) stops this process only, which then
+    stops them. A Ctrl-C during those seconds is ignored."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    old = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, signal.default_int_handler if old is None else old)
 
 
 class SchedulerError(ScaleOutError):

@@ -99,3 +99,20 @@ def test_ctrl_c_stops_the_sweep_and_writes_the_designs_done_marked_partial(tmp_p
     npz_data = np.load(npz)
     assert json.loads(str(npz_data["meta"]))["partial"]
     assert list(npz_data["reason"]) == [r["reason"] for r in rows]
+
+
+def test_ctrl_c_in_the_terminal_stops_a_sweep_on_dask_without_a_word_from_its_workers(tmp_path):
+    """SIGINT to the whole process group (the workers get it too, as from a terminal) once a design
+    is done: exit 130, the designs done written, the others marked, and no traceback of a worker."""
+    pytest.importorskip("distributed")
+    table = tmp_path / "s.csv"
+    status, out, err = interrupt_on_progress(
+        ["sweep", MODELS / "mechanism_I.urdf", "--vary", "leg*_p.stiffness=100:400:8", "--over",
+         "x=0.12:0.24:20,y=0.10:0.20:20", "--fixed", "rz=0", "--metric", "kmin-trans", "--loading", "exact",
+         "--workers", "2", "--csv", table], r"\| *[1-9]\d*/8 \[", group=True)
+    assert status == 130, (out, err)
+    assert "Traceback" not in err and "KeyboardInterrupt" not in err, err
+    assert "sweep interrupted" in err and "marked partial" in err
+    rows = list(csv.DictReader(io.StringIO(table.read_text())))
+    done = [r for r in rows if r["reason"] != "not computed (interrupted)"]
+    assert 0 < len(done) < 8 and all(r["reachable"] == r["points"] == "400" for r in done)
