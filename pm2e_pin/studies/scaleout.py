@@ -35,6 +35,12 @@ HANDSHAKE_TIMEOUT = 5.0
 HANDSHAKE_BYTES = 1 << 16  # a Dask handshake is about 60 bytes; an answer announcing more is not one
 SCHEMES = ("tcp", "tls")  # the schemes --scheduler takes (Dask's default: tcp)
 DEFAULT_PORT = 8786  # Dask's scheduler port
+# the level of a LocalCluster's logs: what fails reaches this process through its task; an ERROR such
+# as a heartbeat lost while the cluster closes would only be a traceback on stderr
+WORKER_LOGS = logging.CRITICAL
+# a LocalCluster's scheduler: no dashboard, and its HTTP server (which it starts anyway) on a free port
+# of 127.0.0.1 (its default, 8787, may be taken: a warning on stderr)
+NO_DASHBOARD = {"dashboard": False, "dashboard_address": "127.0.0.1:0"}
 
 
 class ScaleOutError(Pm2eError):
@@ -182,7 +188,7 @@ def dask_client(workers: int | None, scheduler: str | None, tasks: int | None = 
                 try:
                     cluster = stack.enter_context(distributed.LocalCluster(
                         n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
-                        silence_logs=logging.ERROR))
+                        scheduler_kwargs=NO_DASHBOARD, silence_logs=WORKER_LOGS))
                 except (RuntimeError, OSError) as exc:
                     raise ScaleOutError(None, "--workers", f"cannot start a Dask LocalCluster of {workers} worker "
                                         f"processes ({_first_line(exc)})") from None

@@ -103,7 +103,8 @@ def test_ctrl_c_stops_the_sweep_and_writes_the_designs_done_marked_partial(tmp_p
 
 def test_ctrl_c_in_the_terminal_stops_a_sweep_on_dask_without_a_word_from_its_workers(tmp_path):
     """SIGINT to the whole process group (the workers get it too, as from a terminal) once a design
-    is done: exit 130, the designs done written, the others marked, and no traceback of a worker."""
+    is done: exit 130, the designs done written, the others marked, and one line on stderr (no traceback
+    or log of a worker, no warning of a port taken by another cluster)."""
     pytest.importorskip("distributed")
     table = tmp_path / "s.csv"
     status, out, err = interrupt_on_progress(
@@ -111,8 +112,8 @@ def test_ctrl_c_in_the_terminal_stops_a_sweep_on_dask_without_a_word_from_its_wo
          "x=0.12:0.24:20,y=0.10:0.20:20", "--fixed", "rz=0", "--metric", "kmin-trans", "--loading", "exact",
          "--workers", "2", "--csv", table], r"\| *[1-9]\d*/8 \[", group=True)
     assert status == 130, (out, err)
-    assert "Traceback" not in err and "KeyboardInterrupt" not in err, err
-    assert "sweep interrupted" in err and "marked partial" in err
+    said = [line for line in err.replace("\r", "\n").splitlines() if line.strip() and "/8 [" not in line]  # no bar
+    assert len(said) == 1 and said[0].startswith("pm2e: sweep interrupted: ") and "marked partial" in said[0], err
     rows = list(csv.DictReader(io.StringIO(table.read_text())))
     done = [r for r in rows if r["reason"] != "not computed (interrupted)"]
     assert 0 < len(done) < 8 and all(r["reachable"] == r["points"] == "400" for r in done)
