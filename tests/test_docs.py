@@ -182,8 +182,9 @@ MADE_BY = {line.split(" -o ")[1].split()[0]: line for _, line in RUN if " -o " i
 def scheduler():
     """A Dask scheduler for the command that names one (tcp://127.0.0.1:8786 in the text)."""
     distributed = pytest.importorskip("distributed")
+    from pm2e_pin.studies.scaleout import NO_DASHBOARD
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, protocol="tcp://", host="127.0.0.1",
-                                  dashboard_address=None) as cluster:
+                                  dashboard_address=None, scheduler_kwargs=NO_DASHBOARD) as cluster:
         yield cluster.scheduler_address
 
 

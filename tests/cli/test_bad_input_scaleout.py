@@ -190,7 +190,7 @@ def test_a_real_scheduler_gives_the_map_computed_here(capfd):
     """The handshake check lets a Dask scheduler through: the map is the one computed without Dask."""
     from distributed import LocalCluster
     with LocalCluster(n_workers=1, threads_per_worker=1, processes=False, protocol="tcp://",
-                      dashboard_address=None) as cluster:
+                      dashboard_address=None, scheduler_kwargs=scaleout.NO_DASHBOARD) as cluster:
         code, dask_out, err = pm2e(capfd, *_map("--scheduler", cluster.scheduler_address))
     assert code == 0 and err == [], err
     code, here, err = pm2e(capfd, *_map())
