@@ -128,15 +128,15 @@ def doc_commands() -> list[tuple[str, str]]:
     for doc in DOCS:
         text = (ROOT / doc).read_text()
         for block in re.finditer(r"```[\w-]*\n(.*?)```", text, re.S):
-            first = text.count("\n", 0, block.start(1)) + 1
+            number = text.count("\n", 0, block.start(1)) + 1  # of the block's first line in the file
             lines = block.group(1).replace("\\\n", "\\\0").split("\n")  # a continued line stays one line
             transcript = any(line.startswith("$ ") for line in lines)  # then the other lines are output
-            for k, line in enumerate(lines):
-                if transcript and not line.startswith("$ "):
-                    continue
-                for part in re.split(r"&&|;", line.replace("\\\0", " ").removeprefix("$ ")):
-                    if part.strip().startswith("pm2e "):
-                        found.append((f"{doc}:{first + k}", part.strip()))
+            for line in lines:
+                if not transcript or line.startswith("$ "):
+                    for part in re.split(r"&&|;", line.replace("\\\0", " ").removeprefix("$ ")):
+                        if part.strip().startswith("pm2e "):
+                            found.append((f"{doc}:{number}", part.strip()))
+                number += line.count("\\\0") + 1
     return found
 
 
