@@ -24,6 +24,14 @@ def axes_for(planar: bool, prefix: str = "") -> tuple[str, ...]:
     return tuple(prefix + a for a in axes)
 
 
+def ee_axes(planar: bool, count: int) -> tuple[str, ...]:
+    """The axes of a mechanism's analysis: one end-effector ``rx ... z`` (planar ``rz x y``); several,
+    each one's prefixed (``e1.rx ... e2.z``)."""
+    if count == 1:
+        return axes_for(planar)
+    return sum((axes_for(planar, f"e{i + 1}.") for i in range(count)), ())
+
+
 def analysis_rows(planar: bool) -> list[int]:
     """Indices of the spatial screw rows kept by the analysis."""
     return list(PLANAR_ROWS) if planar else list(range(6))
@@ -40,6 +48,12 @@ def unit_of(row_axis: str, col_axis: str) -> str:
     return f"{num}/{den}"
 
 
+def compliance_unit(row_axis: str, col_axis: str) -> str:
+    """SI unit of a compliance entry ``C[row, col]`` (rad or m per N m or N)."""
+    den = "(N m)" if is_rotational(col_axis) else "N"
+    return f"{twist_unit(row_axis)}/{den}"
+
+
 def wrench_unit(axis: str) -> str:
     return "N m" if is_rotational(axis) else "N"
 
@@ -53,6 +67,7 @@ class LabelledMatrix:
     values: np.ndarray
     rows: tuple[str, ...]
     cols: tuple[str, ...]
+    quantity: str = "stiffness"  # or "compliance": which units its entries have
 
     def __post_init__(self):
         if self.values.shape != (len(self.rows), len(self.cols)):
@@ -67,10 +82,13 @@ class LabelledMatrix:
 
     @property
     def T(self) -> "LabelledMatrix":
-        return LabelledMatrix(self.values.T.copy(), self.cols, self.rows)
+        return LabelledMatrix(self.values.T.copy(), self.cols, self.rows, self.quantity)
+
+    def _unit(self, row: str, col: str) -> str:
+        return compliance_unit(row, col) if self.quantity == "compliance" else unit_of(row, col)
 
     def units(self) -> list[list[str]]:
-        return [[unit_of(r, c) for c in self.cols] for r in self.rows]
+        return [[self._unit(r, c) for c in self.cols] for r in self.rows]
 
     def to_text(self, title: str = "", digits: int = 4) -> str:
         """Aligned table with row and column labels, then the unit of each block.
@@ -92,7 +110,7 @@ class LabelledMatrix:
             for c in ("rotation", "translation"):
                 if any(is_rotational(a) == (r == "rotation") for a in self.rows) and \
                         any(is_rotational(a) == (c == "rotation") for a in self.cols):
-                    u = unit_of("r" if r == "rotation" else "x", "r" if c == "rotation" else "x")
+                    u = self._unit("r" if r == "rotation" else "x", "r" if c == "rotation" else "x")
                     units.append(f"{r} rows x {c} columns: {u}")
         lines.append("units: " + "; ".join(units))
         return "\n".join(lines)

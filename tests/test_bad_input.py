@@ -160,7 +160,7 @@ CASES = [
     _bad_model("pm2e elements", "a pose seeds a floating joint", '<pm2e:ee name="ee" xyz="0.18 0.147 0" '
                'rpy="0 0 0"/>', '<pm2e:ee name="ee" xyz="0.18 0.147 0" rpy="0 0 0"/><pm2e:joint '
                'name="platform_free" value="1"/>',
-               r"<pm2e:pose name=\"I-a\">: joint 'platform_free' is not a revolute or prismatic joint of a chain"),
+               r"<pm2e:pose name=\"I-a\">: joint 'platform_free' is not a revolute or prismatic joint"),
     _bad_model("pm2e elements", "unknown loop type", 'type="planar" link="leg1_tip"', 'type="hinge" link="leg1_tip"',
                r'<pm2e:loop name="leg1">: loop type \'hinge\' is not one of'),
     _bad_model("pm2e elements", "unknown attribute", 'role="zero_stiffness" seed="-0.22"',
@@ -209,7 +209,7 @@ CASES = [
                                                   "elbow_joint=1,elbow_joint=2"], 2,
          r"^pm2e: error: --joints: joint 'elbow_joint' given twice$"),
     Case("poses", "--joints unknown", lambda t: ["stiffness", MODELS / "ur10.pm2e.xml", "--joints", "elbow=1"], 2,
-         r"--joints: unknown joint 'elbow' \(the chains' joints: shoulder_pan_joint, "),
+         r"--joints: unknown joint 'elbow' \(the joints: shoulder_pan_joint, "),
     Case("poses", "--joints nan", lambda t: ["stiffness", MODELS / "ur10.pm2e.xml", "--joints", "elbow_joint=nan"], 2,
          r"--joints: 'elbow_joint=nan': the value is not finite$"),
     Case("poses", "--joints not a number", lambda t: ["stiffness", MODELS / "ur10.pm2e.xml", "--joints",

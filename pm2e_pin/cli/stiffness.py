@@ -106,10 +106,57 @@ def stiffness_text(mech, result, fd=None) -> str:
     return "\n".join(lines)
 
 
+def compliance_json(mech, result) -> dict:
+    cfg = result.configuration
+    return {
+        "model": mech.files,
+        "pose_name": cfg.pose_name,
+        "pose": poses(mech, cfg),
+        "axes": list(result.C.rows),
+        "C": result.C.values.tolist(),
+        "units": result.C.units(),
+        "rank": result.rank,
+        "freedoms": result.freedoms.values.T.tolist(),
+        "K_freedoms": result.K_freedoms.values.tolist(),
+        "loading": result.loading,
+        "reference_point": points_json(mech, cfg, "ee"),
+        "residual": cfg.residual,
+        "joints": joint_values(mech, cfg),
+        "notes": list(result.notes),
+    }
+
+
+def compliance_text(mech, result) -> str:
+    cfg = result.configuration
+    lines = [pose_line(mech, cfg), f"loading: {result.loading}: {LOADING_HELP[result.loading]}",
+             frame_line(mech, cfg, "ee"),
+             result.C.to_text(f"C = dx/dw, twists and wrenches [{' '.join(result.C.rows)}] (rank {result.rank}):"),
+             result.freedoms.to_text("the freedoms' twists (columns, rad and m; orthonormal with lengths scaled by "
+                                     "the mechanism's size):").rsplit("\nunits:", 1)[0],
+             result.K_freedoms.to_text("K on the freedoms (of the coordinates s of dx = F s):")
+             .rsplit("\nunits:", 1)[0]]
+    lines += [f"note: {n}" for n in result.notes]
+    return "\n".join(lines)
+
+
+def run_compliance(args, mech, cfg, loads) -> int:
+    from ..statics.compliance import compliance
+    if args.loading not in ("exact", "none"):
+        raise PoseError(None, "--compliance", f"is taken with --loading exact or none, not {args.loading}")
+    if args.finite_differences or args.frame != "ee" or args.moment_arm != "ee":
+        raise PoseError(None, "--compliance", "takes no --finite-differences, --frame or --moment-arm")
+    result = compliance(mech, cfg, args.loading, args.structural, args.torsion, loads)
+    data = finite(compliance_json(mech, result), mech.files)
+    print(json.dumps(data, indent=2, allow_nan=False) if args.json else compliance_text(mech, result))
+    return 0
+
+
 def run(args) -> int:
     mech = load_model(args)
     cfg = configuration_from_args(mech, args)
     loads = loads_from_args(mech, args)
+    if args.compliance:
+        return run_compliance(args, mech, cfg, loads)
     structural, note = args.structural, None
     if structural and rigid_constraints(mech):  # K on all axes is infinite: on the freedoms instead
         (mech, note), structural = on_freedoms(mech, cfg), False
@@ -145,6 +192,9 @@ def add_parser(sub) -> None:
     p.add_argument("--finite-differences", action="store_true",
                    help="also give K by central finite differences of the equilibrium wrench (of the elastic model "
                         "with structural compliance)")
+    p.add_argument("--compliance", action="store_true",
+                   help="the compliance C = dx/dw of the end-effectors instead of K (finite where K is not: an "
+                        "end-effector with fewer freedoms), with K on the freedoms; --loading exact or none")
     load_args(p)
     p.add_argument("--json", action="store_true", help="one JSON object instead of text")
     p.set_defaults(func=run)

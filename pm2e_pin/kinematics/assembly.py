@@ -105,6 +105,8 @@ def _closures(mech: Mechanism, targets: bool = True) -> list[_Closure]:
         for name, e in mech.end_effectors.items():
             if e.link not in mech.bodies:
                 rows, checked = CLOSURE_ROWS[kind]
+                if name in mech.directions:  # held in its declared directions only
+                    rows = checked = tuple(ROW_NAMES.index(a) for a in mech.directions[name])
                 out.append(_Closure(name, mech.model.getFrameId(e.link, pin.BODY), None, name, rows, kind, checked,
                                     len(rows)))
     return out
@@ -514,6 +516,10 @@ def _finish(mech, pose, q, targets, closures, res, reference) -> Configuration:
     pin.computeJointJacobians(model, data, q)
     pin.updateFramePlacements(model, data)
     ee = {n: targets[n].copy() for n in mech.end_effectors}
+    if not mech.has_legs:  # an end-effector that is a link of the tree is where the links put it
+        for n, e in mech.end_effectors.items():
+            if e.link not in mech.bodies:
+                ee[n] = data.oMf[model.getFrameId(e.link, pin.BODY)].copy()
     ref_local = {}
     for n, e in mech.end_effectors.items():
         if reference is not None and n in reference:

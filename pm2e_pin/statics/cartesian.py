@@ -94,6 +94,8 @@ def analyse(mech: Mechanism, cfg: Configuration, loading: str = "thesis", moment
         raise StiffnessError(None, "hold", f"'{hold}' is not one of {', '.join(HOLDS)}")
     loads = loads or NO_LOADS
     check_loads(mech, loads)
+    if not mech.has_legs:
+        return _without_legs(mech, cfg, loading, moment_arm, structural, torsion, frame, loads, hold)
     if not loads:
         if loading == "exact":
             try:
@@ -131,6 +133,28 @@ def analyse(mech: Mechanism, cfg: Configuration, loading: str = "thesis", moment
                              wrenches=eq.closure_wrenches(), gravity=loads.gravity)
     # every joint's torque is the statics of the equilibrium (the legs' weights included)
     return replace(_with(result, loads, notes), hold=hold, joint_torques=eq.joint_torques()[0])
+
+
+def _without_legs(mech: Mechanism, cfg: Configuration, loading: str, moment_arm: str, structural: bool, torsion,
+                  frame: str, loads: Loads, hold: str) -> StiffnessResult:
+    """A mechanism that is no set of legs (closures between moving links, joints in several loops):
+    the elastic model, ``exact`` or its elastic part (``none``); the analyses of legs by name."""
+    if loading == "thesis":
+        mech.require_legs("loading thesis")
+    if moment_arm != "ee":
+        mech.require_legs("the base-point moment arm")
+    rest, notes = None, ()
+    if loads and hold == "actuators":
+        eq, rest = loaded_equilibrium(mech, cfg, loads, structural, torsion)
+        cfg, notes = equilibrium_configuration(mech, eq, cfg), holding_notes(mech, cfg, eq, loading)
+    elif loads:
+        notes = ("the end-effectors are clamped at the pose: the loads on the links go to the clamp, which also "
+                 "takes the wrenches on the end-effectors",)
+    result = elastic_stiffness(mech, cfg, structural, torsion, frame, loads, rest, notes)
+    if loading == "none":
+        zero = replace(result.K, values=np.zeros_like(result.K.values))
+        result = replace(result, K=result.elastic_part, loading_part=zero, loading="none")
+    return replace(result, hold=hold if loads else None)
 
 
 def _with(result: StiffnessResult, loads, notes: tuple) -> StiffnessResult:

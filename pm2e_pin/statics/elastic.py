@@ -43,6 +43,7 @@ from functools import cached_property
 import numpy as np
 import pinocchio as pin
 
+from ..errors import ModelError
 from ..kinematics.screws import from_pinocchio
 from ..kinematics.stacked import adjoint_to, exps, right_jacobians, se3_inverses
 from ..labelled import analysis_rows
@@ -363,8 +364,22 @@ def _tree_closures(mech: Mechanism, node_of_joint: dict, target_nodes: dict, row
     for name, ee in mech.end_effectors.items():
         if name in target_nodes:
             frame = model.getFrameId(ee.link, pin.BODY)
-            out.append(Closure(f"{name} (held)", frame, node(frame), None, target_nodes[name], -1, "weld", rows, name))
+            kind, held = target_closure(mech, name, rows)
+            out.append(Closure(f"{name} (held)", frame, node(frame), None, target_nodes[name], -1, kind, held, name))
     return out
+
+
+def target_closure(mech: Mechanism, ee: str, rows: tuple) -> tuple[str, tuple]:
+    """How an end-effector that is a link of the tree is held on its target: a weld in every direction,
+    or, where it declares translations only, a point closure of those (its rotations are the links')."""
+    if ee not in mech.directions:
+        return "weld", rows
+    axes = mech.directions[ee]
+    names = ("rx", "ry", "rz", "x", "y", "z")
+    if any(a.startswith("r") for a in axes):
+        raise ModelError(mech.files, mech.end_effectors[ee].where, "an end-effector that is a link of the tree can "
+                         "declare translations only (its rotations follow the links), or no directions")
+    return "point", tuple(names.index(a) for a in axes)
 
 
 def _element_coordinates(mech: Mechanism, el: StructuralElement, torsion, rows) -> tuple[np.ndarray, np.ndarray]:

@@ -80,6 +80,7 @@ class Problem:
     held: np.ndarray  # coordinates kept at their value
     prescribed: np.ndarray  # coordinates whose twist is given: the held end-effectors' (their order, m each)
     free_ees: bool
+    dropped: tuple = ()  # closure components (full layout) whose equations are redundant: left out, wrench zero
 
     @cached_property
     def closure_columns(self) -> tuple:
@@ -97,23 +98,45 @@ class Problem:
     @cached_property
     def equations(self) -> np.ndarray:
         """The places in the full layout of the unknowns (and of their equations)."""
-        return np.concatenate((self.unknown, np.arange(self.em.n, self.full)))
+        components = [k for k in range(self.em.n, self.full) if k not in set(self.dropped)]
+        return np.concatenate((self.unknown, np.array(components, dtype=int)))
 
     @property
     def size(self) -> int:
         return len(self.equations)
 
 
-def problem(em: ElasticModel, free_ees: bool = False, held: frozenset = frozenset()) -> Problem:
+def problem(em: ElasticModel, free_ees: bool = False, held: frozenset = frozenset(), dropped: tuple = ()) -> Problem:
     """The end-effectors held at the pose (``free_ees`` False) or free; ``held``: names of 1-DoF
-    joints kept at their value (cached per model)."""
-    key = ("problem", free_ees, frozenset(held))
+    joints kept at their value; ``dropped``: redundant closure equations (cached per model)."""
+    key = ("problem", free_ees, frozenset(held), tuple(dropped))
     if key not in em.cache:
-        em.cache[key] = _problem(em, free_ees, frozenset(held))
+        em.cache[key] = _problem(em, free_ees, frozenset(held), tuple(dropped))
     return em.cache[key]
 
 
-def _problem(em: ElasticModel, free_ees: bool, held: frozenset) -> Problem:
+def redundant_components(pb: Problem, ev: Evaluation, tol: float = 1e-9) -> tuple:
+    """The closure components (full layout) whose first order, over the unknown coordinates, depends
+    linearly on the components before them, at the first pose of the evaluation: a 6-D weld on a
+    planar loop has three, two ball closures on one rigid body one. Their equations are redundant and
+    their wrenches statically indeterminate: they are left out, their wrench zero (rank-revealing, by
+    Gram-Schmidt in the model's order)."""
+    em = pb.em
+    C = jacobian(pb, ev, load_terms=False)[0][em.n:][:, pb.unknown]
+    basis, out = [], []
+    for i, row in enumerate(C):
+        norm = np.linalg.norm(row)
+        r = row.copy()
+        for b in basis:
+            r -= (r @ b) * b
+        if norm == 0.0 or np.linalg.norm(r) <= tol * norm:
+            out.append(em.n + i)
+        else:
+            basis.append(r / np.linalg.norm(r))
+    return tuple(out)
+
+
+def _problem(em: ElasticModel, free_ees: bool, held: frozenset, dropped: tuple = ()) -> Problem:
     kept = [em.joint_coordinate[name] for name in set(held) | set(em.dangling) | set(em.locked)]
     for k in list(em.bodies.values()) + [k for _, k in em.targets.values()]:
         kept += [k + r for r in range(6) if r not in em.rows]  # a planar analysis: out-of-plane twists stay zero
@@ -121,7 +144,7 @@ def _problem(em: ElasticModel, free_ees: bool, held: frozenset) -> Problem:
     taken = set(kept) | set(given)
     unknown = [k for k in range(em.n) if k not in taken]
     return Problem(em, np.array(unknown, dtype=int), np.array(sorted(set(kept)), dtype=int),
-                   np.array(given, dtype=int), free_ees)
+                   np.array(given, dtype=int), free_ees, dropped)
 
 
 # ----------------------------------------------------------------------------- wrenches at points
@@ -307,12 +330,12 @@ def _add_element_forms(em: ElasticModel, ev: Evaluation, G: np.ndarray) -> None:
         G[:, s, s] += forms[:, i, :e.size, :e.size]
 
 
-def hold_undeclared_directions(pb: Problem, ev: Evaluation, reference_local: dict, R, J) -> bool:
+def hold_undeclared_directions(pb: Problem, ev: Evaluation, reference_local: dict, R, J, dR=None) -> bool:
     """A free end-effector that declares its directions (``directions="x y"``: a point) is held in
     the others, as its K is (:mod:`.subspace`): its balance is taken about its reference point and
     the balance along each undeclared direction is replaced by that twist component staying zero
-    (its wrench there goes to the constraint). Changes R and J (full layout) in place; False when no
-    end-effector does."""
+    (its wrench there goes to the constraint). Changes R, J and the columns dR (full layout) in place;
+    False when no end-effector does."""
     em = pb.em
     mech = em.mech
     declaring = [name for name in mech.end_effectors if name in mech.directions] if pb.free_ees else []
@@ -336,6 +359,9 @@ def hold_undeclared_directions(pb: Problem, ev: Evaluation, reference_local: dic
                 if axis not in mech.directions[name]:
                     J[:, block[i]] = 0.0
                     J[:, block[i], block] = X[:, i]
+        if dR is not None:
+            dR[:, block] = S @ dR[:, block]
+            dR[:, undeclared] = 0.0
     return bool(declaring)
 
 

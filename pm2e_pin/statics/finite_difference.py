@@ -23,8 +23,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..kinematics.assembly import Configuration, assemble
-from ..labelled import LabelledMatrix, analysis_rows
-from ..model.graph import mechanism_graph
+from ..labelled import LabelledMatrix, analysis_rows, ee_axes
 from ..model.mechanism import Mechanism
 from ..model.poses import Pose, displaced
 from .cartesian import net_wrench
@@ -32,7 +31,6 @@ from .elastic import ElasticState
 from .newton import equilibrium
 from .frames import frame_adjoint, frame_points
 from .loads import NO_LOADS, Loads
-from .pm2e_jacobian import pm2e_axes
 from .redundant import is_redundant_arm
 from .tangent import equilibrium_configuration, held_equilibrium, loaded_equilibrium
 
@@ -103,5 +101,5 @@ def _columns(mech: Mechanism, cfg: Configuration, step: float, wrench) -> Labell
                 sides.append(wrench(Pose(placements, cfg.pose_name)))
             K[:, col] = -(sides[0] - sides[1]) / (2 * step)
             col += 1
-    axes = pm2e_axes(mech, mechanism_graph(mech))
+    axes = ee_axes(mech.planar, len(mech.end_effectors))
     return LabelledMatrix(K, axes, axes)

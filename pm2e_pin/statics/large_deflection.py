@@ -18,15 +18,13 @@ import pinocchio as pin
 
 from ..errors import ModelError, StiffnessError
 from ..kinematics.assembly import Configuration, with_kinematics
-from ..labelled import LabelledVector, analysis_rows
-from ..model.graph import mechanism_graph
+from ..labelled import LabelledVector, analysis_rows, ee_axes
 from ..model.mechanism import Mechanism
 from .deflection import length_scaling
 from .elastic import elastic_model, rest_array, rest_values, rigid_states
 from .equilibrium import RigidChainError
 from .newton import equilibrium
 from .loads import NO_LOADS, Loads, check_loads
-from .pm2e_jacobian import pm2e_axes
 from .result import StiffnessResult
 from .subspace import restrict, restrict_matrix, split_vector
 from .tangent import equilibrium_configuration, state_configuration, tangent_result
@@ -183,7 +181,7 @@ def deflect(mech: Mechanism, cfg: Configuration, loads: Loads, steps: int = DEFA
     disp = np.concatenate([finite_twist(cfg.ee[e], end_cfg.ee[e], cfg.reference_point(e),
                                         end_cfg.reference_point(e))[list(rows)] for e in mech.end_effectors])
     deformation = K.equilibrium.deformations() if K.equilibrium is not None else {}
-    axes = pm2e_axes(mech, mechanism_graph(mech))
+    axes = ee_axes(mech.planar, len(mech.end_effectors))
     deflected = with_kinematics(mech, replace(end_cfg, pose_name=None))
     displacement, _ = split_vector(mech, LabelledVector(disp, axes))  # on the declared directions, if any
     K = replace(K, notes=tuple(K.notes) + tuple(notes))

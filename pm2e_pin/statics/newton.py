@@ -27,7 +27,9 @@ from .equilibrium import (
     hold_undeclared_directions,
     jacobian,
     problem,
+    redundant_components,
 )
+from ..kinematics.stacked import skew
 from .loads import NO_LOADS, Loads
 
 NEWTON_TOL = 1e-13  # relative: closures in m and rad, balances relative to the largest wrench
@@ -156,6 +158,43 @@ class Equilibrium:
             out.append(J[:, p[:, None], u[None, :]] @ X - J[:, p[:, None], p[None, :]])
         return out[0], out[1]
 
+    def compliance(self, load_terms: bool = True) -> np.ndarray:
+        """C: the end-effectors' twists (at their reference points, world axes, thesis order) per unit
+        wrench added on them there (N x P m x P m, the end-effectors' order), at this equilibrium with
+        the end-effectors free (``load_terms`` False: of the elastic part). Finite where K is not: its
+        rank is the end-effectors' mobility (dx = C dw; C = K^-1 where K is finite)."""
+        pb, ev, em = self.problem, self.evaluation, self.model
+        if not pb.free_ees:
+            raise ValueError("the compliance is taken with the end-effectors free")
+        N, rows = ev.state.size, list(em.rows)
+        T = ev.kin.twists
+        sel = pb.equations
+        dR = np.zeros((N, pb.full, em.m * len(em.ee_nodes)))
+        points = []
+        for e, (name, node) in enumerate(em.ee_nodes.items()):
+            M = ev.kin.ee_placements[:, e]
+            r = M[:, :3, :3] @ self.reference_local[name] + M[:, :3, 3]
+            points.append(r)
+            S = np.broadcast_to(np.eye(6), (N, 6, 6)).copy()
+            S[:, :3, 3:] = skew(r)  # a wrench [m; f] at r as a wrench at the origin: [m + r x f; f]
+            dR[:, :em.n, e * em.m:(e + 1) * em.m] = (em.moves[node][None, :, None]
+                                                     * (np.swapaxes(T, 1, 2) @ S[:, :, rows]))
+        J = jacobian(pb, ev, load_terms)
+        hold_undeclared_directions(pb, ev, self.reference_local, None, J, dR)
+        du = -solve_stack(J[:, sel[:, None], sel[None, :]], dR[:, sel], pb, "the elastic model's equations are "
+                          "singular at this equilibrium with the end-effectors free (a motion nothing resists): "
+                          "no compliance there")
+        C = np.zeros((N, em.m * len(em.ee_nodes), em.m * len(em.ee_nodes)))
+        place = {k: i for i, k in enumerate(sel)}
+        for e, name in enumerate(em.ee_nodes):
+            first = em.first_coordinate(name)
+            V = np.zeros((N, 6, C.shape[2]))
+            V[:, rows] = du[:, [place[first + r] for r in rows]]
+            X = np.broadcast_to(np.eye(6), (N, 6, 6)).copy()
+            X[:, 3:, :3] = -skew(points[e])  # a twist at the origin -> at the reference point: v + w x r
+            C[:, e * em.m:(e + 1) * em.m] = (X @ V)[:, rows]
+        return C
+
     def wrenches(self) -> np.ndarray:
         """The wrenches the mechanism applies on the held end-effectors, at the origin (N x P m)."""
         return self.evaluation.balances[:, self.problem.prescribed]
@@ -200,5 +239,8 @@ def equilibrium(em: ElasticModel, state: ElasticState, rest: np.ndarray, loads: 
     their values (servos holding position); ``rest``: N x n, the springs' rest values."""
     check_rigid_chains(em, free_ees)
     pb = problem(em, free_ees, held)
+    if not em.mech.has_legs:  # closures of any topology may repeat each other's equations
+        ev = evaluate(pb, state.take([0]), rest[:1], loads, reference_local or {}, pin.Data(em.mech.model))
+        pb = problem(em, free_ees, held, redundant_components(pb, ev))
     sol = solve(pb, state, rest, loads, reference_local, geometric, what=what)
     return Equilibrium(em, pb, sol, rest, loads, reference_local or {})

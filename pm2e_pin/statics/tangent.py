@@ -25,15 +25,13 @@ import pinocchio as pin
 
 from ..errors import StiffnessError
 from ..kinematics.assembly import Configuration, with_kinematics
-from ..kinematics.jacobians import mobility
-from ..labelled import LabelledMatrix, LabelledVector
-from ..model.graph import mechanism_graph
+from ..labelled import LabelledMatrix, LabelledVector, ee_axes
 from ..model.mechanism import Mechanism
 from .elastic import elastic_model, end_effector_placements, rest_array, rest_values, rigid_states
 from .newton import Equilibrium, equilibrium
 from .frames import check_frame, frame_adjoint, frame_points, moment_arm_term
 from .loads import NO_LOADS, Loads
-from .pm2e_jacobian import pm2e_axes
+from .mobility import mobility
 from .result import StiffnessResult
 
 
@@ -92,7 +90,7 @@ def tangent_result(mech: Mechanism, eq: Equilibrium, like: Configuration, frame:
     Ad = frame_adjoint(mech, frames)
     K = Ad.T @ K0 @ Ad + moment_arm_term(mech, frames, W0)
     K_el = Ad.T @ K0_el @ Ad
-    axes = pm2e_axes(mech, mechanism_graph(mech))
+    axes = ee_axes(mech.planar, len(mech.end_effectors))
     return StiffnessResult(LabelledMatrix(K, axes, axes), LabelledVector(Ad.T @ W0_chains, axes),
                            LabelledMatrix(K_el, axes, axes), LabelledMatrix(K - K_el, axes, axes), "exact", "ee",
                            cfg, {}, em.structural, em.torsion, frame, eq.joint_torques()[0],
@@ -167,7 +165,7 @@ def holding_notes(mech: Mechanism, cfg: Configuration, eq: Equilibrium, loading:
     and where K is taken (``exact``: there; ``thesis``, ``none``: at the pose, their rigid legs)."""
     notes = []
     mob = mobility(mech, cfg)
-    actuated = sum(1 for c in mech.chains for j in c.joints if j.role.role == "actuated")
+    actuated = len(actuated_joints(mech))
     if actuated > mob.dof:
         notes.append(f"redundant actuation ({actuated} actuated joints for {mob.dof} degree{'s' * (mob.dof != 1)} of "
                      "freedom): statics alone leaves the actuators' torques indeterminate; the elastic model decides "

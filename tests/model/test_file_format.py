@@ -85,7 +85,7 @@ BAD = [
                                             'link="ee"/><child link="tip"/></joint>\n  <pm2e:mechanism'),
      r"broken\.urdf: <link name=\"tip\">: has two parent joints"),
     ("joint with no role", lambda t: _broken(t, '<pm2e:joint name="j1" role="zero_stiffness"/>', ""),
-     r"<joint name=\"j1\">: joint of chain 'leg' has no role"),
+     r"<joint name=\"j1\">: has no role: add <pm2e:joint"),
     ("role attribute missing", lambda t: _broken(t, 'name="j1" role="zero_stiffness"', 'name="j1"'),
      r"<pm2e:joint name=\"j1\">: joint has no role"),
     ("negative stiffness", lambda t: _broken(t, 'stiffness="100"', 'stiffness="-3"'),
