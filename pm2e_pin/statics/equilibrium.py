@@ -34,7 +34,7 @@ from functools import cached_property
 import numpy as np
 import pinocchio as pin
 
-from ..errors import StiffnessError
+from ..errors import SingularityError, StiffnessError
 from ..kinematics.screws import to_pinocchio
 from ..kinematics.stacked import ads, right_jacobian_form_derivatives, skew
 from ..labelled import axes_for
@@ -118,21 +118,32 @@ def problem(em: ElasticModel, free_ees: bool = False, held: frozenset = frozense
 def redundant_components(pb: Problem, ev: Evaluation, tol: float = 1e-9) -> tuple:
     """The closure components (full layout) whose first order, over the unknown coordinates, depends
     linearly on the components before them, at the first pose of the evaluation: a 6-D weld on a
-    planar loop has three, two ball closures on one rigid body one. Their equations are redundant and
-    their wrenches statically indeterminate: they are left out, their wrench zero (rank-revealing, by
-    Gram-Schmidt in the model's order)."""
+    planar loop has three, two ball closures on one rigid body one. Their equations repeat the others'
+    and their wrenches are statically indeterminate: they are left out, their wrench zero
+    (rank-revealing, in the model's order). A dependent component that the prescribed motions (the held
+    end-effectors) do not satisfy is a direction the end-effectors cannot move in at all: their K is
+    infinite there (a serial arm at a singular pose, an end-effector with fewer freedoms), which is an
+    error naming the closure (their compliance is finite: ``--compliance``)."""
     em = pb.em
-    C = jacobian(pb, ev, load_terms=False)[0][em.n:][:, pb.unknown]
-    basis, out = [], []
-    for i, row in enumerate(C):
-        norm = np.linalg.norm(row)
-        r = row.copy()
-        for b in basis:
-            r -= (r @ b) * b
-        if norm == 0.0 or np.linalg.norm(r) <= tol * norm:
-            out.append(em.n + i)
+    J = jacobian(pb, ev, load_terms=False)[0][em.n:]
+    U, P = J[:, pb.unknown], J[:, pb.prescribed]
+    kept, out = [], []
+    for i, (u, p) in enumerate(zip(U, P)):
+        norm = np.linalg.norm(u)
+        if kept:
+            alpha = np.linalg.lstsq(U[kept].T, u, rcond=None)[0]
+            residual, p_residual = u - alpha @ U[kept], p - alpha @ P[kept]
         else:
-            basis.append(r / np.linalg.norm(r))
+            residual, p_residual = u, p
+        if np.linalg.norm(residual) > tol * max(norm, 1e-300) and norm > 0:
+            kept.append(i)
+            continue
+        if np.linalg.norm(p_residual) > tol * max(np.linalg.norm(p), norm, 1.0):
+            cl = next(c for c, cols in zip(em.closures, pb.closure_columns) if cols.start <= em.n + i < cols.stop)
+            raise SingularityError(em.mech.files, f"closure '{cl.name}'", "the held end-effectors cannot move in one "
+                                 "of its directions at this pose (a singular pose, or an end-effector with fewer "
+                                 "freedoms): K is infinite there; its compliance is finite (--compliance)")
+        out.append(em.n + i)
     return tuple(out)
 
 

@@ -239,8 +239,9 @@ def equilibrium(em: ElasticModel, state: ElasticState, rest: np.ndarray, loads: 
     their values (servos holding position); ``rest``: N x n, the springs' rest values."""
     check_rigid_chains(em, free_ees)
     pb = problem(em, free_ees, held)
-    if not em.mech.has_legs:  # closures of any topology may repeat each other's equations
-        ev = evaluate(pb, state.take([0]), rest[:1], loads, reference_local or {}, pin.Data(em.mech.model))
-        pb = problem(em, free_ees, held, redundant_components(pb, ev))
+    ev = evaluate(pb, state.take([0]), rest[:1], loads, reference_local or {}, pin.Data(em.mech.model))
+    dropped = redundant_components(pb, ev)  # closures may repeat each other's equations
+    if dropped:
+        pb = problem(em, free_ees, held, dropped)
     sol = solve(pb, state, rest, loads, reference_local, geometric, what=what)
     return Equilibrium(em, pb, sol, rest, loads, reference_local or {})
