@@ -286,12 +286,36 @@ def check_report_folder(path: str | os.PathLike, command: str, option: str | Non
     for what, source in inputs:
         if source is not None and _holds(real, os.path.realpath(source)):
             raise Pm2eError(shown, option, f"holds {what} ({source}): give a new folder's name for the report")
-    problem = folder_problem(shown.rstrip(os.sep))
+    missing = _existing_ancestor(shown.rstrip(os.sep))
+    above = os.path.dirname(missing) or "."
+    if os.path.lexists(above) and not os.path.isdir(above):
+        raise Pm2eError(shown, option, f"'{above}' exists and is not a folder: give a new folder's name for the report")
+    problem = folder_problem(missing)
     if problem:
         raise Pm2eError(shown, option, problem)
     if not os.path.isdir(real):
         return None
     return _earlier_report(shown, real, command, option)
+
+
+def _existing_ancestor(shown: str) -> str:
+    """``shown`` if its folder exists, else the first of its missing folders (the report makes them,
+    new, as ``mkdir -p`` does; what is checked is that their existing parent may be written in)."""
+    missing = shown
+    while os.path.dirname(missing) and not os.path.lexists(os.path.dirname(missing)):
+        missing = os.path.dirname(missing)
+    return missing
+
+
+def _make_parents(real: str) -> list[str]:
+    """Make the missing folders above ``real`` (new ones, returned from the deepest, to remove on failure)."""
+    made, folder = [], os.path.dirname(real)
+    while not os.path.isdir(folder):
+        made.append(folder)
+        folder = os.path.dirname(folder)
+    for f in reversed(made):
+        os.mkdir(f)
+    return made
 
 
 def _earlier_report(shown: str, real: str, command: str, option: str | None) -> tuple[str, ...]:
@@ -353,9 +377,12 @@ def atomic_directory(path: str | os.PathLike, command: str):
     real = os.path.realpath(shown)
     unchanged = "the previous report is unchanged" if old is not None else "nothing was written"
     mode = stat.S_IMODE(os.stat(real).st_mode) if old is not None else 0o777 & ~_umask()
+    made = []
     try:
+        made = _make_parents(real)
         tmp = tempfile.mkdtemp(dir=os.path.dirname(real), prefix=f".{os.path.basename(real)}.", suffix=".pm2e-tmp")
     except OSError as exc:
+        _remove_new(made)
         raise Pm2eError(shown, None, f"cannot write the report folder ({os_problem(exc)}); {unchanged}") from None
     try:
         folder = FolderWriter(tmp, shown, unchanged)
@@ -367,11 +394,20 @@ def atomic_directory(path: str | os.PathLike, command: str):
         _replace_folder(real, tmp, old)
     except OSError as exc:
         shutil.rmtree(tmp, ignore_errors=True)
+        _remove_new(made)
         raise Pm2eError(shown, None, f"cannot write the report folder ({os_problem(exc)}); {unchanged}") from None
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
+        _remove_new(made)
         raise
     _sync_directory(os.path.dirname(real))
+
+
+def _remove_new(made: list[str]) -> None:
+    """Remove the (still empty) folders a failed report made, the deepest first."""
+    for f in made:
+        with contextlib.suppress(OSError):
+            os.rmdir(f)
 
 
 def _replace_folder(real: str, tmp: str, old: tuple[str, ...] | None) -> None:

@@ -15,7 +15,7 @@ import tempfile
 from pathlib import Path
 
 import pytest
-from conftest import MODELS
+from conftest import MODELS, ROOT
 from support import COMMAND, Case, as_nobody, assert_one_line, pm2e
 
 from pm2e_pin.files import REPORT_MARKER
@@ -100,8 +100,8 @@ CASES = [
          r"folder: move it away, or give a new folder's name for the report$"),
     Case("validate", "a report folder of another command", lambda t: _validate("other"), 2,
          r"^pm2e: error: other: --report: is a report folder of pm2e somethingelse, not of pm2e validate"),
-    Case("validate", "a folder that does not exist", lambda t: _validate("gone/report"), 2,
-         r"^pm2e: error: gone/report: --report: the directory 'gone' does not exist$"),
+    Case("validate", "a folder in a file", lambda t: _validate("data/d.csv/report"), 2,
+         r"^pm2e: error: data/d\.csv/report: --report: 'data/d\.csv' exists and is not a folder"),
     Case("validate", "the data file", lambda t: _validate("data/d.csv"), 2,
          r"^pm2e: error: data/d\.csv: --report: exists and is not a folder"),
     # ------------------------------------------------------------------ map
@@ -333,3 +333,24 @@ def test_an_output_in_a_folder_that_cannot_be_written_is_refused_before_the_map(
     finally:
         folder.chmod(0o755)
         shutil.rmtree(folder)
+
+
+def test_a_report_makes_its_missing_folders_new_and_removes_them_when_it_fails(tmp_path, monkeypatch, capfd):
+    """``--report out/I`` where ``out`` is missing makes it, as ``mkdir -p`` does (the examples'
+    commands); a report that fails leaves no folder it made."""
+    from pm2e_pin.studies import report as report_module
+    shutil.copy(MODELS / "mechanism_III.urdf", tmp_path)
+    shutil.copytree(ROOT / "examples" / "validation", tmp_path / "data")
+    monkeypatch.chdir(tmp_path)
+    code, _, err = pm2e(capfd, "validate", "mechanism_III.urdf", "data/mechanism_III.csv", "--ignore", "rz",
+                        "--report", "out/III")
+    assert code == 0, err
+    assert (tmp_path / "out" / "III" / "report.md").is_file()
+
+    def fail(*args, **kwargs):
+        raise OSError(28, "No space left on device")
+    monkeypatch.setattr(report_module, "report_json_text", fail)
+    code, _, err = pm2e(capfd, "validate", "mechanism_III.urdf", "data/mechanism_III.csv", "--ignore", "rz",
+                        "--report", "new/deeper/III")
+    assert code == 2, err
+    assert not (tmp_path / "new").exists()
