@@ -51,8 +51,8 @@ sys.path.insert(0, str(ROOT))
 import pm2e_pin  # noqa: E402
 from pm2e_pin.model.poses import Pose, displaced  # noqa: E402
 from pm2e_pin.statics.cartesian import net_wrench, stiffness  # noqa: E402
-from pm2e_pin.statics.elastic import ElasticState, elastic_layout, rigid_state  # noqa: E402
-from pm2e_pin.statics.equilibrium import evaluate, rest_values, solve, system  # noqa: E402
+from pm2e_pin.statics.equilibrium import evaluate  # noqa: E402
+from pm2e_pin.statics.tangent import held_equilibrium  # noqa: E402
 from pm2e_pin.statics.finite_difference import stiffness_fd  # noqa: E402
 
 CASES = {  # model, pose, and for a mechanism that cannot move along every axis its DoF directions
@@ -121,17 +121,14 @@ def refuse_far_pose(mech, cfg) -> None:
 
 
 def exact_evaluations(mech, cfg, repeat: int) -> tuple[int, int, float]:
-    """How many evaluations of the elastic model's equations ``exact`` makes at ``cfg`` (its steps
-    and the one K is taken from), how many Jacobians, and the time of one evaluation with its
-    Jacobian (a new state each time, as in a solve)."""
-    layout = elastic_layout(mech)
-    sys_ = system(layout)
-    rest = rest_values(mech, cfg)
-    sol = solve(sys_, rigid_state(layout, cfg), rest)
-    s, data = sol.state, pin.Data(mech.model)
-    one = best_ms(lambda: evaluate(sys_, ElasticState(layout, s.cfg, s.eta, s.wrenches, s.pairs), rest, data=data),
-                  repeat)
-    return sol.evaluations, sol.jacobians, one
+    """How many evaluations of the elastic model's equations ``exact`` makes at ``cfg`` (its Newton
+    steps and the one K is taken from), how many Jacobians (one per step and K's), and the time of
+    one evaluation of the equations (without the Jacobian)."""
+    eq = held_equilibrium(mech, cfg)
+    steps = int(eq.solution.iterations[0])
+    data = pin.Data(mech.model)
+    one = best_ms(lambda: evaluate(eq.problem, eq.state, eq.rest, eq.loads, eq.reference_local, data), repeat)
+    return steps + 1, steps + 1, one
 
 
 def run(repeat: int) -> dict:

@@ -185,10 +185,9 @@ def symmetry_law(folder: Path) -> list[str]:
 
 
 def solve_evaluations() -> list[str]:
-    """Evaluations of the held equilibrium's equations from the rigid assembly, and the Jacobians
-    formed, per bundled model over its poses."""
-    from pm2e_pin.statics.elastic import elastic_layout, rigid_state
-    from pm2e_pin.statics.equilibrium import rest_values, solve, system
+    """Newton steps of the held equilibrium's equations from the rigid assembly, per bundled model
+    over its poses (each step forms the Jacobian; K takes one more at the solution)."""
+    from pm2e_pin.statics.tangent import held_equilibrium
 
     def span(values):
         return f"{min(values)}" + (f" to {max(values)}" if max(values) > min(values) else "")
@@ -196,14 +195,11 @@ def solve_evaluations() -> list[str]:
     parts = []
     for path in sorted(MODELS.glob("*.urdf")):
         m = pm.load_mechanism(path)
-        layout = elastic_layout(m)
-        sols = [solve(system(layout), rigid_state(layout, cfg), rest_values(m, cfg))
-                for cfg in (pm.assemble(m, pose) for pose in m.poses)]
-        parts.append(f"{path.stem} {span([s.evaluations for s in sols])} ({span([s.jacobians for s in sols])})")
-    return ["- Evaluations of the equations from the rigid assembly (chain wrenches zero) to the equilibrium with the "
-            "end-effectors held, structure on, over each bundled model's named poses, and in brackets how many of "
-            "them formed the Jacobian (one per Newton step and the one K is taken from; a chord step reuses the "
-            "last): " + ", ".join(parts) + "."]
+        steps = [int(held_equilibrium(m, pm.assemble(m, pose)).solution.iterations[0]) for pose in m.poses]
+        parts.append(f"{path.stem} {span(steps)}")
+    return ["- Newton steps from the rigid assembly (closure wrenches zero) to the equilibrium with the end-effectors "
+            "held, structure on, over each bundled model's named poses (each forms the Jacobian, and K one more at "
+            "the solution): " + ", ".join(parts) + "."]
 
 
 def block() -> str:

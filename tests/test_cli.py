@@ -86,7 +86,7 @@ BAD_CLI = [
         '<joint name="x" type="fixed"><parent link="ee"/><child link="tip"/></joint><pm2e:mechanism'))],
      'm.urdf: <link name="tip">: has two parent joints'),
     ("joint with no role", lambda t: ["info", _write(t, "m.urdf", MINI.replace(
-        '<pm2e:joint name="j1" role="zero_stiffness"/>', ""))], 'm.urdf: <joint name="j1">: joint of chain'),
+        '<pm2e:joint name="j1" role="zero_stiffness"/>', ""))], 'm.urdf: <joint name="j1">: has no role'),
     ("negative stiffness", lambda t: ["info", _write(t, "m.urdf", MINI.replace('stiffness="100"', 'stiffness="-1"'))],
      'm.urdf: line 18: <pm2e:joint name="j2">: negative stiffness -1'),
     ("unreachable pose", lambda t: ["stiffness", MODELS / "mechanism_I.urdf", "--ee", "x=0.9,y=0.1"],

@@ -64,7 +64,9 @@ def compliance(mech: Mechanism, cfg: Configuration, loading: str = "exact", stru
                        what="the equilibrium with the end-effectors free")
     C = free.compliance(load_terms=loading == "exact")[0]
     at = equilibrium_configuration(mech, free, cfg)
-    check_bounded(mech, em, C, at, loading)
+    if check_bounded(mech, em, C, at, loading):
+        notes = notes + ("the equilibrium is unstable under the wrench that holds the end-effectors (C has a negative "
+                         "eigenvalue)",)
     moved = max(float(np.linalg.norm(at.reference_point(n) - cfg.reference_point(n))) for n in mech.end_effectors)
     if moved > 1e-9:
         notes = notes + (f"with the end-effectors free the equilibrium settled {moved:.3g} m from the pose (the "
@@ -77,11 +79,11 @@ def compliance(mech: Mechanism, cfg: Configuration, loading: str = "exact", stru
 UNBOUNDED = 1e12
 
 
-def check_bounded(mech: Mechanism, em, C: np.ndarray, cfg: Configuration, loading: str) -> None:
+def check_bounded(mech: Mechanism, em, C: np.ndarray, cfg: Configuration, loading: str) -> bool:
     """:class:`StiffnessError` where C is not finite or not bounded: an eigenvalue of its symmetric part
     (lengths scaled by the mechanism's size) UNBOUNDED times the compliance of the softest joint or
-    element, or one that is negative beyond round-off: a motion nothing resists (the springs' lines
-    meeting at a point, without the load terms), or an unstable equilibrium."""
+    element: a motion nothing resists (the springs' lines meeting at a point, without the load
+    terms). A negative eigenvalue is an unstable equilibrium under the dead load (said in a note)."""
     axes = ee_axes(mech.planar, len(mech.end_effectors))
     Si = np.linalg.inv(length_scaling(mech, axes, cfg.q))
     Cs = Si @ C @ Si
@@ -89,11 +91,11 @@ def check_bounded(mech: Mechanism, em, C: np.ndarray, cfg: Configuration, loadin
     L = float(length_scaling(mech, axes, cfg.q).max())
     springs = [s for s in np.diag(em.stiffness) if s > 0] or [1.0]
     softest = min(springs) * min(1.0, L * L)  # N m/rad, or N/m x L^2
-    if not np.isfinite(w).all() or w.max() * softest > UNBOUNDED or w.min() < -1e-9 * max(abs(w).max(), 1e-300):
+    if not np.isfinite(w).all() or np.abs(w).max() * softest > UNBOUNDED:
         raise StiffnessError(mech.files, cfg.label, f"the compliance ({loading}) is not bounded: a motion of the "
                              "end-effectors that nothing resists" + (" without the load terms (try loading exact)"
-                                                                     if loading == "none" else "")
-                             + ", or an unstable equilibrium")
+                                                                     if loading == "none" else ""))
+    return bool(w.min() < -1e-9 * np.abs(w).max())
 
 
 def labelled_compliance(mech: Mechanism, C: np.ndarray, loading: str, cfg: Configuration,
