@@ -127,6 +127,11 @@ def redundant_components(pb: Problem, ev: Evaluation, tol: float = 1e-9) -> tupl
     em = pb.em
     J = jacobian(pb, ev, load_terms=False)[0][em.n:]
     U, P = J[:, pb.unknown], J[:, pb.prescribed]
+    if not len(U):
+        return ()
+    s = np.linalg.svd(U, compute_uv=False)
+    if len(s) == len(U) and s.min() > tol * s.max():  # independent (the usual case): nothing to take out
+        return ()
     kept, out = [], []
     for i, (u, p) in enumerate(zip(U, P)):
         norm = np.linalg.norm(u)

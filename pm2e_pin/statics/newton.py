@@ -26,6 +26,7 @@ from .equilibrium import (
     evaluate,
     hold_undeclared_directions,
     jacobian,
+    load_term_matrix,
     problem,
     redundant_components,
 )
@@ -59,17 +60,20 @@ def residual_scale(pb: Problem, ev: Evaluation) -> np.ndarray:
 
 def solve(pb: Problem, state: ElasticState, rest: np.ndarray, loads: Loads = NO_LOADS, reference_local=None,
           geometric: bool = True, tol: float = NEWTON_TOL, max_iter: int = MAX_ITER,
-          what: str = "the elastic equilibrium") -> Solution:
-    """Newton's method on the equilibrium equations of every pose of the stack, from ``state``; a
-    pose that has converged is left where it is while the others go on. A diverging iterate
-    overflows quietly and is refused by name, as is a singular system."""
+          what: str = "the elastic equilibrium", first: Evaluation | None = None,
+          data: pin.Data | None = None) -> Solution:
+    """Newton's method on the equilibrium equations of every pose of the stack, from ``state``
+    (``first``: its evaluation, if made already); a pose that has converged is left where it is while
+    the others go on. A diverging iterate overflows quietly and is refused by name, as is a singular
+    system."""
     with np.errstate(over="ignore", invalid="ignore"):
         return _newton(pb, state, rest, loads, reference_local or {}, geometric, tol,
-                       max_iter if geometric else 20 * max_iter, what)
+                       max_iter if geometric else 20 * max_iter, what, first, data)
 
 
-def _newton(pb, state, rest, loads, reference_local, geometric, tol, max_iter, what) -> Solution:
-    data = pin.Data(pb.em.mech.model)  # one for the whole solve (creating one costs more than the kinematics in it)
+def _newton(pb, state, rest, loads, reference_local, geometric, tol, max_iter, what, first, data) -> Solution:
+    if data is None:  # one for the whole solve (creating one costs more than the kinematics in it)
+        data = pin.Data(pb.em.mech.model)
     N = state.size
     iters = np.zeros(N, dtype=int)
     best = np.full(N, np.inf)
@@ -78,7 +82,7 @@ def _newton(pb, state, rest, loads, reference_local, geometric, tol, max_iter, w
     failed = np.zeros(N, dtype=bool)
     sel = pb.equations
     for it in range(max_iter + 1):
-        ev = evaluate(pb, state, rest, loads, reference_local, data)
+        ev = first if it == 0 and first is not None else evaluate(pb, state, rest, loads, reference_local, data)
         R_full = ev.R_full.copy()
         declared = hold_undeclared_directions(pb, ev, reference_local, R_full, None)
         R = R_full[:, sel]
@@ -149,8 +153,10 @@ class Equilibrium:
         pb = self.problem
         u, p = pb.equations, pb.prescribed
         out = []
-        for load_terms in (True, False):
-            J = jacobian(pb, self.evaluation, load_terms)
+        J_el = jacobian(pb, self.evaluation, load_terms=False)
+        J_full = J_el.copy()
+        J_full[:, :pb.em.n, :pb.em.n] += load_term_matrix(pb.em, self.evaluation)
+        for J in (J_full, J_el):
             A = J[:, u[:, None], u[None, :]]
             X = solve_stack(A, J[:, u[:, None], p[None, :]], pb, "the elastic model's equations are singular at "
                             "this equilibrium (a chain at a singular pose, or a motion nothing resists): K is not "
@@ -239,9 +245,11 @@ def equilibrium(em: ElasticModel, state: ElasticState, rest: np.ndarray, loads: 
     their values (servos holding position); ``rest``: N x n, the springs' rest values."""
     check_rigid_chains(em, free_ees)
     pb = problem(em, free_ees, held)
-    ev = evaluate(pb, state.take([0]), rest[:1], loads, reference_local or {}, pin.Data(em.mech.model))
+    data = pin.Data(em.mech.model)
+    ev = evaluate(pb, state.take([0]), rest[:1], loads, reference_local or {}, data)
     dropped = redundant_components(pb, ev)  # closures may repeat each other's equations
     if dropped:
         pb = problem(em, free_ees, held, dropped)
-    sol = solve(pb, state, rest, loads, reference_local, geometric, what=what)
+    sol = solve(pb, state, rest, loads, reference_local, geometric, what=what, first=ev if state.size == 1 else None,
+                data=data)
     return Equilibrium(em, pb, sol, rest, loads, reference_local or {})
