@@ -6,7 +6,7 @@ from __future__ import annotations
 from lxml import etree
 
 from ..files import write_atomic
-from ..model.file_format import NS
+from ..model.file_format import NS, write_couplings_and_tendons
 from ..model.mechanism import Mechanism
 from .common import check_output_paths, load_model, model_args
 
@@ -70,6 +70,7 @@ def export_text(mech: Mechanism) -> str:
         _el(c, "origin", xyz=_v(spec.xyz), rpy=_v(spec.rpy))
     for spec in ext.restrictions:
         _el(root, "restriction", chain=spec.chain, twists="; ".join(_v(t) for t in spec.twists))
+    write_couplings_and_tendons(root, ext)
     for pose in ext.poses.values():
         p = _el(root, "pose", name=pose.name)
         for name, (xyz, rpy) in pose.ee.items():

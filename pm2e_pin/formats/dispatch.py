@@ -11,7 +11,13 @@ reads it.
 An imported model's end-effector may hang at the end of a leg (Gepetto's effector, an MJCF
 platform that is a child body of one leg): its body is then given its own floating joint and the
 leg a weld to it (:func:`~pm2e_pin.formats.tree.cut_body`). Without named poses, the import's
-home pose is the end-effector placement as drawn (all joints zero).
+home pose is the end-effector placement as drawn (all joints zero, or at their seeds: an MJCF
+file is drawn at MuJoCo's qpos0, every joint at its ``ref``).
+
+The mechanism does not yet analyse joint couplings, tendon springs and locked joints (the
+pm2e elements ``<pm2e:coupling>``, ``<pm2e:tendon>``, ``role="locked"``, which the MJCF importer
+writes): :func:`load_design` refuses a model that has them, by name, rather than analyse another
+mechanism (:func:`refuse_unanalysed`; remove it when the mechanism takes them).
 """
 from __future__ import annotations
 
@@ -63,7 +69,21 @@ def load_design(path: str | os.PathLike, extension: str | os.PathLike | None = N
     """The model of a file of any supported format as a :class:`~pm2e_pin.model.overrides.Design`:
     the mechanism it builds, with any of its parameters changed (``--set``, a sweep's designs)."""
     source = read_any_source(path, extension, closures, end_effector_link)
+    refuse_unanalysed(source)
     return Design(source, joint_stiffness, None if source.imported else end_effector_link, ee_directions)
+
+
+def refuse_unanalysed(source: ModelSource) -> None:
+    """A model with couplings, tendon springs or locked joints is refused, naming the first: the
+    mechanism would leave them out (module docstring)."""
+    ext = source.extension
+    what = [(c.where, f"joint coupling '{c.name}'") for c in ext.couplings]
+    what += [(t.where, f"tendon spring '{t.name}'") for t in ext.tendons]
+    what += [(r.where, f"locked joint '{r.name}'") for r in ext.joints.values() if r.role == "locked"]
+    if what:
+        where, name = what[0]
+        raise ModelError(source.files[0], where, f"{name}: pm2e-pin reads joint couplings, tendon springs and "
+                         f"locked joints but does not analyse them yet ({len(what)} in the model)")
 
 
 def read_any_source(path: str | os.PathLike, extension: str | os.PathLike | None = None,
@@ -156,8 +176,8 @@ def _import(kind: str, path: str, yaml_path: str | None, planar: bool, ee_link: 
 
 def _with_sidecar(ext: Extension, extra: Extension, file: str) -> Extension:
     """The import's extension with a sidecar's elements: the sidecar's roles, end-effectors and
-    mechanism settings take precedence over what the import derived; loops, poses and structural
-    elements are added (a pose name given twice is an error)."""
+    mechanism settings take precedence over what the import derived; loops, poses, structural
+    elements, couplings and tendon springs are added (a pose name given twice is an error)."""
     if not file:
         return ext
     joints = dict(ext.joints)
@@ -172,17 +192,20 @@ def _with_sidecar(ext: Extension, extra: Extension, file: str) -> Extension:
                      joints=joints, poses=poses, description=extra.description or ext.description,
                      beams=ext.beams + extra.beams, flexures=ext.flexures + extra.flexures,
                      compliances=ext.compliances + extra.compliances,
-                     restrictions=ext.restrictions + extra.restrictions)
+                     restrictions=ext.restrictions + extra.restrictions,
+                     couplings=ext.couplings + extra.couplings, tendons=ext.tendons + extra.tendons)
 
 
 def _end_effector_bodies(root, ext: Extension, path: str):
     """Each end-effector on the body that carries its link, that body given its own floating joint
     if it hung from a leg; the end-effector's reference point then sits where its link was. Without
-    named poses, ``home`` is the end-effector placements as drawn (all joints zero). Floating joints
+    named poses, ``home`` is the end-effector placements as drawn (all joints zero, or at their seeds:
+    an MJCF joint's ``ref``). Floating joints
     get an identity origin (assembly places a body by its joint's coordinates)."""
     import pinocchio as pin
     notes, ees = [], []
-    model, data = placements_at_zero(root, path)
+    seeds = {name: role.seed for name, role in ext.joints.items() if role.seed is not None}
+    model, data = placements_at_zero(root, path, seeds)
     drawn = {}
     for ee in ext.end_effectors:
         if model.existFrame(ee.link, pin.BODY):
@@ -210,8 +233,9 @@ def _end_effector_bodies(root, ext: Extension, path: str):
             j.remove(j.find("origin"))
     if ext.poses or not ees or not ext.loops:  # a serial arm's home is its joint seeds
         return root, ext, notes
+    drawing = "the joints at their seeds, the others zero" if seeds else "all joints zero"
     home = NamedPose("home", {e.name: (tuple(float(v) for v in drawn[e.name].translation),
                                         tuple(float(v) for v in pin.rpy.matrixToRpy(drawn[e.name].rotation)))
-                              for e in ees}, {}, "the model as drawn (all joints zero)")
-    notes.append("pose 'home': the model as drawn (all joints zero)")
+                              for e in ees}, {}, f"the model as drawn ({drawing})")
+    notes.append(f"pose 'home': the model as drawn ({drawing})")
     return root, replace(ext, poses={"home": home}, home=ext.home or "home"), notes

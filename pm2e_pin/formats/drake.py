@@ -13,6 +13,8 @@ pm2e elements, if any, or a sidecar).
 """
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pinocchio as pin
 from lxml import etree
@@ -55,10 +57,7 @@ def read_drake(root: etree._Element, path: str) -> tuple[etree._Element, Extensi
     for loop, el in pending:
         check_coincide(model, data, loop.link, loop.to, loop.kind, path, describe(el))
     notes = [f"Drake's URDF: {len(pending)} <drake:ball_constraint> as ball closures"]
-    return root, Extension(planar=ext.planar, home=ext.home, end_effectors=ext.end_effectors,
-                           loops=ext.loops + tuple(lp for lp, _ in pending), joints=ext.joints, poses=ext.poses,
-                           description=ext.description, beams=ext.beams, flexures=ext.flexures,
-                           compliances=ext.compliances, restrictions=ext.restrictions), notes
+    return root, replace(ext, loops=ext.loops + tuple(lp for lp, _ in pending)), notes
 
 
 def _point(el, path: str) -> np.ndarray:

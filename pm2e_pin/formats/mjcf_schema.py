@@ -6,17 +6,17 @@ MuJoCo's own rules are the reference (its XML reference, and what ``mujoco.MjMod
   every file name is relative to the main model's folder and must stay inside it (an absolute
   path, ``..`` out of the folder or a link pointing out is refused, as is a missing file, a file
   included twice, and more than :data:`MAX_INCLUDES` files);
-- every number the importer or Pinocchio reads (:data:`NUMBERS`: positions, orientations, axes,
+- every number the importer reads (:data:`NUMBERS`: positions, orientations, axes,
   ranges, stiffness, masses, anchors...) is a finite number, as many as MuJoCo wants; a zero
   quaternion, an axis or ``zaxis`` too small to have a direction, ``xyaxes`` that do not span a
   plane and two orientations of one element are refused, as MuJoCo refuses them;
-- the sections and elements that make the mechanism (bodies, joints, the defaults, ``connect`` and
-  ``weld`` equalities, actuators on joints) are read; those that cannot change it at a static pose
-  (:data:`IGNORED`: rendering, assets, sensors, contacts, keyframes, simulation options) are
+- the sections and elements that make the mechanism (bodies, frames, joints, sites, the defaults,
+  equalities, fixed tendons, actuators, keyframes) are read; those that cannot change it at a
+  static pose (:data:`IGNORED`: rendering, assets, sensors, contacts, simulation options) are
   ignored, and the import's notes say so; those that change it and cannot be represented
-  (:data:`REFUSED`: tendons, plugins, deformable bodies, ``<composite>``, ``<flexcomp>``,
-  ``<frame>``, ``<replicate>``, ``<attach>``) and any element MuJoCo does not know are errors that
-  name the element and its line (and the included file it comes from).
+  (:data:`REFUSED`: plugins, deformable bodies, ``<composite>``, ``<flexcomp>``, ``<replicate>``,
+  ``<attach>``) and any element MuJoCo does not know are errors that name the element and its line
+  (and the included file it comes from).
 """
 from __future__ import annotations
 
@@ -31,25 +31,26 @@ from ..model.file_format import describe, read_numbers, read_xml
 
 #: files one model may include (MuJoCo includes each file once)
 MAX_INCLUDES = 64
-#: the marker of the elements an include brought in (removed before Pinocchio reads the document)
+#: the marker of the elements an include brought in (where they come from, for messages)
 INCLUDED = "{https://pm2e-pin.github.io/ns/mjcf-include}file"
 
 #: sections of <mujoco> the importer reads
-READ = ("compiler", "default", "worldbody", "equality", "actuator")
+READ = ("compiler", "default", "worldbody", "equality", "actuator", "tendon", "keyframe")
 #: sections that cannot change the mechanism at a static pose: why they are ignored
 IGNORED = {"option": "simulation settings (gravity is given with --gravity)", "size": "memory sizes",
            "visual": "rendering", "statistic": "rendering", "asset": "meshes, textures and materials",
-           "custom": "user data", "sensor": "sensors", "keyframe": "keyframes (the home pose is the model as drawn)",
+           "custom": "user data", "sensor": "sensors",
            "contact": "contact pairs and exclusions (no contact is analysed)"}
 #: elements that change the mechanism and cannot be represented: why
-REFUSED = {"tendon": "a tendon couples joints (its length, stiffness and limits)",
-           "extension": "a plugin may add forces and elements", "plugin": "a plugin may add forces and elements",
+REFUSED = {"extension": "a plugin may add forces and elements", "plugin": "a plugin may add forces and elements",
            "deformable": "flexes are deformable bodies", "composite": "it makes bodies, joints and tendons of its own",
-           "flexcomp": "it makes a deformable body", "frame": "Pinocchio's parser skips the bodies in a <frame>",
-           "replicate": "Pinocchio's parser does not copy the bodies of a <replicate>",
-           "attach": "Pinocchio's parser does not attach other models"}
-#: what a body (or <worldbody>) holds
-BODY_CHILDREN = ("body", "joint", "freejoint", "geom", "site", "camera", "light", "inertial")
+           "flexcomp": "it makes a deformable body", "replicate": "pm2e-pin does not expand a <replicate>",
+           "attach": "pm2e-pin does not attach other models"}
+#: what a body (or <worldbody>, or a <frame> in them) holds
+BODY_CHILDREN = ("body", "frame", "joint", "freejoint", "geom", "site", "camera", "light", "inertial")
+#: what the elements of the other sections read hold
+CHILDREN = {"tendon": ("fixed", "spatial"), "fixed": ("joint",), "spatial": ("site", "geom", "pulley"),
+            "keyframe": ("key",)}
 #: what a <default> holds (MuJoCo's defaults of each element)
 DEFAULT_CHILDREN = ("default", "joint", "geom", "site", "camera", "light", "mesh", "material", "equality", "tendon",
                     "pair", "general", "motor", "position", "velocity", "intvelocity", "damper", "cylinder",
@@ -60,7 +61,9 @@ NUMBERS = {"pos": (3, 3), "quat": (4, 4), "axisangle": (4, 4), "xyaxes": (6, 6),
            "forcerange": (2, 2), "actuatorfrcrange": (2, 2), "stiffness": (1, 3), "springref": (1, 1),
            "ref": (1, 1), "damping": (1, 3), "armature": (1, 1), "frictionloss": (1, 1), "springdamper": (2, 2),
            "mass": (1, 1), "density": (1, 1), "diaginertia": (3, 3), "fullinertia": (6, 6), "anchor": (3, 3),
-           "relpose": (7, 7), "torquescale": (1, 1), "kp": (1, 1), "kv": (1, 1), "gear": (1, 6)}
+           "relpose": (7, 7), "torquescale": (1, 1), "kp": (1, 1), "kv": (1, 1), "gear": (1, 6),
+           "polycoef": (1, 5), "coef": (1, 1), "gainprm": (1, 10), "biasprm": (1, 10), "springlength": (1, 2),
+           "area": (1, 1), "diameter": (1, 1), "bias": (1, 3)}
 ORIENTATIONS = ("quat", "axisangle", "xyaxes", "zaxis", "euler")
 TINY = 1e-15  # MuJoCo's mjMINVAL: a vector shorter than this has no direction
 
@@ -108,14 +111,6 @@ def resolve_includes(doc: etree._Element, path: str) -> etree._Element:
     return doc
 
 
-def without_markers(doc: etree._Element) -> bytes:
-    """The document as Pinocchio reads it: the includes' markers removed."""
-    copy = etree.fromstring(etree.tostring(doc))
-    etree.strip_attributes(copy, INCLUDED)
-    etree.cleanup_namespaces(copy)
-    return etree.tostring(copy)
-
-
 def check_mjcf(doc: etree._Element, path: str) -> list[str]:
     """Check the sections and elements of an MJCF document (includes resolved) and every number of
     its mechanism's sections; returns a note naming the ignored sections (empty if none)."""
@@ -146,13 +141,16 @@ def _check_section(section: etree._Element, path: str) -> None:
         if not isinstance(el.tag, str):
             continue
         parent = el.getparent()
-        if el is not section and parent.tag in ("worldbody", "body"):
+        if el is not section and parent.tag in ("worldbody", "body", "frame"):
             if el.tag in REFUSED:
                 raise ModelError(path, where(el), f"not supported: {REFUSED[el.tag]}")
             if el.tag not in BODY_CHILDREN:
                 raise ModelError(path, where(el), "unknown MJCF element in a body (MuJoCo refuses it too)")
         if el is not section and parent.tag == "default" and el.tag not in DEFAULT_CHILDREN:
             raise ModelError(path, where(el), "unknown MJCF element in a <default> (MuJoCo refuses it too)")
+        if section.tag != "default" and parent is not None and parent.tag in CHILDREN and \
+                el.tag not in CHILDREN[parent.tag]:
+            raise ModelError(path, where(el), f"unknown MJCF element in a <{parent.tag}> (MuJoCo refuses it too)")
         check_numbers(el, path)
 
 

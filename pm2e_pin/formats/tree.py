@@ -103,14 +103,19 @@ def make_source(root: etree._Element, path: str, ext: Extension, files: tuple, i
     return ModelSource(path, xml, tree, ext, tuple(files), tuple(package_dirs_for(path)), tuple(imported))
 
 
-def placements_at_zero(root: etree._Element, file: str) -> tuple[pin.Model, pin.Data]:
-    """Pinocchio's model of the tree and its frames at the all-zero configuration (as drawn); the
-    tree is checked first as a native file's is (an error names the element, urdfdom stays quiet)."""
+def placements_at_zero(root: etree._Element, file: str, values: dict | None = None) -> tuple[pin.Model, pin.Data]:
+    """Pinocchio's model of the tree and its frames at the all-zero configuration (as drawn), or with
+    the joints named in ``values`` at their values; the tree is checked first as a native file's is (an
+    error names the element, urdfdom stays quiet)."""
     from ..model.mechanism import build_model
     read_urdf_tree(root, file)
     model = build_model(etree.tostring(root, encoding="unicode"), file)
     data = pin.Data(model)
-    pin.framesForwardKinematics(model, data, pin.neutral(model))
+    q = pin.neutral(model)
+    for name, value in (values or {}).items():
+        if model.existJointName(name) and model.joints[model.getJointId(name)].nq == 1:
+            q[model.idx_qs[model.getJointId(name)]] = value
+    pin.framesForwardKinematics(model, data, q)
     return model, data
 
 

@@ -26,7 +26,7 @@ from ..errors import ModelError, printable
 from ..files import read_bytes
 
 NS = "https://pm2e-pin.github.io/ns/mechanism/1"
-ROLES = ("actuated", "passive_compliant", "zero_stiffness")
+ROLES = ("actuated", "passive_compliant", "zero_stiffness", "locked")
 LOOP_TYPES = ("weld", "planar", "ball", "point")
 #: the closure types: what each makes coincide, and the pair it leaves free at the closure point
 CLOSURE_TEXT = {"weld": "all six coordinates (6-D)", "planar": "x, y and rz (planar 3-D)",
@@ -43,7 +43,8 @@ URDF_JOINT_TYPES = MOVABLE_TYPES + ("fixed",)
 
 @dataclass(frozen=True)
 class JointRole:
-    """Role of one real joint (Sect. 2.2.3): actuated, passive compliant or zero stiffness."""
+    """Role of one real joint (Sect. 2.2.3): actuated, passive compliant or zero stiffness; or locked
+    (held rigid: a locked motor, a brake; it takes no stiffness or rest)."""
 
     name: str
     role: str
@@ -54,6 +55,8 @@ class JointRole:
 
     @property
     def elastic(self) -> bool:
+        # a locked joint is not free (zero stiffness): it counts as elastic here, so that a mechanism
+        # that does not know the role refuses it (it has no stiffness) rather than frees the joint
         return self.role != "zero_stiffness"
 
 
@@ -72,6 +75,47 @@ class Loop:
         """Freedoms the closure leaves at its point: a spherical pair (ball, 3) or a revolute about z
         (point, 1); a weld or planar closure leaves none."""
         return {"ball": 3, "point": 1}.get(self.kind, 0)
+
+
+@dataclass(frozen=True)
+class Coupling:
+    """A joint coupled to another, as MuJoCo's joint equality (``<equality><joint>``) couples them:
+
+        q_joint = sum_k polycoef[k] * (q_to - to_ref)^k + joint_ref
+
+    (k from 0; ``joint_ref``, ``to_ref``: the two joints' reference values, MuJoCo's qpos0). Without
+    ``to`` the joint is held at ``polycoef[0] + joint_ref``."""
+
+    name: str
+    joint: str
+    to: str | None
+    polycoef: tuple  # 1 to 5 numbers, k = 0, 1, ...
+    where: str = ""
+    joint_ref: float = 0.0
+    to_ref: float = 0.0
+
+    def value(self, q_to: float) -> float:
+        """The coupled joint's value when ``to`` is at ``q_to``."""
+        d = q_to - self.to_ref if self.to is not None else 0.0
+        return self.joint_ref + sum(c * d ** k for k, c in enumerate(self.polycoef))
+
+
+@dataclass(frozen=True)
+class TendonSpring:
+    """A spring on a fixed tendon (a linear combination of joint values), energy
+    ``1/2 stiffness (sum_i coef_i q_i - rest)^2``: a servo on the tendon (an actuator's stiffness) or
+    the tendon's own spring. ``rest`` None: the tendon's length at the analysed pose (a servo whose
+    reference is where the pose puts it: no preload)."""
+
+    name: str
+    terms: tuple  # ((joint, coef), ...)
+    stiffness: float  # N/m or N m/rad per unit of the tendon's length
+    rest: float | None = None
+    where: str = ""
+
+    def length(self, q: dict) -> float:
+        """The tendon's length at joint values ``q`` (name -> value)."""
+        return sum(coef * q[joint] for joint, coef in self.terms)
 
 
 @dataclass(frozen=True)
@@ -186,6 +230,8 @@ class Extension:
     flexures: tuple = ()
     compliances: tuple = ()
     restrictions: tuple = ()
+    couplings: tuple = ()  # Coupling
+    tendons: tuple = ()  # TendonSpring
 
     @property
     def structural_elements(self) -> tuple:
@@ -423,7 +469,7 @@ def _pm2e(el) -> str | None:
 
 #: pm2e elements that hold others, and which (every other pm2e element takes no child element)
 PM2E_CHILDREN = {"end_effector": ("reference", "measurement"), "pose": ("ee", "joint"), "beam": ("origin",),
-                 "compliance": ("origin",)}
+                 "compliance": ("origin",), "tendon": ("term",)}
 
 
 def check_placement(container: etree._Element, file: str) -> None:
@@ -463,7 +509,7 @@ def read_extension(container: etree._Element, file: str) -> Extension:
     loops: list[Loop] = []
     joints: dict[str, JointRole] = {}
     poses: dict[str, NamedPose] = {}
-    beams, flexures, compliances, restrictions = [], [], [], []
+    beams, flexures, compliances, restrictions, couplings, tendons = [], [], [], [], [], []
     seen_mechanism = False
     for el in container:
         if not isinstance(el.tag, str):
@@ -512,20 +558,26 @@ def read_extension(container: etree._Element, file: str) -> Extension:
             compliances.append(_read_compliance(el, file))
         elif tag == "restriction":
             restrictions.append(_read_restriction(el, file))
+        elif tag == "coupling":
+            couplings.append(_read_coupling(el, file))
+        elif tag == "tendon":
+            tendons.append(_read_tendon(el, file))
         else:
             raise ModelError(file, describe(el), f"unknown element <pm2e:{tag}>")
     elements = [e.name for e in beams + flexures + compliances]
     dup = {n for n in elements if elements.count(n) > 1}
     if dup:
         raise ModelError(file, None, f"structural element name(s) {sorted(dup)} used twice")
-    for kind, names in (("end-effector", [e.name for e in end_effectors]), ("loop", [lp.name for lp in loops])):
+    for kind, names in (("end-effector", [e.name for e in end_effectors]), ("loop", [lp.name for lp in loops]),
+                        ("coupling", [c.name for c in couplings]), ("tendon", [t.name for t in tendons])):
         dup = {n for n in names if names.count(n) > 1}
         if dup:
             raise ModelError(file, None, f"{kind} name(s) {sorted(dup)} used twice")
     if home is not None and home not in poses:
         raise ModelError(file, "<pm2e:mechanism>", f"home pose '{home}' is not a named pose")
     return Extension(planar, home, tuple(end_effectors), tuple(loops), joints, poses, description,
-                     tuple(beams), tuple(flexures), tuple(compliances), tuple(restrictions))
+                     tuple(beams), tuple(flexures), tuple(compliances), tuple(restrictions), tuple(couplings),
+                     tuple(tendons))
 
 
 def _positive(el, attr: str, file: str) -> float:
@@ -675,9 +727,9 @@ def _read_joint_role(el, file: str) -> JointRole:
     if role not in ROLES:
         raise ModelError(file, describe(el), f"role '{role}' is not one of {', '.join(ROLES)}")
     stiffness, rest, seed = _float(el, "stiffness", file), _float(el, "rest", file), _float(el, "seed", file)
-    if role == "zero_stiffness":
+    if role in ("zero_stiffness", "locked"):
         if stiffness not in (None, 0.0) or rest is not None:
-            raise ModelError(file, describe(el), "a zero_stiffness joint takes no stiffness or rest value")
+            raise ModelError(file, describe(el), f"a {role} joint takes no stiffness or rest value")
         stiffness = None
     else:
         # a passive compliant joint may leave its stiffness to a <pm2e:cross_flexure> (checked
@@ -691,6 +743,58 @@ def _read_joint_role(el, file: str) -> JointRole:
         if rest is None:
             raise ModelError(file, describe(el), f"{role} joint needs a rest value (m or rad)")
     return JointRole(name, role, stiffness, rest, seed, describe(el))
+
+
+def _read_coupling(el, file: str) -> Coupling:
+    _check_attributes(el, {"name", "joint", "to", "polycoef", "joint_ref", "to_ref"}, file)
+    name, joint, to = _required(el, "name", file), _required(el, "joint", file), el.get("to")
+    if to == joint:
+        raise ModelError(file, describe(el), f"joint '{joint}' is coupled to itself")
+    polycoef = _floats(_required(el, "polycoef", file), (1, 5), file, el, "polycoef")
+    refs = [_float(el, a, file) for a in ("joint_ref", "to_ref")]
+    if to is None and refs[1] is not None:
+        raise ModelError(file, describe(el), "to_ref= without to=")
+    return Coupling(name, joint, to, polycoef, describe(el), refs[0] or 0.0, refs[1] or 0.0)
+
+
+def _read_tendon(el, file: str) -> TendonSpring:
+    _check_attributes(el, {"name", "stiffness", "rest"}, file)
+    name, stiffness = _required(el, "name", file), _positive(el, "stiffness", file)
+    terms = []
+    for child in el:
+        if not isinstance(child.tag, str):
+            continue
+        if _pm2e(child) != "term":
+            raise ModelError(file, describe(child), "a <pm2e:tendon> holds <pm2e:term> elements")
+        _check_attributes(child, {"joint", "coef"}, file)
+        joint, coef = _required(child, "joint", file), _float(child, "coef", file, required=True)
+        if any(joint == j for j, _ in terms):
+            raise ModelError(file, describe(child), f"joint '{joint}' is given twice in tendon '{name}'")
+        if coef == 0:
+            raise ModelError(file, describe(child), "coef=0: the joint is not part of the tendon")
+        terms.append((joint, coef))
+    if not terms:
+        raise ModelError(file, describe(el), "a tendon needs at least one <pm2e:term joint=... coef=...>")
+    return TendonSpring(name, tuple(terms), stiffness, _float(el, "rest", file), describe(el))
+
+
+def write_couplings_and_tendons(root: etree._Element, ext: Extension) -> None:
+    """Append ``ext``'s couplings and tendon springs to ``root`` as the pm2e elements
+    :func:`read_extension` reads back (``pm2e export``)."""
+    def text(v) -> str:
+        return "0" if float(v) == 0 else repr(float(v))
+    for c in ext.couplings:
+        attrs = {"name": c.name, "joint": c.joint, "to": c.to, "polycoef": " ".join(text(v) for v in c.polycoef),
+                 "joint_ref": text(c.joint_ref) if c.joint_ref else None,
+                 "to_ref": text(c.to_ref) if c.to is not None and c.to_ref else None}
+        etree.SubElement(root, f"{{{NS}}}coupling", {k: v for k, v in attrs.items() if v is not None})
+    for t in ext.tendons:
+        attrs = {"name": t.name, "stiffness": text(t.stiffness)}
+        if t.rest is not None:
+            attrs["rest"] = text(t.rest)
+        el = etree.SubElement(root, f"{{{NS}}}tendon", attrs)
+        for joint, coef in t.terms:
+            etree.SubElement(el, f"{{{NS}}}term", joint=joint, coef=text(coef))
 
 
 def _read_pose(el, file: str) -> NamedPose:
@@ -863,4 +967,6 @@ def merge_extensions(base: Extension, extra: Extension, file: str) -> Extension:
         flexures=base.flexures + extra.flexures,
         compliances=base.compliances + extra.compliances,
         restrictions=base.restrictions + extra.restrictions,
+        couplings=base.couplings + extra.couplings,
+        tendons=base.tendons + extra.tendons,
     )

@@ -26,9 +26,12 @@ LEG1_P = 'stiffness="5000.0"'
 SITE = '<site name="effector"/>'
 MOTOR = '<motor name="leg1_motor" joint="leg1_p"/>'
 COMPILER = '<compiler angle="radian"/>'
-#: MuJoCo refuses a free joint below the top level, which Pinocchio's parser needs: its verdicts are
-#: taken on the model without it (the platform welded to the base)
-FREE = '<freejoint name="platform_free"/>'
+LEG1_R = '<joint name="leg1_r" type="hinge" axis="0 0 1"/>'
+LEG1_ROD = '<body name="leg1_rod" pos="0.2596150997149434 0 0">'
+CONNECT1 = '<connect name="leg1" body1="leg1_rod" body2="platform" anchor="0 0 0"/>'
+EQUALITY_END = "  </equality>"
+ACTUATOR = "  <actuator>"
+END = "</mujoco>"
 
 
 @dataclass(frozen=True)
@@ -106,27 +109,116 @@ MJCF_EDITS = [
     Edit("an actuator on an unknown joint", MOTOR, '<motor name="leg1_motor" joint="leg9_p"/>',
          r'line 54: <motor name="leg1_motor">: acts on joint \'leg9_p\', which the model does not have$'),
     Edit("an actuator on a site", MOTOR, '<motor name="leg1_motor" site="effector"/>',
-         r"<motor name=\"leg1_motor\">: an actuator on a site: pm2e-pin reads actuators that act on a joint$",
+         r"<motor name=\"leg1_motor\">: an actuator on a site: pm2e-pin reads actuators that act on a joint or a "
+         r"fixed tendon$",
          "MuJoCo drives a site; pm2e-pin's actuators are joints"),
     Edit("an unknown actuator", MOTOR, '<servo name="s" joint="leg1_p"/>',
          r"line 54: <servo name=\"s\">: <servo> is not an MJCF actuator that pm2e-pin reads"),
     Edit("composite", SITE, SITE + '<composite type="grid" count="3 3 1" spacing="0.01"><geom size="0.001"/>'
-         '</composite>', r"line 41: <composite>: not supported: it makes bodies, joints and tendons of its own$"),
+         '</composite>', r"line 42: <composite>: not supported: it makes bodies, joints and tendons of its own$"),
     Edit("flexcomp", SITE, SITE + '<flexcomp name="fc" type="grid" count="3 3 1" spacing="0.01 0.01 0.01" dim="2">'
-         '<edge equality="true"/></flexcomp>', r"line 41: <flexcomp name=\"fc\">: not supported: it makes a deformable "
+         '<edge equality="true"/></flexcomp>', r"line 42: <flexcomp name=\"fc\">: not supported: it makes a deformable "
          r"body$", "MuJoCo builds the flex; pm2e-pin has no deformable bodies"),
-    Edit("frame", '<body name="leg1_rod"', '<frame pos="0 0 0"/><body name="leg1_rod"',
-         r"<frame>: not supported: Pinocchio's parser skips the bodies in a <frame>$",
-         "MuJoCo places the bodies of a frame; Pinocchio's parser drops them"),
+    Edit("replicate", SITE, SITE + '<replicate count="2" offset="0 0 0.01"><site name="r"/></replicate>',
+         r"line 42: <replicate>: not supported: pm2e-pin does not expand a <replicate>$", "MuJoCo copies the sites"),
     Edit("an unknown element in a body", SITE, SITE + "<spring/>",
-         r"line 41: <spring>: unknown MJCF element in a body \(MuJoCo refuses it too\)$"),
+         r"line 42: <spring>: unknown MJCF element in a body \(MuJoCo refuses it too\)$"),
     Edit("an unknown section", COMPILER, COMPILER + "<springs/>",
          r"line 8: <springs>: unknown MJCF element \(MuJoCo refuses it too\)$"),
-    Edit("a tendon", "  <actuator>", '  <tendon><fixed name="t"><joint joint="leg1_r" coef="1"/>'
-         '<joint joint="leg2_r" coef="1"/></fixed></tendon>\n  <actuator>',
-         r"line 53: <tendon>: not supported: a tendon couples joints", "MuJoCo couples the joints"),
+    Edit("an unknown element in a tendon", "  <actuator>", '  <tendon><fixed name="t"><joint joint="leg1_r" coef="1"/>'
+         '<site site="effector"/></fixed></tendon>\n  <actuator>',
+         r"line 53: <site>: unknown MJCF element in a <fixed> \(MuJoCo refuses it too\)$"),
     Edit("a plugin", COMPILER, COMPILER + '<extension><plugin plugin="mujoco.elasticity.cable"/></extension>',
          r"line 8: <extension>: not supported: a plugin may add forces and elements$"),
+    # ------------------------------------------------------------------ MuJoCo's semantics
+    Edit("a free joint below the top level", LEG1_ROD, LEG1_ROD + '<freejoint name="f"/>',
+         r'line 14: <freejoint name="f">: a free joint in a body that is not a child of <worldbody> \(MuJoCo refuses '
+         r"it: free joints are for top-level bodies\)$"),
+    Edit("seven freedoms in one body", LEG1_R, LEG1_R + '<joint name="b" type="ball"/><joint name="h1"/>'
+         '<joint name="h2"/><joint name="h3"/>',
+         r'line 11: <body name="leg1_cylinder">: more than 6 freedoms in one body \(MuJoCo refuses it too\)$'),
+    Edit("a joint of the world body", "<worldbody>", '<worldbody><joint name="w"/>',
+         r"line 9: <joint name=\"w\">: a joint of the world body \(MuJoCo refuses it: joints belong to bodies\)$"),
+    Edit("a joint without a name", LEG1_R, '<joint type="hinge" axis="0 0 1"/>',
+         r"line 12: <joint>: give every joint a name \(the pm2e roles refer to it\)$", "MuJoCo takes unnamed joints"),
+    Edit("two bodies of one name", LEG1_ROD, '<body name="leg1_cylinder">',
+         r"line 14: <body name=\"leg1_cylinder\">: a second body named 'leg1_cylinder' \(MuJoCo refuses it too\)$"),
+    Edit("a site named as a body", SITE, SITE + '<site name="base"/>',
+         r"line 42: <site name=\"base\">: a site named as a body \('base'\): pm2e-pin names the URDF links after "
+         r"both, so they must differ$", "MuJoCo names sites and bodies apart"),
+    Edit("an unknown joint type", LEG1_R, '<joint name="leg1_r" type="spiral" axis="0 0 1"/>',
+         r"line 12: <joint name=\"leg1_r\">: type='spiral' is not a MuJoCo joint type \(hinge, slide, ball, free\)$"),
+    Edit("limited not a keyword", LEG1_R, '<joint name="leg1_r" axis="0 0 1" limited="maybe" range="0 1"/>',
+         r"<joint name=\"leg1_r\">: limited='maybe' is not true, false or auto$"),
+    Edit("a range upside down", LEG1_R, '<joint name="leg1_r" axis="0 0 1" limited="true" range="1 0"/>',
+         r"<joint name=\"leg1_r\">: range='1 0': the lower limit must be below the upper \(MuJoCo refuses it too\)$"),
+    Edit("a range without limited, autolimits off", COMPILER,
+         COMPILER + '<compiler autolimits="false"/><default><joint range="0 1"/></default>',
+         r"line 12: <joint name=\"leg1_r\">: a range without limited= while autolimits is false"),
+    Edit("an angle unit", COMPILER, '<compiler angle="grad"/>',
+         r"line 8: <compiler>: angle='grad' is not degree or radian$"),
+    Edit("an euler sequence", COMPILER, '<compiler angle="radian" eulerseq="xyw"/>',
+         r"line 8: <compiler>: eulerseq='xyw' is not three of x y z X Y Z$",
+         "MuJoCo reads eulerseq only where an euler angle uses it"),
+    Edit("free bodies aligned with their inertia", COMPILER, '<compiler angle="radian" alignfree="true"/>',
+         r"line 8: <compiler>: alignfree='true' moves the frames of free bodies to their inertia: not supported",
+         "MuJoCo moves the free bodies' frames"),
+    Edit("a connect to an unknown body", CONNECT1, CONNECT1.replace('body2="platform"', 'body2="plate"'),
+         r"line 49: <connect name=\"leg1\">: body 'plate' is not a body of the model$"),
+    Edit("a connect without its anchor", CONNECT1, CONNECT1.replace(' anchor="0 0 0"', ''),
+         r"line 49: <connect name=\"leg1\">: a connect needs body1= and anchor= \(body2= is the world by default\), or "
+         r"site1= and site2=$"),
+    Edit("a connect of bodies and sites", CONNECT1, CONNECT1.replace('body2="platform"', 'site2="effector"'),
+         r"<connect name=\"leg1\">: give body1= \(body2=, anchor=\) or site1= and site2=, not both"),
+    Edit("a weld of an unknown site", CONNECT1, '<weld name="w" site1="effector" site2="nowhere"/>',
+         r"line 49: <weld name=\"w\">: site 'nowhere' is not a named site of the model$"),
+    Edit("active not a keyword", CONNECT1, CONNECT1.replace("<connect ", '<connect active="no" '),
+         r"line 49: <connect name=\"leg1\">: active='no' is not true or false$"),
+    Edit("a joint equality on the free joint", EQUALITY_END,
+         '    <joint joint1="platform_free" joint2="leg1_r"/>\n' + EQUALITY_END,
+         r"line 52: <joint>: joint1='platform_free' is a free joint: a joint equality couples hinge and slide joints"),
+    Edit("a joint equality on an unknown joint", EQUALITY_END,
+         '    <joint joint1="leg1_r" joint2="nope"/>\n' + EQUALITY_END,
+         r"line 52: <joint>: joint2='nope' is not a joint of the model$"),
+    Edit("a polycoef too long", EQUALITY_END, '    <joint joint1="leg1_r" joint2="leg2_r" polycoef="0 1 0 0 0 0"/>\n'
+         + EQUALITY_END, r"line 52: <joint>: attribute polycoef='0 1 0 0 0 0' needs 1 to 5 numbers$"),
+    Edit("a tendon equality", EQUALITY_END, '    <tendon tendon1="t"/>\n' + EQUALITY_END,
+         r"line 52: <tendon>: an MJCF tendon equality cannot be represented: pm2e-pin reads connect, weld and joint "
+         r"equalities$"),
+    Edit("a fixed tendon on an unknown joint", ACTUATOR, '  <tendon><fixed name="t"><joint joint="nope" coef="1"/>'
+         '</fixed></tendon>\n' + ACTUATOR,
+         r"line 53: <joint>: joint='nope' is not a hinge or slide joint of the model"),
+    Edit("a fixed tendon's joint without coef", ACTUATOR, '  <tendon><fixed name="t"><joint joint="leg1_r"/>'
+         '</fixed></tendon>\n' + ACTUATOR, r"line 53: <joint>: missing attribute 'coef' \(MuJoCo requires it\)$"),
+    Edit("a tendon spring with a dead band", ACTUATOR, '  <tendon><fixed name="t" stiffness="1" springlength="0 1">'
+         '<joint joint="leg1_r" coef="1"/></fixed></tendon>\n' + ACTUATOR,
+         r"line 53: <fixed name=\"t\">: springlength with two values \(a dead band\): cannot be represented$",
+         "MuJoCo's tendon springs have dead bands"),
+    Edit("a spatial tendon with stiffness", ACTUATOR, '  <tendon><spatial name="s" stiffness="10">'
+         '<site site="effector"/><site site="platform_a1"/></spatial></tendon>\n' + ACTUATOR,
+         r"line 53: <spatial name=\"s\">: a spatial tendon with stiffness: not supported", "MuJoCo pulls the sites"),
+    Edit("an actuator on a spatial tendon", ACTUATOR, '  <tendon><spatial name="s"><site site="effector"/>'
+         '<site site="platform_a1"/></spatial></tendon>\n' + ACTUATOR.replace("  <actuator>", '  <actuator><motor '
+                                                                               'name="m" tendon="s"/>'),
+         r"line 54: <motor name=\"m\">: acts on tendon 's', a spatial tendon: not supported$",
+         "MuJoCo pulls the sites"),
+    Edit("an actuator on an unknown tendon", MOTOR, '<motor name="leg1_motor" tendon="t"/>',
+         r"line 54: <motor name=\"leg1_motor\">: acts on tendon 't', which the model does not have$"),
+    Edit("a muscle", MOTOR, '<muscle name="m" joint="leg1_p" lengthrange="0 1"/>',
+         r"line 54: <muscle name=\"m\">: a muscle actuator: not supported", "MuJoCo's muscles act on joints"),
+    Edit("a gain that varies with the length", MOTOR, '<general name="g" joint="leg1_p" gaintype="affine" '
+         'gainprm="1 2 0"/>', r"line 54: <general name=\"g\">: a gain that varies with the length",
+         "MuJoCo takes any gain"),
+    Edit("a servo of negative stiffness", MOTOR, '<general name="g" joint="leg1_p" biastype="affine" biasprm="0 5 0"/>',
+         r"line 54: <general name=\"g\">: biasprm\[1\]=5 > 0: a negative stiffness$", "MuJoCo pushes the joint"),
+    Edit("a keyframe too long", END, '<keyframe><key name="k" qpos="' + " ".join(["0"] * 14) + '"/></keyframe>'
+         '</mujoco>',
+         r"line 58: <key name=\"k\">: qpos has 14 numbers, the model 13 \(MuJoCo refuses it too\)$"),
+    Edit("a keyframe not numeric", END, '<keyframe><key name="k" qpos="0 x"/></keyframe></mujoco>',
+         r"line 58: <key name=\"k\">: attribute qpos='0 x' is not numeric$"),
+    Edit("a zero quaternion in a keyframe", END, '<keyframe><key name="k" qpos="0 0 0 0 0 0 0 0 0.25 0 0 0 0"/>'
+         '</keyframe></mujoco>', r"line 58: <key name=\"k\">: qpos: joint 'platform_free' has a zero quaternion$",
+         "MuJoCo takes it"),
     # ------------------------------------------------------------------ includes
     Edit("a missing include", COMPILER, COMPILER + '<include file="nope.xml"/>',
          r"m\.xml: line 8: <include>: the included file 'nope\.xml' does not exist \(or is not a file\)$"),
@@ -169,11 +261,10 @@ def test_bad_mjcf_is_one_line(edit, tmp_path, capfd):
 
 @pytest.mark.parametrize("edit", [e for e in MJCF_EDITS if e.mujoco is True], ids=lambda e: e.id)
 def test_mujoco_refuses_the_same_mjcf(edit, tmp_path):
-    """MuJoCo's own verdict on each case pm2e refuses as MuJoCo does (on the model without its nested
-    free joint, which MuJoCo does not take; the includes in the same folder)."""
+    """MuJoCo's own verdict on each case pm2e refuses as MuJoCo does (the includes in the same folder)."""
     mujoco = pytest.importorskip("mujoco")
-    path = mjcf_file(tmp_path / "model", edit, MJCF.replace(FREE, ""))
-    mujoco.MjModel.from_xml_string(MJCF.replace(FREE, ""))  # the model itself is valid MuJoCo
+    path = mjcf_file(tmp_path / "model", edit)
+    mujoco.MjModel.from_xml_string(MJCF)  # the model itself is valid MuJoCo
     with pytest.raises(ValueError):
         mujoco.MjModel.from_xml_path(str(path))
 

@@ -45,7 +45,7 @@ def test_the_same_mechanism_in_three_formats_gives_the_same_K(native, form, load
 @pytest.mark.parametrize("form", FORMS)
 def test_the_imports_say_what_was_imported(form):
     mech = formats.load_mechanism(MODELS / FORMS[form])
-    assert mech.source.imported and ("Pinocchio's parser" if form == "MJCF" else "Gepetto") in mech.source.imported[0]
+    assert mech.source.imported and ("as MuJoCo defines it" if form == "MJCF" else "Gepetto") in mech.source.imported[0]
     assert [c.loop.kind for c in mech.chains].count("ball") >= 2
     assert mech.home_pose == "home"
 
@@ -104,8 +104,7 @@ def test_bad_gepetto_yaml_is_one_line(tmp_path, yaml_text, problem):
     assert "robot.yaml" in out.stderr
 
 
-MJCF_BAD = [("<joint joint1=\"leg1_r\" joint2=\"leg2_r\"/>", "an MJCF joint equality cannot be represented"),
-            ("<tendon tendon1=\"t\"/>", "an MJCF tendon equality cannot be represented"),
+MJCF_BAD = [("<tendon tendon1=\"t\"/>", "an MJCF tendon equality cannot be represented"),
             ("<flex flex=\"f\"/>", "an MJCF flex equality cannot be represented")]
 
 
