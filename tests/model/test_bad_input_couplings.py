@@ -1,0 +1,77 @@
+"""Bad input to the pm2e elements of joint couplings, tendon springs and locked joints
+(``<pm2e:coupling>``, ``<pm2e:tendon>``, ``role="locked"``), in Mechanism I: each is one line
+``pm2e: error: FILE: ELEMENT: PROBLEM``, exit status 2; and a model that has them, well written, is
+refused by name until the mechanism analyses them (formats.dispatch.refuse_unanalysed)."""
+from __future__ import annotations
+
+import pytest
+from conftest import MODELS
+from support import Case, assert_one_line
+
+MECH_I = (MODELS / "mechanism_I.urdf").read_text()
+END = "</robot>"
+LEG1_R1 = '<pm2e:joint name="leg1_r1" role="zero_stiffness" seed="-0.22"/>'
+TERM = '<pm2e:term joint="leg1_p" coef="1"/>'
+
+
+def model(tmp_path, old: str, new: str):
+    assert old in MECH_I, old
+    path = tmp_path / "m.urdf"
+    path.write_text(MECH_I.replace(old, new, 1))
+    return path
+
+
+def added(id: str, element: str, line: str) -> Case:
+    return Case("pm2e couplings", id, lambda t: ["info", model(t, END, element + END)], 2, line)
+
+
+CASES = [
+    added("a coupling without joint", '<pm2e:coupling name="c" polycoef="0 1"/>',
+          r'm\.urdf: line \d+: <pm2e:coupling name="c">: missing attribute \'joint\'$'),
+    added("a polycoef of six numbers", '<pm2e:coupling name="c" joint="leg1_r1" to="leg2_r1" polycoef="0 1 0 0 0 0"/>',
+          r"<pm2e:coupling name=\"c\">: attribute polycoef='0 1 0 0 0 0' needs 1 to 5 numbers$"),
+    added("a NaN polycoef", '<pm2e:coupling name="c" joint="leg1_r1" to="leg2_r1" polycoef="0 nan"/>',
+          r"<pm2e:coupling name=\"c\">: attribute polycoef='0 nan' is not finite$"),
+    added("a joint coupled to itself", '<pm2e:coupling name="c" joint="leg1_r1" to="leg1_r1" polycoef="0 1"/>',
+          r"<pm2e:coupling name=\"c\">: joint 'leg1_r1' is coupled to itself$"),
+    added("to_ref without to", '<pm2e:coupling name="c" joint="leg1_r1" polycoef="0" to_ref="1"/>',
+          r"<pm2e:coupling name=\"c\">: to_ref= without to=$"),
+    added("an unknown attribute of a coupling", '<pm2e:coupling name="c" joint="leg1_r1" polycoef="0" gain="1"/>',
+          r"<pm2e:coupling name=\"c\">: unknown attribute 'gain'$"),
+    added("two couplings of one name", '<pm2e:coupling name="c" joint="leg1_r1" polycoef="0"/>'
+          '<pm2e:coupling name="c" joint="leg2_r1" polycoef="0"/>', r"coupling name\(s\) \['c'\] used twice$"),
+    added("a tendon without terms", '<pm2e:tendon name="t" stiffness="10"/>',
+          r"<pm2e:tendon name=\"t\">: a tendon needs at least one <pm2e:term joint=\.\.\. coef=\.\.\.>$"),
+    added("a tendon of negative stiffness", f'<pm2e:tendon name="t" stiffness="-1">{TERM}</pm2e:tendon>',
+          r"<pm2e:tendon name=\"t\">: stiffness=-1 must be positive$"),
+    added("a tendon without stiffness", f'<pm2e:tendon name="t">{TERM}</pm2e:tendon>',
+          r"<pm2e:tendon name=\"t\">: missing attribute 'stiffness'$"),
+    added("a tendon's rest not finite", f'<pm2e:tendon name="t" stiffness="1" rest="inf">{TERM}</pm2e:tendon>',
+          r"<pm2e:tendon name=\"t\">: attribute rest='inf' is not finite$"),
+    added("a term of coef 0", '<pm2e:tendon name="t" stiffness="1"><pm2e:term joint="leg1_p" coef="0"/></pm2e:tendon>',
+          r"<pm2e:term>: coef=0: the joint is not part of the tendon$"),
+    added("a joint twice in a tendon", f'<pm2e:tendon name="t" stiffness="1">{TERM}{TERM}</pm2e:tendon>',
+          r"<pm2e:term>: joint 'leg1_p' is given twice in tendon 't'$"),
+    added("another element in a tendon", '<pm2e:tendon name="t" stiffness="1"><pm2e:joint name="x"/></pm2e:tendon>',
+          r"<pm2e:joint name=\"x\">: inside line \d+: <pm2e:tendon name=\"t\">, which holds only <pm2e:term>$"),
+    added("a term outside a tendon", TERM, r"<pm2e:term>: unknown element <pm2e:term>$"),
+    Case("pm2e couplings", "a locked joint with a stiffness", lambda t: ["info", model(
+        t, LEG1_R1, '<pm2e:joint name="leg1_r1" role="locked" stiffness="10"/>')], 2,
+         r"<pm2e:joint name=\"leg1_r1\">: a locked joint takes no stiffness or rest value$"),
+    # ------------------------------------------------------------------ well written, not analysed yet
+    added("a coupling", '<pm2e:coupling name="c" joint="leg1_r1" to="leg2_r1" polycoef="0 1"/>',
+          r"m\.urdf: line \d+: <pm2e:coupling name=\"c\">: joint coupling 'c': pm2e-pin reads joint couplings, "
+          r"tendon springs and locked joints but does not analyse them yet \(1 in the model\)$"),
+    added("a tendon spring", f'<pm2e:tendon name="t" stiffness="1">{TERM}</pm2e:tendon>',
+          r"<pm2e:tendon name=\"t\">: tendon spring 't': pm2e-pin reads joint couplings, tendon springs and locked "
+          r"joints but does not analyse them yet \(1 in the model\)$"),
+    Case("pm2e couplings", "a locked joint", lambda t: ["stiffness", model(
+        t, LEG1_R1, '<pm2e:joint name="leg1_r1" role="locked" seed="-0.22"/>')], 2,
+         r"<pm2e:joint name=\"leg1_r1\">: locked joint 'leg1_r1': pm2e-pin reads joint couplings, tendon springs "
+         r"and locked joints but does not analyse them yet \(1 in the model\)$"),
+]
+
+
+@pytest.mark.parametrize("case", CASES, ids=lambda c: c.id)
+def test_bad_input_gives_one_line(case, tmp_path, capfd):
+    assert_one_line(case, tmp_path, capfd)
