@@ -212,7 +212,7 @@ def test_a_singular_K_gets_a_warning_naming_its_free_directions():
 
 def test_info_of_an_mjcf_file_says_what_was_imported():
     out = run("info", MODELS / "three_rps.mjcf.xml")
-    assert "imported: MJCF through Pinocchio's parser" in out.stdout and "(ball: leg1__a = leg1__b)" in out.stdout
+    assert "imported: MJCF read as MuJoCo defines it" in out.stdout and "(ball: leg1__a = leg1__b)" in out.stdout
 
 
 def test_export_writes_atomically_and_reports_bad_output(tmp_path):

@@ -50,15 +50,16 @@ def parse_joint_stiffness(text: str) -> dict[str, JointRole]:
 
 
 
-def load_model(args) -> Mechanism:
-    """The mechanism of the command line's model file, in any format (:func:`pm2e_pin.formats.load_mechanism`)."""
+def load_model(args, unanalysed: bool = False) -> Mechanism:
+    """The mechanism of the command line's model file, in any format (:func:`pm2e_pin.formats.load_mechanism`;
+    ``unanalysed``: with couplings and tendon springs the analysis does not take yet, for ``pm2e export``)."""
     from ..formats import load_mechanism
     from ..model.overrides import parse_set
     overrides = parse_joint_stiffness(args.joint_stiffness) if getattr(args, "joint_stiffness", None) else None
     changes = parse_set(args.set) if getattr(args, "set", None) else None
     return load_mechanism(args.model, extension=args.extension, joint_stiffness=overrides,
                           end_effector_link=args.ee_link, ee_directions=getattr(args, "ee_directions", None),
-                          closures=getattr(args, "closures", None), overrides=changes)
+                          closures=getattr(args, "closures", None), overrides=changes, unanalysed=unanalysed)
 
 
 def load_model_design(args):

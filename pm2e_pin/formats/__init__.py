@@ -7,7 +7,7 @@ native file (no intermediate file to edit), and :func:`load_mechanism`, which pi
     formats.load_mechanism("robot.urdf")       # a URDF with pm2e elements (native), or with Drake's
                                                # drake:ball_constraint, or Gepetto's robot.yaml beside it
     formats.load_mechanism("robot.xacro")      # xacro, expanded by the xacro package
-    formats.load_mechanism("model.xml")        # MJCF, through Pinocchio's parser (mjcf.py)
+    formats.load_mechanism("model.xml")        # MJCF, read as MuJoCo defines it (mjcf.py)
     formats.load_mechanism("model.pm2e.xml")   # a <pm2e:extension> sidecar of any of these
 
 What a format lacks (stiffness, roles, the end-effector, poses, declared directions) comes from a

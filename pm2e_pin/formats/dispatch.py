@@ -17,7 +17,8 @@ file is drawn at MuJoCo's qpos0, every joint at its ``ref``).
 The mechanism does not yet analyse joint couplings, tendon springs and locked joints (the
 pm2e elements ``<pm2e:coupling>``, ``<pm2e:tendon>``, ``role="locked"``, which the MJCF importer
 writes): :func:`load_design` refuses a model that has them, by name, rather than analyse another
-mechanism (:func:`refuse_unanalysed`; remove it when the mechanism takes them).
+mechanism (:func:`refuse_unanalysed`; remove it when the mechanism takes them), unless told
+``unanalysed=True`` (``pm2e export``, which only writes them back).
 """
 from __future__ import annotations
 
@@ -52,24 +53,28 @@ XACRO_NS = "http://www.ros.org/wiki/xacro"
 def load_mechanism(path: str | os.PathLike, extension: str | os.PathLike | None = None,
                    joint_stiffness: dict[str, JointRole] | None = None, end_effector_link: str | None = None,
                    ee_directions: str | None = None, closures: str | os.PathLike | None = None,
-                   overrides: list | None = None) -> Mechanism:
+                   overrides: list | None = None, unanalysed: bool = False) -> Mechanism:
     """A :class:`~pm2e_pin.model.mechanism.Mechanism` from a model file of any supported format.
 
     The options are those of the native loader, plus ``closures``: Gepetto's YAML for a URDF
-    (default: ``NAME.yaml`` or ``robot.yaml`` beside ``NAME.urdf``) and ``overrides``: parameters
-    to change, ``[(NAME or pattern, value), ...]`` (:mod:`pm2e_pin.model.overrides`, ``--set``).
+    (default: ``NAME.yaml`` or ``robot.yaml`` beside ``NAME.urdf``), ``overrides``: parameters
+    to change, ``[(NAME or pattern, value), ...]`` (:mod:`pm2e_pin.model.overrides`, ``--set``), and
+    ``unanalysed``: take couplings and tendon springs the analysis does not take yet (``pm2e export``
+    writes them back; module docstring).
     """
-    design = load_design(path, extension, joint_stiffness, end_effector_link, ee_directions, closures)
+    design = load_design(path, extension, joint_stiffness, end_effector_link, ee_directions, closures, unanalysed)
     return design.mechanism(design.resolve(overrides) if overrides else None)
 
 
 def load_design(path: str | os.PathLike, extension: str | os.PathLike | None = None,
                 joint_stiffness: dict[str, JointRole] | None = None, end_effector_link: str | None = None,
-                ee_directions: str | None = None, closures: str | os.PathLike | None = None) -> Design:
+                ee_directions: str | None = None, closures: str | os.PathLike | None = None,
+                unanalysed: bool = False) -> Design:
     """The model of a file of any supported format as a :class:`~pm2e_pin.model.overrides.Design`:
     the mechanism it builds, with any of its parameters changed (``--set``, a sweep's designs)."""
     source = read_any_source(path, extension, closures, end_effector_link)
-    refuse_unanalysed(source)
+    if not unanalysed:
+        refuse_unanalysed(source)
     return Design(source, joint_stiffness, None if source.imported else end_effector_link, ee_directions)
 
 

@@ -370,3 +370,14 @@ def test_a_model_with_couplings_is_refused_by_name_until_the_mechanism_analyses_
     with pytest.raises(ModelError, match=r"gripper_2f85\.xml: line \d+: <joint>: joint coupling 'joint1': pm2e-pin "
                        r"reads joint couplings, tendon springs and locked joints but does not analyse them yet"):
         formats.load_mechanism(HERE / "gripper_2f85.xml")
+
+
+def test_missing_meshes_and_textures_are_no_error(tmp_path):
+    """The analysis never opens an asset: a model whose mesh files are not there imports, with a note."""
+    text = (HERE / "gripper_2f85.xml").read_text().replace(
+        "  <worldbody>", '  <asset><mesh name="palm" file="assets/palm.stl"/><texture name="t" type="2d" '
+        'file="assets/t.png"/></asset>\n  <worldbody>', 1).replace(
+        '<geom size="0.02"/>', '<geom type="mesh" mesh="palm"/>', 1)
+    (tmp_path / "g.xml").write_text(text)
+    root, ext, notes = read_mjcf(str(tmp_path / "g.xml"), False, None)
+    assert len(ext.loops) == 2 and any("<asset> (meshes, textures and materials)" in n for n in notes)

@@ -75,3 +75,25 @@ CASES = [
 @pytest.mark.parametrize("case", CASES, ids=lambda c: c.id)
 def test_bad_input_gives_one_line(case, tmp_path, capfd):
     assert_one_line(case, tmp_path, capfd)
+
+
+def test_export_writes_couplings_and_tendon_springs_back(tmp_path):
+    """pm2e export (which does not analyse) takes them and writes the same elements; exporting the export
+    changes nothing."""
+    from support import run
+
+    from pm2e_pin.model.file_format import read_extension, read_xml
+    elements = ('<pm2e:coupling name="c" joint="leg1_r1" to="leg2_r1" polycoef="0.1 2 -0.5" joint_ref="0.3" '
+                f'to_ref="-0.2"/><pm2e:tendon name="t" stiffness="12.5" rest="0.02">{TERM}'
+                '<pm2e:term joint="leg2_p" coef="-0.5"/></pm2e:tendon><pm2e:tendon name="servo" stiffness="3">'
+                f'{TERM}</pm2e:tendon>')
+    source = model(tmp_path, END, elements + END)
+    run("export", source, "-o", tmp_path / "out.urdf")
+    run("export", tmp_path / "out.urdf", "-o", tmp_path / "again.urdf")
+
+    def read(path):
+        ext = read_extension(read_xml(path).getroot(), str(path))
+        return [(c.name, c.joint, c.to, c.polycoef, c.joint_ref, c.to_ref) for c in ext.couplings], \
+            [(t.name, t.terms, t.stiffness, t.rest) for t in ext.tendons]
+    assert read(tmp_path / "out.urdf") == read(source) == read(tmp_path / "again.urdf")
+    assert read(source)[0] == [("c", "leg1_r1", "leg2_r1", (0.1, 2.0, -0.5), 0.3, -0.2)]
