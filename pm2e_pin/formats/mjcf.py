@@ -46,8 +46,7 @@ from ..model.file_format import Coupling, EndEffector, Extension, JointRole, Loo
 from .mjcf_actuators import read_actuators, read_tendons, section_elements
 from .mjcf_compiler import Defaults, numbers, quaternion_rotation, read_compiler
 from .mjcf_schema import check_mjcf, resolve_includes, where
-from .mjcf_tree import WORLD, MjTree, read_tree, write_urdf
-from .tree import add_frame
+from .mjcf_tree import WORLD, MjTree, fixed_frame, read_tree, write_urdf
 
 DEFAULT_SITE = "effector"
 #: MuJoCo's equalities this importer reads; the others are refused by name
@@ -78,7 +77,7 @@ def read_mjcf(path: str, planar: bool, ee_link: str | None) -> tuple[etree._Elem
     tree = read_tree(doc, read_compiler(doc, path), defaults, path)
     equalities, notes = read_equalities(doc, tree, defaults, path)
     floating = held_free_joints(tree, equalities)
-    root = write_urdf(tree, floating, doc.get("model", Path(path).stem))
+    root = write_urdf(tree, floating, doc.get("model", Path(path).stem), path)
     loops = []
     for eq in equalities:
         if eq.kind != "joint":
@@ -209,8 +208,8 @@ def closure(root: etree._Element, tree: MjTree, eq: Equality, planar: bool, path
             on_a, on_b = pin.SE3(np.eye(3), anchor), pin.SE3(np.eye(3), X2.actInv(X1.act(anchor)))
         else:
             on_a, on_b = _weld_frames(eq.el, X1, X2, path)
-        a = add_frame(root, eq.first, f"{eq.name}__a", on_a)
-        b = add_frame(root, eq.second, f"{eq.name}__b", on_b)
+        a = fixed_frame(root, eq.first, f"{eq.name}__a", on_a, path, eq.el)
+        b = fixed_frame(root, eq.second, f"{eq.name}__b", on_b, path, eq.el)
         Ma, Mb = X1 * on_a, X2 * on_b
     gap = float(np.linalg.norm(Ma.translation - Mb.translation))
     turn = float(np.linalg.norm(pin.log3(Ma.rotation.T @ Mb.rotation))) if eq.kind == "weld" else 0.0

@@ -134,7 +134,7 @@ def ball_angles(R) -> tuple[float, float, float]:
 
 
 def read_tree(doc: etree._Element, compiler: Compiler, defaults: Defaults, path: str) -> MjTree:
-    """The bodies, joints and sites of ``<worldbody>`` (module docstring)."""
+    """The bodies, joints and sites of ``<worldbody>`` (or of several, in their order; module docstring)."""
     worldbody = doc.find("worldbody")
     bodies = {WORLD: MjBody(WORLD, None, pin.SE3.Identity(), worldbody if worldbody is not None else doc)}
     joints, sites = {}, {}
@@ -164,8 +164,8 @@ def read_tree(doc: etree._Element, compiler: Compiler, defaults: Defaults, path:
                                      "too)")
                 sites[el.get("name")] = (body.name, frame * _site_pose(el, compiler, defaults, path), el)
                 body.sites.append((el.get("name"),) + sites[el.get("name")][1:])
-    if worldbody is not None:
-        visit(worldbody, bodies[WORLD], pin.SE3.Identity())
+    for part in doc.findall("worldbody"):  # several (an include's) add up
+        visit(part, bodies[WORLD], pin.SE3.Identity())
     _check_joints(bodies, path)
     for site, (_, _, el) in sites.items():
         if site in bodies:
@@ -254,7 +254,7 @@ def _check_joints(bodies: dict, path: str) -> None:
             raise ModelError(path, where(b.el), "a rotation after a ball joint in one body (MuJoCo refuses it too)")
 
 
-def write_urdf(tree: MjTree, floating: set[str], name: str) -> etree._Element:
+def write_urdf(tree: MjTree, floating: set[str], name: str, path: str) -> etree._Element:
     """The URDF tree of ``tree`` (module docstring); free joints named in ``floating`` become
     floating joints, the others fixed ones."""
     root = etree.Element("robot", name=name)
@@ -268,9 +268,17 @@ def write_urdf(tree: MjTree, floating: set[str], name: str) -> etree._Element:
             add_joint(root, free[0].name, kind, body.parent, body.name, body.local)
         elif body.name != WORLD:
             _write_joints(root, body)
-        for site, M, _ in body.sites:
-            add_frame(root, body.name, site, M)
+        for site, M, el in body.sites:
+            fixed_frame(root, body.name, site, M, path, el)
     return root
+
+
+def fixed_frame(root: etree._Element, parent: str, name: str, M: pin.SE3, path: str, el: etree._Element) -> str:
+    """:func:`~.tree.add_frame`, a name the tree has already being an error naming ``el``."""
+    if any(link.get("name") == name for link in root.findall("link")):
+        raise ModelError(path, where(el), f"the URDF link '{name}' the importer makes for it exists already (a body, a "
+                         "site or a joint's link of that name): rename one")
+    return add_frame(root, parent, name, M)
 
 
 def _write_joints(root: etree._Element, body: MjBody) -> None:

@@ -146,6 +146,9 @@ MJCF_EDITS = [
     Edit("a site named as a body", SITE, SITE + '<site name="base"/>',
          r"line 42: <site name=\"base\">: a site named as a body \('base'\): pm2e-pin names the URDF links after "
          r"both, so they must differ$", "MuJoCo names sites and bodies apart"),
+    Edit("a site named as the importer's frame of an equality", SITE, SITE + '<site name="leg1__a"/>',
+         r"line 49: <connect name=\"leg1\">: the URDF link 'leg1__a' the importer makes for it exists already",
+         "MuJoCo names no frames"),
     Edit("an unknown joint type", LEG1_R, '<joint name="leg1_r" type="spiral" axis="0 0 1"/>',
          r"line 12: <joint name=\"leg1_r\">: type='spiral' is not a MuJoCo joint type \(hinge, slide, ball, free\)$"),
     Edit("limited not a keyword", LEG1_R, '<joint name="leg1_r" axis="0 0 1" limited="maybe" range="0 1"/>',

@@ -381,3 +381,17 @@ def test_missing_meshes_and_textures_are_no_error(tmp_path):
     (tmp_path / "g.xml").write_text(text)
     root, ext, notes = read_mjcf(str(tmp_path / "g.xml"), False, None)
     assert len(ext.loops) == 2 and any("<asset> (meshes, textures and materials)" in n for n in notes)
+
+
+def test_an_included_worldbody_adds_its_bodies_where_mujoco_does(tmp_path):
+    (tmp_path / "arm.xml").write_text('<mujoco><worldbody><body name="second" pos="0 0.3 0" euler="0 30 0">'
+                                      '<joint name="s1" axis="1 0 0" ref="20"/><geom size="0.01"/>'
+                                      '<site name="tip" pos="0.1 0 0"/></body></worldbody></mujoco>')
+    (tmp_path / "m.xml").write_text('<mujoco><worldbody><body name="first" pos="0.1 0 0"><joint name="f1"/>'
+                                    '<geom size="0.01"/></body></worldbody><include file="arm.xml"/></mujoco>')
+    m = Imported(tmp_path / "m.xml")
+    assert list(m.tree.bodies) == ["world", "first", "second"]
+    rng = np.random.default_rng(4)
+    for qpos in [m.mj.qpos0] + [m.random_qpos(rng) for _ in range(5)]:
+        m.place(qpos)
+        assert_same_placements(m)
