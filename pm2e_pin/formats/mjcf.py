@@ -45,13 +45,12 @@ from ..errors import ModelError
 from ..model.file_format import Coupling, EndEffector, Extension, JointRole, Loop, NamedPose, TendonSpring, read_xml
 from .mjcf_actuators import read_actuators, read_tendons, section_elements
 from .mjcf_compiler import Defaults, numbers, quaternion_rotation, read_compiler
-from .mjcf_schema import check_mjcf, resolve_includes, where
+from .mjcf_schema import TINY, check_mjcf, resolve_includes, where
 from .mjcf_tree import WORLD, MjTree, fixed_frame, read_tree, write_urdf
 
 DEFAULT_SITE = "effector"
 #: MuJoCo's equalities this importer reads; the others are refused by name
 EQUALITIES = ("connect", "weld", "joint")
-TINY = 1e-15  # MuJoCo's mjMINVAL
 #: a closure whose frames are further apart than this at qpos0 is said to be open there (m, rad)
 OPEN = 1e-9
 
