@@ -48,18 +48,29 @@ def parse_joint_stiffness(text: str) -> dict[str, JointRole]:
     return roles
 
 
+def joint_roles(args) -> dict[str, JointRole] | None:
+    """The roles the command line gives: ``--joint-stiffness`` (actuated) and ``--lock NAMES`` (locked:
+    held rigid, a locked motor or a brake)."""
+    roles = parse_joint_stiffness(args.joint_stiffness) if getattr(args, "joint_stiffness", None) else {}
+    for name in filter(None, (s.strip() for s in (getattr(args, "lock", None) or "").split(","))):
+        if name in roles:
+            what = "--lock" if roles[name].where == "--lock" else "--joint-stiffness"
+            raise Pm2eError(None, "--lock", f"joint '{name}' is also given by {what}")
+        roles[name] = JointRole(name, "locked", None, None, None, "--lock")
+    return roles or None
 
 
-def load_model(args, unanalysed: bool = False) -> Mechanism:
-    """The mechanism of the command line's model file, in any format (:func:`pm2e_pin.formats.load_mechanism`;
-    ``unanalysed``: with couplings and tendon springs the analysis does not take yet, for ``pm2e export``)."""
+
+
+def load_model(args) -> Mechanism:
+    """The mechanism of the command line's model file, in any format (:func:`pm2e_pin.formats.load_mechanism`)."""
     from ..formats import load_mechanism
     from ..model.overrides import parse_set
-    overrides = parse_joint_stiffness(args.joint_stiffness) if getattr(args, "joint_stiffness", None) else None
+    overrides = joint_roles(args)
     changes = parse_set(args.set) if getattr(args, "set", None) else None
     return load_mechanism(args.model, extension=args.extension, joint_stiffness=overrides,
                           end_effector_link=args.ee_link, ee_directions=getattr(args, "ee_directions", None),
-                          closures=getattr(args, "closures", None), overrides=changes, unanalysed=unanalysed)
+                          closures=getattr(args, "closures", None), overrides=changes)
 
 
 def load_model_design(args):
@@ -67,7 +78,7 @@ def load_model_design(args):
     the ``--set`` changes it starts from (resolved names -> values)."""
     from ..formats import load_design
     from ..model.overrides import parse_set
-    roles = parse_joint_stiffness(args.joint_stiffness) if getattr(args, "joint_stiffness", None) else None
+    roles = joint_roles(args)
     design = load_design(args.model, extension=args.extension, joint_stiffness=roles, end_effector_link=args.ee_link,
                          ee_directions=getattr(args, "ee_directions", None), closures=getattr(args, "closures", None))
     return design, design.resolve(parse_set(args.set)) if getattr(args, "set", None) else {}
@@ -185,8 +196,10 @@ def model_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--joint-stiffness", metavar="SPEC",
                    help="NAME=K[@REST],... actuated joint stiffness (N/m or N m/rad); NAME '*' = every "
                         "chain joint without a role; without @REST the joint holds its current position")
+    p.add_argument("--lock", metavar="NAMES", help="JOINT,... joints held rigid (a locked motor, a brake; "
+                   "role=\"locked\"): at their value in the pose (--joints) or the file")
     p.add_argument("--ee-link", metavar="LINK", help="end-effector link (an MJCF site or body), for a model that "
-                   "declares none")
+                   "declares none; two, LINK1,LINK2, make a PM2E (a gripper's two pads)")
     p.add_argument("--ee-directions", metavar="DIRS", help="the directions the end-effector has: 'translations', "
                    "'rotations' or axes ('x y', 'rz x y'); K, the wrench and deflections are then on these, the "
                    "others constrained (as <pm2e:end_effector directions=...>)")

@@ -82,7 +82,7 @@ def export_text(mech: Mechanism) -> str:
 
 
 def run(args) -> int:
-    mech = load_model(args, unanalysed=True)  # it writes the couplings and tendon springs back
+    mech = load_model(args)
     check_output_paths(args, mech)
     write_atomic(args.output, export_text(mech), "URDF")
     print(f"wrote {args.output} (the pm2e URDF form of {mech.files})")

@@ -5,11 +5,13 @@ import numpy as np
 
 from ..errors import Pm2eError, printable
 from ..kinematics.assembly import home_configuration
-from ..kinematics.jacobians import chain_screws, mobility
+from ..kinematics.jacobians import chain_screws
+from ..labelled import ee_axes
 from ..model.elements import flexure_stiffness
 from ..model.graph import pm2e_graph
 from ..model.mechanism import Mechanism
 from ..statics.pm2e_jacobian import pm2e_axes
+from ..statics.mobility import mobility
 from ..statics.redundant import is_redundant_arm
 from ..statics.subspace import check_directions
 from .common import load_model, model_args, vector_text
@@ -45,23 +47,11 @@ def info_text(mech: Mechanism) -> str:
         for el in mech.elements_of(c):
             lines.append(f"    structural: {el.name} ({_element_text(el)})")
     lines.append("loops: " + (", ".join(f"{lp.name} ({lp.kind})" for lp in mech.loops) or "none"))
-    if mech.is_pm2e:
+    if not mech.has_legs:
+        lines += _tree_text(mech)
+    elif mech.is_pm2e:
         lines += _pm2e_text(mech)
-    try:
-        cfg = home_configuration(mech)
-        mob = mobility(mech, cfg)
-        over = (f", overconstrained: {mob.constraints} wrenches of constraint, {mob.redundant} redundant"
-                if mob.overconstrained else ", not overconstrained")
-        lines.append(f"mobility: {mob.dof} (at pose '{cfg.pose_name}'{over})")
-        if mech.directions:
-            check_directions(mech, cfg)
-        if is_redundant_arm(mech):
-            lines.append(f"redundant serial arm: C = {mech.chains[0].connectivity} joints for a {mech.dim}-dimensional "
-                         "analysis; K by the compliance route, C = J K_q^-1 J^T (statics/redundant.py)")
-        else:
-            lines += _pm2e_motions_text(mech, mob) if mech.is_pm2e else _screws_text(mech, cfg)
-    except Pm2eError as exc:
-        lines.append(f"mobility: not computed ({exc})")
+    lines += _mobility_text(mech)
     lines.append("named poses:")
     for p in mech.poses.values():
         coords = "; ".join(f"{ee}: " + ",".join(f"{k}={v:.6g}" for k, v in _pose_coords(xyz, rpy, mech.planar).items())
@@ -71,9 +61,53 @@ def info_text(mech: Mechanism) -> str:
     return "\n".join(lines)
 
 
-def _pm2e_motions_text(mech: Mechanism, mob) -> list[str]:
+def _mobility_text(mech: Mechanism) -> list[str]:
+    """One mobility line (at the home pose), then the screws or the end-effectors' motions; what cannot
+    be computed is said once, on its own line."""
+    try:
+        cfg = home_configuration(mech)
+        mob = mobility(mech, cfg)
+    except Pm2eError as exc:
+        return [f"mobility: not computed ({exc})"]
+    over = (f", overconstrained: {mob.constraints} closure equations, {mob.redundant} redundant"
+            if mob.overconstrained else ", not overconstrained")
+    lines = [f"mobility: {mob.dof} (at pose '{cfg.pose_name}'{over})"]
+    try:
+        if mech.directions:
+            check_directions(mech, cfg)
+        if not mech.has_legs:
+            lines += _motions_text(mech, mob)
+        elif is_redundant_arm(mech):
+            lines.append(f"redundant serial arm: C = {mech.chains[0].connectivity} joints for a {mech.dim}-dimensional "
+                         "analysis; K by the compliance route, C = J K_q^-1 J^T (statics/redundant.py)")
+        else:
+            lines += _motions_text(mech, mob) if mech.is_pm2e else _screws_text(mech, cfg)
+    except Pm2eError as exc:
+        lines.append(f"screws: not computed ({exc})")
+    return lines
+
+
+def _tree_text(mech: Mechanism) -> list[str]:
+    """A mechanism that is not the thesis's legs: its joints, closures, couplings and tendon springs."""
+    lines = [f"topology: a kinematic tree with closures, not legs from body to body ({mech.legs_problem}); "
+             "loading none and exact analyse it, thesis does not", "joints:"]
+    for j in mech.joints:
+        lines.append(f"  {j.name:<26} {j.kind:<9} {_role_text(j) if j.role is not None else 'carries nothing'}")
+    lines.append("closures: " + (", ".join(f"{c.name} ({c.kind})" for c in mech.closures) or "none"))
+    for c in mech.couplings:
+        poly = " + ".join(f"{v:g} d^{k}" for k, v in enumerate(c.polycoef) if v)
+        lines.append(f"coupling {c.name}: {c.joint} = {c.joint_ref:g} + {poly or '0'}"
+                     + (f", d = {c.to} - {c.to_ref:g}" if c.to is not None else ""))
+    for t in mech.tendons:
+        terms = " + ".join(f"{coef:g} {j}" for j, coef in t.terms)
+        rest = f"rest {t.rest:g}" if t.rest is not None else "rest = its length at the pose"
+        lines.append(f"tendon spring {t.name}: k = {t.stiffness:g} on {terms}, {rest}")
+    return lines
+
+
+def _motions_text(mech: Mechanism, mob) -> list[str]:
     """The end-effector motions a PM2E permits: a basis of twists of both, at the world origin."""
-    axes = pm2e_axes(mech, pm2e_graph(mech))
+    axes = pm2e_axes(mech, pm2e_graph(mech)) if mech.has_legs else ee_axes(mech.planar, len(mech.end_effectors))
     lines = ["  permitted end-effector twists (a basis, pivots = 1; at the world origin, rad/s and m/s):",
              "    " + " ".join(f"{a:>7}" for a in axes)]
     for t in _echelon(mob.twists.T):
@@ -159,8 +193,8 @@ def _pose_coords(xyz, rpy, planar):
 
 def _role_text(j) -> str:
     r = j.role
-    if r.role == "zero_stiffness":
-        return "zero_stiffness"
+    if r.role in ("zero_stiffness", "locked"):
+        return r.role
     unit = "N m/rad" if j.kind == "revolute" else "N/m"
     runit = "rad" if j.kind == "revolute" else "m"
     rest = f"rest {r.rest:g} {runit}" if r.rest is not None else "rest = current position"

@@ -14,11 +14,9 @@ leg a weld to it (:func:`~pm2e_pin.formats.tree.cut_body`). Without named poses,
 home pose is the end-effector placement as drawn (all joints zero, or at their seeds: an MJCF
 file is drawn at MuJoCo's qpos0, every joint at its ``ref``).
 
-The mechanism does not yet analyse joint couplings, tendon springs and locked joints (the
-pm2e elements ``<pm2e:coupling>``, ``<pm2e:tendon>``, ``role="locked"``, which the MJCF importer
-writes): :func:`load_design` refuses a model that has them, by name, rather than analyse another
-mechanism (:func:`refuse_unanalysed`; remove it when the mechanism takes them), unless told
-``unanalysed=True`` (``pm2e export``, which only writes them back).
+Joint couplings, tendon springs and locked joints (the pm2e elements ``<pm2e:coupling>``,
+``<pm2e:tendon>``, ``role="locked"``, which the MJCF importer writes) are the elastic model's
+(:mod:`pm2e_pin.statics.elastic`); the thesis's leg analysis refuses them by name.
 """
 from __future__ import annotations
 
@@ -31,7 +29,6 @@ from lxml import etree
 
 from ..errors import ModelError
 from ..model.file_format import (
-    EndEffector,
     Extension,
     JointRole,
     ModelSource,
@@ -42,7 +39,7 @@ from ..model.file_format import (
     read_xml,
     resolve_package_uri,
 )
-from ..model.mechanism import Mechanism
+from ..model.mechanism import Mechanism, end_effectors_named
 from ..model.overrides import Design
 from .tree import cut_body, link_placement, make_source, placements_at_zero, rigid_body_of
 
@@ -53,42 +50,24 @@ XACRO_NS = "http://www.ros.org/wiki/xacro"
 def load_mechanism(path: str | os.PathLike, extension: str | os.PathLike | None = None,
                    joint_stiffness: dict[str, JointRole] | None = None, end_effector_link: str | None = None,
                    ee_directions: str | None = None, closures: str | os.PathLike | None = None,
-                   overrides: list | None = None, unanalysed: bool = False) -> Mechanism:
+                   overrides: list | None = None) -> Mechanism:
     """A :class:`~pm2e_pin.model.mechanism.Mechanism` from a model file of any supported format.
 
     The options are those of the native loader, plus ``closures``: Gepetto's YAML for a URDF
     (default: ``NAME.yaml`` or ``robot.yaml`` beside ``NAME.urdf``), ``overrides``: parameters
-    to change, ``[(NAME or pattern, value), ...]`` (:mod:`pm2e_pin.model.overrides`, ``--set``), and
-    ``unanalysed``: take couplings and tendon springs the analysis does not take yet (``pm2e export``
-    writes them back; module docstring).
+    to change, ``[(NAME or pattern, value), ...]`` (:mod:`pm2e_pin.model.overrides`, ``--set``).
     """
-    design = load_design(path, extension, joint_stiffness, end_effector_link, ee_directions, closures, unanalysed)
+    design = load_design(path, extension, joint_stiffness, end_effector_link, ee_directions, closures)
     return design.mechanism(design.resolve(overrides) if overrides else None)
 
 
 def load_design(path: str | os.PathLike, extension: str | os.PathLike | None = None,
                 joint_stiffness: dict[str, JointRole] | None = None, end_effector_link: str | None = None,
-                ee_directions: str | None = None, closures: str | os.PathLike | None = None,
-                unanalysed: bool = False) -> Design:
+                ee_directions: str | None = None, closures: str | os.PathLike | None = None) -> Design:
     """The model of a file of any supported format as a :class:`~pm2e_pin.model.overrides.Design`:
     the mechanism it builds, with any of its parameters changed (``--set``, a sweep's designs)."""
     source = read_any_source(path, extension, closures, end_effector_link)
-    if not unanalysed:
-        refuse_unanalysed(source)
     return Design(source, joint_stiffness, None if source.imported else end_effector_link, ee_directions)
-
-
-def refuse_unanalysed(source: ModelSource) -> None:
-    """A model with couplings, tendon springs or locked joints is refused, naming the first: the
-    mechanism would leave them out (module docstring)."""
-    ext = source.extension
-    what = [(c.where, f"joint coupling '{c.name}'") for c in ext.couplings]
-    what += [(t.where, f"tendon spring '{t.name}'") for t in ext.tendons]
-    what += [(r.where, f"locked joint '{r.name}'") for r in ext.joints.values() if r.role == "locked"]
-    if what:
-        where, name = what[0]
-        raise ModelError(source.files[0], where, f"{name}: pm2e-pin reads joint couplings, tendon springs and "
-                         f"locked joints but does not analyse them yet ({len(what)} in the model)")
 
 
 def read_any_source(path: str | os.PathLike, extension: str | os.PathLike | None = None,
@@ -122,7 +101,7 @@ def read_any_source(path: str | os.PathLike, extension: str | os.PathLike | None
     if end_effector_link is not None:
         if ext.end_effectors and sidecar is not None and extra.end_effectors:
             raise ModelError(ext_file, extra.end_effectors[0].where, "the sidecar already declares the end-effector")
-        ext = replace(ext, end_effectors=(EndEffector(end_effector_link, end_effector_link, where="--ee-link"),))
+        ext = replace(ext, end_effectors=end_effectors_named(end_effector_link))
     root, ext, cut_notes = _end_effector_bodies(root, ext, target)
     return make_source(root, target, ext, tuple(files), tuple(notes + cut_notes))
 

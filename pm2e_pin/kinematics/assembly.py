@@ -42,6 +42,7 @@ class Configuration:
     residual_rotation: float  # largest loop-closure rotation error, rad
     pose_name: str | None = None
     data: pin.Data = field(default=None, repr=False)
+    posed_joints: tuple = ()  # the joints a pose by joint values gave (their servos' set points)
 
     @property
     def label(self) -> str:
@@ -169,7 +170,29 @@ def _residual_and_jacobian(mech, data, q, closures, targets, unknown):
         J[3:] = pin.Jlog3(R) @ R.T @ J[3:]  # d log3(R1 R2^T) = Jlog3(R) R^T (w1 - R w2)
         rows_r.append(e[list(cl.rows)])
         rows_J.append(J[list(cl.rows)][:, unknown])
+    if mech.couplings:
+        g, G = coupling_equations(mech, q)
+        rows_r.append(g)
+        rows_J.append(G[:, unknown])
+    if not rows_r:
+        return np.zeros(0), np.zeros((0, len(unknown))), errs
     return np.concatenate(rows_r), np.vstack(rows_J), errs
+
+
+def coupling_equations(mech: Mechanism, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The joint couplings' equations g = q_joint - poly(q_to - to_ref) - joint_ref (MuJoCo's joint
+    equality) and their Jacobian over the velocities (couplings x nv)."""
+    model = mech.model
+    g, G = np.zeros(len(mech.couplings)), np.zeros((len(mech.couplings), model.nv))
+    for i, c in enumerate(mech.couplings):
+        a = mech.joint(c.joint)
+        g[i] = q[a.idx_q] - c.value(float(q[mech.joint(c.to).idx_q])) if c.to is not None else q[a.idx_q] - c.value(0.0)
+        G[i, a.idx_v] = 1.0
+        if c.to is not None:
+            b = mech.joint(c.to)
+            d = float(q[b.idx_q]) - c.to_ref
+            G[i, b.idx_v] -= sum(k * coef * d ** (k - 1) for k, coef in enumerate(c.polycoef) if k > 0)
+    return g, G
 
 
 def _set_ee(mech: Mechanism, q: np.ndarray, targets: dict) -> None:
@@ -374,7 +397,8 @@ def _forward(mech: Mechanism, pose: Pose, q: np.ndarray, steps: int, reference: 
         if res > POSITION_TOL:
             break
     targets = {n: M for n, M in _ee_placements_from_q(mech, q).items()}
-    return _finish(mech, Pose(targets, pose.name, pose.joints), q, targets, closures, res, reference)
+    cfg = _finish(mech, Pose(targets, pose.name, pose.joints), q, targets, closures, res, reference)
+    return replace(cfg, posed_joints=tuple(pose.joints))
 
 
 def _joint_steps(mech: Mechanism, q: np.ndarray, joints: dict) -> int:
@@ -507,6 +531,12 @@ def _finish(mech, pose, q, targets, closures, res, reference) -> Configuration:
         worst = max(zip(closures, errs), key=lambda ce: np.abs(ce[1][list(ce[0].rows)]).max())
         raise PoseError(mech.files, pose.label, f"unreachable: loop '{worst[0].name}' cannot close "
                         f"({_residual_text(*worst)})")
+    if mech.couplings:
+        g = np.abs(coupling_equations(mech, q)[0])
+        if not g.max() <= POSITION_TOL:
+            c = mech.couplings[int(np.nanargmax(g))]
+            raise PoseError(mech.files, pose.label, f"unreachable: joint coupling '{c.name}' "
+                            f"({c.joint} = poly({c.to})) cannot hold: off by {g.max():.3g}")
     if pos > POSITION_TOL or rot > ROTATION_TOL:
         cl, e = max(zip(closures, errs), key=lambda ce: np.abs(ce[1]).max())
         raise ModelError(mech.files, f"loop '{cl.name}'",

@@ -82,6 +82,16 @@ class Mechanism:
     def dim(self) -> int:
         return 3 if self.planar else 6
 
+    @property
+    def couplings(self) -> tuple:
+        """The joint couplings (:class:`~pm2e_pin.model.file_format.Coupling`): q_joint = poly(q_to)."""
+        return self.source.extension.couplings
+
+    @property
+    def tendons(self) -> tuple:
+        """The springs on fixed tendons (:class:`~pm2e_pin.model.file_format.TendonSpring`)."""
+        return self.source.extension.tendons
+
     def elements_of(self, chain: Chain) -> tuple:
         return tuple(e for e in self.elements if e.chain == chain.name)
 
@@ -207,6 +217,9 @@ def mechanism_from_source(source: ModelSource, joint_stiffness: dict[str, JointR
         chains, legs_problem = find_chains(model, ext, bodies, files, joint_stiffness), None
     except TopologyError as exc:
         chains, legs_problem = [], exc.problem
+    if legs_problem is None:
+        legs_problem = _beyond_legs(ext, joints)
+        chains = [] if legs_problem else chains
     if legs_problem is not None and (ext.structural_elements or ext.restrictions):
         what = (ext.structural_elements or ext.restrictions)[0]
         raise ModelError(files, what.where, f"structural elements and twists of restriction sit on legs, and this "
@@ -225,6 +238,19 @@ def mechanism_from_source(source: ModelSource, joint_stiffness: dict[str, JointR
     directions = _directions(ext, ee_directions, files)
     return Mechanism(replace(source, extension=ext), model, bodies, tuple(chains), ee, elements, restrictions,
                      directions, tuple(joints), closures, legs_problem)
+
+
+def _beyond_legs(ext, joints) -> str | None:
+    """What the thesis's leg analysis leaves out though the tree has legs: joint couplings, tendon
+    springs and locked joints tie or hold joints (the elastic model takes them), or None."""
+    if ext.couplings:
+        return f"its joints are coupled (coupling '{ext.couplings[0].name}')"
+    if ext.tendons:
+        return f"a tendon spring ties its joints ('{ext.tendons[0].name}')"
+    locked = [j.name for j in joints if j.role is not None and j.role.role == "locked"]
+    if locked:
+        return f"joint '{locked[0]}' is locked"
+    return None
 
 
 def _directions(ext, override: str | None, files: str) -> dict:
@@ -293,8 +319,15 @@ def _with_end_effector(source: ModelSource, link: str) -> ModelSource:
     if ext.end_effectors:
         raise ModelError(" + ".join(source.files), ext.end_effectors[0].where,
                          "the model already declares its end-effector(s)")
-    ee = EndEffector(link, link, where="--ee-link")
-    return replace(source, extension=replace(ext, end_effectors=(ee,)))
+    return replace(source, extension=replace(ext, end_effectors=end_effectors_named(link)))
+
+
+def end_effectors_named(links: str) -> tuple:
+    """The end-effectors ``--ee-link`` names: ``LINK`` or ``LINK1,LINK2`` (a PM2E), each named after its link."""
+    names = [s.strip() for s in links.split(",")]
+    if not all(names) or len(set(names)) != len(names) or len(names) > 2:
+        raise ModelError(None, "--ee-link", f"'{links}': give one link, or two different links (a PM2E)")
+    return tuple(EndEffector(n, n, where="--ee-link") for n in names)
 
 
 def wrap_angle(value: float, lower: float = -np.pi, upper: float = np.pi, center: float = 0.0) -> float:

@@ -6,7 +6,9 @@ no finite K, but a finite compliance C: the twists its reference point takes (wo
 m) per wrench added on it there (N m and N). C is taken at the elastic model's equilibrium with the
 end-effectors free, each held by the wrench that keeps it at the pose (so that a preloaded mechanism
 stays where it is, as a dead load at the reference point, which is K's convention): where K is
-finite, C = K^-1 (tests/statics/test_compliance.py); its rank is the end-effectors' mobility.
+finite, C = K^-1 (tests/statics/test_compliance.py); its rank is the end-effectors' mobility. A
+configuration posed by joint values (``--joints``: a gripper's motors) has nothing holding its
+end-effectors: the springs settle, the posed joints' servos at those values, and C is taken there.
 
 ``exact`` takes the load terms into account (the preload turning the twists, the weights, the dead
 loads), ``none`` its elastic part only. K on the freedoms is C's inverse on its range: with F an
@@ -24,7 +26,7 @@ from ..kinematics.assembly import Configuration
 from ..labelled import LabelledMatrix, ee_axes
 from ..model.mechanism import Mechanism
 from .deflection import length_scaling
-from .elastic import elastic_model
+from .elastic import elastic_model, rest_array, rest_values, rigid_states
 from .large_deflection import holding_wrenches
 from .loads import NO_LOADS, Loads
 from .newton import equilibrium
@@ -56,11 +58,15 @@ def compliance(mech: Mechanism, cfg: Configuration, loading: str = "exact", stru
     if loading not in ("exact", "none"):
         raise StiffnessError(None, "--compliance", f"is taken with loading exact or none, not {loading}")
     em = elastic_model(mech, structural, torsion)
-    held = held_equilibrium(mech, cfg, structural, torsion, loads, rest)
-    hold = holding_wrenches(mech, held, cfg)  # what keeps each end-effector at the pose
-    dead = replace(loads, wrenches={n: hold[n] + np.asarray(loads.wrenches.get(n, np.zeros(6)), dtype=float)
-                                    for n in mech.end_effectors})
-    free = equilibrium(em, held.state, held.rest, dead, cfg.reference_local, free_ees=True,
+    if cfg.posed_joints:  # posed by its joints: nothing holds the end-effectors, the mechanism settles
+        start, rest_y, dead = rigid_states(em, [cfg]), rest_array(em, [rest or rest_values(mech, cfg)]), loads
+    else:
+        held = held_equilibrium(mech, cfg, structural, torsion, loads, rest)
+        hold = holding_wrenches(mech, held, cfg)  # what keeps each end-effector at the pose
+        dead = replace(loads, wrenches={n: hold[n] + np.asarray(loads.wrenches.get(n, np.zeros(6)), dtype=float)
+                                        for n in mech.end_effectors})
+        start, rest_y = held.state, held.rest
+    free = equilibrium(em, start, rest_y, dead, cfg.reference_local, free_ees=True,
                        what="the equilibrium with the end-effectors free")
     C = free.compliance(load_terms=loading == "exact")[0]
     at = equilibrium_configuration(mech, free, cfg)
@@ -68,7 +74,10 @@ def compliance(mech: Mechanism, cfg: Configuration, loading: str = "exact", stru
         notes = notes + ("the equilibrium is unstable under the wrench that holds the end-effectors (C has a negative "
                          "eigenvalue)",)
     moved = max(float(np.linalg.norm(at.reference_point(n) - cfg.reference_point(n))) for n in mech.end_effectors)
-    if moved > 1e-9:
+    if moved > 1e-9 and cfg.posed_joints:
+        notes = notes + (f"posed by its joints ({', '.join(cfg.posed_joints)}: their servos' set points) with the "
+                         f"end-effectors free, the springs settled the end-effectors {moved:.3g} m; C is taken there",)
+    elif moved > 1e-9:
         notes = notes + (f"with the end-effectors free the equilibrium settled {moved:.3g} m from the pose (the "
                          "holding wrench cannot hold it in the directions the closures leave statically "
                          "indeterminate); C is taken there",)

@@ -87,7 +87,10 @@ class Element:
 @dataclass(frozen=True)
 class Closure:
     """A closure: frame ``a`` (on node ``a_node``) meets frame ``b`` (on ``b_node``); ``b`` is a
-    Pinocchio frame id, or None for an end-effector's target (``target``)."""
+    Pinocchio frame id, or None for an end-effector's target (``target``). A *coupling* (kind
+    ``coupling``, one row) makes joint values meet instead: ``a`` and ``b`` are then the coordinates
+    of the coupled joint and of the joint it follows (None: held at a value), ``coupling`` the
+    file's :class:`~pm2e_pin.model.file_format.Coupling` (q_a = poly(q_b))."""
 
     name: str
     a: int
@@ -98,6 +101,19 @@ class Closure:
     kind: str  # "weld" or "point"
     rows: tuple  # the rows of the 6-vector it constrains (and its wrench has)
     target: str | None = None
+    coupling: object = None  # a coupling's Coupling
+
+
+@dataclass(frozen=True)
+class Tendon:
+    """A spring on a fixed tendon, 1/2 k (c . y - rest)^2 over joint coordinates (MuJoCo's fixed
+    tendon: a servo's kp on the tendon, or the tendon's own stiffness)."""
+
+    name: str
+    coordinates: np.ndarray  # the joint coordinates it spans
+    coefs: np.ndarray  # c, their coefficients
+    stiffness: float  # k
+    rest: float | None  # None: its length at the analysed pose
 
 
 @dataclass(frozen=True, eq=False)
@@ -121,6 +137,7 @@ class ElasticModel:
     closures: tuple  # Closure
     weights: tuple  # (node, joint id) of every massive Pinocchio body (its COM on the joint's node)
     ee_nodes: dict  # end-effector name -> node of its body (floating joint or target)
+    tendons: tuple = ()  # Tendon
 
     @property
     def mech(self) -> Mechanism:
@@ -177,16 +194,24 @@ class ElasticModel:
         return tuple(name for name, role in self.roles.items() if role is not None and role.role == "locked")
 
     @cached_property
-    def stiffness(self) -> np.ndarray:
-        """H = -d tau / dy of the springs: joints (Eq. 2.27) and elements (Eq. 3.12), n x n."""
-        H = np.zeros((self.n, self.n))
-        for name, k in self.joint_coordinate.items():
+    def joint_stiffness(self) -> np.ndarray:
+        """Per coordinate, its joint's own spring stiffness (Eq. 2.27; zero for other coordinates)."""
+        k = np.zeros(self.n)
+        for name, c in self.joint_coordinate.items():
             role = self.roles.get(name)
             if role is not None and role.elastic:
-                H[k, k] = role.stiffness
+                k[c] = role.stiffness
+        return k
+
+    @cached_property
+    def stiffness(self) -> np.ndarray:
+        """H = -d tau / dy of the springs: joints (Eq. 2.27), elements (Eq. 3.12) and tendons, n x n."""
+        H = np.diag(self.joint_stiffness)
         for e in self.elements:
             s = slice(e.first, e.first + e.size)
             H[s, s] = e.stiffness
+        for t in self.tendons:  # 1/2 k (c . y - rest)^2: k c c^T
+            H[np.ix_(t.coordinates, t.coordinates)] += t.stiffness * np.outer(t.coefs, t.coefs)
         return H
 
     @cached_property
@@ -201,6 +226,11 @@ class ElasticModel:
         return tuple(name for name, k in self.joint_coordinate.items() if not below[self.node[k]])
 
     @cached_property
+    def joints_by_coordinate(self) -> dict:
+        """Joint coordinate -> its index in q."""
+        return {k: iq for k, _, iq, _ in self.joints}
+
+    @cached_property
     def element_coordinates(self) -> np.ndarray:
         return np.array([e.first + a for e in self.elements for a in range(e.size)], dtype=int)
 
@@ -208,6 +238,7 @@ class ElasticModel:
     def stiffest(self) -> float:
         """The largest joint or element stiffness (N m/rad, N/m): a scale for residuals."""
         values = [r.stiffness for r in self.roles.values() if r is not None and r.elastic]
+        values += [t.stiffness * float(t.coefs @ t.coefs) for t in self.tendons]
         values += [float(np.abs(e.stiffness).max()) for e in self.elements]
         return max(values, default=0.0)
 
@@ -319,9 +350,40 @@ def _build(mech: Mechanism, structural: bool, torsion) -> ElasticModel:
             kind += ["element"] * U.shape[1]
             node_of += [i] * U.shape[1]
     weights = tuple((node_of_joint[jid], jid) for jid in range(1, model.njoints) if model.inertias[jid].mass > 0)
+    closures += _couplings(mech, joint_coordinate, node_of)
     return ElasticModel(weakref.ref(mech), structural, torsion, rows, tuple(nodes), node_of_joint, tuple(kind),
                         np.array(node_of, dtype=int), joint_coordinate, tuple(joints), bodies, targets,
-                        tuple(elements), tuple(closures), weights, ee_nodes)
+                        tuple(elements), tuple(closures), weights, ee_nodes, _tendons(mech, joint_coordinate))
+
+
+def _couplings(mech: Mechanism, joint_coordinate: dict, node_of: list) -> list[Closure]:
+    """The joint couplings of the file (MuJoCo's joint equality): one row each, on joint coordinates."""
+    out = []
+    for c in mech.couplings:
+        a = joint_coordinate[c.joint]
+        b = joint_coordinate[c.to] if c.to is not None else None
+        out.append(Closure(c.name, a, node_of[a], b, node_of[b] if b is not None else -1, -1, "coupling", (0,),
+                           coupling=c))
+    return out
+
+
+def _tendons(mech: Mechanism, joint_coordinate: dict) -> tuple:
+    return tuple(Tendon(t.name, np.array([joint_coordinate[j] for j, _ in t.terms], dtype=int),
+                        np.array([c for _, c in t.terms], dtype=float), t.stiffness, t.rest) for t in mech.tendons)
+
+
+def coupling_terms(em: ElasticModel, cl: Closure, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A coupling's residual g = q_a - poly(q_b - b_ref) - a_ref, its first derivative along
+    coordinate b (-poly') and its second (-poly''), for the stack of joint values ``q`` (N x nq)."""
+    c = cl.coupling
+    iq = em.joints_by_coordinate
+    qa = q[:, iq[cl.a]]
+    d = q[:, iq[cl.b]] - c.to_ref if cl.b is not None else np.zeros(len(q))
+    coef = np.asarray(c.polycoef, dtype=float)
+    value = np.polynomial.polynomial.polyval(d, coef)
+    first = np.polynomial.polynomial.polyval(d, np.polynomial.polynomial.polyder(coef)) if len(coef) > 1 else 0 * d
+    second = np.polynomial.polynomial.polyval(d, np.polynomial.polynomial.polyder(coef, 2)) if len(coef) > 2 else 0 * d
+    return qa - value - c.joint_ref, -first, -second
 
 
 def _leg_closures(mech: Mechanism, node_of_joint: dict, target_nodes: dict, at_end: dict, add, placed: list,
@@ -457,21 +519,29 @@ def rigid_states(em: ElasticModel, cfgs: list) -> ElasticState:
 
 
 def rest_values(mech: Mechanism, cfg) -> dict:
-    """Each elastic joint's rest value; a joint without one holds the value it has at ``cfg``."""
+    """Each elastic joint's rest value; a joint without one holds the value it has at ``cfg``. Each
+    tendon spring's (key ``("tendon", NAME)``): its rest length, or its length at ``cfg``."""
     out = {}
     for j in mech.joints:
         if j.role is not None and j.role.elastic:
             out[j.name] = j.role.rest if j.role.rest is not None else float(cfg.q[j.idx_q])
+    for t in mech.tendons:
+        out[("tendon", t.name)] = t.rest if t.rest is not None else t.length(
+            {j.name: float(cfg.q[j.idx_q]) for j in mech.joints})
     return out
 
 
 def rest_array(em: ElasticModel, rests: list) -> np.ndarray:
-    """The rest values (one dict per pose) at the joints' coordinates: N x n (zero elsewhere)."""
-    out = np.zeros((len(rests), em.n))
+    """The rest values (one dict per pose) at the joints' coordinates, then the tendons' rest lengths:
+    N x (n + tendons) (zero elsewhere)."""
+    out = np.zeros((len(rests), em.n + len(em.tendons)))
+    tendon = {t.name: em.n + i for i, t in enumerate(em.tendons)}
     for n, rest in enumerate(rests):
         for name, value in rest.items():
             if name in em.joint_coordinate:
                 out[n, em.joint_coordinate[name]] = value
+            elif isinstance(name, tuple) and name[1] in tendon:
+                out[n, tendon[name[1]]] = value
     return out
 
 
@@ -509,7 +579,7 @@ def rigid_data(em: ElasticModel, q: np.ndarray, data: pin.Data) -> dict:
     model = em.mech.model
     joint_v = [j[3] for j in em.joints]
     joints = sorted({jid for _, jid in em.weights} | set(em.bodies) | {i for f, i in em.element_plan.carriers if not f})
-    frames = sorted({cl.a for cl in em.closures} | {cl.b for cl in em.closures if cl.b is not None}
+    frames = sorted({f for cl in em.closures if cl.kind != "coupling" for f in (cl.a, cl.b) if f is not None}
                     | {i for f, i in em.element_plan.carriers if f})
     N = len(q)
     J = np.empty((N, 6, len(joint_v)))
@@ -575,6 +645,9 @@ def deformed_kinematics(em: ElasticModel, state: ElasticState, rigid: dict) -> K
     closures = np.zeros((N, len(em.closures), 6))
     points = np.zeros((N, len(em.closures), 2, 3))
     for i, cl in enumerate(em.closures):
+        if cl.kind == "coupling":
+            closures[:, i, 0] = coupling_terms(em, cl, state.q)[0]
+            continue
         a = placed(cl.a, cl.a_node)
         b = state.targets[:, targets.index(cl.target)] if cl.b is None else placed(cl.b, cl.b_node)
         points[:, i, 0], points[:, i, 1] = a[:, :3, 3], b[:, :3, 3]

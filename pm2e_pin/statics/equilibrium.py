@@ -38,7 +38,15 @@ from ..errors import SingularityError, StiffnessError
 from ..kinematics.screws import to_pinocchio
 from ..kinematics.stacked import ads, right_jacobian_form_derivatives, skew
 from ..labelled import axes_for
-from .elastic import ElasticModel, ElasticState, Kinematics, chain_coordinates, deformed_kinematics, rigid_data
+from .elastic import (
+    ElasticModel,
+    ElasticState,
+    Kinematics,
+    chain_coordinates,
+    coupling_terms,
+    deformed_kinematics,
+    rigid_data,
+)
 from .loads import Loads, weight_rate
 
 class RigidChainError(StiffnessError):
@@ -186,6 +194,10 @@ def closure_bases(em: ElasticModel, kin: Kinematics) -> list[tuple[np.ndarray, n
     out = []
     for i, cl in enumerate(em.closures):
         E = np.eye(6)[:, list(cl.rows)]
+        if cl.kind == "coupling":  # no wrench: a force on joint coordinates (coupling_rows)
+            B = np.zeros((N, 6, 1))
+            out.append((B, B))
+            continue
         if cl.kind == "weld":
             B = np.broadcast_to(E, (N, 6, len(cl.rows)))
             out.append((B, B))
@@ -215,6 +227,8 @@ def sources(pb: Problem, state: ElasticState, kin: Kinematics, bases: list, load
 
     for i, cl in enumerate(em.closures):
         f = state.lam[:, i, list(cl.rows)]
+        if cl.kind == "coupling":
+            continue
         if cl.kind == "weld":
             for node, sign in ((cl.a_node, 1.0), (cl.b_node, -1.0)):
                 moves.append(em.moves[node])
@@ -272,6 +286,8 @@ def evaluate(pb: Problem, state: ElasticState, rest: np.ndarray, loads: Loads, r
     Lam = np.einsum("nsi,sk->nik", src.W, src.moves)
     tau = _torques(em, state, rest, loads)
     balances = np.einsum("nik,nik->nk", kin.twists, Lam) + tau
+    for i, C, _ in coupling_rows(em, state):  # a coupling's multiplier mu: its force mu c
+        balances += state.lam[:, i, :1] * C
     R_full = np.concatenate([balances] + [kin.closures[:, i, list(cl.rows)] for i, cl in enumerate(em.closures)],
                             axis=1)
     scale = np.maximum(np.abs(state.lam).max(axis=(1, 2), initial=0.0), np.abs(tau).max(axis=1, initial=0.0))
@@ -284,14 +300,34 @@ def _torques(em: ElasticModel, state: ElasticState, rest: np.ndarray, loads: Loa
     tau = np.zeros((state.size, em.n))
     if em.joints:
         k, _, iq, _ = (np.array(x, dtype=int) for x in zip(*em.joints))
-        tau[:, k] = -np.diag(em.stiffness)[k] * (state.q[:, iq] - rest[:, k])
+        tau[:, k] = -em.joint_stiffness[k] * (state.q[:, iq] - rest[:, k])
     for name, value in loads.torques.items():
         if name in em.joint_coordinate:
             tau[:, em.joint_coordinate[name]] += value
     if em.elements:
         ec = em.element_coordinates
         tau[:, ec] = -state.eta @ em.stiffness[np.ix_(ec, ec)].T
+    for i, t in enumerate(em.tendons):  # -k (c . q - rest) c
+        iq = [em.joints_by_coordinate[k] for k in t.coordinates]
+        stretch = state.q[:, iq] @ t.coefs - rest[:, em.n + i]
+        tau[:, t.coordinates] -= t.stiffness * stretch[:, None] * t.coefs
     return tau
+
+
+def coupling_rows(em: ElasticModel, state: ElasticState) -> list:
+    """Per coupling (its index among the closures, then its first order c = dg/dy, N x n, and its
+    second derivative along the followed coordinate, N): g = q_a - poly(q_b), so c = e_a - poly' e_b."""
+    out = []
+    for i, cl in enumerate(em.closures):
+        if cl.kind != "coupling":
+            continue
+        _, first, second = coupling_terms(em, cl, state.q)
+        C = np.zeros((state.size, em.n))
+        C[:, cl.a] = 1.0
+        if cl.b is not None:
+            C[:, cl.b] += first
+        out.append((i, C, second))
+    return out
 
 
 def jacobian(pb: Problem, ev: Evaluation, load_terms: bool = True) -> np.ndarray:
@@ -304,9 +340,18 @@ def jacobian(pb: Problem, ev: Evaluation, load_terms: bool = True) -> np.ndarray
     J = np.zeros((N, pb.full, pb.full))
     J[:, :n, :n] = -em.stiffness
     for cl, cols, (Ba, Bb) in zip(em.closures, pb.closure_columns, ev.bases):
+        if cl.kind == "coupling":
+            continue
         C = (em.moves[cl.a_node] * (np.swapaxes(Ba, 1, 2) @ T) - em.moves[cl.b_node] * (np.swapaxes(Bb, 1, 2) @ T))
         J[:, cols, :n] = C
         J[:, :n, cols] = np.swapaxes(C, 1, 2)
+    for i, C, second in coupling_rows(em, ev.state):
+        col = pb.closure_columns[i].start
+        J[:, col, :n] = C
+        J[:, :n, col] = C
+        if load_terms and em.closures[i].b is not None:  # mu d2g/dy_b^2
+            b = em.closures[i].b
+            J[:, b, b] += ev.state.lam[:, i, 0] * second
     if load_terms:
         J[:, :n, :n] += load_term_matrix(em, ev)
     return J
