@@ -51,13 +51,13 @@ def export_text(mech: Mechanism) -> str:
     for lp in ext.loops:
         _el(root, "loop", name=lp.name, type=lp.kind, link=lp.link, to=lp.to)
     flexure_joints = {f.joint for f in ext.flexures}
-    for c in mech.chains:
-        for j in c.joints:
-            r = j.role
-            stiffness = None if (not r.elastic or j.name in flexure_joints) else _n(r.stiffness)
-            _el(root, "joint", name=j.name, role=r.role, stiffness=stiffness,
-                rest=_n(r.rest) if r.elastic and r.rest is not None else None,
-                seed=_n(r.seed) if r.seed is not None else None)
+    joints = [j for c in mech.chains for j in c.joints] if mech.has_legs else [j for j in mech.joints if j.role]
+    for j in joints:
+        r = j.role
+        stiffness = None if (not r.elastic or j.name in flexure_joints) else _n(r.stiffness)
+        _el(root, "joint", name=j.name, role=r.role, stiffness=stiffness,
+            rest=_n(r.rest) if r.elastic and r.rest is not None else None,
+            seed=_n(r.seed) if r.seed is not None else None)
     for spec in ext.beams:
         b = _el(root, "beam", name=spec.name, link=spec.link, chain=spec.chain, length=_n(spec.length), b=_n(spec.b),
                 h=_n(spec.h), E=_n(spec.E), G=_n(spec.G), torsion=spec.torsion)

@@ -69,7 +69,8 @@ def _mobility_text(mech: Mechanism) -> list[str]:
         mob = mobility(mech, cfg)
     except Pm2eError as exc:
         return [f"mobility: not computed ({exc})"]
-    over = (f", overconstrained: {mob.constraints} closure equations, {mob.redundant} redundant"
+    rows = "wrenches of constraint" if mech.has_legs else "closure equations"
+    over = (f", overconstrained: {mob.constraints} {rows}, {mob.redundant} redundant"
             if mob.overconstrained else ", not overconstrained")
     lines = [f"mobility: {mob.dof} (at pose '{cfg.pose_name}'{over})"]
     try:

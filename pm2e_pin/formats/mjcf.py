@@ -34,7 +34,7 @@ numbers checked (:mod:`.mjcf_schema`). Meshes and other assets are never opened.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -88,6 +88,7 @@ def read_mjcf(path: str, planar: bool, ee_link: str | None) -> tuple[etree._Elem
     actuators = read_actuators(doc, tree, fixed, spatial, defaults, path)
     roles, tendons, role_note = joint_roles(tree, actuators, fixed, path)
     poses, pose_notes = keyframes(doc, tree, path)
+    poses = {name: motor_pose(p, roles) for name, p in poses.items()}
     ees = ()
     if ee_link is None and DEFAULT_SITE in tree.sites:
         ees = (EndEffector(DEFAULT_SITE, DEFAULT_SITE, where=f"site '{DEFAULT_SITE}' (the default end-effector site)"),)
@@ -319,6 +320,15 @@ def keyframes(doc: etree._Element, tree: MjTree, path: str) -> tuple[dict, list[
                      + (f"; the free joints' {', '.join(free)} are not used: a base stays where the file puts it, "
                         "a floating body is placed by assembly)" if free else ")"))
     return poses, notes
+
+
+def motor_pose(pose: NamedPose, roles: dict) -> NamedPose:
+    """A keyframe as a pose by its motors: the actuated joints' values held, the others' a starting guess
+    for the assembly (a keyframe's loops are often open by a millimetre). Without motors, every value is held."""
+    motors = {n: v for n, v in pose.joints.items() if n in roles and roles[n].role == "actuated"}
+    if not motors:
+        return pose
+    return replace(pose, joints=motors, seeds={n: v for n, v in pose.joints.items() if n not in motors})
 
 
 def _check_quaternions(tree: MjTree, qpos: np.ndarray, key, path: str) -> None:

@@ -329,7 +329,7 @@ def seed_q(mech: Mechanism, pose: Pose | None = None) -> np.ndarray:
         if j.role is not None and j.role.seed is not None:
             q[j.idx_q] = j.role.seed
     if pose is not None:
-        for name, value in pose.joints.items():
+        for name, value in list(pose.seeds.items()) + list(pose.joints.items()):
             q[mech.model.idx_qs[mech.model.getJointId(name)]] = value
     return q
 
@@ -422,6 +422,9 @@ def _seed_bodies(mech: Mechanism, q: np.ndarray, targets: dict, from_base: bool 
     known = {b.name for b in mech.bodies.values() if b.is_base or (b.end_effector is not None and not from_base)}
     data = pin.Data(model)
     progress = True
+    if not mech.has_legs:
+        _seed_bodies_by_welds(mech, q, known)
+        return
     while progress and len(known) < len(mech.bodies):
         progress = False
         for c in mech.chains:
@@ -438,6 +441,32 @@ def _seed_bodies(mech: Mechanism, q: np.ndarray, targets: dict, from_base: bool 
                 _place(mech, q, c.start, data.oMf[c.end_frame] * rel.inverse())
                 known.add(c.start)
             progress = True
+
+
+def _seed_bodies_by_welds(mech: Mechanism, q: np.ndarray, known: set) -> None:
+    """A mechanism that is not legs: place each floating body that a weld closure fixes to a placed
+    frame there (outwards from the base), so that assembly starts near the closure."""
+    model = mech.model
+    floating = {b.joint_id: b.name for b in mech.bodies.values() if not b.is_base}
+    data = pin.Data(model)
+
+    def placed(frame):
+        return all(floating[j] in known for j in model.supports[model.frames[frame].parentJoint] if j in floating)
+
+    progress = True
+    while progress:
+        progress = False
+        for cl in mech.closures:
+            if cl.kind not in ("weld", "planar"):
+                continue
+            for here, there in ((cl.frame_a, cl.frame_b), (cl.frame_b, cl.frame_a)):
+                body = floating.get(model.frames[there].parentJoint)
+                if body is None or body in known or not placed(here):
+                    continue
+                pin.framesForwardKinematics(model, data, q)
+                _place(mech, q, body, data.oMf[here] * model.frames[there].placement.inverse())
+                known.add(body)
+                progress = True
 
 
 def _place(mech: Mechanism, q: np.ndarray, body: str, M: pin.SE3) -> None:

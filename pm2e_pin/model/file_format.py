@@ -144,6 +144,7 @@ class NamedPose:
     ee: dict = field(default_factory=dict)  # ee name -> (xyz, rpy)
     joints: dict = field(default_factory=dict)  # joint name -> value (seeds)
     where: str = ""
+    seeds: dict = field(default_factory=dict)  # joint name -> value: where assembly starts, not held
 
 
 TORSION_RULES = ("polar", "saint-venant")

@@ -24,6 +24,7 @@ class Pose:
     ee: dict  # ee name -> pin.SE3
     name: str | None = None
     joints: dict = field(default_factory=dict)  # joint name -> value: seeds for assembly
+    seeds: dict = field(default_factory=dict)  # joint name -> value: a starting guess only (a pose by joints)
 
     @property
     def label(self) -> str:
@@ -40,7 +41,7 @@ def named_pose(mech, name: str) -> Pose:
         known = ", ".join(mech.poses) or "none"
         raise PoseError(mech.files, f"pose '{name}'", f"unknown pose name (known: {known})")
     p = mech.poses[name]
-    return Pose({ee: placement(xyz, rpy) for ee, (xyz, rpy) in p.ee.items()}, name, dict(p.joints))
+    return Pose({ee: placement(xyz, rpy) for ee, (xyz, rpy) in p.ee.items()}, name, dict(p.joints), dict(p.seeds))
 
 
 def parse_pose_text(text: str, planar: bool, where: str = "--ee") -> pin.SE3:

@@ -69,6 +69,8 @@ def compliance(mech: Mechanism, cfg: Configuration, loading: str = "exact", stru
     free = equilibrium(em, start, rest_y, dead, cfg.reference_local, free_ees=True,
                        what="the equilibrium with the end-effectors free")
     C = free.compliance(load_terms=loading == "exact")[0]
+    if free.idle:
+        notes = notes + (f"held, as they turn freely without moving an end-effector: {', '.join(free.idle)}",)
     at = equilibrium_configuration(mech, free, cfg)
     if check_bounded(mech, em, C, at, loading):
         notes = notes + ("the equilibrium is unstable under the wrench that holds the end-effectors (C has a negative "

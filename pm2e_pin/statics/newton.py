@@ -138,6 +138,7 @@ class Equilibrium:
     rest: np.ndarray  # N x n
     loads: Loads
     reference_local: dict
+    idle: tuple = ()  # joints held because they turn freely without moving an end-effector (idle_joints)
 
     @property
     def state(self) -> ElasticState:
@@ -250,6 +251,48 @@ def equilibrium(em: ElasticModel, state: ElasticState, rest: np.ndarray, loads: 
     dropped = redundant_components(pb, ev)  # closures may repeat each other's equations
     if dropped:
         pb = problem(em, free_ees, held, dropped)
-    sol = solve(pb, state, rest, loads, reference_local, geometric, what=what, first=ev if state.size == 1 else None,
-                data=data)
+    try:
+        sol = solve(pb, state, rest, loads, reference_local, geometric, what=what,
+                    first=ev if state.size == 1 else None, data=data)
+    except StiffnessError:
+        idle = idle_joints(pb, evaluate(pb, state.take([0]), rest[:1], loads, reference_local or {}, data))
+        if not idle:
+            raise
+        pb = problem(em, free_ees, frozenset(held) | set(idle), dropped)
+        sol = solve(pb, state, rest, loads, reference_local, geometric, what=what, data=data)
+        return Equilibrium(em, pb, sol, rest, loads, reference_local or {}, idle)
     return Equilibrium(em, pb, sol, rest, loads, reference_local or {})
+
+
+#: a singular value of the equations' Jacobian below this, relative to the largest, is a free motion
+FREE_MOTION = 1e-12
+
+
+def idle_joints(pb: Problem, ev: Evaluation) -> tuple:
+    """The joints of the motions that nothing resists and that move no end-effector (a rod between two
+    ball joints spinning about its axis), one joint held per motion (the one it turns most): they leave
+    the end-effectors' K and C as they are. Empty where a free motion moves an end-effector (a real
+    singularity) or moves no joint."""
+    em = pb.em
+    held = []
+    while True:
+        keep = [i for i, k in enumerate(pb.equations) if k not in held]
+        eqs = pb.equations[keep]
+        A = jacobian(pb, ev, load_terms=False)[0][np.ix_(eqs, eqs)]
+        _, s, Vt = np.linalg.svd(A)
+        null = Vt[s < FREE_MOTION * s.max()]
+        if not len(null):
+            break
+        v = null[0]
+        place = {k: i for i, k in enumerate(eqs)}
+        ees = [place[em.first_coordinate(n) + r] for n in em.mech.end_effectors for r in em.rows
+               if em.first_coordinate(n) + r in place]
+        joints = [(abs(v[place[k]]), k) for k in em.joint_coordinate.values() if k in place]
+        if not joints or (ees and np.abs(v[ees]).max() > 1e-9 * np.abs(v).max()):
+            return ()
+        size, k = max(joints)
+        if size < 1e-6 * np.abs(v).max():
+            return ()
+        held.append(k)
+    names = {k: name for name, k in em.joint_coordinate.items()}
+    return tuple(names[k] for k in held)

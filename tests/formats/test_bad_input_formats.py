@@ -185,15 +185,6 @@ MJCF_EDITS = [
          r"line 52: <joint>: joint2='nope' is not a joint of the model$"),
     Edit("a polycoef too long", EQUALITY_END, '    <joint joint1="leg1_r" joint2="leg2_r" polycoef="0 1 0 0 0 0"/>\n'
          + EQUALITY_END, r"line 52: <joint>: attribute polycoef='0 1 0 0 0 0' needs 1 to 5 numbers$"),
-    Edit("a joint equality, read, not analysed yet", EQUALITY_END,
-         '    <joint name="pair" joint1="leg1_r" joint2="leg2_r"/>\n' + EQUALITY_END,
-         r"m\.xml: line 52: <joint name=\"pair\">: joint coupling 'pair': pm2e-pin reads joint couplings, tendon "
-         r"springs and locked joints but does not analyse them yet \(1 in the model\)$", "MuJoCo couples the joints"),
-    Edit("a servo on a tendon, read, not analysed yet", ACTUATOR, '  <tendon><fixed name="t"><joint joint="leg1_r" '
-         'coef="1"/></fixed></tendon>\n' + ACTUATOR.replace("  <actuator>", '  <actuator><position name="s" '
-                                                             'tendon="t" kp="3"/>'),
-         r"line 54: <position name=\"s\">: tendon spring 's': pm2e-pin reads joint couplings",
-         "MuJoCo pulls the tendon"),
     Edit("a tendon equality", EQUALITY_END, '    <tendon tendon1="t"/>\n' + EQUALITY_END,
          r"line 52: <tendon>: an MJCF tendon equality cannot be represented: pm2e-pin reads connect, weld and joint "
          r"equalities$"),

@@ -17,8 +17,6 @@ import pytest
 from conftest import MODELS
 from lxml import etree
 
-from pm2e_pin import formats
-from pm2e_pin.errors import ModelError
 from pm2e_pin.formats.mjcf import read_mjcf
 from pm2e_pin.formats.mjcf_compiler import Defaults, read_compiler
 from pm2e_pin.formats.mjcf_schema import resolve_includes
@@ -145,11 +143,18 @@ def test_placements_equal_mujocos_at_qpos0_and_random_configurations(imported):
 
 def test_keyframes_are_named_poses_of_mujocos_joint_values(imported):
     """Each <key> is a named pose whose joint values place the tree where MuJoCo's key_qpos places it
-    (a ball's quaternion as its three angles; the floating bases at qpos0)."""
+    (a ball's quaternion as its three angles; the floating bases at qpos0): the motors' values held, the
+    other joints' the assembly's starting guess (a keyframe's loops may be open)."""
     mj = imported.mj
     assert list(imported.ext.poses) == [mj.key(k).name or f"key{k}" for k in range(mj.nkey)]
     for k, pose in enumerate(imported.ext.poses.values()):
-        imported.place(imported.held_at_qpos0(mj.key_qpos[k]), pose.joints)
+        roles = imported.ext.joints
+        if any(r.role == "actuated" for n, r in roles.items() if n in {**pose.joints, **pose.seeds}):
+            assert all(roles[n].role == "actuated" for n in pose.joints)
+            assert not any(roles[n].role == "actuated" for n in pose.seeds)
+        else:  # no motor: every value held
+            assert not pose.seeds
+        imported.place(imported.held_at_qpos0(mj.key_qpos[k]), {**pose.seeds, **pose.joints})
         assert_same_placements(imported)
 
 
@@ -366,10 +371,19 @@ def test_couplings_and_tendon_springs_round_trip_through_the_pm2e_elements():
     assert plain(again.couplings) == plain(m.ext.couplings) and plain(again.tendons) == plain(m.ext.tendons)
 
 
-def test_a_model_with_couplings_is_refused_by_name_until_the_mechanism_analyses_them():
-    with pytest.raises(ModelError, match=r"gripper_2f85\.xml: line \d+: <joint>: joint coupling 'joint1': pm2e-pin "
-                       r"reads joint couplings, tendon springs and locked joints but does not analyse them yet"):
-        formats.load_mechanism(HERE / "gripper_2f85.xml")
+def test_the_gripper_is_described_as_the_file_gives_it(capsys):
+    """``pm2e info`` of the 2F-85 copy as the issue's command gives it (pads as end-effectors, couplers
+    locked): a tree with closures, the coupling and the tendon servo as MuJoCo defines them, one mobility
+    (1: both fingers through the coupled drivers), the redundant rows of the two planar loops' balls."""
+    from pm2e_pin.cli import main
+    assert main(["info", str(HERE / "gripper_2f85.xml"), "--ee-link", "right_pad,left_pad", "--lock",
+                 "right_coupler_joint,left_coupler_joint"]) == 0
+    out = capsys.readouterr().out
+    assert "coupling joint1: right_driver_joint = 0 + 1 d^1, d = left_driver_joint - 0" in out
+    assert "tendon spring fingers: k = 100 on 0.5 right_driver_joint + 0.5 left_driver_joint" in out
+    assert [line for line in out.splitlines() if line.startswith("mobility")] == [
+        "mobility: 1 (at pose 'home', overconstrained: 19 closure equations, 2 redundant)"]
+    assert "right_coupler_joint        revolute  locked" in out
 
 
 def test_missing_meshes_and_textures_are_no_error(tmp_path):

@@ -1,7 +1,7 @@
 """Bad input to the pm2e elements of joint couplings, tendon springs and locked joints
 (``<pm2e:coupling>``, ``<pm2e:tendon>``, ``role="locked"``), in Mechanism I: each is one line
-``pm2e: error: FILE: ELEMENT: PROBLEM``, exit status 2; and a model that has them, well written, is
-refused by name until the mechanism analyses them (formats.dispatch.refuse_unanalysed)."""
+``pm2e: error: FILE: ELEMENT: PROBLEM``, exit status 2; a model that has them, well written, is the
+elastic model's (none, exact), and the thesis's leg analysis refuses it by name."""
 from __future__ import annotations
 
 import pytest
@@ -58,17 +58,15 @@ CASES = [
     Case("pm2e couplings", "a locked joint with a stiffness", lambda t: ["info", model(
         t, LEG1_R1, '<pm2e:joint name="leg1_r1" role="locked" stiffness="10"/>')], 2,
          r"<pm2e:joint name=\"leg1_r1\">: a locked joint takes no stiffness or rest value$"),
-    # ------------------------------------------------------------------ well written, not analysed yet
-    added("a coupling", '<pm2e:coupling name="c" joint="leg1_r1" to="leg2_r1" polycoef="0 1"/>',
-          r"m\.urdf: line \d+: <pm2e:coupling name=\"c\">: joint coupling 'c': pm2e-pin reads joint couplings, "
-          r"tendon springs and locked joints but does not analyse them yet \(1 in the model\)$"),
-    added("a tendon spring", f'<pm2e:tendon name="t" stiffness="1">{TERM}</pm2e:tendon>',
-          r"<pm2e:tendon name=\"t\">: tendon spring 't': pm2e-pin reads joint couplings, tendon springs and locked "
-          r"joints but does not analyse them yet \(1 in the model\)$"),
-    Case("pm2e couplings", "a locked joint", lambda t: ["stiffness", model(
-        t, LEG1_R1, '<pm2e:joint name="leg1_r1" role="locked" seed="-0.22"/>')], 2,
-         r"<pm2e:joint name=\"leg1_r1\">: locked joint 'leg1_r1': pm2e-pin reads joint couplings, tendon springs "
-         r"and locked joints but does not analyse them yet \(1 in the model\)$"),
+    # ------------------------------------------------------------------ well written: the elastic model's
+    Case("pm2e couplings", "a tendon spring in the thesis's loading", lambda t: ["stiffness", model(
+        t, END, f'<pm2e:tendon name="t" stiffness="1">{TERM}</pm2e:tendon>' + END), "--pose", "I-a",
+        "--loading", "thesis"], 2, r"m\.urdf: loading thesis: needs the mechanism as legs from body to body "
+        r"\(Ch\. 2\), which this one is not: a tendon spring ties its joints \('t'\); the elastic model's loadings \(none, "
+        r"exact\) analyse any topology$"),
+    Case("pm2e couplings", "a joint locked and given a stiffness", lambda t: ["info", MODELS / "mechanism_I.urdf",
+         "--lock", "leg1_p", "--joint-stiffness", "leg1_p=5"], 2, r"--lock: joint 'leg1_p' is also given by "
+         r"--joint-stiffness$"),
 ]
 
 

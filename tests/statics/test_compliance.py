@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pinocchio as pin
 import pytest
 from conftest import MODELS, ROOT
 
@@ -69,3 +70,68 @@ def test_a_tree_mechanism_has_the_compliance_of_the_same_mechanism_as_legs():
             a = compliance(tree, pm2e_pin.assemble(tree, pose), loading).C.values
             b = compliance(legs, pm2e_pin.assemble(legs, pose), loading).C.values
             assert np.abs(a - b).max() < 1e-12 * np.abs(b).max(), (pose, loading)
+
+
+MJCF = ROOT / "tests" / "formats" / "mjcf"
+#: pm2e-pin's own copies of MuJoCo Menagerie's 2F-85 gripper and Cassie leg, posed by their motors as
+#: the issue's commands pose them (couplers locked; Cassie's motors locked at the keyframe's values)
+IMPORTED = {
+    "gripper": (MJCF / "gripper_2f85.xml", "right_pad,left_pad", ("right_coupler_joint", "left_coupler_joint"),
+                {"right_driver_joint": 0.3, "left_driver_joint": 0.3}, 1),
+    "cassie": (MJCF / "cassie_leg.xml", "foot", ("hip_roll", "hip_yaw", "hip_pitch", "knee", "foot"),
+               {"hip_roll": 0.005, "hip_yaw": 0.0, "hip_pitch": 0.5, "knee": -1.2, "foot": -1.6}, 2),
+}
+
+
+def imported(name):
+    from pm2e_pin import formats
+    from pm2e_pin.model.file_format import JointRole
+    from pm2e_pin.model.poses import Pose
+    path, ees, locked, joints, rank = IMPORTED[name]
+    roles = {n: JointRole(n, "locked", where="--lock") for n in locked}
+    mech = formats.load_mechanism(path, joint_stiffness=roles, end_effector_link=ees)
+    return mech, pm2e_pin.assemble(mech, Pose({}, None, joints)), rank
+
+
+def settled_twists(mech, cfg, loads):
+    """The end-effectors' placements at the equilibrium under ``loads`` (posed by the motors, nothing else
+    holding them), as twists from ``cfg``'s: rotation vector, then the reference point's displacement."""
+    at = compliance(mech, cfg, "exact", loads=loads).configuration
+    out = []
+    for n in mech.end_effectors:
+        R = at.ee[n].rotation @ cfg.ee[n].rotation.T
+        out += [pin.log3(R), at.reference_point(n) - cfg.reference_point(n)]
+    return np.concatenate(out), at
+
+
+@pytest.mark.parametrize("name", IMPORTED)
+def test_an_imported_mechanism_has_the_compliance_of_its_loaded_equilibria(name):
+    """The 2F-85's pads (a PM2E: spring links preloaded, drivers on a tendon servo and coupled) and Cassie's
+    foot (shin and heel springs, two rods closing inside the leg): C (exact) is the central difference of the
+    settled equilibrium under small wrenches on the end-effectors (every column), its rank is the mobility
+    (1 and 2); where the preload is not zero (the gripper), ``none`` differs from it by the preload's term.
+    Measured: 1e-7 relative to max |C| and below."""
+    mech, cfg, rank = imported(name)
+    res = compliance(mech, cfg, "exact")
+    C = res.C.values
+    assert res.rank == rank
+    base, at = settled_twists(mech, cfg, pm2e_pin.Loads())
+    m = 6
+    names = list(mech.end_effectors)
+    worst = 0.0
+    for col in range(len(C)):
+        w = np.zeros(len(C))
+        h = 1e-3 / max(np.abs(C[:, col]).max(), 1e-12) * 1e-3  # a millionth of the freedom's range
+        w[col] = h
+        plus = {n: w[m * i:m * i + m] for i, n in enumerate(names)}
+        minus = {n: -w[m * i:m * i + m] for i, n in enumerate(names)}
+        d = (settled_twists(mech, cfg, pm2e_pin.Loads(plus))[0] - settled_twists(mech, cfg, pm2e_pin.Loads(minus))[0])
+        worst = max(worst, float(np.abs(d / (2 * h) - C[:, col]).max()))
+    assert worst < 1e-6 * np.abs(C).max(), (name, worst)
+    none = compliance(mech, cfg, "none").C.values
+    moved = np.abs(none - C).max() / np.abs(C).max()
+    if name == "gripper":  # the spring links' preload turns the twists (measured: 1.2e-4 of max |C|)
+        assert 1e-5 < moved < 1e-3, moved
+    else:  # the springs settle to rest with the foot free: nothing is loaded
+        assert moved < 1e-9, moved
+

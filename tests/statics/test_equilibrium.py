@@ -56,21 +56,50 @@ def test_the_jacobian_is_the_derivative_of_the_equations(model, tmp_path):
         deformed = ElasticState(st.q, 1e-4 * rng.standard_normal(st.eta.shape), rng.standard_normal(st.lam.shape),
                                 st.targets)
         for state, rows in ((deformed, np.arange(em.n)), (st, np.arange(pb.full))):
-            ev, _ = equations(pb, state, rest, loads_for(mech), cfg, free)
-            J = eq.jacobian(pb, ev)[0][:, pb.equations]
-            h = 1e-6
-            worst, scale = 0.0, 0.0
-            for c in range(pb.size):
-                du = np.zeros((1, pb.size))
-                du[0, c] = h
-                data = pin.Data(mech.model)
-                _, plus = equations(pb, eq.apply_step(pb, state, du, data), rest, loads_for(mech), cfg, free)
-                _, minus = equations(pb, eq.apply_step(pb, state, -du, data), rest, loads_for(mech), cfg, free)
-                fd = (plus - minus) / (2 * h)
-                r = rows[rows < len(fd)]
-                worst = max(worst, float(np.abs(fd[r] - J[r, c]).max()))
-                scale = max(scale, float(np.abs(J[r, c]).max()))
+            worst, scale = jacobian_error(pb, state, rest, loads_for(mech), cfg, free, rows)
             assert worst < 1e-6 * scale, (model, free, worst, scale)  # measured: below 1e-8 relative
+
+
+def jacobian_error(pb, state, rest, loads, cfg, free, rows):
+    """The largest difference between the Jacobian's columns and central differences of the equations'
+    rows ``rows``, and the largest entry."""
+    ev, _ = equations(pb, state, rest, loads, cfg, free)
+    J = eq.jacobian(pb, ev)[0][:, pb.equations]
+    h = 1e-6
+    worst, scale = 0.0, 0.0
+    for c in range(pb.size):
+        du = np.zeros((1, pb.size))
+        du[0, c] = h
+        data = pin.Data(pb.em.mech.model)
+        _, plus = equations(pb, eq.apply_step(pb, state, du, data), rest, loads, cfg, free)
+        _, minus = equations(pb, eq.apply_step(pb, state, -du, data), rest, loads, cfg, free)
+        fd = (plus - minus) / (2 * h)
+        r = rows[rows < len(fd)]
+        worst = max(worst, float(np.abs(fd[r] - J[r, c]).max()))
+        scale = max(scale, float(np.abs(J[r, c]).max()))
+    return worst, scale
+
+
+def test_couplings_and_tendon_springs_are_in_the_jacobian():
+    """The 2F-85 copy (a joint coupling of its drivers, a servo on their tendon, two connects, the pads
+    free): every column against central differences, at a state with random closure wrenches and
+    coupling forces (measured: 7e-10 of the largest entry)."""
+    from pm2e_pin import formats
+    from pm2e_pin.model.file_format import JointRole
+    from pm2e_pin.model.poses import Pose
+    from conftest import ROOT
+    roles = {n: JointRole(n, "locked", where="--lock") for n in ("right_coupler_joint", "left_coupler_joint")}
+    mech = formats.load_mechanism(ROOT / "tests" / "formats" / "mjcf" / "gripper_2f85.xml", joint_stiffness=roles,
+                                  end_effector_link="right_pad,left_pad")
+    cfg = pm2e_pin.assemble(mech, Pose({}, None, {"right_driver_joint": 0.3, "left_driver_joint": 0.3}))
+    em = elastic_model(mech)
+    assert em.tendons and any(cl.kind == "coupling" for cl in em.closures)
+    pb = eq.problem(em, True)
+    st = rigid_states(em, [cfg])
+    state = ElasticState(st.q, st.eta, np.random.default_rng(5).standard_normal(st.lam.shape), st.targets)
+    worst, scale = jacobian_error(pb, state, rest_array(em, [rest_values(mech, cfg)]), Loads(), cfg, True,
+                                  np.arange(pb.full))
+    assert worst < 1e-7 * scale, (worst, scale)
 
 
 def test_a_stack_of_poses_is_the_poses_one_by_one():
