@@ -62,8 +62,8 @@ CASES = [
     Case("pm2e couplings", "a tendon spring in the thesis's loading", lambda t: ["stiffness", model(
         t, END, f'<pm2e:tendon name="t" stiffness="1">{TERM}</pm2e:tendon>' + END), "--pose", "I-a",
         "--loading", "thesis"], 2, r"m\.urdf: loading thesis: needs the mechanism as legs from body to body "
-        r"\(Ch\. 2\), which this one is not: a tendon spring ties its joints \('t'\); the elastic model's loadings \(none, "
-        r"exact\) analyse any topology$"),
+        r"\(Ch\. 2\), which this one is not: a tendon spring ties its joints \('t'\); the elastic model's "
+        r"loadings \(none, exact\) analyse any topology$"),
     Case("pm2e couplings", "a joint locked and given a stiffness", lambda t: ["info", MODELS / "mechanism_I.urdf",
          "--lock", "leg1_p", "--joint-stiffness", "leg1_p=5"], 2, r"--lock: joint 'leg1_p' is also given by "
          r"--joint-stiffness$"),
