@@ -191,8 +191,8 @@ def scheduler():
 @pytest.mark.parametrize("where, line", RUN, ids=[where for where, _ in RUN])
 def test_every_documented_command_runs(where, line, tmp_path, request):
     """Each ``pm2e`` command of the README and docs/ exits 0, run in a copy of the repository's models,
-    examples and docs (what it writes goes there)."""
-    for folder in ("models", "examples", "docs"):
+    examples and docs, and of the MJCF test models the README names (what it writes goes there)."""
+    for folder in ("models", "examples", "docs", "tests/formats/mjcf"):
         shutil.copytree(ROOT / folder, tmp_path / folder)
     address = request.getfixturevalue("scheduler") if "--scheduler" in line else None
     out = _run_in(tmp_path, line, address)

@@ -77,8 +77,8 @@ def compliance(mech: Mechanism, cfg: Configuration, loading: str = "exact", stru
                          "eigenvalue)",)
     moved = max(float(np.linalg.norm(at.reference_point(n) - cfg.reference_point(n))) for n in mech.end_effectors)
     if moved > 1e-9 and cfg.posed_joints:
-        notes = notes + (f"posed by its joints ({', '.join(cfg.posed_joints)}: their servos' set points) with the "
-                         f"end-effectors free, the springs settled the end-effectors {moved:.3g} m; C is taken there",)
+        notes = notes + (f"posed by its joints ({', '.join(cfg.posed_joints)}) with the end-effectors free: the "
+                         f"springs settled the end-effectors {moved:.3g} m; C is taken there",)
     elif moved > 1e-9:
         notes = notes + (f"with the end-effectors free the equilibrium settled {moved:.3g} m from the pose (the "
                          "holding wrench cannot hold it in the directions the closures leave statically "
