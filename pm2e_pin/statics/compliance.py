@@ -28,6 +28,7 @@ from ..model.mechanism import Mechanism
 from .deflection import length_scaling
 from .elastic import elastic_model, rest_array, rest_values, rigid_states
 from .large_deflection import holding_wrenches
+from .limits import limit_notes
 from .loads import NO_LOADS, Loads
 from .newton import equilibrium
 from .tangent import equilibrium_configuration, held_equilibrium
@@ -69,6 +70,7 @@ def compliance(mech: Mechanism, cfg: Configuration, loading: str = "exact", stru
     free = equilibrium(em, start, rest_y, dead, cfg.reference_local, free_ees=True,
                        what="the equilibrium with the end-effectors free")
     C = free.compliance(load_terms=loading == "exact")[0]
+    notes = notes + limit_notes(mech, free)
     if free.idle:
         notes = notes + (f"held, as they turn freely without moving an end-effector: {', '.join(free.idle)}",)
     at = equilibrium_configuration(mech, free, cfg)

@@ -30,6 +30,7 @@ from ..model.mechanism import Mechanism
 from .elastic import elastic_model, end_effector_placements, rest_array, rest_values, rigid_states
 from .newton import Equilibrium, equilibrium
 from .frames import check_frame, frame_adjoint, frame_points, moment_arm_term
+from .limits import limit_notes
 from .loads import NO_LOADS, Loads
 from .mobility import mobility
 from .result import StiffnessResult
@@ -94,7 +95,7 @@ def tangent_result(mech: Mechanism, eq: Equilibrium, like: Configuration, frame:
     return StiffnessResult(LabelledMatrix(K, axes, axes), LabelledVector(Ad.T @ W0_chains, axes),
                            LabelledMatrix(K_el, axes, axes), LabelledMatrix(K - K_el, axes, axes), "exact", "ee",
                            cfg, {}, em.structural, em.torsion, frame, eq.joint_torques()[0],
-                           loads if loads else None, notes, eq)
+                           loads if loads else None, notes + limit_notes(mech, eq), eq)
 
 
 def _ee_weights(mech: Mechanism, eq: Equilibrium, loads: Loads) -> np.ndarray:

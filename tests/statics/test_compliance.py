@@ -135,3 +135,14 @@ def test_an_imported_mechanism_has_the_compliance_of_its_loaded_equilibria(name)
     else:  # the springs settle to rest with the foot free: nothing is loaded
         assert moved < 1e-9, moved
 
+
+
+def test_a_locked_joint_on_its_limit_is_said_with_its_reaction():
+    """The gripper's couplers, locked, rest on their upper limit (0 rad), pushed there by the spring links'
+    preload: the note names each with the lock's reaction, negative (what an upper limit can supply)."""
+    mech, cfg, _ = imported("gripper")
+    notes = [n for n in compliance(mech, cfg, "exact").notes if "limit" in n]
+    assert len(notes) == 2
+    for name, note in zip(("left_coupler_joint", "right_coupler_joint"), notes):
+        assert note.startswith(f"joint '{name}' (locked) rests on its upper limit 0 rad, the lock's reaction -")
+        assert note.endswith("the limit alone would hold it there")
