@@ -95,6 +95,8 @@ def _tree_text(mech: Mechanism) -> list[str]:
     for j in mech.joints:
         lines.append(f"  {j.name:<26} {j.kind:<9} {_role_text(j) if j.role is not None else 'carries nothing'}")
     lines.append("closures: " + (", ".join(f"{c.name} ({c.kind})" for c in mech.closures) or "none"))
+    if mech.ignored_closures:
+        lines.append(f"left out, in branches that carry nothing to an end-effector: {', '.join(mech.ignored_closures)}")
     for c in mech.couplings:
         poly = " + ".join(f"{v:g} d^{k}" for k, v in enumerate(c.polycoef) if v)
         lines.append(f"coupling {c.name}: {c.joint} = {c.joint_ref:g} + {poly or '0'}"

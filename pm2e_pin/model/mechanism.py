@@ -24,6 +24,7 @@ from .topology import (
     TopologyError,
     carrying_joints,
     check_roles,
+    detached_closures,
     find_bodies,
     find_chains,
     find_closures,
@@ -46,6 +47,7 @@ class Mechanism:
     joints: tuple = ()  # ChainJoint: every revolute and prismatic joint of the tree, with its role
     closures: tuple = ()  # Closure: every loop, between two frames of the tree
     legs_problem: str | None = None  # why the tree does not decompose into legs (None: it does)
+    ignored_closures: tuple = ()  # loops in branches that carry nothing to an end-effector (left out)
 
     # ------------------------------------------------------------------ description
     @property
@@ -207,10 +209,12 @@ def mechanism_from_source(source: ModelSource, joint_stiffness: dict[str, JointR
         if not model.existFrame(e.link, pin.BODY):
             raise ModelError(files, e.where, f"link '{e.link}' is not a link of the URDF")
         ee_frames.append(model.getFrameId(e.link, pin.BODY))
-    check_roles(model, joints, carrying_joints(model, [f for c in closures for f in (c.frame_a, c.frame_b)]
-                                               + ee_frames), files)
-    for j in joints:
-        if j.role is not None and j.role.elastic and j.role.stiffness is None:
+    ignored = detached_closures(model, closures, ee_frames)  # in branches that carry nothing to an end-effector
+    closures = tuple(c for c in closures if c not in ignored)
+    carrying = carrying_joints(model, [f for c in closures for f in (c.frame_a, c.frame_b)] + ee_frames)
+    check_roles(model, joints, carrying, files)
+    for j in joints:  # a joint on a branch that carries nothing (the other leg) keeps its value: no stiffness needed
+        if j.role is not None and j.role.elastic and j.role.stiffness is None and j.joint_id in carrying:
             raise ModelError(files, j.role.where, f"{j.role.role} joint needs a stiffness (N/m or N m/rad) "
                              "or a <pm2e:cross_flexure> that realises it")
     try:
@@ -237,7 +241,7 @@ def mechanism_from_source(source: ModelSource, joint_stiffness: dict[str, JointR
                 raise ModelError(files, pose.where, problem)
     directions = _directions(ext, ee_directions, files)
     return Mechanism(replace(source, extension=ext), model, bodies, tuple(chains), ee, elements, restrictions,
-                     directions, tuple(joints), closures, legs_problem)
+                     directions, tuple(joints), closures, legs_problem, tuple(c.name for c in ignored))
 
 
 def _beyond_legs(ext, joints) -> str | None:

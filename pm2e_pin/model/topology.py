@@ -218,6 +218,25 @@ def carrying_joints(model: pin.Model, frames) -> set[int]:
     return out
 
 
+def detached_closures(model: pin.Model, closures, ee_frames) -> tuple:
+    """The closures inside branches that carry nothing to an end-effector: a joint's subtree that holds
+    no end-effector frame and that no closure crosses (both frames of each closure inside it, or both
+    outside: the other leg of a biped analysed at one foot). Its loops close among themselves."""
+    out = set()
+    parent_of = {c.name: (model.frames[c.frame_a].parentJoint, model.frames[c.frame_b].parentJoint)
+                 for c in closures}
+    ees = [model.frames[f].parentJoint for f in ee_frames]
+    for jid in range(1, model.njoints):
+        inside = set(model.subtrees[jid])
+        if any(e in inside for e in ees):
+            continue
+        sides = {c: ((a in inside), (b in inside)) for c, (a, b) in parent_of.items()}
+        if any(a != b for a, b in sides.values()):
+            continue
+        out |= {c for c, (a, _) in sides.items() if a}
+    return tuple(c for c in closures if c.name in out)
+
+
 def check_roles(model: pin.Model, joints, carrying: set[int], file: str) -> None:
     """Every joint that carries a closure or an end-effector needs a role."""
     for j in joints:

@@ -199,7 +199,7 @@ class ElasticModel:
         k = np.zeros(self.n)
         for name, c in self.joint_coordinate.items():
             role = self.roles.get(name)
-            if role is not None and role.elastic:
+            if role is not None and role.elastic and role.stiffness is not None:  # None: held, carrying nothing
                 k[c] = role.stiffness
         return k
 
@@ -237,7 +237,7 @@ class ElasticModel:
     @cached_property
     def stiffest(self) -> float:
         """The largest joint or element stiffness (N m/rad, N/m): a scale for residuals."""
-        values = [r.stiffness for r in self.roles.values() if r is not None and r.elastic]
+        values = [r.stiffness for r in self.roles.values() if r is not None and r.elastic and r.stiffness is not None]
         values += [t.stiffness * float(t.coefs @ t.coefs) for t in self.tendons]
         values += [float(np.abs(e.stiffness).max()) for e in self.elements]
         return max(values, default=0.0)

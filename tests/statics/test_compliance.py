@@ -110,7 +110,7 @@ def test_an_imported_mechanism_has_the_compliance_of_its_loaded_equilibria(name)
     foot (shin and heel springs, two rods closing inside the leg): C (exact) is the central difference of the
     settled equilibrium under small wrenches on the end-effectors (every column), its rank is the mobility
     (1 and 2); where the preload is not zero (the gripper), ``none`` differs from it by the preload's term.
-    Measured: 1e-7 relative to max |C| and below."""
+    Measured: 1e-9 relative to max |C| (gripper), 2e-10 (leg)."""
     mech, cfg, rank = imported(name)
     res = compliance(mech, cfg, "exact")
     C = res.C.values
@@ -127,7 +127,7 @@ def test_an_imported_mechanism_has_the_compliance_of_its_loaded_equilibria(name)
         minus = {n: -w[m * i:m * i + m] for i, n in enumerate(names)}
         d = (settled_twists(mech, cfg, pm2e_pin.Loads(plus))[0] - settled_twists(mech, cfg, pm2e_pin.Loads(minus))[0])
         worst = max(worst, float(np.abs(d / (2 * h) - C[:, col]).max()))
-    assert worst < 1e-6 * np.abs(C).max(), (name, worst)
+    assert worst < 1e-8 * np.abs(C).max(), (name, worst)
     none = compliance(mech, cfg, "none").C.values
     moved = np.abs(none - C).max() / np.abs(C).max()
     if name == "gripper":  # the spring links' preload turns the twists (measured: 1.2e-4 of max |C|)
@@ -146,3 +146,32 @@ def test_a_locked_joint_on_its_limit_is_said_with_its_reaction():
     for name, note in zip(("left_coupler_joint", "right_coupler_joint"), notes):
         assert note.startswith(f"joint '{name}' (locked) rests on its upper limit 0 rad, the lock's reaction -")
         assert note.endswith("the limit alone would hold it there")
+
+
+def test_the_legs_compliance_is_the_springs_through_the_kinematics():
+    """An independent computation of Cassie's foot compliance: with the motors locked and nothing on the
+    foot, the springs settle at rest, and the foot's placement is a function x(s) of the two spring joints
+    s = (shin, heel_spring) alone, by the rigid kinematics (the closures solved by assembly). The energy is
+    1/2 k_shin shin^2 + 1/2 k_heel (heel - rest)^2, so C = J K_s^-1 J^T with J = dx/ds by central
+    differences of the assembly, no elastic model involved."""
+    from pm2e_pin.model.poses import Pose
+    mech, cfg, _ = imported("cassie")
+    res = compliance(mech, cfg, "none")
+    at = res.configuration
+    springs = [mech.joint(n) for n in ("shin", "heel_spring")]
+    motors = IMPORTED["cassie"][3]
+    base = {j.name: float(at.q[j.idx_q]) for j in springs}
+    assert [base[j.name] for j in springs] == pytest.approx([j.role.rest for j in springs], abs=1e-9)
+
+    def foot(values):
+        c = pm2e_pin.assemble(mech, Pose({}, None, {**motors, **values}), start=at)
+        return c.ee["foot"], c.reference_point("foot")
+
+    h = 1e-6
+    J = np.zeros((6, 2))
+    for i, j in enumerate(springs):
+        (Mp, pp), (Mm, pm) = (foot({**base, j.name: base[j.name] + s * h}) for s in (1, -1))
+        J[:3, i] = pin.log3(Mp.rotation @ Mm.rotation.T) / (2 * h)
+        J[3:, i] = (pp - pm) / (2 * h)
+    C = J @ np.diag([1 / j.role.stiffness for j in springs]) @ J.T
+    assert np.abs(res.C.values - C).max() < 1e-8 * np.abs(C).max()  # measured: 5e-10 (the differences)

@@ -175,3 +175,39 @@ def test_the_caches_do_not_keep_a_mechanism_alive():
     del mech
     gc.collect()
     assert alive() is None
+
+
+def as_a_tree(mech):
+    """The same mechanism without its leg decomposition: the general route (closures between frames)."""
+    import dataclasses
+    return dataclasses.replace(mech, chains=(), legs_problem="analysed as a tree for the test", elements=(),
+                               restrictions={})
+
+
+#: the bundled models whose K is finite without structural compliance (the lower-mobility ones hold their
+#: constrained directions rigidly there: K is infinite, on both routes)
+FINITE_RIGID = ["arm_2r.urdf", "delta.urdf", "five_bar.urdf", "griffis_duffy_3rpr.urdf", "griffis_duffy_6ups.urdf",
+                "mechanism_I.urdf", "mechanism_III.urdf", "pm2e_five_legs.urdf", "ur10.pm2e.xml"]
+
+
+@pytest.mark.parametrize("model", FINITE_RIGID)
+def test_the_general_route_gives_the_legs_numbers(model):
+    """At every named pose, ``none`` (the thesis's J_e route on legs, the elastic model's on a tree) and
+    ``exact`` of the mechanism read as legs equal those of the same mechanism as a tree with closures
+    (measured: 1.2e-15 of max |K| at most)."""
+    from pm2e_pin.errors import SingularityError
+    from pm2e_pin.statics.cartesian import stiffness
+    mech = pm2e_pin.load_mechanism(MODELS / model)
+    tree = as_a_tree(mech)
+    assert mech.has_legs and not tree.has_legs
+    for pose in mech.poses:
+        cfg, cfg_tree = pm2e_pin.assemble(mech, pose), pm2e_pin.assemble(tree, pose)
+        for loading in ("none", "exact"):
+            try:
+                a = stiffness(mech, cfg, loading, structural=False).K.values
+            except SingularityError:  # the UR10's wrist-singular pose: refused on both routes
+                with pytest.raises(SingularityError):
+                    stiffness(tree, cfg_tree, loading, structural=False)
+                continue
+            b = stiffness(tree, cfg_tree, loading, structural=False).K.values
+            assert np.abs(a - b).max() < 1e-12 * np.abs(a).max(), (model, pose, loading)
