@@ -98,9 +98,7 @@ def _closures(mech: Mechanism, targets: bool = True) -> list[_Closure]:
                                 None if c.end_frame is not None else ee_by_link[c.end], rows, kind, checked,
                                 c.connectivity))
         return out
-    for cl in mech.closures:
-        rows, checked = CLOSURE_ROWS[cl.kind]
-        out.append(_Closure(cl.name, cl.frame_a, cl.frame_b, None, rows, cl.kind, checked, len(rows)))
+    out += named_closures(mech)
     if targets:
         kind = "planar" if mech.planar else "weld"
         for name, e in mech.end_effectors.items():
@@ -110,6 +108,15 @@ def _closures(mech: Mechanism, targets: bool = True) -> list[_Closure]:
                     rows = checked = tuple(ROW_NAMES.index(a) for a in mech.directions[name])
                 out.append(_Closure(name, mech.model.getFrameId(e.link, pin.BODY), None, name, rows, kind, checked,
                                     len(rows)))
+    return out
+
+
+def named_closures(mech: Mechanism) -> list[_Closure]:
+    """Every loop as the file names it: its two frames, as Pinocchio places them."""
+    out = []
+    for cl in mech.closures:
+        rows, checked = CLOSURE_ROWS[cl.kind]
+        out.append(_Closure(cl.name, cl.frame_a, cl.frame_b, None, rows, cl.kind, checked, len(rows)))
     return out
 
 
@@ -571,6 +578,8 @@ def _finish(mech, pose, q, targets, closures, res, reference) -> Configuration:
         raise ModelError(mech.files, f"loop '{cl.name}'",
                          f"is planar but closes only in x, y, rz: out-of-plane error {np.abs(e).max():.3g} "
                          "(check that the chain and the end-effector lie in the same plane)")
+    if mech.has_legs:  # the legs closed at their chain ends: the frames the file names must meet too
+        _check_named_frames(mech, data, pose)
     q = _wrap_and_check_limits(mech, q, pose)
     pin.computeJointJacobians(model, data, q)
     pin.updateFramePlacements(model, data)
@@ -588,6 +597,20 @@ def _finish(mech, pose, q, targets, closures, res, reference) -> Configuration:
         else:
             ref_local[n] = np.asarray(e.reference, dtype=float)
     return Configuration(q, ee, ref_local, float(pos), float(rot), pose.name, data)
+
+
+def _check_named_frames(mech: Mechanism, data: pin.Data, pose: Pose) -> None:
+    """Each loop's two frames, as Pinocchio places them at the assembled configuration (``data``), meet
+    as the loop says: a check of the chains against the file, never a different mechanism."""
+    named = named_closures(mech)
+    for cl, e in zip(named, _errors(mech, data, named, {})):
+        e = _checked(cl, e)
+        if np.abs(e[:3]).max() > 1e3 * POSITION_TOL or np.abs(e[3:]).max() > 1e3 * ROTATION_TOL:
+            a, b = (mech.model.frames[f].name for f in (cl.tip, cl.to))
+            raise ModelError(mech.files, f"loop '{cl.name}'", f"frames '{a}' and '{b}' are "
+                             f"{np.linalg.norm(e[:3]):.3g} m and {np.linalg.norm(e[3:]):.3g} rad apart where the "
+                             f"assembly closed the chain ({pose.label}): the chain does not end on the frames the "
+                             "file names")
 
 
 def _checked(cl: _Closure, e: np.ndarray) -> np.ndarray:

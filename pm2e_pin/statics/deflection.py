@@ -34,7 +34,10 @@ from .result import StiffnessResult
 
 #: wrench component names on the command line -> axis labels of the analysis space
 WRENCH_NAMES = {"mx": "rx", "my": "ry", "mz": "rz", "fx": "x", "fy": "y", "fz": "z"}
-SINGULAR_CONDITION = 1e8
+#: a direction whose stiffness (lengths scaled by the mechanism's size) is below this fraction of the
+#: stiffest's has none: the round-off of K's computation (1e-16 relative) amplified by its conditioning.
+#: A stiff but regular mechanism (a 1e9 N m/rad joint beside 1e3 N m/rad springs: 1e-6) is not singular.
+SINGULAR_CONDITION = 1e12
 
 
 class WrenchError(Pm2eError):

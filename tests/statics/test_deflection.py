@@ -277,3 +277,19 @@ def test_mechanism_IV_constrained_directions_move_by_deformation_only_the_end_ef
         assert len(v.scene.key_frames(DEFLECTED_EE + ee)) == viz.FRAMES + 1
     with pytest.raises(PoseError, match="unreachable"):
         deflected_configurations(mech_IV, v.configuration, v.deflection.twist, v.scale)
+
+
+def test_a_stiff_regular_joint_is_not_a_singular_k():
+    """A 1e9 N/m actuator beside Mechanism I's 1e3 N/m ones (a stiffness ratio of 1e6, regular: its K has
+    full rank) gives no singularity warning; a free direction (a zero-stiffness joint) still does."""
+    from pm2e_pin.model.file_format import JointRole
+    from pm2e_pin.statics.deflection import stiffness_warning
+    stiff = pm2e_pin.load_mechanism(MODELS / "mechanism_I.urdf",
+                                    joint_stiffness={"leg1_p": JointRole("leg1_p", "actuated", 1e9)})
+    cfg = pm2e_pin.assemble(stiff, "I-a")
+    result = pm2e_pin.stiffness(stiff, cfg, "thesis")
+    assert np.linalg.matrix_rank(result.K.values) == 3 and stiffness_warning(stiff, result) is None
+    free = pm2e_pin.load_mechanism(MODELS / "mechanism_I.urdf",
+                                   joint_stiffness={"leg1_p": JointRole("leg1_p", "zero_stiffness")})
+    result = pm2e_pin.stiffness(free, pm2e_pin.assemble(free, "I-a"), "none")
+    assert stiffness_warning(free, result).startswith("K is singular (rank 2 of 3")
