@@ -7,12 +7,13 @@ displaced reference points with world axes: ``K[:, j] = -(W(+h e_j) - W(-h e_j))
 
 Two equilibria, each solved without any derivative of the closed forms:
 
-- rigid chains (no structural element in the analysis): every chain is re-assembled by the
+- rigid legs (no structural element in the analysis): every chain is re-assembled by the
   assembly's own solver and the wrench is that of the joints' springs (Eq. 2.20);
 - with structural compliance: the elastic model (:mod:`.elastic`) is brought to equilibrium by
   Newton steps that use only its first derivatives (``geometric=False``: the springs' and
   elements' stiffness and the twists, none of the closed form's second-order terms), converging
-  linearly; the structure deforms, which a rigid re-assembly cannot see.
+  linearly; the structure deforms, which a rigid re-assembly cannot see. A mechanism that is not
+  legs (a tree with closures) takes this route too.
 
 Both agree with ``loading="exact"`` (tests/statics/test_finite_difference.py, test_tangent.py).
 """
@@ -48,7 +49,9 @@ def stiffness_fd(mech: Mechanism, cfg: Configuration, step: float = 1e-6, struct
                                     rest)
     if loads:
         return elastic_stiffness_fd(mech, cfg, step, structural, torsion, loads)
-    if (structural and mech.elements) or is_redundant_arm(mech):  # re-assembly leaves the self-motion open
+    # the elastic model's equilibrium: with structure (a re-assembly cannot see it deform), a redundant arm
+    # (re-assembly leaves its self-motion open) and any mechanism that is not legs (the rigid wrench is the legs')
+    if (structural and mech.elements) or is_redundant_arm(mech) or not mech.has_legs:
         return elastic_stiffness_fd(mech, cfg, step, structural, torsion)
     return _columns(mech, cfg, step, lambda moved: net_wrench(mech, assemble(mech, moved, start=cfg,
                                                                              reference=cfg.reference_local)).values)

@@ -63,3 +63,20 @@ def test_thesis_differs_from_finite_differences_where_loaded(mech_I):
     K_fd = stiffness_fd(mech_I, cfg)
     K_thesis = stiffness(mech_I, cfg, "thesis").K
     assert round(K_fd["rz", "rz"], 4) == 0.7997 and round(K_thesis["rz", "rz"], 4) == 0.1755
+
+
+def test_a_mechanism_that_is_not_legs_has_the_differences_of_its_equilibria():
+    """The five-bar written as a tree (its loop closed between two moving links): the differences reach every
+    pose ``stiffness`` reaches, named or by the motors, and equal ``exact`` (measured: 5e-10 of max |K| at most)."""
+    from conftest import ROOT
+
+    mech = pm2e_pin.load_mechanism(ROOT / "tests" / "model" / "general" / "five_bar_tree.urdf")
+    assert not mech.has_legs
+    cfgs = [pm2e_pin.assemble(mech, p) for p in mech.poses]
+    cfgs.append(pm2e_pin.assemble(mech, Pose({}, None, {"leg1_motor": 0.4, "leg2_motor": 2.8})))
+    for cfg in cfgs:
+        K = stiffness(mech, cfg, "exact").K
+        fd = stiffness_fd(mech, cfg)
+        on = [fd.rows.index(a) for a in K.rows]  # the end-effector's declared directions, x y
+        assert K.rows == ("x", "y") and np.abs(fd.values[np.ix_(on, on)] - K.values).max() < 1e-8 * np.abs(
+            K.values).max(), cfg.label
