@@ -565,8 +565,13 @@ def _finish(mech, pose, q, targets, closures, res, reference) -> Configuration:
     enforced = max((np.abs(e[list(cl.rows)]).max() for cl, e in zip(closures, errs)), default=0.0)
     if enforced > POSITION_TOL or not np.isfinite(enforced):
         worst = max(zip(closures, errs), key=lambda ce: np.abs(ce[1][list(ce[0].rows)]).max())
+        frames = ""
+        if worst[0].to is not None:  # name both frames and how far apart the best attempt left them
+            a, b = (model.frames[f].name for f in (worst[0].tip, worst[0].to))
+            frames = (f"; frames '{a}' and '{b}' stay {np.linalg.norm(worst[1][:3]):.3g} m and "
+                      f"{np.linalg.norm(worst[1][3:]):.3g} rad apart")
         raise PoseError(mech.files, pose.label, f"unreachable: loop '{worst[0].name}' cannot close "
-                        f"({_residual_text(*worst)})")
+                        f"({_residual_text(*worst)}){frames}")
     if mech.couplings:
         g = np.abs(coupling_equations(mech, q)[0])
         if not g.max() <= POSITION_TOL:
