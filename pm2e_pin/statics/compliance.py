@@ -21,7 +21,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from ..errors import StiffnessError
+from ..errors import SingularityError, StiffnessError
 from ..kinematics.assembly import Configuration
 from ..labelled import LabelledMatrix, ee_axes
 from ..model.mechanism import Mechanism
@@ -59,10 +59,17 @@ def compliance(mech: Mechanism, cfg: Configuration, loading: str = "exact", stru
     if loading not in ("exact", "none"):
         raise StiffnessError(None, "--compliance", f"is taken with loading exact or none, not {loading}")
     em = elastic_model(mech, structural, torsion)
-    if cfg.posed_joints:  # posed by its joints: nothing holds the end-effectors, the mechanism settles
+    settles = bool(cfg.posed_joints)  # posed by its joints: nothing holds the end-effectors, the mechanism settles
+    if not settles:
+        try:
+            held = held_equilibrium(mech, cfg, structural, torsion, loads, rest)
+        except SingularityError:  # they cannot be held in every direction: what would hold them is indeterminate
+            settles = True
+            notes = notes + ("the end-effectors cannot be held in every direction at the pose (K is infinite there), "
+                             "so nothing holds them: the springs settle",)
+    if settles:
         start, rest_y, dead = rigid_states(em, [cfg]), rest_array(em, [rest or rest_values(mech, cfg)]), loads
     else:
-        held = held_equilibrium(mech, cfg, structural, torsion, loads, rest)
         hold = holding_wrenches(mech, held, cfg)  # what keeps each end-effector at the pose
         dead = replace(loads, wrenches={n: hold[n] + np.asarray(loads.wrenches.get(n, np.zeros(6)), dtype=float)
                                         for n in mech.end_effectors})
@@ -78,9 +85,10 @@ def compliance(mech: Mechanism, cfg: Configuration, loading: str = "exact", stru
         notes = notes + ("the equilibrium is unstable under the wrench that holds the end-effectors (C has a negative "
                          "eigenvalue)",)
     moved = max(float(np.linalg.norm(at.reference_point(n) - cfg.reference_point(n))) for n in mech.end_effectors)
-    if moved > 1e-9 and cfg.posed_joints:
-        notes = notes + (f"posed by its joints ({', '.join(cfg.posed_joints)}) with the end-effectors free: the "
-                         f"springs settled the end-effectors {moved:.3g} m; C is taken there",)
+    if moved > 1e-9 and settles:
+        posed = f"posed by its joints ({', '.join(cfg.posed_joints)})" if cfg.posed_joints else "posed at the pose"
+        notes = notes + (f"{posed} with the end-effectors free: the springs settled the end-effectors {moved:.3g} m; "
+                         "C is taken there",)
     elif moved > 1e-9:
         notes = notes + (f"with the end-effectors free the equilibrium settled {moved:.3g} m from the pose (the "
                          "holding wrench cannot hold it in the directions the closures leave statically "

@@ -175,3 +175,37 @@ def test_the_legs_compliance_is_the_springs_through_the_kinematics():
         J[3:, i] = (pp - pm) / (2 * h)
     C = J @ np.diag([1 / j.role.stiffness for j in springs]) @ J.T
     assert np.abs(res.C.values - C).max() < 1e-8 * np.abs(C).max()  # measured: 5e-10 (the differences)
+
+
+def test_an_onshape_to_robot_four_bar_has_the_compliance_of_its_energy():
+    """The four-bar as onshape-to-robot writes it to MJCF (the revolute loop as two connects between the
+    closing sites, the end-effector a site on the coupler), posed as drawn: nothing can hold its coupler in six
+    directions, so the servo and the rocker's spring settle. Independently of the elastic model: with the crank
+    angle t, the rocker angle psi(t) and the tip's placement x(t) by the assembly alone, the energy is
+    V = 1/2 k_c (t - t0)^2 + 1/2 k_r (psi - psi0)^2, the equilibrium V'(t) = 0 and C = x' x'^T / V''(t)
+    (derivatives by central differences of the assembly; measured: 1.5e-8 of max |C|). The servo and the spring
+    fight (preloaded): ``none`` leaves out 4.9 % of C."""
+    from pm2e_pin import formats
+    from pm2e_pin.model.poses import Pose
+    mech = formats.load_mechanism(MJCF / "onshape_fourbar.xml", end_effector_link="tip")
+    cfg = pm2e_pin.assemble(mech, "home")
+    res = compliance(mech, cfg, "exact")
+    assert res.rank == 1 and any("the springs settle" in n for n in res.notes)
+    crank, rocker = mech.joint("crank"), mech.joint("rocker")
+    t0, (kc, kr, psi0) = float(cfg.q[crank.idx_q]), (crank.role.stiffness, rocker.role.stiffness, rocker.role.rest)
+    at = res.configuration
+
+    def state(t):
+        c = pm2e_pin.assemble(mech, Pose({}, None, {"crank": t}), start=at)
+        return float(c.q[rocker.idx_q]), c.ee["tip"], c.reference_point("tip")
+
+    t, h = float(at.q[crank.idx_q]), 1e-4
+    (psi_m, Mm, pm), (psi, M, p), (psi_p, Mp, pp) = (state(t + s * h) for s in (-1, 0, 1))
+    d_psi, dd_psi = (psi_p - psi_m) / (2 * h), (psi_p - 2 * psi + psi_m) / h ** 2
+    assert abs(kc * (t - t0) + kr * (psi - psi0) * d_psi) < 1e-7 * kc  # V'(t) = 0: pm2e's settled pose
+    x1 = np.concatenate((pin.log3(Mp.rotation @ Mm.rotation.T), pp - pm)) / (2 * h)
+    V2 = kc + kr * d_psi ** 2 + kr * (psi - psi0) * dd_psi
+    C = np.outer(x1, x1) / V2
+    assert np.abs(res.C.values - C).max() < 1e-6 * np.abs(C).max()
+    none = compliance(mech, cfg, "none").C.values
+    assert 0.03 < np.abs(none - C).max() / np.abs(C).max() < 0.07
