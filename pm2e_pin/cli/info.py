@@ -5,7 +5,8 @@ import numpy as np
 
 from ..errors import Pm2eError, printable
 from ..kinematics.assembly import home_configuration
-from ..kinematics.jacobians import chain_screws, mobility
+from ..kinematics.jacobians import chain_screws
+from ..statics.mobility import mobility
 from ..model.elements import flexure_stiffness
 from ..model.graph import pm2e_graph
 from ..model.mechanism import Mechanism

@@ -1,12 +1,26 @@
 """Gepetto's "extended URDF" (example-parallel-robots): a URDF tree plus ``robot.yaml``.
 
 The YAML lists the closed loops as pairs of frames that coincide (``closed_loop: [[A, B], ...]``),
-their ``type`` (``6d``: the frames weld; ``3d``: their origins meet, a ball joint) and the motors
-(``name_mot``: the actuated joints). The frames are links of the URDF (often fixed links named
-``closedloop*``), and the tree is drawn closed: at all joints zero every pair coincides. The
-end-effector is the link named ``effector`` (or ``eff``) unless a sidecar or ``--ee-link`` names
-another. What the format does not say (the motors' stiffness, the other joints' roles, named
-poses) comes from a sidecar or the command line; every other joint is of zero stiffness.
+their ``type`` (``6d``: the frames weld; ``3d``: their origins meet, a ball joint), the motors
+(``name_mot``: the actuated joints) and joints to replace (``joint_name``/``joint_type``:
+``SPHERICAL``, ``CARDAN`` or ``FIXED``, as Gepetto's loader replaces them).
+
+The frames are Pinocchio frames of the URDF: links, or (most often) joints, such as
+``closedloop1_A`` for a ``<joint>``. Pinocchio puts a joint's frame where its child link's frame
+is (a moving joint's frame at its origin in the parent, moved by the joint; a fixed joint's at the
+origin too), so a joint's frame is its child link. An export is not drawn closed: at the
+neutral configuration (all joints zero) the loops are open, and Gepetto's toolbox solves the
+closures from it. So does pm2e: the home pose holds the motors at zero and assembly solves every
+other joint (``--joints`` poses the motors); only a pair that cannot close is an error, naming
+both frames and their distance.
+
+A spherical joint becomes three revolutes about the joint's x, y, z (``NAME_X``, ``NAME_Y``,
+``NAME_Z``, at its origin: the same motion near the neutral configuration, singular only at
+``NAME_Y`` = +-pi/2), a cardan two (``NAME_X``, ``NAME_Y``), as Gepetto's loader builds its
+cardan. The end-effector is the link named ``effector`` (or ``eff``) unless a sidecar or
+``--ee-link`` names another. What the format does not say (the motors' stiffness, the other
+joints' roles, named poses) comes from a sidecar or the command line; every other joint is of
+zero stiffness.
 """
 from __future__ import annotations
 
@@ -17,12 +31,15 @@ from lxml import etree
 
 from ..errors import ModelError
 from ..files import read_text
-from ..model.file_format import CONTINUOUS_LIMIT, Extension, JointRole, Loop, read_xml
-from .tree import check_coincide, placements_at_zero
+from ..model.file_format import CONTINUOUS_LIMIT, EndEffector, Extension, JointRole, Loop, NamedPose, read_xml
 
 KNOWN_KEYS = ("closed_loop", "type", "name_mot", "joint_name", "joint_type")
 TYPES = {"6d": ("weld", "planar"), "3d": ("ball", "point")}  # (spatial, planar)
 EFFECTOR_NAMES = ("effector", "eff")
+#: Gepetto's joint replacements: the revolute axes (in the joint's frame) that realise each, or
+#: None for a fixed joint
+REPLACEMENTS = {"SPHERICAL": ("X", "Y", "Z"), "CARDAN": ("X", "Y"), "FIXED": None}
+AXES = {"X": "1 0 0", "Y": "0 1 0", "Z": "0 0 1"}
 #: a closures file is a few lines; more than this is not one
 MAX_YAML_BYTES = 1 << 20
 
@@ -66,7 +83,7 @@ def read_closures(path: str) -> dict:
     types = data.get("type") or []
     if not isinstance(loops, list) or not all(isinstance(p, list) and len(p) == 2 and all(isinstance(f, str) for f in p)
                                               for p in loops):
-        raise ModelError(path, "closed_loop", "must be a list of [frameA, frameB] pairs of link names")
+        raise ModelError(path, "closed_loop", "must be a list of [frameA, frameB] pairs of frames (links or joints)")
     if not isinstance(types, list) or len(types) != len(loops):
         raise ModelError(path, "type", f"must list one type ('6d' or '3d') per closed loop ({len(loops)})")
     for k, t in enumerate(types):
@@ -76,10 +93,18 @@ def read_closures(path: str) -> dict:
     motors = data.get("name_mot") or []
     if not isinstance(motors, list) or not all(isinstance(m, str) for m in motors):
         raise ModelError(path, "name_mot", "must be a list of joint names")
-    if data.get("joint_name") or data.get("joint_type"):
-        raise ModelError(path, "joint_name", "replacing joints (joint_name / joint_type) is not supported: write "
-                         "the joint in the URDF (a spherical joint as three revolutes whose axes meet)")
-    return {"closed_loop": loops, "type": [t.lower() for t in types], "name_mot": motors}
+    replaced = data.get("joint_name") or []
+    kinds = data.get("joint_type") or []
+    if not isinstance(replaced, list) or not all(isinstance(j, str) for j in replaced):
+        raise ModelError(path, "joint_name", "must be a list of joint names")
+    if not isinstance(kinds, list) or len(kinds) != len(replaced):
+        raise ModelError(path, "joint_type", f"must list one type per joint_name ({len(replaced)})")
+    for k, t in enumerate(kinds):
+        if not isinstance(t, str) or t.upper() not in REPLACEMENTS:
+            shown = f"'{short(t)}'" if isinstance(t, str) else short(t)
+            raise ModelError(path, f"joint_type[{k}]", f"{shown} is not one of {', '.join(REPLACEMENTS)}")
+    return {"closed_loop": loops, "type": [t.lower() for t in types], "name_mot": motors,
+            "joint_name": replaced, "joint_type": [t.upper() for t in kinds]}
 
 
 def short(value) -> str:
@@ -89,8 +114,10 @@ def short(value) -> str:
 
 
 def read_gepetto(urdf: str, yaml_path: str, planar: bool) -> tuple[etree._Element, Extension, list[str]]:
-    """The URDF tree (revolutes without lower/upper limits made unlimited) and the extension the
-    YAML gives: loops, the motors as actuated joints, the others of zero stiffness, the effector."""
+    """The URDF tree (revolutes without lower/upper limits made unlimited, Gepetto's joint
+    replacements made) and the extension the YAML gives: loops between the links that carry the
+    named frames, the motors as actuated joints, the others of zero stiffness, the effector, and
+    the home pose: the motors at zero, the loops closed by assembly from the neutral configuration."""
     root = read_xml(urdf).getroot()
     notes = []
     unlimited = []
@@ -104,19 +131,20 @@ def read_gepetto(urdf: str, yaml_path: str, planar: bool) -> tuple[etree._Elemen
     if unlimited:
         notes.append(f"revolute joints without lower/upper limits taken as unlimited: {', '.join(unlimited)}")
     spec = read_closures(yaml_path)
-    links = {el.get("name") for el in root.findall("link")}
-    joints = {el.get("name"): el.get("type") for el in root.findall("joint")}
     name = Path(yaml_path).name
-    model, data = placements_at_zero(root, urdf)
+    frames = frame_links(root)
     loops = []
     for k, ((a, b), t) in enumerate(zip(spec["closed_loop"], spec["type"])):
         where = f"{name}: closed_loop[{k}] ['{a}', '{b}']"
         for frame in (a, b):
-            if frame not in links:
-                raise ModelError(yaml_path, f"closed_loop[{k}]", f"frame '{frame}' is not a link of {Path(urdf).name}")
+            if frame not in frames:
+                raise ModelError(yaml_path, f"closed_loop[{k}]", f"frame '{frame}' is neither a link nor a joint "
+                                 f"of {Path(urdf).name}")
         kind = TYPES[t][1 if planar else 0]
-        check_coincide(model, data, a, b, kind, yaml_path, f"closed_loop[{k}]")
-        loops.append(Loop(f"{a}__{b}", kind, a, b, where))
+        loops.append(Loop(f"{a}__{b}", kind, frames[a], frames[b], where))
+    notes += replace_joints(root, spec, yaml_path, Path(urdf).name)
+    links = {el.get("name") for el in root.findall("link")}
+    joints = {el.get("name"): el.get("type") for el in root.findall("joint")}
     roles = {}
     for m in spec["name_mot"]:
         if joints.get(m) not in ("revolute", "continuous", "prismatic"):
@@ -126,13 +154,79 @@ def read_gepetto(urdf: str, yaml_path: str, planar: bool) -> tuple[etree._Elemen
     for j, kind in joints.items():
         if kind in ("revolute", "continuous", "prismatic") and j not in roles:
             roles[j] = JointRole(j, "zero_stiffness", where=f"{name} (not a motor)")
-    from ..model.file_format import EndEffector
     effector = next((n for n in EFFECTOR_NAMES if n in links), None)
     ees = (EndEffector(effector, effector, where=f"link '{effector}' (Gepetto's effector)"),) if effector else ()
+    poses, home = {}, None
+    if loops and spec["name_mot"]:  # the neutral configuration is a guess: the motors at zero, the loops solved
+        poses = {"home": NamedPose("home", {}, {m: 0.0 for m in spec["name_mot"]},
+                                   f"{name}: the motors at zero, the loops closed from the neutral configuration")}
+        home = "home"
+        notes.append("pose 'home': the motors at zero, every other joint solved so that the loops close, from the "
+                     "neutral configuration (all joints zero) as the starting guess")
     notes.insert(0, f"Gepetto's URDF + YAML: {Path(urdf).name} with closures from {name}: "
                  f"{len(loops)} closed loop(s) ({', '.join(f'{t}: {lp.kind}' for t, lp in zip(spec['type'], loops))}), "
                  f"motors {', '.join(spec['name_mot']) or 'none'} (actuated)")
-    return root, Extension(planar=planar, end_effectors=ees, loops=tuple(loops), joints=roles), notes
+    return root, Extension(planar=planar, end_effectors=ees, loops=tuple(loops), joints=roles, poses=poses,
+                           home=home), notes
+
+
+def frame_links(root: etree._Element) -> dict[str, str]:
+    """Pinocchio frame name -> the link whose frame it is: a link is its own; a joint's frame (moving
+    or fixed) is where Pinocchio puts its child link's frame (the URDF's child frame is the joint
+    frame), so a joint's name stands for its child link."""
+    out = {el.get("name"): el.get("name") for el in root.findall("link")}
+    for el in root.findall("joint"):
+        child = el.find("child")
+        if child is not None and el.get("name") not in out:
+            out[el.get("name")] = child.get("link")
+    return out
+
+
+def replace_joints(root: etree._Element, spec: dict, yaml_path: str, urdf_name: str) -> list[str]:
+    """Gepetto's ``joint_name``/``joint_type``: a spherical joint as three revolutes about its
+    frame's x, y, z at its origin, a cardan as two (x, y), a fixed joint fixed; the notes."""
+    by_name = {el.get("name"): el for el in root.findall("joint")}
+    links = {el.get("name") for el in root.findall("link")}
+    done = []
+    for k, (jname, kind) in enumerate(zip(spec["joint_name"], spec["joint_type"])):
+        el = by_name.get(jname)
+        if el is None:
+            raise ModelError(yaml_path, f"joint_name[{k}]", f"'{jname}' is not a joint of {urdf_name}")
+        if jname in spec["name_mot"]:
+            raise ModelError(yaml_path, f"joint_name[{k}]", f"'{jname}' is a motor (name_mot): it cannot be "
+                             f"replaced by a {kind.lower()} joint")
+        axes = REPLACEMENTS[kind]
+        for sub in ("axis", "limit", "mimic"):
+            for e in el.findall(sub):
+                el.remove(e)
+        if axes is None:
+            el.set("type", "fixed")
+            done.append(f"{jname} fixed")
+            continue
+        parent, child = el.find("parent").get("link"), el.find("child").get("link")
+        names = [f"{jname}_{a}" for a in axes]
+        inner = [f"{jname}__pm2e_{a}" for a in axes[:-1]]
+        for n in names[1:] + inner:
+            if n in by_name or n in links:
+                raise ModelError(yaml_path, f"joint_name[{k}]", f"replacing '{jname}' needs the name '{n}', which "
+                                 f"{urdf_name} already uses")
+        chain = [parent] + inner + [child]
+        for n in inner:
+            etree.SubElement(root, "link", name=n)
+        for i, (n, a) in enumerate(zip(names, axes)):
+            j = el if i == 0 else etree.SubElement(root, "joint")
+            j.set("name", n)
+            j.set("type", "revolute")
+            if i > 0:
+                etree.SubElement(j, "parent", link=chain[i])
+                etree.SubElement(j, "child", link=chain[i + 1])
+            else:
+                j.find("child").set("link", chain[1])
+            etree.SubElement(j, "axis", xyz=AXES[a])
+            etree.SubElement(j, "limit", lower=repr(-CONTINUOUS_LIMIT), upper=repr(CONTINUOUS_LIMIT),
+                             effort="0", velocity="0")
+        done.append(f"{jname} {kind.lower()} ({', '.join(names)})")
+    return [f"{Path(yaml_path).name}: joints replaced as Gepetto's loader does: {'; '.join(done)}"] if done else []
 
 
 def merge_roles(ext: Extension, roles: dict) -> Extension:

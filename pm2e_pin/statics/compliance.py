@@ -56,7 +56,7 @@ def compliance(mech: Mechanism, cfg: Configuration, loading: str = "exact", stru
     if loading not in ("exact", "none"):
         raise StiffnessError(None, "--compliance", f"is taken with loading exact or none, not {loading}")
     em = elastic_model(mech, structural, torsion)
-    held = held_equilibrium(mech, cfg, structural, torsion, loads, rest)
+    held = held_equilibrium(mech, cfg, structural, torsion, loads, rest, strict=False)  # fewer freedoms: held
     hold = holding_wrenches(mech, held, cfg)  # what keeps each end-effector at the pose
     dead = replace(loads, wrenches={n: hold[n] + np.asarray(loads.wrenches.get(n, np.zeros(6)), dtype=float)
                                     for n in mech.end_effectors})

@@ -115,7 +115,7 @@ def problem(em: ElasticModel, free_ees: bool = False, held: frozenset = frozense
     return em.cache[key]
 
 
-def redundant_components(pb: Problem, ev: Evaluation, tol: float = 1e-9) -> tuple:
+def redundant_components(pb: Problem, ev: Evaluation, tol: float = 1e-9, strict: bool = True) -> tuple:
     """The closure components (full layout) whose first order, over the unknown coordinates, depends
     linearly on the components before them, at the first pose of the evaluation: a 6-D weld on a
     planar loop has three, two ball closures on one rigid body one. Their equations repeat the others'
@@ -123,7 +123,8 @@ def redundant_components(pb: Problem, ev: Evaluation, tol: float = 1e-9) -> tupl
     (rank-revealing, in the model's order). A dependent component that the prescribed motions (the held
     end-effectors) do not satisfy is a direction the end-effectors cannot move in at all: their K is
     infinite there (a serial arm at a singular pose, an end-effector with fewer freedoms), which is an
-    error naming the closure (their compliance is finite: ``--compliance``)."""
+    error naming the closure (their compliance is finite: ``--compliance``), unless not ``strict``: the
+    equilibrium at the held pose itself is still defined (the compliance's hold), only K is not."""
     em = pb.em
     J = jacobian(pb, ev, load_terms=False)[0][em.n:]
     U, P = J[:, pb.unknown], J[:, pb.prescribed]
@@ -133,6 +134,7 @@ def redundant_components(pb: Problem, ev: Evaluation, tol: float = 1e-9) -> tupl
     if len(s) == len(U) and s.min() > tol * s.max():  # independent (the usual case): nothing to take out
         return ()
     kept, out = [], []
+    scale = float(np.linalg.norm(U, axis=1).max())  # a row of round-off (1e-17 beside 1) is a zero row
     for i, (u, p) in enumerate(zip(U, P)):
         norm = np.linalg.norm(u)
         if kept:
@@ -140,16 +142,51 @@ def redundant_components(pb: Problem, ev: Evaluation, tol: float = 1e-9) -> tupl
             residual, p_residual = u - alpha @ U[kept], p - alpha @ P[kept]
         else:
             residual, p_residual = u, p
-        if np.linalg.norm(residual) > tol * max(norm, 1e-300) and norm > 0:
+        if np.linalg.norm(residual) > tol * max(norm, scale) and norm > 0:
             kept.append(i)
             continue
-        if np.linalg.norm(p_residual) > tol * max(np.linalg.norm(p), norm, 1.0):
+        if strict and np.linalg.norm(p_residual) > tol * max(np.linalg.norm(p), norm, 1.0):
             cl = next(c for c, cols in zip(em.closures, pb.closure_columns) if cols.start <= em.n + i < cols.stop)
             raise SingularityError(em.mech.files, f"closure '{cl.name}'", "the held end-effectors cannot move in one "
                                  "of its directions at this pose (a singular pose, or an end-effector with fewer "
                                  "freedoms): K is infinite there; its compliance is finite (--compliance)")
         out.append(em.n + i)
     return tuple(out)
+
+
+def idle_joints(pb: Problem, ev: Evaluation, tol: float = 1e-9) -> frozenset:
+    """The zero-stiffness joints to hold so that no *idle* motion is left: a motion the closures allow
+    (their first order over the unknowns, at the first pose), that no spring resists and that moves no
+    end-effector (a rod's spin between two ball joints, two coaxial revolutes in series). It carries no
+    load and leaves K and C unchanged, but makes the equations singular: holding one joint per idle
+    freedom (column-pivoted QR of the idle basis, over the zero-stiffness joints) removes it exactly.
+    A motion nothing resists that does move an end-effector is not idle (it stays an error)."""
+    import scipy.linalg
+    em = pb.em
+    u = pb.unknown
+    U = jacobian(pb, ev, load_terms=False)[0][em.n:][:, u]
+    H = em.stiffness[np.ix_(u, u)]
+    ee = set()
+    for name in em.mech.end_effectors:
+        ee |= {em.first_coordinate(name) + r for r in em.rows}
+    E = np.eye(len(u))[[i for i, k in enumerate(u) if k in ee]]
+    blocks = [B / np.abs(B).max() for B in (U, H, E) if B.size and np.abs(B).max() > 0]
+    if not blocks:
+        return frozenset()
+    _, s, Vt = np.linalg.svd(np.vstack(blocks))
+    rank = int((s > tol * s.max()).sum()) if s.size and s.max() > 0 else 0
+    S = Vt[rank:]  # rows: a basis of the idle motions
+    if not len(S):
+        return frozenset()
+    name_of = {k: n for n, k in em.joint_coordinate.items()}
+    candidates = [i for i, k in enumerate(u) if k in name_of and em.kind[k] == "joint" and not H[i].any()]
+    if not candidates:
+        return frozenset()
+    _, R, piv = scipy.linalg.qr(S[:, candidates], pivoting=True)
+    diag = np.abs(np.diag(R))
+    if len(diag) < len(S) or diag[len(S) - 1] < tol * max(diag[0], 1e-300):
+        return frozenset()  # the idle motions are not all motions of joints: left to the singular solve's error
+    return frozenset(name_of[u[candidates[j]]] for j in piv[:len(S)])
 
 
 def _problem(em: ElasticModel, free_ees: bool, held: frozenset, dropped: tuple = ()) -> Problem:

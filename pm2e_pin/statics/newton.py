@@ -25,6 +25,7 @@ from .equilibrium import (
     check_rigid_chains,
     evaluate,
     hold_undeclared_directions,
+    idle_joints,
     jacobian,
     load_term_matrix,
     problem,
@@ -239,15 +240,21 @@ class Equilibrium:
 
 def equilibrium(em: ElasticModel, state: ElasticState, rest: np.ndarray, loads: Loads = NO_LOADS,
                 reference_local: dict | None = None, free_ees: bool = False, held: frozenset = frozenset(),
-                geometric: bool = True, what: str = "the elastic equilibrium") -> Equilibrium:
+                geometric: bool = True, what: str = "the elastic equilibrium", strict: bool = True) -> Equilibrium:
     """The elastic model's equilibrium from ``state`` (a stack): the end-effectors held at their
     placements in it (``free_ees`` False) or free under ``loads``; ``held``: 1-DoF joints kept at
-    their values (servos holding position); ``rest``: N x n, the springs' rest values."""
+    their values (servos holding position); ``rest``: N x n, the springs' rest values; ``strict`` False:
+    held end-effectors with fewer freedoms are no error (the equilibrium is, its K is not defined)."""
     check_rigid_chains(em, free_ees)
     pb = problem(em, free_ees, held)
     data = pin.Data(em.mech.model)
     ev = evaluate(pb, state.take([0]), rest[:1], loads, reference_local or {}, data)
-    dropped = redundant_components(pb, ev)  # closures may repeat each other's equations
+    idle = idle_joints(pb, ev)  # a freedom that carries nothing (a rod's spin) is held where it is
+    if idle:
+        held = frozenset(held) | idle
+        pb = problem(em, free_ees, held)
+        ev = evaluate(pb, state.take([0]), rest[:1], loads, reference_local or {}, data)
+    dropped = redundant_components(pb, ev, strict=strict)  # closures may repeat each other's equations
     if dropped:
         pb = problem(em, free_ees, held, dropped)
     sol = solve(pb, state, rest, loads, reference_local, geometric, what=what, first=ev if state.size == 1 else None,

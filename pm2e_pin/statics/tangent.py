@@ -36,13 +36,15 @@ from .result import StiffnessResult
 
 
 def held_equilibrium(mech: Mechanism, cfg: Configuration, structural: bool = True, torsion: str | None = None,
-                     loads: Loads = NO_LOADS, rest: dict | None = None, geometric: bool = True) -> Equilibrium:
+                     loads: Loads = NO_LOADS, rest: dict | None = None, geometric: bool = True,
+                     strict: bool = True) -> Equilibrium:
     """The elastic equilibrium with the end-effectors held at ``cfg`` (every other coordinate and free
-    body settles), from the rigid assembly; loads on the end-effectors themselves act on the hold."""
+    body settles), from the rigid assembly; loads on the end-effectors themselves act on the hold
+    (``strict`` False: end-effectors with fewer freedoms may be held, for their compliance)."""
     em = elastic_model(mech, structural, torsion)
     rest = rest_values(mech, cfg) if rest is None else rest
     return equilibrium(em, rigid_states(em, [cfg]), rest_array(em, [rest]), replace(loads, wrenches={}),
-                       cfg.reference_local, geometric=geometric)
+                       cfg.reference_local, geometric=geometric, strict=strict)
 
 
 def elastic_stiffness(mech: Mechanism, cfg: Configuration, structural: bool = True, torsion: str | None = None,
