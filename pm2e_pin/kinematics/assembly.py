@@ -505,7 +505,8 @@ def _finish(mech, pose, q, targets, closures, res, reference) -> Configuration:
     enforced = max((np.abs(e[list(cl.rows)]).max() for cl, e in zip(closures, errs)), default=0.0)
     if enforced > POSITION_TOL or not np.isfinite(enforced):
         worst = max(zip(closures, errs), key=lambda ce: np.abs(ce[1][list(ce[0].rows)]).max())
-        raise PoseError(mech.files, pose.label, f"unreachable: loop '{worst[0].name}' cannot close "
+        raise PoseError(mech.files, pose.label, f"unreachable: loop '{worst[0].name}' cannot close: its frames"
+                        f"{_frames_text(mech, worst[0])} stay {np.linalg.norm(worst[1][:3]):.3g} m apart "
                         f"({_residual_text(*worst)})")
     if pos > POSITION_TOL or rot > ROTATION_TOL:
         cl, e = max(zip(closures, errs), key=lambda ce: np.abs(ce[1]).max())
@@ -529,6 +530,14 @@ def _finish(mech, pose, q, targets, closures, res, reference) -> Configuration:
         else:
             ref_local[n] = np.asarray(e.reference, dtype=float)
     return Configuration(q, ee, ref_local, float(pos), float(rot), pose.name, data)
+
+
+def _frames_text(mech: Mechanism, cl: _Closure) -> str:
+    """`` 'A' and 'B' (<where>)``: the frames the model names for a closure's loop."""
+    loop = next((lp for lp in mech.loops if lp.name == cl.name), None)
+    if loop is None:
+        return ""
+    return f" '{loop.link}' and '{loop.to}'" + (f" ({loop.where})" if loop.where else "")
 
 
 def _checked(cl: _Closure, e: np.ndarray) -> np.ndarray:

@@ -85,9 +85,7 @@ def test_gepetto_closures_given_on_the_command_line(tmp_path):
 
 
 GEPETTO_BAD = [("closed_loop: [['closedloop2_A', 'nowhere']]\ntype: ['3d']\nname_mot: ['leg1_p']\n",
-                "closed_loop[0]: frame 'nowhere' is not a link of robot.urdf"),
-               ("closed_loop: [['closedloop2_A', 'platform']]\ntype: ['3d']\nname_mot: ['leg1_p']\n",
-                "do not coincide at the home pose"),
+                "closed_loop[0]: frame 'nowhere' is neither a link nor a joint of robot.urdf"),
                ("closed_loop: [['closedloop2_A', 'closedloop2_B']]\ntype: ['4d']\nname_mot: []\n",
                 "type[0]: '4d' is not '6d' or '3d'"),
                ("closed_loop: [['closedloop2_A', 'closedloop2_B']]\ntype: ['3d']\nname_mot: []\nflavour: 1\n",
