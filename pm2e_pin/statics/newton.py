@@ -245,7 +245,8 @@ def equilibrium(em: ElasticModel, state: ElasticState, rest: np.ndarray, loads: 
     placements in it (``free_ees`` False) or free under ``loads``; ``held``: 1-DoF joints kept at
     their values (servos holding position); ``rest``: N x n, the springs' rest values; ``strict`` False:
     held end-effectors with fewer freedoms are no error (the equilibrium is, its K is not defined)."""
-    check_rigid_chains(em, free_ees)
+    if strict:
+        check_rigid_chains(em, free_ees)
     pb = problem(em, free_ees, held)
     data = pin.Data(em.mech.model)
     ev = evaluate(pb, state.take([0]), rest[:1], loads, reference_local or {}, data)
