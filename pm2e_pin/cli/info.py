@@ -4,7 +4,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import Pm2eError, printable
-from ..kinematics.assembly import home_configuration
+from ..kinematics.assembly import CLOSURE_ROWS, home_configuration
 from ..kinematics.jacobians import chain_screws
 from ..statics.mobility import mobility
 from ..model.elements import flexure_stiffness
@@ -51,8 +51,12 @@ def info_text(mech: Mechanism) -> str:
     try:
         cfg = home_configuration(mech)
         mob = mobility(mech, cfg)
-        over = (f", overconstrained: {mob.constraints} wrenches of constraint, {mob.redundant} redundant"
-                if mob.overconstrained else ", not overconstrained")
+        if mech.has_legs:
+            over = (f", overconstrained: {mob.constraints} wrenches of constraint, {mob.redundant} redundant"
+                    if mob.overconstrained else ", not overconstrained")
+        else:  # the closures' equations, the dependent ones left out (statics.equilibrium.redundant_components)
+            rows = sum(len(CLOSURE_ROWS[cl.kind][0]) for cl in mech.closures)
+            over = f", closure equations: {rows}, {mob.redundant} of them redundant (left out, rank-revealing)"
         lines.append(f"mobility: {mob.dof} (at pose '{cfg.pose_name}'{over})")
         if mech.directions:
             check_directions(mech, cfg)

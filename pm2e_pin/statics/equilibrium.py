@@ -159,9 +159,9 @@ def idle_joints(pb: Problem, ev: Evaluation, tol: float = 1e-9) -> frozenset:
     (their first order over the unknowns, at the first pose), that no spring resists and that moves no
     end-effector (a rod's spin between two ball joints, two coaxial revolutes in series). It carries no
     load and leaves K and C unchanged, but makes the equations singular: holding one joint per idle
-    freedom (column-pivoted QR of the idle basis, over the zero-stiffness joints) removes it exactly.
+    freedom (column-pivoted Gram-Schmidt on the idle basis, over the zero-stiffness joints) removes it
+    exactly.
     A motion nothing resists that does move an end-effector is not idle (it stays an error)."""
-    import scipy.linalg
     em = pb.em
     u = pb.unknown
     U = jacobian(pb, ev, load_terms=False)[0][em.n:][:, u]
@@ -180,13 +180,18 @@ def idle_joints(pb: Problem, ev: Evaluation, tol: float = 1e-9) -> frozenset:
         return frozenset()
     name_of = {k: n for n, k in em.joint_coordinate.items()}
     candidates = [i for i, k in enumerate(u) if k in name_of and em.kind[k] == "joint" and not H[i].any()]
-    if not candidates:
-        return frozenset()
-    _, R, piv = scipy.linalg.qr(S[:, candidates], pivoting=True)
-    diag = np.abs(np.diag(R))
-    if len(diag) < len(S) or diag[len(S) - 1] < tol * max(diag[0], 1e-300):
-        return frozenset()  # the idle motions are not all motions of joints: left to the singular solve's error
-    return frozenset(name_of[u[candidates[j]]] for j in piv[:len(S)])
+    A = S[:, candidates].copy()  # column-pivoted Gram-Schmidt: the joints whose columns span the idle space
+    first = float(np.linalg.norm(A, axis=0).max(initial=0.0))
+    chosen = []
+    for _ in range(len(S)):
+        norms = np.linalg.norm(A, axis=0)
+        j = int(np.argmax(norms)) if norms.size else 0
+        if not norms.size or norms[j] <= tol * max(first, 1e-300):
+            return frozenset()  # the idle motions are not all motions of joints: left to the singular solve's error
+        chosen.append(j)
+        v = A[:, j] / norms[j]
+        A -= np.outer(v, v @ A)
+    return frozenset(name_of[u[candidates[j]]] for j in chosen)
 
 
 def _problem(em: ElasticModel, free_ees: bool, held: frozenset, dropped: tuple = ()) -> Problem:

@@ -1,0 +1,156 @@
+#!/usr/bin/env python3
+"""Run every robot of a folder of Gepetto's example-parallel-robots through pm2e, as a user would, and
+write docs/gepetto-catalogue.md: per robot its loops, motors, mobility and result (K or C, or the
+refusal pm2e gives).
+
+    python scripts/gepetto_catalogue.py FOLDER [--source TEXT] [--motor-stiffness K] [-o docs/gepetto-catalogue.md]
+
+FOLDER holds one sub-folder per robot, each with ``robot.urdf`` and ``robot.yaml`` (the catalogue's
+``robots/NAME``). Each robot is run with the pm2e command line: ``pm2e info`` and ``pm2e stiffness
+ROBOT/robot.urdf --joint-stiffness MOTOR=K,... --loading none`` (``--ee-link foot`` for the legs, whose
+end link is named ``foot``), and ``--compliance`` where K is infinite (an end-effector with fewer
+freedoms than six). Every motor gets the same stiffness K (N m/rad, N/m for a prismatic one): the
+catalogue gives none. ``--source`` says in the page where the files came from (repository, commit,
+what was left out). The page is written atomically.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+from pm2e_pin.errors import Pm2eError  # noqa: E402
+from pm2e_pin.files import write_atomic  # noqa: E402
+from pm2e_pin.formats.gepetto import EFFECTOR_NAMES, read_closures  # noqa: E402
+
+OUT = ROOT / "docs" / "gepetto-catalogue.md"
+LEG_END = "foot"  # the end link of the catalogue's legs, where no link is named effector or eff
+
+
+@dataclass
+class Row:
+    robot: str
+    loops: str
+    motors: str
+    mobility: str
+    result: str
+    command: str
+
+
+def pm2e(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "pm2e_pin", *args], capture_output=True, text=True,
+                          env={"PYTHONPATH": str(ROOT), "PATH": "/usr/bin:/bin"}, timeout=1800)
+
+
+def refusal(out: subprocess.CompletedProcess, folder: Path) -> str:
+    """pm2e's one error line, the folder's path left out."""
+    line = (out.stderr.strip().splitlines() or ["(no message)"])[-1]
+    return line.replace(str(folder) + "/", "").replace(str(folder.parent) + "/", "")
+
+
+def matrix_summary(data: dict, key: str) -> str:
+    """The diagonal of K or C at the reference point, translations and rotations apart, with units."""
+    M = np.array(data[key], dtype=float)
+    axes = data["axes"]
+    diag = {a: M[i, i] for i, a in enumerate(axes)}
+    big = max(abs(v) for v in diag.values())  # round-off (1e-17 beside 1e-5, SI units) is printed as 0
+    diag = {a: (0.0 if abs(v) < 1e-9 * big else v) for a, v in diag.items()}
+    if key == "K":
+        trans = ", ".join(f"{diag[a]:.3g}" for a in ("x", "y", "z") if a in diag)
+        rot = ", ".join(f"{diag[a]:.3g}" for a in ("rx", "ry", "rz") if a in diag)
+        return f"K finite: K_xx, K_yy, K_zz = {trans} N/m; K_rx, K_ry, K_rz = {rot} N m/rad"
+    s = np.linalg.eigvalsh(M)
+    rank = int((s > 1e-9 * max(abs(s).max(), 1e-300)).sum())
+    trans = ", ".join(f"{diag[a]:.3g}" for a in ("x", "y", "z") if a in diag)
+    rot = ", ".join(f"{diag[a]:.3g}" for a in ("rx", "ry", "rz") if a in diag)
+    return (f"K infinite (the end-effector has {rank} freedoms); C of rank {rank}: C_xx, C_yy, C_zz = {trans} m/N; "
+            f"C_rx, C_ry, C_rz = {rot} rad/(N m)")
+
+
+def run_robot(folder: Path, k: float) -> Row:
+    urdf, yaml = folder / "robot.urdf", folder / "robot.yaml"
+    try:
+        spec = read_closures(str(yaml))
+    except Pm2eError as exc:
+        return Row(folder.name, "?", "?", "-", f"refused: {exc}", "")
+    types = spec["type"]
+    loops = f"{len(types)} ({', '.join(f'{types.count(t)} x {t}' for t in sorted(set(types)))})" if types else "0"
+    motors = f"{len(spec['name_mot'])}"
+    links = urdf.read_text(errors="replace")
+    ee = [] if any(f'<link name="{n}"' in links for n in EFFECTOR_NAMES) else ["--ee-link", LEG_END]
+    stiff = ["--joint-stiffness", ",".join(f"{m}={k:g}" for m in spec["name_mot"])]
+    shown = (f"pm2e stiffness {folder.name}/robot.urdf --joint-stiffness <each motor>={k:g} --loading none"
+             + (f" --ee-link {LEG_END}" if ee else ""))
+    info = pm2e("info", str(urdf), *stiff, *ee)
+    if info.returncode != 0:
+        return Row(folder.name, loops, motors, "-", f"refused: `{refusal(info, folder)}`", shown)
+    mobility = next((line.removeprefix("mobility: ") for line in info.stdout.splitlines()
+                     if line.startswith("mobility:")), "-")
+    out = pm2e("stiffness", str(urdf), *stiff, *ee, "--loading", "none", "--json")
+    if out.returncode == 0:
+        return Row(folder.name, loops, motors, mobility, matrix_summary(json.loads(out.stdout), "K"), shown)
+    without_k = refusal(out, folder)  # K infinite (fewer freedoms) or not defined: the compliance may be
+    out = pm2e("stiffness", str(urdf), *stiff, *ee, "--loading", "none", "--compliance", "--json")
+    shown += " --compliance"
+    if out.returncode != 0:
+        return Row(folder.name, loops, motors, mobility, f"refused: `{without_k}`; with --compliance: "
+                   f"`{refusal(out, folder)}`", shown)
+    return Row(folder.name, loops, motors, mobility, matrix_summary(json.loads(out.stdout), "C"), shown)
+
+
+def page(rows: list[Row], source: str, k: float) -> str:
+    ok = sum(not r.result.startswith("refused") for r in rows)
+    lines = [
+        "# Gepetto's example-parallel-robots in pm2e",
+        "",
+        "<!-- generated by scripts/gepetto_catalogue.py: do not edit, run the script -->",
+        "",
+        f"Each robot of the catalogue ({source}) run through the pm2e command line as a user would: "
+        "`pm2e info` and `pm2e stiffness ROBOT/robot.urdf --joint-stiffness MOTOR=K,... --loading none`, with "
+        "`--compliance` where K is infinite, `--ee-link foot` for the legs (their end link is `foot`; the "
+        f"others name theirs `effector` or `eff`). Every motor (`name_mot`) has the same stiffness, K = {k:g} "
+        "N m/rad: the catalogue gives none, and the other joints have none. Gepetto's loader replaces the "
+        "joints of `joint_name` by spherical ones; pm2e does the same with three revolutes about the joint's "
+        "axes (`NAME_X`, `NAME_Y`, `NAME_Z`). The loops are open as drawn: the home pose holds the motors at "
+        "zero and assembly closes the loops from the neutral configuration.",
+        "",
+        f"{ok} of {len(rows)} robots give K or C; the others are refused by name, with pm2e's message.",
+        "",
+        "Made with `python scripts/gepetto_catalogue.py FOLDER --source TEXT` on the fetched robots.",
+        "",
+        "| robot | loops | motors | mobility at home | result |",
+        "|---|---|---|---|---|",
+    ]
+    for r in rows:
+        lines.append(f"| {r.robot} | {r.loops} | {r.motors} | {r.mobility} | {r.result.replace('|', '/')} |")
+    lines += ["", "The commands, per robot:", ""]
+    lines += [f"- {r.robot}: `{r.command}`" for r in rows if r.command]
+    return "\n".join(lines) + "\n"
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("folder", type=Path, help="a folder with one sub-folder per robot (robot.urdf + robot.yaml)")
+    p.add_argument("--source", default="Gepetto/example-parallel-robots",
+                   help="where the files came from, said in the page")
+    p.add_argument("--motor-stiffness", type=float, default=100.0, help="every motor's stiffness (default 100)")
+    p.add_argument("-o", "--out", type=Path, default=OUT)
+    args = p.parse_args(argv)
+    robots = sorted(d for d in args.folder.iterdir() if (d / "robot.urdf").is_file() and (d / "robot.yaml").is_file())
+    rows = []
+    for d in robots:
+        rows.append(run_robot(d, args.motor_stiffness))
+        print(f"{d.name}: {rows[-1].result}", flush=True)
+    write_atomic(args.out, page(rows, args.source, args.motor_stiffness), "catalogue page")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

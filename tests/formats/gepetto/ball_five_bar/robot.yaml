@@ -1,0 +1,5 @@
+closed_loop: [['closedloop3D_1B', 'closedloop3D_1A']]
+type: ['3D']
+name_mot: ['mot2', 'mot1']
+joint_name: ['cardan_elbow']
+joint_type: ['CARDAN']

@@ -1,0 +1,216 @@
+"""Gepetto's example-parallel-robots conventions (pm2e_pin/formats/gepetto.py), on small models written
+with them (tests/formats/gepetto/): closure frames that are *joints* (``closedloop1_A`` is a
+``<joint>``), loops open at the neutral configuration (assembly closes them, the motors held), revolutes
+without lower/upper limits, Gepetto's joint replacements (``CARDAN``, ``SPHERICAL``), a ``6d`` weld on a
+planar loop (three redundant closure rows, and the idle spin of the two coaxial closure revolutes).
+
+The numbers are checked against what does not go through the elastic engine: Pinocchio's own placements
+of the frames the YAML names, a plain planar pm2e model of the same five-bar, and the motors' compliance
+J K^-1 J^T with J from central differences of the rigid assembly."""
+from __future__ import annotations
+
+import json
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+import pytest
+from support import pm2e
+
+import pm2e_pin
+from pm2e_pin.formats import load_mechanism
+from pm2e_pin.kinematics.assembly import assemble, home_configuration
+from pm2e_pin.model.file_format import CONTINUOUS_LIMIT, JointRole
+from pm2e_pin.model.poses import Pose
+from pm2e_pin.statics.compliance import compliance
+from pm2e_pin.statics.mobility import mobility
+
+HERE = Path(__file__).parent / "gepetto"
+FIVE = HERE / "five_bar" / "robot.urdf"  # 6d weld between two joint frames, planar loop
+BALL = HERE / "ball_five_bar" / "robot.urdf"  # 3d closure between two links 4.3 mm apart, a cardan
+PLAIN = HERE / "five_bar_plain.urdf"  # FIVE as a plain planar pm2e model
+MOTOR_K = {"mot1": 100.0, "mot2": 250.0}
+PLAIN_K = 100.0  # the plain model's motors (FIVE's are given on the command line)
+#: the motors' values (rad) of the poses the properties are checked at; {} is the home pose (motors at 0)
+POSES = [{}, {"mot1": 0.2, "mot2": -0.1}, {"mot1": -0.3, "mot2": 0.25}, {"mot1": 0.15, "mot2": 0.35}]
+H = 1e-6  # rad: the central differences' step
+
+
+def motors(k: dict) -> dict:
+    return {n: JointRole(n, "actuated", v) for n, v in k.items()}
+
+
+def at(mech, joints: dict):
+    """The configuration with the motors at ``joints`` (forward kinematics from the home pose)."""
+    home = home_configuration(mech)
+    return assemble(mech, Pose({}, None, joints), start=home) if joints else home
+
+
+def copy(tmp_path, model: Path) -> Path:
+    shutil.copytree(model.parent, tmp_path / model.parent.name)
+    return tmp_path / model.parent.name / model.name
+
+
+def test_a_closure_between_joint_frames_closes_their_child_links():
+    mech = load_mechanism(FIVE, joint_stiffness=motors(MOTOR_K))
+    (cl,) = mech.closures
+    names = {mech.model.frames[f].name for f in (cl.frame_a, cl.frame_b)}
+    assert names == {"sphere1", "sphere2"}  # the children of the revolutes closedloop1_A and closedloop1_B
+    assert "closedloop1_A" in cl.loop.where and cl.kind == "weld"
+    assert mech.joint("mot1").role.role == "actuated" and mech.joint("free1").role.role == "zero_stiffness"
+    assert mech.limits(mech.joint("free1").joint_id) == (-CONTINUOUS_LIMIT, CONTINUOUS_LIMIT)
+    assert any("without lower/upper limits taken as unlimited" in n for n in mech.source.imported)
+
+
+def _named_frames(mech, model_file: Path):
+    from pm2e_pin.formats.gepetto import read_closures
+    spec = read_closures(str(model_file.parent / "robot.yaml"))
+    return spec["closed_loop"][0], spec["type"][0]
+
+
+def _gap(model, data, a: str, b: str, kind: str) -> float:
+    Ma, Mb = data.oMf[model.getFrameId(a)], data.oMf[model.getFrameId(b)]
+    if kind == "3d":
+        return float(np.linalg.norm(Ma.translation - Mb.translation))
+    return float(np.linalg.norm(pin.log6(Ma.actInv(Mb)).vector))
+
+
+@pytest.mark.parametrize("model", [FIVE, BALL], ids=["6d joint frames", "3d links"])
+@pytest.mark.parametrize("joints", POSES, ids=[str(p) for p in POSES])
+def test_the_named_frames_meet_on_pinocchios_placements_after_assembly(model, joints):
+    """The loop is open as drawn; after assembly the frames the YAML names (by their names, of any
+    frame type) coincide in Pinocchio's placements, and the motors are where they were put."""
+    mech = load_mechanism(model, joint_stiffness=motors(MOTOR_K))
+    (a, b), kind = _named_frames(mech, model)
+    data = pin.Data(mech.model)
+    pin.framesForwardKinematics(mech.model, data, pin.neutral(mech.model))
+    assert _gap(mech.model, data, a, b, kind) > 4e-3  # open at the neutral configuration
+    cfg = at(mech, joints)
+    pin.framesForwardKinematics(mech.model, data, cfg.q)
+    assert _gap(mech.model, data, a, b, kind) < 1e-10
+    for name in MOTOR_K:
+        assert abs(cfg.joint_value(mech, name) - joints.get(name, 0.0)) < 1e-12
+    if model == FIVE:  # no joint replaced: the file's own tree, read by Pinocchio alone, at the same joint values
+        own = pin.buildModelFromUrdf(str(model))
+        q = pin.neutral(own)
+        for j in range(1, own.njoints):
+            q[own.idx_qs[j]] = cfg.joint_value(mech, own.names[j])
+        own_data = own.createData()
+        pin.framesForwardKinematics(own, own_data, q)
+        assert _gap(own, own_data, a, b, kind) < 1e-10
+
+
+@pytest.mark.parametrize("joints", POSES, ids=[str(p) for p in POSES])
+def test_the_gepetto_five_bar_has_the_compliance_of_the_same_plain_planar_model(joints):
+    """The 6d weld of two joint frames on a planar loop (spatial analysis: three closure rows
+    redundant, an idle spin held) gives the compliance of the plain planar model with a point
+    closure at the pin, in its plane, and none out of it."""
+    gep = load_mechanism(FIVE, joint_stiffness=motors({"mot1": PLAIN_K, "mot2": PLAIN_K}))
+    plain = pm2e_pin.load_mechanism(PLAIN)
+    cg, cp = at(gep, joints), at(plain, joints)
+    ee = "effector"
+    assert np.allclose(cg.reference_point(ee), cp.reference_point(ee), atol=1e-12)
+    Cg = compliance(gep, cg, "none").C
+    Cp = compliance(plain, cp, "none").C
+    rows = [Cg.rows.index(a) for a in Cp.rows]  # rz x y
+    scale = np.abs(Cp.values).max()
+    assert np.abs(Cg.values[np.ix_(rows, rows)] - Cp.values).max() < 1e-9 * scale
+    out = [i for i in range(6) if i not in rows]
+    assert np.abs(Cg.values[out]).max() < 1e-12 * scale
+
+
+def _fd_compliance(mech, cfg, k: dict) -> np.ndarray:
+    """J K^-1 J^T, J: the end-effector's twist (world axes, at its reference point) per motor
+    rotation, by central differences of the rigid assembly (no elastic model)."""
+    cols = []
+    for name in k:
+        ends = []
+        for s in (1, -1):
+            joints = {n: cfg.joint_value(mech, n) + (s * H if n == name else 0.0) for n in k}
+            ends.append(assemble(mech, Pose({}, None, joints), start=cfg))
+        (ee,) = mech.end_effectors
+        w = pin.log3(ends[0].ee[ee].rotation @ ends[1].ee[ee].rotation.T) / (2 * H)
+        v = (ends[0].reference_point(ee) - ends[1].reference_point(ee)) / (2 * H)
+        cols.append(np.concatenate((w, v)))
+    J = np.array(cols).T
+    return J @ np.diag([1 / v for v in k.values()]) @ J.T
+
+
+@pytest.mark.parametrize("model", [FIVE, BALL], ids=["6d joint frames", "3d links"])
+@pytest.mark.parametrize("joints", POSES, ids=[str(p) for p in POSES])
+def test_the_compliance_is_the_motors_compliance_through_the_assembly(model, joints):
+    mech = load_mechanism(model, joint_stiffness=motors(MOTOR_K))
+    cfg = at(mech, joints)
+    result = compliance(mech, cfg, "none")
+    C = result.C.values
+    assert result.rank == 2 and np.isfinite(C).all()
+    assert np.abs(C - _fd_compliance(mech, cfg, MOTOR_K)).max() < 1e-8 * np.abs(C).max()
+
+
+def test_info_says_how_many_closure_rows_are_redundant(capfd):
+    code, out, err = pm2e(capfd, "info", FIVE, "--joint-stiffness", "mot1=100,mot2=100")
+    assert code == 0, err
+    (line,) = [x for x in out if x.startswith("mobility:")]
+    assert line == ("mobility: 2 (at pose 'home', closure equations: 6, 3 of them redundant (left out, "
+                    "rank-revealing))")
+    mech = load_mechanism(FIVE, joint_stiffness=motors(MOTOR_K))
+    mob = mobility(mech, home_configuration(mech))
+    assert (mob.dof, mob.redundant) == (2, 3)
+    ball = load_mechanism(BALL, joint_stiffness=motors(MOTOR_K))
+    assert mobility(ball, home_configuration(ball)).dof == 2
+
+
+def test_stiffness_of_a_gepetto_model_on_the_command_line_gives_its_compliance(capfd):
+    code, out, err = pm2e(capfd, "stiffness", FIVE, "--joint-stiffness", "mot1=100,mot2=250", "--loading", "none",
+                          "--compliance", "--json")
+    assert code == 0, err
+    data = json.loads("\n".join(out))
+    C = np.array(data["C"])
+    mech = load_mechanism(FIVE, joint_stiffness=motors(MOTOR_K))
+    assert C.shape == (6, 6) and np.abs(C - compliance(mech, home_configuration(mech), "none").C.values).max() \
+        < 1e-12 * np.abs(C).max()
+
+
+def test_a_pair_that_cannot_close_names_both_frames_and_their_distance(tmp_path, capfd):
+    urdf = copy(tmp_path, FIVE)
+    (urdf.parent / "robot.yaml").write_text("closed_loop: [['closedloop1_A', 'base']]\ntype: ['6d']\n"
+                                            "name_mot: ['mot1', 'mot2']\n")
+    code, out, err = pm2e(capfd, "stiffness", urdf, "--joint-stiffness", "mot1=100,mot2=100", "--loading", "none")
+    assert code == 2 and len(err) == 1
+    assert "pose 'home': unreachable: loop 'closedloop1_A__base' cannot close: its frames 'sphere1' and 'base'" \
+           in err[0] and "closed_loop[0] ['closedloop1_A', 'base']" in err[0]
+    # the distance it says is the closest the two frames come: the pin circle's reach to the base origin
+    said = float(err[0].split(" stay ")[1].split(" m apart")[0])
+    leg = load_mechanism(FIVE, joint_stiffness=motors(MOTOR_K))
+    data = pin.Data(leg.model)
+    pin.framesForwardKinematics(leg.model, data, pin.neutral(leg.model))
+    pivot = data.oMi[leg.model.getJointId("free1")].translation  # mot1 held at 0: the pin turns about free1
+    reach = np.linalg.norm(data.oMf[leg.model.getFrameId("sphere1")].translation - pivot)
+    assert abs(said - (np.linalg.norm(pivot) - reach)) < 1e-3 * said  # printed to 3 digits
+
+
+def test_a_spherical_joint_becomes_three_revolutes_about_its_frame_at_its_origin(tmp_path):
+    urdf = copy(tmp_path, BALL)
+    yaml = urdf.parent / "robot.yaml"
+    yaml.write_text(yaml.read_text().replace("CARDAN", "SPHERICAL"))
+    mech = load_mechanism(urdf, joint_stiffness=motors(MOTOR_K))
+    own = pin.buildModelFromUrdf(str(urdf))  # the file as drawn, the joint a revolute
+    names = ["cardan_elbow_X", "cardan_elbow_Y", "cardan_elbow_Z"]
+    assert all(mech.joint(n).role.role == "zero_stiffness" for n in names)
+    rng = np.random.default_rng(3)
+    for _ in range(5):
+        angles = rng.uniform(-1.2, 1.2, 3)
+        q = pin.neutral(mech.model)
+        for n, a in zip(names, angles):
+            q[mech.joint(n).idx_q] = a
+        data = pin.Data(mech.model)
+        pin.framesForwardKinematics(mech.model, data, q)
+        own_data = own.createData()
+        pin.framesForwardKinematics(own, own_data, pin.neutral(own))
+        parent = own_data.oMf[own.getFrameId("rod2", pin.BODY)]
+        origin = own.jointPlacements[own.getJointId("cardan_elbow")]
+        R = pin.utils.rotate("x", angles[0]) @ pin.utils.rotate("y", angles[1]) @ pin.utils.rotate("z", angles[2])
+        want = parent * origin * pin.SE3(R, np.zeros(3))
+        got = data.oMf[mech.model.getFrameId("rod2_b", pin.BODY)]
+        assert np.abs(got.homogeneous - want.homogeneous).max() < 1e-12
