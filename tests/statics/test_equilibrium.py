@@ -105,3 +105,42 @@ def test_a_free_motion_without_stiffness_is_a_singular_system(tmp_path):
         newton.equilibrium(em, rigid_states(em, [cfg]), rest_array(em, [rest_values(mech, cfg)]),
                            Loads(wrenches={"ee": np.array([0.0, 0.0, 0.1, 1.0, 0.0, 0.0])}),
                            reference_local=cfg.reference_local, free_ees=True)
+
+
+# ----------------------------------------------------------------------------- redundant rows, idle freedoms
+
+GEPETTO_FIVE_BAR = MODELS.parent / "tests" / "formats" / "gepetto" / "five_bar" / "robot.urdf"
+
+
+def _five_bar_problem(free: bool):
+    from pm2e_pin.formats import load_mechanism
+    from pm2e_pin.model.file_format import JointRole
+    roles = {n: JointRole(n, "actuated", 100.0) for n in ("mot1", "mot2")}
+    mech = load_mechanism(GEPETTO_FIVE_BAR, joint_stiffness=roles)
+    cfg = pm2e_pin.assemble(mech, "home")
+    em = elastic_model(mech, structural=False)
+    pb = eq.problem(em, free_ees=free)
+    ev = eq.evaluate(pb, rigid_states(em, [cfg]), rest_array(em, [rest_values(mech, cfg)]), Loads(),
+                     cfg.reference_local, pin.Data(mech.model))
+    return mech, em, pb, ev
+
+
+def test_a_weld_on_a_planar_loop_has_its_three_out_of_plane_rows_redundant_round_off_and_all():
+    """The six rows of a 6-D weld closing a planar loop in a spatial analysis: the three out of the
+    plane are zero up to round-off (1e-17 beside 1), and are the redundant ones."""
+    mech, em, pb, ev = _five_bar_problem(free=True)
+    weld = pb.closure_columns[0]
+    dropped = eq.redundant_components(pb, ev)
+    rows = [em.rows[k - weld.start] for k in dropped if weld.start <= k < weld.stop]
+    assert sorted(rows) == [0, 1, 5]  # rx, ry, z (thesis order rx ry rz x y z): the loop is in the xy plane
+
+
+def test_the_idle_spin_of_two_coaxial_closure_revolutes_is_held_by_one_of_them():
+    mech, em, pb, ev = _five_bar_problem(free=True)
+    idle = eq.idle_joints(pb, ev)
+    assert len(idle) == 1 and idle <= {"closedloop1_A", "closedloop1_B"}
+    held = eq.problem(em, True, idle)
+    cfg = pm2e_pin.assemble(mech, "home")
+    ev_held = eq.evaluate(held, ev.state, rest_array(em, [rest_values(mech, cfg)]), Loads(), cfg.reference_local,
+                          pin.Data(mech.model))
+    assert eq.idle_joints(held, ev_held) == frozenset()
