@@ -10,9 +10,9 @@ The frames are Pinocchio frames of the URDF: links, or (most often) joints, such
 is (a moving joint's frame at its origin in the parent, moved by the joint; a fixed joint's at the
 origin too), so a joint's frame is its child link. An export is not drawn closed: at the
 neutral configuration (all joints zero) the loops are open, and Gepetto's toolbox solves the
-closures from it. So does pm2e: the home pose holds the motors at zero and assembly solves every
-other joint (``--joints`` poses the motors); only a pair that cannot close is an error, naming
-both frames and their distance.
+closures from it. So does pm2e: the home pose is the closed configuration nearest the neutral one
+(assembly from it, nothing held; ``--joints`` then poses the motors, held, from there); only a pair
+that cannot close is an error, naming both frames and their distance.
 
 A spherical joint becomes three revolutes about the joint's x, y, z (``NAME_X``, ``NAME_Y``,
 ``NAME_Z``, at its origin: the same motion near the neutral configuration, singular only at
@@ -117,7 +117,7 @@ def read_gepetto(urdf: str, yaml_path: str, planar: bool) -> tuple[etree._Elemen
     """The URDF tree (revolutes without lower/upper limits made unlimited, Gepetto's joint
     replacements made) and the extension the YAML gives: loops between the links that carry the
     named frames, the motors as actuated joints, the others of zero stiffness, the effector, and
-    the home pose: the motors at zero, the loops closed by assembly from the neutral configuration."""
+    the home pose: the loops closed by assembly from the neutral configuration."""
     root = read_xml(urdf).getroot()
     notes = []
     unlimited = []
@@ -157,12 +157,12 @@ def read_gepetto(urdf: str, yaml_path: str, planar: bool) -> tuple[etree._Elemen
     effector = next((n for n in EFFECTOR_NAMES if n in links), None)
     ees = (EndEffector(effector, effector, where=f"link '{effector}' (Gepetto's effector)"),) if effector else ()
     poses, home = {}, None
-    if loops and spec["name_mot"]:  # the neutral configuration is a guess: the motors at zero, the loops solved
-        poses = {"home": NamedPose("home", {}, {m: 0.0 for m in spec["name_mot"]},
-                                   f"{name}: the motors at zero, the loops closed from the neutral configuration")}
+    if loops:  # the neutral configuration is a guess: the loops closed from it (--joints then poses the motors)
+        poses = {"home": NamedPose("home", {}, {}, f"{name}: the loops closed from the neutral configuration")}
         home = "home"
-        notes.append("pose 'home': the motors at zero, every other joint solved so that the loops close, from the "
-                     "neutral configuration (all joints zero) as the starting guess")
+        notes.append("pose 'home': the loops closed from the neutral configuration (all joints zero, the loops open "
+                     "as drawn) as the starting guess, nothing held: the nearest closed configuration; --joints "
+                     "poses the motors from there")
     notes.insert(0, f"Gepetto's URDF + YAML: {Path(urdf).name} with closures from {name}: "
                  f"{len(loops)} closed loop(s) ({', '.join(f'{t}: {lp.kind}' for t, lp in zip(spec['type'], loops))}), "
                  f"motors {', '.join(spec['name_mot']) or 'none'} (actuated)")

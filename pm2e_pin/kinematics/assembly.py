@@ -347,8 +347,10 @@ def _check_reach(mech: Mechanism, pose: Pose, q: np.ndarray, targets: dict) -> N
 
 def by_joints(mech: Mechanism, pose: Pose) -> bool:
     """A pose of a parallel mechanism given by joint values alone (no end-effector placement):
-    forward kinematics, the given joints held and everything else solved."""
-    return bool(pose.joints) and bool(mech.loops) and not pose.ee
+    forward kinematics, the given joints held and everything else solved. A pose that gives neither
+    (an import's home: the loops open as drawn) is the closed configuration nearest the joint seeds,
+    nothing held (Gauss-Newton's least-norm steps from the seeds)."""
+    return bool(mech.loops) and not pose.ee
 
 
 def _forward(mech: Mechanism, pose: Pose, q: np.ndarray, steps: int, reference: dict | None = None) -> Configuration:

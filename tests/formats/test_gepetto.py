@@ -89,8 +89,8 @@ def test_the_named_frames_meet_on_pinocchios_placements_after_assembly(model, jo
     cfg = at(mech, joints)
     pin.framesForwardKinematics(mech.model, data, cfg.q)
     assert _gap(mech.model, data, a, b, kind) < 1e-10
-    for name in MOTOR_K:
-        assert abs(cfg.joint_value(mech, name) - joints.get(name, 0.0)) < 1e-12
+    for name, value in joints.items():  # the motors given are held where they were put
+        assert abs(cfg.joint_value(mech, name) - value) < 1e-12
     if model == FIVE:  # no joint replaced: the file's own tree, read by Pinocchio alone, at the same joint values
         own = pin.buildModelFromUrdf(str(model))
         q = pin.neutral(own)
@@ -108,7 +108,8 @@ def test_the_gepetto_five_bar_has_the_compliance_of_the_same_plain_planar_model(
     closure at the pin, in its plane, and none out of it."""
     gep = load_mechanism(FIVE, joint_stiffness=motors({"mot1": PLAIN_K, "mot2": PLAIN_K}))
     plain = pm2e_pin.load_mechanism(PLAIN)
-    cg, cp = at(gep, joints), at(plain, joints)
+    cg = at(gep, joints)
+    cp = at(plain, {n: cg.joint_value(gep, n) for n in ("mot1", "mot2")})  # home: where the import's home put them
     ee = "effector"
     assert np.allclose(cg.reference_point(ee), cp.reference_point(ee), atol=1e-12)
     Cg = compliance(gep, cg, "none").C
@@ -173,21 +174,20 @@ def test_stiffness_of_a_gepetto_model_on_the_command_line_gives_its_compliance(c
 
 
 def test_a_pair_that_cannot_close_names_both_frames_and_their_distance(tmp_path, capfd):
+    """A frame 1 m off the five-bar's plane cannot meet a frame of its legs: the error names both and says
+    how far apart they stay (the in-plane part closes, the 1 m does not)."""
     urdf = copy(tmp_path, FIVE)
-    (urdf.parent / "robot.yaml").write_text("closed_loop: [['closedloop1_A', 'base']]\ntype: ['6d']\n"
+    text = urdf.read_text().replace("</robot>", '<link name="far"/>\n<joint name="far_frame" type="fixed">\n'
+                                    '  <origin xyz="0 0.5 1" rpy="0 0 0"/>\n  <parent link="base"/>\n'
+                                    '  <child link="far"/>\n</joint>\n</robot>')
+    urdf.write_text(text)
+    (urdf.parent / "robot.yaml").write_text("closed_loop: [['closedloop1_A', 'far']]\ntype: ['6d']\n"
                                             "name_mot: ['mot1', 'mot2']\n")
     code, out, err = pm2e(capfd, "stiffness", urdf, "--joint-stiffness", "mot1=100,mot2=100", "--loading", "none")
     assert code == 2 and len(err) == 1
-    assert "pose 'home': unreachable: loop 'closedloop1_A__base' cannot close: its frames 'sphere1' and 'base'" \
-           in err[0] and "closed_loop[0] ['closedloop1_A', 'base']" in err[0]
-    # the distance it says is the closest the two frames come: the pin circle's reach to the base origin
-    said = float(err[0].split(" stay ")[1].split(" m apart")[0])
-    leg = load_mechanism(FIVE, joint_stiffness=motors(MOTOR_K))
-    data = pin.Data(leg.model)
-    pin.framesForwardKinematics(leg.model, data, pin.neutral(leg.model))
-    pivot = data.oMi[leg.model.getJointId("free1")].translation  # mot1 held at 0: the pin turns about free1
-    reach = np.linalg.norm(data.oMf[leg.model.getFrameId("sphere1")].translation - pivot)
-    assert abs(said - (np.linalg.norm(pivot) - reach)) < 1e-3 * said  # printed to 3 digits
+    assert "pose 'home': unreachable: loop 'closedloop1_A__far' cannot close: its frames 'sphere1' and 'far'" \
+           in err[0] and "closed_loop[0] ['closedloop1_A', 'far']" in err[0]
+    assert " stay 1 m apart " in err[0]
 
 
 def test_a_spherical_joint_becomes_three_revolutes_about_its_frame_at_its_origin(tmp_path):
