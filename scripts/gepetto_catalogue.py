@@ -6,7 +6,8 @@ refusal pm2e gives).
     python scripts/gepetto_catalogue.py FOLDER [--source TEXT] [--motor-stiffness K] [-o docs/gepetto-catalogue.md]
 
 FOLDER holds one sub-folder per robot, each with ``robot.urdf`` and ``robot.yaml`` (the catalogue's
-``robots/NAME``). Each robot is run with the pm2e command line: ``pm2e info`` and ``pm2e stiffness
+``robots/NAME``), and optionally ``SOURCE.txt``: one line saying where the files came from, shown in
+the page. Each robot is run with the pm2e command line: ``pm2e info`` and ``pm2e stiffness
 ROBOT/robot.urdf --joint-stiffness MOTOR=K,... --loading none`` (``--ee-link foot`` for the legs, whose
 end link is named ``foot``), and ``--compliance`` where K is infinite (an end-effector with fewer
 freedoms than six). Every motor gets the same stiffness K (N m/rad, N/m for a prismatic one): the
@@ -42,6 +43,7 @@ class Row:
     mobility: str
     result: str
     command: str
+    source: str = ""
 
 
 def pm2e(*args: str) -> subprocess.CompletedProcess:
@@ -75,6 +77,13 @@ def matrix_summary(data: dict, key: str) -> str:
 
 
 def run_robot(folder: Path, k: float) -> Row:
+    row = run_commands(folder, k)
+    notes = folder / "SOURCE.txt"  # where the fetched files came from, if the folder says
+    row.source = notes.read_text().strip() if notes.is_file() else ""
+    return row
+
+
+def run_commands(folder: Path, k: float) -> Row:
     urdf, yaml = folder / "robot.urdf", folder / "robot.yaml"
     try:
         spec = read_closures(str(yaml))
@@ -93,6 +102,8 @@ def run_robot(folder: Path, k: float) -> Row:
         return Row(folder.name, loops, motors, "-", f"refused: `{refusal(info, folder)}`", shown)
     mobility = next((line.removeprefix("mobility: ") for line in info.stdout.splitlines()
                      if line.startswith("mobility:")), "-")
+    if mobility.startswith("not computed"):  # the home pose is refused: say why once, in the result
+        mobility = "-"
     out = pm2e("stiffness", str(urdf), *stiff, *ee, "--loading", "none", "--json")
     if out.returncode == 0:
         return Row(folder.name, loops, motors, mobility, matrix_summary(json.loads(out.stdout), "K"), shown)
@@ -100,9 +111,55 @@ def run_robot(folder: Path, k: float) -> Row:
     out = pm2e("stiffness", str(urdf), *stiff, *ee, "--loading", "none", "--compliance", "--json")
     shown += " --compliance"
     if out.returncode != 0:
-        return Row(folder.name, loops, motors, mobility, f"refused: `{without_k}`; with --compliance: "
-                   f"`{refusal(out, folder)}`", shown)
+        second = refusal(out, folder)
+        text = f"refused: `{without_k}`" + (f"; with --compliance: `{second}`" if second != without_k else "")
+        if "cannot close" in without_k:
+            text += f" ({closest_closure(urdf, spec['name_mot'], ee)})"
+        return Row(folder.name, loops, motors, mobility, text, shown)
     return Row(folder.name, loops, motors, mobility, matrix_summary(json.loads(out.stdout), "C"), shown)
+
+
+def closest_closure(urdf: Path, motors: list, ee: list) -> str:
+    """For a robot whose loops pm2e cannot close: the loops' residuals at the closest configuration an
+    independent solver finds (scipy's least squares over every joint, from the neutral configuration;
+    weld: |log6| of the relative placement, ball: the distance), as a check that the refusal is the
+    file's and not the assembly's."""
+    import pinocchio as pin
+    from scipy.optimize import least_squares
+
+    from pm2e_pin.formats import load_mechanism
+    from pm2e_pin.model.file_format import JointRole
+    mech = load_mechanism(urdf, joint_stiffness={m: JointRole(m, "actuated", 1.0) for m in motors},
+                          end_effector_link=ee[1] if ee else None)
+    model, data = mech.model, pin.Data(mech.model)
+
+    def residuals(v):
+        pin.framesForwardKinematics(model, data, pin.integrate(model, pin.neutral(model), v))
+        out = []
+        for cl in mech.closures:
+            a, b = data.oMf[cl.frame_a], data.oMf[cl.frame_b]
+            out.append(pin.log6(a.actInv(b)).vector if cl.kind == "weld" else a.translation - b.translation)
+        return np.concatenate(out)
+
+    fit = least_squares(residuals, np.zeros(model.nv), xtol=1e-15, ftol=1e-15, gtol=1e-15, max_nfev=5000)
+    worst, start = [], 0
+    for cl in mech.closures:
+        n = 6 if cl.kind == "weld" else 3
+        worst.append((float(np.linalg.norm(fit.fun[start:start + n])), cl.name))
+        start += n
+    open_loops = [f"{name} {gap:.2g}" for gap, name in sorted(worst, reverse=True) if gap > 1e-6]
+    return ("an independent least-squares solve from the neutral configuration (scipy, every joint free) "
+            f"leaves {len(open_loops)} of {len(worst)} loops open too: " + ", ".join(open_loops[:4])
+            + (" ..." if len(open_loops) > 4 else "")) if open_loops else \
+        "an independent least-squares solve closes every loop: the assembly's refusal is doubtful"
+
+
+def code_version() -> str:
+    """The pm2e-pin commit the page is made with (and whether the work tree had changes)."""
+    git = ["git", "-C", str(ROOT)]
+    head = subprocess.run([*git, "rev-parse", "--short", "HEAD"], capture_output=True, text=True).stdout.strip()
+    dirty = subprocess.run([*git, "status", "--porcelain", "pm2e_pin"], capture_output=True, text=True).stdout.strip()
+    return (head or "unknown") + (" with changes to pm2e_pin not committed" if dirty else "")
 
 
 def page(rows: list[Row], source: str, k: float) -> str:
@@ -123,15 +180,16 @@ def page(rows: list[Row], source: str, k: float) -> str:
         "",
         f"{ok} of {len(rows)} robots give K or C; the others are refused by name, with pm2e's message.",
         "",
-        "Made with `python scripts/gepetto_catalogue.py FOLDER --source TEXT` on the fetched robots.",
+        f"Made with `python scripts/gepetto_catalogue.py FOLDER --source TEXT` on the fetched robots, pm2e-pin "
+        f"at commit {code_version()}.",
         "",
         "| robot | loops | motors | mobility at home | result |",
         "|---|---|---|---|---|",
     ]
     for r in rows:
         lines.append(f"| {r.robot} | {r.loops} | {r.motors} | {r.mobility} | {r.result.replace('|', '/')} |")
-    lines += ["", "The commands, per robot:", ""]
-    lines += [f"- {r.robot}: `{r.command}`" for r in rows if r.command]
+    lines += ["", "The files and the commands, per robot:", ""]
+    lines += [f"- {r.robot}: {r.source + '; ' if r.source else ''}`{r.command}`" for r in rows]
     return "\n".join(lines) + "\n"
 
 

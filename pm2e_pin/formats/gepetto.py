@@ -114,7 +114,7 @@ def short(value) -> str:
 
 
 def read_gepetto(urdf: str, yaml_path: str, planar: bool) -> tuple[etree._Element, Extension, list[str]]:
-    """The URDF tree (revolutes without lower/upper limits made unlimited, Gepetto's joint
+    """The URDF tree (revolutes and prismatics without lower/upper limits made unlimited, Gepetto's joint
     replacements made) and the extension the YAML gives: loops between the links that carry the
     named frames, the motors as actuated joints, the others of zero stiffness, the effector, and
     the home pose: the loops closed by assembly from the neutral configuration."""
@@ -123,13 +123,14 @@ def read_gepetto(urdf: str, yaml_path: str, planar: bool) -> tuple[etree._Elemen
     unlimited = []
     for el in root.findall("joint"):
         limit = el.find("limit")
-        if el.get("type") == "revolute" and limit is not None and limit.get("lower") is None \
-                and limit.get("upper") is None:
+        if el.get("type") in ("revolute", "prismatic") and limit is not None and limit.get("lower") is None \
+                and limit.get("upper") is None:  # URDF's default is [0, 0]; an export means no limit
             limit.set("lower", repr(-CONTINUOUS_LIMIT))
             limit.set("upper", repr(CONTINUOUS_LIMIT))
             unlimited.append(el.get("name"))
     if unlimited:
-        notes.append(f"revolute joints without lower/upper limits taken as unlimited: {', '.join(unlimited)}")
+        notes.append(f"revolute and prismatic joints without lower/upper limits taken as unlimited: "
+                     f"{', '.join(unlimited)}")
     spec = read_closures(yaml_path)
     name = Path(yaml_path).name
     frames = frame_links(root)

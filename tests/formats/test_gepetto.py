@@ -214,3 +214,23 @@ def test_a_spherical_joint_becomes_three_revolutes_about_its_frame_at_its_origin
         want = parent * origin * pin.SE3(R, np.zeros(3))
         got = data.oMf[mech.model.getFrameId("rod2_b", pin.BODY)]
         assert np.abs(got.homogeneous - want.homogeneous).max() < 1e-12
+
+
+def test_revolute_and_prismatic_joints_without_limits_are_unlimited_others_keep_theirs(tmp_path):
+    from pm2e_pin.formats.gepetto import read_gepetto
+    urdf = copy(tmp_path, FIVE)
+    text = urdf.read_text().replace('<joint name="free2" type="revolute">', '<joint name="free2" type="prismatic">')
+    text = text.replace('<joint name="mot2" type="revolute">\n  <origin xyz="0.15 0 0" rpy="0 0 0"/>\n'
+                        '  <parent link="base"/>\n  <child link="rod2"/>\n  <axis xyz="0 0 1"/>\n'
+                        '  <limit effort="1" velocity="20"/>',
+                        '<joint name="mot2" type="revolute">\n  <origin xyz="0.15 0 0" rpy="0 0 0"/>\n'
+                        '  <parent link="base"/>\n  <child link="rod2"/>\n  <axis xyz="0 0 1"/>\n'
+                        '  <limit lower="-1" upper="2" effort="1" velocity="20"/>')
+    urdf.write_text(text)
+    root, ext, notes = read_gepetto(str(urdf), str(urdf.parent / "robot.yaml"), False)
+    limits = {el.get("name"): (float(el.find("limit").get("lower")), float(el.find("limit").get("upper")))
+              for el in root.findall("joint") if el.find("limit") is not None}
+    assert limits["free2"] == limits["mot1"] == (-CONTINUOUS_LIMIT, CONTINUOUS_LIMIT)  # prismatic and revolute
+    assert limits["mot2"] == (-1.0, 2.0)
+    (note,) = [n for n in notes if "without lower/upper limits" in n]
+    assert "free2" in note and "mot2" not in note
