@@ -162,7 +162,7 @@ def code_version() -> str:
     return (head or "unknown") + (" with changes to pm2e_pin not committed" if dirty else "")
 
 
-def page(rows: list[Row], source: str, k: float) -> str:
+def page(rows: list[Row], source: str, k: float, skipped: list) -> str:
     ok = sum(not r.result.startswith("refused") for r in rows)
     lines = [
         "# Gepetto's example-parallel-robots in pm2e",
@@ -172,11 +172,15 @@ def page(rows: list[Row], source: str, k: float) -> str:
         f"Each robot of the catalogue ({source}) run through the pm2e command line as a user would: "
         "`pm2e info` and `pm2e stiffness ROBOT/robot.urdf --joint-stiffness MOTOR=K,... --loading none`, with "
         "`--compliance` where K is infinite, `--ee-link foot` for the legs (their end link is `foot`; the "
-        f"others name theirs `effector` or `eff`). Every motor (`name_mot`) has the same stiffness, K = {k:g} "
-        "N m/rad: the catalogue gives none, and the other joints have none. Gepetto's loader replaces the "
-        "joints of `joint_name` by spherical ones; pm2e does the same with three revolutes about the joint's "
-        "axes (`NAME_X`, `NAME_Y`, `NAME_Z`). The loops are open as drawn: the home pose holds the motors at "
-        "zero and assembly closes the loops from the neutral configuration.",
+        f"others name theirs `effector` or `eff`). Every motor (`name_mot`) has the same stiffness, {k:g} N m/rad "
+        "(N/m for a prismatic motor): the catalogue gives none, and the other joints have none. Gepetto's loader "
+        "replaces the joints of `joint_name` by spherical ones; pm2e does the same with three revolutes about the "
+        "joint's axes (`NAME_X`, `NAME_Y`, `NAME_Z`). The loops are open as drawn: the home pose is the closed "
+        "configuration nearest the neutral one (assembly from it, nothing held). `none` is the loading: with no "
+        "load and the motors at rest there, `exact` adds nothing to it, and `thesis` needs legs from body to body, "
+        "which most of these mechanisms are not. K (or C, where the end-effector has fewer than six freedoms) is "
+        "at the end-effector's reference point, world axes; the mobility line is `pm2e info`'s, with the closure "
+        "equations that are redundant (a 6d weld on a planar loop has three).",
         "",
         f"{ok} of {len(rows)} robots give K or C; the others are refused by name, with pm2e's message.",
         "",
@@ -188,6 +192,9 @@ def page(rows: list[Row], source: str, k: float) -> str:
     ]
     for r in rows:
         lines.append(f"| {r.robot} | {r.loops} | {r.motors} | {r.mobility} | {r.result.replace('|', '/')} |")
+    if skipped:
+        lines += ["", "Not run (the catalogue's robots that were not fetched):", ""]
+        lines += [f"- {item}" for item in skipped]
     lines += ["", "The files and the commands, per robot:", ""]
     lines += [f"- {r.robot}: {r.source + '; ' if r.source else ''}`{r.command}`" for r in rows]
     return "\n".join(lines) + "\n"
@@ -199,6 +206,8 @@ def main(argv=None) -> int:
     p.add_argument("--source", default="Gepetto/example-parallel-robots",
                    help="where the files came from, said in the page")
     p.add_argument("--motor-stiffness", type=float, default=100.0, help="every motor's stiffness (default 100)")
+    p.add_argument("--skipped", action="append", default=[], metavar="TEXT",
+                   help="a robot of the catalogue that was not fetched, and why (said in the page; repeatable)")
     p.add_argument("-o", "--out", type=Path, default=OUT)
     args = p.parse_args(argv)
     robots = sorted(d for d in args.folder.iterdir() if (d / "robot.urdf").is_file() and (d / "robot.yaml").is_file())
@@ -206,7 +215,7 @@ def main(argv=None) -> int:
     for d in robots:
         rows.append(run_robot(d, args.motor_stiffness))
         print(f"{d.name}: {rows[-1].result}", flush=True)
-    write_atomic(args.out, page(rows, args.source, args.motor_stiffness), "catalogue page")
+    write_atomic(args.out, page(rows, args.source, args.motor_stiffness, args.skipped), "catalogue page")
     return 0
 
 

@@ -31,7 +31,16 @@ from lxml import etree
 
 from ..errors import ModelError
 from ..files import read_text
-from ..model.file_format import CONTINUOUS_LIMIT, EndEffector, Extension, JointRole, Loop, NamedPose, read_xml
+from ..model.file_format import (
+    CONTINUOUS_LIMIT,
+    EndEffector,
+    Extension,
+    JointRole,
+    Loop,
+    NamedPose,
+    read_urdf_tree,
+    read_xml,
+)
 
 KNOWN_KEYS = ("closed_loop", "type", "name_mot", "joint_name", "joint_type")
 TYPES = {"6d": ("weld", "planar"), "3d": ("ball", "point")}  # (spatial, planar)
@@ -119,6 +128,7 @@ def read_gepetto(urdf: str, yaml_path: str, planar: bool) -> tuple[etree._Elemen
     named frames, the motors as actuated joints, the others of zero stiffness, the effector, and
     the home pose: the loops closed by assembly from the neutral configuration."""
     root = read_xml(urdf).getroot()
+    read_urdf_tree(root, urdf)  # the file's own problems (a link or joint named twice) first, by line
     notes = []
     unlimited = []
     for el in root.findall("joint"):
