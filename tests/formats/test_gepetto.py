@@ -234,3 +234,34 @@ def test_revolute_and_prismatic_joints_without_limits_are_unlimited_others_keep_
     assert limits["mot2"] == (-1.0, 2.0)
     (note,) = [n for n in notes if "without lower/upper limits" in n]
     assert "free2" in note and "mot2" not in note
+
+
+def test_the_catalogue_script_tables_each_robot_with_its_result(tmp_path):
+    """scripts/gepetto_catalogue.py on a folder of robots (here the test models, and one whose loop cannot
+    close): one row per robot, C where K is infinite, the refusal's one line where pm2e refuses."""
+    import subprocess
+    import sys
+    from conftest import ROOT
+    robots = tmp_path / "robots"
+    for model in (FIVE, BALL):
+        shutil.copytree(model.parent, robots / model.parent.name)
+    shutil.copytree(FIVE.parent, robots / "unclosable")  # a frame 1 m off the plane
+    urdf = robots / "unclosable" / "robot.urdf"
+    urdf.write_text(urdf.read_text().replace("</robot>", '<link name="far"/>\n<joint name="far_frame" type="fixed">\n'
+                                             '  <origin xyz="0 0.5 1" rpy="0 0 0"/>\n  <parent link="base"/>\n'
+                                             '  <child link="far"/>\n</joint>\n</robot>'))
+    (robots / "unclosable" / "robot.yaml").write_text("closed_loop: [['closedloop1_A', 'far']]\ntype: ['6d']\n"
+                                                      "name_mot: ['mot1', 'mot2']\n")
+    (robots / "five_bar" / "SOURCE.txt").write_text("tests/formats/gepetto/five_bar\n")
+    page = tmp_path / "catalogue.md"
+    out = subprocess.run([sys.executable, str(ROOT / "scripts" / "gepetto_catalogue.py"), str(robots), "-o", str(page)],
+                         capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr
+    rows = {line.split(" | ")[0].strip("| "): line for line in page.read_text().splitlines()
+            if line.startswith("| ") and not line.startswith("| robot")}
+    assert set(rows) == {"ball_five_bar", "five_bar", "unclosable"}
+    assert "C of rank 2" in rows["five_bar"] and "3 of them redundant" in rows["five_bar"]
+    assert "C of rank 2" in rows["ball_five_bar"]
+    assert "refused: `pm2e: error:" in rows["unclosable"] and "cannot close" in rows["unclosable"]
+    assert "independent least-squares solve" in rows["unclosable"]
+    assert "- five_bar: tests/formats/gepetto/five_bar; `pm2e stiffness five_bar/robot.urdf" in page.read_text()
