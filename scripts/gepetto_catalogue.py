@@ -182,7 +182,8 @@ def page(rows: list[Row], source: str, k: float, skipped: list) -> str:
         "at the end-effector's reference point, world axes; the mobility line is `pm2e info`'s, with the closure "
         "equations that are redundant (a 6d weld on a planar loop has three).",
         "",
-        f"{ok} of {len(rows)} robots give K or C; the others are refused by name, with pm2e's message.",
+        f"{ok} of {len(rows)} robots give K or C; the others are refused by name, with pm2e's message (its line "
+        "numbers are those of the files run, which may be copies).",
         "",
         f"Made with `python scripts/gepetto_catalogue.py FOLDER --source TEXT` on the fetched robots, pm2e-pin "
         f"at commit {code_version()}.",
