@@ -67,7 +67,7 @@ def matrix_summary(data: dict, key: str) -> str:
     if key == "K":
         trans = ", ".join(f"{diag[a]:.3g}" for a in ("x", "y", "z") if a in diag)
         rot = ", ".join(f"{diag[a]:.3g}" for a in ("rx", "ry", "rz") if a in diag)
-        return f"K finite: K_xx, K_yy, K_zz = {trans} N/m; K_rx, K_ry, K_rz = {rot} N m/rad"
+        return f"K: K_xx, K_yy, K_zz = {trans} N/m; K_rx, K_ry, K_rz = {rot} N m/rad"
     s = np.linalg.eigvalsh(M)
     rank = int((s > 1e-9 * max(abs(s).max(), 1e-300)).sum())
     trans = ", ".join(f"{diag[a]:.3g}" for a in ("x", "y", "z") if a in diag)
@@ -106,7 +106,9 @@ def run_commands(folder: Path, k: float) -> Row:
         mobility = "-"
     out = pm2e("stiffness", str(urdf), *stiff, *ee, "--loading", "none", "--json")
     if out.returncode == 0:
-        return Row(folder.name, loops, motors, mobility, matrix_summary(json.loads(out.stdout), "K"), shown)
+        warnings = [line.strip() for line in out.stderr.splitlines() if "warning" in line]  # e.g. K singular
+        return Row(folder.name, loops, motors, mobility, matrix_summary(json.loads(out.stdout), "K")
+                   + "".join(f" (`{w}`)" for w in warnings), shown)
     without_k = refusal(out, folder)  # K infinite (fewer freedoms) or not defined: the compliance may be
     out = pm2e("stiffness", str(urdf), *stiff, *ee, "--loading", "none", "--compliance", "--json")
     shown += " --compliance"
