@@ -69,9 +69,11 @@ def _mobility_text(mech: Mechanism) -> list[str]:
         mob = mobility(mech, cfg)
     except Pm2eError as exc:
         return [f"mobility: not computed ({exc})"]
-    rows = "wrenches of constraint" if mech.has_legs else "closure equations"
-    over = (f", overconstrained: {mob.constraints} {rows}, {mob.redundant} redundant"
-            if mob.overconstrained else ", not overconstrained")
+    if mech.has_legs:
+        over = (f", overconstrained: {mob.constraints} wrenches of constraint, {mob.redundant} redundant"
+                if mob.overconstrained else ", not overconstrained")
+    else:  # the closures' equations, the dependent ones left out (statics.equilibrium.redundant_components)
+        over = f", closure equations: {mob.constraints}, {mob.redundant} of them redundant (left out, rank-revealing)"
     lines = [f"mobility: {mob.dof} (at pose '{cfg.pose_name}'{over})"]
     try:
         if mech.directions:

@@ -377,8 +377,10 @@ def _check_reach(mech: Mechanism, pose: Pose, q: np.ndarray, targets: dict) -> N
 
 def by_joints(mech: Mechanism, pose: Pose) -> bool:
     """A pose of a parallel mechanism given by joint values alone (no end-effector placement):
-    forward kinematics, the given joints held and everything else solved."""
-    return bool(pose.joints) and bool(mech.loops) and not pose.ee
+    forward kinematics, the given joints held and everything else solved. A pose that gives neither
+    (an import's home: the loops open as drawn) is the closed configuration nearest the joint seeds,
+    nothing held (Gauss-Newton's least-norm steps from the seeds)."""
+    return bool(mech.loops) and not pose.ee
 
 
 def _forward(mech: Mechanism, pose: Pose, q: np.ndarray, steps: int, reference: dict | None = None) -> Configuration:
@@ -565,13 +567,9 @@ def _finish(mech, pose, q, targets, closures, res, reference) -> Configuration:
     enforced = max((np.abs(e[list(cl.rows)]).max() for cl, e in zip(closures, errs)), default=0.0)
     if enforced > POSITION_TOL or not np.isfinite(enforced):
         worst = max(zip(closures, errs), key=lambda ce: np.abs(ce[1][list(ce[0].rows)]).max())
-        frames = ""
-        if worst[0].to is not None:  # name both frames and how far apart the best attempt left them
-            a, b = (model.frames[f].name for f in (worst[0].tip, worst[0].to))
-            frames = (f"; frames '{a}' and '{b}' stay {np.linalg.norm(worst[1][:3]):.3g} m and "
-                      f"{np.linalg.norm(worst[1][3:]):.3g} rad apart")
-        raise PoseError(mech.files, pose.label, f"unreachable: loop '{worst[0].name}' cannot close "
-                        f"({_residual_text(*worst)}){frames}")
+        raise PoseError(mech.files, pose.label, f"unreachable: loop '{worst[0].name}' cannot close: its frames"
+                        f"{_frames_text(mech, worst[0])} stay {np.linalg.norm(worst[1][:3]):.3g} m apart "
+                        f"({_residual_text(*worst)})")
     if mech.couplings:
         g = np.abs(coupling_equations(mech, q)[0])
         if not g.max() <= POSITION_TOL:
@@ -616,6 +614,14 @@ def _check_named_frames(mech: Mechanism, data: pin.Data, pose: Pose) -> None:
                              f"{np.linalg.norm(e[:3]):.3g} m and {np.linalg.norm(e[3:]):.3g} rad apart where the "
                              f"assembly closed the chain ({pose.label}): the chain does not end on the frames the "
                              "file names")
+
+
+def _frames_text(mech: Mechanism, cl: _Closure) -> str:
+    """`` 'A' and 'B' (<where>)``: the frames the model names for a closure's loop."""
+    loop = next((lp for lp in mech.loops if lp.name == cl.name), None)
+    if loop is None:
+        return ""
+    return f" '{loop.link}' and '{loop.to}'" + (f" ({loop.where})" if loop.where else "")
 
 
 def _checked(cl: _Closure, e: np.ndarray) -> np.ndarray:

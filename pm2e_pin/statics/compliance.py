@@ -21,7 +21,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from ..errors import SingularityError, StiffnessError
+from ..errors import StiffnessError
 from ..kinematics.assembly import Configuration
 from ..labelled import LabelledMatrix, ee_axes
 from ..model.mechanism import Mechanism
@@ -60,16 +60,10 @@ def compliance(mech: Mechanism, cfg: Configuration, loading: str = "exact", stru
         raise StiffnessError(None, "--compliance", f"is taken with loading exact or none, not {loading}")
     em = elastic_model(mech, structural, torsion)
     settles = bool(cfg.posed_joints)  # posed by its joints: nothing holds the end-effectors, the mechanism settles
-    if not settles:
-        try:
-            held = held_equilibrium(mech, cfg, structural, torsion, loads, rest)
-        except SingularityError:  # they cannot be held in every direction: what would hold them is indeterminate
-            settles = True
-            notes = notes + ("the end-effectors cannot be held in every direction at the pose (K is infinite there), "
-                             "so nothing holds them: the springs settle",)
     if settles:
         start, rest_y, dead = rigid_states(em, [cfg]), rest_array(em, [rest or rest_values(mech, cfg)]), loads
-    else:
+    else:  # held where the pose puts them (with fewer freedoms too: the wrench along them)
+        held = held_equilibrium(mech, cfg, structural, torsion, loads, rest, strict=False)
         hold = holding_wrenches(mech, held, cfg)  # what keeps each end-effector at the pose
         dead = replace(loads, wrenches={n: hold[n] + np.asarray(loads.wrenches.get(n, np.zeros(6)), dtype=float)
                                         for n in mech.end_effectors})
@@ -86,9 +80,8 @@ def compliance(mech: Mechanism, cfg: Configuration, loading: str = "exact", stru
                          "eigenvalue)",)
     moved = max(float(np.linalg.norm(at.reference_point(n) - cfg.reference_point(n))) for n in mech.end_effectors)
     if moved > 1e-9 and settles:
-        posed = f"posed by its joints ({', '.join(cfg.posed_joints)})" if cfg.posed_joints else "posed at the pose"
-        notes = notes + (f"{posed} with the end-effectors free: the springs settled the end-effectors {moved:.3g} m; "
-                         "C is taken there",)
+        notes = notes + (f"posed by its joints ({', '.join(cfg.posed_joints)}) with the end-effectors free: the "
+                         f"springs settled the end-effectors {moved:.3g} m; C is taken there",)
     elif moved > 1e-9:
         notes = notes + (f"with the end-effectors free the equilibrium settled {moved:.3g} m from the pose (the "
                          "holding wrench cannot hold it in the directions the closures leave statically "

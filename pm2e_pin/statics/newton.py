@@ -25,6 +25,7 @@ from .equilibrium import (
     check_rigid_chains,
     evaluate,
     hold_undeclared_directions,
+    idle_joints,
     jacobian,
     load_term_matrix,
     problem,
@@ -240,59 +241,27 @@ class Equilibrium:
 
 def equilibrium(em: ElasticModel, state: ElasticState, rest: np.ndarray, loads: Loads = NO_LOADS,
                 reference_local: dict | None = None, free_ees: bool = False, held: frozenset = frozenset(),
-                geometric: bool = True, what: str = "the elastic equilibrium") -> Equilibrium:
+                geometric: bool = True, what: str = "the elastic equilibrium", strict: bool = True) -> Equilibrium:
     """The elastic model's equilibrium from ``state`` (a stack): the end-effectors held at their
     placements in it (``free_ees`` False) or free under ``loads``; ``held``: 1-DoF joints kept at
-    their values (servos holding position); ``rest``: N x n, the springs' rest values."""
-    check_rigid_chains(em, free_ees)
+    their values (servos holding position); ``rest``: N x n, the springs' rest values; ``strict`` False:
+    held end-effectors with fewer freedoms are no error (the equilibrium is, its K is not defined)."""
+    if strict:
+        check_rigid_chains(em, free_ees)
     pb = problem(em, free_ees, held)
     data = pin.Data(em.mech.model)
     ev = evaluate(pb, state.take([0]), rest[:1], loads, reference_local or {}, data)
-    dropped = redundant_components(pb, ev)  # closures may repeat each other's equations
+    key = ("idle", free_ees, frozenset(held))  # a structural property: found once per model and problem
+    if key not in em.cache:
+        em.cache[key] = idle_joints(pb, ev)
+    idle = em.cache[key]  # a freedom that carries nothing (a rod's spin) is held where it is
+    if idle:
+        held = frozenset(held) | idle
+        pb = problem(em, free_ees, held)
+        ev = evaluate(pb, state.take([0]), rest[:1], loads, reference_local or {}, data)
+    dropped = redundant_components(pb, ev, strict=strict)  # closures may repeat each other's equations
     if dropped:
         pb = problem(em, free_ees, held, dropped)
-    try:
-        sol = solve(pb, state, rest, loads, reference_local, geometric, what=what,
-                    first=ev if state.size == 1 else None, data=data)
-    except StiffnessError:
-        idle = idle_joints(pb, evaluate(pb, state.take([0]), rest[:1], loads, reference_local or {}, data))
-        if not idle:
-            raise
-        pb = problem(em, free_ees, frozenset(held) | set(idle), dropped)
-        sol = solve(pb, state, rest, loads, reference_local, geometric, what=what, data=data)
-        return Equilibrium(em, pb, sol, rest, loads, reference_local or {}, idle)
-    return Equilibrium(em, pb, sol, rest, loads, reference_local or {})
-
-
-#: a singular value of the equations' Jacobian below this, relative to the largest, is a free motion
-FREE_MOTION = 1e-12
-
-
-def idle_joints(pb: Problem, ev: Evaluation) -> tuple:
-    """The joints of the motions that nothing resists and that move no end-effector (a rod between two
-    ball joints spinning about its axis), one joint held per motion (the one it turns most): they leave
-    the end-effectors' K and C as they are. Empty where a free motion moves an end-effector (a real
-    singularity) or moves no joint."""
-    em = pb.em
-    held = []
-    while True:
-        keep = [i for i, k in enumerate(pb.equations) if k not in held]
-        eqs = pb.equations[keep]
-        A = jacobian(pb, ev, load_terms=False)[0][np.ix_(eqs, eqs)]
-        _, s, Vt = np.linalg.svd(A)
-        null = Vt[s < FREE_MOTION * s.max()]
-        if not len(null):
-            break
-        v = null[0]
-        place = {k: i for i, k in enumerate(eqs)}
-        ees = [place[em.first_coordinate(n) + r] for n in em.mech.end_effectors for r in em.rows
-               if em.first_coordinate(n) + r in place]
-        joints = [(abs(v[place[k]]), k) for k in em.joint_coordinate.values() if k in place]
-        if not joints or (ees and np.abs(v[ees]).max() > 1e-9 * np.abs(v).max()):
-            return ()
-        size, k = max(joints)
-        if size < 1e-6 * np.abs(v).max():
-            return ()
-        held.append(k)
-    names = {k: name for name, k in em.joint_coordinate.items()}
-    return tuple(names[k] for k in held)
+    sol = solve(pb, state, rest, loads, reference_local, geometric, what=what, first=ev if state.size == 1 else None,
+                data=data)
+    return Equilibrium(em, pb, sol, rest, loads, reference_local or {}, tuple(sorted(idle)))

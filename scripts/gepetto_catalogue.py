@@ -1,0 +1,226 @@
+#!/usr/bin/env python3
+"""Run every robot of a folder of Gepetto's example-parallel-robots through pm2e, as a user would, and
+write docs/gepetto-catalogue.md: per robot its loops, motors, mobility and result (K or C, or the
+refusal pm2e gives).
+
+    python scripts/gepetto_catalogue.py FOLDER [--source TEXT] [--motor-stiffness K] [-o docs/gepetto-catalogue.md]
+
+FOLDER holds one sub-folder per robot, each with ``robot.urdf`` and ``robot.yaml`` (the catalogue's
+``robots/NAME``), and optionally ``SOURCE.txt``: one line saying where the files came from, shown in
+the page. Each robot is run with the pm2e command line: ``pm2e info`` and ``pm2e stiffness
+ROBOT/robot.urdf --joint-stiffness MOTOR=K,... --loading none`` (``--ee-link foot`` for the legs, whose
+end link is named ``foot``), and ``--compliance`` where K is infinite (an end-effector with fewer
+freedoms than six). Every motor gets the same stiffness K (N m/rad, N/m for a prismatic one): the
+catalogue gives none. ``--source`` says in the page where the files came from (repository, commit,
+what was left out). The page is written atomically.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+from pm2e_pin.errors import Pm2eError  # noqa: E402
+from pm2e_pin.files import write_atomic  # noqa: E402
+from pm2e_pin.formats.gepetto import EFFECTOR_NAMES, read_closures  # noqa: E402
+
+OUT = ROOT / "docs" / "gepetto-catalogue.md"
+LEG_END = "foot"  # the end link of the catalogue's legs, where no link is named effector or eff
+
+
+@dataclass
+class Row:
+    robot: str
+    loops: str
+    motors: str
+    mobility: str
+    result: str
+    command: str
+    source: str = ""
+
+
+def pm2e(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "pm2e_pin", *args], capture_output=True, text=True,
+                          env={"PYTHONPATH": str(ROOT), "PATH": "/usr/bin:/bin"}, timeout=1800)
+
+
+def refusal(out: subprocess.CompletedProcess, folder: Path) -> str:
+    """pm2e's one error line, the folder's path left out."""
+    line = (out.stderr.strip().splitlines() or ["(no message)"])[-1]
+    return line.replace(str(folder) + "/", "").replace(str(folder.parent) + "/", "")
+
+
+def matrix_summary(data: dict, key: str) -> str:
+    """The diagonal of K or C at the reference point, translations and rotations apart, with units."""
+    M = np.array(data[key], dtype=float)
+    axes = data["axes"]
+    diag = {a: M[i, i] for i, a in enumerate(axes)}
+    big = max(abs(v) for v in diag.values())  # round-off (1e-17 beside 1e-5, SI units) is printed as 0
+    diag = {a: (0.0 if abs(v) < 1e-9 * big else v) for a, v in diag.items()}
+    if key == "K":
+        trans = ", ".join(f"{diag[a]:.3g}" for a in ("x", "y", "z") if a in diag)
+        rot = ", ".join(f"{diag[a]:.3g}" for a in ("rx", "ry", "rz") if a in diag)
+        return f"K: K_xx, K_yy, K_zz = {trans} N/m; K_rx, K_ry, K_rz = {rot} N m/rad"
+    s = np.linalg.eigvalsh(M)
+    rank = int((s > 1e-9 * max(abs(s).max(), 1e-300)).sum())
+    trans = ", ".join(f"{diag[a]:.3g}" for a in ("x", "y", "z") if a in diag)
+    rot = ", ".join(f"{diag[a]:.3g}" for a in ("rx", "ry", "rz") if a in diag)
+    return (f"K infinite (the end-effector has {rank} freedoms); C of rank {rank}: C_xx, C_yy, C_zz = {trans} m/N; "
+            f"C_rx, C_ry, C_rz = {rot} rad/(N m)")
+
+
+def run_robot(folder: Path, k: float) -> Row:
+    row = run_commands(folder, k)
+    notes = folder / "SOURCE.txt"  # where the fetched files came from, if the folder says
+    row.source = notes.read_text().strip() if notes.is_file() else ""
+    return row
+
+
+def run_commands(folder: Path, k: float) -> Row:
+    urdf, yaml = folder / "robot.urdf", folder / "robot.yaml"
+    try:
+        spec = read_closures(str(yaml))
+    except Pm2eError as exc:
+        return Row(folder.name, "?", "?", "-", f"refused: {exc}", "")
+    types = spec["type"]
+    loops = f"{len(types)} ({', '.join(f'{types.count(t)} x {t}' for t in sorted(set(types)))})" if types else "0"
+    motors = f"{len(spec['name_mot'])}"
+    links = urdf.read_text(errors="replace")
+    ee = [] if any(f'<link name="{n}"' in links for n in EFFECTOR_NAMES) else ["--ee-link", LEG_END]
+    stiff = ["--joint-stiffness", ",".join(f"{m}={k:g}" for m in spec["name_mot"])]
+    shown = (f"pm2e stiffness {folder.name}/robot.urdf --joint-stiffness <each motor>={k:g} --loading none"
+             + (f" --ee-link {LEG_END}" if ee else ""))
+    info = pm2e("info", str(urdf), *stiff, *ee)
+    if info.returncode != 0:
+        return Row(folder.name, loops, motors, "-", f"refused: `{refusal(info, folder)}`", shown)
+    mobility = next((line.removeprefix("mobility: ") for line in info.stdout.splitlines()
+                     if line.startswith("mobility:")), "-")
+    if mobility.startswith("not computed"):  # the home pose is refused: say why once, in the result
+        mobility = "-"
+    out = pm2e("stiffness", str(urdf), *stiff, *ee, "--loading", "none", "--json")
+    if out.returncode == 0:
+        warnings = [line.strip() for line in out.stderr.splitlines() if "warning" in line]  # e.g. K singular
+        return Row(folder.name, loops, motors, mobility, matrix_summary(json.loads(out.stdout), "K")
+                   + "".join(f" (`{w}`)" for w in warnings), shown)
+    without_k = refusal(out, folder)  # K infinite (fewer freedoms) or not defined: the compliance may be
+    out = pm2e("stiffness", str(urdf), *stiff, *ee, "--loading", "none", "--compliance", "--json")
+    shown += " --compliance"
+    if out.returncode != 0:
+        second = refusal(out, folder)
+        text = f"refused: `{without_k}`" + (f"; with --compliance: `{second}`" if second != without_k else "")
+        if "cannot close" in without_k:
+            text += f" ({closest_closure(urdf, spec['name_mot'], ee)})"
+        return Row(folder.name, loops, motors, mobility, text, shown)
+    return Row(folder.name, loops, motors, mobility, matrix_summary(json.loads(out.stdout), "C"), shown)
+
+
+def closest_closure(urdf: Path, motors: list, ee: list) -> str:
+    """For a robot whose loops pm2e cannot close: the loops' residuals at the closest configuration an
+    independent solver finds (scipy's least squares over every joint, from the neutral configuration;
+    weld: |log6| of the relative placement, ball: the distance), as a check that the refusal is the
+    file's and not the assembly's."""
+    import pinocchio as pin
+    from scipy.optimize import least_squares
+
+    from pm2e_pin.formats import load_mechanism
+    from pm2e_pin.model.file_format import JointRole
+    mech = load_mechanism(urdf, joint_stiffness={m: JointRole(m, "actuated", 1.0) for m in motors},
+                          end_effector_link=ee[1] if ee else None)
+    model, data = mech.model, pin.Data(mech.model)
+
+    def residuals(v):
+        pin.framesForwardKinematics(model, data, pin.integrate(model, pin.neutral(model), v))
+        out = []
+        for cl in mech.closures:
+            a, b = data.oMf[cl.frame_a], data.oMf[cl.frame_b]
+            out.append(pin.log6(a.actInv(b)).vector if cl.kind == "weld" else a.translation - b.translation)
+        return np.concatenate(out)
+
+    fit = least_squares(residuals, np.zeros(model.nv), xtol=1e-15, ftol=1e-15, gtol=1e-15, max_nfev=5000)
+    worst, start = [], 0
+    for cl in mech.closures:
+        n = 6 if cl.kind == "weld" else 3
+        worst.append((float(np.linalg.norm(fit.fun[start:start + n])), cl.name))
+        start += n
+    open_loops = [f"{name} {gap:.2g}" for gap, name in sorted(worst, reverse=True) if gap > 1e-6]
+    return ("an independent least-squares solve from the neutral configuration (scipy, every joint free) "
+            f"leaves {len(open_loops)} of {len(worst)} loops open too: " + ", ".join(open_loops[:4])
+            + (" ..." if len(open_loops) > 4 else "")) if open_loops else \
+        "an independent least-squares solve closes every loop: the assembly's refusal is doubtful"
+
+
+def code_version() -> str:
+    """The pm2e-pin commit the page is made with (and whether the work tree had changes)."""
+    git = ["git", "-C", str(ROOT)]
+    head = subprocess.run([*git, "rev-parse", "--short", "HEAD"], capture_output=True, text=True).stdout.strip()
+    dirty = subprocess.run([*git, "status", "--porcelain", "pm2e_pin"], capture_output=True, text=True).stdout.strip()
+    return (head or "unknown") + (" with changes to pm2e_pin not committed" if dirty else "")
+
+
+def page(rows: list[Row], source: str, k: float, skipped: list) -> str:
+    ok = sum(not r.result.startswith("refused") for r in rows)
+    lines = [
+        "# Gepetto's example-parallel-robots in pm2e",
+        "",
+        "<!-- generated by scripts/gepetto_catalogue.py: do not edit, run the script -->",
+        "",
+        f"Each robot of the catalogue ({source}) run through the pm2e command line as a user would: "
+        "`pm2e info` and `pm2e stiffness ROBOT/robot.urdf --joint-stiffness MOTOR=K,... --loading none`, with "
+        "`--compliance` where K is infinite, `--ee-link foot` for the legs (their end link is `foot`; the "
+        f"others name theirs `effector` or `eff`). Every motor (`name_mot`) has the same stiffness, {k:g} N m/rad "
+        "(N/m for a prismatic motor): the catalogue gives none, and the other joints have none. Gepetto's loader "
+        "replaces the joints of `joint_name` by spherical ones; pm2e does the same with three revolutes about the "
+        "joint's axes (`NAME_X`, `NAME_Y`, `NAME_Z`). The loops are open as drawn: the home pose is the closed "
+        "configuration nearest the neutral one (assembly from it, nothing held). `none` is the loading: with no "
+        "load and the motors at rest there, `exact` adds nothing to it, and `thesis` needs legs from body to body, "
+        "which most of these mechanisms are not. K (or C, where the end-effector has fewer than six freedoms) is "
+        "at the end-effector's reference point, world axes; the mobility line is `pm2e info`'s, with the closure "
+        "equations that are redundant (a 6d weld on a planar loop has three).",
+        "",
+        f"{ok} of {len(rows)} robots give K or C; the others are refused by name, with pm2e's message (its line "
+        "numbers are those of the files run, which may be copies).",
+        "",
+        f"Made with `python scripts/gepetto_catalogue.py FOLDER --source TEXT` on the fetched robots, pm2e-pin "
+        f"at commit {code_version()}.",
+        "",
+        "| robot | loops | motors | mobility at home | result |",
+        "|---|---|---|---|---|",
+    ]
+    for r in rows:
+        lines.append(f"| {r.robot} | {r.loops} | {r.motors} | {r.mobility} | {r.result.replace('|', '/')} |")
+    if skipped:
+        lines += ["", "Not run (the catalogue's robots that were not fetched):", ""]
+        lines += [f"- {item}" for item in skipped]
+    lines += ["", "The files and the commands, per robot:", ""]
+    lines += [f"- {r.robot}: {r.source + '; ' if r.source else ''}`{r.command}`" for r in rows]
+    return "\n".join(lines) + "\n"
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("folder", type=Path, help="a folder with one sub-folder per robot (robot.urdf + robot.yaml)")
+    p.add_argument("--source", default="Gepetto/example-parallel-robots",
+                   help="where the files came from, said in the page")
+    p.add_argument("--motor-stiffness", type=float, default=100.0, help="every motor's stiffness (default 100)")
+    p.add_argument("--skipped", action="append", default=[], metavar="TEXT",
+                   help="a robot of the catalogue that was not fetched, and why (said in the page; repeatable)")
+    p.add_argument("-o", "--out", type=Path, default=OUT)
+    args = p.parse_args(argv)
+    robots = sorted(d for d in args.folder.iterdir() if (d / "robot.urdf").is_file() and (d / "robot.yaml").is_file())
+    rows = []
+    for d in robots:
+        rows.append(run_robot(d, args.motor_stiffness))
+        print(f"{d.name}: {rows[-1].result}", flush=True)
+    write_atomic(args.out, page(rows, args.source, args.motor_stiffness, args.skipped), "catalogue page")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
