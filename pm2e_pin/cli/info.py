@@ -4,7 +4,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import Pm2eError, printable
-from ..kinematics.assembly import home_configuration
+from ..kinematics.assembly import CLOSURE_ROWS, home_configuration
 from ..kinematics.jacobians import chain_screws
 from ..labelled import ee_axes
 from ..model.elements import flexure_stiffness
@@ -73,7 +73,8 @@ def _mobility_text(mech: Mechanism) -> list[str]:
         over = (f", overconstrained: {mob.constraints} wrenches of constraint, {mob.redundant} redundant"
                 if mob.overconstrained else ", not overconstrained")
     else:  # the closures' equations, the dependent ones left out (statics.equilibrium.redundant_components)
-        over = f", closure equations: {mob.constraints}, {mob.redundant} of them redundant (left out, rank-revealing)"
+        rows = sum(len(CLOSURE_ROWS[cl.kind][0]) for cl in mech.closures) + len(mech.couplings)
+        over = f", closure equations: {rows}, {mob.redundant} of them redundant (left out, rank-revealing)"
     lines = [f"mobility: {mob.dof} (at pose '{cfg.pose_name}'{over})"]
     try:
         if mech.directions:

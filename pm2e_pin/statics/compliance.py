@@ -60,8 +60,10 @@ def compliance(mech: Mechanism, cfg: Configuration, loading: str = "exact", stru
         raise StiffnessError(None, "--compliance", f"is taken with loading exact or none, not {loading}")
     em = elastic_model(mech, structural, torsion)
     settles = bool(cfg.posed_joints)  # posed by its joints: nothing holds the end-effectors, the mechanism settles
-    if settles:
-        start, rest_y, dead = rigid_states(em, [cfg]), rest_array(em, [rest or rest_values(mech, cfg)]), loads
+    if settles:  # the posed joints' servos have their set points at the posed values
+        rest = dict(rest or rest_values(mech, cfg))
+        rest.update({n: cfg.joint_value(mech, n) for n in cfg.posed_joints if n in rest})
+        start, rest_y, dead = rigid_states(em, [cfg]), rest_array(em, [rest]), loads
     else:  # held where the pose puts them (with fewer freedoms too: the wrench along them)
         held = held_equilibrium(mech, cfg, structural, torsion, loads, rest, strict=False)
         hold = holding_wrenches(mech, held, cfg)  # what keeps each end-effector at the pose

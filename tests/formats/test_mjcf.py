@@ -382,7 +382,7 @@ def test_the_gripper_is_described_as_the_file_gives_it(capsys):
     assert "coupling joint1: right_driver_joint = 0 + 1 d^1, d = left_driver_joint - 0" in out
     assert "tendon spring fingers: k = 100 on 0.5 right_driver_joint + 0.5 left_driver_joint" in out
     assert [line for line in out.splitlines() if line.startswith("mobility")] == [
-        "mobility: 1 (at pose 'home', overconstrained: 19 closure equations, 2 redundant)"]
+        "mobility: 1 (at pose 'home', closure equations: 19, 2 of them redundant (left out, rank-revealing))"]
     assert "right_coupler_joint        revolute  locked" in out
 
 

@@ -179,8 +179,8 @@ def test_the_legs_compliance_is_the_springs_through_the_kinematics():
 
 def test_an_onshape_to_robot_four_bar_has_the_compliance_of_its_energy():
     """The four-bar as onshape-to-robot writes it to MJCF (the revolute loop as two connects between the
-    closing sites, the end-effector a site on the coupler), posed as drawn: nothing can hold its coupler in six
-    directions, so the servo and the rocker's spring settle. Independently of the elastic model: with the crank
+    closing sites, the end-effector a site on the coupler), posed by its motor where it is drawn: the servo and
+    the rocker's spring settle. Independently of the elastic model: with the crank
     angle t, the rocker angle psi(t) and the tip's placement x(t) by the assembly alone, the energy is
     V = 1/2 k_c (t - t0)^2 + 1/2 k_r (psi - psi0)^2, the equilibrium V'(t) = 0 and C = x' x'^T / V''(t)
     (derivatives by central differences of the assembly; measured: 1.5e-8 of max |C|). The servo and the spring
@@ -188,10 +188,11 @@ def test_an_onshape_to_robot_four_bar_has_the_compliance_of_its_energy():
     from pm2e_pin import formats
     from pm2e_pin.model.poses import Pose
     mech = formats.load_mechanism(MJCF / "onshape_fourbar.xml", end_effector_link="tip")
-    cfg = pm2e_pin.assemble(mech, "home")
-    res = compliance(mech, cfg, "exact")
-    assert res.rank == 1 and any("the springs settle" in n for n in res.notes)
     crank, rocker = mech.joint("crank"), mech.joint("rocker")
+    drawn = pm2e_pin.assemble(mech, "home")
+    cfg = pm2e_pin.assemble(mech, Pose({}, None, {"crank": float(drawn.q[crank.idx_q])}))  # posed by its motor
+    res = compliance(mech, cfg, "exact")
+    assert res.rank == 1 and any("the springs settled" in n for n in res.notes)
     t0, (kc, kr, psi0) = float(cfg.q[crank.idx_q]), (crank.role.stiffness, rocker.role.stiffness, rocker.role.rest)
     at = res.configuration
 
