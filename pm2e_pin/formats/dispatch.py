@@ -4,7 +4,8 @@ the home pose.
 A file is read by what it is, not by its name alone: ``<mujoco>`` is MJCF; ``<pm2e:extension>``
 a sidecar for the file its ``urdf=`` names; a ``.xacro`` file (or a ``<robot>`` with the xacro
 namespace) is expanded first; a ``<robot>`` with Gepetto's YAML beside it (or ``--closures``) is
-Gepetto's format; one with ``drake:ball_constraint`` elements has Drake's loops; any other
+Gepetto's format; one with ``drake:ball_constraint`` elements has Drake's loops; one with onshape-to-robot's
+closing frames (``closing_NAME_1``, ``closing_NAME_2``) and no pm2e loop, a closure per pair; any other
 ``<robot>`` is a native pm2e file, read exactly as :func:`pm2e_pin.model.mechanism.load_mechanism`
 reads it.
 
@@ -117,7 +118,7 @@ def _target(root, path: str) -> str:
 
 
 def file_kind(path: str, closures=None) -> tuple[str, str | None]:
-    """(``native``, ``mjcf``, ``xacro``, ``gepetto`` or ``drake``; Gepetto's YAML or None)."""
+    """(``native``, ``mjcf``, ``xacro``, ``gepetto``, ``drake`` or ``onshape``; Gepetto's YAML or None)."""
     from .gepetto import closures_file
     root = read_xml(path).getroot()
     tag = etree.QName(root).localname
@@ -133,6 +134,9 @@ def file_kind(path: str, closures=None) -> tuple[str, str | None]:
         return "gepetto", yaml_path
     if root.find(f"{{{DRAKE_NS}}}ball_constraint") is not None:
         return "drake", None
+    from .onshape import is_onshape
+    if is_onshape(root):
+        return "onshape", None
     return "native", None
 
 
@@ -147,6 +151,9 @@ def _import(kind: str, path: str, yaml_path: str | None, planar: bool, ee_link: 
     if kind == "drake":
         from .drake import read_drake
         return read_drake(read_xml(path).getroot(), path)
+    if kind == "onshape":
+        from .onshape import read_onshape
+        return read_onshape(read_xml(path).getroot(), path)
     from .xacro_files import expand
     root = expand(path)
     ext = read_extension(root, path)
