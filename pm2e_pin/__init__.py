@@ -49,6 +49,8 @@ API = {
     "StiffnessMap": "studies.maps",
     "make_grid": "studies.grids",
     "design_sweep": "studies.sweeps",
+    "design": "studies.design",
+    "DesignResult": "studies.design",
     "ModelError": "errors",
     "Pm2eError": "errors",
     "PoseError": "errors",

@@ -15,6 +15,9 @@
               [--seed ...]
     pm2e map MODEL --grid x=..:..:N,y=.. --metric kmin-trans,cond [--csv F] [--plot F.png] [--out F.npz]
     pm2e sweep MODEL --vary NAME=START:STOP:N --over GRID --metric ... [--csv F] [--plot F.png]
+    pm2e design MODEL --vary NAME=LO:HI --over GRID --objective 'max worst kmin-trans' [--constraint ...]
+              [--out BEST_MODEL] [--report DIR] [--plot F.png]
+    pm2e sensitivity MODEL --pose NAME --params NAME,... [--metric M] [--tolerance NAME=+-VALUE]
 
 Each command module has ``add_parser(sub)`` and ``run(args)``: it parses its options, calls the
 stage that computes the answer, and prints it. Bad input prints one line
@@ -37,7 +40,7 @@ from ..errors import Pm2eError, printable
 
 #: the commands, by the name of their module in this package (imported when used)
 COMMANDS = ("info", "stiffness", "wrench", "deflect", "view", "check", "export", "reproduce", "validate",
-            "simulate_measurements", "map", "sweep")
+            "simulate_measurements", "map", "sweep", "design")
 
 
 def command_module(name: str):

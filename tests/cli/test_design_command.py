@@ -1,0 +1,105 @@
+"""``pm2e design``: its JSON, the best model written and mapped again, the report, bad input."""
+from __future__ import annotations
+
+import json
+
+import pytest
+from conftest import MODELS
+from PIL import Image
+from support import Case, assert_one_line, run
+
+MECH_I = MODELS / "mechanism_I.urdf"
+OVER = "x=0.15:0.21:4,y=0.12:0.17:3"
+ARGS = ["--over", OVER, "--fixed", "rz=0"]
+
+
+def test_the_written_model_mapped_again_gives_the_value_claimed(tmp_path):
+    best, plot = tmp_path / "best.urdf", tmp_path / "conv.png"
+    out = json.loads(run("design", MECH_I, "--vary", "leg*_p.rest=0.07:0.12", "--vary", "leg1_r1.origin.y=0.17:0.19",
+                         *ARGS, "--objective", "min worst cond-trans", "--constraint", "worst kmin-trans >= 150",
+                         "--starts", "2", "--out", best, "--plot", plot, "--json").stdout)
+    assert set(out) >= {"objective", "parameters", "constraints", "start", "iterations", "evaluations", "status",
+                        "written"}
+    assert out["status"] == "optimal" and out["written"] == [str(best), str(plot)]
+    assert out["objective"]["metric"] == "cond-trans" and out["objective"]["aggregate"] == "worst"
+    assert out["objective"]["sense"] == "min" and out["start"]["parameters"]["leg*_p.rest"] == 0.092
+    (c,) = out["constraints"]
+    assert c["value"] >= 150 * (1 - 1e-6) and isinstance(c["active"], bool)
+    again = json.loads(run("map", best, "--grid", OVER, "--fixed", "rz=0", "--metric", "cond-trans,kmin-trans",
+                           "--json").stdout)
+    assert again["reachable"] == 12
+    assert again["metrics"]["cond-trans"]["max"] == pytest.approx(out["objective"]["value"], rel=1e-12)
+    assert again["metrics"]["kmin-trans"]["min"] == pytest.approx(c["value"], rel=1e-12)
+    # the file is the input with the changed values only
+    before, after = MECH_I.read_text().splitlines(), best.read_text().splitlines()
+    changed = [(a, b) for a, b in zip(before, after) if a != b]
+    assert len(before) == len(after)
+    assert all("rest=" in b or 'name="mechanism_I"' in b or "<origin" in b for _, b in changed), changed
+    assert Image.open(plot).size[0] > 300
+
+
+def test_the_report_holds_the_maps_before_and_after_and_the_convergence(tmp_path):
+    rep = tmp_path / "rep"
+    out = run("design", MECH_I, "--vary", "leg*_p.stiffness=50:300", *ARGS, "--objective", "max worst kmin-trans",
+              "--starts", "1", "--report", rep).stdout
+    assert "objective: max worst kmin-trans: " in out and "leg*_p.stiffness: 114.2 -> 300 N/m" in out
+    names = sorted(p.name for p in rep.iterdir())
+    assert names == [".pm2e-report", "after.png", "before.png", "convergence.png", "report.json", "report.md"]
+    j = json.loads((rep / "report.json").read_text())
+    assert j["parameters"]["leg*_p.stiffness"] == pytest.approx(300.0)
+    assert "![before](before.png)" in (rep / "report.md").read_text()
+
+
+def test_two_objectives_give_a_pareto_front(tmp_path):
+    table = tmp_path / "front.csv"
+    out = json.loads(run("design", MECH_I, "--vary", "leg1_p.stiffness=50:300", *ARGS, "--objective",
+                         "max worst kmin-trans", "--objective", "min worst cond-trans", "--pareto-points", "3",
+                         "--starts", "1", "--csv", table, "--json").stdout)
+    front = out["front"]
+    assert len(front) == 3 and all(r["status"] == "optimal" for r in front)
+    a = [r["objectives"]["max worst kmin-trans"] for r in front]
+    b = [r["objectives"]["min worst cond-trans"] for r in front]
+    assert a[0] >= a[1] - 1e-9 * abs(a[0]) >= a[2] - 2e-9 * abs(a[0])  # trading the first for the second
+    assert b[0] >= b[-1]
+    assert len(table.read_text().splitlines()) == 4
+
+
+def _design(*extra, vary=("leg*_p.stiffness=50:300",), objective="max worst kmin-trans"):
+    flags = [a for v in vary for a in ("--vary", v)]
+    return lambda t: ["design", MECH_I, *flags, *ARGS, "--objective", objective, *extra]
+
+
+CASES = [
+    Case("--vary", "unknown parameter", _design(vary=("leg9_p.stiffness=1:2",)), 2,
+         r"^pm2e: error: .*--vary: unknown parameter 'leg9_p.stiffness'"),
+    Case("--vary", "LO >= HI", _design(vary=("leg1_p.stiffness=300:50",)), 2,
+         r"^pm2e: error: --vary: 'leg1_p.stiffness=300:50': LO = 300 must be less than HI = 50$"),
+    Case("--vary", "no HI", _design(vary=("leg1_p.stiffness=300",)), 2,
+         r"^pm2e: error: --vary: 'leg1_p.stiffness=300' is not NAME=LO:HI$"),
+    Case("--objective", "unknown metric", _design(objective="max worst kmin-tran"), 2,
+         r"^pm2e: error: --metric: unknown metric 'kmin-tran' \(did you mean kmin-trans"),
+    Case("--objective", "the wrong way", _design(objective="min worst kmin-trans"), 2,
+         r"^pm2e: error: --objective: 'min worst kmin-trans': the worst kmin-trans is its least value"),
+    Case("--constraint", "malformed", _design("--constraint", "kmin-trans > 3"), 2,
+         r"^pm2e: error: --constraint: 'kmin-trans > 3' is not 'worst\|mean METRIC <=\|>= VALUE'"),
+    Case("--starts", "zero", _design("--starts", "0"), 2, r"^pm2e: error: --starts: 0: give at least 1 start$"),
+    Case("--out", "over the model", lambda t: _design("--out", str(MECH_I))(t), 2,
+         r"^pm2e: error: .*mechanism_I.urdf: --out: is the model file"),
+]
+
+
+@pytest.mark.parametrize("case", CASES, ids=[c.id for c in CASES])
+def test_bad_input_is_one_line(case, tmp_path, capfd):
+    assert_one_line(case, tmp_path, capfd)
+
+
+def test_a_constraint_no_design_meets_is_status_infeasible_and_writes_no_model(tmp_path, capfd):
+    from support import pm2e
+    best = tmp_path / "best.urdf"
+    code, out, err = pm2e(capfd, "design", MECH_I, "--vary", "leg*_p.stiffness=50:300", *ARGS, "--objective",
+                          "min mean kmax-trans", "--constraint", "worst kmin-trans >= 1e6", "--starts", "1",
+                          "--out", best, "--json")
+    assert code == 1 and len(err) == 1 and "status infeasible" in err[0]
+    j = json.loads("\n".join(out))
+    assert j["status"] == "infeasible" and j["written"] == [] and not best.exists()
+    assert j["constraints"][0]["met"] is False

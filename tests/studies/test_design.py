@@ -1,0 +1,115 @@
+"""``pm2e_pin.design``: a known optimum, gradients against central differences at another step, the
+answer against a dense sweep of the same box, infeasible problems."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from conftest import MODELS
+
+import pm2e_pin as pm
+from pm2e_pin.formats import load_design
+from pm2e_pin.studies.design import design, make_problem
+from pm2e_pin.studies.design_problem import Bound, DesignError
+from pm2e_pin.studies.gradients import central_differences
+from pm2e_pin.studies.grids import make_grid
+from pm2e_pin.studies.maps import stiffness_map
+from pm2e_pin.studies.sweeps import design_sweep
+
+MECH_I = MODELS / "mechanism_I.urdf"
+OVER, FIXED = "x=0.15:0.21:4,y=0.12:0.17:3", "rz=0"
+
+
+def _worst(mech, metric):
+    m = stiffness_map(mech, make_grid(mech, OVER, FIXED), metrics=[metric], progress=False)
+    assert m.reachable.all()
+    return float(np.min(m[metric])) if metric.startswith("k") else float(np.max(m[metric]))
+
+
+def test_the_least_spring_that_gives_a_worst_stiffness_is_the_closed_form():
+    """Every spring of Mechanism I scaled by s scales K by s (tau = -k (q - q0) and K_q both scale; the
+    joints depend on the pose only: tests/cli/test_sweep.py), so min mean kmax-trans subject to worst
+    kmin-trans >= V has its optimum at k* = V k0 / worst kmin-trans(k0), the constraint active."""
+    mech = pm.load_mechanism(MECH_I)
+    k0 = 114.2
+    worst0 = _worst(mech, "kmin-trans")
+    V = 1.3 * worst0
+    r = pm.design(mech, vary=["leg*_p.stiffness=20:600"], over=OVER, fixed=FIXED, objective="min mean kmax-trans",
+                  constraints=["worst kmin-trans >= " + repr(V)], starts=2, progress=False)
+    assert r.status == "optimal" and r.converged
+    k = r.parameters["leg*_p.stiffness"]
+    assert k == pytest.approx(V * k0 / worst0, rel=1e-4)
+    (c,) = r.constraint_rows()
+    assert c["active"] and c["value"] == pytest.approx(V, rel=1e-6)
+    check = pm.load_mechanism(MECH_I, overrides=[("leg*_p.stiffness", k)])
+    assert r.objectives[0] == pytest.approx(float(np.mean(stiffness_map(
+        check, make_grid(check, OVER, FIXED), metrics=["kmax-trans"], progress=False)["kmax-trans"])), rel=1e-12)
+
+
+def test_the_gradient_of_every_pose_s_metric_is_the_same_at_another_step():
+    """The central differences of the whole map (step STEP * max(|x|, HI - LO)) against those with a
+    step 4 times larger, at random designs of two parameters (a dimension and a spring)."""
+    d = load_design(MECH_I)
+    p = make_problem(d, ["leg1_r1.origin.y=0.17:0.19", "leg2_p.stiffness=60:300"], OVER, "max worst kmin-trans",
+                     fixed=FIXED)
+    rng = np.random.default_rng(7)
+    for u in rng.random((4, 2)):
+        x = p.x(u)
+
+        def f(xx):
+            e = p.evaluate(xx)
+            return np.concatenate([e.values[n] for n in p.metric_names]) if e.ok else None
+
+        steps = np.array([b.step(v) for b, v in zip(p.bounds, x)])
+        J1, n1 = central_differences(f, x, steps)
+        J4, _ = central_differences(f, x, 4 * steps)
+        assert n1 == 1 + 2 * len(x)
+        assert np.isfinite(J1).all() and np.abs(J1).max() > 0
+        for j in range(len(x)):
+            scale = np.abs(J1[:, j]).max()
+            assert np.abs(J1[:, j] - J4[:, j]).max() < 1e-5 * scale, (x, j)
+
+
+def test_two_parameters_beat_the_dense_sweep_of_the_same_box():
+    d = load_design(MECH_I)
+    vary = ["leg1_p.stiffness=50:300", "leg2_p.stiffness=50:300"]
+    r = design(d, vary, OVER, "min worst cond-trans", fixed=FIXED, starts=3, progress=False)
+    s = design_sweep(d, ["leg1_p.stiffness=50:300:11", "leg2_p.stiffness=50:300:11"], OVER, ["cond-trans"],
+                     fixed=FIXED, progress=False)
+    best = float(np.nanmin(s.worst["cond-trans"]))
+    assert r.status == "optimal"
+    assert r.objectives[0] <= best
+    assert r.evaluations < len(s)  # and it analysed fewer designs than the sweep
+    mech = d.mechanism(r.assignments())
+    assert _worst(mech, "cond-trans") == pytest.approx(r.objectives[0], rel=1e-12)
+
+
+def test_a_constraint_no_design_meets_is_infeasible_with_the_least_violating_design():
+    d = load_design(MECH_I)
+    mech = d.mechanism()
+    top = _worst(d.mechanism({"leg1_p.stiffness": 300.0, "leg2_p.stiffness": 300.0, "leg3_p.stiffness": 300.0}),
+                 "kmin-trans")
+    r = design(d, ["leg*_p.stiffness=50:300"], OVER, "min mean kmax-trans", [f"worst kmin-trans >= {2 * top!r}"],
+               fixed=FIXED, starts=2, progress=False)
+    assert r.status == "infeasible" and r.violation > 0
+    # the least-violating design is the stiffest springs (the constraint's value grows with them)
+    assert r.parameters["leg*_p.stiffness"] == pytest.approx(300.0, rel=1e-6)
+    assert r.constraints[0] == pytest.approx(top, rel=1e-9)
+    assert mech.name == "mechanism_I"
+
+
+@pytest.mark.parametrize("objective, problem", [
+    ("min worst kmin-trans", "the worst kmin-trans is its least value over the grid"),
+    ("max worst cond", "the worst cond is its largest value over the grid"),
+    ("maximise worst kmin-trans", "is not 'min|max worst|mean METRIC'"),
+])
+def test_an_objective_that_would_make_the_worst_case_worse_is_refused(objective, problem):
+    with pytest.raises(DesignError, match=problem):
+        make_problem(load_design(MECH_I), ["leg1_p.stiffness=50:300"], OVER, objective, fixed=FIXED)
+
+
+def test_the_bounds_are_checked_at_both_ends():
+    b = make_problem(load_design(MECH_I), ["leg*_p.stiffness=50:300"], OVER, "max worst kmin-trans").bounds[0]
+    assert isinstance(b, Bound) and b.names == ("leg1_p.stiffness", "leg2_p.stiffness", "leg3_p.stiffness")
+    assert b.unit == "N/m" and b.step(100.0) == pytest.approx(1e-4 * 250)
+    with pytest.raises(pm.ModelError, match="must be positive"):
+        make_problem(load_design(MECH_I), ["leg*_p.stiffness=-5:300"], OVER, "max worst kmin-trans")
