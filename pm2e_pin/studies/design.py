@@ -57,6 +57,7 @@ class StartJob:
     problem: Problem
     u0: np.ndarray
     scales: tuple  # the objective's, then each constraint's
+    points: int  # the grid's poses
 
 
 class _Search:
@@ -74,33 +75,47 @@ class _Search:
         self.candidates: list[Candidate] = []
         self.evaluations = 0
         self.history: list = []
-        self.last = None  # the last scored point's (fun, grad, cons, jac)
+        self.last = None  # the last scored point's objective
+        N = job.points
+        rows = (2 * N if self.goal.metric.better == "magnitude" else N) if self.epigraph else 0
+        for c in self.p.constraints:
+            rows += 1 if c.aggregate == "mean" else (2 * N if c.metric.better == "magnitude" else N)
+        self.rows = rows
 
     def metrics_vector(self, ev: Evaluation) -> np.ndarray:
         return np.concatenate([ev.values[n] for n in self.p.metric_names])
 
-    def point(self, u: np.ndarray):
-        """The analysis at u: (its Evaluation, the metrics' Jacobian per u), cached."""
+    def point(self, u: np.ndarray) -> Evaluation:
+        """The analysis at u, cached (a candidate)."""
         key = np.clip(u, 0, 1).tobytes()
         if key in self.cache:
-            return self.cache[key]
+            return self.cache[key][0]
         x = self.p.x(u)
         ev = self.p.evaluate(x)
         self.evaluations += 1
-        J = None
-        if ev.ok:
+        objectives, constraints = aggregates(self.p, ev)
+        self.candidates.append(Candidate(x, objectives, constraints, violation(self.p, ev, self.cscales), ev.reason))
+        self.cache[key] = [ev, None]
+        return ev
+
+    def gradient(self, u: np.ndarray) -> np.ndarray:
+        """The metrics' Jacobian per u at a scored design, by central differences (asked for only at the
+        points SLSQP accepts, not at the trial points of its line search), cached."""
+        ev = self.point(u)
+        entry = self.cache[np.clip(u, 0, 1).tobytes()]
+        if entry[1] is None:
+            x = ev.x
+
             def f(xx):
                 e = self.p.evaluate(xx)
                 return self.metrics_vector(e) if e.ok else None
+
             steps = [b.step(v) for b, v in zip(self.p.bounds, x)]
             J, n = central_differences(f, x, steps, self.metrics_vector(ev),
                                        [b.lo for b in self.p.bounds], [b.hi for b in self.p.bounds])
             self.evaluations += n
-            J = np.nan_to_num(J) * self.width  # per unit of u; a column no side could give: 0
-        objectives, constraints = aggregates(self.p, ev)
-        self.candidates.append(Candidate(x, objectives, constraints, violation(self.p, ev, self.cscales), ev.reason))
-        self.cache[key] = (ev, J)
-        return ev, J
+            entry[1] = np.nan_to_num(J) * self.width  # per unit of u; a column no side could give: 0
+        return entry[1]
 
     def _rows(self, values: dict, J: np.ndarray | None, t: float):
         """The constraint rows c(z) >= 0 and their Jacobian (per z) at a scored design."""
@@ -143,40 +158,44 @@ class _Search:
                     add((c.value + m) / s, g / s)
         return np.concatenate(rows), np.vstack(grads)
 
-    def evaluate_z(self, z: np.ndarray):
-        """(fun, grad, cons, jac) at z; at a design that cannot be scored, the last scored ones with every
-        row violated."""
+    def values(self, z: np.ndarray):
+        """(fun, cons) at z; at a design that cannot be scored, the last scored fun with every row violated
+        (-1 - the share of poses lost)."""
         u = z[:len(self.p.bounds)]
         t = z[-1] if self.epigraph else 0.0
-        ev, J = self.point(u)
+        ev = self.point(u)
         if not ev.ok:
             share = 1 - ev.reachable / ev.points if ev.points else 1.0
-            if self.last is None:
-                n = len(z)
-                return 0.0, np.zeros(n), -np.ones(1) * (1 + share), np.zeros((1, n))
-            fun, grad, cons, jac = self.last
-            return fun, grad, -np.ones_like(cons) * (1 + share), jac
+            return (self.last if self.last is not None else 0.0), -np.ones(self.rows) * (1 + share)
+        sign = -1.0 if self.goal.sense == "max" else 1.0
+        fun = sign * (t if self.epigraph else self.goal.of(ev.values[self.goal.metric.name]) / self.fscale)
+        cons = self._rows(ev.values, None, t)[0] if self.epigraph or self.p.constraints else np.zeros(0)
+        self.last = fun
+        return fun, cons
+
+    def jacobians(self, z: np.ndarray):
+        """(grad, jac) at z (zero where the design cannot be scored: SLSQP only asks at points it accepts)."""
+        u = z[:len(self.p.bounds)]
+        t = z[-1] if self.epigraph else 0.0
+        ev = self.point(u)
+        rows = self.rows
+        if not ev.ok:
+            return np.zeros(len(z)), np.zeros((rows, len(z)))
+        J = self.gradient(u)
         sign = -1.0 if self.goal.sense == "max" else 1.0
         grad = np.zeros(len(z))
         if self.epigraph:
-            fun = sign * t
             grad[-1] = sign
         else:
-            m, g = ev.values[self.goal.metric.name], J[self.p.metric_names.index(self.goal.metric.name) *
-                                                       ev.points:][:ev.points]
-            fun = sign * self.goal.of(m) / self.fscale
-            grad[:len(u)] = sign * g.mean(axis=0) / self.fscale
-        if self.epigraph or self.p.constraints:
-            cons, jac = self._rows(ev.values, J, t)
-        else:
-            cons, jac = np.zeros(0), np.zeros((0, len(z)))
-        self.last = (fun, grad, cons, jac)
-        return self.last
+            k = self.p.metric_names.index(self.goal.metric.name)
+            grad[:len(u)] = sign * J[k * ev.points:(k + 1) * ev.points].mean(axis=0) / self.fscale
+        jac = self._rows(ev.values, J, t)[1] if rows else np.zeros((0, len(z)))
+        return grad, jac
 
     def z0(self, u0: np.ndarray) -> np.ndarray:
         if not self.epigraph:
             return u0.copy()
-        ev, _ = self.point(u0)
+        ev = self.point(u0)
         t0 = self.goal.of(ev.values[self.goal.metric.name]) / self.fscale if ev.ok else 0.0
         return np.append(u0, t0)
 
@@ -201,7 +220,7 @@ def run_start(job: StartJob, progress=None) -> StartResult:
     def callback(z):
         nonlocal nit
         nit += 1
-        ev, _ = search.point(z[:len(job.problem.bounds)])
+        ev = search.point(z[:len(job.problem.bounds)])
         if ev.ok:
             search.history.append((aggregates(job.problem, ev)[0][0], violation(job.problem, ev, search.cscales)))
 
@@ -209,14 +228,14 @@ def run_start(job: StartJob, progress=None) -> StartResult:
         z0 = search.z0(job.u0)
         P = len(job.problem.bounds)
         bounds = [(0.0, 1.0)] * P + ([(None, None)] if search.epigraph else [])
-        ev0, _ = search.point(job.u0)
+        ev0 = search.point(job.u0)
         if ev0.ok:
             search.history.append((search.candidates[0].objectives[0], search.candidates[0].violation))
         constraints = []
-        if search.epigraph or job.problem.constraints:
-            constraints = [{"type": "ineq", "fun": lambda z: search.evaluate_z(z)[2],
-                            "jac": lambda z: search.evaluate_z(z)[3]}]
-        res = minimize(lambda z: search.evaluate_z(z)[0], z0, jac=lambda z: search.evaluate_z(z)[1],
+        if search.rows:
+            constraints = [{"type": "ineq", "fun": lambda z: search.values(z)[1],
+                            "jac": lambda z: search.jacobians(z)[1]}]
+        res = minimize(lambda z: search.values(z)[0], z0, jac=lambda z: search.jacobians(z)[0],
                        method="SLSQP", bounds=bounds, constraints=constraints, callback=callback,
                        options={"maxiter": MAX_ITERATIONS, "ftol": TOLERANCE})
     except KeyboardInterrupt:
@@ -391,7 +410,7 @@ def design(model, vary=(), over=None, objective=None, constraints=(), fixed: str
     x0, points = _start_points(problem, starts, seed)
     first = problem.evaluate(x0, strict=True)  # what is wrong with the options is raised here, once
     scales = _scales(problem, first)
-    jobs = [StartJob(problem, u, scales) for u in points]
+    jobs = [StartJob(problem, u, scales, first.points) for u in points]
     with progress_bar(progress, len(jobs), "start", "design") as bar:
         outcome = run_chunks(run_start, jobs, [1] * len(jobs), workers, scheduler, bar)
     return _result(problem, x0, first, scales, outcome.results, outcome.partial)
