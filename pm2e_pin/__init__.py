@@ -51,6 +51,7 @@ API = {
     "design_sweep": "studies.sweeps",
     "design": "studies.design",
     "DesignResult": "studies.design",
+    "sensitivity": "studies.sensitivity",
     "ModelError": "errors",
     "Pm2eError": "errors",
     "PoseError": "errors",

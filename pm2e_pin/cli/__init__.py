@@ -40,7 +40,7 @@ from ..errors import Pm2eError, printable
 
 #: the commands, by the name of their module in this package (imported when used)
 COMMANDS = ("info", "stiffness", "wrench", "deflect", "view", "check", "export", "reproduce", "validate",
-            "simulate_measurements", "map", "sweep", "design")
+            "simulate_measurements", "map", "sweep", "design", "sensitivity")
 
 
 def command_module(name: str):
