@@ -103,3 +103,33 @@ def test_a_constraint_no_design_meets_is_status_infeasible_and_writes_no_model(t
     j = json.loads("\n".join(out))
     assert j["status"] == "infeasible" and j["written"] == [] and not best.exists()
     assert j["constraints"][0]["met"] is False
+
+
+def test_ctrl_c_returns_the_best_design_so_far_marked_stopped(tmp_path):
+    """SIGINT once the first of 3 starts is done: exit 130, the JSON of the best design of the starts run
+    (status stopped, a start not run is null), and the best model written (it meets every constraint)."""
+    from support import interrupt_on_progress
+    best = tmp_path / "best.urdf"
+    status, out, err = interrupt_on_progress(
+        ["design", MECH_I, "--vary", "leg*_p.rest=0.06:0.12", "--vary", "leg1_r1.origin.y=0.17:0.19",
+         "--over", "x=0.14:0.22:20,y=0.11:0.19:20", "--fixed", "rz=0", "--objective", "min worst cond-trans",
+         "--loading", "exact", "--starts", "3", "--out", best, "--json"], r"\| *1/3 \[")
+    assert status == 130, (out, err)
+    j = json.loads(out)
+    assert j["status"] == "stopped" and j["starts"][0] is not None and j["starts"][-1] is None
+    assert j["written"] == [str(best)] and j["objective"]["value"] <= j["start"]["objective"]
+    assert "design interrupted" in err
+
+
+def test_starts_on_dask_give_the_serial_answer():
+    pytest.importorskip("distributed")
+    from pm2e_pin.formats import load_design
+    from pm2e_pin.studies.design import design
+    d = load_design(MECH_I)
+    args = (["leg1_p.stiffness=50:300", "leg2_p.rest=0.07:0.11"], OVER, "min worst cond-trans")
+    serial = design(d, *args, fixed="rz=0", starts=2, progress=False)
+    dask = design(d, *args, fixed="rz=0", starts=2, progress=False, workers=2)
+    assert serial.status == dask.status == "optimal"
+    # the same starts and analyses; the maps agree to round-off (not bit for bit, whichever process runs them)
+    assert dask.x == pytest.approx(serial.x, rel=1e-9) and dask.objectives == pytest.approx(serial.objectives,
+                                                                                             rel=1e-9)
