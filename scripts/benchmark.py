@@ -30,6 +30,9 @@ and their ratio; ``memory``: the peak resident memory of a process that maps 10,
 100) of Mechanism IV; ``startup``: the wall time of the whole process ``pm2e stiffness
 models/mechanism_I.urdf --pose I-a`` (the median of its runs, with Python's bytecode cache as an
 installation has it, whatever PYTHONDONTWRITEBYTECODE says).
+``design`` (``--designs-only``: these alone): the wall time of the two designs of docs/design.md
+(DESIGN_CASES, 4 starts each, run once), their analyses and SLSQP iterations, against the designs
+a sweep of 11 values a parameter would map.
 """
 from __future__ import annotations
 
@@ -71,6 +74,17 @@ MAP_CASES = {  # model: its file, the grid of its pose chart, fixed coordinates
     "mechanism_III": ("mechanism_III.urdf", "e1.x=0.09:0.11:40,e2.y=0.17:0.19:40", None),
     "mechanism_IV": ("mechanism_IV.urdf", "dx=0.09:0.16:40,z=0.185:0.23:40", None),
 }
+#: the designs timed (docs/design.md): model, --vary, --over, --fixed, objective, constraints; 4 starts each
+DESIGN_CASES = {
+    "mechanism_I_4_parameters_15x15": (
+        "mechanism_I.urdf", ["leg*_p.rest=0.06:0.12", "leg*_p.stiffness=60:300", "leg1_r1.origin.y=0.17:0.19",
+                             "leg3_r1.origin.x=0.35:0.38"], "x=0.14:0.22:15,y=0.11:0.19:15", "rz=0",
+        "max worst kmin-trans", ["worst cond-trans <= 2"]),
+    "mechanism_IV_flexures_15x15": (
+        "mechanism_IV.urdf", ["leg*_flexure.t=0.0015:0.003", "leg*_flexure.L=0.03:0.05", "leg*_flexure.w=0.006:0.012"],
+        "dx=0.09:0.16:15,z=0.185:0.23:15", None, "max worst e1.kmin-trans", []),
+}
+DESIGN_STARTS = 4
 SEQUENTIAL_POSES = 120  # poses of the serpentine traversal timed by the sequential route
 MEMORY_SCRIPT = """
 import resource, sys
@@ -197,6 +211,23 @@ def exact_map(rounds: int) -> dict:
     return {"poses": grid.size, "total_s": ms / 1e3, "ms_per_pose": ms / grid.size}
 
 
+def design_times() -> dict:
+    """Wall time (s) of each design of DESIGN_CASES, run once (``pm2e_pin.design``, 4 starts), with its
+    analyses, SLSQP iterations, status and answer; ``sweep_designs_11``: the designs of a sweep of 11
+    values a parameter over the same box, for comparison."""
+    from pm2e_pin.formats import load_design
+    from pm2e_pin.studies.design import design
+    out = {}
+    for name, (model, vary, over, fixed, objective, constraints) in DESIGN_CASES.items():
+        d = load_design(ROOT / "models" / model)
+        t = time.perf_counter()
+        r = design(d, vary, over, objective, constraints, fixed=fixed, starts=DESIGN_STARTS, progress=False)
+        out[name] = {"s": time.perf_counter() - t, "evaluations": r.evaluations, "iterations": r.iterations,
+                     "status": r.status, "objective": r.objectives[0], "start_objective": r.start.objectives[0],
+                     "parameters": r.parameters, "poses": r.points, "sweep_designs_11": 11 ** len(vary)}
+    return out
+
+
 def memory_mb() -> dict:
     """Peak resident memory (MB) of a process that maps 10,000 poses of Mechanism IV."""
     out = subprocess.run([sys.executable, "-c", MEMORY_SCRIPT, str(ROOT / "models" / "mechanism_IV.urdf")],
@@ -226,11 +257,17 @@ def main(argv=None) -> int:
     ap.add_argument("--markdown", action="store_true", help="print the table of docs/architecture.md")
     ap.add_argument("--repeat", type=int, default=200, help="K evaluations per round")
     ap.add_argument("--map-rounds", type=int, default=3, help="rounds of each map timing")
+    ap.add_argument("--designs-only", action="store_true", help="time the designs of docs/design.md only")
     args = ap.parse_args(argv)
+    if args.designs_only:
+        designs = design_times()
+        print(json.dumps(designs, indent=2) if args.json else design_table(designs))
+        return 0
     results = run(args.repeat)
     maps = map_times(args.map_rounds)
     exact_grid = exact_map(args.map_rounds)
     memory, startup = memory_mb(), startup_s()
+    designs = design_times()
     if args.json:
         out = {m: {v: round(t, 4) for v, t in row.items()} for m, row in results.items()}
         out["map"] = {m: {k: round(v, 4) if isinstance(v, float) else v for k, v in row.items()}
@@ -238,6 +275,7 @@ def main(argv=None) -> int:
         out["memory"], out["startup"] = memory, {k: round(v, 4) if isinstance(v, float) else v
                                                  for k, v in startup.items()}
         out["map_exact"] = {k: round(v, 4) for k, v in exact_grid.items()}
+        out["design"] = designs
         print(json.dumps(out))
         return 0
     if args.markdown:
@@ -261,7 +299,18 @@ def main(argv=None) -> int:
           f"{memory['mechanism_IV_10000_poses_peak_rss_mb']:.0f} MB")
     print(f"pm2e stiffness models/mechanism_I.urdf --pose I-a: {startup['pm2e_stiffness_I_a_median_s']:.3f} s "
           f"(median of {startup['runs']} runs, fastest {startup['min_s']:.3f} s)")
+    print("\n" + design_table(designs))
     return 0
+
+
+def design_table(designs: dict) -> str:
+    lines = [f"{'design (4 starts)':<34} {'s':>7} {'analyses':>9} {'iterations':>10} {'poses':>6} "
+             f"{'sweep of 11^P':>13} status, objective"]
+    for name, row in designs.items():
+        lines.append(f"{name:<34} {row['s']:>7.1f} {row['evaluations']:>9} {row['iterations']:>10} {row['poses']:>6} "
+                     f"{row['sweep_designs_11']:>13} {row['status']}, {row['start_objective']:.6g} -> "
+                     f"{row['objective']:.6g}")
+    return "\n".join(lines)
 
 
 def markdown(results: dict) -> str:

@@ -166,7 +166,8 @@ def design_text(mech, r, args, written) -> str:
     for c in j["constraints"]:
         state = "active" if c["active"] else ("met" if c["met"] else "NOT MET")
         lines.append(f"constraint {c['constraint']}: {_n(c['value'])} {c['unit']} ({state})")
-    lines.append(f"{len(r.starts)} starts (seed {args.seed}), {j['iterations']} SLSQP iterations, "
+    plural = "s" if len(r.starts) != 1 else ""
+    lines.append(f"{len(r.starts)} start{plural} (seed {args.seed}), {j['iterations']} SLSQP iterations, "
                  f"{j['evaluations']} designs analysed (each over {r.grid_points()} poses)")
     for note in r.notes:
         lines.append(f"note: {note}")

@@ -45,6 +45,22 @@ def test_the_least_spring_that_gives_a_worst_stiffness_is_the_closed_form():
         check, make_grid(check, OVER, FIXED), metrics=["kmax-trans"], progress=False)["kmax-trans"])), rel=1e-12)
 
 
+def test_the_mirror_symmetry_of_mechanism_I_fixes_the_first_spring_at_the_third():
+    """Legs 1 and 3 of Mechanism I are mirror images about x = 0.18 m, and so is the grid: the worst
+    cond-trans F(k1, k2, k3) = F(k3, k2, k1); it is invariant under scaling all springs, so with k3 fixed
+    the involution (k1, k2) -> (k3^2 / k1, k3 k2 / k1) preserves it, and a unique optimum lies on its
+    fixed line k1 = k3. Every start (the Latin hypercube's too) ends there."""
+    d = load_design(MECH_I)
+    r = design(d, ["leg1_p.stiffness=50:300", "leg2_p.stiffness=50:300"], "x=0.15:0.21:5,y=0.12:0.17:5",
+               "min worst cond-trans", fixed=FIXED, starts=3, seed=1, progress=False)
+    assert r.status == "optimal"
+    k3 = d.parameters()["leg3_p.stiffness"].value
+    assert max(abs(s.u0[0] - r.problem.u([k3, 0])[0]) for s in r.starts) > 0.2  # a start far from it
+    for s in r.starts:
+        assert s.success and s.best.x[0] == pytest.approx(k3, rel=1e-4)
+        assert s.best.objectives[0] == pytest.approx(r.objectives[0], rel=1e-6)
+
+
 def test_the_gradient_of_every_pose_s_metric_is_the_same_at_another_step():
     """The central differences of the whole map (step STEP * max(|x|, HI - LO)) against those with a
     step 4 times larger, at random designs of two parameters (a dimension and a spring)."""
