@@ -33,7 +33,8 @@ def run(args) -> int:
     else:
         if args.fixed:
             raise Pm2eError(None, "--fixed", "--fixed holds coordinates of a grid: give --over")
-        pose = pose_from_args(mech, args)
+        explicit = any(getattr(args, k) for k in ("ee", "ee1", "ee2", "joints"))
+        pose = pose_from_args(mech, args) if explicit else args.pose  # a name: each design's own named pose
         s = sensitivity(design, args.params, pose, None, args.metric, "worst", None, base, args.tolerance,
                         args.samples, args.seed, **options)
     j = {"model": mech.files, **s.as_json()}

@@ -361,20 +361,31 @@ def make_problem(design: Design, vary, over, objective, constraints=(), fixed=No
 
 
 def as_design(model) -> Design:
-    """A :class:`Design` from a Design, a model file's path, or a mechanism read from one file as it is."""
+    """A :class:`Design` from a Design, a model file's path, or a mechanism read from its file(s) as they
+    are (a mechanism built with other roles, directions or overrides is refused: its design is not the file's)."""
     from ..formats import load_design
     if isinstance(model, Design):
         return model
     if isinstance(model, Mechanism):
         files = model.source.files
         design = load_design(files[0], extension=files[1] if len(files) > 1 else None)
-        from ..model.overrides import parameters
-        mine = {n: p.value for n, p in parameters(model.source).items()}
-        if {n: p.value for n, p in design.parameters().items()} != mine:
-            raise DesignError(model.files, None, "this mechanism differs from its model file (changed options or "
-                              "overrides): pass pm.load_design(FILE, ...) instead")
+        if _fingerprint(design.mechanism()) != _fingerprint(model):
+            raise DesignError(model.files, None, "this mechanism differs from its model file (options such as "
+                              "--joint-stiffness, --ee-directions or overrides): pass pm.load_design(FILE, ...) "
+                              "instead")
         return design
     return load_design(model)
+
+
+def _fingerprint(mech: Mechanism) -> tuple:
+    """What a design changes or a loader option sets: the joints' roles, the end-effectors, their
+    directions, the URDF and the pm2e elements."""
+    roles = tuple((j.name, None if j.role is None else (j.role.role, j.role.stiffness, j.role.rest))
+                  for j in mech.joints)
+    ext = mech.source.extension
+    return (roles, tuple((e.name, e.link) for e in mech.end_effectors.values()),
+            tuple(sorted((k, tuple(v)) for k, v in mech.directions.items())), mech.source.urdf_xml,
+            repr(ext.beams), repr(ext.flexures))
 
 
 def _start_points(problem: Problem, starts: int, seed: int) -> tuple[np.ndarray, list]:
@@ -430,7 +441,7 @@ def _scales(problem: Problem, first: Evaluation) -> tuple:
 def _result(problem: Problem, x0, first: Evaluation, scales, results: list, partial: bool) -> DesignResult:
     objectives, constraints = aggregates(problem, first)
     start = Candidate(x0, objectives, constraints, violation(problem, first, list(scales[1:])), first.reason)
-    candidates = [start] + [r.best for r in results if r is not None and r.best is not None]
+    candidates = [r.best for r in results if r is not None and r.best is not None] + [start]  # ties: a start's
     feasible = [c for c in candidates if c.violation == 0]
     sense = problem.objectives[0].sense
     if feasible:

@@ -133,3 +133,14 @@ def test_starts_on_dask_give_the_serial_answer():
     # the same starts and analyses; the maps agree to round-off (not bit for bit, whichever process runs them)
     assert dask.x == pytest.approx(serial.x, rel=1e-9) and dask.objectives == pytest.approx(serial.objectives,
                                                                                              rel=1e-9)
+
+
+def test_an_infeasible_start_is_reported_and_left_for_a_feasible_design():
+    """The file's design misses the constraint (its worst kmin-trans is below 200 N/m): SLSQP leaves it
+    for a design that meets it, and the output says the start was infeasible."""
+    out = json.loads(run("design", MECH_I, "--vary", "leg*_p.stiffness=50:300", *ARGS, "--objective",
+                         "min mean kmax-trans", "--constraint", "worst kmin-trans >= 200", "--starts", "1",
+                         "--json").stdout)
+    assert out["start"]["feasible"] is False and out["start"]["parameters"]["leg*_p.stiffness"] == 114.2
+    assert out["status"] == "optimal" and out["constraints"][0]["active"]
+    assert out["parameters"]["leg*_p.stiffness"] > 114.2

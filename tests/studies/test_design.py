@@ -129,3 +129,13 @@ def test_the_bounds_are_checked_at_both_ends():
     assert b.unit == "N/m" and b.step(100.0) == pytest.approx(1e-4 * 250)
     with pytest.raises(pm.ModelError, match="must be positive"):
         make_problem(load_design(MECH_I), ["leg*_p.stiffness=-5:300"], OVER, "max worst kmin-trans")
+
+
+def test_a_mechanism_that_differs_from_its_file_is_refused_by_name():
+    changed = pm.load_mechanism(MECH_I, overrides=[("leg1_p.stiffness", 200.0)])
+    with pytest.raises(DesignError, match="differs from its model file"):
+        pm.design(changed, vary=["leg2_p.stiffness=50:300"], over=OVER, fixed=FIXED, objective="max worst kmin-trans")
+    directions = pm.load_mechanism(MECH_I, ee_directions="x y")
+    with pytest.raises(DesignError, match="differs from its model file"):
+        pm.design(directions, vary=["leg2_p.stiffness=50:300"], over=OVER, fixed=FIXED,
+                  objective="max worst kmin-trans")
