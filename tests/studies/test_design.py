@@ -82,7 +82,7 @@ def test_the_gradient_of_every_pose_s_metric_is_the_same_at_another_step():
         assert np.isfinite(J1).all() and np.abs(J1).max() > 0
         for j in range(len(x)):
             scale = np.abs(J1[:, j]).max()
-            assert np.abs(J1[:, j] - J4[:, j]).max() < 1e-5 * scale, (x, j)
+            assert np.abs(J1[:, j] - J4[:, j]).max() < 4e-6 * scale, (x, j)  # measured: at most 1.3e-6
 
 
 def test_two_parameters_beat_the_dense_sweep_of_the_same_box():
