@@ -51,10 +51,11 @@ def test_the_report_holds_the_maps_before_and_after_and_the_convergence(tmp_path
 
 
 def test_two_objectives_give_a_pareto_front(tmp_path):
-    table = tmp_path / "front.csv"
+    table, plot = tmp_path / "front.csv", tmp_path / "front.png"
     out = json.loads(run("design", MECH_I, "--vary", "leg1_p.stiffness=50:300", *ARGS, "--objective",
                          "max worst kmin-trans", "--objective", "min worst cond-trans", "--pareto-points", "3",
-                         "--starts", "1", "--csv", table, "--json").stdout)
+                         "--starts", "1", "--csv", table, "--plot", plot, "--json").stdout)
+    assert out["written"] == [str(table), str(plot)] and Image.open(plot).size[0] > 300
     front = out["front"]
     assert len(front) == 3 and all(r["status"] == "optimal" for r in front)
     a = [r["objectives"]["max worst kmin-trans"] for r in front]
@@ -144,3 +145,17 @@ def test_an_infeasible_start_is_reported_and_left_for_a_feasible_design():
     assert out["start"]["feasible"] is False and out["start"]["parameters"]["leg*_p.stiffness"] == 114.2
     assert out["status"] == "optimal" and out["constraints"][0]["active"]
     assert out["parameters"]["leg*_p.stiffness"] > 114.2
+
+
+def test_a_model_of_another_format_is_written_in_its_pm2e_urdf_form(tmp_path):
+    """An MJCF model: the design is written as the pm2e URDF form (pm2e export) and maps to the value claimed."""
+    best = tmp_path / "best.urdf"
+    grid = ["--over", "z=0.25:0.27:2", "--no-structural"]
+    out = json.loads(run("design", MODELS / "three_rps.mjcf.xml", "--vary", "leg*_p.stiffness=2000:8000", *grid,
+                         "--objective", "min mean kmax-trans", "--constraint", "worst kmin-trans >= 300",
+                         "--starts", "1", "--out", best, "--json").stdout)
+    assert out["status"] == "optimal" and out["constraints"][0]["active"]
+    assert "Exported by pm2e export" in best.read_text()
+    again = json.loads(run("map", best, "--grid", "z=0.25:0.27:2", "--no-structural", "--metric", "kmin-trans",
+                           "--json").stdout)
+    assert again["metrics"]["kmin-trans"]["min"] == pytest.approx(out["constraints"][0]["value"], rel=1e-12)

@@ -77,5 +77,10 @@ def test_the_command_prints_each_derivative_with_units_and_one_line_errors(capfd
     text = "\n".join(out)
     assert "dK/dleg2_p.rest, per m" in text and "d kmin-trans / d leg2_p.rest = " in text
     assert "share of the variance" in text and "units: rotation rows" in text
+    code, out, err = pm2e(capfd, "sensitivity", MECH_I, "--pose", "I-d", "--params", "leg2_p.rest", "--json")
+    import json
+    j = json.loads("\n".join(out))
+    assert j["axes"] == ["rz", "x", "y"] and j["K_units"][1] == ["N/rad", "N/m", "N/m"]
+    assert set(j["parameters"]["leg2_p.rest"]) >= {"value", "unit", "step", "dK", "elasticity_K"}
     code, out, err = pm2e(capfd, "sensitivity", MECH_I, "--pose", "I-d", "--params", "leg2_p.rst")
     assert code == 2 and len(err) == 1 and err[0].startswith("pm2e: error: ") and "leg2_p.rst" in err[0]
