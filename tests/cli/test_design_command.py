@@ -113,8 +113,8 @@ def test_ctrl_c_returns_the_best_design_so_far_marked_stopped(tmp_path):
     best = tmp_path / "best.urdf"
     status, out, err = interrupt_on_progress(
         ["design", MECH_I, "--vary", "leg*_p.rest=0.06:0.12", "--vary", "leg1_r1.origin.y=0.17:0.19",
-         "--over", "x=0.14:0.22:20,y=0.11:0.19:20", "--fixed", "rz=0", "--objective", "min worst cond-trans",
-         "--loading", "exact", "--starts", "3", "--out", best, "--json"], r"\| *1/3 \[")
+         "--over", "x=0.14:0.22:12,y=0.11:0.19:12", "--fixed", "rz=0", "--objective", "min worst cond-trans",
+         "--starts", "3", "--out", best, "--json"], r"\| *1/3 \[")
     assert status == 130, (out, err)
     j = json.loads(out)
     assert j["status"] == "stopped" and j["starts"][0] is not None and j["starts"][-1] is None
