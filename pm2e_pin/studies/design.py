@@ -28,6 +28,9 @@ from .scaleout import Interrupted, progress_bar, run_chunks
 
 __all__ = ["design", "DesignResult", "make_problem"]
 
+#: a start that converged to within this fraction of the answer's objective makes the answer converged
+CONVERGED = 1e-6
+
 
 @dataclass(frozen=True, eq=False)
 class Candidate:
@@ -452,7 +455,9 @@ def _result(problem: Problem, x0, first: Evaluation, scales, results: list, part
     else:
         best = min(candidates, key=lambda c: c.violation)
     status = "stopped" if partial else ("optimal" if feasible else "infeasible")
-    converged = any(r is not None and r.success and r.best is best for r in results)
+    scale = abs(best.objectives[0]) if best.objectives and math.isfinite(best.objectives[0]) else 0.0
+    converged = any(r is not None and r.success and r.best is not None and r.best.violation == 0 == best.violation
+                    and abs(r.best.objectives[0] - best.objectives[0]) <= CONVERGED * scale for r in results)
     notes = []
     if status == "optimal" and not converged:
         notes.append("no start that reached this design converged (SLSQP: "

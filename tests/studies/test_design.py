@@ -139,3 +139,25 @@ def test_a_mechanism_that_differs_from_its_file_is_refused_by_name():
     with pytest.raises(DesignError, match="differs from its model file"):
         pm.design(directions, vary=["leg2_p.stiffness=50:300"], over=OVER, fixed=FIXED,
                   objective="max worst kmin-trans")
+
+
+def test_a_design_that_loses_poses_is_never_scored_on_fewer():
+    """Moving leg 1's base outwards stiffens the poses it still reaches but loses 3 of the 12 beyond
+    x = -0.09 m (the prismatic joint's limit): the worst kmin-trans over the poses reached is then 171
+    N/m, above any design that reaches them all. The answer reaches them all and lies at that edge,
+    at least as good as the sweep's best design that reaches them all."""
+    d = load_design(MECH_I)
+    over = "x=0.15:0.24:4,y=0.12:0.2:3"
+    s = design_sweep(d, ["leg1_r1.origin.x=-0.12:0.0:7"], over, ["kmin-trans"], fixed=FIXED, progress=False)
+    assert s.reachable.min() < s.points  # part of the box loses poses
+    lost = s.reachable < s.points
+    assert np.nanmin(s.worst["kmin-trans"][lost]) > np.nanmax(s.worst["kmin-trans"][~lost])
+    r = design(d, ["leg1_r1.origin.x=-0.12:0.0"], over, "max worst kmin-trans", fixed=FIXED, starts=3,
+               progress=False)
+    assert r.status == "optimal" and r.converged
+    best_whole = np.nanmax(s.worst["kmin-trans"][~lost])
+    assert best_whole <= r.objectives[0] < np.nanmin(s.worst["kmin-trans"][lost])
+    m = stiffness_map(d.mechanism(r.assignments()), make_grid(d.mechanism(r.assignments()), over, FIXED),
+                      metrics=["kmin-trans"], progress=False)
+    assert m.reachable.all() and float(np.min(m["kmin-trans"])) == pytest.approx(r.objectives[0], rel=1e-12)
+    assert s.values["leg1_r1.origin.x"][lost].max() < r.parameters["leg1_r1.origin.x"]
