@@ -71,8 +71,6 @@ class _Search:
         self.fscale, self.cscales = job.scales[0], list(job.scales[1:])
         self.goal = self.p.objectives[0]
         self.epigraph = self.goal.aggregate == "worst"
-        self.lo = np.zeros(len(self.p.bounds))
-        self.hi = np.ones(len(self.p.bounds))
         self.width = np.array([b.hi - b.lo for b in self.p.bounds])
         self.cache: dict = {}
         self.candidates: list[Candidate] = []
