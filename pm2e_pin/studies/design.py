@@ -25,6 +25,7 @@ from .design_problem import (ACTIVE, MAX_ITERATIONS, TOLERANCE, Bound, DesignErr
                              aggregates, better, parse_bound, parse_constraint, parse_objective, violation)
 from .gradients import central_differences
 from .scaleout import Interrupted, progress_bar, run_chunks
+from .sweeps import check_varied_once
 
 __all__ = ["design", "DesignResult", "make_problem"]
 
@@ -346,10 +347,7 @@ def make_problem(design: Design, vary, over, objective, constraints=(), fixed=No
     bounds = tuple(v if isinstance(v, Bound) else parse_bound(design, v, base) for v in vary)
     if not bounds:
         raise ParameterError(None, "--vary", "no parameter to vary: give --vary NAME=LO:HI")
-    names = [n for b in bounds for n in b.names]
-    dup = sorted({n for n in names if names.count(n) > 1})
-    if dup:
-        raise ParameterError(None, "--vary", f"parameter '{dup[0]}' is varied twice")
+    check_varied_once([n for b in bounds for n in b.names])
     mech = design.mechanism(base)
     objectives = [objective] if isinstance(objective, (str, Goal)) else list(objective)
     if not 1 <= len(objectives) <= 2:

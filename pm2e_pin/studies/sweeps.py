@@ -157,6 +157,13 @@ class Sweep:
                 "base": dict(self.base), "partial": self.partial}
 
 
+def check_varied_once(names: list) -> None:
+    """:class:`ParameterError` naming a parameter that two ``--vary`` set."""
+    dup = sorted({n for n in names if names.count(n) > 1})
+    if dup:
+        raise ParameterError(None, "--vary", f"parameter '{dup[0]}' is varied twice")
+
+
 def design_sweep(design: Design, varied: list, grid: str, metrics, fixed: str | None = None, pose: str | None = None,
                  base: dict | None = None, workers: int | None = None, scheduler: str | None = None,
                  progress: bool = True, **options) -> Sweep:
@@ -166,10 +173,7 @@ def design_sweep(design: Design, varied: list, grid: str, metrics, fixed: str | 
     params = tuple(v if isinstance(v, Varied) else parse_vary(design, v, base) for v in varied)
     if not params:
         raise Pm2eError(None, "--vary", "no parameter to vary")
-    names = [p for q in params for p in q.names]
-    dup = sorted({n for n in names if names.count(n) > 1})
-    if dup:
-        raise ParameterError(None, "--vary", f"parameter '{dup[0]}' is varied twice")
+    check_varied_once([p for q in params for p in q.names])
     metric_names = tuple(split_metrics(metrics) if isinstance(metrics, str) else metrics)
     mech0 = design.mechanism(base)
     specs = parse_metrics(mech0, list(metric_names))
