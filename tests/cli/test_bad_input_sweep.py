@@ -18,6 +18,8 @@ def _sweep(*vary, over=OVER, metric="kmin-trans", fixed="rz=0", model=MECH_I):
 
 
 CASES = [
+    Case("--vary", "a parameter varied twice", _sweep("leg1_p.stiffness=100:400:2", "leg*_p.stiffness=100:400:2"), 2,
+         r"^pm2e: error: --vary: parameter 'leg1_p.stiffness' is varied twice$"),
     Case("size", "10^9 designs", _sweep("leg*_p.stiffness=100:400:1000000000"), 2,
          r"^pm2e: error: --vary: 1,000,000,000 designs would take 1\.86 TiB at 2048 bytes a design; " + LIMIT +
          r": at most [\d,]+ designs$"),

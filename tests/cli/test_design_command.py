@@ -75,6 +75,8 @@ CASES = [
          r"^pm2e: error: .*--vary: unknown parameter 'leg9_p.stiffness'"),
     Case("--vary", "LO >= HI", _design(vary=("leg1_p.stiffness=300:50",)), 2,
          r"^pm2e: error: --vary: 'leg1_p.stiffness=300:50': LO = 300 must be less than HI = 50$"),
+    Case("--vary", "a parameter varied twice", _design(vary=("leg1_p.stiffness=50:300", "leg*_p.stiffness=50:300")),
+         2, r"^pm2e: error: --vary: parameter 'leg1_p.stiffness' is varied twice$"),
     Case("--vary", "no HI", _design(vary=("leg1_p.stiffness=300",)), 2,
          r"^pm2e: error: --vary: 'leg1_p.stiffness=300' is not NAME=LO:HI$"),
     Case("--objective", "unknown metric", _design(objective="max worst kmin-tran"), 2,
