@@ -21,9 +21,8 @@ within an element, the change of its right Jacobian J_r). Frames sit on nodes: t
 frames, the end-effectors', each massive body's centre of mass (a link's mass sits above the
 elements on it).
 
-A closure makes two frames meet: a *weld* all their axes (the analysis rows: ``rz x y`` in a
-planar model), transmitting a wrench; a *point* (a ball, or a planar model's point) only their
-origins, transmitting a force through the point.
+A closure makes two frames meet (a weld, a point) or two joint values (a coupling), and springs on
+fixed tendons add energies over joint coordinates: :mod:`.closures`.
 
 A structural element sits in a chain (:func:`pm2e_pin.model.elements.chain_items` orders them):
 before the joint that follows it, or at the chain's end, before the frame the chain closes with;
@@ -31,7 +30,7 @@ an element whose frame is on the chain's end body is taken at the same place rel
 closure on the chain's side (the same deformation in the loop).
 
 This module gives the model's coordinates (:class:`ElasticModel`, cached per mechanism and
-options), its states and their deformed kinematics (:func:`deformed_kinematics`);
+options) and its states (:class:`ElasticState`); :mod:`.deformed` their deformed kinematics;
 :mod:`.equilibrium` writes the equilibrium equations, solves them and takes their tangent.
 """
 from __future__ import annotations
@@ -43,20 +42,16 @@ from functools import cached_property
 import numpy as np
 import pinocchio as pin
 
-from ..errors import ModelError
-from ..kinematics.screws import from_pinocchio
-from ..kinematics.stacked import adjoint_to, exps, right_jacobians, se3_inverses
 from ..labelled import analysis_rows
 from ..model.elements import StructuralElement, chain_items
 from ..model.mechanism import Mechanism
 from ..model.topology import Chain
+from .closures import Closure, joint_couplings, leg_closures, tendon_springs, tree_closures
 from .structural import element_carrier, element_placement
 
 #: the compliance of an element below this fraction of its largest is a rigid direction
 RIGID_DIRECTION = 1e-12
 ORIGIN = np.zeros(3)
-#: the rows of the 6-vector (thesis order rx ry rz x y z) a point closure constrains
-POINT_ROWS = {False: (3, 4, 5), True: (3, 4)}
 
 
 @dataclass(frozen=True)
@@ -82,38 +77,6 @@ class Element:
     @property
     def size(self) -> int:
         return self.U.shape[1]
-
-
-@dataclass(frozen=True)
-class Closure:
-    """A closure: frame ``a`` (on node ``a_node``) meets frame ``b`` (on ``b_node``); ``b`` is a
-    Pinocchio frame id, or None for an end-effector's target (``target``). A *coupling* (kind
-    ``coupling``, one row) makes joint values meet instead: ``a`` and ``b`` are then the coordinates
-    of the coupled joint and of the joint it follows (None: held at a value), ``coupling`` the
-    file's :class:`~pm2e_pin.model.file_format.Coupling` (q_a = poly(q_b))."""
-
-    name: str
-    a: int
-    a_node: int
-    b: int | None
-    b_node: int
-    chain: int  # the chain it closes (-1: none)
-    kind: str  # "weld" or "point"
-    rows: tuple  # the rows of the 6-vector it constrains (and its wrench has)
-    target: str | None = None
-    coupling: object = None  # a coupling's Coupling
-
-
-@dataclass(frozen=True)
-class Tendon:
-    """A spring on a fixed tendon, 1/2 k (c . y - rest)^2 over joint coordinates (MuJoCo's fixed
-    tendon: a servo's kp on the tendon, or the tendon's own stiffness)."""
-
-    name: str
-    coordinates: np.ndarray  # the joint coordinates it spans
-    coefs: np.ndarray  # c, their coefficients
-    stiffness: float  # k
-    rest: float | None  # None: its length at the analysed pose
 
 
 @dataclass(frozen=True, eq=False)
@@ -323,9 +286,9 @@ def _build(mech: Mechanism, structural: bool, torsion) -> ElasticModel:
         if body is None:
             target_nodes[name] = ee_nodes[name]
     if mech.has_legs:
-        closures = _leg_closures(mech, node_of_joint, target_nodes, at_end, add, placed, rows)
+        closures = leg_closures(mech, node_of_joint, target_nodes, at_end, add, placed, rows)
     else:
-        closures = _tree_closures(mech, node_of_joint, target_nodes, rows)
+        closures = tree_closures(mech, node_of_joint, target_nodes, rows)
     kind, node_of, joint_coordinate, joints, bodies, targets, elements = [], [], {}, [], {}, {}, []
     floating = {b.joint_id for b in mech.bodies.values() if not b.is_base}
     for i, nd in enumerate(nodes):  # the coordinates, node by node
@@ -350,26 +313,10 @@ def _build(mech: Mechanism, structural: bool, torsion) -> ElasticModel:
             kind += ["element"] * U.shape[1]
             node_of += [i] * U.shape[1]
     weights = tuple((node_of_joint[jid], jid) for jid in range(1, model.njoints) if model.inertias[jid].mass > 0)
-    closures += _couplings(mech, joint_coordinate, node_of)
+    closures += joint_couplings(mech, joint_coordinate, node_of)
     return ElasticModel(weakref.ref(mech), structural, torsion, rows, tuple(nodes), node_of_joint, tuple(kind),
                         np.array(node_of, dtype=int), joint_coordinate, tuple(joints), bodies, targets,
-                        tuple(elements), tuple(closures), weights, ee_nodes, _tendons(mech, joint_coordinate))
-
-
-def _couplings(mech: Mechanism, joint_coordinate: dict, node_of: list) -> list[Closure]:
-    """The joint couplings of the file (MuJoCo's joint equality): one row each, on joint coordinates."""
-    out = []
-    for c in mech.couplings:
-        a = joint_coordinate[c.joint]
-        b = joint_coordinate[c.to] if c.to is not None else None
-        out.append(Closure(c.name, a, node_of[a], b, node_of[b] if b is not None else -1, -1, "coupling", (0,),
-                           coupling=c))
-    return out
-
-
-def _tendons(mech: Mechanism, joint_coordinate: dict) -> tuple:
-    return tuple(Tendon(t.name, np.array([joint_coordinate[j] for j, _ in t.terms], dtype=int),
-                        np.array([c for _, c in t.terms], dtype=float), t.stiffness, t.rest) for t in mech.tendons)
+                        tuple(elements), tuple(closures), weights, ee_nodes, tendon_springs(mech, joint_coordinate))
 
 
 def coupling_terms(em: ElasticModel, cl: Closure, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -384,64 +331,6 @@ def coupling_terms(em: ElasticModel, cl: Closure, q: np.ndarray) -> tuple[np.nda
     first = np.polynomial.polynomial.polyval(d, np.polynomial.polynomial.polyder(coef)) if len(coef) > 1 else 0 * d
     second = np.polynomial.polynomial.polyval(d, np.polynomial.polynomial.polyder(coef, 2)) if len(coef) > 2 else 0 * d
     return qa - value - c.joint_ref, -first, -second
-
-
-def _leg_closures(mech: Mechanism, node_of_joint: dict, target_nodes: dict, at_end: dict, add, placed: list,
-                  rows: tuple) -> list[Closure]:
-    """The closures of a mechanism of legs: each chain's tip meets the frame it closes on (its
-    elements at its end between them), a serial arm's tip its target."""
-    model = mech.model
-    out = []
-    for c, chain in enumerate(mech.chains):
-        a_node = node_of_joint[chain.tip_joint]
-        for el in at_end[c]:
-            a_node = add("element", a_node, len(placed))
-            placed.append((el, c))
-        if chain.end_frame is not None:
-            b, target = chain.end_frame, None
-            b_node = node_of_joint.get(model.frames[chain.end_frame].parentJoint, -1)
-        else:
-            target = next(n for n, e in mech.end_effectors.items() if e.link == chain.end)
-            b, b_node = None, target_nodes[target]
-        point = chain.pair_dofs > 0
-        out.append(Closure(chain.loop.name if chain.loop is not None else chain.name, chain.tip_frame, a_node,
-                           b, b_node, c, "point" if point else "weld", POINT_ROWS[mech.planar] if point else rows,
-                           target))
-    return out
-
-
-def _tree_closures(mech: Mechanism, node_of_joint: dict, target_nodes: dict, rows: tuple) -> list[Closure]:
-    """The closures of any mechanism: every loop's two frames, and each end-effector that is a link of
-    the tree (not a body) welded to its target."""
-    model = mech.model
-
-    def node(frame):
-        return node_of_joint.get(model.frames[frame].parentJoint, -1)
-
-    out = []
-    for cl in mech.closures:
-        point = cl.kind in ("ball", "point")
-        out.append(Closure(cl.name, cl.frame_a, node(cl.frame_a), cl.frame_b, node(cl.frame_b), -1,
-                           "point" if point else "weld", POINT_ROWS[mech.planar] if point else rows))
-    for name, ee in mech.end_effectors.items():
-        if name in target_nodes:
-            frame = model.getFrameId(ee.link, pin.BODY)
-            kind, held = target_closure(mech, name, rows)
-            out.append(Closure(f"{name} (held)", frame, node(frame), None, target_nodes[name], -1, kind, held, name))
-    return out
-
-
-def target_closure(mech: Mechanism, ee: str, rows: tuple) -> tuple[str, tuple]:
-    """How an end-effector that is a link of the tree is held on its target: a weld in every direction,
-    or, where it declares translations only, a point closure of those (its rotations are the links')."""
-    if ee not in mech.directions:
-        return "weld", rows
-    axes = mech.directions[ee]
-    names = ("rx", "ry", "rz", "x", "y", "z")
-    if any(a.startswith("r") for a in axes):
-        raise ModelError(mech.files, mech.end_effectors[ee].where, "an end-effector that is a link of the tree can "
-                         "declare translations only (its rotations follow the links), or no directions")
-    return "point", tuple(names.index(a) for a in axes)
 
 
 def _element_coordinates(mech: Mechanism, el: StructuralElement, torsion, rows) -> tuple[np.ndarray, np.ndarray]:
@@ -551,147 +440,3 @@ def chain_coordinates(em: ElasticModel, chain: int) -> int:
 
 
 # ----------------------------------------------------------------------------- kinematics
-
-
-@dataclass(frozen=True, eq=False)
-class Kinematics:
-    """The deformed mechanism for a stack of states, at the world origin, thesis order."""
-
-    twists: np.ndarray  # N x 6 x n: t_k of each coordinate
-    closures: np.ndarray  # N x closures x 6: a weld's twist taking its b frame to its a frame; a point's [0; p_a - p_b]
-    points: np.ndarray  # N x closures x 2 x 3: each closure's a and b frame origins
-    coms: np.ndarray  # N x weights x 3: each massive body's centre of mass
-    ee_placements: np.ndarray  # N x ees x 4 x 4: each end-effector body's placement (its floating joint or target)
-    element_adjoints: np.ndarray  # N x elements x 6 x 6: Ad of each one's downstream frame F_e exp(delta_e)
-    deformations: np.ndarray  # N x elements x 6: delta_e = U eta
-
-
-def _adjoints(H: np.ndarray) -> np.ndarray:
-    """The adjoint (to the world origin, thesis order) of each placement (... x 4 x 4)."""
-    shape = H.shape[:-2]
-    H = H.reshape(-1, 4, 4)
-    return adjoint_to(H[:, :3, :3], H[:, :3, 3], ORIGIN).reshape(shape + (6, 6))
-
-
-def rigid_data(em: ElasticModel, q: np.ndarray, data: pin.Data) -> dict:
-    """Pinocchio's rigid kinematics of every pose of ``q`` (N x nq): the 1-DoF joints' twists (world
-    origin, thesis order) and the placements of the joints and frames the model needs."""
-    model = em.mech.model
-    joint_v = [j[3] for j in em.joints]
-    joints = sorted({jid for _, jid in em.weights} | set(em.bodies) | {i for f, i in em.element_plan.carriers if not f})
-    frames = sorted({f for cl in em.closures if cl.kind != "coupling" for f in (cl.a, cl.b) if f is not None}
-                    | {i for f, i in em.element_plan.carriers if f})
-    N = len(q)
-    J = np.empty((N, 6, len(joint_v)))
-    oMi = np.empty((N, len(joints), 4, 4))
-    oMf = np.empty((N, len(frames), 4, 4))
-    for n in range(N):
-        pin.computeJointJacobians(model, data, q[n])
-        pin.updateFramePlacements(model, data)
-        J[n] = data.J[:, joint_v]
-        for i, jid in enumerate(joints):
-            oMi[n, i] = data.oMi[jid].homogeneous
-        for i, fid in enumerate(frames):
-            oMf[n, i] = data.oMf[fid].homogeneous
-    return {"J": J[:, [3, 4, 5, 0, 1, 2]], "oMi": oMi, "joint_index": {j: i for i, j in enumerate(joints)},
-            "oMf": oMf, "frame_index": {f: i for i, f in enumerate(frames)}}
-
-
-def deformed_kinematics(em: ElasticModel, state: ElasticState, rigid: dict) -> Kinematics:
-    """The deformed mechanism for the stack of states (:class:`Kinematics`), from Pinocchio's rigid
-    kinematics at ``state.q`` (:func:`rigid_data`).
-
-    An element moves what is below it by D_e = F_e exp(delta_e) F_e^-1 (F_e its frame at the rigid
-    placement), so a frame below the elements e1, e2, ... is D_e1 D_e2 ... times its rigid placement
-    and a joint's twist is the adjoint of that product applied to its rigid twist; an element's
-    twists are Ad(D F_e exp(delta_e)) J_r(delta_e) U, D the product above it.
-    """
-    N, n = state.size, em.n
-    plan = em.element_plan
-    ne = len(em.elements)
-    ji, fi, oMi, oMf = rigid["joint_index"], rigid["frame_index"], rigid["oMi"], rigid["oMf"]
-    T = np.zeros((N, 6, n))
-    D = np.broadcast_to(np.eye(4), (N, ne + 1, 4, 4)).copy()  # D[:, e]: the product down to element e; D[:, ne] = I
-    Ad_down = np.zeros((N, ne, 6, 6))
-    deltas = np.einsum("eab,neb->nea", plan.U, _padded_eta(em, state.eta))
-    if ne:
-        F = np.stack([(oMf[:, fi[i]] if frame else oMi[:, ji[i]]) for frame, i in plan.carriers], axis=1) @ plan.local
-        for e, el in enumerate(em.elements):
-            if el.on_end_body:  # taken on the chain's side, at the same place relative to the closure
-                cl = next(c for c in em.closures if c.chain == el.chain)
-                F[:, e] = oMf[:, fi[cl.a]] @ se3_inverses(oMf[:, fi[cl.b]]) @ F[:, e]
-        flat = deltas.reshape(-1, 6)
-        E = exps(flat).reshape(N, ne, 4, 4)
-        G = F @ E @ se3_inverses(F.reshape(-1, 4, 4)).reshape(N, ne, 4, 4)
-        for level in plan.levels:
-            D[:, level] = D[:, plan.previous[level]] @ G[:, level]
-        Ad_down = _adjoints(D[:, :ne] @ F)
-        M = Ad_down @ right_jacobians(flat).reshape(N, ne, 6, 6) @ plan.U  # column a: the twist of coordinate a
-        k, e, a = plan.coordinates
-        T[:, :, k] = M[:, e, :, a].transpose(1, 2, 0)  # (advanced indices first: coordinates x N x 6)
-    Ad_node = _adjoints(D)[:, plan.deformation_of_node]  # N x nodes + 1 x 6 x 6
-    if em.joints:  # the 1-DoF joints: the adjoint of the product above them times their rigid twist
-        kj = np.array([j[0] for j in em.joints], dtype=int)
-        T[:, :, kj] = np.einsum("njab,nbj->naj", Ad_node[:, em.node[kj]], rigid["J"])
-    for jid, k in em.bodies.items():  # a body's world twists, turned by the product above it
-        T[:, :, k:k + 6] = Ad_node[:, em.node_of_joint[jid]]
-    for _, k in em.targets.values():
-        T[:, :, k:k + 6] = np.eye(6)
-
-    def placed(frame, node):
-        return D[:, plan.deformation_of_node[node]] @ oMf[:, fi[frame]]
-
-    targets = list(em.targets)
-    closures = np.zeros((N, len(em.closures), 6))
-    points = np.zeros((N, len(em.closures), 2, 3))
-    for i, cl in enumerate(em.closures):
-        if cl.kind == "coupling":
-            closures[:, i, 0] = coupling_terms(em, cl, state.q)[0]
-            continue
-        a = placed(cl.a, cl.a_node)
-        b = state.targets[:, targets.index(cl.target)] if cl.b is None else placed(cl.b, cl.b_node)
-        points[:, i, 0], points[:, i, 1] = a[:, :3, 3], b[:, :3, 3]
-        if cl.kind == "weld":
-            closures[:, i] = _relative_twists(a, b)
-        else:
-            closures[:, i, 3:] = a[:, :3, 3] - b[:, :3, 3]
-    model = em.mech.model
-    coms = np.zeros((N, len(em.weights), 3))
-    for w, (node, jid) in enumerate(em.weights):
-        c = oMi[:, ji[jid]] @ np.append(model.inertias[jid].lever, 1.0)
-        coms[:, w] = (D[:, plan.deformation_of_node[node]] @ c[:, :, None])[:, :3, 0]
-    ees = []
-    for name, node in em.ee_nodes.items():
-        if name in em.targets:
-            ees.append(state.targets[:, targets.index(name)])
-        else:
-            body = em.mech.bodies[em.mech.end_effectors[name].link]
-            ees.append(D[:, plan.deformation_of_node[node]] @ oMi[:, ji[body.joint_id]])
-    ee = np.stack(ees, axis=1) if ees else np.zeros((N, 0, 4, 4))
-    return Kinematics(T, closures, points, coms, ee, Ad_down, deltas)
-
-
-def end_effector_placements(em: ElasticModel, state: ElasticState) -> np.ndarray:
-    """Each end-effector's placement in each state of the stack (N x ees x 4 x 4, the model's order)."""
-    return deformed_kinematics(em, state, rigid_data(em, state.q, pin.Data(em.mech.model))).ee_placements
-
-
-def _padded_eta(em: ElasticModel, eta: np.ndarray) -> np.ndarray:
-    """The element coordinates (N x all elements' coordinates, element after element) as
-    N x elements x 6, zero past each element's size."""
-    out = np.zeros((len(eta), len(em.elements), 6))
-    start = 0
-    for i, e in enumerate(em.elements):
-        out[:, i, :e.size] = eta[:, start:start + e.size]
-        start += e.size
-    return out
-
-
-def _relative_twists(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Per pose, the twist at the world origin (thesis order) that takes placement b to placement a:
-    Ad(b) log6(b^-1 a)."""
-    out = np.empty((len(a), 6))
-    for n in range(len(a)):
-        g = pin.SE3(b[n])
-        out[n] = g.act(pin.log6(g.actInv(pin.SE3(a[n])))).vector
-    return from_pinocchio(out.T).T

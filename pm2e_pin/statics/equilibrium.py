@@ -38,16 +38,10 @@ from ..errors import SingularityError, StiffnessError
 from ..kinematics.screws import to_pinocchio
 from ..kinematics.stacked import ads, right_jacobian_form_derivatives, skew
 from ..labelled import axes_for
-from .elastic import (
-    ElasticModel,
-    ElasticState,
-    Kinematics,
-    chain_coordinates,
-    coupling_terms,
-    deformed_kinematics,
-    rigid_data,
-)
+from .deformed import Kinematics, deformed_kinematics, rigid_data
+from .elastic import ElasticModel, ElasticState, chain_coordinates, coupling_terms
 from .loads import Loads, weight_rate
+
 
 class RigidChainError(StiffnessError):
     """A chain with fewer coordinates than its closure constrains, and no structural compliance,

@@ -19,7 +19,6 @@ Both agree with ``loading="exact"`` (tests/statics/test_finite_difference.py, te
 """
 from __future__ import annotations
 
-
 import numpy as np
 import pinocchio as pin
 
@@ -29,9 +28,9 @@ from ..model.mechanism import Mechanism
 from ..model.poses import Pose, displaced
 from .cartesian import net_wrench
 from .elastic import ElasticState
-from .newton import equilibrium
 from .frames import frame_adjoint, frame_points
 from .loads import NO_LOADS, Loads
+from .newton import equilibrium
 from .redundant import is_redundant_arm
 from .tangent import equilibrium_configuration, held_equilibrium, loaded_equilibrium
 

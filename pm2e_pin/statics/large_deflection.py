@@ -23,8 +23,8 @@ from ..model.mechanism import Mechanism
 from .deflection import length_scaling
 from .elastic import elastic_model, rest_array, rest_values, rigid_states
 from .equilibrium import RigidChainError
-from .newton import equilibrium
 from .loads import NO_LOADS, Loads, check_loads
+from .newton import equilibrium
 from .result import StiffnessResult
 from .subspace import restrict, restrict_matrix, split_vector
 from .tangent import equilibrium_configuration, state_configuration, tangent_result

@@ -17,6 +17,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..errors import StiffnessError
+from ..kinematics.stacked import skew
 from .elastic import ElasticModel, ElasticState
 from .equilibrium import (
     Evaluation,
@@ -31,7 +32,6 @@ from .equilibrium import (
     problem,
     redundant_components,
 )
-from ..kinematics.stacked import skew
 from .loads import NO_LOADS, Loads
 
 NEWTON_TOL = 1e-13  # relative: closures in m and rad, balances relative to the largest wrench

@@ -23,7 +23,6 @@ from ..model.elements import chain_items
 from ..model.mechanism import Mechanism
 from .frames import check_frame, frame_adjoint, frame_points, moment_arm_term
 from .joint_space import chain_torques, elastic_joint_stiffness
-from .loads import body_weight, weight_rate
 from .loading import (
     EXACT,
     SPATIAL,
@@ -35,6 +34,7 @@ from .loading import (
     complement_derivative,
     twist_derivatives,
 )
+from .loads import body_weight, weight_rate
 from .pm2e_jacobian import (
     ORIGIN,
     EndEffectorChainScrews,

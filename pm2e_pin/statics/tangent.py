@@ -27,12 +27,13 @@ from ..errors import StiffnessError
 from ..kinematics.assembly import Configuration, with_kinematics
 from ..labelled import LabelledMatrix, LabelledVector, ee_axes
 from ..model.mechanism import Mechanism
-from .elastic import elastic_model, end_effector_placements, rest_array, rest_values, rigid_states
-from .newton import Equilibrium, equilibrium
+from .deformed import end_effector_placements
+from .elastic import elastic_model, rest_array, rest_values, rigid_states
 from .frames import check_frame, frame_adjoint, frame_points, moment_arm_term
 from .limits import limit_notes
 from .loads import NO_LOADS, Loads
 from .mobility import mobility
+from .newton import Equilibrium, equilibrium
 from .result import StiffnessResult
 
 

@@ -15,7 +15,8 @@ import pm2e_pin
 from pm2e_pin.kinematics.jacobians import spatial_twists
 from pm2e_pin.kinematics.screws import adjoint, exp_twist, from_pinocchio
 from pm2e_pin.model.elements import chain_items
-from pm2e_pin.statics.elastic import ElasticState, deformed_kinematics, elastic_model, rigid_data, rigid_states
+from pm2e_pin.statics.deformed import deformed_kinematics, rigid_data
+from pm2e_pin.statics.elastic import ElasticState, elastic_model, rigid_states
 from pm2e_pin.statics.structural import element_placement
 
 # elements on chain links and start bodies (II, IV, the 1-DoF RRR), with ball closures (3-RPS); a

@@ -15,8 +15,8 @@ from support import with_inertials
 
 import pm2e_pin
 import pm2e_pin.statics.equilibrium as eq
-from pm2e_pin.statics import newton
 from pm2e_pin.errors import StiffnessError
+from pm2e_pin.statics import newton
 from pm2e_pin.statics.elastic import ElasticState, elastic_model, rest_array, rest_values, rigid_states
 from pm2e_pin.statics.loads import Loads
 from pm2e_pin.statics.tangent import actuated_joints
@@ -84,10 +84,11 @@ def test_couplings_and_tendon_springs_are_in_the_jacobian():
     """The 2F-85 copy (a joint coupling of its drivers, a servo on their tendon, two connects, the pads
     free): every column against central differences, at a state with random closure wrenches and
     coupling forces (measured: 7e-10 of the largest entry)."""
+    from conftest import ROOT
+
     from pm2e_pin import formats
     from pm2e_pin.model.file_format import JointRole
     from pm2e_pin.model.poses import Pose
-    from conftest import ROOT
     roles = {n: JointRole(n, "locked", where="--lock") for n in ("right_coupler_joint", "left_coupler_joint")}
     mech = formats.load_mechanism(ROOT / "tests" / "formats" / "mjcf" / "gripper_2f85.xml", joint_stiffness=roles,
                                   end_effector_link="right_pad,left_pad")

@@ -5,15 +5,14 @@ import json
 
 import numpy as np
 import pytest
+from conftest import MODELS
+from support import run
 
 import pm2e_pin
 from pm2e_pin.errors import StiffnessError
 from pm2e_pin.statics.cartesian import stiffness
 from pm2e_pin.statics.large_deflection import deflect
 from pm2e_pin.statics.loads import Loads
-
-from conftest import MODELS
-from support import run
 
 
 def mechanism_I_springs(mech):

@@ -14,14 +14,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import MODELS
+from support import run, scaled_error, with_inertials
 
 import pm2e_pin
 from pm2e_pin.errors import LoadError, StiffnessError
 from pm2e_pin.statics.cartesian import stiffness
 from pm2e_pin.statics.loads import Loads, check_loads
-
-from conftest import MODELS
-from support import run, scaled_error, with_inertials
 
 G = 9.81
 

@@ -85,6 +85,7 @@ def test_the_weights_of_the_elastic_model_are_pinocchios_generalized_gravity(tmp
     Pinocchio's computeGeneralizedGravity for that joint (its subtree in the URDF tree):
     g = dV/dq = -sum w . t, to round-off."""
     import pinocchio as pin
+
     from pm2e_pin.statics.elastic import elastic_model, rest_array, rest_values, rigid_states
     from pm2e_pin.statics.equilibrium import evaluate, problem
     from pm2e_pin.statics.newton import Equilibrium, Solution
