@@ -251,10 +251,12 @@ def equilibrium(em: ElasticModel, state: ElasticState, rest: np.ndarray, loads: 
     pb = problem(em, free_ees, held)
     data = pin.Data(em.mech.model)
     ev = evaluate(pb, state.take([0]), rest[:1], loads, reference_local or {}, data)
-    key = ("idle", free_ees, frozenset(held))  # a structural property: found once per model and problem
-    if key not in em.cache:
-        em.cache[key] = idle_joints(pb, ev)
-    idle = em.cache[key]  # a freedom that carries nothing (a rod's spin) is held where it is
+    # a freedom that carries nothing (a rod's spin) is held where it is. Whether there is one is the model's
+    # structure (looked for once per problem: a mechanism without one pays nothing more); which joint holds
+    # it depends on the pose (a ball's three angles turn with the rod), so it is chosen at every solve
+    key = ("idle", free_ees, frozenset(held))
+    idle = idle_joints(pb, ev) if em.cache.get(key, True) else frozenset()
+    em.cache.setdefault(key, bool(idle))
     if idle:
         held = frozenset(held) | idle
         pb = problem(em, free_ees, held)
