@@ -83,11 +83,13 @@ IMPORTED = {
 }
 
 
-def imported(name):
+def imported(name, moved: dict | None = None):
+    """The model as the issue's command poses it (``moved``: other motor values)."""
     from pm2e_pin import formats
     from pm2e_pin.model.file_format import JointRole
     from pm2e_pin.model.poses import Pose
     path, ees, locked, joints, rank = IMPORTED[name]
+    joints = {**joints, **(moved or {})}
     roles = {n: JointRole(n, "locked", where="--lock") for n in locked}
     mech = formats.load_mechanism(path, joint_stiffness=roles, end_effector_link=ees)
     return mech, pm2e_pin.assemble(mech, Pose({}, None, joints)), rank
@@ -148,18 +150,20 @@ def test_a_locked_joint_on_its_limit_is_said_with_its_reaction():
         assert note.endswith("the limit alone would hold it there")
 
 
-def test_the_legs_compliance_is_the_springs_through_the_kinematics():
+@pytest.mark.parametrize("moved", [{}, {"hip_pitch": 0.6, "knee": -1.05, "hip_roll": 0.05}])
+def test_the_legs_compliance_is_the_springs_through_the_kinematics(moved):
     """An independent computation of Cassie's foot compliance: with the motors locked and nothing on the
     foot, the springs settle at rest, and the foot's placement is a function x(s) of the two spring joints
     s = (shin, heel_spring) alone, by the rigid kinematics (the closures solved by assembly). The energy is
     1/2 k_shin shin^2 + 1/2 k_heel (heel - rest)^2, so C = J K_s^-1 J^T with J = dx/ds by central
-    differences of the assembly, no elastic model involved."""
+    differences of the assembly, no elastic model involved; at two poses of the motors (the idle spin of the
+    achilles rod is held by a joint chosen at each)."""
     from pm2e_pin.model.poses import Pose
-    mech, cfg, _ = imported("cassie")
+    mech, cfg, _ = imported("cassie", moved)
     res = compliance(mech, cfg, "none")
     at = res.configuration
     springs = [mech.joint(n) for n in ("shin", "heel_spring")]
-    motors = IMPORTED["cassie"][3]
+    motors = {**IMPORTED["cassie"][3], **moved}
     base = {j.name: float(at.q[j.idx_q]) for j in springs}
     assert [base[j.name] for j in springs] == pytest.approx([j.role.rest for j in springs], abs=1e-9)
 
