@@ -21,6 +21,9 @@ slip of a pose typed in mm) as unreachable: the reach bound before the solve
 (``pm2e_pin.kinematics.assembly.reach_problem``).
 The best of several rounds is reported, to filter out the other load on the machine.
 
+``limit``: Mechanism I's thesis K at 10,000 poses (a 100 x 100 grid) in closed form, vectorised numpy
+with the inverse kinematics (:func:`closed_form_K`, the geometry read from the model file), checked
+against the package's map of the same poses to 1e-9, and the map's time per pose against it.
 ``map_exact``: ``exact`` over a 12 x 10 grid of Mechanism IV by ``stiffness_map`` (pose by pose,
 the route of ``exact``). ``map`` (in the JSON, and a second table): per pose, assembly and K
 (thesis) over a 40 x 40 grid of each model's pose chart, by the sequential route of the
@@ -201,6 +204,73 @@ def map_times(rounds: int) -> dict:
     return out
 
 
+LIMIT_GRID = ("x=0.12:0.24:100,y=0.10:0.20:100", "rz=0")  # 10,000 poses of Mechanism I (issue 19's limit row)
+
+
+def mechanism_I_geometry(mech) -> tuple:
+    """Mechanism I's base points a_i, platform points b_i (platform frame), spring stiffness k_i and free
+    lengths L0_i, read from its model file (each leg R-P-R: its first joint's origin, the frame it closes on)."""
+    model = mech.model
+    A, B, k, L0 = [], [], [], []
+    for c in mech.chains:
+        A.append(model.jointPlacements[c.joints[0].joint_id].translation[:2].copy())
+        B.append(model.frames[c.end_frame].placement.translation[:2].copy())
+        spring = next(j for j in c.joints if j.kind == "prismatic")
+        k.append(spring.role.stiffness)
+        L0.append(spring.role.rest)
+    return tuple(map(np.array, (A, B, k, L0)))
+
+
+def closed_form_K(geometry, x, y, phi, loading: str = "thesis") -> np.ndarray:
+    """K (N x 3 x 3, rows rz x y, at the platform origin) of Mechanism I at N poses, vectorised, the
+    inverse kinematics included: each leg a two-force member of stiffness k along u (its unit vector from
+    a_i to the platform point r_i = p + R b_i), tension t = -k (L - L0). With g_i = [rho_i x u_i; u_i]
+    (rho_i = R b_i), K = sum k g g^T - t dg/dx, dg/dx = [[-rho.u + rho_perp^T P rho_perp / L, rho_perp^T P / L],
+    [P rho_perp / L, P / L]], P = I - u u^T: the exact tangent; the thesis's loading term (Eq. 2.43) leaves
+    out the -t rho.u of the rotation (docs/loading-term.md)."""
+    A, B, k, L0 = geometry
+    c, s = np.cos(phi), np.sin(phi)
+    R = np.stack([np.stack([c, -s], -1), np.stack([s, c], -1)], -2)
+    rho = np.einsum("nij,lj->nli", R, B)
+    leg = np.stack([x, y], -1)[:, None, :] + rho - A[None]
+    L = np.linalg.norm(leg, axis=-1)
+    u = leg / L[..., None]
+    perp = np.stack([-rho[..., 1], rho[..., 0]], -1)
+    g = np.concatenate([(perp * u).sum(-1, keepdims=True), u], -1)
+    t = -k * (L - L0)
+    P = np.eye(2) - u[..., :, None] * u[..., None, :]
+    M = np.zeros(L.shape + (3, 3))
+    M[..., 0, 0] = np.einsum("nli,nlij,nlj->nl", perp, P, perp) / L
+    if loading == "exact":
+        M[..., 0, 0] -= (rho * u).sum(-1)
+    M[..., 0, 1:] = np.einsum("nli,nlij->nlj", perp, P) / L[..., None]
+    M[..., 1:, 0] = M[..., 0, 1:]
+    M[..., 1:, 1:] = P / L[..., None, None]
+    return np.einsum("l,nli,nlj->nij", k, g, g) - np.einsum("nl,nlij->nij", t, M)
+
+
+def limit_row(rounds: int) -> dict:
+    """The closed-form limit (us per pose, the best of ``rounds``): Mechanism I's thesis K at 10,000 poses in
+    vectorised numpy, checked against the package's map of the same poses (largest difference relative to
+    max |K|), and the map's time per pose against it."""
+    from pm2e_pin.studies.grids import make_grid
+    mech = pm2e_pin.load_mechanism(ROOT / "models" / "mechanism_I.urdf")
+    grid = make_grid(mech, *LIMIT_GRID)
+    (R, p), = grid.placements().values()
+    phi = np.arctan2(R[:, 1, 0], R[:, 0, 0])
+    geometry = mechanism_I_geometry(mech)
+    K = closed_form_K(geometry, p[:, 0], p[:, 1], phi)
+    m = pm2e_pin.stiffness_map(mech, grid, progress=False)
+    ok = m.reachable
+    diff = float(np.abs(m.K[ok] - K[ok]).max() / np.abs(K[ok]).max())
+    if not diff < 1e-9:
+        raise AssertionError(f"the closed form differs from the package's K by {diff:.3g} (relative)")
+    us = best_ms(lambda: closed_form_K(geometry, p[:, 0], p[:, 1], phi), 1, rounds) * 1e3 / grid.size
+    mapped = best_ms(lambda: pm2e_pin.stiffness_map(mech, grid, progress=False), 1, rounds) * 1e3 / grid.size
+    return {"poses": grid.size, "reachable": int(ok.sum()), "closed_form_us_per_pose": us,
+            "relative_difference": diff, "thesis_map_us_per_pose": mapped, "map_over_limit": mapped / us}
+
+
 def exact_map(rounds: int) -> dict:
     """``exact`` over a 12 x 10 grid of Mechanism IV by stiffness_map (the per-pose route)."""
     from pm2e_pin.studies.grids import make_grid
@@ -258,7 +328,12 @@ def main(argv=None) -> int:
     ap.add_argument("--repeat", type=int, default=200, help="K evaluations per round")
     ap.add_argument("--map-rounds", type=int, default=3, help="rounds of each map timing")
     ap.add_argument("--designs-only", action="store_true", help="time the designs of docs/design.md only")
+    ap.add_argument("--limit-only", action="store_true", help="the closed-form limit row only")
     args = ap.parse_args(argv)
+    if args.limit_only:
+        limit = limit_row(args.map_rounds)
+        print(json.dumps(limit) if args.json else limit_text(limit))
+        return 0
     if args.designs_only:
         designs = design_times()
         print(json.dumps(designs, indent=2) if args.json else design_table(designs))
@@ -266,6 +341,7 @@ def main(argv=None) -> int:
     results = run(args.repeat)
     maps = map_times(args.map_rounds)
     exact_grid = exact_map(args.map_rounds)
+    limit = limit_row(args.map_rounds)
     memory, startup = memory_mb(), startup_s()
     designs = design_times()
     if args.json:
@@ -275,6 +351,7 @@ def main(argv=None) -> int:
         out["memory"], out["startup"] = memory, {k: round(v, 4) if isinstance(v, float) else v
                                                  for k, v in startup.items()}
         out["map_exact"] = {k: round(v, 4) for k, v in exact_grid.items()}
+        out["limit"] = limit
         out["design"] = designs
         print(json.dumps(out))
         return 0
@@ -295,12 +372,20 @@ def main(argv=None) -> int:
               f"{row['stiffness_map_ms_per_pose']:>22.4f} {row['ratio']:>5.0f}x")
     print(f"map (exact) mechanism_IV {exact_grid['poses']} poses: {exact_grid['total_s']:.2f} s, "
           f"{exact_grid['ms_per_pose']:.1f} ms a pose")
+    print(limit_text(limit))
     print(f"\npeak resident memory, 10,000-pose map of Mechanism IV: "
           f"{memory['mechanism_IV_10000_poses_peak_rss_mb']:.0f} MB")
     print(f"pm2e stiffness models/mechanism_I.urdf --pose I-a: {startup['pm2e_stiffness_I_a_median_s']:.3f} s "
           f"(median of {startup['runs']} runs, fastest {startup['min_s']:.3f} s)")
     print("\n" + design_table(designs))
     return 0
+
+
+def limit_text(limit: dict) -> str:
+    return (f"limit: Mechanism I's thesis K in closed form, {limit['poses']} poses: "
+            f"{limit['closed_form_us_per_pose']:.2f} us a pose (equal to the package's to "
+            f"{limit['relative_difference']:.1e}); stiffness_map: {limit['thesis_map_us_per_pose']:.1f} us a pose, "
+            f"{limit['map_over_limit']:.0f}x the limit")
 
 
 def design_table(designs: dict) -> str:

@@ -383,3 +383,27 @@ def test_closed_form_loading_matrix_equals_the_contracted_twist_derivatives(gd_6
         assert np.abs(W).max() > 1.0  # the legs are loaded
         assert np.allclose(cs.loading_form(s.spatial, W, s.reference, dP), np.einsum("ajk,a->jk", dT, W),
                            atol=1e-12)
+
+
+@pytest.mark.parametrize("loading", ["thesis", "exact"])
+def test_mechanism_I_is_its_two_force_members_in_closed_form(loading):
+    """Over a 20 x 20 grid of Mechanism I's workspace, the map's K equals the closed form of three
+    preloaded two-force members (scripts/benchmark.py's limit row, the geometry read from the model file):
+    the exact tangent, and the thesis's loading term without the -t rho.u of the rotation (measured:
+    5e-13 of max |K|, every one of the 400 poses reachable)."""
+    import importlib.util
+
+    from conftest import MODELS, ROOT
+
+    from pm2e_pin.studies.grids import make_grid
+    spec = importlib.util.spec_from_file_location("benchmark", ROOT / "scripts" / "benchmark.py")
+    bench = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bench)
+    mech = pm2e_pin.load_mechanism(MODELS / "mechanism_I.urdf")
+    grid = make_grid(mech, "x=0.12:0.24:20,y=0.10:0.20:20", "rz=0.05")
+    (R, p), = grid.placements().values()
+    K = bench.closed_form_K(bench.mechanism_I_geometry(mech), p[:, 0], p[:, 1], np.arctan2(R[:, 1, 0], R[:, 0, 0]),
+                            loading)
+    m = pm2e_pin.stiffness_map(mech, grid, loading=loading, progress=False)
+    assert m.reachable.all()
+    assert np.abs(m.K - K).max() < 1e-11 * np.abs(K).max()
