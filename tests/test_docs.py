@@ -181,7 +181,7 @@ MADE_BY = {line.split(" -o ")[1].split()[0]: line for _, line in RUN if " -o " i
 @pytest.fixture(scope="module")
 def scheduler():
     """A Dask scheduler for the command that names one (tcp://127.0.0.1:8786 in the text)."""
-    distributed = pytest.importorskip("distributed")
+    import distributed  # in the test extras: a missing one is a failure, not a skip
     from pm2e_pin.studies.scaleout import NO_DASHBOARD
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, protocol="tcp://", host="127.0.0.1",
                                   dashboard_address=None, scheduler_kwargs=NO_DASHBOARD) as cluster:

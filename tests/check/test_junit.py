@@ -1,6 +1,7 @@
 """``pm2e check --junit-xml``: JUnit XML with one test case per model x pose x check."""
 from __future__ import annotations
 
+import math
 import xml.etree.ElementTree as ET
 
 from support import copy_model, set_joint_stiffness
@@ -38,7 +39,10 @@ def test_junit_xml_has_one_test_case_per_model_pose_and_expectation(tmp_path, ca
         suite = suites[str(model)]
         cases = suite.findall("testcase")
         assert sorted(c.get("name") for c in cases) == sorted(expected_names(model))  # each once
-        assert all(c.get("classname") == str(model) and float(c.get("time")) >= 0 for c in cases)
+        assert all(c.get("classname") == str(model) for c in cases)
+        times = [float(c.get("time")) for c in cases]  # each check's seconds; the suite's is their sum
+        assert all(math.isfinite(t) and t >= 0 for t in times) and sum(times) > 0
+        assert abs(float(suite.get("time")) - sum(times)) <= 1e-6 * len(times)  # each printed to 1e-6 s
         failures = [c.find("failure") for c in cases if c.find("failure") is not None]
         failing = [o for o in check_model(model).outcomes if o.status == "fail"]
         assert [f.get("message") for f in failures] == [o.line for o in failing]

@@ -17,7 +17,7 @@ from support import COMMAND, Case, assert_one_line, pm2e
 
 from pm2e_pin.studies import scaleout
 
-pytest.importorskip("distributed")
+import distributed  # noqa: E402,F401  (in the test extras: a missing one fails, not skips)
 
 HTTP_400 = b"HTTP/1.1 400 Bad Request\r\nContent-Length: 0\r\nConnection: close\r\n\r\n"
 

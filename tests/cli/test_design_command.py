@@ -125,7 +125,7 @@ def test_ctrl_c_returns_the_best_design_so_far_marked_stopped(tmp_path):
 
 
 def test_starts_on_dask_give_the_serial_answer():
-    pytest.importorskip("distributed")
+    import distributed  # noqa: F401  (in the test extras: a missing one fails, not skips)
     from pm2e_pin.formats import load_design
     from pm2e_pin.studies.design import design
     d = load_design(MECH_I)

@@ -53,7 +53,7 @@ def test_a_sweep_reports_worst_and_mean_per_design_and_the_best(tmp_path):
 
 
 def test_a_two_parameter_sweep_with_dimensions_on_dask(tmp_path):
-    pytest.importorskip("distributed")
+    import distributed  # noqa: F401  (in the test extras: a missing one fails, not skips)
     design = load_design(MODELS / "mechanism_I.urdf")
     args = (["leg1_r1.origin.y=0.175:0.185:2", "leg2_p.stiffness=100:200:2"], "x=0.16:0.2:3,y=0.13:0.16:2",
             ["kmin-trans", "compliance-along=fy"])
@@ -105,7 +105,7 @@ def test_ctrl_c_in_the_terminal_stops_a_sweep_on_dask_without_a_word_from_its_wo
     """SIGINT to the whole process group (the workers get it too, as from a terminal) once a design
     is done: exit 130, the designs done written, the others marked, and one line on stderr (no traceback
     or log of a worker, no warning of a port taken by another cluster)."""
-    pytest.importorskip("distributed")
+    import distributed  # noqa: F401  (in the test extras: a missing one fails, not skips)
     table = tmp_path / "s.csv"
     status, out, err = interrupt_on_progress(
         ["sweep", MODELS / "mechanism_I.urdf", "--vary", "leg*_p.stiffness=100:400:8", "--over",

@@ -265,7 +265,7 @@ def test_bad_mjcf_is_one_line(edit, tmp_path, capfd):
 @pytest.mark.parametrize("edit", [e for e in MJCF_EDITS if e.mujoco is True], ids=lambda e: e.id)
 def test_mujoco_refuses_the_same_mjcf(edit, tmp_path):
     """MuJoCo's own verdict on each case pm2e refuses as MuJoCo does (the includes in the same folder)."""
-    mujoco = pytest.importorskip("mujoco")
+    import mujoco  # in the test extras: a missing one fails, not skips
     path = mjcf_file(tmp_path / "model", edit)
     mujoco.MjModel.from_xml_string(MJCF)  # the model itself is valid MuJoCo
     with pytest.raises(ValueError):

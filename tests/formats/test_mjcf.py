@@ -11,6 +11,7 @@ from __future__ import annotations
 from dataclasses import replace
 from pathlib import Path
 
+import mujoco  # in the test extras: a missing one fails, not skips
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -22,8 +23,6 @@ from pm2e_pin.formats.mjcf_compiler import Defaults, read_compiler
 from pm2e_pin.formats.mjcf_schema import resolve_includes
 from pm2e_pin.formats.mjcf_tree import read_tree
 from pm2e_pin.model.file_format import NS, pinocchio_urdf, read_extension, read_xml, write_couplings_and_tendons
-
-mujoco = pytest.importorskip("mujoco")
 
 HERE = Path(__file__).parent / "mjcf"
 FILES = sorted(HERE.glob("*.xml")) + [MODELS / "three_rps.mjcf.xml"]

@@ -6,6 +6,7 @@ import pytest
 from conftest import model_path
 
 import pm2e_pin
+from pm2e_pin.errors import SingularityError
 from pm2e_pin.kinematics.batched import NotStackable, StackedMechanism, State
 from pm2e_pin.statics.batched import StackedAnalysis, check_stackable
 from pm2e_pin.statics.loads import Loads
@@ -51,7 +52,7 @@ def test_stacked_analysis_equals_the_single_pose_analysis_at_every_named_pose(mo
                 for arm in arms if loading == "thesis" else ("ee",):
                     try:
                         refs = [pm2e_pin.stiffness(mech, c, loading, arm, structural, frame=frame) for c in cfgs]
-                    except pm2e_pin.Pm2eError:  # e.g. structural compliance the model does not have
+                    except SingularityError:  # the UR10's wrist-singular pose (its twists of permission dependent)
                         continue
                     out = StackedAnalysis(kin, loading, arm, structural, None, frame)(P, state, ees)
                     assert out.ok.all() and out.axes == refs[0].axes

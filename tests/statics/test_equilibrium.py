@@ -46,11 +46,14 @@ def test_the_jacobian_is_the_derivative_of_the_equations(model, tmp_path):
     em = elastic_model(mech)
     rng = np.random.default_rng(3)
     rest = rest_array(em, [rest_values(mech, cfg)])
+    checked = 0
     for free, held in ((False, frozenset()), (True, actuated_joints(mech))):
         try:
             eq.check_rigid_chains(em, free)
-        except eq.RigidChainError:
+        except eq.RigidChainError:  # rigid lower-mobility legs between held bodies: no elastic solution there
+            assert not free and not mech.elements
             continue
+        checked += 1
         pb = eq.problem(em, free, held)
         st = rigid_states(em, [cfg])
         deformed = ElasticState(st.q, 1e-4 * rng.standard_normal(st.eta.shape), rng.standard_normal(st.lam.shape),
@@ -58,6 +61,7 @@ def test_the_jacobian_is_the_derivative_of_the_equations(model, tmp_path):
         for state, rows in ((deformed, np.arange(em.n)), (st, np.arange(pb.full))):
             worst, scale = jacobian_error(pb, state, rest, loads_for(mech), cfg, free, rows)
             assert worst < 1e-6 * scale, (model, free, worst, scale)  # measured: below 1e-8 relative
+    assert checked  # every model is checked with its end-effectors free at least
 
 
 def jacobian_error(pb, state, rest, loads, cfg, free, rows):

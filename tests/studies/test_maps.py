@@ -153,7 +153,7 @@ def test_a_map_keeps_arrays_only_and_its_size_is_linear_in_the_poses(mech_IV):
 
 def test_the_dask_result_equals_the_serial_one(mech_IV):
     """Chunks on a LocalCluster of two processes: every array identical, in order."""
-    pytest.importorskip("distributed")
+    import distributed  # noqa: F401  (in the test extras: a missing one fails, not skips)
     grid = make_grid(mech_IV, "dx=0.09:0.16:8,z=0.185:0.23:6")
     serial = stiffness_map(mech_IV, grid, metrics=["rel.kmin-trans"], chunk_size=16, progress=False)
     dask = stiffness_map(mech_IV, grid, metrics=["rel.kmin-trans"], chunk_size=16, workers=2, progress=False)
