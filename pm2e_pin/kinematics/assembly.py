@@ -193,12 +193,11 @@ def coupling_equations(mech: Mechanism, q: np.ndarray) -> tuple[np.ndarray, np.n
     g, G = np.zeros(len(mech.couplings)), np.zeros((len(mech.couplings), model.nv))
     for i, c in enumerate(mech.couplings):
         a = mech.joint(c.joint)
-        g[i] = q[a.idx_q] - c.value(float(q[mech.joint(c.to).idx_q])) if c.to is not None else q[a.idx_q] - c.value(0.0)
+        q_to = float(q[mech.joint(c.to).idx_q]) if c.to is not None else 0.0
+        g[i] = q[a.idx_q] - c.value(q_to)
         G[i, a.idx_v] = 1.0
         if c.to is not None:
-            b = mech.joint(c.to)
-            d = float(q[b.idx_q]) - c.to_ref
-            G[i, b.idx_v] -= sum(k * coef * d ** (k - 1) for k, coef in enumerate(c.polycoef) if k > 0)
+            G[i, mech.joint(c.to).idx_v] -= c.value(q_to, 1)
     return g, G
 
 

@@ -94,10 +94,17 @@ class Coupling:
     joint_ref: float = 0.0
     to_ref: float = 0.0
 
-    def value(self, q_to: float) -> float:
-        """The coupled joint's value when ``to`` is at ``q_to``."""
-        d = q_to - self.to_ref if self.to is not None else 0.0
-        return self.joint_ref + sum(c * d ** k for k, c in enumerate(self.polycoef))
+    def value(self, q_to, derivative: int = 0):
+        """The coupled joint's value when ``to`` is at ``q_to`` (a number or an array), or its
+        ``derivative``-th derivative along ``q_to`` (zero without ``to``)."""
+        q_to = np.asarray(q_to, dtype=float)
+        if self.to is None and derivative:
+            out = np.zeros_like(q_to)
+        else:
+            d = q_to - self.to_ref if self.to is not None else np.zeros_like(q_to)
+            coef = np.polynomial.polynomial.polyder(np.asarray(self.polycoef, dtype=float), derivative)
+            out = np.polynomial.polynomial.polyval(d, coef) + (self.joint_ref if derivative == 0 else 0.0)
+        return float(out) if out.ndim == 0 else out
 
 
 @dataclass(frozen=True)

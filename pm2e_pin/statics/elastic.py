@@ -324,13 +324,8 @@ def coupling_terms(em: ElasticModel, cl: Closure, q: np.ndarray) -> tuple[np.nda
     coordinate b (-poly') and its second (-poly''), for the stack of joint values ``q`` (N x nq)."""
     c = cl.coupling
     iq = em.joints_by_coordinate
-    qa = q[:, iq[cl.a]]
-    d = q[:, iq[cl.b]] - c.to_ref if cl.b is not None else np.zeros(len(q))
-    coef = np.asarray(c.polycoef, dtype=float)
-    value = np.polynomial.polynomial.polyval(d, coef)
-    first = np.polynomial.polynomial.polyval(d, np.polynomial.polynomial.polyder(coef)) if len(coef) > 1 else 0 * d
-    second = np.polynomial.polynomial.polyval(d, np.polynomial.polynomial.polyder(coef, 2)) if len(coef) > 2 else 0 * d
-    return qa - value - c.joint_ref, -first, -second
+    qb = q[:, iq[cl.b]] if cl.b is not None else np.zeros(len(q))
+    return q[:, iq[cl.a]] - c.value(qb), -c.value(qb, 1), -c.value(qb, 2)
 
 
 def _element_coordinates(mech: Mechanism, el: StructuralElement, torsion, rows) -> tuple[np.ndarray, np.ndarray]:
