@@ -309,6 +309,7 @@ class Evaluation:
     sources: Sources
     bases: list  # closure_bases
     wrench_scale: np.ndarray  # N: the largest closure wrench or coordinate torque
+    couplings: list  # coupling_rows
 
 
 def evaluate(pb: Problem, state: ElasticState, rest: np.ndarray, loads: Loads, reference_local: dict,
@@ -322,12 +323,13 @@ def evaluate(pb: Problem, state: ElasticState, rest: np.ndarray, loads: Loads, r
     Lam = np.einsum("nsi,sk->nik", src.W, src.moves)
     tau = _torques(em, state, rest, loads)
     balances = np.einsum("nik,nik->nk", kin.twists, Lam) + tau
-    for i, C, _ in coupling_rows(em, state):  # a coupling's multiplier mu: its force mu c
+    couplings = coupling_rows(em, state)
+    for i, C, _ in couplings:  # a coupling's multiplier mu: its force mu c
         balances += state.lam[:, i, :1] * C
     R_full = np.concatenate([balances] + [kin.closures[:, i, list(cl.rows)] for i, cl in enumerate(em.closures)],
                             axis=1)
     scale = np.maximum(np.abs(state.lam).max(axis=(1, 2), initial=0.0), np.abs(tau).max(axis=1, initial=0.0))
-    return Evaluation(state, kin, tau, Lam, balances, R_full, src, bases, scale)
+    return Evaluation(state, kin, tau, Lam, balances, R_full, src, bases, scale, couplings)
 
 
 def _torques(em: ElasticModel, state: ElasticState, rest: np.ndarray, loads: Loads) -> np.ndarray:
@@ -381,7 +383,7 @@ def jacobian(pb: Problem, ev: Evaluation, load_terms: bool = True) -> np.ndarray
         C = (em.moves[cl.a_node] * (np.swapaxes(Ba, 1, 2) @ T) - em.moves[cl.b_node] * (np.swapaxes(Bb, 1, 2) @ T))
         J[:, cols, :n] = C
         J[:, :n, cols] = np.swapaxes(C, 1, 2)
-    for i, C, second in coupling_rows(em, ev.state):
+    for i, C, second in ev.couplings:
         col = pb.closure_columns[i].start
         J[:, col, :n] = C
         J[:, :n, col] = C
