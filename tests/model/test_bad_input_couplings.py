@@ -9,6 +9,7 @@ from conftest import MODELS
 from support import Case, assert_one_line
 
 MECH_I = (MODELS / "mechanism_I.urdf").read_text()
+GRIPPER = MODELS.parent / "tests" / "formats" / "mjcf" / "gripper_2f85.xml"
 END = "</robot>"
 LEG1_R1 = '<pm2e:joint name="leg1_r1" role="zero_stiffness" seed="-0.22"/>'
 TERM = '<pm2e:term joint="leg1_p" coef="1"/>'
@@ -64,6 +65,13 @@ CASES = [
         "--loading", "thesis"], 2, r"m\.urdf: loading thesis: needs the mechanism as legs from body to body "
         r"\(Ch\. 2\), which this one is not: a tendon spring ties its joints \('t'\); the elastic model's "
         r"loadings \(none, exact\) analyse any topology$"),
+    Case("pm2e couplings", "--lock of an unknown joint", lambda t: ["info", MODELS / "mechanism_I.urdf", "--lock",
+         "nosuch"], 2, r"mechanism_I\.urdf: --lock: joint 'nosuch' is not a joint of the URDF$"),
+    Case("pm2e couplings", "--ee-link naming one link twice", lambda t: ["info", GRIPPER, "--ee-link",
+         "right_pad,right_pad"], 2, r"^pm2e: error: --ee-link: 'right_pad,right_pad': give one link, or two "
+         r"different links \(a PM2E\)$"),
+    Case("pm2e couplings", "--ee-link of three links", lambda t: ["info", GRIPPER, "--ee-link", "a,b,c"], 2,
+         r"^pm2e: error: --ee-link: 'a,b,c': give one link, or two different links \(a PM2E\)$"),
     Case("pm2e couplings", "a joint locked and given a stiffness", lambda t: ["info", MODELS / "mechanism_I.urdf",
          "--lock", "leg1_p", "--joint-stiffness", "leg1_p=5"], 2, r"--lock: joint 'leg1_p' is also given by "
          r"--joint-stiffness$"),
