@@ -58,6 +58,18 @@ class Configuration:
         return float(self.q[mech.model.idx_qs[jid]])
 
 
+def detached(cfg: Configuration) -> Configuration:
+    """``cfg`` without its Pinocchio data: the joint values and placements a result keeps (a ``Data``
+    is megabytes for a large model; :func:`with_kinematics` computes it again)."""
+    return cfg if cfg.data is None else replace(cfg, data=None)
+
+
+def attached(mech: Mechanism, cfg: Configuration) -> Configuration:
+    """``cfg`` with its Pinocchio data: itself, or (a result's :func:`detached` configuration) with
+    the data computed again."""
+    return cfg if cfg.data is not None else with_kinematics(mech, cfg)
+
+
 def with_kinematics(mech: Mechanism, cfg: Configuration, data: pin.Data | None = None) -> Configuration:
     """``cfg`` with its Pinocchio data computed (joint and frame placements, joint Jacobians), in
     ``data`` if given (a ``Data`` of the model that nothing else uses any more)."""

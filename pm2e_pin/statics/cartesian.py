@@ -13,7 +13,7 @@ from dataclasses import replace
 import numpy as np
 
 from ..errors import StiffnessError
-from ..kinematics.assembly import Configuration
+from ..kinematics.assembly import Configuration, attached
 from ..labelled import LabelledVector
 from ..model.mechanism import Mechanism
 from .equilibrium import RigidChainError
@@ -90,6 +90,7 @@ def analyse(mech: Mechanism, cfg: Configuration, loading: str = "thesis", moment
     route for ``thesis`` and ``none`` (:mod:`.redundant`; the elastic model covers it for ``exact``).
     """
     check_options(loading, moment_arm, torsion)
+    cfg = attached(mech, cfg)
     if hold not in HOLDS:
         raise StiffnessError(None, "hold", f"'{hold}' is not one of {', '.join(HOLDS)}")
     loads = loads or NO_LOADS
@@ -164,4 +165,5 @@ def _with(result: StiffnessResult, loads, notes: tuple) -> StiffnessResult:
 def net_wrench(mech: Mechanism, cfg: Configuration) -> LabelledVector:
     """The net wrench the chains apply on the end-effector at its reference point (Eq. 2.20);
     for a PM2E the wrenches on both end-effectors at their reference points (Eq. 5.62)."""
+    cfg = attached(mech, cfg)
     return redundant_net_wrench(mech, cfg) if is_redundant_arm(mech) else static_wrenches(mech, cfg, "ee")

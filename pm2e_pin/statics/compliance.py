@@ -22,7 +22,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from ..errors import StiffnessError
-from ..kinematics.assembly import Configuration
+from ..kinematics.assembly import Configuration, attached, detached
 from ..labelled import LabelledMatrix, ee_axes
 from ..model.mechanism import Mechanism
 from .deflection import length_scaling
@@ -47,6 +47,9 @@ class ComplianceResult:
     configuration: Configuration
     notes: tuple = ()
 
+    def __post_init__(self):  # a result keeps no per-pose Pinocchio Data (with_kinematics gives it again)
+        object.__setattr__(self, "configuration", detached(self.configuration))
+
     @property
     def rank(self) -> int:
         return self.freedoms.values.shape[1]
@@ -58,6 +61,7 @@ def compliance(mech: Mechanism, cfg: Configuration, loading: str = "exact", stru
     """C of the end-effectors at ``cfg`` (see the module docstring): ``exact`` or ``none``."""
     if loading not in ("exact", "none"):
         raise StiffnessError(None, "--compliance", f"is taken with loading exact or none, not {loading}")
+    cfg = attached(mech, cfg)
     em = elastic_model(mech, structural, torsion)
     settles = bool(cfg.posed_joints)  # posed by its joints: nothing holds the end-effectors, the mechanism settles
     if settles:  # the posed joints' servos have their set points at the posed values

@@ -22,7 +22,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from ..kinematics.assembly import Configuration, assemble
+from ..kinematics.assembly import Configuration, assemble, attached
 from ..labelled import LabelledMatrix, analysis_rows, ee_axes
 from ..model.mechanism import Mechanism
 from ..model.poses import Pose, displaced
@@ -42,6 +42,7 @@ def stiffness_fd(mech: Mechanism, cfg: Configuration, step: float = 1e-6, struct
     :func:`pm2e_pin.statics.cartesian.stiffness` holds them: by the actuated joints where the
     mechanism settles, or ``hold="fixture"``, clamped at the pose), of the re-assembled rigid
     chains otherwise (see the module docstring)."""
+    cfg = attached(mech, cfg)
     if loads and hold == "actuators":
         eq, rest = loaded_equilibrium(mech, cfg, loads, structural, torsion)
         return elastic_stiffness_fd(mech, equilibrium_configuration(mech, eq, cfg), step, structural, torsion, loads,

@@ -17,7 +17,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..errors import ModelError, StiffnessError
-from ..kinematics.assembly import Configuration, with_kinematics
+from ..kinematics.assembly import Configuration, attached, detached, with_kinematics
 from ..labelled import LabelledVector, analysis_rows, ee_axes
 from ..model.mechanism import Mechanism
 from .deflection import length_scaling
@@ -56,6 +56,10 @@ class LargeDeflection:
     increments: tuple  # Increment per step
     deformation: dict  # element name -> delta (6, its frame) at the deflected equilibrium
     path: tuple = ()  # the equilibrium configuration after each increment (joint values, EE placements; no Data)
+
+    def __post_init__(self):  # a result keeps no per-pose Pinocchio Data (with_kinematics gives it again)
+        object.__setattr__(self, "start", detached(self.start))
+        object.__setattr__(self, "configuration", detached(self.configuration))
 
     @property
     def residual(self) -> float:
@@ -137,6 +141,7 @@ def deflect(mech: Mechanism, cfg: Configuration, loads: Loads, steps: int = DEFA
         raise StiffnessError(None, "--steps", f"{steps!r} is not a whole number of increments from 1 to {MAX_STEPS}")
     steps = int(steps)
     check_loads(mech, loads)
+    cfg = attached(mech, cfg)
     em = elastic_model(mech, structural, torsion)
     rest = rest_array(em, [rest_values(mech, cfg)])
     start = rigid_states(em, [cfg])

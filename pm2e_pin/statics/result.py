@@ -3,7 +3,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from ..kinematics.assembly import Configuration
+from ..kinematics.assembly import Configuration, detached
 from ..labelled import LabelledMatrix, LabelledVector
 
 
@@ -33,6 +33,9 @@ class StiffnessResult:
     notes: tuple = ()  # what the variant assumed here, in words (printed with the result)
     equilibrium: object = None  # the elastic model's equilibrium (exact: pm2e_pin.statics.newton.Equilibrium), or None
     hold: str | None = None  # with loads: who holds the pose ("actuators" or "fixture")
+
+    def __post_init__(self):  # a result keeps no per-pose Pinocchio Data (with_kinematics gives it again)
+        object.__setattr__(self, "configuration", detached(self.configuration))
 
     @property
     def axes(self) -> tuple[str, ...]:

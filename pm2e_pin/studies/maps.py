@@ -37,7 +37,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..errors import Pm2eError, PoseError, SingularityError
-from ..kinematics.assembly import Configuration, assemble, home_configuration, mechanism_size
+from ..kinematics.assembly import Configuration, assemble, detached, home_configuration, mechanism_size
 from ..kinematics.batched import NotStackable, StackedMechanism, State
 from ..model.mechanism import Mechanism
 from ..model.poses import Pose, named_pose
@@ -387,7 +387,7 @@ class _Chunk:
             self.done[k] = True
             return None
         self._store(k, res.K.values, res.wrench.values, cfg.residual, cfg.q, PER_POSE)
-        light = Configuration(cfg.q, cfg.ee, cfg.reference_local, cfg.residual, cfg.residual_rotation)
+        light = detached(cfg)
         if self.kin is not None:  # the batched route: a seed for its neighbours
             s = self.kin.state_of(light)
             self.state.qj[k], self.state.Rb[k], self.state.pb[k] = s.qj[0], s.Rb[0], s.pb[0]

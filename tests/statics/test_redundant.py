@@ -7,6 +7,7 @@ import pytest
 
 import pm2e_pin
 from pm2e_pin.errors import StiffnessError
+from pm2e_pin.kinematics.assembly import with_kinematics
 from pm2e_pin.model.file_format import JointRole, example_robot_data_dir
 from pm2e_pin.statics.cartesian import net_wrench, stiffness
 from pm2e_pin.statics.finite_difference import stiffness_fd
@@ -129,7 +130,8 @@ def test_exact_lets_a_redundant_arm_s_self_motion_settle_with_the_end_effector_h
     moved = np.array([res.configuration.joint_value(mech, n) - cfg.joint_value(mech, n) for n in JOINTS])
     assert np.abs(moved).max() > 1e-3  # the self-motion moved
     from pm2e_pin.statics.redundant import arm_jacobian, balancing_wrench
-    balancing_wrench(mech, res.configuration, arm_jacobian(mech, res.configuration)[1])  # balanced there
+    at = with_kinematics(mech, res.configuration)  # a result keeps no Pinocchio Data
+    balancing_wrench(mech, at, arm_jacobian(mech, at)[1])  # balanced there
     K_fd = stiffness_fd(mech, cfg).values
     assert np.abs(res.K.values - K_fd).max() / np.abs(K_fd).max() < 1e-6
 

@@ -22,6 +22,7 @@ from support import MECH_I_POSES, scaled_error, with_inertials
 
 import pm2e_pin
 from pm2e_pin.errors import PoseError, SingularityError
+from pm2e_pin.kinematics.assembly import with_kinematics
 from pm2e_pin.kinematics.jacobians import mobility
 from pm2e_pin.kinematics.screws import skew, twists_at
 from pm2e_pin.labelled import analysis_rows
@@ -233,7 +234,7 @@ def symmetry_defect(model: str, folder, hold: str = "fixture") -> float:
     worst = 0.0
     for cfg in cfgs:
         result = full(stiffness(mech, cfg, "exact", loads=loads, hold=hold))
-        K, at = result.K.values, result.configuration
+        K, at = result.K.values, with_kinematics(mech, result.configuration)  # a result keeps no Data
         weights = ee_weights(mech, at, loads.gravity if loads.gravity is not None else np.zeros(3))
         expected = np.zeros_like(K)
         for k, ee in enumerate(mech.end_effectors):
