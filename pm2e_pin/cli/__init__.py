@@ -37,6 +37,7 @@ import numpy as np
 
 from .. import __version__
 from ..errors import Pm2eError, printable
+from ..threads import one_thread_per_process
 
 #: the commands, by the name of their module in this package (imported when used)
 COMMANDS = ("info", "stiffness", "wrench", "deflect", "view", "check", "export", "reproduce", "validate",
@@ -135,6 +136,7 @@ def quiet_matplotlib_folders() -> None:
 def main(argv: list[str] | None = None) -> int:
     args = build_parser(sys.argv[1:] if argv is None else argv).parse_args(argv)
     quiet_matplotlib_folders()
+    one_thread_per_process()
     try:
         check_not_empty(args)
         with np.errstate(over="ignore", invalid="ignore"):  # what overflows is refused by name (finite)

@@ -17,6 +17,7 @@ ignore SIGINT (:func:`_sigint_ignored`): this process stops them.
 from __future__ import annotations
 
 import contextlib
+import functools
 import logging
 import os
 import signal
@@ -28,6 +29,7 @@ import time
 from dataclasses import dataclass
 
 from ..errors import Pm2eError
+from ..threads import one_blas_thread
 
 #: s: to connect to a ``--scheduler`` and read its Dask handshake (and then for Dask's own connection);
 #: an address that does not answer within it (non-routable, firewalled, a server that says nothing) is an error
@@ -134,11 +136,17 @@ def worker_count(workers: int, tasks: int) -> int:
     return n
 
 
+def single_threaded(fn, job, update=None):
+    """``fn(job, update)``, a chunk's work, with one BLAS thread (:mod:`pm2e_pin.threads`)."""
+    with one_blas_thread():
+        return fn(job, update)
+
+
 def _serial(fn, jobs, sizes, progress) -> Outcome:
     results = [None] * len(jobs)
     try:
         for k, job in enumerate(jobs):
-            results[k] = fn(job, progress.update if progress is not None else None)
+            results[k] = single_threaded(fn, job, progress.update if progress is not None else None)
     except Interrupted as exc:
         results[k] = exc.result
         return Outcome(results, True)
@@ -149,7 +157,7 @@ def _serial(fn, jobs, sizes, progress) -> Outcome:
 
 def _on_dask(client, fn, jobs, sizes, progress) -> Outcome:
     from distributed import as_completed
-    futures = client.map(fn, jobs, pure=False)
+    futures = client.map(functools.partial(single_threaded, fn), jobs, pure=False)
     index = {f.key: k for k, f in enumerate(futures)}
     results = [None] * len(jobs)
     try:
