@@ -18,7 +18,7 @@ import warnings
 #: old module -> the modules that hold its names now (searched in this order)
 MOVED = {
     "cartesian_stiffness": ("statics.cartesian", "statics.result", "statics.loading", "statics.joint_space"),
-    "model_format": ("model.file_format",),
+    "model_format": ("model.file_format", "model.extension", "model.urdf", "model.extension_xml"),
     "builder": ("model.builder",),
     "topology": ("model.topology",),
     "mechanism": ("model.mechanism", "kinematics.assembly"),

@@ -130,7 +130,7 @@ def closest_closure(urdf: Path, motors: list, ee: list) -> str:
     from scipy.optimize import least_squares
 
     from pm2e_pin.formats import load_mechanism
-    from pm2e_pin.model.file_format import JointRole
+    from pm2e_pin.model.extension import JointRole
     mech = load_mechanism(urdf, joint_stiffness={m: JointRole(m, "actuated", 1.0) for m in motors},
                           end_effector_link=ee[1] if ee else None)
     model, data = mech.model, pin.Data(mech.model)

@@ -16,7 +16,7 @@ from conftest import MODELS, ROOT
 from lxml import etree
 
 from pm2e_pin.check.checks import expectation_path
-from pm2e_pin.model.file_format import NS
+from pm2e_pin.model.extension import NS
 
 MECH_I_POSES = ["I-a", "I-b", "I-c", "I-d", "I-e", "I-f", "I-g", "I-h"]
 

@@ -21,7 +21,8 @@ import pytest
 from conftest import MODELS
 from support import COMMAND, Case, as_nobody, assert_one_line, pm2e
 
-from pm2e_pin.model.file_format import NS, example_robot_data_dir
+from pm2e_pin.model.file_format import example_robot_data_dir
+from pm2e_pin.model.extension import NS
 
 pytest_plugins = ["pytester"]
 

@@ -10,7 +10,7 @@ import pinocchio as pin
 
 from ..errors import Pm2eError, PoseError, StiffnessError
 from ..labelled import LabelledVector  # noqa: F401 - re-exported for the commands
-from ..model.file_format import JointRole
+from ..model.extension import JointRole
 from ..model.mechanism import Mechanism, joint_problem
 from ..model.poses import Pose, named_pose, parse_pose_text, pose_text
 from ..statics.frames import FRAMES, frame_points

@@ -5,7 +5,7 @@ import argparse
 import json
 
 from ..errors import Pm2eError
-from ..model.file_format import TORSION_RULES
+from ..model.extension import TORSION_RULES
 from ..statics.large_deflection import DEFAULT_STEPS, MAX_STEPS, deflect
 from ..statics.subspace import constrained_text
 from .common import (

@@ -105,7 +105,7 @@ def edited_urdf(args, design, values: dict) -> str | None:
     holds every one of them (else None)."""
     from lxml import etree
 
-    from ..model.file_format import NS
+    from ..model.extension import NS
     src = design.source
     if src.imported or len(src.files) != 1 or args.extension or args.joint_stiffness:
         return None

@@ -6,7 +6,8 @@ from __future__ import annotations
 from lxml import etree
 
 from ..files import write_atomic
-from ..model.file_format import NS, write_couplings_and_tendons
+from ..model.extension_xml import write_couplings_and_tendons
+from ..model.extension import NS
 from ..model.mechanism import Mechanism
 from .common import check_output_paths, load_model, model_args
 

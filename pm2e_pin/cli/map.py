@@ -12,7 +12,7 @@ import sys
 
 from ..errors import Pm2eError
 from ..files import write_each
-from ..model.file_format import TORSION_RULES
+from ..model.extension import TORSION_RULES
 from .common import LOADING_HELP, check_output_paths, finite, load_args, load_model, loads_from_args, model_args
 
 EXIT_INTERRUPTED = 130

@@ -11,7 +11,7 @@ import argparse
 import json
 
 from ..errors import Pm2eError
-from ..model.file_format import TORSION_RULES
+from ..model.extension import TORSION_RULES
 from .common import finite, load_args, load_model_design, loads_from_args, model_args, pose_args, pose_from_args
 
 

@@ -6,7 +6,7 @@ import json
 import sys
 
 from ..errors import PoseError
-from ..model.file_format import TORSION_RULES
+from ..model.extension import TORSION_RULES
 from ..statics.cartesian import stiffness
 from ..statics.deflection import stiffness_warning
 from ..statics.finite_difference import stiffness_fd

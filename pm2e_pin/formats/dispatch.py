@@ -29,17 +29,10 @@ import numpy as np
 from lxml import etree
 
 from ..errors import ModelError
-from ..model.file_format import (
-    Extension,
-    JointRole,
-    ModelSource,
-    NamedPose,
-    describe,
-    read_extension,
-    read_model_source,
-    read_xml,
-    resolve_package_uri,
-)
+from ..model.file_format import ModelSource, read_model_source, resolve_package_uri
+from ..model.extension_xml import read_extension
+from ..model.urdf import describe, read_xml
+from ..model.extension import Extension, JointRole, NamedPose
 from ..model.mechanism import Mechanism, end_effectors_named
 from ..model.overrides import Design
 from .tree import cut_body, link_placement, make_source, placements_at_zero, rigid_body_of

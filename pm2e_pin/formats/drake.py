@@ -20,7 +20,9 @@ import pinocchio as pin
 from lxml import etree
 
 from ..errors import ModelError
-from ..model.file_format import Extension, Loop, describe, read_extension
+from ..model.extension_xml import read_extension
+from ..model.urdf import describe
+from ..model.extension import Extension, Loop
 from .tree import add_frame, check_coincide, placements_at_zero
 
 NS = "http://drake.mit.edu"

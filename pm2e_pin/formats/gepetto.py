@@ -31,16 +31,8 @@ from lxml import etree
 
 from ..errors import ModelError
 from ..files import read_text
-from ..model.file_format import (
-    CONTINUOUS_LIMIT,
-    EndEffector,
-    Extension,
-    JointRole,
-    Loop,
-    NamedPose,
-    read_urdf_tree,
-    read_xml,
-)
+from ..model.urdf import CONTINUOUS_LIMIT, read_urdf_tree, read_xml
+from ..model.extension import EndEffector, Extension, JointRole, Loop, NamedPose
 
 KNOWN_KEYS = ("closed_loop", "type", "name_mot", "joint_name", "joint_type")
 TYPES = {"6d": ("weld", "planar"), "3d": ("ball", "point")}  # (spatial, planar)

@@ -42,7 +42,8 @@ import pinocchio as pin
 from lxml import etree
 
 from ..errors import ModelError
-from ..model.file_format import Coupling, EndEffector, Extension, JointRole, Loop, NamedPose, TendonSpring, read_xml
+from ..model.urdf import read_xml
+from ..model.extension import Coupling, EndEffector, Extension, JointRole, Loop, NamedPose, TendonSpring
 from .mjcf_actuators import read_actuators, read_tendons, section_elements
 from .mjcf_compiler import Defaults, numbers, quaternion_rotation, read_compiler
 from .mjcf_schema import TINY, check_mjcf, resolve_includes, where

@@ -26,7 +26,7 @@ import pinocchio as pin
 from lxml import etree
 
 from ..errors import ModelError
-from ..model.file_format import read_numbers
+from ..model.urdf import read_numbers
 from .mjcf_schema import ORIENTATIONS, TINY, where
 
 #: MuJoCo's actuator elements: each sets the one actuator default of its class (in a <default>)

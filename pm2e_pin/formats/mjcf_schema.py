@@ -27,7 +27,7 @@ import numpy as np
 from lxml import etree
 
 from ..errors import ModelError
-from ..model.file_format import describe, read_numbers, read_xml
+from ..model.urdf import describe, read_numbers, read_xml
 
 #: files one model may include (MuJoCo includes each file once)
 MAX_INCLUDES = 64

@@ -34,7 +34,7 @@ import pinocchio as pin
 from lxml import etree
 
 from ..errors import ModelError
-from ..model.file_format import CONTINUOUS_LIMIT
+from ..model.urdf import CONTINUOUS_LIMIT
 from .mjcf_compiler import Compiler, Defaults, axis_rotation, number, numbers, pose, quaternion_rotation, z_to
 from .mjcf_schema import where
 from .tree import add_frame, add_joint, add_link

@@ -17,7 +17,8 @@ from dataclasses import replace
 from lxml import etree
 
 from ..errors import ModelError
-from ..model.file_format import NS, Extension, JointRole, Loop, read_extension
+from ..model.extension_xml import read_extension
+from ..model.extension import NS, Extension, JointRole, Loop
 
 CLOSING = re.compile(r"^closing_(.+)_([12])$")
 

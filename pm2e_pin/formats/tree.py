@@ -15,7 +15,9 @@ import pinocchio as pin
 from lxml import etree
 
 from ..errors import ModelError
-from ..model.file_format import Extension, Loop, ModelSource, package_dirs_for, read_urdf_tree
+from ..model.file_format import ModelSource, package_dirs_for
+from ..model.urdf import read_urdf_tree
+from ..model.extension import Extension, Loop
 
 MOVABLE = ("revolute", "continuous", "prismatic")
 

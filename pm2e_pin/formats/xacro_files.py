@@ -8,7 +8,7 @@ The expansion is bounded, by counts that do not depend on the machine's speed: a
 :data:`MAX_EXPANSIONS` elements evaluated (macro bodies, blocks and included files counted each
 time they are expanded), no evaluated text (a property, an attribute, an expression's value)
 longer than :data:`MAX_TEXT`, and the expanded document at most
-:data:`~pm2e_pin.model.file_format.MAX_XML_BYTES`. A macro that calls itself twice per level (2^n
+:data:`~pm2e_pin.model.urdf.MAX_XML_BYTES`. A macro that calls itself twice per level (2^n
 elements) or a property that doubles itself stops there with one line, instead of running for
 hours or filling the memory. The line numbers of the expanded document are not the file's: the
 messages about it name elements without them.
@@ -22,7 +22,7 @@ import threading
 from lxml import etree
 
 from ..errors import ModelError
-from ..model.file_format import MAX_XML_BYTES
+from ..model.urdf import MAX_XML_BYTES
 
 #: elements xacro may evaluate in one expansion (the largest robots of example-robot-data: about 4,000)
 MAX_EXPANSIONS = 20_000

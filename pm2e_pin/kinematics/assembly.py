@@ -20,7 +20,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..errors import ModelError, PoseError
-from ..model.file_format import CLOSURE_TEXT
+from ..model.extension import CLOSURE_TEXT
 from ..model.mechanism import Mechanism, wrap_angle
 from ..model.poses import Pose, named_pose
 from ..model.topology import carrying_joints

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from xml.sax.saxutils import quoteattr
 
-from .file_format import NS
+from .extension import NS
 
 
 def _n(value) -> str:

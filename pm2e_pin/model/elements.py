@@ -15,7 +15,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..errors import ModelError
-from .file_format import TORSION_RULES, Beam, CrossFlexure, Extension
+from .extension import TORSION_RULES, Beam, CrossFlexure, Extension
 
 # ----------------------------------------------------------------------------- element models
 

@@ -17,7 +17,10 @@ from ..errors import ModelError
 from ..files import quiet_stderr
 from ..labelled import axes_for
 from .elements import flexure_stiffness, place_elements
-from .file_format import EndEffector, JointRole, ModelSource, pinocchio_urdf, read_model_source, resolve_directions
+from .file_format import ModelSource, read_model_source
+from .extension_xml import resolve_directions
+from .urdf import pinocchio_urdf
+from .extension import EndEffector, JointRole
 from .topology import (
     Body,
     Chain,
@@ -86,12 +89,12 @@ class Mechanism:
 
     @property
     def couplings(self) -> tuple:
-        """The joint couplings (:class:`~pm2e_pin.model.file_format.Coupling`): q_joint = poly(q_to)."""
+        """The joint couplings (:class:`~pm2e_pin.model.extension.Coupling`): q_joint = poly(q_to)."""
         return self.source.extension.couplings
 
     @property
     def tendons(self) -> tuple:
-        """The springs on fixed tendons (:class:`~pm2e_pin.model.file_format.TendonSpring`)."""
+        """The springs on fixed tendons (:class:`~pm2e_pin.model.extension.TendonSpring`)."""
         return self.source.extension.tendons
 
     def elements_of(self, chain: Chain) -> tuple:

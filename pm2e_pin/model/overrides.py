@@ -27,7 +27,8 @@ import numpy as np
 from lxml import etree
 
 from ..errors import ModelError
-from .file_format import ModelSource, read_urdf_tree
+from .file_format import ModelSource
+from .urdf import read_urdf_tree
 from .mechanism import Mechanism, mechanism_from_source
 
 ORIGIN = ("x", "y", "z", "roll", "pitch", "yaw")

@@ -23,7 +23,8 @@ import numpy as np
 import pinocchio as pin
 
 from ..errors import ModelError
-from .file_format import Extension, JointRole, Loop, UrdfTree
+from .urdf import UrdfTree
+from .extension import Extension, JointRole, Loop
 
 CHAIN_JOINT_KINDS = {"revolute", "prismatic"}
 

@@ -28,7 +28,7 @@ class Closure:
     Pinocchio frame id, or None for an end-effector's target (``target``). A *coupling* (kind
     ``coupling``, one row) makes joint values meet instead: ``a`` and ``b`` are then the coordinates
     of the coupled joint and of the joint it follows (None: held at a value), ``coupling`` the
-    file's :class:`~pm2e_pin.model.file_format.Coupling` (q_a = poly(q_b))."""
+    file's :class:`~pm2e_pin.model.extension.Coupling` (q_a = poly(q_b))."""
 
     name: str
     a: int

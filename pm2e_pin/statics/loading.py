@@ -35,7 +35,7 @@ from ..kinematics.assembly import Configuration
 from ..kinematics.jacobians import ChainScrews
 from ..kinematics.screws import brackets, cross, serial_loading_form, serial_twist_derivatives, skew, twists_at
 from ..model.elements import chain_items
-from ..model.file_format import TORSION_RULES
+from ..model.extension import TORSION_RULES
 from ..model.mechanism import Mechanism
 from .structural import deformation_shares, element_compliances
 

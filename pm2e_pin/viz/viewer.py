@@ -521,7 +521,7 @@ def _drawable_urdf(mech: Mechanism, messages: list | None) -> str:
     loads the rest."""
     from lxml import etree
 
-    from ..model.file_format import describe, read_xml
+    from ..model.urdf import describe, read_xml
     try:
         root = read_xml(mech.source.urdf_path).getroot()  # the file again, for its line numbers
     except Pm2eError:

@@ -17,7 +17,7 @@ from pm2e_pin import cli
 from pm2e_pin.check.checks import POSE_CHECKS, check_model, expectation_path, summary_lines
 from pm2e_pin.check.expectations import read_expectations
 from pm2e_pin.kinematics.jacobians import chain_length, chain_screws, condition_number
-from pm2e_pin.model.file_format import NS
+from pm2e_pin.model.extension import NS
 
 BUNDLED = sorted(MODELS.glob("*.urdf")) + sorted(MODELS.glob("*.pm2e.xml"))
 

@@ -197,7 +197,7 @@ def _drake_text(gap=0.0):
 
 
 def _drake_roles():
-    from pm2e_pin.model.file_format import JointRole
+    from pm2e_pin.model.extension import JointRole
     roles = {f"leg{i}_p": JointRole(f"leg{i}_p", "actuated", 5000.0, 0.26 - generate_models._three_rps_drawn(i)[2],
                                     None, "test") for i in (1, 2, 3)}
     return {**roles, "*": JointRole("*", "zero_stiffness", where="test")}

@@ -21,7 +21,8 @@ from support import pm2e
 import pm2e_pin
 from pm2e_pin.formats import load_mechanism
 from pm2e_pin.kinematics.assembly import assemble, home_configuration
-from pm2e_pin.model.file_format import CONTINUOUS_LIMIT, JointRole
+from pm2e_pin.model.urdf import CONTINUOUS_LIMIT
+from pm2e_pin.model.extension import JointRole
 from pm2e_pin.model.poses import Pose
 from pm2e_pin.statics.compliance import compliance
 from pm2e_pin.statics.mobility import mobility

@@ -22,7 +22,9 @@ from pm2e_pin.formats.mjcf import read_mjcf
 from pm2e_pin.formats.mjcf_compiler import Defaults, read_compiler
 from pm2e_pin.formats.mjcf_schema import resolve_includes
 from pm2e_pin.formats.mjcf_tree import read_tree
-from pm2e_pin.model.file_format import NS, pinocchio_urdf, read_extension, read_xml, write_couplings_and_tendons
+from pm2e_pin.model.extension_xml import read_extension, write_couplings_and_tendons
+from pm2e_pin.model.urdf import pinocchio_urdf, read_xml
+from pm2e_pin.model.extension import NS
 
 HERE = Path(__file__).parent / "mjcf"
 FILES = sorted(HERE.glob("*.xml")) + [MODELS / "three_rps.mjcf.xml"]

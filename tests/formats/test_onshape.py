@@ -10,7 +10,7 @@ import pytest
 import pm2e_pin
 from pm2e_pin import formats
 from pm2e_pin.errors import ModelError
-from pm2e_pin.model.file_format import JointRole
+from pm2e_pin.model.extension import JointRole
 from pm2e_pin.model.poses import Pose
 from pm2e_pin.statics.compliance import compliance
 

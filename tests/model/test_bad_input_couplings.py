@@ -88,7 +88,8 @@ def test_export_writes_couplings_and_tendon_springs_back(tmp_path):
     changes nothing."""
     from support import run
 
-    from pm2e_pin.model.file_format import read_extension, read_xml
+    from pm2e_pin.model.extension_xml import read_extension
+    from pm2e_pin.model.urdf import read_xml
     elements = ('<pm2e:coupling name="c" joint="leg1_r1" to="leg2_r1" polycoef="0.1 2 -0.5" joint_ref="0.3" '
                 f'to_ref="-0.2"/><pm2e:tendon name="t" stiffness="12.5" rest="0.02">{TERM}'
                 '<pm2e:term joint="leg2_p" coef="-0.5"/></pm2e:tendon><pm2e:tendon name="servo" stiffness="3">'

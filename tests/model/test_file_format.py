@@ -12,7 +12,7 @@ from lxml import etree
 from support import MINI
 
 import pm2e_pin
-from pm2e_pin.model.file_format import NS
+from pm2e_pin.model.extension import NS
 
 URDFS = sorted(MODELS.glob("*.urdf"))
 def test_bundled_models_are_generated_from_their_parameters():

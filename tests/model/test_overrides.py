@@ -8,7 +8,7 @@ from lxml import etree
 
 import pm2e_pin
 from pm2e_pin.formats import load_design
-from pm2e_pin.model.file_format import NS
+from pm2e_pin.model.extension import NS
 from pm2e_pin.model.overrides import ParameterError, parse_set
 from pm2e_pin.studies.grids import make_grid
 from pm2e_pin.studies.maps import stiffness_map

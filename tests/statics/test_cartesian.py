@@ -10,7 +10,7 @@ from support import MECH_I_POSES
 
 import pm2e_pin
 from pm2e_pin.kinematics.screws import skew, twist_shift
-from pm2e_pin.model.file_format import NS
+from pm2e_pin.model.extension import NS
 from pm2e_pin.statics.cartesian import stiffness
 from pm2e_pin.statics.joint_space import joint_torques
 from pm2e_pin.studies.published import RESOLUTIONS, TABLE_3_2

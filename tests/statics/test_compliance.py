@@ -86,7 +86,7 @@ IMPORTED = {
 def imported(name, moved: dict | None = None):
     """The model as the issue's command poses it (``moved``: other motor values)."""
     from pm2e_pin import formats
-    from pm2e_pin.model.file_format import JointRole
+    from pm2e_pin.model.extension import JointRole
     from pm2e_pin.model.poses import Pose
     path, ees, locked, joints, rank = IMPORTED[name]
     joints = {**joints, **(moved or {})}

@@ -282,7 +282,7 @@ def test_mechanism_IV_constrained_directions_move_by_deformation_only_the_end_ef
 def test_a_stiff_regular_joint_is_not_a_singular_k():
     """A 1e9 N/m actuator beside Mechanism I's 1e3 N/m ones (a stiffness ratio of 1e6, regular: its K has
     full rank) gives no singularity warning; a free direction (a zero-stiffness joint) still does."""
-    from pm2e_pin.model.file_format import JointRole
+    from pm2e_pin.model.extension import JointRole
     from pm2e_pin.statics.deflection import stiffness_warning
     stiff = pm2e_pin.load_mechanism(MODELS / "mechanism_I.urdf",
                                     joint_stiffness={"leg1_p": JointRole("leg1_p", "actuated", 1e9)})

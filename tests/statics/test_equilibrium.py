@@ -91,7 +91,7 @@ def test_couplings_and_tendon_springs_are_in_the_jacobian():
     from conftest import ROOT
 
     from pm2e_pin import formats
-    from pm2e_pin.model.file_format import JointRole
+    from pm2e_pin.model.extension import JointRole
     from pm2e_pin.model.poses import Pose
     roles = {n: JointRole(n, "locked", where="--lock") for n in ("right_coupler_joint", "left_coupler_joint")}
     mech = formats.load_mechanism(ROOT / "tests" / "formats" / "mjcf" / "gripper_2f85.xml", joint_stiffness=roles,
@@ -148,7 +148,7 @@ GEPETTO_FIVE_BAR = MODELS.parent / "tests" / "formats" / "gepetto" / "five_bar" 
 
 def _five_bar_problem(free: bool):
     from pm2e_pin.formats import load_mechanism
-    from pm2e_pin.model.file_format import JointRole
+    from pm2e_pin.model.extension import JointRole
     roles = {n: JointRole(n, "actuated", 100.0) for n in ("mot1", "mot2")}
     mech = load_mechanism(GEPETTO_FIVE_BAR, joint_stiffness=roles)
     cfg = pm2e_pin.assemble(mech, "home")

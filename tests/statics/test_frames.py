@@ -13,7 +13,7 @@ from lxml import etree
 from support import MECH_I_POSES, run
 
 import pm2e_pin
-from pm2e_pin.model.file_format import NS
+from pm2e_pin.model.extension import NS
 from pm2e_pin.statics.finite_difference import stiffness_fd
 from pm2e_pin.statics.frames import frame_points, twist_map, wrench_map
 

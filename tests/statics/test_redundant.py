@@ -7,7 +7,8 @@ import pytest
 
 import pm2e_pin
 from pm2e_pin.errors import StiffnessError
-from pm2e_pin.model.file_format import JointRole, example_robot_data_dir
+from pm2e_pin.model.file_format import example_robot_data_dir
+from pm2e_pin.model.extension import JointRole
 from pm2e_pin.statics.cartesian import net_wrench, stiffness
 from pm2e_pin.statics.finite_difference import stiffness_fd
 

@@ -9,7 +9,7 @@ import pytest
 
 import pm2e_pin
 from pm2e_pin.model.elements import beam_compliance, flexure_compliance, flexure_stiffness, torsion_constant
-from pm2e_pin.model.file_format import Beam, CrossFlexure
+from pm2e_pin.model.extension import Beam, CrossFlexure
 from pm2e_pin.statics.cartesian import stiffness
 from pm2e_pin.statics.structural import chain_compliance
 from pm2e_pin.studies.published import TABLE_3_2
