@@ -10,16 +10,20 @@ from __future__ import annotations
 import importlib
 import warnings
 
-API = ("View", "view", "Message")
+#: the API: name -> the module that defines it
+API = {"View": "viewer", "view": "viewer", "Message": "drawing"}
 __all__ = list(API)
+#: the modules that hold what pm2e-pin 0.1 had here (all of the viewer), searched in this order
+OLD = ("viewer", "parts", "drawing")
 
 
 def __getattr__(name: str):
-    viewer = importlib.import_module(f"{__name__}.viewer")
     if name in API:
-        return getattr(viewer, name)
-    if not name.startswith("__") and hasattr(viewer, name):  # pm2e-pin 0.1 had all of viewer here
-        warnings.warn(f"{__name__}.{name} is deprecated and will be removed in the next release: use "
-                      f"{__name__}.viewer.{name}", DeprecationWarning, stacklevel=2)
-        return getattr(viewer, name)
+        return getattr(importlib.import_module(f"{__name__}.{API[name]}"), name)
+    for module in () if name.startswith("__") else OLD:
+        found = importlib.import_module(f"{__name__}.{module}")
+        if hasattr(found, name):  # pm2e-pin 0.1 had all of viewer here
+            warnings.warn(f"{__name__}.{name} is deprecated and will be removed in the next release: use "
+                          f"{__name__}.{module}.{name}", DeprecationWarning, stacklevel=2)
+            return getattr(found, name)
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

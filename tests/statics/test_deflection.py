@@ -13,6 +13,7 @@ import pm2e_pin
 from pm2e_pin.errors import PoseError
 from pm2e_pin.statics.cartesian import net_wrench
 from pm2e_pin.statics.deflection import WrenchError, applied_wrench, deflected_configurations, deflection, parse_wrench
+from pm2e_pin.viz import parts
 from pm2e_pin.viz import viewer as viz
 
 DEFLECTED_EE = f"{viz.ROOT}/deflected/ee/"
@@ -243,22 +244,22 @@ def test_legs_and_internal_loop_are_re_assembled_on_the_drawn_displaced_bodies(m
         ee = next((n for n, e in mech.end_effectors.items() if e.link == link), None)
         return DEFLECTED_EE + ee if ee else f"{viz.ROOT}/deflected/bodies/{link}"
 
-    internal = [c for c in mech.chains if not viz.is_leg(mech, c)]
+    internal = [c for c in mech.chains if not parts.is_leg(mech, c)]
     assert len(internal) >= 4
     for chain in mech.chains:  # each chain's tip and start sit where the drawn displaced bodies carry them
         ends = [(chain.end, cfg.data.oMf[chain.tip_frame].translation, last.data.oMf[chain.tip_frame].translation)]
         if chain in internal:
-            ends.append((chain.start, viz.joint_origin(mech, cfg, chain.base_joint),
-                         viz.joint_origin(mech, last, chain.base_joint)))
+            ends.append((chain.start, parts.joint_origin(mech, cfg, chain.base_joint),
+                         parts.joint_origin(mech, last, chain.base_joint)))
         for link, before, after in ends:
             own = cfg.data.oMf[mech.model.getFrameId(link)]
             T = v.scene.transform(drawn(link))
             np.testing.assert_allclose(T[:3, :3] @ own.actInv(before) + T[:3, 3], after, atol=1e-9)
     for chain in internal:  # the loop is drawn re-assembled, and animated
-        for k in viz.drawn_segments(mech, cfg, 1.0)[chain.name]:
+        for k in parts.drawn_segments(mech, cfg, 1.0)[chain.name]:
             path = f"{viz.ROOT}/deflected/chains/{chain.name}/link{k}"
             seg = v.scene.transform(path)
-            pts = viz.chain_points(last, chain)
+            pts = parts.chain_points(last, chain)
             np.testing.assert_allclose(seg[:3, 3] - seg[:3, 1] / 2, pts[k], atol=1e-12)
             assert path in v.scene.animated()
 

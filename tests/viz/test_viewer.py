@@ -8,6 +8,7 @@ from support import run
 
 import pm2e_pin
 from pm2e_pin.kinematics.jacobians import chain_screws
+from pm2e_pin.viz import drawing, parts
 from pm2e_pin.viz import viewer as viz
 
 R = viz.ROOT
@@ -26,7 +27,7 @@ def test_every_chain_joint_and_end_effector_is_drawn_with_its_role_colour(mech_I
         assert v.scene.has_object(f"{R}/mechanism/chains/{chain.name}/link0")
         for j in chain.joints:
             obj = v.scene.object(f"{R}/mechanism/joints/{j.name}")
-            assert obj.material.color == viz.ROLE_COLORS[j.role.role]
+            assert obj.material.color == parts.ROLE_COLORS[j.role.role]
     T = v.scene.transform(f"{R}/mechanism/ee/ee")
     np.testing.assert_allclose(T, v.configuration.ee["ee"].homogeneous)
     ref = v.scene.transform(f"{R}/mechanism/ee/ee/reference")[:3, 3]
@@ -39,7 +40,7 @@ def test_links_are_cylinders_between_joint_centres(gd_6ups):
     v = viz.view(gd_6ups, "GD")
     cfg = v.configuration
     chain = gd_6ups.chains[0]
-    pts = viz.chain_points(cfg, chain)
+    pts = parts.chain_points(cfg, chain)
     drawn = [p for p in v.scene.paths(f"{R}/mechanism/chains/{chain.name}/")]
     assert drawn
     for path in drawn:
@@ -107,7 +108,7 @@ def test_urdf_visuals_replace_the_cylinder_of_their_link(tmp_path):
 def test_serial_arm_meshes_from_example_robot_data(ur10):
     v = viz.view(ur10, "loaded", wrench="fz=-100")
     meshes = v.scene.paths(f"{R}/mechanism/visuals/")
-    assert len(meshes) == viz.visual_model(ur10).ngeoms >= 6
+    assert len(meshes) == drawing.visual_model(ur10).ngeoms >= 6
     assert all(v.scene.object(p).geometry.mesh_format == "dae" for p in meshes)
     assert v.deflected and not v.messages
 
@@ -173,22 +174,22 @@ def test_pm2e_scene_legs_internal_chains_and_joints_by_role(mech_IV):
     v = viz.view(mech_IV, "IV-a")
     assert v.result is not None and not v.messages
     cfg = v.configuration
-    internal = [c for c in mech_IV.chains if not viz.is_leg(mech_IV, c)]
+    internal = [c for c in mech_IV.chains if not parts.is_leg(mech_IV, c)]
     assert [c.name for c in internal] == ["loop12", "loop23", "loop31"]
     for chain in mech_IV.chains:
         for j in chain.joints:
-            assert v.scene.object(f"{R}/mechanism/joints/{j.name}").material.color == viz.ROLE_COLORS[j.role.role]
-        pts = viz.chain_points(cfg, chain)
+            assert v.scene.object(f"{R}/mechanism/joints/{j.name}").material.color == parts.ROLE_COLORS[j.role.role]
+        pts = parts.chain_points(cfg, chain)
         for path in v.scene.paths(f"{R}/mechanism/chains/{chain.name}/"):  # cylinders between joint centres
             k = int(path.rsplit("link", 1)[1])
             T = v.scene.transform(path)
             np.testing.assert_allclose(T[:3, 3] - T[:3, 1] / 2, pts[k], atol=1e-12)
             np.testing.assert_allclose(T[:3, 3] + T[:3, 1] / 2, pts[k + 1], atol=1e-12)
-            color = viz.INTERNAL if chain in internal else viz.LINK
+            color = parts.INTERNAL if chain in internal else parts.LINK
             assert v.scene.object(path).material.color == color
     assert v.scene.has_object(f"{R}/mechanism/chains/loop12/link0")
     assert v.scene.has_object(f"{R}/mechanism/chains/loop31/link1")
-    assert any("internal chains" in t for t, c in viz.legend_lines(v) if c == viz.INTERNAL)
+    assert any("internal chains" in t for t, c in viz.legend_lines(v) if c == parts.INTERNAL)
 
 
 def test_pm2e_terminal_link_is_outlined_through_its_attachments(mech_IV):
@@ -201,7 +202,7 @@ def test_pm2e_terminal_link_is_outlined_through_its_attachments(mech_IV):
     T = M.homogeneous @ v.scene.transform(edge)
     a, b = T[:3, 3] - T[:3, 1] / 2, T[:3, 3] + T[:3, 1] / 2
     tip = cfg.data.oMf[mech_IV.chain("loop12").tip_frame].translation
-    joint = viz.joint_origin(mech_IV, cfg, mech_IV.chain("loop23").base_joint)
+    joint = parts.joint_origin(mech_IV, cfg, mech_IV.chain("loop23").base_joint)
     np.testing.assert_allclose(cfg.data.oMf[mech_IV.chain("leg2").tip_frame].translation, tip, atol=1e-9)
     gap = min(np.linalg.norm(a - tip) + np.linalg.norm(b - joint), np.linalg.norm(a - joint) + np.linalg.norm(b - tip))
     assert gap < 1e-9 and np.linalg.norm(tip - joint) > 0.05

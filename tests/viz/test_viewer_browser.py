@@ -11,6 +11,7 @@ shown in the README (``docs/viewer-<model>.png``).
 from __future__ import annotations
 
 import io
+import itertools
 import json
 import os
 import shutil
@@ -26,6 +27,7 @@ import pm2e_pin
 from pm2e_pin.kinematics.assembly import home_configuration
 from pm2e_pin.labelled import LabelledVector
 from pm2e_pin.statics.deflection import applied_wrench, displaced_pose
+from pm2e_pin.viz import parts
 from pm2e_pin.viz import viewer as viz
 
 R = viz.ROOT
@@ -57,8 +59,8 @@ def expected_nodes(mech) -> set[str]:
     cfg = home_configuration(mech)
     paths = {f"{R}/mechanism/joints/{j.name}" for c in mech.chains for j in c.joints}
     paths |= {f"{R}/mechanism/chains/{c.name}" for c in mech.chains
-              if any(np.linalg.norm(b - a) > 0 for a, b in zip(viz.chain_points(cfg, c), viz.chain_points(cfg, c)[1:]))}
-    paths |= {f"{R}/mechanism/bodies/{b.name}" for b in viz.terminal_links(mech)}
+              if any(np.linalg.norm(b - a) > 0 for a, b in itertools.pairwise(parts.chain_points(cfg, c)))}
+    paths |= {f"{R}/mechanism/bodies/{b.name}" for b in parts.terminal_links(mech)}
     for name, ee in mech.end_effectors.items():
         paths |= {f"{R}/mechanism/ee/{name}", f"{R}/deflected/ee/{name}", f"{R}/load/{name}/force",
                   f"{R}/ellipsoids/{name}/translational", f"{R}/ellipsoids/{name}/rotational"}
