@@ -26,35 +26,29 @@ twist matrix) is handed to the single-pose API (``assemble(mech, pose)`` from th
 ``stiffness``), which either computes it or says why not; its message is the pose's ``reason``.
 The map records which route each pose took. The map is cut into chunks of poses that are solved
 independently (each from the home pose), so that the result does not depend on who computes the
-chunks (:mod:`.scaleout`: here, or on Dask).
+chunks (:mod:`.scaleout`: here, or on Das
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 
 import numpy as np
-import pinocchio as pin
 
 from ..errors import Pm2eError, PoseError, SingularityError
-from ..kinematics.assembly import Configuration, assemble, home_configuration, mechanism_size
-from ..kinematics.batched import NotStackable, StackedMechanism, State
+from ..kinematics.assembly import assemble, home_configuration, mechanism_size
+from ..kinematics.batched import NotStackable, StackedMechanism
 from ..model.mechanism import Mechanism
 from ..model.poses import Pose, named_pose
 from ..statics.batched import StackedAnalysis, check_stackable
 from ..statics.cartesian import stiffness
 from .grids import Grid
 from .metrics import evaluate, parse_metrics
-from .scaleout import Interrupted, progress_bar, run_chunks
+from .scaleout import progress_bar, run_chunks
+from .map_chunks import make_chunks
+from .map_routes import BATCHED, INTERRUPTED, NOT_COMPUTED, PER_POSE, compute_chunk, probe_axes
+
 
 ROUTES = ("auto", "batched", "per-pose")
-NOT_COMPUTED, BATCHED, PER_POSE = 0, 1, 2
-ROUTE_NAMES = {NOT_COMPUTED: "not computed", BATCHED: "batched", PER_POSE: "per-pose"}
-CHUNK = {"batched": 2048, "per-pose": 128}  # poses per chunk: a task, and the unit of a partial result
-SUB_BATCH = 2048  # poses solved together at most (memory)
-INTERRUPTED = "not computed (interrupted)"
-#: a continuation step of assembly (assembly._path_steps): 0.2 rad, or a tenth of the mechanism's size
-STEP_ROTATION, STEP_LENGTH = 0.2, 0.1
 
 
 @dataclass(frozen=True, eq=False)
@@ -153,7 +147,7 @@ def stiffness_map(mech: Mechanism, poses, loading: str = "thesis", structural: b
     probe = grid.base if grid is not None else listed[0]
     axes = _probe(mech, probe, options)
     size = mechanism_size(mech, home.q)
-    jobs = _chunks(mech, grid, targets, listed, N, chosen, options, home, size, chunk_size)
+    jobs = make_chunks(mech, grid, targets, listed, N, chosen, options, home, size, chunk_size)
     with progress_bar(progress, N, "pose", "map") as bar:
         outcome = run_chunks(compute_chunk, jobs, [len(j.index) for j in jobs], workers, scheduler, bar)
     return _assemble_map(mech, axes, jobs, outcome, N, specs, grid, options, chosen, why)
@@ -180,7 +174,7 @@ def _probe(mech: Mechanism, pose: Pose, options: dict) -> tuple:
         cfg = assemble(mech, pose)
         return tuple(stiffness(mech, cfg, **options).axes)
     except (PoseError, SingularityError):  # the base pose itself may be out of reach: the axes without it
-        return _probe_axes(mech)
+        return probe_axes(mech)
 
 
 def _pose_targets(mech, poses: list) -> dict | None:
@@ -190,342 +184,6 @@ def _pose_targets(mech, poses: list) -> dict | None:
         return None
     return {name: (np.array([p.ee[name].rotation for p in poses]), np.array([p.ee[name].translation for p in poses]))
             for name in mech.end_effectors}
-
-
-# ----------------------------------------------------------------------------- chunks
-
-
-@dataclass(frozen=True, eq=False)
-class MapJob:
-    """One chunk of a map: its poses (global indices, end-effector placements), the graph of their
-    neighbours (local indices), the coarse points and how the chunk is computed. Picklable."""
-
-    mech: Mechanism
-    options: dict
-    route: str
-    index: np.ndarray
-    targets: dict | None  # ee -> (R: n x 3 x 3, p: n x 3); None: the poses below
-    neighbours: list  # local index -> array of local neighbour indices
-    steps: np.ndarray  # continuation steps from the home pose (the root is the nearest)
-    coarse: np.ndarray | None = None  # bool (n): the coarse sub-grid
-    nearest_coarse: np.ndarray | None = None  # local index of each point's nearest coarse point
-    coarse_neighbours: list | None = None  # the coarse points' neighbours on the coarse sub-grid
-    poses: list | None = None  # the poses themselves, where they are given by joint values
-
-
-@dataclass(frozen=True, eq=False)
-class ChunkResult:
-    K: np.ndarray
-    wrench: np.ndarray
-    residual: np.ndarray
-    q: np.ndarray
-    reason: list
-    routes: np.ndarray
-
-
-def _chunks(mech, grid: Grid | None, targets: dict | None, listed: list | None, N: int, route: str, options: dict,
-            home: Configuration, size: float, chunk_size: int | None) -> list[MapJob]:
-    """The map cut into jobs: slabs of whole grid rows (along the first axis), or runs of poses."""
-    per = chunk_size or CHUNK[route]
-    steps = _home_steps(targets, home, size) if targets is not None else np.arange(N, dtype=float)
-    if grid is not None and len(grid.shape) > 1:
-        layer = int(np.prod(grid.shape[1:]))
-        rows = max(1, per // layer)
-        bounds = [(a * layer, min(grid.shape[0], a + rows) * layer) for a in range(0, grid.shape[0], rows)]
-    else:
-        bounds = [(a, min(N, a + per)) for a in range(0, N, per)]
-    neighbours = grid.neighbours() if grid is not None else None
-    jobs = []
-    for lo, hi in bounds:
-        index = np.arange(lo, hi)
-        local = {g: k for k, g in enumerate(index)}
-        part = {k: (v[0][lo:hi], v[1][lo:hi]) for k, v in targets.items()} if targets is not None else None
-        if neighbours is not None:
-            nb = [np.array([local[g] for g in neighbours[i] if lo <= g < hi], dtype=int) for i in index]
-        elif part is not None:
-            nb = _nearest_neighbours(part, size)
-        else:  # poses by joint values: each from the one before it
-            nb = [np.array([j for j in (k - 1, k + 1) if 0 <= j < hi - lo], dtype=int) for k in range(hi - lo)]
-        coarse = (None, None, None)
-        if grid is not None and route == "batched":
-            coarse = _coarse(grid, lo, hi, size)
-        jobs.append(MapJob(mech, options, route, index, part, nb, steps[lo:hi], *coarse,
-                           listed[lo:hi] if targets is None else None))
-    return jobs
-
-
-def _home_steps(targets: dict, home: Configuration, size: float) -> np.ndarray:
-    """Continuation steps from the home pose to each pose (assembly._path_steps' measure)."""
-    out = 0.0
-    for name, (R, p) in targets.items():
-        H = home.ee[name]
-        Rrel = np.einsum("ba,nbc->nac", H.rotation, R)
-        angle = np.arccos(np.clip((np.einsum("nii->n", Rrel) - 1) / 2, -1, 1))
-        out = np.maximum(out, np.maximum(angle / STEP_ROTATION,
-                                         np.linalg.norm(p - H.translation, axis=1) / (STEP_LENGTH * size)))
-    return out
-
-
-def _nearest_neighbours(targets: dict, size: float, k: int = 4) -> list:
-    """For poses given as a sequence: each pose's k nearest others (in continuation steps) and the
-    previous and next pose, both ways."""
-    keys = []
-    for R, p in targets.values():
-        keys.append(p / (STEP_LENGTH * size))
-        keys.append(R.reshape(len(R), 9) / STEP_ROTATION)
-    X = np.concatenate(keys, axis=1)
-    n = len(X)
-    out = [set() for _ in range(n)]
-    for i in range(n):
-        d = np.linalg.norm(X - X[i], axis=1)
-        d[i] = np.inf
-        for j in np.argsort(d)[:min(k, n - 1)]:
-            out[i].add(int(j))
-            out[int(j)].add(i)
-        if i + 1 < n:
-            out[i].add(i + 1)
-            out[i + 1].add(i)
-    return [np.array(sorted(s), dtype=int) for s in out]
-
-
-def _coarse(grid: Grid, lo: int, hi: int, size: float) -> tuple[np.ndarray, np.ndarray, list]:
-    """The coarse sub-grid of a slab [lo, hi) of a grid: along each axis every s-th point (and the
-    last), s such that coarse neighbours are at most one continuation step apart and every point is
-    within one step of its nearest coarse point (as ``assemble(start=...)`` would take it in one
-    Newton solve). Returns its mask,
-    each point's nearest coarse point and the coarse points' neighbours (local indices)."""
-    layer = int(np.prod(grid.shape[1:]))
-    shape = ((hi - lo) // layer,) + grid.shape[1:]
-    keep, nearest_axis = [], []
-    share = min(1.0, 2.0 / math.sqrt(len(shape)))  # a point is then within one step of its nearest coarse point
-    for n, axis in zip(shape, grid.axes):
-        limit = share * (STEP_ROTATION if grid.chart.unit(axis.name) == "rad" else STEP_LENGTH * size)
-        if axis.name in ("dx", "dy", "dz"):
-            limit *= 2  # an opening moves each end-effector by half of it
-        s = max(1, int(math.floor(limit / axis.step + 1e-9)))
-        points = sorted(set(range(0, n, s)) | {n - 1})
-        keep.append(points)
-        nearest_axis.append(np.array([min(points, key=lambda c: (abs(c - i), c)) for i in range(n)]))
-    mask = np.zeros(shape, dtype=bool)
-    mask[np.ix_(*keep)] = True
-    idx = np.indices(shape).reshape(len(shape), -1)
-    nearest = np.ravel_multi_index(tuple(nearest_axis[a][idx[a]] for a in range(len(shape))), shape)
-    graph = [set() for _ in range(hi - lo)]
-    for point in np.argwhere(mask):
-        here = int(np.ravel_multi_index(tuple(point), shape))
-        for a, points in enumerate(keep):
-            at = points.index(point[a])
-            if at + 1 < len(points):
-                other = point.copy()
-                other[a] = points[at + 1]
-                there = int(np.ravel_multi_index(tuple(other), shape))
-                graph[here].add(there)
-                graph[there].add(here)
-    return mask.ravel(), nearest, [np.array(sorted(g), dtype=int) for g in graph]
-
-
-# ----------------------------------------------------------------------------- computing a chunk
-
-
-def compute_chunk(job: MapJob, progress=None) -> ChunkResult:
-    """K, wrench, residual, q, reason and route of every pose of a chunk (the module docstring's routes).
-    ``progress(n)`` is told as poses are done. A KeyboardInterrupt in the per-pose route raises
-    :class:`~.scaleout.Interrupted` with the poses done so far."""
-    return _Chunk(job).run(progress)
-
-
-class _Chunk:
-    """The state of one chunk while it is computed."""
-
-    def __init__(self, job: MapJob):
-        self.job, self.mech = job, job.mech
-        n = self.n = len(job.index)
-        self.K = self.W = None
-        self.residual = np.full(n, np.nan)
-        self.q = np.full((n, job.mech.model.nq), np.nan)
-        self.reason = [""] * n
-        self.routes = np.zeros(n, dtype=np.int8)
-        self.done = np.zeros(n, dtype=bool)  # K computed, or a reason given
-        self.kin = None
-
-    def result(self) -> ChunkResult:
-        if self.K is None:  # nothing assembled: NaN of K's shape
-            m = len(_probe_axes(self.mech))
-            self.K, self.W = np.full((self.n, m, m), np.nan), np.full((self.n, m), np.nan)
-        return ChunkResult(self.K, self.W, self.residual, self.q, self.reason, self.routes)
-
-    def pose(self, k: int) -> Pose:
-        if self.job.poses is not None:
-            return self.job.poses[k]
-        return Pose({name: pin.SE3(R[k], p[k]) for name, (R, p) in self.job.targets.items()})
-
-    def _store(self, k: int, K: np.ndarray, W: np.ndarray, residual: float, q: np.ndarray, route: int) -> None:
-        if self.K is None:
-            self.K = np.full((self.n,) + K.shape, np.nan)
-            self.W = np.full((self.n,) + W.shape, np.nan)
-        self.K[k], self.W[k], self.residual[k], self.q[k] = K, W, residual, q
-        self.routes[k] = route
-        self.done[k] = True
-
-    def single(self, k: int, start: Configuration | None = None) -> Configuration | None:
-        """Pose k through the single-pose API (from ``start`` if given, and from the home pose if that
-        fails): its K, or the reason it has none. Returns its configuration (no Pinocchio data) or None."""
-        pose = self.pose(k)
-        if pose.joints:  # a pose with its own joint values or seeds starts from those (as assemble does)
-            start = None
-        try:
-            try:
-                cfg = assemble(self.mech, pose, start=start)
-            except (PoseError, SingularityError):
-                if start is None:
-                    raise
-                cfg = assemble(self.mech, pose)
-            res = stiffness(self.mech, cfg, **self.job.options)
-        except Pm2eError as exc:
-            self.reason[k] = exc.problem if exc.element in (None, "the given pose") else f"{exc.element}: {exc.problem}"
-            self.routes[k] = PER_POSE
-            self.done[k] = True
-            return None
-        self._store(k, res.K.values, res.wrench.values, cfg.residual, cfg.q, PER_POSE)
-        light = Configuration(cfg.q, cfg.ee, cfg.reference_local, cfg.residual, cfg.residual_rotation)
-        if self.kin is not None:  # the batched route: a seed for its neighbours
-            s = self.kin.state_of(light)
-            self.state.qj[k], self.state.Rb[k], self.state.pb[k] = s.qj[0], s.Rb[0], s.pb[0]
-            self.seed[k] = True
-        return light
-
-    def run(self, progress) -> ChunkResult:
-        if self.job.route == "batched":
-            self._batched()
-            if progress is not None:
-                progress(self.n)
-        else:
-            self._per_pose(progress)
-        return self.result()
-
-    def _roots(self):
-        """Local indices in the order in which they are tried as the chunk's first pose: nearest the
-        home pose (in continuation steps) first."""
-        return np.argsort(self.job.steps, kind="stable")
-
-    # -------------------------------------------------------------- per pose
-
-    def _per_pose(self, progress) -> None:
-        """Breadth first from the pose nearest the home pose, each pose from a solved neighbour's
-        configuration; an interruption keeps what is done."""
-        tick = progress or (lambda n: None)
-        configs = {}
-        try:
-            for root in self._roots():
-                if self.done[root]:
-                    continue
-                cfg = self.single(root)
-                tick(1)
-                if cfg is None:
-                    continue
-                configs[root] = cfg
-                queue = [root]
-                while queue:
-                    nxt = []
-                    for i in queue:
-                        for j in self.job.neighbours[i]:
-                            if not self.done[j]:
-                                c = self.single(j, configs[i])
-                                tick(1)
-                                if c is not None:
-                                    configs[j] = c
-                                    nxt.append(j)
-                    queue = nxt
-        except KeyboardInterrupt:
-            for k in np.flatnonzero(~self.done):
-                self.reason[k] = INTERRUPTED
-            self.routes[~self.done] = NOT_COMPUTED
-            raise Interrupted(self.result()) from None
-
-    # -------------------------------------------------------------- batched
-
-    def _batched(self) -> None:
-        job, mech, n = self.job, self.mech, self.n
-        o = job.options
-        self.kin = kin = StackedMechanism(mech)
-        analysis = StackedAnalysis(kin, o["loading"], o["moment_arm"], o["structural"], o["torsion"], o["frame"])
-        self.state = State(np.zeros((n, len(kin.coordinates))), np.zeros((n, len(kin.bodies), 3, 3)),
-                           np.zeros((n, len(kin.bodies), 3)))
-        self.seed = np.zeros(n, dtype=bool)  # a solved configuration, usable as a seed
-        self.solved = np.zeros(n, dtype=bool)  # assembled by the stacked kinematics, K still to compute
-        self.res = np.zeros(n)
-        root = next((k for k in self._roots() if self.single(k) is not None), None)
-        if root is not None:
-            if job.coarse is not None:
-                graph = [g.copy() for g in job.coarse_neighbours]
-                near = int(job.nearest_coarse[root])
-                if near != root:  # the root joins the coarse sub-grid at its nearest coarse point
-                    graph[root], graph[near] = np.append(graph[root], near), np.append(graph[near], root)
-                self._waves(graph, job.coarse & ~self.done)
-                fill = np.flatnonzero(~self.done & ~self.solved & ~job.coarse)
-                seeds = job.nearest_coarse[fill]
-                usable = self.seed[seeds]
-                self._solve(fill[usable], seeds[usable])
-            self._waves(job.neighbours, ~self.done & ~self.solved)
-        for k in np.flatnonzero(~self.done & ~self.solved):  # never next to a solved pose
-            self.single(k)
-        self._analyse(analysis)
-
-    def _waves(self, graph: list, candidates: np.ndarray) -> None:
-        """Breadth-first waves: every candidate next to a seed, seeded from it, solved together; a
-        pose that fails goes to the single-pose API."""
-        candidates = candidates.copy()
-        while True:
-            frontier, seeds = [], []
-            for k in np.flatnonzero(candidates):
-                nb = graph[k]
-                good = nb[self.seed[nb]] if len(nb) else nb
-                if len(good):
-                    frontier.append(k)
-                    seeds.append(int(good[0]))
-            if not frontier:
-                return
-            frontier, seeds = np.array(frontier), np.array(seeds)
-            ok = self._solve(frontier, seeds)
-            candidates[frontier] = False
-            for k in frontier[~ok]:
-                self.single(k)
-
-    def _solve(self, idx: np.ndarray, seeds: np.ndarray) -> np.ndarray:
-        """Assemble poses ``idx`` together, each from the state of its seed; they become seeds."""
-        ok = np.zeros(len(idx), dtype=bool)
-        for a in range(0, len(idx), SUB_BATCH):
-            i, s = idx[a:a + SUB_BATCH], seeds[a:a + SUB_BATCH]
-            if not len(i):
-                continue
-            sol = self.kin.solve(self.state.take(s), {k: (R[i], p[i]) for k, (R, p) in self.job.targets.items()})
-            g = i[sol.ok]
-            self.state.qj[g], self.state.Rb[g], self.state.pb[g] = (sol.state.qj[sol.ok], sol.state.Rb[sol.ok],
-                                                                  sol.state.pb[sol.ok])
-            self.solved[g] = self.seed[g] = True
-            self.res[g] = sol.residual[sol.ok]
-            ok[a:a + SUB_BATCH] = sol.ok
-        return ok
-
-    def _analyse(self, analysis: StackedAnalysis) -> None:
-        """K and the wrench of the poses the stacked kinematics assembled (the stacked Eq. 2.43 / 6.2);
-        a pose it cannot analyse (singular, not finite) goes to the single-pose API."""
-        idx = np.flatnonzero(self.solved & ~self.done)
-        for a in range(0, len(idx), SUB_BATCH):
-            i = idx[a:a + SUB_BATCH]
-            st = self.state.take(i)
-            out = analysis(self.kin.placements(st), st, {k: (R[i], p[i]) for k, (R, p) in self.job.targets.items()})
-            q = self.kin.q(st)
-            for good in np.flatnonzero(out.ok):
-                self._store(i[good], out.K[good], out.wrench[good], self.res[i[good]], q[good], BATCHED)
-            for k in i[~out.ok]:
-                self.single(k)
-
-
-def _probe_axes(mech) -> tuple:
-    from ..statics.subspace import declared_axes
-    return declared_axes(mech)
-
 
 # ----------------------------------------------------------------------------- the map
 

@@ -18,7 +18,8 @@ import numpy as np
 from ..errors import Pm2eError
 from ..model.overrides import Design, ParameterError
 from .grids import check_size, make_grid, parse_range
-from .maps import INTERRUPTED, stiffness_map
+from .maps import stiffness_map
+from .map_routes import INTERRUPTED
 from .metrics import MetricError, parse_metrics, split_metrics
 from .scaleout import Interrupted, progress_bar, run_chunks
 

@@ -39,9 +39,6 @@ class Message:
     text: str
 
 
-# ----------------------------------------------------------------------------- drawing
-
-
 def draw_mechanism(scene: Scene, root: str, mech: Mechanism, cfg: Configuration, size: float,
                    visuals: bool = True, messages: list | None = None) -> None:
     """The undeformed mechanism: URDF visuals where present, the stick figure elsewhere.

@@ -32,8 +32,6 @@ FORCE, MOMENT = 0x111111, 0x8C564B
 SCREW_COLORS = {"permission": 0x17BECF, "restriction": 0x7F7FBF, "actuation": 0xBCBD22, "constraint": 0xE377C2}
 ELLIPSOID_COLORS = {"translational": 0x1F77B4, "rotational": 0x9467BD}
 
-# ----------------------------------------------------------------------------- geometry of a configuration
-
 
 @dataclass(frozen=True)
 class Part:

@@ -11,7 +11,8 @@ import pm2e_pin
 from pm2e_pin.kinematics.assembly import home_configuration, mechanism_size
 from pm2e_pin.studies.grids import make_grid, pose_bytes
 from pm2e_pin.statics.loads import Loads
-from pm2e_pin.studies.maps import BATCHED, INTERRUPTED, PER_POSE, stiffness_map
+from pm2e_pin.studies.maps import stiffness_map
+from pm2e_pin.studies.map_routes import BATCHED, INTERRUPTED, PER_POSE
 
 GRIDS = {  # model: (grid, fixed, route it takes)
     "mechanism_I.urdf": ("x=0.12:0.24:13,y=0.10:0.20:11", "rz=0.1", "batched"),
