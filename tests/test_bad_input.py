@@ -595,7 +595,7 @@ def test_an_unreachable_pose_is_refused_before_any_solve(mech_I, monkeypatch):
     from pm2e_pin.kinematics import assembly
     from pm2e_pin.model.poses import Pose, parse_pose_text
     assembly.home_configuration(mech_I)  # assembled before the solver is taken away
-    monkeypatch.setattr(assembly, "_newton", lambda *a, **k: pytest.fail("the solver ran"))
+    monkeypatch.setattr(assembly, "gauss_newton", lambda *a, **k: pytest.fail("the solver ran"))
     with pytest.raises(pm2e_pin.PoseError, match="unreachable: loop 'leg1' cannot close"):
         pm2e_pin.assemble(mech_I, Pose({"ee": parse_pose_text("x=1e6", True)}))
 

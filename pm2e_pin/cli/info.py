@@ -4,7 +4,8 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import Pm2eError, printable
-from ..kinematics.assembly import CLOSURE_ROWS, home_configuration
+from ..kinematics.assembly import home_configuration
+from ..kinematics.loop_closure import CLOSURE_ROWS
 from ..kinematics.jacobians import chain_screws
 from ..labelled import ee_axes
 from ..model.elements import flexure_stiffness

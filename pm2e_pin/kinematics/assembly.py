@@ -10,7 +10,6 @@ The assembly branch is deterministic: the home configuration is solved once from
 seeds of the model file, and every other pose is reached from it by continuation along the
 straight path in pose space (a pose that carries its own joint seeds starts from those).
 """
-from __future__ import annotations
 
 import math
 import weakref
@@ -20,14 +19,26 @@ import numpy as np
 import pinocchio as pin
 
 from ..errors import ModelError, PoseError
-from ..model.extension import CLOSURE_TEXT
 from ..model.mechanism import Mechanism, wrap_angle
 from ..model.poses import Pose, named_pose
-from ..model.topology import carrying_joints
+from .loop_closure import (
+    POSITION_TOL,
+    ROTATION_TOL,
+    checked_error,
+    closure_errors,
+    coupling_equations,
+    frames_text,
+    gauss_newton,
+    loop_closures,
+    named_closures,
+    place_body,
+    residual_text,
+    set_end_effectors,
+    solved_joints,
+    unknown_velocities,
+)
 
-POSITION_TOL = 1e-9  # m: a loop that does not close better than this is not closed
-ROTATION_TOL = 1e-9  # rad
-NEWTON_TOL = 1e-13
+
 MAX_STEPS = 1000  # continuation steps along the path in pose space, at most
 
 
@@ -65,173 +76,6 @@ def with_kinematics(mech: Mechanism, cfg: Configuration, data: pin.Data | None =
     pin.computeJointJacobians(mech.model, data, cfg.q)
     pin.updateFramePlacements(mech.model, data)
     return replace(cfg, data=data)
-
-
-# ----------------------------------------------------------------------------- residuals
-
-
-@dataclass(frozen=True)
-class _Closure:
-    """One closure equation: frame ``tip`` meets frame ``to`` (or a world target)."""
-
-    name: str
-    tip: int
-    to: int | None  # None: the target is an EE placement (serial arm)
-    ee: str | None
-    rows: tuple  # which of [x y z rx ry rz] are enforced
-    kind: str = "weld"
-    checked: tuple = (0, 1, 2, 3, 4, 5)  # which must close at the end (planar: also out of plane)
-    dofs: int = 6  # the chain's connectivity
-
-
-def _closures(mech: Mechanism, targets: bool = True) -> list[_Closure]:
-    """The closure equations: a mechanism of legs, each chain's tip on the frame it closes on (a
-    serial arm's on its end-effector target); any other, every loop's two frames and, with
-    ``targets``, each end-effector that is a link of the tree (not a body) on its target."""
-    out = []
-    ee_by_link = {e.link: e.name for e in mech.end_effectors.values()}
-    if mech.has_legs:
-        for c in mech.chains:
-            kind = c.loop.kind if c.loop is not None else "weld"
-            rows, checked = CLOSURE_ROWS[kind]
-            out.append(_Closure(c.name, c.tip_frame, c.end_frame,
-                                None if c.end_frame is not None else ee_by_link[c.end], rows, kind, checked,
-                                c.connectivity))
-        return out
-    out += named_closures(mech)
-    if targets:
-        kind = "planar" if mech.planar else "weld"
-        for name, e in mech.end_effectors.items():
-            if e.link not in mech.bodies:
-                rows, checked = CLOSURE_ROWS[kind]
-                if name in mech.directions:  # held in its declared directions only
-                    rows = checked = tuple(ROW_NAMES.index(a) for a in mech.directions[name])
-                out.append(_Closure(name, mech.model.getFrameId(e.link, pin.BODY), None, name, rows, kind, checked,
-                                    len(rows)))
-    return out
-
-
-def named_closures(mech: Mechanism) -> list[_Closure]:
-    """Every loop as the file names it: its two frames, as Pinocchio places them."""
-    out = []
-    for cl in mech.closures:
-        rows, checked = CLOSURE_ROWS[cl.kind]
-        out.append(_Closure(cl.name, cl.frame_a, cl.frame_b, None, rows, cl.kind, checked, len(rows)))
-    return out
-
-
-def solved_joints(mech: Mechanism) -> list:
-    """The revolute and prismatic joints assembly solves for: a mechanism of legs, its chains'
-    joints; any other, every joint that moves a closure's frame or an end-effector (the others
-    carry nothing and keep their values), but the locked ones."""
-    if mech.has_legs:
-        return [j for c in mech.chains for j in c.joints]
-    frames = [f for cl in mech.closures for f in (cl.frame_a, cl.frame_b)]
-    frames += [mech.model.getFrameId(e.link, pin.BODY) for e in mech.end_effectors.values()]
-    carrying = carrying_joints(mech.model, frames)
-    return [j for j in mech.joints if j.joint_id in carrying and j.role is not None and j.role.role != "locked"]
-
-
-#: closure type -> (rows of [x y z rx ry rz] solved, rows that must close: a planar model's loops close out of
-#: its plane as well, which the chains' geometry must ensure)
-CLOSURE_ROWS = {"weld": (tuple(range(6)), tuple(range(6))), "planar": ((0, 1, 5), tuple(range(6))),
-                "ball": ((0, 1, 2), (0, 1, 2)), "point": ((0, 1), (0, 1, 2))}
-ROW_NAMES = ("x", "y", "z", "rx", "ry", "rz")
-
-
-def _unknown_v(mech: Mechanism) -> np.ndarray:
-    """Velocity indices solved by assembly: chain joints and non-EE floating bodies."""
-    idx = [j.idx_v for j in solved_joints(mech)]
-    for b in mech.bodies.values():
-        if not b.is_base and b.end_effector is None:
-            s = mech.model.idx_vs[b.joint_id]
-            idx += list(range(s, s + 6))
-    return np.array(sorted(idx), dtype=int)
-
-
-def _errors(mech, data, closures, targets) -> list[np.ndarray]:
-    """Per closure: 6-vector [position error (world); rotation error log3(R1 R2^T)]."""
-    out = []
-    for cl in closures:
-        M1 = data.oMf[cl.tip]
-        M2 = data.oMf[cl.to] if cl.to is not None else targets[cl.ee]
-        e = np.concatenate((M1.translation - M2.translation, pin.log3(M1.rotation @ M2.rotation.T)))
-        out.append(e)
-    return out
-
-
-def _residual_and_jacobian(mech, data, q, closures, targets, unknown):
-    model = mech.model
-    pin.computeJointJacobians(model, data, q)
-    pin.updateFramePlacements(model, data)
-    errs = _errors(mech, data, closures, targets)
-    rows_r, rows_J = [], []
-    for cl, e in zip(closures, errs):
-        M2 = data.oMf[cl.to] if cl.to is not None else targets[cl.ee]
-        R = data.oMf[cl.tip].rotation @ M2.rotation.T
-        J = pin.getFrameJacobian(model, data, cl.tip, pin.LOCAL_WORLD_ALIGNED).copy()
-        if cl.to is not None:
-            J2 = pin.getFrameJacobian(model, data, cl.to, pin.LOCAL_WORLD_ALIGNED)
-            J[:3] -= J2[:3]
-            J[3:] -= R @ J2[3:]
-        J[3:] = pin.Jlog3(R) @ R.T @ J[3:]  # d log3(R1 R2^T) = Jlog3(R) R^T (w1 - R w2)
-        rows_r.append(e[list(cl.rows)])
-        rows_J.append(J[list(cl.rows)][:, unknown])
-    if mech.couplings:
-        g, G = coupling_equations(mech, q)
-        rows_r.append(g)
-        rows_J.append(G[:, unknown])
-    if not rows_r:
-        return np.zeros(0), np.zeros((0, len(unknown))), errs
-    return np.concatenate(rows_r), np.vstack(rows_J), errs
-
-
-def coupling_equations(mech: Mechanism, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The joint couplings' equations g = q_joint - poly(q_to - to_ref) - joint_ref (MuJoCo's joint
-    equality) and their Jacobian over the velocities (couplings x nv)."""
-    model = mech.model
-    g, G = np.zeros(len(mech.couplings)), np.zeros((len(mech.couplings), model.nv))
-    for i, c in enumerate(mech.couplings):
-        a = mech.joint(c.joint)
-        q_to = float(q[mech.joint(c.to).idx_q]) if c.to is not None else 0.0
-        g[i] = q[a.idx_q] - c.value(q_to)
-        G[i, a.idx_v] = 1.0
-        if c.to is not None:
-            G[i, mech.joint(c.to).idx_v] -= c.value(q_to, 1)
-    return g, G
-
-
-def _set_ee(mech: Mechanism, q: np.ndarray, targets: dict) -> None:
-    for name, M in targets.items():
-        body = mech.body_of_ee(mech.end_effectors[name])
-        if body is not None:
-            _place(mech, q, body.name, M)
-
-
-def _newton(mech, q, targets, closures, unknown, max_iter=40):
-    """Damped Gauss-Newton on the closure equations; returns (q, |residual|_inf)."""
-    model, data = mech.model, pin.Data(mech.model)
-    q = q.copy()
-    _set_ee(mech, q, targets)
-    r, A, _ = _residual_and_jacobian(mech, data, q, closures, targets, unknown)
-    norm = np.linalg.norm(r)
-    for _ in range(max_iter):
-        if np.abs(r).max(initial=0.0) < NEWTON_TOL:
-            break
-        dx = np.zeros(model.nv)
-        dx[unknown] = -np.linalg.lstsq(A, r, rcond=None)[0]  # numpy: scipy.linalg costs 0.15 s of start-up
-        step, improved = 1.0, False
-        for _ in range(12):
-            q_try = pin.integrate(model, q, step * dx)
-            r_try, A_try, _ = _residual_and_jacobian(mech, data, q_try, closures, targets, unknown)
-            if np.linalg.norm(r_try) < norm:
-                q, r, A, norm, improved = q_try, r_try, A_try, np.linalg.norm(r_try), True
-                break
-            step *= 0.5
-        if not improved:
-            break
-    return q, float(np.abs(r).max(initial=0.0))
-
 
 def _ee_placements_from_q(mech, q) -> dict:
     data = pin.Data(mech.model)
@@ -279,7 +123,7 @@ def reach_problem(mech: Mechanism, q: np.ndarray, targets: dict) -> str | None:
     end-effector) would lie farther from its first joint than :func:`chain_reach` allows.
     A cheap test before the solve, so that a unit slip (mm for m) is refused at once."""
     q = q.copy()
-    _set_ee(mech, q, targets)
+    set_end_effectors(mech, q, targets)
     data = pin.Data(mech.model)
     pin.framesForwardKinematics(mech.model, data, q)
     ee_links = {e.link: name for name, e in mech.end_effectors.items()}
@@ -395,13 +239,13 @@ def _forward(mech: Mechanism, pose: Pose, q: np.ndarray, steps: int, reference: 
             start = model.idx_vs[b.joint_id]
             unknown += list(range(start, start + 6))
     unknown = np.array(sorted(unknown), dtype=int)
-    closures = _closures(mech, targets=False)
+    closures = loop_closures(mech, targets=False)
     q0, res = q.copy(), 0.0
     for k in range(1, steps + 1):
         q_try = q.copy()
         for i, v in held.items():
             q_try[i] = q0[i] + (v - q0[i]) * k / steps
-        q, res = _newton(mech, q_try, {}, closures, unknown)
+        q, res = gauss_newton(mech, q_try, {}, closures, unknown)
         if res > POSITION_TOL:
             break
     targets = {n: M for n, M in _ee_placements_from_q(mech, q).items()}
@@ -426,7 +270,7 @@ def _seed_bodies(mech: Mechanism, q: np.ndarray, targets: dict, from_base: bool 
     seeds: follow the chains outwards from the base and the end-effectors, by forward
     kinematics, so that the first Newton step starts near a closed configuration."""
     model = mech.model
-    _set_ee(mech, q, targets)
+    set_end_effectors(mech, q, targets)
     known = {b.name for b in mech.bodies.values() if b.is_base or (b.end_effector is not None and not from_base)}
     data = pin.Data(model)
     progress = True
@@ -441,12 +285,12 @@ def _seed_bodies(mech: Mechanism, q: np.ndarray, targets: dict, from_base: bool 
             pin.framesForwardKinematics(model, data, q)
             in_body = model.frames[c.end_frame].placement  # the weld frame in its body's frame
             if c.start in known:  # body at the chain's end: M_end = M_tip * in_body^-1
-                _place(mech, q, c.end, data.oMf[c.tip_frame] * in_body.inverse())
+                place_body(mech, q, c.end, data.oMf[c.tip_frame] * in_body.inverse())
                 known.add(c.end)
             else:  # body at the chain's start: move it so that the tip meets the known weld frame
                 start = mech.bodies[c.start]
                 rel = data.oMi[start.joint_id].inverse() * data.oMf[c.tip_frame]
-                _place(mech, q, c.start, data.oMf[c.end_frame] * rel.inverse())
+                place_body(mech, q, c.start, data.oMf[c.end_frame] * rel.inverse())
                 known.add(c.start)
             progress = True
 
@@ -472,14 +316,9 @@ def _seed_bodies_by_welds(mech: Mechanism, q: np.ndarray, known: set) -> None:
                 if body is None or body in known or not placed(here):
                     continue
                 pin.framesForwardKinematics(model, data, q)
-                _place(mech, q, body, data.oMf[here] * model.frames[there].placement.inverse())
+                place_body(mech, q, body, data.oMf[here] * model.frames[there].placement.inverse())
                 known.add(body)
                 progress = True
-
-
-def _place(mech: Mechanism, q: np.ndarray, body: str, M: pin.SE3) -> None:
-    s = mech.model.idx_qs[mech.bodies[body].joint_id]
-    q[s:s + 7] = pin.SE3ToXYZQUAT(M)
 
 
 def assemble(mech: Mechanism, pose: Pose | str, start: Configuration | None = None,
@@ -527,12 +366,12 @@ def _complete_targets(mech, pose: Pose, q) -> dict:
 
 
 def _solve(mech, pose: Pose, q0, steps, reference=None, start_ee=None) -> Configuration:
-    closures = _closures(mech)
-    unknown = _unknown_v(mech)
+    closures = loop_closures(mech)
+    unknown = unknown_velocities(mech)
     targets = _complete_targets(mech, pose, q0)
     q = q0.copy()
     if start_ee is None:
-        q, res = _newton(mech, q, targets, closures, unknown)
+        q, res = gauss_newton(mech, q, targets, closures, unknown)
     else:
         q, res = _continuation(mech, q, start_ee, targets, closures, unknown, steps)
     return _finish(mech, pose, q, targets, closures, res, reference)
@@ -543,7 +382,7 @@ def _continuation(mech, q, start_ee, targets, closures, unknown, steps):
     ds = 1.0 / steps
     while s < 1.0 - 1e-12:
         s_next = min(1.0, s + ds)
-        q_next, res = _newton(mech, q, _interpolate(start_ee, targets, s_next), closures, unknown)
+        q_next, res = gauss_newton(mech, q, _interpolate(start_ee, targets, s_next), closures, unknown)
         if res < POSITION_TOL:
             q, s = q_next, s_next
             ds = min(ds * 2, 1.0 / steps)
@@ -557,18 +396,18 @@ def _continuation(mech, q, start_ee, targets, closures, unknown, steps):
 def _finish(mech, pose, q, targets, closures, res, reference) -> Configuration:
     model = mech.model
     data = pin.Data(model)
-    _set_ee(mech, q, targets)
+    set_end_effectors(mech, q, targets)
     pin.forwardKinematics(model, data, q)
     pin.updateFramePlacements(model, data)
-    errs = [_checked(cl, e) for cl, e in zip(closures, _errors(mech, data, closures, targets))]
+    errs = [checked_error(cl, e) for cl, e in zip(closures, closure_errors(mech, data, closures, targets))]
     pos = max((np.linalg.norm(e[:3]) for e in errs), default=0.0)
     rot = max((np.linalg.norm(e[3:]) for e in errs), default=0.0)
     enforced = max((np.abs(e[list(cl.rows)]).max() for cl, e in zip(closures, errs)), default=0.0)
     if enforced > POSITION_TOL or not np.isfinite(enforced):
         worst = max(zip(closures, errs), key=lambda ce: np.abs(ce[1][list(ce[0].rows)]).max())
         raise PoseError(mech.files, pose.label, f"unreachable: loop '{worst[0].name}' cannot close: its frames"
-                        f"{_frames_text(mech, worst[0])} stay {np.linalg.norm(worst[1][:3]):.3g} m apart "
-                        f"({_residual_text(*worst)})")
+                        f"{frames_text(mech, worst[0])} stay {np.linalg.norm(worst[1][:3]):.3g} m apart "
+                        f"({residual_text(*worst)})")
     if mech.couplings:
         g = np.abs(coupling_equations(mech, q)[0])
         if not g.max() <= POSITION_TOL:
@@ -605,47 +444,14 @@ def _check_named_frames(mech: Mechanism, data: pin.Data, pose: Pose) -> None:
     """Each loop's two frames, as Pinocchio places them at the assembled configuration (``data``), meet
     as the loop says: a check of the chains against the file, never a different mechanism."""
     named = named_closures(mech)
-    for cl, e in zip(named, _errors(mech, data, named, {})):
-        e = _checked(cl, e)
+    for cl, e in zip(named, closure_errors(mech, data, named, {})):
+        e = checked_error(cl, e)
         if np.abs(e[:3]).max() > 1e3 * POSITION_TOL or np.abs(e[3:]).max() > 1e3 * ROTATION_TOL:
             a, b = (mech.model.frames[f].name for f in (cl.tip, cl.to))
             raise ModelError(mech.files, f"loop '{cl.name}'", f"frames '{a}' and '{b}' are "
                              f"{np.linalg.norm(e[:3]):.3g} m and {np.linalg.norm(e[3:]):.3g} rad apart where the "
                              f"assembly closed the chain ({pose.label}): the chain does not end on the frames the "
                              "file names")
-
-
-def _frames_text(mech: Mechanism, cl: _Closure) -> str:
-    """`` 'A' and 'B' (<where>)``: the frames the model names for a closure's loop."""
-    loop = next((lp for lp in mech.loops if lp.name == cl.name), None)
-    if loop is None:
-        return ""
-    return f" '{loop.link}' and '{loop.to}'" + (f" ({loop.where})" if loop.where else "")
-
-
-def _checked(cl: _Closure, e: np.ndarray) -> np.ndarray:
-    """The closure error with the coordinates the closure leaves free (a ball's rotation) zeroed."""
-    out = np.zeros(6)
-    out[list(cl.checked)] = e[list(cl.checked)]
-    return out
-
-
-def _residual_text(cl: _Closure, e: np.ndarray) -> str:
-    """Which coordinates of a closure stay open, e.g. ``rz 0.31 rad open; a planar loop closes x, y and rz``:
-    names the coordinate a chain cannot reach (a two-joint leg on a planar loop cannot set rz)."""
-    open_rows = [k for k in cl.rows if abs(e[k]) > POSITION_TOL]
-    parts = [f"{ROW_NAMES[k]} {e[k]:.3g} {'m' if k < 3 else 'rad'}" for k in open_rows] or \
-        [f"residual {np.linalg.norm(e[:3]):.3g} m, {np.linalg.norm(e[3:]):.3g} rad"]
-    hint = f"; a {cl.kind} closure makes {CLOSURE_TEXT[cl.kind]} coincide"
-    pin_closure = "point" if cl.kind == "planar" else "ball"
-    if cl.kind in ("planar", "weld") and open_rows and all(k >= 3 for k in open_rows):
-        hint += (" and only its rotation stays open: if the chain meets the end-effector at a pin, close it with "
-                 f"type=\"{pin_closure}\"")
-    elif cl.kind in ("planar", "weld") and cl.dofs < len(cl.rows):
-        hint += (f", but the chain has {cl.dofs} joints for those {len(cl.rows)} coordinates, so it reaches only some "
-                 f"placements; if it meets the end-effector at a pin, close it with type=\"{pin_closure}\"")
-    return "open: " + ", ".join(parts) + hint
-
 
 def _wrap_and_check_limits(mech, q, pose) -> np.ndarray:
     q = q.copy()

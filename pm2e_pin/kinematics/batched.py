@@ -12,7 +12,7 @@ N poses and each operation is one numpy call for all of them.
 - Joint twists at the world origin, thesis order ``[w; p x w]`` (revolute) or ``[0; axis]``
   (prismatic), as :func:`pm2e_pin.kinematics.jacobians.spatial_twists` takes them from Pinocchio.
 - Damped Gauss-Newton on the closures with a line search per pose (halving the step until the
-  residual norm decreases, as :func:`pm2e_pin.kinematics.assembly._newton` does), the normal
+  residual norm decreases, as :func:`pm2e_pin.kinematics.loop_closure.gauss_newton` does), the normal
   equations solved by ``np.linalg.solve`` on the N x U x U stack.
 
 A pose is returned as failed where the solve does not converge to ``NEWTON_TOL``, where a loop does
@@ -28,7 +28,8 @@ import numpy as np
 import pinocchio as pin
 
 from ..model.mechanism import Mechanism
-from .assembly import CLOSURE_ROWS, NEWTON_TOL, POSITION_TOL, ROTATION_TOL, Configuration
+from .assembly import Configuration
+from .loop_closure import CLOSURE_ROWS, NEWTON_TOL, POSITION_TOL, ROTATION_TOL
 from .stacked import cross, exp3, jlog3, log3, quaternions, skew, times
 
 MAX_ITER = 40
