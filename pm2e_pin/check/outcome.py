@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from ..errors import printable
+from ..errors import Pm2eError, printable
 
 PASS, FAIL, SKIP = "pass", "fail", "skip"
 
@@ -50,3 +50,16 @@ class ModelReport:
 
     def add(self, *args, **kwargs) -> None:
         self.outcomes.append(Outcome(self.model, *args, **kwargs))
+
+
+def problem_text(exc: BaseException, model: str, pose: str | None = None) -> str:
+    """An error as one line, without the parts the outcome line already names."""
+    if not isinstance(exc, Pm2eError):
+        return one_line(f"internal error ({type(exc).__name__}: {exc}); please report it")
+    parts = [printable(exc.file) if exc.file and model not in exc.file else None,
+             None if exc.element == f"pose '{pose}'" else exc.element, exc.problem]
+    return one_line(": ".join(p for p in parts if p))
+
+
+def one_line(text: str) -> str:
+    return " ".join(str(text).split())

@@ -22,7 +22,8 @@ from pathlib import Path
 
 import pytest
 
-from .checks import MODEL_SUFFIXES, check_model, expectation_path, problem_text
+from .checks import MODEL_SUFFIXES, check_model, expectation_path
+from .outcome import problem_text
 from .outcome import FAIL, SKIP, Outcome
 
 

@@ -14,7 +14,9 @@ from support import copy_model, set_joint_stiffness
 
 import pm2e_pin
 from pm2e_pin import cli
-from pm2e_pin.check.checks import POSE_CHECKS, check_model, expectation_path, summary_lines
+from pm2e_pin.check.checks import check_model, expectation_path
+from pm2e_pin.check.summary import summary_lines
+from pm2e_pin.check.pose_analysis import POSE_CHECKS
 from pm2e_pin.check.expectations import read_expectations
 from pm2e_pin.kinematics.jacobians import chain_length, chain_screws, condition_number
 from pm2e_pin.model.extension import NS
@@ -199,7 +201,7 @@ def test_problems_in_the_expectation_file_are_checks_that_fail(tmp_path, capsys)
 
 
 def test_an_unloaded_K_that_is_not_symmetric_fails(tmp_path, monkeypatch):
-    import pm2e_pin.check.checks as check
+    import pm2e_pin.check.pose_analysis as check
 
     def skewed(mech, cfg, loading="thesis", **kwargs):
         result = pm2e_pin.stiffness(mech, cfg, loading, **kwargs)

@@ -8,7 +8,8 @@ from support import copy_model, set_joint_stiffness
 
 import pm2e_pin
 from pm2e_pin import cli
-from pm2e_pin.check.checks import POSE_CHECKS, check_model, expectation_path
+from pm2e_pin.check.checks import check_model, expectation_path
+from pm2e_pin.check.pose_analysis import POSE_CHECKS
 from pm2e_pin.check.expectations import read_expectations
 
 

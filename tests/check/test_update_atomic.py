@@ -17,7 +17,8 @@ from conftest import MODELS
 from support import COMMAND
 
 from pm2e_pin import Pm2eError
-from pm2e_pin.check.checks import check_model, expectation_path, summary_lines
+from pm2e_pin.check.checks import check_model, expectation_path
+from pm2e_pin.check.summary import summary_lines
 from pm2e_pin.check.expectations import tomllib
 from pm2e_pin.check.expectations import read_expectations
 from pm2e_pin.files import quiet_stderr, write_atomic
