@@ -109,14 +109,14 @@ class CheckItem(pytest.Item):
 @pytest.fixture(scope="session")
 def pm2e_model(request):
     """``pm2e_model(path)``: the Mechanism of a model file (relative paths: to the rootdir)."""
-    from ..model.mechanism import load_mechanism
+    from ..model.mechanism import load_native_mechanism
     cache = {}
 
     def load(path):
         p = Path(path)
         p = p if p.is_absolute() else Path(request.config.rootpath) / p
         if p not in cache:
-            cache[p] = load_mechanism(p)
+            cache[p] = load_native_mechanism(p)
         return cache[p]
     return load
 

@@ -12,7 +12,7 @@ native file (no intermediate file to edit), and :func:`load_mechanism`, which pi
 
 What a format lacks (stiffness, roles, the end-effector, poses, declared directions) comes from a
 sidecar (``--extension`` or ``<pm2e:extension urdf="...">``) or from the options of
-:func:`load_mechanism`, which are those of :func:`pm2e_pin.model.mechanism.load_mechanism`.
+:func:`load_mechanism`, which are those of :func:`pm2e_pin.model.mechanism.load_native_mechanism`.
 """
 from __future__ import annotations
 

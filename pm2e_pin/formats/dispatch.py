@@ -6,7 +6,7 @@ a sidecar for the file its ``urdf=`` names; a ``.xacro`` file (or a ``<robot>`` 
 namespace) is expanded first; a ``<robot>`` with Gepetto's YAML beside it (or ``--closures``) is
 Gepetto's format; one with ``drake:ball_constraint`` elements has Drake's loops; one with onshape-to-robot's
 closing frames (``closing_NAME_1``, ``closing_NAME_2``) and no pm2e loop, a closure per pair; any other
-``<robot>`` is a native pm2e file, read exactly as :func:`pm2e_pin.model.mechanism.load_mechanism`
+``<robot>`` is a native pm2e file, read exactly as :func:`pm2e_pin.model.mechanism.load_native_mechanism`
 reads it.
 
 An imported model's end-effector may hang at the end of a leg (Gepetto's effector, an MJCF

@@ -37,7 +37,8 @@ from .topology import (
 
 @dataclass(frozen=True, eq=False)
 class Mechanism:
-    """A parsed mechanism. Build it with :func:`load_mechanism`."""
+    """A parsed mechanism. Build it with :func:`pm2e_pin.load_mechanism` (any format) or
+    :func:`load_native_mechanism` (a pm2e file)."""
 
     source: ModelSource
     model: pin.Model
@@ -166,7 +167,7 @@ class Mechanism:
         return float(self.model.lowerPositionLimit[i]), float(self.model.upperPositionLimit[i])
 
 
-def load_mechanism(path: str | os.PathLike, extension: str | os.PathLike | None = None,
+def load_native_mechanism(path: str | os.PathLike, extension: str | os.PathLike | None = None,
                    joint_stiffness: dict[str, JointRole] | None = None,
                    end_effector_link: str | None = None, ee_directions: str | None = None) -> Mechanism:
     """Read a model file (URDF with pm2e elements, or a sidecar) into a :class:`Mechanism`.

@@ -18,7 +18,7 @@ from ..model.topology import Chain
 from .structural import chain_compliance
 
 
-def joint_torques(cfg: Configuration, chain: Chain) -> np.ndarray:
+def spring_torques(cfg: Configuration, chain: Chain) -> np.ndarray:
     """tau_i of the chain's real joints: tau = -k (q - q0) for springs, 0 for zero stiffness.
 
     Eq. 2.27 for linear springs, with the sign of Eqs. 4.2, 5.66, 6.15 (THESIS-NOTES.md: Eq.
@@ -40,7 +40,7 @@ def chain_torques(cfg: Configuration, screws: ChainScrews) -> np.ndarray:
     overconstrained mechanism are statically indeterminate; the loading term ignores them.
     """
     tau = np.zeros(len(screws.rows))
-    tau[:screws.connectivity] = joint_torques(cfg, screws.chain)
+    tau[:screws.connectivity] = spring_torques(cfg, screws.chain)
     return tau
 
 

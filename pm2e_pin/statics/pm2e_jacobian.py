@@ -193,7 +193,7 @@ def pm2e_jacobian(mech: Mechanism, cfg: Configuration, torsion=None) -> Pm2eJaco
     return Pm2eJacobian(graph, legs, ee_chains, P, position, point)
 
 
-def inverse_jacobian(mech: Mechanism, cfg: Configuration) -> LabelledMatrix:
+def pm2e_inverse_jacobian(mech: Mechanism, cfg: Configuration) -> LabelledMatrix:
     """J^-1 = J_n^-1 M_t (Eq. 5.52): every joint rate, real and virtual, of the legs and of the
     internal chains from the two end-effector twists (at the world origin)."""
     jac = pm2e_jacobian(mech, cfg)

@@ -37,7 +37,7 @@ from ..kinematics.jacobians import SINGULAR_CONDITION, chain_length, condition_n
 from ..kinematics.screws import twists_at
 from ..labelled import LabelledMatrix, LabelledVector, analysis_rows
 from ..model.mechanism import Mechanism
-from .joint_space import joint_torques
+from .joint_space import spring_torques
 from .loading import EXACT, THESIS, THESIS_BASE_ARM, check_options, loading_form
 from .result import StiffnessResult
 
@@ -68,7 +68,7 @@ def arm_jacobian(mech: Mechanism, cfg: Configuration) -> tuple[np.ndarray, np.nd
 def balancing_wrench(mech: Mechanism, cfg: Configuration, J: np.ndarray) -> np.ndarray:
     """W = J^+T tau, the end-effector wrench that balances the joint torques; raises where tau has a
     component along the self-motion (no static equilibrium)."""
-    tau = joint_torques(cfg, mech.chains[0])
+    tau = spring_torques(cfg, mech.chains[0])
     W = np.linalg.lstsq(J.T, tau, rcond=None)[0]
     unbalanced = float(np.linalg.norm(tau - J.T @ W))
     if unbalanced > BALANCE_TOL * max(float(np.linalg.norm(tau)), np.finfo(float).tiny):

@@ -99,7 +99,7 @@ class StiffnessMap:
                 "batched": int((self.routes == BATCHED).sum()), "per_pose": int((self.routes == PER_POSE).sum())}
 
 
-def loads_text(loads: dict) -> str:
+def loads_summary(loads: dict) -> str:
     """The loads of a map (``Loads.describe()``) in one line: ``ee: fx=1 N, mz=0.1 N m; gravity 0,0,-9.81 m/s^2``."""
     parts = []
     for ee, w in loads.get("wrenches", {}).items():

@@ -21,7 +21,7 @@ import numpy as np
 from ..errors import Pm2eError
 from ..kinematics.assembly import assemble
 from ..labelled import unit_of, wrench_unit
-from ..model.mechanism import Mechanism, load_mechanism
+from ..model.mechanism import Mechanism, load_native_mechanism
 from ..statics.cartesian import stiffness
 from ..statics.pm2e import static_wrenches
 from . import published as P
@@ -112,7 +112,7 @@ class Models:
 
     def mech(self, name: str) -> Mechanism:
         if name not in self._mech:
-            self._mech[name] = load_mechanism(self.directory / name)
+            self._mech[name] = load_native_mechanism(self.directory / name)
         return self._mech[name]
 
     def cfg(self, name: str, pose: str):
@@ -177,7 +177,7 @@ def _note_4_35(models: Models, item: Item) -> None:
     with tempfile.TemporaryDirectory() as d:
         f = Path(d) / "griffis_duffy_6ups.urdf"
         f.write_text(edited)
-        mech = load_mechanism(f)
+        mech = load_native_mechanism(f)
         K = stiffness(mech, assemble(mech, "GD"), "thesis", moment_arm="base").K
     value = K["rx", "y"]
     item.entries.append(Entry("K[rx,y] with b_4,y = b_5,y = u sin 60 deg", value, "N m/m"))

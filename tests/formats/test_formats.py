@@ -225,7 +225,7 @@ def test_the_top_level_loader_dispatches_by_file_type():
 
 
 def test_native_files_read_exactly_as_before():
-    from pm2e_pin.model.mechanism import load_mechanism as native
+    from pm2e_pin.model.mechanism import load_native_mechanism as native
     for name in ("mechanism_I.urdf", "ur10.pm2e.xml", "mechanism_IV.urdf"):
         a, b = native(MODELS / name), formats.load_mechanism(MODELS / name)
         assert a.source == b.source

@@ -12,7 +12,7 @@ import pm2e_pin
 from pm2e_pin.kinematics.screws import skew, twist_shift
 from pm2e_pin.model.extension import NS
 from pm2e_pin.statics.cartesian import stiffness
-from pm2e_pin.statics.joint_space import joint_torques
+from pm2e_pin.statics.joint_space import spring_torques
 from pm2e_pin.studies.published import RESOLUTIONS, TABLE_3_2
 
 # ----------------------------------------------------------------------------- published matrices
@@ -193,7 +193,7 @@ def test_net_wrench_is_the_sum_of_the_spring_forces(mech_I):
     total = np.zeros(3)
     p = cfg.reference_point("ee")
     for chain in mech_I.chains:
-        tau = joint_torques(cfg, chain)[1]
+        tau = spring_torques(cfg, chain)[1]
         A = cfg.data.oMf[chain.tip_frame].translation
         B = cfg.data.oMi[chain.base_joint.joint_id].translation
         s = (A - B) / np.linalg.norm(A - B)

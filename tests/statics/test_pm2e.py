@@ -14,7 +14,7 @@ import pm2e_pin
 from pm2e_pin.model.graph import pm2e_graph
 from pm2e_pin.model.poses import Pose, displaced, parse_pose_text
 from pm2e_pin.statics.pm2e import differential_wrench, static_wrenches
-from pm2e_pin.statics.pm2e_jacobian import inverse_jacobian, leg_wrenches, pm2e_jacobian
+from pm2e_pin.statics.pm2e_jacobian import leg_wrenches, pm2e_inverse_jacobian, pm2e_jacobian
 from pm2e_pin.studies.published import TABLE_5_1, TABLE_6_1, TABLE_6_2
 
 
@@ -296,7 +296,7 @@ def test_inverse_jacobian_eq_5_52(mech_III):
     """J^-1 = J_n^-1 M_t maps the EE twists onto every joint rate; the legs' rows reproduce the
     terminal links' twists and the internal chains' simple constrained rates are zero (Eqs. 5.27, 5.31)."""
     cfg = pm2e_pin.assemble(mech_III, "III-b")
-    J = inverse_jacobian(mech_III, cfg)
+    J = pm2e_inverse_jacobian(mech_III, cfg)
     assert J.cols == ("e1.rz", "e1.x", "e1.y", "e2.rz", "e2.x", "e2.y")
     constrained = [i for i, r in enumerate(J.rows) if ".constrained" in r]
     assert constrained and np.abs(J.values[constrained]).max() < 1e-12
