@@ -2,6 +2,7 @@
 and `pm2e export` writes it back in the pm2e form. Bad input: one line naming file, element, problem."""
 from __future__ import annotations
 
+import json
 import shutil
 import sys
 import textwrap
@@ -81,7 +82,14 @@ def test_gepetto_closures_given_on_the_command_line(tmp_path):
     (folder / "robot.yaml").unlink()
     out = run("stiffness", folder / "robot.urdf", "--closures", folder / "loops.yaml",
               "--joint-stiffness", "leg1_p=5000,leg2_p=5000,leg3_p=5000", "--no-structural", "--json")
-    assert '"K"' in out.stdout
+    printed = json.loads(out.stdout)
+    # the closures of the command line are those robot.yaml gives beside the bundled URDF
+    from pm2e_pin.model.extension import JointRole
+    roles = {n: JointRole(n, "actuated", 5000.0) for n in ("leg1_p", "leg2_p", "leg3_p")}
+    bundled = pm2e_pin.load_mechanism(MODELS / "three_rps_gepetto" / "robot.urdf", joint_stiffness=roles)
+    K = _K(bundled, printed["loading"])
+    assert printed["axes"] == list(bundled.axes) and np.shape(printed["K"]) == K.shape
+    assert np.abs(np.array(printed["K"]) - K).max() <= 1e-9 * np.abs(K).max()
 
 
 GEPETTO_BAD = [("closed_loop: [['closedloop2_A', 'nowhere']]\ntype: ['3d']\nname_mot: ['leg1_p']\n",
