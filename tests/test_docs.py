@@ -4,12 +4,13 @@ from __future__ import annotations
 import glob
 import os
 import re
-import warnings
 import shlex
 import shutil
 import signal
 import subprocess
 import sys
+import warnings
+import xml.etree.ElementTree as ET
 
 import numpy as np
 import pytest
@@ -94,7 +95,24 @@ def test_example_workflow_commands_pass_on_a_copy_of_the_bundled_models(tmp_path
             args = args + plugin_args() + ["-p", "no:cacheprovider"]
         out = subprocess.run([sys.executable, *args], cwd=tmp_path, env=env, capture_output=True, text=True)
         assert out.returncode == 0, out.stdout[-2000:] + out.stderr[-2000:]
-    assert (tmp_path / "pm2e-check.xml").is_file()
+        printed = out.stdout
+    # the report holds a passing test case for every model x pose x check that pm2e check finds
+    from pm2e_pin.check.checks import check_model
+    models = sorted(glob.glob("models/*.urdf", root_dir=tmp_path))
+    reports = [check_model(tmp_path / m, label=m) for m in models]
+    suites = ET.parse(tmp_path / "pm2e-check.xml").getroot().findall("testsuite")
+    assert [s.get("name") for s in suites] == [r.model for r in reports] == models
+    for suite, report in zip(suites, reports):
+        assert [c.get("name") for c in suite.findall("testcase")] == [o.name for o in report.outcomes]
+        assert suite.get("failures") == "0" and report.ok
+    # and the pytest plugin runs the same checks as tests (of the models with an expectation file): one per
+    # outcome, each passing
+    from pm2e_pin.check.checks import MODEL_SUFFIXES, expectation_path
+    tested = [f for f in sorted((tmp_path / "models").rglob("*"))
+              if f.suffix in MODEL_SUFFIXES and expectation_path(f).is_file()]
+    outcomes = [o.status for f in tested for o in check_model(f).outcomes]
+    counts = {word: int(n) for n, word in re.findall(r"\b(\d+) (passed|skipped|failed)\b", printed.splitlines()[-1])}
+    assert counts == {k: v for k, v in {"passed": outcomes.count("pass"), "skipped": outcomes.count("skip")}.items() if v}
 
 
 def test_loading_term_figures_are_what_the_code_measures():
