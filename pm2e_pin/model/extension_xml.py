@@ -59,7 +59,7 @@ def read_extension(container: etree._Element, file: str) -> Extension:
     loops: list[Loop] = []
     joints: dict[str, JointRole] = {}
     poses: dict[str, NamedPose] = {}
-    beams, flexures, compliances, restrictions, couplings, tendons = [], [], [], [], [], []
+    listed: dict[str, list] = {tag: [] for tag in LISTED}
     seen_mechanism = False
     for el in container:
         if not isinstance(el.tag, str):
@@ -100,20 +100,11 @@ def read_extension(container: etree._Element, file: str) -> Extension:
             if pose.name in poses:
                 raise ModelError(file, describe(el), f"pose '{pose.name}' is defined twice")
             poses[pose.name] = pose
-        elif tag == "beam":
-            beams.append(_read_beam(el, file))
-        elif tag == "cross_flexure":
-            flexures.append(_read_flexure(el, file))
-        elif tag == "compliance":
-            compliances.append(_read_compliance(el, file))
-        elif tag == "restriction":
-            restrictions.append(_read_restriction(el, file))
-        elif tag == "coupling":
-            couplings.append(_read_coupling(el, file))
-        elif tag == "tendon":
-            tendons.append(_read_tendon(el, file))
+        elif tag in LISTED:
+            listed[tag].append(LISTED[tag](el, file))
         else:
             raise ModelError(file, describe(el), f"unknown element <pm2e:{tag}>")
+    beams, flexures, compliances, restrictions, couplings, tendons = (listed[tag] for tag in LISTED)
     elements = [e.name for e in beams + flexures + compliances]
     dup = {n for n in elements if elements.count(n) > 1}
     if dup:
@@ -330,6 +321,11 @@ def _read_tendon(el, file: str) -> TendonSpring:
     if not terms:
         raise ModelError(file, describe(el), "a tendon needs at least one <pm2e:term joint=... coef=...>")
     return TendonSpring(name, tuple(terms), stiffness, read_float(el, "rest", file), describe(el))
+
+
+#: the pm2e elements read into a list each, in the order of :class:`~.extension.Extension`'s fields
+LISTED = {"beam": _read_beam, "cross_flexure": _read_flexure, "compliance": _read_compliance,
+          "restriction": _read_restriction, "coupling": _read_coupling, "tendon": _read_tendon}
 
 
 def write_couplings_and_tendons(root: etree._Element, ext: Extension) -> None:
