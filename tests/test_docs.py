@@ -112,7 +112,8 @@ def test_example_workflow_commands_pass_on_a_copy_of_the_bundled_models(tmp_path
               if f.suffix in MODEL_SUFFIXES and expectation_path(f).is_file()]
     outcomes = [o.status for f in tested for o in check_model(f).outcomes]
     counts = {word: int(n) for n, word in re.findall(r"\b(\d+) (passed|skipped|failed)\b", printed.splitlines()[-1])}
-    assert counts == {k: v for k, v in {"passed": outcomes.count("pass"), "skipped": outcomes.count("skip")}.items() if v}
+    expected = {"passed": outcomes.count("pass"), "skipped": outcomes.count("skip")}
+    assert counts == {k: v for k, v in expected.items() if v}
 
 
 def test_loading_term_figures_are_what_the_code_measures():
