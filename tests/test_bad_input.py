@@ -21,7 +21,8 @@ import pytest
 from conftest import MODELS
 from support import COMMAND, Case, as_nobody, assert_one_line, pm2e
 
-from pm2e_pin.model.file_format import NS, example_robot_data_dir
+from pm2e_pin.model.file_format import example_robot_data_dir
+from pm2e_pin.model.extension import NS
 
 pytest_plugins = ["pytester"]
 
@@ -594,7 +595,7 @@ def test_an_unreachable_pose_is_refused_before_any_solve(mech_I, monkeypatch):
     from pm2e_pin.kinematics import assembly
     from pm2e_pin.model.poses import Pose, parse_pose_text
     assembly.home_configuration(mech_I)  # assembled before the solver is taken away
-    monkeypatch.setattr(assembly, "_newton", lambda *a, **k: pytest.fail("the solver ran"))
+    monkeypatch.setattr(assembly, "gauss_newton", lambda *a, **k: pytest.fail("the solver ran"))
     with pytest.raises(pm2e_pin.PoseError, match="unreachable: loop 'leg1' cannot close"):
         pm2e_pin.assemble(mech_I, Pose({"ee": parse_pose_text("x=1e6", True)}))
 

@@ -6,7 +6,7 @@ a sidecar for the file its ``urdf=`` names; a ``.xacro`` file (or a ``<robot>`` 
 namespace) is expanded first; a ``<robot>`` with Gepetto's YAML beside it (or ``--closures``) is
 Gepetto's format; one with ``drake:ball_constraint`` elements has Drake's loops; one with onshape-to-robot's
 closing frames (``closing_NAME_1``, ``closing_NAME_2``) and no pm2e loop, a closure per pair; any other
-``<robot>`` is a native pm2e file, read exactly as :func:`pm2e_pin.model.mechanism.load_mechanism`
+``<robot>`` is a native pm2e file, read exactly as :func:`pm2e_pin.model.mechanism.load_native_mechanism`
 reads it.
 
 An imported model's end-effector may hang at the end of a leg (Gepetto's effector, an MJCF
@@ -29,17 +29,10 @@ import numpy as np
 from lxml import etree
 
 from ..errors import ModelError
-from ..model.file_format import (
-    Extension,
-    JointRole,
-    ModelSource,
-    NamedPose,
-    describe,
-    read_extension,
-    read_model_source,
-    read_xml,
-    resolve_package_uri,
-)
+from ..model.file_format import ModelSource, read_model_source, resolve_package_uri
+from ..model.extension_xml import read_extension
+from ..model.urdf import describe, read_xml
+from ..model.extension import Extension, JointRole, NamedPose
 from ..model.mechanism import Mechanism, end_effectors_named
 from ..model.overrides import Design
 from .tree import cut_body, link_placement, make_source, placements_at_zero, rigid_body_of

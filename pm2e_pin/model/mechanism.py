@@ -17,7 +17,10 @@ from ..errors import ModelError
 from ..files import quiet_stderr
 from ..labelled import axes_for
 from .elements import flexure_stiffness, place_elements
-from .file_format import EndEffector, JointRole, ModelSource, pinocchio_urdf, read_model_source, resolve_directions
+from .file_format import ModelSource, read_model_source
+from .extension_xml import resolve_directions
+from .urdf import pinocchio_urdf
+from .extension import EndEffector, JointRole
 from .topology import (
     Body,
     Chain,
@@ -34,7 +37,8 @@ from .topology import (
 
 @dataclass(frozen=True, eq=False)
 class Mechanism:
-    """A parsed mechanism. Build it with :func:`load_mechanism`."""
+    """A parsed mechanism. Build it with :func:`pm2e_pin.load_mechanism` (any format) or
+    :func:`load_native_mechanism` (a pm2e file)."""
 
     source: ModelSource
     model: pin.Model
@@ -86,12 +90,12 @@ class Mechanism:
 
     @property
     def couplings(self) -> tuple:
-        """The joint couplings (:class:`~pm2e_pin.model.file_format.Coupling`): q_joint = poly(q_to)."""
+        """The joint couplings (:class:`~pm2e_pin.model.extension.Coupling`): q_joint = poly(q_to)."""
         return self.source.extension.couplings
 
     @property
     def tendons(self) -> tuple:
-        """The springs on fixed tendons (:class:`~pm2e_pin.model.file_format.TendonSpring`)."""
+        """The springs on fixed tendons (:class:`~pm2e_pin.model.extension.TendonSpring`)."""
         return self.source.extension.tendons
 
     def elements_of(self, chain: Chain) -> tuple:
@@ -163,7 +167,7 @@ class Mechanism:
         return float(self.model.lowerPositionLimit[i]), float(self.model.upperPositionLimit[i])
 
 
-def load_mechanism(path: str | os.PathLike, extension: str | os.PathLike | None = None,
+def load_native_mechanism(path: str | os.PathLike, extension: str | os.PathLike | None = None,
                    joint_stiffness: dict[str, JointRole] | None = None,
                    end_effector_link: str | None = None, ee_directions: str | None = None) -> Mechanism:
     """Read a model file (URDF with pm2e elements, or a sidecar) into a :class:`Mechanism`.
