@@ -15,6 +15,7 @@ from ..kinematics.batched import StackedMechanism, State
 from ..model.poses import Pose
 from ..statics.batched import StackedAnalysis
 from ..statics.cartesian import stiffness
+from ..statics.tangent_stack import StackedTangent
 from .scaleout import Interrupted
 from .map_chunks import ChunkResult, MapJob
 
@@ -146,13 +147,19 @@ class _Chunk:
         job, mech, n = self.job, self.mech, self.n
         o = job.options
         self.kin = kin = StackedMechanism(mech)
-        analysis = StackedAnalysis(kin, o["loading"], o["moment_arm"], o["structural"], o["torsion"], o["frame"])
+        analysis = (StackedTangent(mech, o["structural"], o["torsion"], o["frame"]) if o["loading"] == "exact" else
+                    StackedAnalysis(kin, o["loading"], o["moment_arm"], o["structural"], o["torsion"], o["frame"]))
         self.state = State(np.zeros((n, len(kin.coordinates))), np.zeros((n, len(kin.bodies), 3, 3)),
                            np.zeros((n, len(kin.bodies), 3)))
         self.seed = np.zeros(n, dtype=bool)  # a solved configuration, usable as a seed
         self.solved = np.zeros(n, dtype=bool)  # assembled by the stacked kinematics, K still to compute
         self.res = np.zeros(n)
-        root = next((k for k in self._roots() if self.single(k) is not None), None)
+        root = None
+        for k in self._roots():
+            cfg = self.single(k)
+            if cfg is not None:
+                root, self.reference_local = k, cfg.reference_local
+                break
         if root is not None:
             if job.coarse is not None:
                 graph = [g.copy() for g in job.coarse_neighbours]
@@ -205,15 +212,19 @@ class _Chunk:
             ok[a:a + SUB_BATCH] = sol.ok
         return ok
 
-    def _analyse(self, analysis: StackedAnalysis) -> None:
-        """K and the wrench of the poses the stacked kinematics assembled (the stacked Eq. 2.43 / 6.2);
+    def _analyse(self, analysis) -> None:
+        """K and the wrench of the poses the stacked kinematics assembled (the stacked Eq. 2.43 / 6.2, or
+        the stacked elastic equilibrium for ``exact``);
         a pose it cannot analyse (singular, not finite) goes to the single-pose API."""
         idx = np.flatnonzero(self.solved & ~self.done)
-        for a in range(0, len(idx), SUB_BATCH):
-            i = idx[a:a + SUB_BATCH]
+        batch = getattr(analysis, "batch", SUB_BATCH)
+        for a in range(0, len(idx), batch):
+            i = idx[a:a + batch]
             st = self.state.take(i)
-            out = analysis(self.kin.placements(st), st, {k: (R[i], p[i]) for k, (R, p) in self.job.targets.items()})
             q = self.kin.q(st)
+            ees = {k: (R[i], p[i]) for k, (R, p) in self.job.targets.items()}
+            out = (analysis(q, ees, self.reference_local) if isinstance(analysis, StackedTangent) else
+                   analysis(self.kin.placements(st), st, ees))
             for good in np.flatnonzero(out.ok):
                 self._store(i[good], out.K[good], out.wrench[good], self.res[i[good]], q[good], BATCHED)
             for k in i[~out.ok]:

@@ -15,9 +15,12 @@ Two routes compute the same numbers:
     a coarse sub-grid is solved first by waves from the pose nearest the home pose (its points are
     at most one continuation step apart), then every other point from its nearest coarse point
     (within one continuation step of it, which :func:`pm2e_pin.kinematics.assembly.assemble` would
-    take in one Newton solve), then by waves from solved neighbours.
+    take in one Newton solve), then by waves from solved neighbours. ``exact`` without loads goes
+    the same way, K from the elastic equilibrium of a stack of poses solved together
+    (:mod:`pm2e_pin.statics.tangent_stack`).
 ``per-pose``
-    Every other analysis (``exact``, loads, declared end-effector directions, a redundant arm):
+    Every other analysis (loads, declared end-effector directions, a redundant arm, a mechanism
+    the stacked kinematics does not cover):
     :func:`pm2e_pin.kinematics.assembly.assemble` from the solved neighbour and
     :func:`pm2e_pin.statics.cartesian.stiffness`, pose by pose, along the same traversal.
 
@@ -40,6 +43,7 @@ from ..kinematics.batched import NotStackable, StackedMechanism
 from ..model.mechanism import Mechanism
 from ..model.poses import Pose, named_pose
 from ..statics.batched import StackedAnalysis, check_stackable
+from ..statics.tangent_stack import StackedTangent, check_exact_stackable
 from ..statics.cartesian import stiffness
 from .grids import Grid
 from .metrics import evaluate, parse_metrics
@@ -157,6 +161,12 @@ def _choose_route(mech, options: dict, route: str) -> tuple[str, str]:
     if route == "per-pose":
         return "per-pose", "asked for"
     try:
+        if options["loading"] == "exact":
+            check_exact_stackable(mech, options["loads"])
+            StackedTangent(mech, options["structural"], options["torsion"], options["frame"])
+            StackedMechanism(mech)
+            return "batched", ("the poses assembled together, the elastic equilibrium solved for a stack of them "
+                               "(exact)")
         check_stackable(mech, options["loading"], options["moment_arm"], options["loads"], options["frame"])
         StackedAnalysis(StackedMechanism(mech), options["loading"], options["moment_arm"], options["structural"],
                         options["torsion"], options["frame"])

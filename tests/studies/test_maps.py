@@ -84,14 +84,24 @@ def test_the_base_point_moment_arm_is_batched(gd_3rpr):
     assert not np.allclose(ref.K.values, ref.K.values.T)  # Eq. 4.33's asymmetry, kept
 
 
-def test_the_exact_variant_and_loads_take_the_per_pose_route(mech_I):
-    grid = make_grid(mech_I, "x=0.16:0.2:3,y=0.13:0.15:2", "rz=0")
-    m = stiffness_map(mech_I, grid, loading="exact", progress=False)
-    assert m.route.startswith("per-pose") and "elastic model" in m.route
-    assert (m.routes == PER_POSE).all()
+@pytest.mark.parametrize("fixture, spec", [("mech_I", ("x=0.16:0.2:3,y=0.13:0.15:2", "rz=0")),
+                                            ("mech_IV", ("dx=0.09:0.16:3,z=0.185:0.23:2", None))])
+def test_the_exact_variant_is_batched_and_gives_the_single_pose_numbers(fixture, spec, request):
+    """``exact`` by the stacked elastic equilibrium (statics/tangent_stack.py): every pose but the
+    chunk's first (the single-pose API, the seed) by the batched route."""
+    mech = request.getfixturevalue(fixture)
+    grid = make_grid(mech, *spec)
+    m = stiffness_map(mech, grid, loading="exact", progress=False)
+    assert m.route.startswith("batched") and "elastic equilibrium" in m.route
+    assert (m.routes == BATCHED).sum() == len(m) - 1 and m.reachable.all()
     for k in range(len(m)):
-        ref = single(mech_I, grid, k, loading="exact")
-        assert close(mech_I, m.K[k], ref.K.values, ref.K.values)
+        ref = single(mech, grid, k, loading="exact")
+        assert close(mech, m.K[k], ref.K.values, ref.K.values)
+        assert close(mech, m.wrench[k], ref.wrench.values, ref.K.values)
+
+
+def test_loads_take_the_per_pose_route(mech_I):
+    grid = make_grid(mech_I, "x=0.16:0.2:3,y=0.13:0.15:2", "rz=0")
     loads = Loads({"ee": np.array([0, 0, 0.01, 1.0, -0.5, 0])})
     m = stiffness_map(mech_I, grid, loads=loads, hold="fixture", progress=False)
     assert m.route.startswith("per-pose") and m.loads["wrenches"]["ee"] == {"mz": 0.01, "fx": 1.0, "fy": -0.5}
@@ -171,7 +181,8 @@ def test_the_route_can_be_chosen_and_a_batched_route_that_does_not_cover_the_ana
     assert (per.routes == PER_POSE).all() and (batched.routes == BATCHED).sum() >= 3
     assert np.abs(per.K - batched.K).max() <= 1e-12 * np.abs(per.K).max()
     with pytest.raises(pm2e_pin.Pm2eError, match="batched route does not cover"):
-        stiffness_map(mech_I, grid, loading="exact", route="batched", progress=False)
+        stiffness_map(mech_I, grid, loads=Loads({"ee": np.array([0, 0, 0.01, 1.0, 0, 0])}), route="batched",
+                      progress=False)
 
 
 def test_an_interrupted_run_keeps_the_chunks_done(mech_I, monkeypatch):
