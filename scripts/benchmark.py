@@ -19,14 +19,16 @@ form the Jacobian as well (its Newton steps and K's; a chord step reuses the las
 ``refuse_far_pose`` is the time in which ``assemble`` refuses a pose 1e6 m away (the unit
 slip of a pose typed in mm) as unreachable: the reach bound before the solve
 (``pm2e_pin.kinematics.assembly.reach_problem``).
-The best of several rounds is reported, to filter out the other load on the machine.
+The best of several rounds is reported, to filter out the other load on the machine. The benchmark
+runs as the ``pm2e`` command does, with one BLAS thread (``pm2e_pin.threads``).
 
 ``limit``: Mechanism I's thesis K at 10,000 poses (a 100 x 100 grid) in closed form, vectorised numpy
 with the inverse kinematics (:func:`closed_form_K`, the geometry read from the model file), checked
 against the package's map of the same poses to 1e-9, and the map's time per pose against it.
-``map_exact``: ``exact`` over a 12 x 10 grid of Mechanism IV by ``stiffness_map`` (pose by pose,
-the route of ``exact``). ``map`` (in the JSON, and a second table): per pose, assembly and K
-(thesis) over a 40 x 40 grid of each model's pose chart, by the sequential route of the
+``map_exact``: ``exact`` over a 12 x 10 grid of Mechanism IV by ``stiffness_map`` (the batched route:
+stacks of poses, ``statics.tangent_stack``), and its ratio to the ``thesis`` map of the same grid.
+``map`` (in the JSON, and a second table): per pose, assembly and K (thesis) over a 40 x 40 grid of
+each model's pose chart, by the sequential route of the
 single-pose API (``assemble`` from the previous pose of a serpentine traversal, then
 ``stiffness``; the first poses of the grid) and by ``pm2e_pin.stiffness_map`` (the whole grid),
 and their ratio; ``memory``: the peak resident memory of a process that maps 10,000 poses (100 x
@@ -272,13 +274,15 @@ def limit_row(rounds: int) -> dict:
 
 
 def exact_map(rounds: int) -> dict:
-    """``exact`` over a 12 x 10 grid of Mechanism IV by stiffness_map (the per-pose route)."""
+    """``exact`` over a 12 x 10 grid of Mechanism IV by stiffness_map (the batched route), and the
+    ``thesis`` map of the same grid."""
     from pm2e_pin.studies.grids import make_grid
     mech = pm2e_pin.load_mechanism(ROOT / "models" / "mechanism_IV.urdf")
     grid = make_grid(mech, "dx=0.09:0.16:12,z=0.185:0.23:10")
-    ms = best_ms(lambda: pm2e_pin.stiffness_map(mech, grid, loading="exact", metrics=["e1.kmin-trans"],
-                                                 progress=False), 1, rounds)
-    return {"poses": grid.size, "total_s": ms / 1e3, "ms_per_pose": ms / grid.size}
+    ms = {v: best_ms(lambda v=v: pm2e_pin.stiffness_map(mech, grid, loading=v, metrics=["e1.kmin-trans"],
+                                                        progress=False), 1, rounds) for v in ("exact", "thesis")}
+    return {"poses": grid.size, "total_s": ms["exact"] / 1e3, "ms_per_pose": ms["exact"] / grid.size,
+            "thesis_ms_per_pose": ms["thesis"] / grid.size, "exact_over_thesis": ms["exact"] / ms["thesis"]}
 
 
 def design_times() -> dict:
@@ -330,6 +334,8 @@ def main(argv=None) -> int:
     ap.add_argument("--designs-only", action="store_true", help="time the designs of docs/design.md only")
     ap.add_argument("--limit-only", action="store_true", help="the closed-form limit row only")
     args = ap.parse_args(argv)
+    from pm2e_pin.threads import one_thread_per_process
+    one_thread_per_process()
     if args.limit_only:
         limit = limit_row(args.map_rounds)
         print(json.dumps(limit) if args.json else limit_text(limit))
@@ -371,7 +377,8 @@ def main(argv=None) -> int:
         print(f"{m:<20} {row['poses']:>6} {row['sequential_ms_per_pose']:>19.3f} "
               f"{row['stiffness_map_ms_per_pose']:>22.4f} {row['ratio']:>5.0f}x")
     print(f"map (exact) mechanism_IV {exact_grid['poses']} poses: {exact_grid['total_s']:.2f} s, "
-          f"{exact_grid['ms_per_pose']:.1f} ms a pose")
+          f"{exact_grid['ms_per_pose']:.2f} ms a pose, {exact_grid['exact_over_thesis']:.1f}x its thesis map "
+          f"({exact_grid['thesis_ms_per_pose']:.2f} ms a pose)")
     print(limit_text(limit))
     print(f"\npeak resident memory, 10,000-pose map of Mechanism IV: "
           f"{memory['mechanism_IV_10000_poses_peak_rss_mb']:.0f} MB")
