@@ -100,10 +100,10 @@ def test_ctrl_c_writes_what_is_done_marked_partial(tmp_path):
     """SIGINT to a running map, sent once its progress bar shows a first chunk done: the CSV and the
     NPZ hold the poses done, the others say why they are not."""
     table, npz = tmp_path / "m.csv", tmp_path / "m.npz"
-    N = 20000  # 1000 chunks of the exact route: far more than can be done between the bar and the signal
+    N = 20000  # 1000 chunks of exact pose by pose: far more than can be done between the bar and the signal
     status, out, err = interrupt_on_progress(
         ["map", MODELS / "mechanism_I.urdf", "--grid", "x=0.12:0.24:200,y=0.10:0.20:100", "--fixed", "rz=0",
-         "--metric", "kmin-trans", "--loading", "exact", "--chunk-size", "20",
+         "--metric", "kmin-trans", "--loading", "exact", "--route", "per-pose", "--chunk-size", "20",
          "--csv", table, "--out", npz], rf"\| *[1-9]\d*/{N} \[")
     assert status == 130, (out, err)
     assert "map interrupted" in err and "marked partial" in err
