@@ -246,17 +246,17 @@ def already_written(exc: Pm2eError, written) -> Pm2eError:
 
 
 def write_each(writes) -> list[str]:
-    """Run ``(path, write)`` pairs in turn (a path of None: not asked for); the paths written. A
-    write that fails says which files were written before it."""
+    """Run ``(path, write)`` pairs in turn (a path of None: not asked for); the paths written (those a
+    write returns as a list, else its path). A write that fails says which files were written before it."""
     written = []
     for path, write in writes:
         if path is None:
             continue
         try:
-            write()
+            paths = write()
         except Pm2eError as exc:
             raise already_written(exc, written) from None
-        written.append(path)
+        written += paths if isinstance(paths, list) else [path]
     return written
 
 

@@ -37,6 +37,7 @@ def run(args) -> int:
     design, base = load_model_design(args)
     mech = design.mechanism(base)
     check_output_paths(args, mech)
+    check_companions(args, design, mech)
     if args.report:
         from .common import input_files
         check_report_folder(args.report, REPORT_COMMAND, "--report", input_files(args, mech))
@@ -53,12 +54,13 @@ def run(args) -> int:
     from ..studies.design import design as solve
     r = solve(None, problem=problem, starts=args.starts, seed=args.seed, workers=args.workers,
               scheduler=args.scheduler)
-    written = write_outputs(args, mech, design, r)
+    written, notes = write_outputs(args, mech, design, r)
     out = {"model": mech.files, **r.as_json(), "written": written}
+    out["notes"] = out["notes"] + notes
     if args.json:
         print(json.dumps(finite(out, mech.files), indent=2, allow_nan=False))
     else:
-        print(design_text(mech, r, args, written))
+        print(design_text(mech, r, args, written, notes))
     if r.status == "stopped":
         print("pm2e: design interrupted: the best design so far is shown (status stopped)", file=sys.stderr)
         return EXIT_INTERRUPTED
@@ -69,89 +71,50 @@ def run(args) -> int:
     return 0
 
 
-def write_outputs(args, mech, design, r) -> list:
+def write_outputs(args, mech, design, r) -> tuple[list, list]:
+    """Write what was asked for; (the paths written, notes on them)."""
     from ..files import write_each
     from ..studies import design_plots
+    notes: list = []
     writes = [(args.plot, lambda: design_plots.plot_convergence(r, args.plot, mech.name))]
     if r.violation == 0 and r.x is not None:
-        writes.insert(0, (args.out, lambda: write_model(args, design, r.assignments())))
+        writes.insert(0, (args.out, lambda: write_model(args, design, r.assignments(), notes)))
     if args.report:
         writes.append((args.report, lambda: design_plots.write_report(args.report, r, mech, design,
                                                                       REPORT_COMMAND)))
-    return write_each(writes)
+    return write_each(writes), notes
 
 
-def write_model(args, design, values: dict) -> None:
-    """The model file of the design: the input with the changed values only (a pm2e URDF, edited value by
-    value), or, for any other format, its pm2e URDF form (``pm2e export``). Read back and checked."""
-    from ..files import write_atomic
-    from ..model.overrides import parameters
-    text = edited_urdf(args, design, values)
-    if text is None:
-        from .export import export_text
-        text = export_text(design.mechanism(values))
-    write_atomic(args.out, text, "model file")
-    from ..formats import load_design
-    back = load_design(args.out, ee_directions=getattr(args, "ee_directions", None))
-    got = {n: p.value for n, p in parameters(back.source, back.joint_stiffness).items()}
-    wrong = [n for n, v in values.items() if n not in got or got[n] is None or abs(got[n] - v) > 1e-12 * abs(v)]
-    if wrong:
-        raise Pm2eError(args.out, None, f"the written model does not hold the design's {wrong[0]} (a value this "
-                        "format cannot carry): the file is not the design")
+def write_model(args, design, values: dict, notes: list) -> list[str]:
+    """The best design as the input's model files, the changed values only, read back and checked
+    before anything is written (:func:`pm2e_pin.formats.edit.write_design`); the files written."""
+    from ..formats.edit import write_design
+    from .export import export_text
+    written, more = write_design(design, values, args.model, args.out, args.extension,
+                                 getattr(args, "closures", None), export_text, args.ee_link,
+                                 getattr(args, "ee_directions", None))
+    notes.extend(more)
+    return written
 
 
-def edited_urdf(args, design, values: dict) -> str | None:
-    """The model file's text with the parameters ``values`` changed in place, if it is one pm2e URDF that
-    holds every one of them (else None)."""
-    from lxml import etree
-
-    from ..model.file_format import NS
-    src = design.source
-    if src.imported or len(src.files) != 1 or args.extension or args.joint_stiffness:
-        return None
-    params = design.parameters()
-    try:
-        parser = etree.XMLParser(resolve_entities=False, no_network=True, remove_comments=False)
-        tree = etree.parse(src.files[0], parser)
-    except (OSError, etree.XMLSyntaxError):
-        return None
-    root = tree.getroot()
-    if etree.QName(root).localname != "robot":
-        return None
-    urdf_joints = {el.get("name"): el for el in root.findall("joint")}
-    tags = {"stiffness": "joint", "rest": "joint", "beam": "beam", "flexure": "cross_flexure"}
-    for name, value in values.items():
-        p = params[name]
-        element, fld = name.rsplit(".", 1)
-        if p.kind == "origin":
-            joint = element.rsplit(".", 1)[0]
-            el = urdf_joints.get(joint)
-            if el is None:
-                return None
-            o = el.find("origin")
-            if o is None:
-                o = etree.SubElement(el, "origin")
-            key, axes = ("xyz", ("x", "y", "z")) if fld in ("x", "y", "z") else ("rpy", ("roll", "pitch", "yaw"))
-            v = (o.get(key) or "0 0 0").split()
-            v[axes.index(fld)] = repr(float(value))
-            o.set(key, " ".join(v))
-            continue
-        found = [el for el in root.iter(f"{{{NS}}}{tags[p.kind]}") if el.get("name") == element]
-        if len(found) != 1:
-            return None
-        found[0].set(fld, repr(float(value)))
-    before = list(reversed(list(root.itersiblings(preceding=True))))  # the comments above the root, each a line
-    parts = [etree.tostring(el, encoding="unicode", with_tail=False) for el in before]
-    parts.append(etree.tostring(root, encoding="unicode", with_tail=False))
-    parts += [etree.tostring(el, encoding="unicode", with_tail=False) for el in root.itersiblings()]
-    return '<?xml version="1.0"?>\n' + "\n".join(parts) + "\n"
+def check_companions(args, design, mech) -> None:
+    """The files --out may write beside it: neither an input nor another output (before the run)."""
+    from ..files import check_outputs
+    from ..formats.edit import companions
+    from .common import input_files
+    if not args.out:
+        return
+    extra = companions(design, args.model, args.out, args.extension, getattr(args, "closures", None))
+    outputs = [("--out", args.out)] + [("--out (beside it)", p) for p in extra]
+    outputs += [(o, getattr(args, k)) for k, o in (("plot", "--plot"), ("csv", "--csv")) if getattr(args, k, None)]
+    check_outputs(outputs, input_files(args, mech))
 
 
 def _n(v) -> str:
     return "-" if v is None else f"{v:.6g}"
 
 
-def design_text(mech, r, args, written) -> str:
+def design_text(mech, r, args, written, notes=()) -> str:
     j = r.as_json()
     g = j["objective"]
     p = r.problem
@@ -176,6 +139,7 @@ def design_text(mech, r, args, written) -> str:
         lines.append(f"inspect it: pm2e map {args.model} --set '{setting}' --grid {args.over} ...")
     if written:
         lines.append("wrote " + ", ".join(written))
+    lines += [f"note: {note}" for note in notes]
     return "\n".join(lines)
 
 
