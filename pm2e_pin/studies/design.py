@@ -24,7 +24,7 @@ from ..model.overrides import Design, ParameterError
 from .design_problem import (ACTIVE, MAX_ITERATIONS, TOLERANCE, Bound, DesignError, Evaluation, Goal, Problem,
                              aggregates, better, parse_bound, parse_constraint, parse_objective, violation)
 from .gradients import central_differences
-from .scaleout import Interrupted, progress_bar, run_chunks
+from .scaleout import Interrupted, progress_bar, run_chunks, run_here, spread, spreading
 from .sweeps import check_varied_once
 
 __all__ = ["design", "DesignResult", "make_problem"]
@@ -107,14 +107,10 @@ class _Search:
         entry = self.cache[np.clip(u, 0, 1).tobytes()]
         if entry[1] is None:
             x = ev.x
-
-            def f(xx):
-                e = self.p.evaluate(xx)
-                return self.metrics_vector(e) if e.ok else None
-
             steps = [b.step(v) for b, v in zip(self.p.bounds, x)]
-            J, n = central_differences(f, x, steps, self.metrics_vector(ev),
-                                       [b.lo for b in self.p.bounds], [b.hi for b in self.p.bounds])
+            J, n = central_differences(lambda xx: metrics_at(self.p, xx), x, steps, self.metrics_vector(ev),
+                                       [b.lo for b in self.p.bounds], [b.hi for b in self.p.bounds],
+                                       many=lambda points: spread(metrics_at, self.p, points))
             self.evaluations += n
             entry[1] = np.nan_to_num(J) * self.width  # per unit of u; a column no side could give: 0
         return entry[1]
@@ -210,6 +206,12 @@ class _Search:
                     best = c
             return best
         return min(self.candidates, key=lambda c: c.violation, default=None)
+
+
+def metrics_at(problem: Problem, x: np.ndarray) -> np.ndarray | None:
+    """The metrics at every pose of design x, stacked (None: it cannot be scored): a point of a gradient."""
+    e = problem.evaluate(x)
+    return np.concatenate([e.values[n] for n in problem.metric_names]) if e.ok else None
 
 
 def run_start(job: StartJob, progress=None) -> StartResult:
@@ -422,7 +424,12 @@ def design(model, vary=(), over=None, objective=None, constraints=(), fixed: str
     scales = _scales(problem, first)
     jobs = [StartJob(problem, u, scales, first.points) for u in points]
     with progress_bar(progress, len(jobs), "start", "design") as bar:
-        outcome = run_chunks(run_start, jobs, [1] * len(jobs), workers, scheduler, bar)
+        if workers is None and scheduler is None:
+            outcome = run_here(run_start, jobs, [1] * len(jobs), bar)
+        else:
+            with spreading(workers, scheduler) as threads:  # the starts as tasks, or each gradient's designs
+                run = run_chunks if len(jobs) >= threads else run_here
+                outcome = run(run_start, jobs, [1] * len(jobs), progress=bar)
     return _result(problem, x0, first, scales, outcome.results, outcome.partial)
 
 

@@ -13,9 +13,12 @@ from __future__ import annotations
 import numpy as np
 
 
-def central_differences(f, x: np.ndarray, steps, f0: np.ndarray | None = None, lower=None, upper=None):
+def central_differences(f, x: np.ndarray, steps, f0: np.ndarray | None = None, lower=None, upper=None,
+                        many=None):
     """The Jacobian (len(f0) x len(x)) of ``f`` at ``x`` (module docstring) and the number of
-    evaluations of ``f`` it took. ``f`` returns a vector, or None where the analysis fails."""
+    evaluations of ``f`` it took. ``f`` returns a vector, or None where the analysis fails;
+    ``many(points)``, if given, gives ``[f(p) for p in points]`` (e.g. as parallel tasks): the points
+    of every column are listed first and evaluated together, the same numbers either way."""
     x = np.asarray(x, dtype=float)
     count = 0
     if f0 is None:
@@ -24,28 +27,29 @@ def central_differences(f, x: np.ndarray, steps, f0: np.ndarray | None = None, l
         if f0 is None:
             raise ValueError("the analysis at x itself fails")
     f0 = np.asarray(f0, dtype=float)
-    J = np.full((len(f0), len(x)), np.nan)
+    points, columns = [], []
     for j, h in enumerate(steps):
         e = np.zeros_like(x)
         e[j] = h
         low = lower is not None and x[j] - h < lower[j]
         high = upper is not None and x[j] + h > upper[j]
-        if low or high:
-            sign = 1.0 if low else -1.0  # one-sided, towards the inside of the box
-            f1 = f(x + sign * e)
-            f2 = f(x + 2 * sign * e) if f1 is not None else None
-            count += 1 + (f1 is not None)
-            if f2 is not None:
-                J[:, j] = sign * (-3 * f0 + 4 * np.asarray(f1) - np.asarray(f2)) / (2 * h)
-            elif f1 is not None:
-                J[:, j] = sign * (np.asarray(f1) - f0) / h
-            continue
-        fp, fm = f(x + e), f(x - e)
-        count += 2
-        if fp is not None and fm is not None:
-            J[:, j] = (np.asarray(fp) - np.asarray(fm)) / (2 * h)
-        elif fp is not None:
-            J[:, j] = (np.asarray(fp) - f0) / h
-        elif fm is not None:
-            J[:, j] = (f0 - np.asarray(fm)) / h
+        sign = (1.0 if low else -1.0) if low or high else 0.0  # one-sided, towards the inside of the box
+        columns.append((j, h, sign, len(points)))
+        points += [x + sign * e, x + 2 * sign * e] if sign else [x + e, x - e]
+    values = many(points) if many is not None else [f(p) for p in points]
+    count += len(points)
+    J = np.full((len(f0), len(x)), np.nan)
+    for j, h, sign, k in columns:
+        a, b = values[k], values[k + 1]
+        if sign:
+            if a is not None and b is not None:
+                J[:, j] = sign * (-3 * f0 + 4 * np.asarray(a) - np.asarray(b)) / (2 * h)
+            elif a is not None:
+                J[:, j] = sign * (np.asarray(a) - f0) / h
+        elif a is not None and b is not None:
+            J[:, j] = (np.asarray(a) - np.asarray(b)) / (2 * h)
+        elif a is not None:
+            J[:, j] = (np.asarray(a) - f0) / h
+        elif b is not None:
+            J[:, j] = (f0 - np.asarray(b)) / h
     return J, count

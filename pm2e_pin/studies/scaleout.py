@@ -17,6 +17,7 @@ ignore SIGINT (:func:`_sigint_ignored`): this process stops them.
 from __future__ import annotations
 
 import contextlib
+import contextvars
 import logging
 import os
 import signal
@@ -41,6 +42,10 @@ WORKER_LOGS = logging.CRITICAL
 # a LocalCluster's scheduler: no dashboard, and its HTTP server (which it starts anyway) on a free port
 # of 127.0.0.1 (its default, 8787, may be taken: a warning on stderr)
 NO_DASHBOARD = {"dashboard": False, "dashboard_address": "127.0.0.1:0"}
+
+
+#: the Dask client of :func:`spreading`, while it is open (None: none)
+_SPREAD = contextvars.ContextVar("pm2e_spread_client", default=None)
 
 
 class ScaleOutError(Pm2eError):
@@ -107,7 +112,10 @@ def run_chunks(fn, jobs: list, sizes: list, workers: int | None = None, schedule
     """``[fn(job) for job in jobs]``, here or on Dask (module docstring); ``sizes``: the work of
     each job, for the progress bar."""
     if workers is None and scheduler is None:
-        return _serial(fn, jobs, sizes, progress)
+        s = _SPREAD.get()
+        if s is None or len(jobs) < 2:
+            return _serial(fn, jobs, sizes, progress)
+        return _on_dask(s.client, fn, jobs, sizes, progress)
     outcome = Outcome([None] * len(jobs), True)
     try:
         with dask_client(workers, scheduler, len(jobs)) as client:
@@ -115,6 +123,37 @@ def run_chunks(fn, jobs: list, sizes: list, workers: int | None = None, schedule
     except KeyboardInterrupt:  # while the cluster starts or stops: what is done is kept
         outcome.partial = True
     return outcome
+
+
+@dataclass
+class _Spread:
+    client: object
+    shared: tuple = (None, None)  # (the object, its future on every worker)
+
+
+@contextlib.contextmanager
+def spreading(workers: int | None, scheduler: str | None):
+    """A Dask client (:func:`dask_client`) that, while open, runs the tasks of :func:`spread` and the
+    chunks of every study this process runs without workers of its own (:func:`run_chunks`): a study
+    with fewer independent parts than workers spreads its inner ones (``pm2e design``'s designs of a
+    gradient, a map's chunks). Yields the number of worker threads."""
+    with dask_client(workers, scheduler) as client:
+        token = _SPREAD.set(_Spread(client))
+        try:
+            yield sum(client.nthreads().values())
+        finally:
+            _SPREAD.reset(token)
+
+
+def spread(fn, common, items: list) -> list:
+    """``[fn(common, item) for item in items]``: as tasks on the client of :func:`spreading` (``common``
+    sent to every worker once), else here."""
+    s = _SPREAD.get()
+    if s is None or len(items) < 2:
+        return [fn(common, item) for item in items]
+    if s.shared[0] is not common:
+        s.shared = (common, s.client.scatter(common, broadcast=True, hash=False))
+    return s.client.gather(s.client.map(fn, [s.shared[1]] * len(items), items, pure=False))
 
 
 def available_cores() -> int:
@@ -132,6 +171,11 @@ def worker_count(workers: int, tasks: int) -> int:
         print(f"pm2e: note: --workers {workers}: starting {n} worker process{'es' if n > 1 else ''} "
               f"({tasks} task{'s' if tasks != 1 else ''}, {cores} core{'s' if cores != 1 else ''})", file=sys.stderr)
     return n
+
+
+def run_here(fn, jobs: list, sizes: list, progress: Progress | None = None) -> Outcome:
+    """:func:`run_chunks` in this process, one job after the other (also while :func:`spreading`)."""
+    return _serial(fn, jobs, sizes, progress)
 
 
 def _serial(fn, jobs, sizes, progress) -> Outcome:
