@@ -149,15 +149,53 @@ def test_an_infeasible_start_is_reported_and_left_for_a_feasible_design():
     assert out["parameters"]["leg*_p.stiffness"] > 114.2
 
 
-def test_a_model_of_another_format_is_written_in_its_pm2e_urdf_form(tmp_path):
-    """An MJCF model: the design is written as the pm2e URDF form (pm2e export) and maps to the value claimed."""
-    best = tmp_path / "best.urdf"
+def test_an_mjcf_design_is_written_as_mjcf_and_maps_to_the_value_claimed(tmp_path):
+    """An MJCF model: the design is the MJCF file with the joints' stiffness changed, and maps to the value claimed."""
+    best = tmp_path / "best.xml"
     grid = ["--over", "z=0.25:0.27:2", "--no-structural"]
     out = json.loads(run("design", MODELS / "three_rps.mjcf.xml", "--vary", "leg*_p.stiffness=2000:8000", *grid,
                          "--objective", "min mean kmax-trans", "--constraint", "worst kmin-trans >= 300",
                          "--starts", "1", "--out", best, "--json").stdout)
-    assert out["status"] == "optimal" and out["constraints"][0]["active"]
-    assert "Exported by pm2e export" in best.read_text()
+    assert out["status"] == "optimal" and out["constraints"][0]["active"] and out["written"] == [str(best)]
+    k = out["parameters"]["leg*_p.stiffness"]
+    assert best.read_text().count(f'stiffness="{k!r}"') == 3 and "<mujoco" in best.read_text()
+    again = json.loads(run("map", best, "--grid", "z=0.25:0.27:2", "--no-structural", "--metric",
+                           "kmin-trans,kmax-trans", "--json").stdout)
+    assert again["metrics"]["kmin-trans"]["min"] == pytest.approx(out["constraints"][0]["value"], rel=1e-12)
+    assert again["metrics"]["kmax-trans"]["mean"] == pytest.approx(out["objective"]["value"], rel=1e-12)
+
+
+def test_a_sidecar_design_is_written_as_a_sidecar_and_maps_to_the_value_claimed(tmp_path):
+    """Gepetto's URDF + YAML with a sidecar: a changed origin writes the sidecar, the URDF and the YAML."""
+    best = tmp_path / "best.pm2e.xml"
+    grid = ["--over", "z=0.25:0.27:2", "--no-structural"]
+    out = json.loads(run("design", MODELS / "three_rps_gepetto.pm2e.xml", "--vary", "leg*_p.stiffness=2000:8000",
+                         "--vary", "leg1_r.origin.z=-0.002:0.002", *grid, "--objective", "max worst kmin-trans",
+                         "--starts", "1", "--out", best, "--json").stdout)
+    assert out["status"] == "optimal"
+    assert out["written"] == [str(best), str(tmp_path / "best.urdf"), str(tmp_path / "best.yaml")]
     again = json.loads(run("map", best, "--grid", "z=0.25:0.27:2", "--no-structural", "--metric", "kmin-trans",
                            "--json").stdout)
-    assert again["metrics"]["kmin-trans"]["min"] == pytest.approx(out["constraints"][0]["value"], rel=1e-12)
+    assert again["metrics"]["kmin-trans"]["min"] == pytest.approx(out["objective"]["value"], rel=1e-12)
+
+
+XACRO = """<?xml version="1.0"?>
+<robot name="x_mech_I" xmlns:xacro="http://www.ros.org/wiki/xacro">
+  <xacro:include filename="{urdf}"/>
+</robot>
+"""
+
+
+def test_a_xacro_design_is_written_as_its_expanded_pm2e_urdf_and_says_so(tmp_path):
+    model = tmp_path / "mech.urdf.xacro"
+    model.write_text(XACRO.format(urdf=MECH_I))
+    best = tmp_path / "best.urdf"
+    args = ["design", model, "--vary", "leg*_p.stiffness=50:300", *ARGS, "--objective", "max worst kmin-trans",
+            "--starts", "1", "--out", best]
+    out = json.loads(run(*args, "--json").stdout)
+    (note,) = [n for n in out["notes"] if "xacro" in n]
+    assert note.startswith(f"{best}: the xacro model mech.urdf.xacro is written as its expanded pm2e URDF")
+    assert "Exported by pm2e export" in best.read_text()
+    assert f"note: {note}" in run(*args).stdout
+    again = json.loads(run("map", best, "--grid", OVER, "--fixed", "rz=0", "--metric", "kmin-trans", "--json").stdout)
+    assert again["metrics"]["kmin-trans"]["min"] == pytest.approx(out["objective"]["value"], rel=1e-12)

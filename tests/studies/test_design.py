@@ -161,3 +161,24 @@ def test_a_design_that_loses_poses_is_never_scored_on_fewer():
                       metrics=["kmin-trans"], progress=False)
     assert m.reachable.all() and float(np.min(m["kmin-trans"])) == pytest.approx(r.objectives[0], rel=1e-12)
     assert s.values["leg1_r1.origin.x"][lost].max() < r.parameters["leg1_r1.origin.x"]
+
+
+def test_fewer_starts_than_workers_spread_each_gradient_with_the_serial_answer():
+    """One start on two workers: each gradient's designs are tasks (on a LocalCluster of --workers 2, and on a
+    running cluster by its address); the same iterates, so the same design and values as serial."""
+    import distributed
+    kw = dict(vary=["leg*_p.rest=0.07:0.12", "leg1_r1.origin.y=0.17:0.19"], over="x=0.15:0.21:4,y=0.12:0.17:3",
+              fixed="rz=0", objective="min worst cond-trans", constraints=["worst kmin-trans >= 150"], starts=1,
+              progress=False)
+    d = load_design(MECH_I)
+    serial = design(d, **kw)
+    local = design(d, workers=2, **kw)
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as c:
+        remote = design(d, scheduler=c.scheduler_address, **kw)
+        assert "metrics_at" in c.scheduler.task_prefixes  # the gradients' designs ran there
+    for r in (local, remote):
+        assert r.status == serial.status == "optimal"
+        assert r.x == pytest.approx(serial.x, rel=1e-12, abs=0)
+        assert r.objectives == pytest.approx(serial.objectives, rel=1e-12)
+        assert r.constraints == pytest.approx(serial.constraints, rel=1e-12)
+        assert (r.iterations, r.evaluations) == (serial.iterations, serial.evaluations)
