@@ -10,7 +10,9 @@ pose (2 maps per parameter). A trial design SLSQP asks for that cannot be scored
 every constraint row at -1 - (the share of poses lost): its line search then steps back. Every
 design analysed at a point SLSQP asked for is a candidate: the answer of a start is the best
 feasible one (its objective), or the least-violating one. The starts are independent tasks
-(:func:`.scaleout.run_chunks`: here, or on Dask, with the same answer).
+(:func:`.scaleout.run_chunks`: here, or on Dask, with the same answer); with fewer starts than
+workers, the starts run here and each gradient's designs are the tasks (:func:`.scaleout.spread`),
+the same designs computed by the same code: the same answer.
 """
 from __future__ import annotations
 
