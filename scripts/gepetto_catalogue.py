@@ -9,10 +9,10 @@ FOLDER holds one sub-folder per robot, each with ``robot.urdf`` and ``robot.yaml
 ``robots/NAME``), and optionally ``SOURCE.txt``: one line saying where the files came from, shown in
 the page. Each robot is run with the pm2e command line: ``pm2e info`` and ``pm2e stiffness
 ROBOT/robot.urdf --joint-stiffness MOTOR=K,... --loading none`` (``--ee-link foot`` for the legs, whose
-end link is named ``foot``), and ``--compliance`` where K is infinite (an end-effector with fewer
-freedoms than six). Every motor gets the same stiffness K (N m/rad, N/m for a prismatic one): the
-catalogue gives none. ``--source`` says in the page where the files came from (repository, commit,
-what was left out). The page is written atomically.
+end link is named ``foot``, or the link given by ``--ee-link ROBOT=LINK``), and ``--compliance`` where K
+is infinite (an end-effector with fewer freedoms than six). Every motor gets the same stiffness K (N m/rad,
+N/m for a prismatic one): the catalogue gives none. ``--source`` says in the page where the files came
+from (repository, commit, what was left out). The page is written atomically.
 """
 from __future__ import annotations
 
@@ -76,14 +76,14 @@ def matrix_summary(data: dict, key: str) -> str:
             f"C_rx, C_ry, C_rz = {rot} rad/(N m)")
 
 
-def run_robot(folder: Path, k: float) -> Row:
-    row = run_commands(folder, k)
+def run_robot(folder: Path, k: float, ee_link: str | None = None) -> Row:
+    row = run_commands(folder, k, ee_link)
     notes = folder / "SOURCE.txt"  # where the fetched files came from, if the folder says
     row.source = notes.read_text().strip() if notes.is_file() else ""
     return row
 
 
-def run_commands(folder: Path, k: float) -> Row:
+def run_commands(folder: Path, k: float, ee_link: str | None = None) -> Row:
     urdf, yaml = folder / "robot.urdf", folder / "robot.yaml"
     try:
         spec = read_closures(str(yaml))
@@ -94,9 +94,10 @@ def run_commands(folder: Path, k: float) -> Row:
     motors = f"{len(spec['name_mot'])}"
     links = urdf.read_text(errors="replace")
     ee = [] if any(f'<link name="{n}"' in links for n in EFFECTOR_NAMES) else ["--ee-link", LEG_END]
+    ee = ["--ee-link", ee_link] if ee_link else ee  # a robot whose end link is neither (given with --ee-link)
     stiff = ["--joint-stiffness", ",".join(f"{m}={k:g}" for m in spec["name_mot"])]
     shown = (f"pm2e stiffness {folder.name}/robot.urdf --joint-stiffness <each motor>={k:g} --loading none"
-             + (f" --ee-link {LEG_END}" if ee else ""))
+             + (f" --ee-link {ee[1]}" if ee else ""))
     info = pm2e("info", str(urdf), *stiff, *ee)
     if info.returncode != 0:
         return Row(folder.name, loops, motors, "-", f"refused: `{refusal(info, folder)}`", shown)
@@ -117,15 +118,19 @@ def run_commands(folder: Path, k: float) -> Row:
         text = f"refused: `{without_k}`" + (f"; with --compliance: `{second}`" if second != without_k else "")
         if "cannot close" in without_k:
             text += f" ({closest_closure(urdf, spec['name_mot'], ee)})"
+        elif "outside its limits" in without_k:  # does any closed configuration respect the file's limits?
+            text += (f" ({closest_closure(urdf, spec['name_mot'], ee, within_limits=True)}; without the limits: "
+                     f"{closest_closure(urdf, spec['name_mot'], ee)})")
         return Row(folder.name, loops, motors, mobility, text, shown)
     return Row(folder.name, loops, motors, mobility, matrix_summary(json.loads(out.stdout), "C"), shown)
 
 
-def closest_closure(urdf: Path, motors: list, ee: list) -> str:
+def closest_closure(urdf: Path, motors: list, ee: list, within_limits: bool = False) -> str:
     """For a robot whose loops pm2e cannot close: the loops' residuals at the closest configuration an
     independent solver finds (scipy's least squares over every joint, from the neutral configuration;
     weld: |log6| of the relative placement, ball: the distance), as a check that the refusal is the
-    file's and not the assembly's."""
+    file's and not the assembly's. ``within_limits``: every joint kept inside the limits the file
+    gives (those without limits free), for a robot refused because a joint would leave them."""
     import pinocchio as pin
     from scipy.optimize import least_squares
 
@@ -143,14 +148,22 @@ def closest_closure(urdf: Path, motors: list, ee: list) -> str:
             out.append(pin.log6(a.actInv(b)).vector if cl.kind == "weld" else a.translation - b.translation)
         return np.concatenate(out)
 
-    fit = least_squares(residuals, np.zeros(model.nv), xtol=1e-15, ftol=1e-15, gtol=1e-15, max_nfev=5000)
+    bounds = (-np.inf, np.inf)
+    if within_limits and model.nq == model.nv:  # the limits as Pinocchio reads them (coordinates, nq = nv)
+        lo, hi = model.lowerPositionLimit - pin.neutral(model), model.upperPositionLimit - pin.neutral(model)
+        free = ~(np.isfinite(lo) & np.isfinite(hi) & (lo < hi))
+        lo[free], hi[free] = -np.inf, np.inf
+        bounds = (lo, hi)
+    fit = least_squares(residuals, np.clip(np.zeros(model.nv), *bounds), bounds=bounds, xtol=1e-15, ftol=1e-15,
+                        gtol=1e-15, max_nfev=5000)
     worst, start = [], 0
     for cl in mech.closures:
         n = 6 if cl.kind == "weld" else 3
         worst.append((float(np.linalg.norm(fit.fun[start:start + n])), cl.name))
         start += n
     open_loops = [f"{name} {gap:.2g}" for gap, name in sorted(worst, reverse=True) if gap > 1e-6]
-    return ("an independent least-squares solve from the neutral configuration (scipy, every joint free) "
+    how = "every joint within the file's limits" if within_limits else "every joint free"
+    return (f"an independent least-squares solve from the neutral configuration (scipy, {how}) "
             f"leaves {len(open_loops)} of {len(worst)} loops open too: " + ", ".join(open_loops[:4])
             + (" ..." if len(open_loops) > 4 else "")) if open_loops else \
         "an independent least-squares solve closes every loop: the assembly's refusal is doubtful"
@@ -211,12 +224,16 @@ def main(argv=None) -> int:
     p.add_argument("--motor-stiffness", type=float, default=100.0, help="every motor's stiffness (default 100)")
     p.add_argument("--skipped", action="append", default=[], metavar="TEXT",
                    help="a robot of the catalogue that was not fetched, and why (said in the page; repeatable)")
+    p.add_argument("--ee-link", action="append", default=[], metavar="ROBOT=LINK",
+                   help="the end-effector link of a robot whose end link is not named foot, effector or eff "
+                        "(repeatable)")
     p.add_argument("-o", "--out", type=Path, default=OUT)
     args = p.parse_args(argv)
+    ee_links = dict(item.split("=", 1) for item in args.ee_link)
     robots = sorted(d for d in args.folder.iterdir() if (d / "robot.urdf").is_file() and (d / "robot.yaml").is_file())
     rows = []
     for d in robots:
-        rows.append(run_robot(d, args.motor_stiffness))
+        rows.append(run_robot(d, args.motor_stiffness, ee_links.get(d.name)))
         print(f"{d.name}: {rows[-1].result}", flush=True)
     write_atomic(args.out, page(rows, args.source, args.motor_stiffness, args.skipped), "catalogue page")
     return 0

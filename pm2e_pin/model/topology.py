@@ -234,7 +234,35 @@ def detached_closures(model: pin.Model, closures, ee_frames) -> tuple:
         if any(a != b for a, b in sides.values()):
             continue
         out |= {c for c, (a, _) in sides.items() if a}
+    out |= _detached_from_the_base(model, parent_of, ees)
     return tuple(c for c in closures if c.name in out)
+
+
+def _detached_from_the_base(model: pin.Model, parent_of: dict, ees: list) -> set:
+    """The closures of the parts that reach an end-effector only through the fixed base: the bodies
+    joined to one another by joints and closures, the base (joint 0) left out; a part that holds no
+    end-effector frame, and that no closure joins to the base, carries nothing to one (a leg whose hip
+    motor hangs on the base beside it, its loops closing across the two, as Gepetto's two-legged
+    kangaroo). A loop onto the base is kept, so that one that cannot close is still named."""
+    part = list(range(model.njoints))  # union-find over the joints; 0 is the base, joined to nothing
+
+    def root(j):
+        while part[j] != j:
+            part[j] = part[part[j]]
+            j = part[j]
+        return j
+
+    def join(a, b):
+        if a > 0 and b > 0:
+            part[root(a)] = root(b)
+
+    for j in range(1, model.njoints):
+        join(j, model.parents[j])
+    for a, b in parent_of.values():
+        join(a, b)
+    carrying = {root(e) for e in ees if e > 0}
+    carrying |= {root(max(a, b)) for a, b in parent_of.values() if min(a, b) == 0}  # a loop onto the base: kept
+    return {c for c, (a, b) in parent_of.items() if min(a, b) > 0 and root(a) not in carrying}
 
 
 def check_roles(model: pin.Model, joints, carrying: set[int], file: str) -> None:

@@ -265,3 +265,28 @@ def test_the_catalogue_script_tables_each_robot_with_its_result(tmp_path):
     assert "refused: `pm2e: error:" in rows["unclosable"] and "cannot close" in rows["unclosable"]
     assert "independent least-squares solve" in rows["unclosable"]
     assert "- five_bar: tests/formats/gepetto/five_bar; `pm2e stiffness five_bar/robot.urdf" in page.read_text()
+
+
+def test_a_closed_linkage_that_reaches_the_end_effector_only_through_the_base_is_left_out(tmp_path, capfd):
+    """The five-bar's two legs hang on the base side by side and close on each other: no single joint's
+    subtree holds the loop, yet it carries nothing to an arm beside it (Gepetto's two-legged kangaroo: the
+    other leg's hip motor hangs on the base beside the hip). Analysed at the arm, the loop is left out and
+    named, and the arm's compliance is its joint's, 1/k."""
+    urdf = copy(tmp_path, FIVE)
+    urdf.write_text(urdf.read_text().replace("</robot>", '<link name="arm"/>\n'
+                                             '<joint name="arm_joint" type="revolute">\n'
+                                             '  <origin xyz="0 -1 0" rpy="0 0 0"/>\n  <axis xyz="0 0 1"/>\n'
+                                             '  <limit lower="-3" upper="3" effort="1" velocity="1"/>\n'
+                                             '  <parent link="base"/>\n  <child link="arm"/>\n</joint>\n</robot>'))
+    (urdf.parent / "robot.yaml").write_text((urdf.parent / "robot.yaml").read_text().replace(
+        "name_mot: ['mot1', 'mot2']", "name_mot: ['mot1', 'mot2', 'arm_joint']"))
+    k = {**MOTOR_K, "arm_joint": 40.0}
+    mech = load_mechanism(urdf, joint_stiffness=motors(k), end_effector_link="arm")
+    assert mech.ignored_closures == ("closedloop1_A__closedloop1_B",) and not mech.closures
+    code, out, err = pm2e(capfd, "stiffness", urdf, "--ee-link", "arm", "--joint-stiffness",
+                          ",".join(f"{n}={v:g}" for n, v in k.items()), "--loading", "none", "--compliance", "--json")
+    assert code == 0, err
+    data = json.loads("\n".join(out))
+    C = np.array(data["C"])
+    rz = data["axes"].index("rz")
+    assert np.isclose(C[rz, rz], 1 / 40.0, rtol=1e-12, atol=0)
