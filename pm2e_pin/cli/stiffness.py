@@ -106,12 +106,25 @@ def stiffness_text(mech, result, fd=None) -> str:
     return "\n".join(lines)
 
 
+def compliance_pose_line(mech, result) -> str:
+    """The pose line of C: the end-effectors where C is taken. Where they settled from the posed
+    configuration (posed by joints, end-effectors free), the line says so, and that its loop residual
+    is the posed assembly's."""
+    line = pose_line(mech, result.configuration)
+    if not result.settled:
+        return line
+    name = f"pose '{result.configuration.pose_name}'" if result.configuration.pose_name else "pose"
+    return (line.replace(f"  {name}: ", f"  settled equilibrium ({result.settled:.3g} m from {name}): ", 1)
+            .replace("(loop residual ", "(the posed assembly's loop residual ", 1))
+
+
 def compliance_json(mech, result) -> dict:
     cfg = result.configuration
     return {
         "model": mech.files,
         "pose_name": cfg.pose_name,
-        "pose": poses(mech, cfg),
+        "pose": poses(mech, cfg),  # the end-effectors where C is taken (settled, see "settled")
+        "settled": result.settled,  # m the end-effectors settled from the posed configuration (0: at the pose)
         "axes": list(result.C.rows),
         "C": result.C.values.tolist(),
         "units": result.C.units(),
@@ -128,7 +141,7 @@ def compliance_json(mech, result) -> dict:
 
 def compliance_text(mech, result) -> str:
     cfg = result.configuration
-    lines = [pose_line(mech, cfg), f"loading: {result.loading}: {LOADING_HELP[result.loading]}",
+    lines = [compliance_pose_line(mech, result), f"loading: {result.loading}: {LOADING_HELP[result.loading]}",
              frame_line(mech, cfg, "ee"),
              result.C.to_text(f"C = dx/dw, twists and wrenches [{' '.join(result.C.rows)}] (rank {result.rank}):"),
              result.freedoms.to_text("the freedoms' twists (columns, rad and m; orthonormal with lengths scaled by "

@@ -44,8 +44,9 @@ class ComplianceResult:
     freedoms: LabelledMatrix  # columns: an orthonormal basis (scaled lengths) of the freedoms' twists
     K_freedoms: LabelledMatrix  # the stiffness of the freedoms' coordinates s (dx = F s): (F^T C^+ F)
     loading: str
-    configuration: Configuration
+    configuration: Configuration  # where C is taken: the settled equilibrium
     notes: tuple = ()
+    settled: float = 0.0  # m: how far the end-effectors settled from the posed configuration (0: C at the pose)
 
     @property
     def rank(self) -> int:
@@ -88,7 +89,7 @@ def compliance(mech: Mechanism, cfg: Configuration, loading: str = "exact", stru
         notes = notes + (f"with the end-effectors free the equilibrium settled {moved:.3g} m from the pose (the "
                          "holding wrench cannot hold it in the directions the closures leave statically "
                          "indeterminate); C is taken there",)
-    return labelled_compliance(mech, C, loading, at, notes)
+    return replace(labelled_compliance(mech, C, loading, at, notes), settled=moved if moved > 1e-9 else 0.0)
 
 
 #: a compliance this many times the softest spring's (lengths scaled) is a motion nothing resists
