@@ -119,8 +119,11 @@ def run_commands(folder: Path, k: float, ee_link: str | None = None) -> Row:
         if "cannot close" in without_k:
             text += f" ({closest_closure(urdf, spec['name_mot'], ee)})"
         elif "outside its limits" in without_k:  # does any closed configuration respect the file's limits?
-            text += (f" ({closest_closure(urdf, spec['name_mot'], ee, within_limits=True)}; without the limits: "
-                     f"{closest_closure(urdf, spec['name_mot'], ee)})")
+            lifted = closest_closure(urdf, spec["name_mot"], ee)
+            lifted = ("with the limits lifted the same solve closes every loop: the file's limits, not the assembly, "
+                      "refuse it") if lifted.startswith("an independent least-squares solve closes") else \
+                f"with the limits lifted: {lifted}"
+            text += f" ({closest_closure(urdf, spec['name_mot'], ee, within_limits=True)}; {lifted})"
         return Row(folder.name, loops, motors, mobility, text, shown)
     return Row(folder.name, loops, motors, mobility, matrix_summary(json.loads(out.stdout), "C"), shown)
 
