@@ -108,8 +108,9 @@ def run_commands(folder: Path, k: float, ee_link: str | None = None) -> Row:
     out = pm2e("stiffness", str(urdf), *stiff, *ee, "--loading", "none", "--json")
     if out.returncode == 0:
         warnings = [line.strip() for line in out.stderr.splitlines() if "warning" in line]  # e.g. K singular
+        check = f" ({singular_check(urdf, spec['name_mot'], ee)})" if any("singular" in w for w in warnings) else ""
         return Row(folder.name, loops, motors, mobility, matrix_summary(json.loads(out.stdout), "K")
-                   + "".join(f" (`{w}`)" for w in warnings), shown)
+                   + "".join(f" (`{w}`)" for w in warnings) + check, shown)
     without_k = refusal(out, folder)  # K infinite (fewer freedoms) or not defined: the compliance may be
     out = pm2e("stiffness", str(urdf), *stiff, *ee, "--loading", "none", "--compliance", "--json")
     shown += " --compliance"
@@ -170,6 +171,69 @@ def closest_closure(urdf: Path, motors: list, ee: list, within_limits: bool = Fa
             f"leaves {len(open_loops)} of {len(worst)} loops open too: " + ", ".join(open_loops[:4])
             + (" ..." if len(open_loops) > 4 else "")) if open_loops else \
         "an independent least-squares solve closes every loop: the assembly's refusal is doubtful"
+
+
+def singular_check(urdf: Path, motors: list, ee: list) -> str:
+    """For a K that pm2e calls singular: an independent look at the assembled pose from Pinocchio's own
+    frame Jacobians (LOCAL_WORLD_ALIGNED; the frames of each closure coincide there): the closure
+    Jacobian's rank (SVD), the motions that keep the loops closed, those of them with every motor still,
+    and the end-effector twists they give. A twist there is a direction K cannot resist to first order;
+    whether the mechanism can move along it at finite amplitude is checked by least squares (motors
+    still, the end-effector moved by e along it): a residual growing as e^2 is a freedom of the first
+    order only (a singular pose, second-order rigid)."""
+    import pinocchio as pin
+    from scipy.optimize import least_squares
+
+    from pm2e_pin.formats import load_mechanism
+    from pm2e_pin.kinematics.assembly import home_configuration
+    from pm2e_pin.model.file_format import JointRole
+    mech = load_mechanism(urdf, joint_stiffness={m: JointRole(m, "actuated", 1.0) for m in motors},
+                          end_effector_link=ee[1] if ee else None)
+    model, data, q = mech.model, pin.Data(mech.model), home_configuration(mech).q
+    closures = [c for c in mech.closures if c.frame_a != c.frame_b and not c.name.endswith("__pm2e_cut")]
+    lwa = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+    pin.computeJointJacobians(model, data, q)
+    pin.updateFramePlacements(model, data)
+    J = [pin.getFrameJacobian(model, data, c.frame_b, lwa) - pin.getFrameJacobian(model, data, c.frame_a, lwa)
+         for c in closures]
+    Jc = np.vstack([Jk[: 6 if c.kind == "weld" else 3] for Jk, c in zip(J, closures)])
+    _, s, Vt = np.linalg.svd(Jc)
+    rank = int((s > 1e-10 * s[0]).sum())
+    N = Vt[rank:].T  # the motions that keep every loop closed
+    mot = [model.joints[model.getJointId(m)].idx_v for m in motors]
+    _, sm, Vm = np.linalg.svd(N[mot])
+    still = N @ Vm[int((sm > 1e-10 * sm[0]).sum()):].T  # those with every motor still
+    fid = model.getFrameId(mech.end_effector.link, pin.BODY)
+    Jf = pin.getFrameJacobian(model, data, fid, lwa) @ still
+    _, sf, Vf = np.linalg.svd(Jf)
+    t = Jf @ Vf[0] / np.linalg.norm(Jf @ Vf[0])
+    M0 = data.oMf[fid].copy()
+    others = [i for i in range(model.nv) if i not in mot]
+
+    def gap(e):
+        target = pin.SE3(pin.exp6(pin.Motion(e * t)).rotation @ M0.rotation, M0.translation + e * t[:3])
+
+        def res(v):
+            dv = np.zeros(model.nv)
+            dv[others] = v
+            pin.framesForwardKinematics(model, data, pin.integrate(model, q, dv))
+            out = [pin.log6(data.oMf[c.frame_a].actInv(data.oMf[c.frame_b])).vector if c.kind == "weld"
+                   else data.oMf[c.frame_b].translation - data.oMf[c.frame_a].translation for c in closures]
+            return np.concatenate(out + [pin.log6(data.oMf[fid].actInv(target)).vector])
+        return float(np.linalg.norm(least_squares(res, np.zeros(len(others)), xtol=1e-15, ftol=1e-15, gtol=1e-15,
+                                                  max_nfev=2000).fun))
+    gaps = {e: gap(e) for e in (1e-2, 1e-3, 1e-4)}
+    moving = int((sf > 1e-9 * max(sf[0], 1e-300)).sum())
+    return (f"checked from Pinocchio's frame Jacobians at the assembled pose: the {len(closures)} closures give "
+            f"{Jc.shape[0]} equations of rank {rank} on {model.nv} joint coordinates, so {N.shape[1]} motions keep the "
+            f"loops closed; with the {len(motors)} motors still, {still.shape[1]} remain, of which {moving} "
+            f"move{'s' if moving == 1 else ''} the end-effector (twist singular values "
+            + ", ".join(f"{v:.2g}" for v in sf) + "; the moving one is the direction pm2e names): K's rank is "
+            f"{6 - moving} to first order. Moved by e along it with the motors still, the loops stay open by "
+            + ", ".join(f"{g:.2g} (e = {e:g})" for e, g in gaps.items())
+            + (": as e^2, a freedom of the first order only (the home pose is singular; finite differences with a "
+               "finite step see the second-order stiffening)" if 50 < gaps[1e-3] / max(gaps[1e-4], 1e-300) < 200 else
+               ": not as e^2 (see the numbers)"))
 
 
 def code_version() -> str:
