@@ -186,7 +186,7 @@ def singular_check(urdf: Path, motors: list, ee: list) -> str:
 
     from pm2e_pin.formats import load_mechanism
     from pm2e_pin.kinematics.assembly import home_configuration
-    from pm2e_pin.model.file_format import JointRole
+    from pm2e_pin.model.extension import JointRole
     mech = load_mechanism(urdf, joint_stiffness={m: JointRole(m, "actuated", 1.0) for m in motors},
                           end_effector_link=ee[1] if ee else None)
     model, data, q = mech.model, pin.Data(mech.model), home_configuration(mech).q

@@ -9,7 +9,7 @@ from support import pm2e
 
 from pm2e_pin.formats import load_mechanism
 from pm2e_pin.kinematics.assembly import Pose, assemble, home_configuration
-from pm2e_pin.model.file_format import JointRole
+from pm2e_pin.model.extension import JointRole
 from pm2e_pin.statics.compliance import compliance
 
 TESTS = Path(__file__).resolve().parents[1]
