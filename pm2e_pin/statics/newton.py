@@ -149,22 +149,23 @@ class Equilibrium:
     def evaluation(self) -> Evaluation:
         return self.solution.evaluation
 
-    def stiffness(self) -> tuple[np.ndarray, np.ndarray]:
+    def stiffness(self, elastic_part: bool = True) -> tuple[np.ndarray, np.ndarray | None]:
         """K_O = Y A^-1 B - Z on the held end-effectors (N x P m x P m, their order, world origin), of
-        the full equations and of their elastic part (without the load terms)."""
+        the full equations and of their elastic part (without the load terms; None if not
+        ``elastic_part``: a map needs K alone)."""
         pb = self.problem
         u, p = pb.equations, pb.prescribed
         out = []
         J_el = jacobian(pb, self.evaluation, load_terms=False)
-        J_full = J_el.copy()
+        J_full = J_el.copy() if elastic_part else J_el
         J_full[:, :pb.em.n, :pb.em.n] += load_term_matrix(pb.em, self.evaluation)
-        for J in (J_full, J_el):
+        for J in (J_full, J_el) if elastic_part else (J_full,):
             A = J[:, u[:, None], u[None, :]]
             X = solve_stack(A, J[:, u[:, None], p[None, :]], pb, "the elastic model's equations are singular at "
                             "this equilibrium (a chain at a singular pose, or a motion nothing resists): K is not "
                             "defined there")
             out.append(J[:, p[:, None], u[None, :]] @ X - J[:, p[:, None], p[None, :]])
-        return out[0], out[1]
+        return out[0], out[1] if elastic_part else None
 
     def compliance(self, load_terms: bool = True) -> np.ndarray:
         """C: the end-effectors' twists (at their reference points, world axes, thesis order) per unit

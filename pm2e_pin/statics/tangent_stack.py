@@ -70,7 +70,7 @@ class StackedTangent:
                              reference_local=reference_local)
             if eq.idle or eq.problem.dropped:  # judged per pose by the single-pose route
                 return none
-            K0, W0 = eq.stiffness()[0], eq.wrenches()
+            K0, W0 = eq.stiffness(elastic_part=False)[0], eq.wrenches()
         except StiffnessError:
             return none
         placements = eq.placements()
