@@ -100,7 +100,8 @@ def run_commands(folder: Path, k: float, ee_link: str | None = None) -> Row:
              + (f" --ee-link {ee[1]}" if ee else ""))
     info = pm2e("info", str(urdf), *stiff, *ee)
     if info.returncode != 0:
-        return Row(folder.name, loops, motors, "-", f"refused: `{refusal(info, folder)}`", shown)
+        return Row(folder.name, loops, motors, "-", f"refused: `{refusal(info, folder)}`{pinocchio_verdict(urdf)}",
+                   shown)
     mobility = next((line.removeprefix("mobility: ") for line in info.stdout.splitlines()
                      if line.startswith("mobility:")), "-")
     if mobility.startswith("not computed"):  # the home pose is refused: say why once, in the result
@@ -127,6 +128,18 @@ def run_commands(folder: Path, k: float, ee_link: str | None = None) -> Row:
             text += f" ({closest_closure(urdf, spec['name_mot'], ee, within_limits=True)}; {lifted})"
         return Row(folder.name, loops, motors, mobility, text, shown)
     return Row(folder.name, loops, motors, mobility, matrix_summary(json.loads(out.stdout), "C"), shown)
+
+
+def pinocchio_verdict(urdf: Path) -> str:
+    """What Pinocchio's own URDF parser (urdfdom, which reports on the standard error) says of a file pm2e
+    refuses to read: its refusal too, or nothing."""
+    code = "import sys, pinocchio; pinocchio.buildModelFromUrdf(sys.argv[1])"
+    out = subprocess.run([sys.executable, "-c", code, str(urdf)], capture_output=True, text=True)
+    if out.returncode == 0:
+        return ""
+    said = next((line.split("Error:", 1)[1].strip() for line in out.stderr.splitlines() if "Error:" in line),
+                "it raises")
+    return f" (Pinocchio's own URDF parser refuses the file too: {said})"
 
 
 def closest_closure(urdf: Path, motors: list, ee: list, within_limits: bool = False) -> str:
