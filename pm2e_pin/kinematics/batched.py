@@ -1,4 +1,4 @@
-"""Assembly of many poses at once: the loop closures of N poses solved together (a map's engine).
+"""The kinematics of many poses at once: forward kinematics and the loop closures of N poses (a map's engine).
 
 The equations are those of :mod:`.assembly`: the unknowns are the joints of every chain and the
 placements of the bodies that are not end-effectors, the equations the loop closures (a 6D weld,
@@ -11,14 +11,11 @@ N poses and each operation is one numpy call for all of them.
   for a revolute joint, a translation along the axis for a prismatic one), exact for every value.
 - Joint twists at the world origin, thesis order ``[w; p x w]`` (revolute) or ``[0; axis]``
   (prismatic), as :func:`pm2e_pin.kinematics.jacobians.spatial_twists` takes them from Pinocchio.
-- Damped Gauss-Newton on the closures with a line search per pose (halving the step until the
-  residual norm decreases, as :func:`pm2e_pin.kinematics.loop_closure.gauss_newton` does), the normal
-  equations solved by ``np.linalg.solve`` on the N x U x U stack.
+- The closures' residual and Jacobian for every pose at once, in independent groups (the closures
+  that share an unknown body); :mod:`.batched_assembly` solves them and checks the result.
 
-A pose is returned as failed where the solve does not converge to ``NEWTON_TOL``, where a loop does
-not close to the assembly's tolerances, or where a joint ends outside its limits: the caller
-(:mod:`pm2e_pin.studies.maps`) hands such a pose to the single-pose :func:`.assembly.assemble`, which
-solves it by continuation or says why it cannot. A test checks that both give the same configuration.
+A mechanism with a feature these kinematics do not model raises :class:`NotStackable`: the caller
+(:mod:`pm2e_pin.studies.maps`) uses the single-pose route instead.
 """
 from __future__ import annotations
 
@@ -29,12 +26,9 @@ import pinocchio as pin
 
 from ..model.mechanism import Mechanism
 from .assembly import Configuration
-from .loop_closure import CLOSURE_ROWS, NEWTON_TOL, POSITION_TOL, ROTATION_TOL
+from .loop_closure import CLOSURE_ROWS
 from .stacked import cross, exp3, jlog3, log3, quaternions, skew, times
 
-MAX_ITER = 40
-HALVINGS = 12
-DAMPING = 1e-12  # relative to the largest diagonal entry of A^T A: keeps idle directions still
 PLANAR_BODY = (0, 1, 5)  # a planar body's unknowns among [vx vy vz wx wy wz]
 
 
@@ -109,17 +103,6 @@ class Placements:
     def frame(self, f: _Frame) -> tuple[np.ndarray, np.ndarray]:
         R = self.R[:, f.joint]
         return times(R, f.R), self.p[:, f.joint] + times(R, f.p)
-
-
-@dataclass(frozen=True, eq=False)
-class Solution:
-    """The outcome of :meth:`StackedMechanism.solve`: the configurations and which of them are assembled."""
-
-    state: State
-    ok: np.ndarray  # bool N: converged, closed, within the joint limits
-    residual: np.ndarray  # largest loop-closure position error (m) of each pose
-    residual_rotation: np.ndarray  # rad
-    iterations: int
 
 
 class StackedMechanism:
@@ -417,68 +400,6 @@ class StackedMechanism:
             Rb[:, b] = exp3(v[:, 3:]) @ Rb[:, b]
         return State(qj, Rb, pb)
 
-    # ------------------------------------------------------------------ solve
-
-    def solve(self, seeds: State, targets: dict, max_iter: int = MAX_ITER) -> Solution:
-        """Close every loop of N poses from the seeds (the end-effector bodies are set to ``targets``,
-        end-effector name -> (R: N x 3 x 3, p: N x 3)). Returns every pose, with ``ok`` where it is
-        assembled (converged, closed in every checked coordinate, joints within their limits)."""
-        state = self.targets_state(seeds, targets)
-        N = len(state)
-        r, A = self.residual_and_jacobian(state, targets)
-        norm = np.linalg.norm(r, axis=1)
-        stuck = np.zeros(N, dtype=bool)
-        it = 0
-        for it in range(max_iter):
-            active = np.flatnonzero((np.abs(r).max(axis=1, initial=0.0) >= NEWTON_TOL) & ~stuck)
-            if not len(active):
-                break
-            dx = np.zeros((len(active), self.n_unknowns))
-            for (_, rows_g, cols_g), A_g in zip(self.groups, A):
-                dx[:, cols_g] = _gauss_newton_step(A_g[active], r[active][:, rows_g])
-            step = np.ones(len(active))
-            pending = np.arange(len(active))
-            for _ in range(HALVINGS):
-                idx = active[pending]
-                sub_t = {k: (v[0][idx], v[1][idx]) for k, v in targets.items()}
-                trial = self.step(state.take(idx), step[pending, None] * dx[pending])
-                r_t, A_t = self.residual_and_jacobian(trial, sub_t)
-                n_t = np.linalg.norm(r_t, axis=1)
-                better = n_t < norm[idx]
-                good = idx[better]
-                state.qj[good], state.Rb[good], state.pb[good] = trial.qj[better], trial.Rb[better], trial.pb[better]
-                r[good], norm[good] = r_t[better], n_t[better]
-                for A_g, A_tg in zip(A, A_t):
-                    A_g[good] = A_tg[better]
-                pending = pending[~better]
-                if not len(pending):
-                    break
-                step[pending] *= 0.5
-            stuck[active[pending]] = True
-        converged = np.abs(r).max(axis=1, initial=0.0) < NEWTON_TOL
-        return self._finish(state, targets, converged, it + 1)
-
-    def _finish(self, state: State, targets: dict, converged: np.ndarray, iterations: int) -> Solution:
-        """assembly._finish's checks, stacked: every closure closed in its checked coordinates, the
-        revolute joints wrapped (rest-centred) and within their limits."""
-        P = self.placements(state)
-        errs = self.errors(P, targets)
-        N = len(state)
-        pos, rot, enforced = np.zeros(N), np.zeros(N), np.zeros(N)
-        for cl, e in zip(self.closures, errs):
-            checked = np.zeros(6, dtype=bool)
-            checked[list(cl.checked)] = True
-            ec = np.where(checked, e, 0.0)
-            pos = np.maximum(pos, np.linalg.norm(ec[:, :3], axis=1))
-            rot = np.maximum(rot, np.linalg.norm(ec[:, 3:], axis=1))
-            enforced = np.maximum(enforced, np.abs(e[:, list(cl.rows)]).max(axis=1))
-        qj = wrap_angles(state.qj, self.limits, self.rest, self.revolute)
-        lo, hi = self.limits[:, 0], self.limits[:, 1]
-        inside = ((qj >= lo - 1e-9) & (qj <= hi + 1e-9)).all(axis=1)
-        finite = np.isfinite(qj).all(axis=1) & np.isfinite(pos) & np.isfinite(rot)
-        ok = converged & finite & (enforced <= POSITION_TOL) & (pos <= POSITION_TOL) & (rot <= ROTATION_TOL) & inside
-        return Solution(State(qj, state.Rb, state.pb), ok, pos, rot, iterations)
-
     # ------------------------------------------------------------------ conversions
 
     def state_of(self, cfg: Configuration) -> State:
@@ -501,32 +422,3 @@ class StackedMechanism:
             q[:, s:s + 3] = state.pb[:, k]
             q[:, s + 3:s + 7] = quaternions(state.Rb[:, k])
         return q
-
-
-def _gauss_newton_step(A: np.ndarray, r: np.ndarray) -> np.ndarray:
-    """-(A^T A + mu I)^-1 A^T r for each pose: the least-squares step, with a damping mu far below
-    the scale of A^T A so that directions the closures leave free (none, or an idle joint) stay put."""
-    AtA = np.einsum("nrk,nrl->nkl", A, A)
-    mu = DAMPING * np.maximum(np.diagonal(AtA, axis1=1, axis2=2).max(axis=1, initial=0.0), 1e-300)
-    AtA = AtA + mu[:, None, None] * np.eye(A.shape[2])
-    return -np.linalg.solve(AtA, np.einsum("nrk,nr->nk", A, r)[..., None])[..., 0]
-
-
-def wrap_angles(qj: np.ndarray, limits: np.ndarray, center: np.ndarray, revolute: np.ndarray) -> np.ndarray:
-    """Each revolute joint value moved by whole turns to the representative nearest its ``center``
-    within its limits (:func:`pm2e_pin.model.mechanism.wrap_angle`, stacked)."""
-    out = qj.copy()
-    cols = np.flatnonzero(revolute)
-    if not len(cols):
-        return out
-    c = center[cols]
-    lo, hi = limits[cols, 0], limits[cols, 1]
-    v = c + np.arctan2(np.sin(qj[:, cols] - c), np.cos(qj[:, cols] - c))
-    cand = v[None] + np.array([0.0, -2 * np.pi, 2 * np.pi, -4 * np.pi, 4 * np.pi])[:, None, None]
-    inside = (cand >= lo - 1e-12) & (cand <= hi + 1e-12)
-    dist = np.where(inside, np.abs(cand - c), np.inf)
-    best = np.argmin(dist, axis=0)
-    chosen = np.take_along_axis(cand, best[None], axis=0)[0]
-    out[:, cols] = np.where(inside.any(axis=0), chosen, v)
-    return out
-

@@ -12,6 +12,7 @@ import pinocchio as pin
 from ..errors import Pm2eError, PoseError, SingularityError
 from ..kinematics.assembly import Configuration, assemble, detached
 from ..kinematics.batched import StackedMechanism, State
+from ..kinematics.batched_assembly import solve
 from ..model.poses import Pose
 from ..statics.batched import StackedAnalysis
 from ..statics.cartesian import stiffness
@@ -196,7 +197,7 @@ class _Chunk:
             i, s = idx[a:a + SUB_BATCH], seeds[a:a + SUB_BATCH]
             if not len(i):
                 continue
-            sol = self.kin.solve(self.state.take(s), {k: (R[i], p[i]) for k, (R, p) in self.job.targets.items()})
+            sol = solve(self.kin, self.state.take(s), {k: (R[i], p[i]) for k, (R, p) in self.job.targets.items()})
             g = i[sol.ok]
             self.state.qj[g], self.state.Rb[g], self.state.pb[g] = (sol.state.qj[sol.ok], sol.state.Rb[sol.ok],
                                                                   sol.state.pb[sol.ok])

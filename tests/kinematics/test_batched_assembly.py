@@ -1,4 +1,4 @@
-"""The stacked kinematics of many poses (pm2e_pin.kinematics.batched, .stacked) against Pinocchio and
+"""The stacked kinematics of many poses (pm2e_pin.kinematics.batched, .batched_assembly, .stacked) against Pinocchio and
 the single-pose assembly, on every bundled model."""
 from __future__ import annotations
 
@@ -10,7 +10,8 @@ from conftest import model_path
 import pm2e_pin
 from pm2e_pin.kinematics import stacked
 from pm2e_pin.kinematics.assembly import home_configuration
-from pm2e_pin.kinematics.batched import StackedMechanism, State, wrap_angles
+from pm2e_pin.kinematics.batched import StackedMechanism, State
+from pm2e_pin.kinematics.batched_assembly import solve, wrap_angles
 from pm2e_pin.kinematics.jacobians import spatial_twists
 from pm2e_pin.kinematics.assembly import with_kinematics
 from pm2e_pin.model.mechanism import wrap_angle
@@ -80,7 +81,7 @@ def test_solve_converges_to_the_single_pose_assembly_from_perturbed_seeds(stacke
     seeds = State(base.qj + 0.02 * rng.normal(size=(N, base.qj.shape[1])), np.repeat(base.Rb, N, 0),
                   np.repeat(base.pb, N, 0) + 1e-3 * rng.normal(size=(N,) + base.pb.shape[1:]) * planar)
     targets = {n: (np.repeat(M.rotation[None], N, 0), np.repeat(M.translation[None], N, 0)) for n, M in cfg.ee.items()}
-    sol = kin.solve(seeds, targets)
+    sol = solve(kin, seeds, targets)
     assert sol.ok.all()
     assert sol.residual.max() < 1e-12
     q_single = np.array([cfg.q[j.idx_q] for j in kin.coordinates])
@@ -94,7 +95,7 @@ def test_a_pose_out_of_reach_is_returned_as_not_assembled(mech_I):
     cfg = home_configuration(mech_I)
     s = kin.state_of(cfg)
     far = {n: (M.rotation[None], M.translation[None] + np.array([[5.0, 0.0, 0.0]])) for n, M in cfg.ee.items()}
-    sol = kin.solve(s, far)
+    sol = solve(kin, s, far)
     assert not sol.ok[0]
 
 

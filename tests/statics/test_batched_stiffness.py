@@ -8,6 +8,7 @@ from conftest import model_path
 import pm2e_pin
 from pm2e_pin.errors import SingularityError
 from pm2e_pin.kinematics.batched import NotStackable, StackedMechanism, State
+from pm2e_pin.kinematics.batched_assembly import assembled
 from pm2e_pin.statics.batched import StackedAnalysis, check_stackable
 from pm2e_pin.statics.loads import Loads
 
@@ -20,49 +21,50 @@ CASES = {  # model: the frames it is analysed in
 
 
 def stacked_poses(mech, kin, names):
-    """The named poses (those the single-pose API assembles and analyses) as one stack, with their
-    configurations."""
-    cfgs = []
+    """Every named pose assembled, as one stack, with its configuration and whether the single-pose
+    API refuses its K as singular (``SingularityError``): a named pose that does not assemble fails."""
+    cfgs, singular = [], []
     for name in names:
+        cfg = pm2e_pin.assemble(mech, name)
         try:
-            cfg = pm2e_pin.assemble(mech, name)
             pm2e_pin.stiffness(mech, cfg, "none", structural=False)
-        except (pm2e_pin.PoseError, pm2e_pin.SingularityError):
-            continue
+            singular.append(False)
+        except SingularityError:
+            singular.append(True)
         cfgs.append(cfg)
     states = [kin.state_of(c) for c in cfgs]
     state = State(*(np.concatenate([getattr(s, a) for s in states]) for a in ("qj", "Rb", "pb")))
     ees = {n: (np.array([c.ee[n].rotation for c in cfgs]), np.array([c.ee[n].translation for c in cfgs]))
            for n in mech.end_effectors}
-    sol = kin._finish(state, ees, np.ones(len(cfgs), dtype=bool), 0)  # wrapped joints, as assembly leaves them
-    return cfgs, sol.state, ees
+    sol = assembled(kin, state, ees, np.ones(len(cfgs), dtype=bool), 0)  # wrapped joints, as assembly leaves them
+    return cfgs, sol.state, ees, np.array(singular)
+
+
+def variants(mech, model):
+    """(loading, moment arm, structural, frame) of every analysis the stacked route covers."""
+    arms = ("ee", "base") if len(mech.end_effectors) == 1 else ("ee",)
+    return [(loading, arm, structural, frame) for loading in ("thesis", "none") for structural in (True, False)
+            for frame in CASES[model] for arm in (arms if loading == "thesis" else ("ee",))]
 
 
 @pytest.mark.parametrize("model", sorted(CASES))
 def test_stacked_analysis_equals_the_single_pose_analysis_at_every_named_pose(model):
     mech = pm2e_pin.load_mechanism(model_path(model))
     kin = StackedMechanism(mech)
-    cfgs, state, ees = stacked_poses(mech, kin, list(mech.poses))
+    cfgs, state, ees, singular = stacked_poses(mech, kin, list(mech.poses))
+    assert len(cfgs) == len(mech.poses) and (~singular).any()  # every named pose compared or refused by both
     P = kin.placements(state)
-    compared = 0
-    arms = ("ee", "base") if len(mech.end_effectors) == 1 else ("ee",)
-    for loading in ("thesis", "none"):
-        for structural in (True, False):
-            for frame in CASES[model]:
-                for arm in arms if loading == "thesis" else ("ee",):
-                    try:
-                        refs = [pm2e_pin.stiffness(mech, c, loading, arm, structural, frame=frame) for c in cfgs]
-                    except SingularityError:  # the UR10's wrist-singular pose (its twists of permission dependent)
-                        continue
-                    out = StackedAnalysis(kin, loading, arm, structural, None, frame)(P, state, ees)
-                    assert out.ok.all() and out.axes == refs[0].axes
-                    for k, ref in enumerate(refs):
-                        scale = np.abs(ref.K.values).max()
-                        assert np.abs(out.K[k] - ref.K.values).max() <= 1e-12 * scale, (loading, structural, frame)
-                        assert np.abs(out.wrench[k] - ref.wrench.values).max() <= 1e-12 * max(
-                            scale, np.abs(ref.wrench.values).max())
-                    compared += len(refs)
-    assert compared >= 4 * len(cfgs)
+    for loading, arm, structural, frame in variants(mech, model):
+        out = StackedAnalysis(kin, loading, arm, structural, None, frame)(P, state, ees)
+        assert not out.ok[singular].any(), "a pose the single-pose API refuses as singular is analysed"
+        assert out.ok[~singular].all()
+        for k in np.flatnonzero(~singular):
+            ref = pm2e_pin.stiffness(mech, cfgs[k], loading, arm, structural, frame=frame)
+            assert out.axes == ref.axes
+            scale = np.abs(ref.K.values).max()
+            assert np.abs(out.K[k] - ref.K.values).max() <= 1e-12 * scale, (loading, structural, frame)
+            assert np.abs(out.wrench[k] - ref.wrench.values).max() <= 1e-12 * max(
+                scale, np.abs(ref.wrench.values).max())
 
 
 @pytest.mark.parametrize("model, loading, loads, why", [
