@@ -216,3 +216,17 @@ def assert_one_line(case: Case, tmp_path, capfd) -> None:
         assert err == [], err
         fail = [line for line in out if line.startswith("FAIL")]
         assert len(fail) == 1 and re.search(case.line, fail[0]), fail
+
+
+def validation_record(mech, pose, ee, disp, before, after, sensor=None, eps=None):
+    """A displacement record of ``mech`` at ``pose`` (its twist from the displacement text) and its
+    assembled configuration."""
+    import pm2e_pin
+    from pm2e_pin.studies import measurements as M
+    from pm2e_pin.studies import simulation as S
+
+    cfg = pm2e_pin.assemble(mech, pose)
+    twist = S.displacement_twist(mech, cfg, S.parse_displacement(mech, disp))
+    return M.Record(1, "r", pm2e_pin.named_pose(mech, pose), ee, eps or S.parse_resolutions(None),
+                    displacement=twist, sensor=sensor, before=np.asarray(before, float),
+                    after=np.asarray(after, float)), cfg

@@ -34,14 +34,13 @@ from ..statics.frames import wrench_map
 from . import published
 from .differential import wrenches_in
 from .measurements import SI, UNITS, Record, displacement_axes, parse_pose_cell, pose_cell, sensor_axes, sensor_frame
-from .validation import (
+from .validation import check_seed, model_names
+from .wrench_changes import (
     Poses,
     Unavailable,
-    check_seed,
     displaced_placements,
     ee_index,
     frames_with,
-    model_names,
     predicted_change,
     static_prediction,
 )

@@ -3,17 +3,19 @@ filter, the normalised errors, the pools, the differential calculation, the stat
 from __future__ import annotations
 
 import json
-import math
 
 import numpy as np
 import pinocchio as pin
 import pytest
 
 import pm2e_pin
+from pm2e_pin.statics.frames import wrench_map
 from pm2e_pin.studies import measurements as M
 from pm2e_pin.studies import simulation as S
 from pm2e_pin.studies import validation as V
+from pm2e_pin.studies import wrench_changes as W
 from pm2e_pin.studies.thresholds import thresholds
+from support import validation_record as record
 
 FINE = "eps_dphi=1e-9rad,eps_dp=1e-9m,eps_m=1e-12Nm,eps_f=1e-12N"  # no quantisation to speak of
 
@@ -23,36 +25,6 @@ def dataset(mech, tmp_path, poses, displacements, truth, resolutions=None, name=
     sim = S.simulate(mech, S.parse_poses(mech, poses), S.parse_displacements(mech, displacements), truth, eps, **kw)
     M.write_measurements(tmp_path / name, mech, sim.rows, comments=sim.comments, sensor=kw.get("sensor") is not None)
     return M.read_measurements(tmp_path / name, mech), sim
-
-
-def record(mech, pose, ee, disp, before, after, sensor=None, eps=None):
-    cfg = pm2e_pin.assemble(mech, pose)
-    twist = S.displacement_twist(mech, cfg, S.parse_displacement(mech, disp))
-    return M.Record(1, "r", pm2e_pin.named_pose(mech, pose), ee, eps or S.parse_resolutions(None),
-                    displacement=twist, sensor=sensor, before=np.asarray(before, float),
-                    after=np.asarray(after, float)), cfg
-
-
-def test_measured_change_by_hand_in_a_turned_and_offset_sensor_frame(mech_I):
-    """Eq. 3.22 for a planar sensor at h_s = 0 (Mechanism I), turned with the platform: after a
-    rotation dtheta and a shift (dx, dy), the reading [m, fx, fy] in B is, in A: forces turned by
-    dtheta, moment about A's origin m + (r_B - r_A) x f."""
-    theta, dth, d = math.pi / 4, 0.1, np.array([0.004, -0.002])
-    r, cfg = record(mech_I, "I-d", "ee", f"rz={dth}rad,x={d[0]}m,y={d[1]}m", [0.3, 1.0, -2.0], [0.5, 2.0, 0.7])
-    F = V.comparison_frame(mech_I, cfg, r, "measurement")
-    assert np.allclose(F.rotation[:2, :2], [[math.cos(theta), -math.sin(theta)], [math.sin(theta), math.cos(theta)]])
-    got = V.measured_change(mech_I, cfg, r, F)
-    c, s = math.cos(dth), math.sin(dth)
-    f_A = np.array([[c, -s], [s, c]]) @ np.array([2.0, 0.7])  # B's axes are A's turned by dth
-    c0, s0 = math.cos(theta), math.sin(theta)
-    shift_A = np.array([[c0, s0], [-s0, c0]]) @ d  # the reference point moved by d (world), in A's axes
-    m_A = 0.5 + shift_A[0] * f_A[1] - shift_A[1] * f_A[0]
-    assert np.allclose(got, [m_A - 0.3, f_A[0] - 1.0, f_A[1] + 2.0], atol=1e-14)
-    # the same change in the frame E (world axes at the reference point): the forces turned by theta
-    E = V.comparison_frame(mech_I, cfg, r, "ee")
-    in_E = V.measured_change(mech_I, cfg, r, E)
-    R = np.array([[c0, -s0], [s0, c0]])
-    assert np.allclose(in_E, [got[0], *(R @ got[1:])], atol=1e-14)
 
 
 @pytest.mark.parametrize("truth", ["none", "thesis", "exact", "differential"])
@@ -67,42 +39,13 @@ def test_a_noise_free_truth_comes_back_in_an_offset_turned_sensor_frame(mech_I, 
     assert max(abs(e.error(truth)) for e in kept) < 1e-8
 
 
-@pytest.mark.parametrize("pose, disp", [("I-d", "x=0.1mm"), ("I-d", "y=0.1mm"), ("I-g", "rz=0.002rad")])
-def test_exact_predicts_the_differential_change_of_a_small_displacement(mech_I, pose, disp):
-    """The exact K is the derivative of the wrench about points that move with the end-effector; in
-    the sensor frame, fixed in space, it predicts the re-assembled change to first order only with
-    the moment of the preload about the moved point (dp x f)."""
-    r, cfg = record(mech_I, pose, "ee", disp, [0, 0, 0], [0, 0, 0])
-    poses = V.Poses(mech_I, "x")
-    F = V.comparison_frame(mech_I, cfg, r, "measurement")
-    D = V.predicted_change(mech_I, poses, cfg, r, "differential", F)
-    E = V.predicted_change(mech_I, poses, cfg, r, "exact", F)
-    scale = np.abs(D).max()
-    assert np.abs(E - D).max() < 2e-3 * scale  # first order: the displacement is 1e-4 m, 2e-3 rad
-    res = pm2e_pin.stiffness(mech_I, cfg, "exact")
-    plain = V.wrench_map(mech_I, V.frame_points(mech_I, cfg, "ee"), [F]) @ (-res.K.values @ r.displacement)
-    if "rz" not in disp:  # without the moment-arm term the moment is off by dp x f
-        assert abs(plain[0] - D[0]) > 0.05 * abs(D[0])
-
-
-def test_exact_rigid_predicts_the_differential_change_of_mechanism_IV_along_its_dofs(mech_IV):
-    poses = V.Poses(mech_IV, "x")
-    for disp in ("e1.x=-0.1mm,e2.x=0.1mm", "e1.z=0.1mm,e2.z=0.1mm"):
-        for ee in ("ee1", "ee2"):
-            r, cfg = record(mech_IV, "IV-c", ee, disp, np.zeros(6), np.zeros(6))
-            F = V.comparison_frame(mech_IV, cfg, r, "measurement")
-            D = V.predicted_change(mech_IV, poses, cfg, r, "differential", F)
-            E = V.predicted_change(mech_IV, poses, cfg, r, "exact-rigid", F)
-            assert np.abs(E - D).max() < 2e-3 * np.abs(D).max(), (disp, ee)
-
-
 def test_filter_and_normalised_errors_by_hand(mech_I, tmp_path):
     """One record at I-a, 5 mm along x, readings chosen so that the measured change is [0.001 N m,
     1.0 N, 0.05 N]: the moment and f_y are below the thresholds (Eqs. 3.24-3.25 with I-a's K), f_x
     is kept and its error is (pred - meas) / meas."""
     r, cfg = record(mech_I, "I-a", "ee", "x=5mm", [0.0, 0.0, 0.0], [0.0, 0.0, 0.0])
-    F = V.comparison_frame(mech_I, cfg, r, "measurement")
-    after = V.wrench_map(mech_I, [F], [M.sensor_frame(mech_I, cfg, r, V.displaced_placements(
+    F = W.comparison_frame(mech_I, cfg, r, "measurement")
+    after = wrench_map(mech_I, [F], [M.sensor_frame(mech_I, cfg, r, W.displaced_placements(
         mech_I, cfg, r.displacement)["ee"])]) @ np.array([0.001, 1.0, 0.05])
     rows = [{"id": "one", "pose": "I-a", "ee": "ee", "dx.rz": 0.0, "dx.x": 0.005, "dx.y": 0.0,
              "before.rz": 0.0, "before.x": 0.0, "before.y": 0.0, "after.rz": after[0], "after.x": after[1],
@@ -195,7 +138,7 @@ def test_the_power_of_an_experiment(mech_III, tmp_path):
 def test_model_names():
     assert V.model_names(None) == ["none", "thesis", "exact", "differential"]
     assert V.model_names("thesis,exact-rigid") == ["thesis", "exact-rigid"]
-    assert V.variant("exact-rigid") == ("exact", False) and V.variant("thesis") == ("thesis", True)
+    assert W.variant("exact-rigid") == ("exact", False) and W.variant("thesis") == ("thesis", True)
     with pytest.raises(pm2e_pin.Pm2eError, match="unknown model 'exactt'"):
         V.model_names("exactt")
 
@@ -246,15 +189,3 @@ def test_a_component_not_recorded_is_counted_and_the_json_stays_strict(mech_I, t
     json.dumps(rep.as_json(), allow_nan=False)
 
 
-def test_the_static_prediction_is_pm2e_wrench_in_the_measurement_frames_less_the_zero_reading(mech_IV):
-    from pm2e_pin.statics.pm2e import static_wrenches
-    eps = S.parse_resolutions(None)
-    poses = V.Poses(mech_IV, None)
-    b0, a0 = pm2e_pin.named_pose(mech_IV, "b0"), pm2e_pin.named_pose(mech_IV, "a0")
-    W_b0 = static_wrenches(mech_IV, pm2e_pin.assemble(mech_IV, "b0"), "measurement").values
-    W_a0 = static_wrenches(mech_IV, pm2e_pin.assemble(mech_IV, "a0"), "measurement").values
-    for i, ee in enumerate(("ee1", "ee2")):
-        plain = V.static_prediction(mech_IV, poses, M.Record(1, "r", b0, ee, eps, kind="static"))
-        zeroed = V.static_prediction(mech_IV, poses, M.Record(1, "r", b0, ee, eps, kind="static", zero_pose=a0))
-        assert np.allclose(plain, W_b0[6 * i:6 * i + 6], atol=1e-14)
-        assert np.allclose(zeroed, W_b0[6 * i:6 * i + 6] - W_a0[6 * i:6 * i + 6], atol=1e-14)
