@@ -10,6 +10,7 @@ from ..files import write_atomic
 
 def run(args) -> int:
     from ..studies import reproduction as R
+    from ..studies.reproduction_report import to_json, to_markdown
     from .common import check_output_paths
 
     if args.output:
@@ -17,9 +18,9 @@ def run(args) -> int:
         check_output_paths(args, inputs=[("a model file it reads", str(f)) for f in models.iterdir() if f.is_file()])
     items = R.reproduce(args.models)
     if args.json:
-        text = json.dumps(R.to_json(items), indent=2, allow_nan=False) + "\n"
+        text = json.dumps(to_json(items), indent=2, allow_nan=False) + "\n"
     elif args.markdown:
-        text = R.to_markdown(items)
+        text = to_markdown(items)
     else:
         width = max(len(i.item) for i in items)
         lines = [f"{i.item.ljust(width)}  {i.status:<21}  {i.agree}" for i in items]
