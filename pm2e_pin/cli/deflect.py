@@ -21,7 +21,7 @@ from .common import (
     pose_line,
     poses,
 )
-from .stiffness import loads_text
+from ..statics.loads import loads_text
 
 
 def deflect_json(mech, d) -> dict:

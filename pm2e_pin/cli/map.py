@@ -135,9 +135,9 @@ def map_text(mech, m, names, s) -> str:
                                                                   "; no structural compliance (Eq. 3.18)"),
              f"route: {m.route}; {s['batched']} poses batched, {s['per_pose']} by the single-pose API"]
     if m.loads:
-        from ..studies.maps import loads_summary
+        from ..statics.loads import loads_text
         held = "a clamp on the end-effector(s)" if m.hold == "fixture" else "the actuated joints"
-        lines.append(f"loads: {loads_summary(m.loads)}; the pose held by {held}")
+        lines.append(f"loads: {loads_text(m.loads)}; the pose held by {held}")
     for name in names:
         e = s["metrics"][name]
         if "min" not in e:

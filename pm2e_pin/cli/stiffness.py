@@ -11,6 +11,7 @@ from ..statics.cartesian import stiffness
 from ..statics.deflection import stiffness_warning
 from ..statics.finite_difference import stiffness_fd
 from ..statics.loading import LOADINGS, MOMENT_ARMS
+from ..statics.loads import loads_text
 from ..statics.subspace import (
     RestrictedStiffness,
     constrained_text,
@@ -67,22 +68,6 @@ def stiffness_json(mech, result, fd=None) -> dict:
     if fd is not None:
         out["K_fd"] = fd.values.tolist()
     return out
-
-
-HOLD_TEXT = {"actuators": "the actuated joints hold the pose (their torques: what statics demands)",
-             "fixture": "the end-effectors are clamped at the pose"}
-
-
-def loads_text(loads, hold: str | None = None) -> str:
-    """One line: each load source as given, and who holds the pose against them."""
-    parts = []
-    for ee, w in loads.describe().get("wrenches", {}).items():
-        parts.append(f"{ee}: " + (",".join(f"{k}={v:g}" for k, v in w.items()) or "0") + " (N, N m)")
-    if loads.gravity is not None:
-        parts.append("gravity " + ",".join(f"{v:g}" for v in loads.gravity) + " m/s^2")
-    if loads.torques:
-        parts.append("torques " + ",".join(f"{k}={v:g}" for k, v in loads.torques.items()))
-    return "; ".join(parts + ([HOLD_TEXT[hold]] if hold else []))
 
 
 def stiffness_text(mech, result, fd=None) -> str:

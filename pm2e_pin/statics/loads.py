@@ -64,6 +64,26 @@ class Loads:
 
 NO_LOADS = Loads()
 
+HOLD_TEXT = {"actuators": "the actuated joints hold the pose (their torques: what statics demands)",
+             "fixture": "the end-effectors are clamped at the pose"}
+
+
+def loads_text(loads: Loads | dict, hold: str | None = None) -> str:
+    """One line for output: each load source as given (a :class:`Loads` or its ``describe()``, as a
+    map keeps it), each value with its unit, and who holds the pose against them (``hold``):
+    ``ee: fx=1 N, mz=0.1 N m; gravity 0,0,-9.81 m/s^2``."""
+    d = loads.describe() if isinstance(loads, Loads) else loads
+    parts = []
+    for ee, w in d.get("wrenches", {}).items():
+        parts.append(f"{ee}: " + (", ".join(f"{k}={v:g} {'N m' if k.startswith('m') else 'N'}" for k, v in w.items())
+                                  or "0 N"))
+    if d.get("gravity") is not None:
+        parts.append("gravity " + ",".join(f"{v:g}" for v in d["gravity"]) + " m/s^2")
+    if d.get("torques"):
+        parts.append("torques " + ", ".join(f"{k}={v:g}" for k, v in d["torques"].items())
+                     + " (N m; N on a prismatic joint)")
+    return "; ".join((parts or ["no external load"]) + ([HOLD_TEXT[hold]] if hold else []))
+
 
 def weight_rate(f: np.ndarray, c: np.ndarray) -> np.ndarray:
     """Gamma: the change of the wrench [c x f; f] at the origin of a force f at a point c as the point

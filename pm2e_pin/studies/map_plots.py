@@ -50,8 +50,8 @@ def _save(fig, path: str) -> None:
 
 def map_title(m, chart_text: str, model_name: str) -> str:
     structural = "" if m.structural else ", no structural compliance"
-    from .maps import loads_summary
-    load = loads_summary(m.loads or {})
+    from ..statics.loads import loads_text
+    load = loads_text(m.loads or {})
     partial = "  [PARTIAL: interrupted]" if m.partial else ""
     g = m.grid
     fixed = ", ".join(f"{k} = {v:g} {g.chart.unit(k)}" for k, v in g.fixed.items())

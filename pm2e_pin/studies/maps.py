@@ -99,18 +99,6 @@ class StiffnessMap:
                 "batched": int((self.routes == BATCHED).sum()), "per_pose": int((self.routes == PER_POSE).sum())}
 
 
-def loads_summary(loads: dict) -> str:
-    """The loads of a map (``Loads.describe()``) in one line: ``ee: fx=1 N, mz=0.1 N m; gravity 0,0,-9.81 m/s^2``."""
-    parts = []
-    for ee, w in loads.get("wrenches", {}).items():
-        parts.append(f"{ee}: " + ", ".join(f"{k}={v:g} {'N m' if k.startswith('m') else 'N'}" for k, v in w.items()))
-    if loads.get("gravity") is not None:
-        parts.append("gravity " + ",".join(f"{v:g}" for v in loads["gravity"]) + " m/s^2")
-    if loads.get("torques"):
-        parts.append("torques " + ", ".join(f"{k}={v:g}" for k, v in loads["torques"].items()))
-    return "; ".join(parts) or "no external load"
-
-
 def stiffness_map(mech: Mechanism, poses, loading: str = "thesis", structural: bool = True, loads=None,
                   metrics=(), moment_arm: str = "ee", torsion: str | None = None, frame: str = "ee",
                   hold: str = "actuators", route: str = "auto", workers: int | None = None,

@@ -229,3 +229,17 @@ def test_thesis_with_loads_says_which_pose_it_keeps():
     assert any(n.endswith("K is taken there") for n in exact.notes)
     assert np.allclose(thesis.configuration.reference_point("ee"), cfg.reference_point("ee"), atol=1e-15)
     assert not np.allclose(exact.configuration.reference_point("ee"), cfg.reference_point("ee"), atol=1e-6)
+
+
+def test_loads_text_names_every_source_with_its_units_from_loads_or_their_description(ur10, mech_IV):
+    """One line for ``pm2e stiffness``, ``deflect`` and ``map`` (which keeps ``Loads.describe()``)."""
+    from pm2e_pin.statics.loads import HOLD_TEXT, loads_from_text, loads_text
+    loads = loads_from_text(ur10, "fz=-20,mx=1.5", gravity="0,0,-9.81", torques="shoulder_pan_joint=2")
+    text = loads_text(loads, "actuators")
+    assert text == loads_text(loads.describe(), "actuators")
+    assert text.startswith(f"{list(ur10.end_effectors)[0]}: mx=1.5 N m, fz=-20 N; gravity 0,0,-9.81 m/s^2; "
+                           "torques shoulder_pan_joint=2 (N m; N on a prismatic joint); ")
+    assert text.endswith(HOLD_TEXT["actuators"])
+    two = loads_from_text(mech_IV, ee_loads=("fx=1", "fy=-0.5"))
+    assert loads_text(two) == "ee1: fx=1 N; ee2: fy=-0.5 N"
+    assert loads_text(Loads()) == loads_text({}) == "no external load"
