@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import glob
+import io
 import os
 import re
 import shlex
@@ -48,17 +49,32 @@ def test_readme_shows_what_the_main_job_prints():
 
 
 @pytest.mark.parametrize("index", range(len(code_blocks("README.md", "python"))))
-def test_readme_python_examples_run(capsys, index):
+def test_readme_python_examples_print_what_they_show(index):
+    """Each README example runs and shows what it prints: a print's comment ``... -> TEXT`` is a
+    line that print writes (spaces collapsed; ``...`` stands for anything), so the numbers and
+    labels the README shows are the package's."""
     code = code_blocks("README.md", "python")[index]
+    shown = {n: m.group(1) for n, line in enumerate(code.splitlines(), 1) if (m := re.search(r"#.*?-> (.*)$", line))}
+    assert shown, "each README example shows what it prints (a comment '-> ...')"
+    printed: dict = {}
+
+    def recording_print(*args, **kw):
+        buf = io.StringIO()
+        print(*args, **kw, file=buf)
+        lines = [" ".join(t.split()) for t in buf.getvalue().splitlines()]
+        printed.setdefault(sys._getframe(1).f_lineno, []).extend(lines)  # by the README line that printed
+
     cwd = os.getcwd()
     os.chdir(ROOT)
     try:
         with warnings.catch_warnings():  # the README shows the current module paths, not deprecated ones
             warnings.filterwarnings("error", message="pm2e_pin", category=DeprecationWarning)
-            exec(compile(code, "README.md", "exec"), {})
+            exec(compile(code, "README.md", "exec"), {"print": recording_print})
     finally:
         os.chdir(cwd)
-    assert capsys.readouterr().out.strip()
+    for n, text in shown.items():
+        pattern = ".*".join(re.escape(" ".join(part.split())) for part in text.split("..."))
+        assert any(re.fullmatch(pattern, line) for line in printed.get(n, [])), (text, printed.get(n))
 
 
 def test_ci_checks_guide_documents_every_key_and_its_toml_examples_are_valid():
