@@ -41,10 +41,18 @@ def box_stats_of(report: Report, pool: str) -> list[dict]:
 
 
 def box_plot(report: Report, path, title: str = "") -> list[str]:
-    """Notched box plots (one panel per pool that has errors); returns the pools drawn."""
+    """Notched box plots (one panel per pool that has errors) written to ``path``; returns the pools drawn."""
+    fig, pools = box_figure(report, title)
+    if fig is not None:
+        _save(fig, path)
+    return pools
+
+
+def box_figure(report: Report, title: str = ""):
+    """The figure of :func:`box_plot` (None where no pool has errors) and the pools it draws."""
     pools = [p for p in POOLS if any(report.errors(m, p) for m in report.models)]
     if not pools:
-        return []
+        return None, []
     fig, axes = _figure(len(pools), width=max(4.0, 1.1 * len(report.models) + 1.5))
     for ax, pool in zip(axes, pools):
         stats = box_stats_of(report, pool)
@@ -61,16 +69,24 @@ def box_plot(report: Report, path, title: str = "") -> list[str]:
         ax.grid(axis="y", alpha=0.3)
     if title:
         fig.suptitle(title, fontsize=11)
-    _save(fig, path)
-    return pools
+    return fig, pools
 
 
 def scatter_plot(report: Report, path, title: str = "") -> list[str]:
-    """Predicted against measured changes, one panel per set (force/moment x pool); returns the sets."""
+    """Predicted against measured changes, one panel per set (force/moment x pool), written to
+    ``path``; returns the sets."""
+    fig, names = scatter_figure(report, title)
+    if fig is not None:
+        _save(fig, path)
+    return names
+
+
+def scatter_figure(report: Report, title: str = ""):
+    """The figure of :func:`scatter_plot` (None where no set has a recorded component) and its sets."""
     sets = report.trend_sets()
     names = [s for s in (f"{k}.{p}" for k in ("force", "moment") for p in POOLS) if s in sets]
     if not names:
-        return []
+        return None, []
     r2 = report.r2()
     fig, axes = _figure(len(names), width=4.6)
     for ax, name in zip(axes, names):
@@ -101,5 +117,4 @@ def scatter_plot(report: Report, path, title: str = "") -> list[str]:
         ax.grid(alpha=0.3)
     if title:
         fig.suptitle(title, fontsize=11)
-    _save(fig, path)
-    return names
+    return fig, names
