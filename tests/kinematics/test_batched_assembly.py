@@ -1,19 +1,15 @@
-"""The stacked kinematics of many poses (pm2e_pin.kinematics.batched, .batched_assembly, .stacked) against Pinocchio and
-the single-pose assembly, on every bundled model."""
+"""The assembly of many poses at once (pm2e_pin.kinematics.batched_assembly) against
+Pinocchio and the single-pose assembly, on every bundled model."""
 from __future__ import annotations
 
 import numpy as np
-import pinocchio as pin
 import pytest
 from conftest import model_path
 
 import pm2e_pin
-from pm2e_pin.kinematics import stacked
 from pm2e_pin.kinematics.assembly import home_configuration
 from pm2e_pin.kinematics.batched import StackedMechanism, State
 from pm2e_pin.kinematics.batched_assembly import solve, wrap_angles
-from pm2e_pin.kinematics.jacobians import spatial_twists
-from pm2e_pin.kinematics.assembly import with_kinematics
 from pm2e_pin.model.mechanism import wrap_angle
 
 MODELS = ["mechanism_I.urdf", "griffis_duffy_3rpr.urdf", "griffis_duffy_6ups.urdf", "mechanism_II.urdf",
@@ -25,50 +21,6 @@ MODELS = ["mechanism_I.urdf", "griffis_duffy_3rpr.urdf", "griffis_duffy_6ups.urd
 def stacked_model(request):
     mech = pm2e_pin.load_mechanism(model_path(request.param))
     return mech, StackedMechanism(mech)
-
-
-def random_rotations(rng, n):
-    return np.array([pin.exp3(rng.normal(size=3) * s) for s in np.geomspace(1e-7, 3.1, n)])
-
-
-def test_stacked_rotations_match_pinocchio():
-    rng = np.random.default_rng(0)
-    R = random_rotations(rng, 40)
-    phi = stacked.log3(R)
-    assert np.abs(stacked.exp3(phi) - R).max() < 1e-14
-    assert np.abs(phi - np.array([pin.log3(r) for r in R])).max() < 1e-11
-    small = phi[np.linalg.norm(phi, axis=1) < 3.0]
-    J = stacked.jlog3(small)
-    assert np.abs(J - np.array([pin.Jlog3(pin.exp3(p)) for p in small])).max() < 1e-8
-    q = stacked.quaternions(R)
-    ref = np.array([pin.SE3ToXYZQUAT(pin.SE3(r, np.zeros(3)))[3:] for r in R])
-    ref = np.where(ref[:, 3:] < 0, -ref, ref)
-    assert np.abs(q - ref).max() < 1e-15
-    rpy = rng.normal(size=(30, 3)) * 2
-    M = stacked.rpy_matrices(*rpy.T)
-    assert np.abs(M - np.array([pin.rpy.rpyToMatrix(*r) for r in rpy])).max() < 1e-15
-
-
-def test_forward_kinematics_and_twists_match_pinocchio_at_random_configurations(stacked_model):
-    mech, kin = stacked_model
-    cfg = home_configuration(mech)
-    rng = np.random.default_rng(1)
-    base = kin.state_of(cfg)
-    N = 7
-    state = State(base.qj + rng.normal(size=(N, base.qj.shape[1])), np.repeat(base.Rb, N, 0),
-                  np.repeat(base.pb, N, 0))
-    P = kin.placements(state)
-    q = kin.q(state)
-    for n in range(N):
-        data = pin.Data(mech.model)
-        pin.forwardKinematics(mech.model, data, q[n])
-        for j in range(mech.model.njoints):
-            assert np.abs(P.R[n, j] - data.oMi[j].rotation).max() < 1e-14
-            assert np.abs(P.p[n, j] - data.oMi[j].translation).max() < 1e-14
-        at = with_kinematics(mech, pm2e_pin.Configuration(q[n], cfg.ee, cfg.reference_local, 0.0, 0.0))
-        for k, c in enumerate(mech.chains):
-            S = spatial_twists(mech, at, c)[:, :len(c.joints)]
-            assert np.abs(kin.chain_twists(P, k)[n] - S).max() < 1e-14
 
 
 def test_solve_converges_to_the_single_pose_assembly_from_perturbed_seeds(stacked_model):

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
+from pm2e_pin.kinematics import stacked
 from pm2e_pin.kinematics.screws import ad, adjoint, from_pinocchio, to_pinocchio
 from pm2e_pin.kinematics.stacked import adjoint_to, right_jacobian_form_derivatives, right_jacobians, se3_inverses
 
@@ -67,3 +68,25 @@ def test_stacked_adjoints_and_inverses_are_those_of_each_placement():
     xi = rng.normal(size=6)
     M = placements[0]
     assert np.allclose(adjoint(M) @ xi, from_pinocchio(M.act(pin.Motion(to_pinocchio(xi))).vector), atol=1e-15)
+
+
+def random_rotations(rng, n):
+    return np.array([pin.exp3(rng.normal(size=3) * s) for s in np.geomspace(1e-7, 3.1, n)])
+
+
+def test_stacked_rotations_match_pinocchio():
+    rng = np.random.default_rng(0)
+    R = random_rotations(rng, 40)
+    phi = stacked.log3(R)
+    assert np.abs(stacked.exp3(phi) - R).max() < 1e-14
+    assert np.abs(phi - np.array([pin.log3(r) for r in R])).max() < 1e-11
+    small = phi[np.linalg.norm(phi, axis=1) < 3.0]
+    J = stacked.jlog3(small)
+    assert np.abs(J - np.array([pin.Jlog3(pin.exp3(p)) for p in small])).max() < 1e-8
+    q = stacked.quaternions(R)
+    ref = np.array([pin.SE3ToXYZQUAT(pin.SE3(r, np.zeros(3)))[3:] for r in R])
+    ref = np.where(ref[:, 3:] < 0, -ref, ref)
+    assert np.abs(q - ref).max() < 1e-15
+    rpy = rng.normal(size=(30, 3)) * 2
+    M = stacked.rpy_matrices(*rpy.T)
+    assert np.abs(M - np.array([pin.rpy.rpyToMatrix(*r) for r in rpy])).max() < 1e-15
