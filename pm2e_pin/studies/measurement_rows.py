@@ -44,6 +44,8 @@ def _position(text, index: int, newline) -> tuple[int, int]:
 
 
 def csv_rows(text: str, file: str):
+    """(rows as (line, {column: cell}), comments) of CSV text: ``#`` lines before the header are
+    comments, blank lines are skipped, names and cells stripped."""
     stream = io.StringIO(text, newline="")  # read line by line: a file of blank lines is not split whole
     comments, start = [], 0
     for first in stream:
@@ -80,6 +82,14 @@ def csv_rows(text: str, file: str):
     return rows, comments
 
 
+class _NotFinite(Exception):
+    """A JSON constant NaN, Infinity or -Infinity (Python's json reads them; JSON has none)."""
+
+
+def _json_constant(text: str):
+    raise _NotFinite(text)
+
+
 class _NotRepresentable(Exception):
     """A JSON number beyond the floats."""
 
@@ -107,16 +117,22 @@ class _Duplicate(Exception):
 
 
 def json_rows(text: str, file: str):
+    """(rows as (line, {key: value}), no comments) of JSON lines text: one flat object per line,
+    null as an empty cell."""
     rows = []
     for line, raw in enumerate(io.StringIO(text, newline=""), start=1):  # line by line, as csv_rows
         if not raw.strip():
             continue
         try:
-            obj = json.loads(raw, parse_int=_json_number, parse_float=_json_number, object_pairs_hook=_json_pairs)
+            obj = json.loads(raw, parse_int=_json_number, parse_float=_json_number,
+                             parse_constant=_json_constant, object_pairs_hook=_json_pairs)
         except json.JSONDecodeError as exc:
             raise MeasurementError(file, f"line {line}", f"not JSON ({exc.msg}, column {exc.colno})") from None
         except RecursionError:
             raise MeasurementError(file, f"line {line}", "nested too deeply: a record is one flat object") from None
+        except _NotFinite as exc:
+            raise MeasurementError(file, f"line {line}, column {raw.find(str(exc)) + 1}", f"{exc} is not a finite "
+                                   "number") from None
         except _NotRepresentable as exc:
             number = str(exc)
             shown = number if len(number) <= 24 else f"{number[:12]}... ({len(number)} characters)"
