@@ -4,23 +4,11 @@ from __future__ import annotations
 
 import numpy as np
 import pinocchio as pin
-import pytest
-from conftest import model_path
 
 import pm2e_pin
 from pm2e_pin.kinematics.assembly import home_configuration, with_kinematics
-from pm2e_pin.kinematics.batched import StackedMechanism, State
+from pm2e_pin.kinematics.batched import State
 from pm2e_pin.kinematics.jacobians import spatial_twists
-
-MODELS = ["mechanism_I.urdf", "griffis_duffy_3rpr.urdf", "griffis_duffy_6ups.urdf", "mechanism_II.urdf",
-          "rrr_1dof.urdf", "mechanism_III.urdf", "mechanism_IV.urdf", "pm2e_five_legs.urdf", "three_rps.urdf",
-          "three_rps.mjcf.xml", "delta.urdf", "five_bar.urdf", "ur10.pm2e.xml"]
-
-
-@pytest.fixture(scope="module", params=MODELS)
-def stacked_model(request):
-    mech = pm2e_pin.load_mechanism(model_path(request.param))
-    return mech, StackedMechanism(mech)
 
 
 def test_forward_kinematics_and_twists_match_pinocchio_at_random_configurations(stacked_model):

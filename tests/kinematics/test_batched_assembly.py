@@ -3,24 +3,11 @@ Pinocchio and the single-pose assembly, on every bundled model."""
 from __future__ import annotations
 
 import numpy as np
-import pytest
-from conftest import model_path
 
-import pm2e_pin
 from pm2e_pin.kinematics.assembly import home_configuration
 from pm2e_pin.kinematics.batched import StackedMechanism, State
 from pm2e_pin.kinematics.batched_assembly import solve, wrap_angles
 from pm2e_pin.model.mechanism import wrap_angle
-
-MODELS = ["mechanism_I.urdf", "griffis_duffy_3rpr.urdf", "griffis_duffy_6ups.urdf", "mechanism_II.urdf",
-          "rrr_1dof.urdf", "mechanism_III.urdf", "mechanism_IV.urdf", "pm2e_five_legs.urdf", "three_rps.urdf",
-          "three_rps.mjcf.xml", "delta.urdf", "five_bar.urdf", "ur10.pm2e.xml"]
-
-
-@pytest.fixture(scope="module", params=MODELS)
-def stacked_model(request):
-    mech = pm2e_pin.load_mechanism(model_path(request.param))
-    return mech, StackedMechanism(mech)
 
 
 def test_solve_converges_to_the_single_pose_assembly_from_perturbed_seeds(stacked_model):
