@@ -133,7 +133,26 @@ def graph_stiffness(mech: Mechanism, cfg: Configuration, loading: str = "thesis"
     return StiffnessResult(LabelledMatrix(K_el + K_ld, axes, axes), LabelledVector(W, axes),
                            LabelledMatrix(K_el, axes, axes), LabelledMatrix(K_ld, axes, axes), loading, moment_arm,
                            cfg, _chain_wrenches(mech, jac, cfg, torques) if one else {}, structural, torsion, frame,
-                           joint_torques(mech, jac, cfg, torques))
+                           joint_torques(mech, jac, cfg, torques), notes=m_t_notes(jac, structural))
+
+
+def m_t_notes(jac: Pm2eJacobian, structural: bool) -> tuple:
+    """The note Eq. 6.2's elastic part needs where M_t (Eqs. 5.41-5.50) is not the exact linear
+    elasticity: a leg on an intermediate terminal link of an end-effector serial chain with
+    constrained directions (docs/pm2e.md: the link moves with the chain's rigid kinematics plus the
+    compliance ratios' share, and the leg's stiffness is neglected in the split, Eq. 5.37)."""
+    if not structural:
+        return ()
+    links = sorted(b for b, (k, _) in jac.position.items()
+                   if jac.graph.legs.get(b) and jac.ee_chains[k].wrenches_of_constraint.shape[0])
+    if not links:
+        return ()
+    verb = "moves" if len(links) == 1 else "move"
+    return (f"the elastic part is Eq. 6.2's: {', '.join(links)} {verb} as M_t says (Eqs. 5.41-5.50: the chain's "
+            "rigid joint rates, its constrained motion split by the compliance ratios, the legs on them neglected, "
+            "Eq. 5.37), not as the elements deform; the exact linear elasticity is loading exact's elastic part "
+            "(Mechanism IV: 1.8-2.5 % of max|K| apart, its rx and ry diagonals 1.4-1.8 times too stiff; "
+            "docs/pm2e.md)",)
 
 
 def gravity_stiffness(mech, cfg, jac: Pm2eJacobian, gravity: np.ndarray, weights: dict) -> np.ndarray:

@@ -4,6 +4,7 @@ with Pinocchio's SE3 algebra, J_r by central differences of log(exp)."""
 from __future__ import annotations
 
 import gc
+import re
 import weakref
 
 import numpy as np
@@ -212,3 +213,172 @@ def test_the_general_route_gives_the_legs_numbers(model):
                 continue
             b = stiffness(tree, cfg_tree, loading, structural=False).K.values
             assert np.abs(a - b).max() < 1e-12 * np.abs(a).max(), (model, pose, loading)
+
+
+# ----------------------------------------------------------------------------- legs against the general route,
+# with structural compliance and on the freedoms (issue 20)
+
+#: the bundled models with structural elements
+WITH_ELEMENTS = ["mechanism_II.urdf", "mechanism_IV.urdf", "rrr_1dof.urdf", "three_rps.urdf"]
+#: lower mobility and no elements: no finite K on either route (their constrained directions are rigid)
+RIGID_LOWER_MOBILITY = ["three_rps.mjcf.xml", "three_rps_gepetto.pm2e.xml"]
+
+
+def bundled_models() -> list[str]:
+    return sorted(p.name for p in MODELS.iterdir() if p.suffix == ".urdf" or p.name.endswith((".pm2e.xml",
+                                                                                                ".mjcf.xml")))
+
+
+def test_every_bundled_model_is_compared_on_both_routes():
+    """The three comparisons cover every model file in models/ (a new one must join one of them)."""
+    assert sorted(FINITE_RIGID + WITH_ELEMENTS + RIGID_LOWER_MOBILITY) == bundled_models()
+
+
+def rigid_elastic_part(mech, cfg) -> np.ndarray:
+    """The elastic model's elastic part at the rigid assembly (nothing settles, the closure wrenches are
+    zero), at the end-effector reference points: the general route's counterpart of Eq. 2.59 / 6.2."""
+    from pm2e_pin.statics.equilibrium import evaluate, problem
+    from pm2e_pin.statics.frames import frame_adjoint, frame_points
+    from pm2e_pin.statics.elastic import rest_array, rest_values
+    from pm2e_pin.statics.loads import NO_LOADS
+    from pm2e_pin.statics.newton import Equilibrium, Solution
+    em = elastic_model(mech, True, None)
+    pb = problem(em)
+    state, rest = rigid_states(em, [cfg]), rest_array(em, [rest_values(mech, cfg)])
+    ev = evaluate(pb, state, rest, NO_LOADS, cfg.reference_local, pin.Data(mech.model))
+    eq = Equilibrium(em, pb, Solution(state, ev, np.zeros(1, int), np.zeros(1)), rest, NO_LOADS, cfg.reference_local)
+    Ad = frame_adjoint(mech, frame_points(mech, cfg, "ee"))
+    return Ad.T @ eq.stiffness()[1][0] @ Ad
+
+
+def legs_none(mech, cfg, structural=True):
+    from pm2e_pin.statics.pm2e import graph_stiffness
+    return graph_stiffness(mech, cfg, "none", structural=structural)
+
+
+@pytest.mark.parametrize("model", WITH_ELEMENTS)
+def test_the_general_route_gives_the_legs_structural_numbers(model):
+    """At every named pose, ``none`` with structural compliance on the legs (Eq. 2.59, Eq. 6.2 with the
+    compliance ratios of Eqs. 5.38-5.46 for a PM2E) equals the elastic model's elastic part at the rigid
+    assembly (measured: 1.5e-14 of max|K| at most), except for Mechanism IV. There leg 2 stands on the loop
+    link n2 between the end-effectors, which M_t (Eqs. 5.41-5.50) moves with the chain's rigid joint rates
+    plus the compliance ratios' share of the constrained motion, leg 2 neglected (Eq. 5.37); the elastic
+    model lets n2 move as the loop's elements deform and settle under leg 2 (docs/pm2e.md). Measured over
+    its 24 named poses: 1.84 % (e0) to 2.47 % (a2) of max|K|, asserted in [1.8 %, 2.5 %]; its rx and ry
+    diagonals 1.40 to 1.83 times the elastic model's, the others within 2.5 %. The note printed with
+    ``none`` says so for Mechanism IV only."""
+    mech = pm2e_pin.load_mechanism(MODELS / model)
+    compliant_loop = model == "mechanism_IV.urdf"
+    ratios = []
+    for pose in mech.poses:
+        cfg = pm2e_pin.assemble(mech, pose)
+        res = legs_none(mech, cfg)
+        a, b = res.K.values, rigid_elastic_part(mech, cfg)
+        rel = np.abs(a - b).max() / np.abs(b).max()
+        assert any("M_t" in n for n in res.notes) == compliant_loop, (model, res.notes)
+        if not compliant_loop:
+            assert rel < 1e-13, (model, pose, rel)  # 1.5e-14 (3-RPS)
+            continue
+        assert 0.018 < rel < 0.025, (pose, rel)
+        rot = [k for k, ax in enumerate(res.K.rows) if ax.endswith(("rx", "ry"))]
+        ratios.append(np.diag(a)[rot] / np.diag(b)[rot])
+        others = [k for k in range(len(a)) if k not in rot]
+        assert np.abs(np.diag(a)[others] / np.diag(b)[others] - 1).max() < 0.026, pose  # 2.50 %
+    if compliant_loop:
+        assert 1.39 < np.min(ratios) < 1.41 and 1.82 < np.max(ratios) < 1.84  # 1.398, 1.833
+
+
+@pytest.mark.parametrize("model", ["mechanism_II.urdf", "rrr_1dof.urdf", "mechanism_IV.urdf"])
+def test_the_elastic_model_is_the_minimum_of_the_elastic_energy(model):
+    """Which route is the exact linear elasticity: the elastic model's elastic part at the rigid assembly
+    equals the minimum of the energy of the same joints and elements, assembled in tests/elastic_energy.py
+    from Pinocchio's joint Jacobians alone, at every named pose (measured: 2.4e-10 of max|K| at most, Mechanism
+    IV; the KKT system's condition number is about 4e9). So Mechanism IV's ``none`` is the one that is off."""
+    from elastic_energy import energy_minimum
+    from pm2e_pin.statics.frames import frame_adjoint, frame_points
+    mech = pm2e_pin.load_mechanism(MODELS / model)
+    for pose in mech.poses:
+        cfg = pm2e_pin.assemble(mech, pose)
+        e = energy_minimum(mech, cfg)
+        Ad = frame_adjoint(mech, frame_points(mech, cfg, "ee"))
+        b = rigid_elastic_part(mech, cfg)
+        assert e.residual < 1e-8
+        assert np.abs(Ad.T @ e.K @ Ad - b).max() < 1e-9 * np.abs(b).max(), (model, pose)
+
+
+def with_leg2_scaled(tmp_path, s: float):
+    """Mechanism IV with leg 2's E and G (its beams and its cross flexure) times ``s``."""
+    text = (MODELS / "mechanism_IV.urdf").read_text()
+
+    def scale(m):
+        tag = m.group(0)
+        if 'name="leg2_' not in tag:
+            return tag
+        return re.sub(r'\b(E|G)="([^"]+)"', lambda v: f'{v.group(1)}="{float(v.group(2)) * s!r}"', tag)
+    path = tmp_path / f"mechanism_IV_leg2_{s:g}.urdf"
+    path.write_text(re.sub(r"<pm2e:(beam|cross_flexure)[^>]*>", scale, text))
+    return pm2e_pin.load_mechanism(path)
+
+
+def test_mechanism_IV_m_t_is_exact_with_a_soft_leg_2_and_places_n2_by_the_rigid_kinematics(tmp_path):
+    """Why Mechanism IV's routes differ (docs/pm2e.md). 1. The difference is leg 2's: with leg 2's E and G
+    scaled by 1e-3 its Frobenius norm scales by 1e-3 (measured: 1.0060 to 1.0186 x 1e-3 at a0, b0, e0, f2, the
+    same at 1e-6: first order, M_t's placement of n2; leg 2's feedback on the loop is second order and takes
+    off 0.6 to 1.8 % at full stiffness). 2. With leg 2 negligible (1e-12),
+    M_t's twist of n2 differs from the energy minimum's by T_before b - T_after a: the deformations C w of
+    the loop's elements after and before n2 (w the wrench the chain carries), in the coordinates of the
+    joints before and after n2 (a, b = T^-1 C w), which the real loop's joints take up and M_t leaves out
+    (measured: 2.06 rad of n2's rz per rad of relative rx at a0; the formula to 1e-6 of that)."""
+    from elastic_energy import energy_minimum
+    from pm2e_pin.statics.pm2e_jacobian import pm2e_jacobian
+    from pm2e_pin.statics.structural import element_compliances
+    full, soft = pm2e_pin.load_mechanism(MODELS / "mechanism_IV.urdf"), with_leg2_scaled(tmp_path, 1e-3)
+    for pose in ("a0", "b0", "e0", "f2"):
+        d = [np.linalg.norm(legs_none(m, c).K.values - rigid_elastic_part(m, c))
+             for m, c in ((m, pm2e_pin.assemble(m, pose)) for m in (full, soft))]
+        assert 1.004e-3 < d[1] / d[0] < 1.02e-3, pose
+    mech = with_leg2_scaled(tmp_path, 1e-12)
+    cfg = pm2e_pin.assemble(mech, "a0")
+    jac = pm2e_jacobian(mech, cfg)
+    ks = jac.ee_chains[jac.position["n2"][0]]
+    C = ks.connectivity
+    T, Tinv, Wc = ks.twists, ks.inverse_jacobian, ks.wrenches_of_constraint
+    before = sum(1 for step in ks.joint_chain if step < jac.position["n2"][1])
+    data = pin.Data(mech.model)
+    pin.framesForwardKinematics(mech.model, data, cfg.q)
+    Cb, Ca = (sum(element_compliances(mech.model, data, [e for e in mech.elements if e.chain == step.chain.name],
+                                      np.zeros(3))) for step in ks.chain.steps)
+    rel = np.hstack((-np.eye(6), np.eye(6)))  # t_e2 - t_e1
+    w = Wc.T @ np.linalg.solve(Wc @ (Ca + Cb) @ Wc.T, Wc @ rel)
+    a, b = (Tinv @ Cb @ w)[:C], (Tinv @ Ca @ w)[:C]
+    predicted = T[:, :before] @ b[:before] - T[:, before:C] @ a[before:]
+    e = energy_minimum(mech, cfg)
+    off = jac.B("n2") - e.rows(mech.model.getFrameId("n2", pin.BODY)) @ e.Z
+    assert 2.0 < np.abs(off).max() < 2.1  # 2.062
+    assert np.abs(off - predicted).max() < 1e-6 * np.abs(off).max()  # 4.5e-7
+
+
+@pytest.mark.parametrize("model", RIGID_LOWER_MOBILITY + WITH_ELEMENTS)
+def test_the_general_route_gives_the_legs_numbers_on_the_freedoms(model):
+    """Lower-mobility mechanisms without structural compliance have no finite K on either route: with it on,
+    both refuse ``none`` and ``exact`` by name (the 3-RPS from MJCF and Gepetto have no elements). What is
+    comparable is the stiffness on the freedoms: K on the freedoms of the elastic model's compliance
+    (statics/compliance.py, ``none``, closures rigid) equals F^T K F with K Eq. 3.18's leg-route K (zero
+    stiffness in the constrained directions) and F the compliance's freedoms, at every named pose (measured:
+    8.3e-14 of max|K| at most, Mechanism IV; rank 3 for the 3-RPS, 1 for Mechanism II and the RRR, 2 for
+    Mechanism IV)."""
+    from pm2e_pin.errors import StiffnessError
+    from pm2e_pin.statics.compliance import compliance
+    mech = pm2e_pin.load_mechanism(MODELS / model)
+    for pose in mech.poses:
+        cfg = pm2e_pin.assemble(mech, pose)
+        if model in RIGID_LOWER_MOBILITY:
+            for loading in ("none", "exact"):
+                with pytest.raises(StiffnessError, match="no structural compliance"):
+                    pm2e_pin.stiffness(mech, cfg, loading)
+        c = compliance(mech, cfg, "none", structural=False)
+        assert c.settled == 0.0 and c.rank == {"three_rps": 3, "mechanism_II": 1, "rrr_1dof": 1,
+                                               "mechanism_IV": 2}[model.split(".")[0].removesuffix("_gepetto")]
+        F = c.freedoms.values
+        a, b = F.T @ legs_none(mech, cfg, structural=False).K.values @ F, c.K_freedoms.values
+        assert np.abs(a - b).max() < 5e-13 * np.abs(b).max(), (model, pose)
