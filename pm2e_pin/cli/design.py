@@ -54,13 +54,12 @@ def run(args) -> int:
     from ..studies.design import design as solve
     r = solve(None, problem=problem, starts=args.starts, seed=args.seed, workers=args.workers,
               scheduler=args.scheduler)
-    written, notes = write_outputs(args, mech, design, r)
-    out = {"model": mech.files, **r.as_json(), "written": written}
-    out["notes"] = out["notes"] + notes
-    if args.json:
-        print(json.dumps(finite(out, mech.files), indent=2, allow_nan=False))
-    else:
-        print(design_text(mech, r, args, written, notes))
+    try:
+        written, notes = write_outputs(args, mech, design, r)
+    except Pm2eError:  # a file that cannot be written: the design found is shown all the same, then the error
+        show_design(args, mech, r, [], [])
+        raise
+    show_design(args, mech, r, written, notes)
     if r.status == "stopped":
         print("pm2e: design interrupted: the best design so far is shown (status stopped)", file=sys.stderr)
         return EXIT_INTERRUPTED
@@ -69,6 +68,16 @@ def run(args) -> int:
               "is shown (status infeasible)", file=sys.stderr)
         return EXIT_INFEASIBLE
     return 0
+
+
+def show_design(args, mech, r, written: list, notes: list) -> None:
+    """The result on the standard output: one JSON object (``--json``) or the text summary."""
+    out = {"model": mech.files, **r.as_json(), "written": written}
+    out["notes"] = out["notes"] + notes
+    if args.json:
+        print(json.dumps(finite(out, mech.files), indent=2, allow_nan=False))
+    else:
+        print(design_text(mech, r, args, written, notes))
 
 
 def write_outputs(args, mech, design, r) -> tuple[list, list]:

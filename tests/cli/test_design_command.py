@@ -199,3 +199,17 @@ def test_a_xacro_design_is_written_as_its_expanded_pm2e_urdf_and_says_so(tmp_pat
     assert f"note: {note}" in run(*args).stdout
     again = json.loads(run("map", best, "--grid", OVER, "--fixed", "rz=0", "--metric", "kmin-trans", "--json").stdout)
     assert again["metrics"]["kmin-trans"]["min"] == pytest.approx(out["objective"]["value"], rel=1e-12)
+
+
+def test_a_design_its_format_cannot_carry_is_shown_before_the_one_line_error(tmp_path):
+    """three_rps.mjcf.xml derives its connects' platform points from the drawing: a design that moves a leg's
+    base cannot be written as that MJCF (formats/edit.py). The design found is printed all the same, then
+    the error, exit 2, nothing written."""
+    best = tmp_path / "best.xml"
+    res = run("design", MODELS / "three_rps.mjcf.xml", "--vary", "leg1_r.origin.x=0.14:0.16", "--over",
+              "z=0.25:0.27:2", "--no-structural", "--objective", "max worst kmin-trans", "--starts", "1",
+              "--out", best, "--json", check=False)
+    assert res.returncode == 2 and not best.exists()
+    assert res.stderr.count("\n") == 1 and res.stderr.startswith("pm2e: error: ") and "--out" in res.stderr
+    out = json.loads(res.stdout)
+    assert out["status"] == "optimal" and out["written"] == [] and "leg1_r.origin.x" in out["parameters"]
