@@ -55,15 +55,20 @@ class StackedStiffness:
 def check_stackable(mech, loading: str, moment_arm: str, loads=None, frame: str = "ee") -> None:
     """Raise :class:`NotStackable`, saying why, for an analysis the stacked route does not cover."""
     if loading not in LOADINGS:
-        raise NotStackable(f"loading '{loading}' is the elastic model's, solved pose by pose")
+        raise NotStackable(f"loading '{loading}' is the elastic model's (statics/tangent_stack.py)")
+    check_stack_covers(mech, loads)
+    if moment_arm != "ee" and len(mech.end_effectors) != 1:
+        raise NotStackable("the base-point moment arm of a PM2E")
+
+
+def check_stack_covers(mech, loads=None) -> None:
+    """What no stacked route covers (this module's or the stacked ``exact``): :class:`NotStackable`, saying why."""
     if loads:
         raise NotStackable("loads are carried by the loaded equilibrium, solved pose by pose")
     if mech.directions:
         raise NotStackable("declared end-effector directions (the restricted K), analysed pose by pose")
     if is_redundant_arm(mech):
-        raise NotStackable("a redundant serial arm (the compliance route)")
-    if moment_arm != "ee" and len(mech.end_effectors) != 1:
-        raise NotStackable("the base-point moment arm of a PM2E")
+        raise NotStackable("a redundant serial arm (the compliance route; its self-motion settles pose by pose)")
 
 
 class StackedAnalysis:

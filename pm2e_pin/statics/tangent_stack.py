@@ -25,21 +25,10 @@ import pinocchio as pin
 from ..errors import StiffnessError
 from ..kinematics.assembly import Configuration
 from ..model.mechanism import Mechanism
-from .batched import NotStackable, StackedStiffness
+from .batched import StackedStiffness, check_stack_covers
 from .elastic import elastic_model, rest_array, rest_values, rigid_states
 from .frames import check_frame, frame_adjoint, frame_points, moment_arm_term
-from .redundant import is_redundant_arm
 from .newton import equilibrium
-
-
-def check_exact_stackable(mech: Mechanism, loads=None) -> None:
-    """Raise :class:`~.batched.NotStackable`, saying why, where the stacked ``exact`` does not cover the analysis."""
-    if loads:
-        raise NotStackable("loads are carried by the loaded equilibrium, solved pose by pose")
-    if mech.directions:
-        raise NotStackable("declared end-effector directions (the restricted K), analysed pose by pose")
-    if is_redundant_arm(mech):
-        raise NotStackable("a redundant serial arm (the self-motion settles pose by pose)")
 
 
 class StackedTangent:
@@ -49,7 +38,7 @@ class StackedTangent:
     batch = 128
 
     def __init__(self, mech: Mechanism, structural: bool = True, torsion: str | None = None, frame: str = "ee"):
-        check_exact_stackable(mech)
+        check_stack_covers(mech)
         check_frame(frame)
         self.mech, self.frame = mech, frame
         self.em = elastic_model(mech, structural, torsion)

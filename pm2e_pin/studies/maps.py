@@ -42,8 +42,8 @@ from ..kinematics.assembly import assemble, home_configuration, mechanism_size
 from ..kinematics.batched import NotStackable, StackedMechanism
 from ..model.mechanism import Mechanism
 from ..model.poses import Pose, named_pose
-from ..statics.batched import StackedAnalysis, check_stackable
-from ..statics.tangent_stack import StackedTangent, check_exact_stackable
+from ..statics.batched import StackedAnalysis, check_stack_covers, check_stackable
+from ..statics.tangent_stack import StackedTangent
 from ..statics.cartesian import stiffness
 from .grids import Grid
 from .metrics import evaluate, parse_metrics
@@ -150,7 +150,7 @@ def _choose_route(mech, options: dict, route: str) -> tuple[str, str]:
         return "per-pose", "asked for"
     try:
         if options["loading"] == "exact":
-            check_exact_stackable(mech, options["loads"])
+            check_stack_covers(mech, options["loads"])
             StackedTangent(mech, options["structural"], options["torsion"], options["frame"])
             StackedMechanism(mech)
             return "batched", ("the poses assembled together, the elastic equilibrium solved for a stack of them "

@@ -6,10 +6,10 @@ import pytest
 from conftest import MODELS
 
 import pm2e_pin
-from pm2e_pin.statics.batched import NotStackable
+from pm2e_pin.statics.batched import NotStackable, check_stack_covers
 from pm2e_pin.statics.cartesian import stiffness
 from pm2e_pin.statics.loads import Loads
-from pm2e_pin.statics.tangent_stack import StackedTangent, check_exact_stackable
+from pm2e_pin.statics.tangent_stack import StackedTangent
 
 #: the bundled models whose every named pose is reached by its end-effector placements and has a finite exact K
 STACKED = ["griffis_duffy_3rpr.urdf", "griffis_duffy_6ups.urdf", "mechanism_I.urdf", "mechanism_II.urdf",
@@ -36,7 +36,7 @@ def test_the_stack_of_every_named_pose_gives_each_pose_s_exact_k_and_wrench(mode
 
 def test_what_the_stack_does_not_cover_is_said(mech_I):
     with pytest.raises(NotStackable, match="loads"):
-        check_exact_stackable(mech_I, Loads({"ee": np.array([0, 0, 0.01, 1.0, 0, 0])}))
+        check_stack_covers(mech_I, Loads({"ee": np.array([0, 0, 0.01, 1.0, 0, 0])}))
     arm = pm2e_pin.load_mechanism(MODELS / "delta.urdf")  # declares its end-effector's directions
     with pytest.raises(NotStackable, match="declared"):
         StackedTangent(arm)
