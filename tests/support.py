@@ -148,8 +148,11 @@ def interrupt_on_progress(args, done: str, limit: float = 600.0, group: bool = F
     master, terminal = pty.openpty()
     fcntl.ioctl(terminal, termios.TIOCSWINSZ, struct.pack("HHHH", 24, 120, 0, 0))  # a bar needs a width
     with tempfile.TemporaryFile("w+") as stdout:
+        # SIGINT as a terminal's foreground job has it, even where this run inherited it ignored (a job
+        # started with & by a shell without job control): an ignored SIGINT stays ignored across exec
         proc = subprocess.Popen(COMMAND + [str(a) for a in args], stdout=stdout, stderr=terminal, text=True,
-                                start_new_session=group)
+                                start_new_session=group,
+                                preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
         os.close(terminal)
         seen, sent, deadline = b"", False, time.monotonic() + limit
         try:
