@@ -1,7 +1,7 @@
 """One BLAS thread per process.
 
 pm2e's linear algebra is many small systems (at most a few hundred rows: a pose's equilibrium, a
-stack of 6 x 6 blocks), solved one after the other or in parallel processes (``--workers``, Dask).
+batch of 6 x 6 blocks), solved one after the other or in parallel processes (``--workers``, Dask).
 A multithreaded BLAS gains nothing on matrices that small and loses much where the cores are busy:
 its threads wait for each other and for the other processes. Measured on this 2-core machine with
 other work running (OpenBLAS, 2 threads by default), one ``exact`` K of Mechanism IV took 654 ms,

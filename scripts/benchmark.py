@@ -26,7 +26,7 @@ runs as the ``pm2e`` command does, with one BLAS thread (``pm2e_pin.threads``).
 with the inverse kinematics (:func:`closed_form_K`, the geometry read from the model file), checked
 against the package's map of the same poses to 1e-9, and the map's time per pose against it.
 ``map_exact``: ``exact`` over a 12 x 10 grid of Mechanism IV by ``stiffness_map`` (the batched route:
-stacks of poses, ``statics.tangent_stack``), and its ratio to the ``thesis`` map of the same grid.
+batches of poses, ``statics.batched_tangent``), and its ratio to the ``thesis`` map of the same grid.
 ``map`` (in the JSON, and a second table): per pose, assembly and K (thesis) over a 40 x 40 grid of
 each model's pose chart, by the sequential route of the
 single-pose API (``assemble`` from the previous pose of a serpentine traversal, then
@@ -114,7 +114,7 @@ def best_ms(fn, repeat: int, rounds: int = 5) -> float:
 
 
 def fd_column(mech, cfg, direction, h=1e-6):
-    """One central-difference column of K along ``direction`` (twists of the EEs, stacked)."""
+    """One central-difference column of K along ``direction`` (twists of the EEs, batched)."""
     d = np.asarray(direction, dtype=float)
     d /= np.linalg.norm(d)
     sides = []

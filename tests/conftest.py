@@ -60,15 +60,15 @@ def five():
     return pm2e_pin.load_mechanism(model_path("pm2e_five_legs.urdf"))
 
 
-#: every bundled model kind the stacked kinematics covers (planar and spatial PMs, PM2Es, MJCF, a serial arm)
+#: every bundled model kind the batched kinematics covers (planar and spatial PMs, PM2Es, MJCF, a serial arm)
 STACKED_MODELS = ["mechanism_I.urdf", "griffis_duffy_3rpr.urdf", "griffis_duffy_6ups.urdf", "mechanism_II.urdf",
                   "rrr_1dof.urdf", "mechanism_III.urdf", "mechanism_IV.urdf", "pm2e_five_legs.urdf",
                   "three_rps.urdf", "three_rps.mjcf.xml", "delta.urdf", "five_bar.urdf", "ur10.pm2e.xml"]
 
 
 @pytest.fixture(scope="module", params=STACKED_MODELS)
-def stacked_model(request):
-    """(mechanism, its StackedMechanism) of each of STACKED_MODELS."""
-    from pm2e_pin.kinematics.batched import StackedMechanism
+def batched_model(request):
+    """(mechanism, its BatchedMechanism) of each of STACKED_MODELS."""
+    from pm2e_pin.kinematics.batched import BatchedMechanism
     mech = pm2e_pin.load_mechanism(model_path(request.param))
-    return mech, StackedMechanism(mech)
+    return mech, BatchedMechanism(mech)

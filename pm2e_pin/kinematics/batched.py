@@ -6,7 +6,7 @@ placements of the bodies that are not end-effectors, the equations the loop clos
 ``[p1 - p2; log3(R1 R2^T)]``. What differs is the arithmetic: every quantity has a leading axis of
 N poses and each operation is one numpy call for all of them.
 
-- Forward kinematics (:meth:`StackedMechanism.placements`): each joint's world placement from its
+- Forward kinematics (:meth:`BatchedMechanism.placements`): each joint's world placement from its
   parent's, the constant joint placement of Pinocchio's model and the joint's own motion (Rodrigues
   for a revolute joint, a translation along the axis for a prismatic one), exact for every value.
 - Joint twists at the world origin, thesis order ``[w; p x w]`` (revolute) or ``[0; axis]``
@@ -14,7 +14,7 @@ N poses and each operation is one numpy call for all of them.
 - The closures' residual and Jacobian for every pose at once, in independent groups (the closures
   that share an unknown body); :mod:`.batched_assembly` solves them and checks the result.
 
-A mechanism with a feature these kinematics do not model raises :class:`NotStackable`: the caller
+A mechanism with a feature these kinematics do not model raises :class:`NotBatchable`: the caller
 (:mod:`pm2e_pin.studies.maps`) uses the single-pose route instead.
 """
 from __future__ import annotations
@@ -27,19 +27,19 @@ import pinocchio as pin
 from ..model.mechanism import Mechanism
 from .assembly import Configuration
 from .loop_closure import CLOSURE_ROWS
-from .stacked import cross, exp3, jlog3, log3, quaternions, skew, times
+from .batched_screws import cross, exp3, jlog3, log3, quaternions, skew, times
 
 PLANAR_BODY = (0, 1, 5)  # a planar body's unknowns among [vx vy vz wx wy wz]
 
 
-class NotStackable(Exception):
-    """The mechanism has a feature the stacked kinematics does not model (the caller uses the
+class NotBatchable(Exception):
+    """The mechanism has a feature the batched kinematics does not model (the caller uses the
     single-pose route instead); the message says which."""
 
 
 @dataclass(frozen=True, eq=False)
 class _Joint:
-    """One Pinocchio joint as the stacked forward kinematics needs it."""
+    """One Pinocchio joint as the batched forward kinematics needs it."""
 
     id: int
     parent: int
@@ -79,7 +79,7 @@ class _Closure:
 
 @dataclass(frozen=True, eq=False)
 class State:
-    """N configurations: the chain joints' values (N x n, in :attr:`StackedMechanism.coordinates` order)
+    """N configurations: the chain joints' values (N x n, in :attr:`BatchedMechanism.coordinates` order)
     and the world placements of the floating bodies' joints (N x b x 3 x 3, N x b x 3)."""
 
     qj: np.ndarray
@@ -105,8 +105,8 @@ class Placements:
         return times(R, f.R), self.p[:, f.joint] + times(R, f.p)
 
 
-class StackedMechanism:
-    """The stacked kinematics of a mechanism: built once, then used for any number of poses."""
+class BatchedMechanism:
+    """The batched kinematics of a mechanism: built once, then used for any number of poses."""
 
     def __init__(self, mech: Mechanism):
         model = mech.model
@@ -122,11 +122,11 @@ class StackedMechanism:
             M = model.jointPlacements[jid]
             if jid in body_index:
                 if model.parents[jid] != 0 or not M.isIdentity():
-                    raise NotStackable("a floating body that is not placed directly in the world frame")
+                    raise NotBatchable("a floating body that is not placed directly in the world frame")
                 joints.append(_Joint(jid, 0, "body", M.rotation, M.translation, np.zeros(3), body_index[jid]))
                 continue
             if jid not in column:
-                raise NotStackable(f"joint '{model.names[jid]}' is neither a chain joint nor a body")
+                raise NotBatchable(f"joint '{model.names[jid]}' is neither a chain joint nor a body")
             j = self.coordinates[column[jid]]
             local = pin.getJointJacobian(model, data, jid, pin.LOCAL)[:, model.idx_vs[jid]]  # [v; w], joint frame
             axis = local[3:] if j.kind == "revolute" else local[:3]
@@ -215,7 +215,7 @@ class StackedMechanism:
     # ------------------------------------------------------------------ kinematics
 
     def placements(self, state: State) -> Placements:
-        """World placements of every joint (the stacked forwardKinematics), one tree depth at a time:
+        """World placements of every joint (the batched forwardKinematics), one tree depth at a time:
         each joint (Rp, pp) (R0, p0) (Rot(axis, q), axis q), Rodrigues for a revolute joint."""
         N = len(state)
         R = np.empty((N, self.njoints, 3, 3))
@@ -257,7 +257,7 @@ class StackedMechanism:
             self._chain_axes.append((ids, axes, rev))
 
     def chain_twists(self, P: Placements, chain_index: int) -> np.ndarray:
-        """World-origin twists of a chain's joints, thesis order (N x 6 x C): the stacked
+        """World-origin twists of a chain's joints, thesis order (N x 6 x C): the batched
         :func:`pm2e_pin.kinematics.jacobians.spatial_twists` without a closure's pair:
         [w; p x w] for a revolute joint, [0; axis] for a prismatic one."""
         ids, axes, rev = self._chain_axes[chain_index]
@@ -403,7 +403,7 @@ class StackedMechanism:
     # ------------------------------------------------------------------ conversions
 
     def state_of(self, cfg: Configuration) -> State:
-        """The stacked state (N = 1) of an assembled configuration."""
+        """The batched state (N = 1) of an assembled configuration."""
         model = self.mech.model
         data = model.createData()
         pin.forwardKinematics(model, data, cfg.q)

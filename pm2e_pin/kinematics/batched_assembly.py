@@ -1,11 +1,11 @@
-"""Assembly of many poses at once: damped Gauss-Newton on the stacked loop closures (a map's engine).
+"""Assembly of many poses at once: damped Gauss-Newton on the batched loop closures (a map's engine).
 
-The equations and their Jacobian are those of :class:`.batched.StackedMechanism`; this module
+The equations and their Jacobian are those of :class:`.batched.BatchedMechanism`; this module
 solves them, as :func:`pm2e_pin.kinematics.loop_closure.gauss_newton` and
 :func:`pm2e_pin.kinematics.assembly.assemble` do for one pose:
 
 - damped Gauss-Newton with a line search per pose (halving the step until the residual norm
-  decreases), the normal equations solved by ``np.linalg.solve`` on the N x U x U stack of each
+  decreases), the normal equations solved by ``np.linalg.solve`` on the N x U x U batch of each
   independent group of closures;
 - the checks of the single-pose assembly: every closure closed in its checked coordinates to the
   assembly's tolerances, the revolute joints wrapped (rest-centred) and within their limits.
@@ -21,7 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .batched import StackedMechanism, State
+from .batched import BatchedMechanism, State
 from .loop_closure import NEWTON_TOL, POSITION_TOL, ROTATION_TOL
 
 MAX_ITER = 40
@@ -40,7 +40,7 @@ class Solution:
     iterations: int
 
 
-def solve(kin: StackedMechanism, seeds: State, targets: dict, max_iter: int = MAX_ITER) -> Solution:
+def solve(kin: BatchedMechanism, seeds: State, targets: dict, max_iter: int = MAX_ITER) -> Solution:
     """Close every loop of N poses from the seeds (the end-effector bodies are set to ``targets``,
     end-effector name -> (R: N x 3 x 3, p: N x 3)). Returns every pose, with ``ok`` where it is
     assembled (converged, closed in every checked coordinate, joints within their limits)."""
@@ -80,9 +80,9 @@ def solve(kin: StackedMechanism, seeds: State, targets: dict, max_iter: int = MA
     return assembled(kin, state, targets, converged, it + 1)
 
 
-def assembled(kin: StackedMechanism, state: State, targets: dict, converged: np.ndarray,
+def assembled(kin: BatchedMechanism, state: State, targets: dict, converged: np.ndarray,
               iterations: int) -> Solution:
-    """The single-pose assembly's checks, stacked: every closure closed in its checked coordinates,
+    """The single-pose assembly's checks, batched: every closure closed in its checked coordinates,
     the revolute joints wrapped (rest-centred) and within their limits."""
     errs = kin.errors(kin.placements(state), targets)
     N = len(state)
@@ -113,7 +113,7 @@ def gauss_newton_step(A: np.ndarray, r: np.ndarray) -> np.ndarray:
 
 def wrap_angles(qj: np.ndarray, limits: np.ndarray, center: np.ndarray, revolute: np.ndarray) -> np.ndarray:
     """Each revolute joint value moved by whole turns to the representative nearest its ``center``
-    within its limits (:func:`pm2e_pin.model.mechanism.wrap_angle`, stacked)."""
+    within its limits (:func:`pm2e_pin.model.mechanism.wrap_angle`, batched)."""
     out = qj.copy()
     cols = np.flatnonzero(revolute)
     if not len(cols):

@@ -204,12 +204,12 @@ def chain_length(cfg: Configuration, chain: Chain) -> float:
 
 
 def inverse_jacobian(screws: list[ChainScrews]) -> np.ndarray:
-    """J^-1 of the PM: the chains' J_i^-1 stacked (Eq. 2.8)."""
+    """J^-1 of the PM: the chains' J_i^-1 batched (Eq. 2.8)."""
     return np.vstack([s.inverse_jacobian for s in screws])
 
 
 def elastic_inverse_jacobian(screws: list[ChainScrews]) -> np.ndarray:
-    """J_e^-1 of the PM: the chains' J_e,i^-1 stacked (Eqs. 2.17, 2.21)."""
+    """J_e^-1 of the PM: the chains' J_e,i^-1 batched (Eqs. 2.17, 2.21)."""
     return np.vstack([s.elastic_inverse_jacobian for s in screws])
 
 
@@ -221,7 +221,7 @@ class Mobility:
     constraints: int  # sum over chains of (dim - C_i): wrenches of constraint
     redundant: int  # constraints that are linearly dependent (overconstraint)
     twists: np.ndarray | None = None  # orthonormal basis (columns) of those EE twists, at the world
-    #                                  origin, analysis rows, end-effectors stacked in model order
+    #                                  origin, analysis rows, end-effectors batched in model order
 
     @property
     def overconstrained(self) -> bool:
@@ -241,7 +241,7 @@ def mobility(mech: Mechanism, cfg: Configuration, ee: str | None = None) -> Mobi
     Every moving body (end-effector or intermediate link) has a twist; chain i from body A to
     body B permits t_B - t_A in the span of its twists of permission, so each of its wrenches
     of constraint w gives one row w . (t_B - t_A) = 0. For a PM (one body) F = dim - rank of
-    the stacked wrenches; for a PM2E F is the rank of the end-effectors' part of the solution
+    the batched wrenches; for a PM2E F is the rank of the end-effectors' part of the solution
     space (intermediate bodies left free), e.g. 4 for Mechanism III and 2 for Mechanism IV.
     The redundant rows are the overconstraint. ``ee`` is kept for a model whose chains end on a
     single end-effector.

@@ -1,4 +1,4 @@
-"""Eq. 2.43 and Eq. 6.2 for N poses at once: the stacked form of :func:`.pm2e.graph_stiffness`.
+"""Eq. 2.43 and Eq. 6.2 for N poses at once: the batched form of :func:`.pm2e.graph_stiffness`.
 
 The same equations as the single-pose analysis of a mechanism's graph (one end-effector: Eq. 2.43;
 two: Eq. 6.2), for the ``thesis`` and ``none`` loading variants, with or without structural
@@ -17,8 +17,9 @@ gets a leading axis of N poses and every product is one ``matmul``/``einsum`` ov
   P_b = T_k S_b T_k^-1 of M_t (Eqs. 5.47-5.50), the internal chains' stiffness in their constrained
   directions (Eqs. 6.17, 6.23) and the change of M_t (``pm2e._ee_chain_loading``, thesis rule).
 
-What is not stacked (the ``exact`` variant, loads, declared end-effector directions, a redundant
-arm) raises :class:`NotStackable` when the plan is made, and the caller uses the single-pose route.
+What this plan does not cover raises :class:`NotBatchable` when it is made: the ``exact`` variant
+(batched by :mod:`.batched_tangent`), and loads, declared end-effector directions and a redundant arm,
+which the caller takes by the single-pose route.
 Poses where a twist matrix is (nearly) singular or a number is not finite come back with
 ``ok = False``; the caller asks the single-pose analysis why. A test checks that both routes give
 the same K and wrench to 1e-12 at random grid points of every kind of bundled model.
@@ -29,9 +30,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..kinematics.batched import NotStackable, Placements, StackedMechanism, State
+from ..kinematics.batched import NotBatchable, Placements, BatchedMechanism, State
 from ..kinematics.jacobians import SINGULAR_CONDITION
-from ..kinematics.stacked import adjoint_to, bracket_form, cross, skew, times, twists_at
+from ..kinematics.batched_screws import adjoint_to, bracket_form, cross, skew, times, twists_at
 from ..labelled import analysis_rows
 from ..model.graph import mechanism_graph
 from ..model.poses import placement
@@ -42,7 +43,7 @@ LOADINGS = ("thesis", "none")
 
 
 @dataclass(frozen=True, eq=False)
-class StackedStiffness:
+class BatchedStiffness:
     """K (N x n x n, in the order of ``axes``) and the wrench (N x n) of N poses; ``ok`` where both
     are defined (no singular twist matrix, every number finite)."""
 
@@ -52,32 +53,32 @@ class StackedStiffness:
     axes: tuple
 
 
-def check_stackable(mech, loading: str, moment_arm: str, loads=None, frame: str = "ee") -> None:
-    """Raise :class:`NotStackable`, saying why, for an analysis the stacked route does not cover."""
+def check_batchable(mech, loading: str, moment_arm: str, loads=None, frame: str = "ee") -> None:
+    """Raise :class:`NotBatchable`, saying why, for an analysis the batched route does not cover."""
     if loading not in LOADINGS:
-        raise NotStackable(f"loading '{loading}' is the elastic model's (statics/tangent_stack.py)")
-    check_stack_covers(mech, loads)
+        raise NotBatchable(f"loading '{loading}' is the elastic model's (statics/batched_tangent.py)")
+    check_batch_covers(mech, loads)
     if moment_arm != "ee" and len(mech.end_effectors) != 1:
-        raise NotStackable("the base-point moment arm of a PM2E")
+        raise NotBatchable("the base-point moment arm of a PM2E")
 
 
-def check_stack_covers(mech, loads=None) -> None:
-    """What no stacked route covers (this module's or the stacked ``exact``): :class:`NotStackable`, saying why."""
+def check_batch_covers(mech, loads=None) -> None:
+    """What no batched route covers (this module's or the batched ``exact``): :class:`NotBatchable`, saying why."""
     if loads:
-        raise NotStackable("loads are carried by the loaded equilibrium, solved pose by pose")
+        raise NotBatchable("loads are carried by the loaded equilibrium, solved pose by pose")
     if mech.directions:
-        raise NotStackable("declared end-effector directions (the restricted K), analysed pose by pose")
+        raise NotBatchable("declared end-effector directions (the restricted K), analysed pose by pose")
     if is_redundant_arm(mech):
-        raise NotStackable("a redundant serial arm (the compliance route; its self-motion settles pose by pose)")
+        raise NotBatchable("a redundant serial arm (the compliance route; its self-motion settles pose by pose)")
 
 
-class StackedAnalysis:
-    """The plan of the stacked analysis of one mechanism (its graph, chains, elements), made once."""
+class BatchedAnalysis:
+    """The plan of the batched analysis of one mechanism (its graph, chains, elements), made once."""
 
-    def __init__(self, kin: StackedMechanism, loading: str = "thesis", moment_arm: str = "ee",
+    def __init__(self, kin: BatchedMechanism, loading: str = "thesis", moment_arm: str = "ee",
                  structural: bool = True, torsion: str | None = None, frame: str = "ee"):
         mech = kin.mech
-        check_stackable(mech, loading, moment_arm, None, frame)
+        check_batchable(mech, loading, moment_arm, None, frame)
         self.kin, self.mech = kin, mech
         self.loading, self.moment_arm, self.structural, self.torsion, self.frame = (loading, moment_arm,
                                                                                      structural, torsion, frame)
@@ -98,10 +99,10 @@ class StackedAnalysis:
         self.coord = {j.joint_id: k for k, j in enumerate(kin.coordinates)}
         for c in mech.chains:
             if c.connectivity > self.dim:
-                raise NotStackable(f"chain '{c.name}' is redundant")
+                raise NotBatchable(f"chain '{c.name}' is redundant")
             if structural and c.connectivity < self.dim and not mech.elements_of(c) and \
                     any(c in legs for legs in self.graph.legs.values()):
-                raise NotStackable(f"chain '{c.name}' has constrained directions but no structural compliance")
+                raise NotBatchable(f"chain '{c.name}' has constrained directions but no structural compliance")
         self.compliances = {el.name: el.compliance(torsion) for el in mech.elements}
         self.element_frames = {}
         for el in mech.elements:
@@ -116,7 +117,7 @@ class StackedAnalysis:
         if frame == "measurement":
             for name, e in mech.end_effectors.items():
                 if e.measurement is None:
-                    raise NotStackable(f"end-effector '{name}' has no measurement frame")
+                    raise NotBatchable(f"end-effector '{name}' has no measurement frame")
                 M = placement(*e.measurement)
                 self.measurement[name] = (M.rotation.copy(), M.translation.copy())
 
@@ -124,7 +125,7 @@ class StackedAnalysis:
 
     def twists(self, P: Placements, chain) -> np.ndarray:
         """World-origin twists of a chain (N x 6 x C_i), with a ball or point closure's pair
-        (:func:`pm2e_pin.kinematics.jacobians.spatial_twists`, stacked)."""
+        (:func:`pm2e_pin.kinematics.jacobians.spatial_twists`, batched)."""
         S = self.kin.chain_twists(P, self.chain_index[chain.name])
         if not chain.pair_dofs:
             return S
@@ -169,7 +170,7 @@ class StackedAnalysis:
         return u[:, :, C:]
 
     def _leg(self, P: Placements, chain, ee: str | None, point: np.ndarray, refs: dict, ees: dict, ok):
-        """A leg's screws at the analysis point: (S, T, T^-1) (chain_screws, stacked)."""
+        """A leg's screws at the analysis point: (S, T, T^-1) (chain_screws, batched)."""
         dim, C = self.dim, chain.connectivity
         S = self.twists(P, chain)
         Tp = twists_at(S, point)[:, self.rows]
@@ -225,7 +226,7 @@ class StackedAnalysis:
 
     # ------------------------------------------------------------------ the analysis
 
-    def __call__(self, P: Placements, state: State, ees: dict) -> StackedStiffness:
+    def __call__(self, P: Placements, state: State, ees: dict) -> BatchedStiffness:
         """K and the wrench at N assembled configurations; ``ees``: end-effector name -> (R, p)."""
         N = len(state)
         dim, n = self.dim, self.n
@@ -277,7 +278,7 @@ class StackedAnalysis:
             K = AdT @ (K_el + K_ld) @ Ad
             W = np.einsum("nba,nb->na", Ad, W0)
         ok &= np.isfinite(K).all(axis=(1, 2)) & np.isfinite(W).all(axis=1)
-        return StackedStiffness(K, W, ok, self.axes)
+        return BatchedStiffness(K, W, ok, self.axes)
 
     def _leg_loading(self, P: Placements, chain, S, Tinv, W, point) -> np.ndarray:
         """The leg's share of Eq. 2.43's first term, J_i^-T G_i J_i^-1 with the real columns of G in
@@ -300,7 +301,7 @@ class StackedAnalysis:
 
     def _ee_chain(self, P: Placements, k, ok) -> dict:
         """An end-effector serial chain at the world origin: twists, J_ok^-1, anchor, compliance
-        ratios (pm2e_jacobian.ee_chain_screws, stacked)."""
+        ratios (pm2e_jacobian.ee_chain_screws, batched)."""
         cols, owner = [], []
         for m, step in enumerate(k.steps):
             S = self.twists(P, step.chain)
@@ -310,7 +311,7 @@ class StackedAnalysis:
         Tp = S6[:, self.rows]
         N, dim, C = Tp.shape
         if C > dim:
-            raise NotStackable(f"end-effector serial chain {k.name} is redundant")
+            raise NotBatchable(f"end-effector serial chain {k.name} is redundant")
         T = np.concatenate((Tp, self._complement(Tp)), axis=2) if C < dim else Tp
         e1, e2 = (self.mech.end_effectors[n] for n in self.ee_names)
         b1, b2 = self.mech.bodies[e1.link], self.mech.bodies[e2.link]
@@ -365,7 +366,7 @@ class StackedAnalysis:
     def _ee_chain_loading(self, ee_chains: list, Pb: dict, W_n: dict) -> np.ndarray:
         """-d(M_t^T)/dx W_n with the thesis's rates: each end-effector serial chain's twists
         differentiated through its joint angles, at its end on EE2 (pm2e._ee_chain_loading and
-        pm2e._ee_chain_thesis_rates, stacked)."""
+        pm2e._ee_chain_thesis_rates, batched)."""
         dim, n = self.dim, self.n
         K = np.zeros((len(next(iter(W_n.values()))), n, n))
         for idx, ks in enumerate(ee_chains):
@@ -409,8 +410,8 @@ class StackedAnalysis:
 
 
 def _brackets(S: np.ndarray) -> np.ndarray:
-    """All Lie brackets [S_i, S_j] of a stack of twist matrices (N x 6 x C): out[:, :, j, i] (N x 6 x C x C)
-    (:func:`pm2e_pin.kinematics.screws.brackets`, stacked)."""
+    """All Lie brackets [S_i, S_j] of a batch of twist matrices (N x 6 x C): out[:, :, j, i] (N x 6 x C x C)
+    (:func:`pm2e_pin.kinematics.screws.brackets`, batched)."""
     w = np.swapaxes(S[:, :3], 1, 2)  # N x C x 3
     v = np.swapaxes(S[:, 3:], 1, 2)
     wi, vi = w[:, None, :, :], v[:, None, :, :]  # index i along axis 2
@@ -421,7 +422,7 @@ def _brackets(S: np.ndarray) -> np.ndarray:
 
 
 def _safe_inv(A: np.ndarray) -> np.ndarray:
-    """Stacked inverses; a singular or non-finite matrix gives NaN (the pose is then not ok)."""
+    """Batched inverses; a singular or non-finite matrix gives NaN (the pose is then not ok)."""
     good = np.isfinite(A).all(axis=(1, 2))
     As = np.where(good[:, None, None], A, np.eye(A.shape[1]))
     out = np.full_like(As, np.nan)

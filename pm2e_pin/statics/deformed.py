@@ -1,4 +1,4 @@
-"""The deformed mechanism: where a stack of elastic states puts every twist, closure frame, centre of
+"""The deformed mechanism: where a batch of elastic states puts every twist, closure frame, centre of
 mass and end-effector (:mod:`.elastic` gives the coordinates and the states).
 
 An element moves what is below it by D_e = F_e exp(delta_e) F_e^-1 (F_e its frame at the rigid
@@ -14,13 +14,13 @@ import numpy as np
 import pinocchio as pin
 
 from ..kinematics.screws import from_pinocchio
-from ..kinematics.stacked import adjoint_to, exps, right_jacobians, se3_inverses
+from ..kinematics.batched_screws import adjoint_to, exps, right_jacobians, se3_inverses
 from .elastic import ORIGIN, ElasticModel, ElasticState, coupling_terms
 
 
 @dataclass(frozen=True, eq=False)
 class Kinematics:
-    """The deformed mechanism for a stack of states, at the world origin, thesis order."""
+    """The deformed mechanism for a batch of states, at the world origin, thesis order."""
 
     twists: np.ndarray  # N x 6 x n: t_k of each coordinate
     closures: np.ndarray  # N x closures x 6: a weld's twist taking its b frame to its a frame; a point's [0; p_a - p_b]
@@ -63,7 +63,7 @@ def rigid_data(em: ElasticModel, q: np.ndarray, data: pin.Data) -> dict:
 
 
 def deformed_kinematics(em: ElasticModel, state: ElasticState, rigid: dict) -> Kinematics:
-    """The deformed mechanism for the stack of states (:class:`Kinematics`), from Pinocchio's rigid
+    """The deformed mechanism for the batch of states (:class:`Kinematics`), from Pinocchio's rigid
     kinematics at ``state.q`` (:func:`rigid_data`).
 
     An element moves what is below it by D_e = F_e exp(delta_e) F_e^-1 (F_e its frame at the rigid
@@ -137,7 +137,7 @@ def deformed_kinematics(em: ElasticModel, state: ElasticState, rigid: dict) -> K
 
 
 def end_effector_placements(em: ElasticModel, state: ElasticState) -> np.ndarray:
-    """Each end-effector's placement in each state of the stack (N x ees x 4 x 4, the model's order)."""
+    """Each end-effector's placement in each state of the batch (N x ees x 4 x 4, the model's order)."""
     return deformed_kinematics(em, state, rigid_data(em, state.q, pin.Data(em.mech.model))).ee_placements
 
 

@@ -1,4 +1,4 @@
-"""The elastic model of a mechanism: a kinematic tree with closures, for stacks of N poses.
+"""The elastic model of a mechanism: a kinematic tree with closures, for batches of N poses.
 
 The mechanism is Pinocchio's kinematic tree plus closures between pairs of frames (docs/loading-term.md).
 Its coordinates y are
@@ -223,7 +223,7 @@ class ElasticModel:
 
 @dataclass(frozen=True, eq=False)
 class ElementPlan:
-    """Where the elements sit, for computing all of them for a stack at once."""
+    """Where the elements sit, for computing all of them for a batch at once."""
 
     carriers: tuple  # per element: (True, frame id) or (False, joint id)
     local: np.ndarray  # ne x 4 x 4: each element's frame on its carrier
@@ -321,7 +321,7 @@ def _build(mech: Mechanism, structural: bool, torsion) -> ElasticModel:
 
 def coupling_terms(em: ElasticModel, cl: Closure, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """A coupling's residual g = q_a - poly(q_b - b_ref) - a_ref, its first derivative along
-    coordinate b (-poly') and its second (-poly''), for the stack of joint values ``q`` (N x nq)."""
+    coordinate b (-poly') and its second (-poly''), for the batch of joint values ``q`` (N x nq)."""
     c = cl.coupling
     iq = em.joints_by_coordinate
     qb = q[:, iq[cl.b]] if cl.b is not None else np.zeros(len(q))
@@ -376,7 +376,7 @@ def _element_plan(em: ElasticModel) -> ElementPlan:
 
 @dataclass(frozen=True, eq=False)
 class ElasticState:
-    """States of the elastic model for a stack of N poses: the tree's joint values, every element's
+    """States of the elastic model for a batch of N poses: the tree's joint values, every element's
     deformation (element after element), every closure's wrench (world origin, thesis order: a
     weld's in its rows, a point's force in its rows), every end-effector target's placement. Not
     changed once made."""

@@ -1,4 +1,4 @@
-"""Equilibrium of the elastic model (:mod:`.elastic`) for stacks of poses, and its tangent stiffness.
+"""Equilibrium of the elastic model (:mod:`.elastic`) for batches of poses, and its tangent stiffness.
 
 The unknowns are the increments of the coordinates that are neither held (servos holding a
 position, locked joints, branches that carry nothing) nor prescribed (the end-effectors held at
@@ -22,7 +22,7 @@ K_O = -dW/dV = Y A^-1 B - Z (the implicit function theorem). The Jacobian holds
     C, C^T   the closures' first order and their wrenches' work: B_s^T t_l, B_s the wrench a
              closure's unit wrench or force puts on its side s (a point's: [[p]x; I])
 
-Everything is computed for a stack of N poses at once (a leading axis), Pinocchio's rigid
+Everything is computed for a batch of N poses at once (a leading axis), Pinocchio's rigid
 kinematics pose by pose; every derivative is exact at any state (tests/statics/test_equilibrium.py),
 but a weld's first order, exact where the weld is closed.
 """
@@ -36,7 +36,7 @@ import pinocchio as pin
 
 from ..errors import SingularityError, StiffnessError
 from ..kinematics.screws import to_pinocchio
-from ..kinematics.stacked import ads, right_jacobian_form_derivatives, skew
+from ..kinematics.batched_screws import ads, right_jacobian_form_derivatives, skew
 from ..labelled import axes_for
 from .deformed import Kinematics, deformed_kinematics, rigid_data
 from .elastic import ElasticModel, ElasticState, chain_coordinates, coupling_terms
@@ -212,7 +212,7 @@ def _problem(em: ElasticModel, free_ees: bool, held: frozenset, dropped: tuple =
 
 @dataclass(frozen=True, eq=False)
 class Sources:
-    """The wrenches on the mechanism for a stack, each on what some coordinates move: ``moves``
+    """The wrenches on the mechanism for a batch, each on what some coordinates move: ``moves``
     (sources x n), ``W`` (N x sources x 6, at the origin) and, for a force at a point, ``rates``
     (N x sources x 6 x 6: Gamma, the change of W as the point moves by a twist at the origin; zero
     for a weld's wrench, which keeps its line)."""
@@ -297,7 +297,7 @@ def sources(pb: Problem, state: ElasticState, kin: Kinematics, bases: list, load
 
 @dataclass(frozen=True, eq=False)
 class Evaluation:
-    """The equations for a stack of states: the full residual (every balance, every closure), the
+    """The equations for a batch of states: the full residual (every balance, every closure), the
     transmitted wrenches Lambda and what the Jacobian is made of."""
 
     state: ElasticState
@@ -314,7 +314,7 @@ class Evaluation:
 
 def evaluate(pb: Problem, state: ElasticState, rest: np.ndarray, loads: Loads, reference_local: dict,
              data: pin.Data) -> Evaluation:
-    """The equilibrium equations for the stack of states; ``rest``: N x n, the springs' rest values
+    """The equilibrium equations for the batch of states; ``rest``: N x n, the springs' rest values
     at the joint coordinates (zero elsewhere); ``data``: a Pinocchio Data of the model to work in."""
     em = pb.em
     kin = deformed_kinematics(em, state, rigid_data(em, state.q, data))

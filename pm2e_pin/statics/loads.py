@@ -88,8 +88,8 @@ def loads_text(loads: Loads | dict, hold: str | None = None) -> str:
 def weight_rate(f: np.ndarray, c: np.ndarray) -> np.ndarray:
     """Gamma: the change of the wrench [c x f; f] at the origin of a force f at a point c as the point
     moves with a twist V = [w; v] (world origin): d(c x f) = (v + w x c) x f = [f]x[c]x w - [f]x v.
-    Stacked: f, c (... x 3) give ... x 6 x 6."""
-    from ..kinematics.stacked import skew
+    Batched: f, c (... x 3) give ... x 6 x 6."""
+    from ..kinematics.batched_screws import skew
     f, c = np.asarray(f, dtype=float), np.asarray(c, dtype=float)
     F = skew(f)
     out = np.zeros(f.shape[:-1] + (6, 6))

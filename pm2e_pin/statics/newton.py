@@ -1,4 +1,4 @@
-"""The elastic model's equilibrium, solved by Newton's method for a stack of poses, and what it
+"""The elastic model's equilibrium, solved by Newton's method for a batch of poses, and what it
 gives: the entry point of every analysis of the elastic model (``exact``, the loaded equilibrium,
 the finite-difference check, ``pm2e deflect``).
 
@@ -17,7 +17,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..errors import StiffnessError
-from ..kinematics.stacked import skew
+from ..kinematics.batched_screws import skew
 from .elastic import ElasticModel, ElasticState
 from .equilibrium import (
     Evaluation,
@@ -63,7 +63,7 @@ def solve(pb: Problem, state: ElasticState, rest: np.ndarray, loads: Loads = NO_
           geometric: bool = True, tol: float = NEWTON_TOL, max_iter: int = MAX_ITER,
           what: str = "the elastic equilibrium", first: Evaluation | None = None,
           data: pin.Data | None = None) -> Solution:
-    """Newton's method on the equilibrium equations of every pose of the stack, from ``state``
+    """Newton's method on the equilibrium equations of every pose of the batch, from ``state``
     (``first``: its evaluation, if made already); a pose that has converged is left where it is while
     the others go on. A diverging iterate overflows quietly and is refused by name, as is a singular
     system."""
@@ -101,7 +101,7 @@ def _newton(pb, state, rest, loads, reference_local, geometric, tol, max_iter, w
         if declared:
             hold_undeclared_directions(pb, ev, reference_local, None, J_full)
         du = np.zeros((N, pb.size))
-        du[active] = solve_stack(J_full[active][:, sel[:, None], sel[None, :]], -R[active], pb,
+        du[active] = solve_batch(J_full[active][:, sel[:, None], sel[None, :]], -R[active], pb,
                                  f"{what}: the equations are singular (a free motion without stiffness)")
         state = apply_step(pb, state, du, data)
         iters[active] += 1
@@ -112,8 +112,8 @@ def _newton(pb, state, rest, loads, reference_local, geometric, tol, max_iter, w
     return Solution(state, ev, iters, err)
 
 
-def solve_stack(A: np.ndarray, b: np.ndarray, pb: Problem, problem: str) -> np.ndarray:
-    """A^-1 b for a stack (b: N x size, or N x size x k); StiffnessError(problem) where A is singular
+def solve_batch(A: np.ndarray, b: np.ndarray, pb: Problem, problem: str) -> np.ndarray:
+    """A^-1 b for a batch (b: N x size, or N x size x k); StiffnessError(problem) where A is singular
     (an exact zero pivot, or a solution that is not finite)."""
     vector = b.ndim == 2
     try:
@@ -130,7 +130,7 @@ def solve_stack(A: np.ndarray, b: np.ndarray, pb: Problem, problem: str) -> np.n
 
 @dataclass(frozen=True, eq=False)
 class Equilibrium:
-    """A solved equilibrium of the elastic model for a stack of poses: what :func:`equilibrium`
+    """A solved equilibrium of the elastic model for a batch of poses: what :func:`equilibrium`
     returns and every analysis of the elastic model starts from."""
 
     model: ElasticModel
@@ -161,7 +161,7 @@ class Equilibrium:
         J_full[:, :pb.em.n, :pb.em.n] += load_term_matrix(pb.em, self.evaluation)
         for J in (J_full, J_el) if elastic_part else (J_full,):
             A = J[:, u[:, None], u[None, :]]
-            X = solve_stack(A, J[:, u[:, None], p[None, :]], pb, "the elastic model's equations are singular at "
+            X = solve_batch(A, J[:, u[:, None], p[None, :]], pb, "the elastic model's equations are singular at "
                             "this equilibrium (a chain at a singular pose, or a motion nothing resists): K is not "
                             "defined there")
             out.append(J[:, p[:, None], u[None, :]] @ X - J[:, p[:, None], p[None, :]])
@@ -190,7 +190,7 @@ class Equilibrium:
                                                      * (np.swapaxes(T, 1, 2) @ S[:, :, rows]))
         J = jacobian(pb, ev, load_terms)
         hold_undeclared_directions(pb, ev, self.reference_local, None, J, dR)
-        du = -solve_stack(J[:, sel[:, None], sel[None, :]], dR[:, sel], pb, "the elastic model's equations are "
+        du = -solve_batch(J[:, sel[:, None], sel[None, :]], dR[:, sel], pb, "the elastic model's equations are "
                           "singular at this equilibrium with the end-effectors free (a motion nothing resists): "
                           "no compliance there")
         C = np.zeros((N, em.m * len(em.ee_nodes), em.m * len(em.ee_nodes)))
@@ -243,7 +243,7 @@ class Equilibrium:
 def equilibrium(em: ElasticModel, state: ElasticState, rest: np.ndarray, loads: Loads = NO_LOADS,
                 reference_local: dict | None = None, free_ees: bool = False, held: frozenset = frozenset(),
                 geometric: bool = True, what: str = "the elastic equilibrium", strict: bool = True) -> Equilibrium:
-    """The elastic model's equilibrium from ``state`` (a stack): the end-effectors held at their
+    """The elastic model's equilibrium from ``state`` (a batch): the end-effectors held at their
     placements in it (``free_ees`` False) or free under ``loads``; ``held``: 1-DoF joints kept at
     their values (servos holding position); ``rest``: N x n, the springs' rest values; ``strict`` False:
     held end-effectors with fewer freedoms are no error (the equilibrium is, its K is not defined)."""

@@ -13,7 +13,7 @@ where T_k is the full twist matrix of the end-effector serial chain k that passe
 joints' twists of permission, then its twists of restriction), and S_b selects the joints of
 k between EE1 and b and, in the constrained directions of k, the share the internal chains
 before b take by their compliance ratios (Eqs. 5.38-5.46, generalised to any number of
-internal chains in series: q_cm,l = C_l (sum_m C_m)^-1 q_c). M_t stacks [(I - P_b), P_b] over
+internal chains in series: q_cm,l = C_l (sum_m C_m)^-1 q_c). M_t batches [(I - P_b), P_b] over
 the terminal links (EE1: [I, 0], EE2: [0, I]); J^-1 = J_n^-1 M_t (Eq. 5.52).
 
 Statics: [W_e1; W_e2] = M_t^T W_n with W_n the legs' wrenches on the terminal links (Eq. 5.62).

@@ -89,7 +89,7 @@ def permitted_axes(mech: Mechanism, cfg: Configuration, mob=None) -> dict[str, t
     mob = mob or mobility(mech, cfg)
     rows = analysis_rows(mech.planar)
     dim = len(rows)
-    B = mob.twists  # orthonormal, at the world origin, analysis rows, end-effectors stacked in model order
+    B = mob.twists  # orthonormal, at the world origin, analysis rows, end-effectors batched in model order
     out = {}
     for k, name in enumerate(mech.end_effectors):
         r = cfg.reference_point(name)

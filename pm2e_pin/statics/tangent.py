@@ -65,7 +65,7 @@ def elastic_stiffness(mech: Mechanism, cfg: Configuration, structural: bool = Tr
 
 def state_configuration(mech: Mechanism, em, state, like: Configuration, n: int = 0, placements=None,
                         kinematics: bool = True) -> Configuration:
-    """Pose ``n`` of a stack of elastic states as a :class:`Configuration` like ``like`` (its reference
+    """Pose ``n`` of a batch of elastic states as a :class:`Configuration` like ``like`` (its reference
     points and name): the joint values and the end-effectors' placements (``placements``: N x ees x
     4 x 4, if known), with its Pinocchio kinematics where ``kinematics``."""
     placements = end_effector_placements(em, state.take([n]))[0] if placements is None else placements[n]
@@ -102,7 +102,7 @@ def tangent_result(mech: Mechanism, eq: Equilibrium, like: Configuration, frame:
 
 
 def _ee_weights(mech: Mechanism, eq: Equilibrium, loads: Loads) -> np.ndarray:
-    """The end-effectors' own weights at the origin, stacked like :meth:`Equilibrium.wrenches`."""
+    """The end-effectors' own weights at the origin, batched like :meth:`Equilibrium.wrenches`."""
     em = eq.model
     rows = list(em.rows)
     out = []

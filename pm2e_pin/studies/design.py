@@ -211,7 +211,7 @@ class _Search:
 
 
 def metrics_at(problem: Problem, x: np.ndarray) -> np.ndarray | None:
-    """The metrics at every pose of design x, stacked (None: it cannot be scored): a point of a gradient."""
+    """The metrics at every pose of design x, batched (None: it cannot be scored): a point of a gradient."""
     e = problem.evaluate(x)
     return np.concatenate([e.values[n] for n in problem.metric_names]) if e.ok else None
 

@@ -29,7 +29,7 @@ from functools import cached_property
 import numpy as np
 
 from ..errors import Pm2eError
-from ..kinematics.stacked import rpy_matrices
+from ..kinematics.batched_screws import rpy_matrices
 from ..model.mechanism import Mechanism
 from ..model.poses import PLANAR_KEYS, SPATIAL_KEYS, Pose, named_pose, parse_assignments, pose_dict
 

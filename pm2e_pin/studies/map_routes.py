@@ -1,5 +1,5 @@
 """Computing one chunk of a map by its route (:mod:`.maps`' docstring): ``batched``, the poses
-assembled together (:mod:`pm2e_pin.kinematics.batched`) and K from the stacked Eq. 2.43 / 6.2
+assembled together (:mod:`pm2e_pin.kinematics.batched`) and K from the batched Eq. 2.43 / 6.2
 (:mod:`pm2e_pin.statics.batched`), seeded from solved neighbours; ``per-pose``, the single-pose
 API along the same traversal; and any pose the batched route cannot do through the single-pose API.
 """
@@ -11,12 +11,12 @@ import pinocchio as pin
 
 from ..errors import Pm2eError, PoseError, SingularityError
 from ..kinematics.assembly import Configuration, assemble, detached
-from ..kinematics.batched import StackedMechanism, State
+from ..kinematics.batched import BatchedMechanism, State
 from ..kinematics.batched_assembly import solve
 from ..model.poses import Pose
-from ..statics.batched import StackedAnalysis
+from ..statics.batched import BatchedAnalysis
 from ..statics.cartesian import stiffness
-from ..statics.tangent_stack import StackedTangent
+from ..statics.batched_tangent import BatchedTangent
 from .scaleout import Interrupted
 from .map_chunks import ChunkResult, MapJob
 
@@ -147,13 +147,13 @@ class _Chunk:
     def _batched(self) -> None:
         job, mech, n = self.job, self.mech, self.n
         o = job.options
-        self.kin = kin = StackedMechanism(mech)
-        analysis = (StackedTangent(mech, o["structural"], o["torsion"], o["frame"]) if o["loading"] == "exact" else
-                    StackedAnalysis(kin, o["loading"], o["moment_arm"], o["structural"], o["torsion"], o["frame"]))
+        self.kin = kin = BatchedMechanism(mech)
+        analysis = (BatchedTangent(mech, o["structural"], o["torsion"], o["frame"]) if o["loading"] == "exact" else
+                    BatchedAnalysis(kin, o["loading"], o["moment_arm"], o["structural"], o["torsion"], o["frame"]))
         self.state = State(np.zeros((n, len(kin.coordinates))), np.zeros((n, len(kin.bodies), 3, 3)),
                            np.zeros((n, len(kin.bodies), 3)))
         self.seed = np.zeros(n, dtype=bool)  # a solved configuration, usable as a seed
-        self.solved = np.zeros(n, dtype=bool)  # assembled by the stacked kinematics, K still to compute
+        self.solved = np.zeros(n, dtype=bool)  # assembled by the batched kinematics, K still to compute
         self.res = np.zeros(n)
         root = None
         for k in self._roots():
@@ -214,8 +214,8 @@ class _Chunk:
         return ok
 
     def _analyse(self, analysis) -> None:
-        """K and the wrench of the poses the stacked kinematics assembled (the stacked Eq. 2.43 / 6.2, or
-        the stacked elastic equilibrium for ``exact``);
+        """K and the wrench of the poses the batched kinematics assembled (the batched Eq. 2.43 / 6.2, or
+        the batched elastic equilibrium for ``exact``);
         a pose it cannot analyse (singular, not finite) goes to the single-pose API."""
         idx = np.flatnonzero(self.solved & ~self.done)
         batch = getattr(analysis, "batch", SUB_BATCH)
@@ -224,7 +224,7 @@ class _Chunk:
             st = self.state.take(i)
             q = self.kin.q(st)
             ees = {k: (R[i], p[i]) for k, (R, p) in self.job.targets.items()}
-            out = (analysis(q, ees, self.reference_local) if isinstance(analysis, StackedTangent) else
+            out = (analysis(q, ees, self.reference_local) if isinstance(analysis, BatchedTangent) else
                    analysis(self.kin.placements(st), st, ees))
             for good in np.flatnonzero(out.ok):
                 self._store(i[good], out.K[good], out.wrench[good], self.res[i[good]], q[good], BATCHED)

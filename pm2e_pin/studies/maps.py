@@ -10,17 +10,17 @@ Two routes compute the same numbers:
 
 ``batched``
     For the ``thesis`` and ``none`` variants without loads (the common case): the poses are
-    assembled together (:mod:`pm2e_pin.kinematics.batched`) and K follows from the stacked
+    assembled together (:mod:`pm2e_pin.kinematics.batched`) and K follows from the batched
     Eq. 2.43 / 6.2 (:mod:`pm2e_pin.statics.batched`). Each pose is seeded from a solved neighbour:
     a coarse sub-grid is solved first by waves from the pose nearest the home pose (its points are
     at most one continuation step apart), then every other point from its nearest coarse point
     (within one continuation step of it, which :func:`pm2e_pin.kinematics.assembly.assemble` would
     take in one Newton solve), then by waves from solved neighbours. ``exact`` without loads goes
-    the same way, K from the elastic equilibrium of a stack of poses solved together
-    (:mod:`pm2e_pin.statics.tangent_stack`).
+    the same way, K from the elastic equilibrium of a batch of poses solved together
+    (:mod:`pm2e_pin.statics.batched_tangent`).
 ``per-pose``
     Every other analysis (loads, declared end-effector directions, a redundant arm, a mechanism
-    the stacked kinematics does not cover):
+    the batched kinematics does not cover):
     :func:`pm2e_pin.kinematics.assembly.assemble` from the solved neighbour and
     :func:`pm2e_pin.statics.cartesian.stiffness`, pose by pose, along the same traversal.
 
@@ -39,11 +39,11 @@ import numpy as np
 
 from ..errors import Pm2eError, PoseError, SingularityError
 from ..kinematics.assembly import assemble, home_configuration, mechanism_size
-from ..kinematics.batched import NotStackable, StackedMechanism
+from ..kinematics.batched import NotBatchable, BatchedMechanism
 from ..model.mechanism import Mechanism
 from ..model.poses import Pose, named_pose
-from ..statics.batched import StackedAnalysis, check_stack_covers, check_stackable
-from ..statics.tangent_stack import StackedTangent
+from ..statics.batched import BatchedAnalysis, check_batch_covers, check_batchable
+from ..statics.batched_tangent import BatchedTangent
 from ..statics.cartesian import stiffness
 from .grids import Grid
 from .metrics import evaluate, parse_metrics
@@ -150,19 +150,19 @@ def _choose_route(mech, options: dict, route: str) -> tuple[str, str]:
         return "per-pose", "asked for"
     try:
         if options["loading"] == "exact":
-            check_stack_covers(mech, options["loads"])
-            StackedTangent(mech, options["structural"], options["torsion"], options["frame"])
-            StackedMechanism(mech)
-            return "batched", ("the poses assembled together, the elastic equilibrium solved for a stack of them "
+            check_batch_covers(mech, options["loads"])
+            BatchedTangent(mech, options["structural"], options["torsion"], options["frame"])
+            BatchedMechanism(mech)
+            return "batched", ("the poses assembled together, the elastic equilibrium solved for a batch of them "
                                "(exact)")
-        check_stackable(mech, options["loading"], options["moment_arm"], options["loads"], options["frame"])
-        StackedAnalysis(StackedMechanism(mech), options["loading"], options["moment_arm"], options["structural"],
+        check_batchable(mech, options["loading"], options["moment_arm"], options["loads"], options["frame"])
+        BatchedAnalysis(BatchedMechanism(mech), options["loading"], options["moment_arm"], options["structural"],
                         options["torsion"], options["frame"])
-    except NotStackable as exc:
+    except NotBatchable as exc:
         if route == "batched":
             raise Pm2eError(mech.files, "route", f"the batched route does not cover this analysis: {exc}") from None
         return "per-pose", str(exc)
-    return "batched", "the stacked Eq. 2.43 / 6.2 (thesis and none variants)"
+    return "batched", "the batched Eq. 2.43 / 6.2 (thesis and none variants)"
 
 
 def _probe(mech: Mechanism, pose: Pose, options: dict) -> tuple:

@@ -84,7 +84,7 @@ class Record:
     pose: Pose
     ee: str
     eps: dict  # eps_dphi, eps_dp, eps_m, eps_f
-    displacement: np.ndarray | None = None  # dynamic: all end-effectors' twists, stacked (analysis axes)
+    displacement: np.ndarray | None = None  # dynamic: all end-effectors' twists, batched (analysis axes)
     kind: str = "imposed"  # imposed | measured | static
     sensor: tuple | None = None  # (h_s, theta), or None: the model's measurement frame
     before: np.ndarray | None = None  # dynamic: the sensor's readings (its axes)

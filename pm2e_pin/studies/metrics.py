@@ -57,7 +57,7 @@ class MetricError(Pm2eError):
 
 @dataclass(frozen=True)
 class Metric:
-    """A named measure of K (module docstring): ``values(K, axes)`` gives it for a stack of K."""
+    """A named measure of K (module docstring): ``values(K, axes)`` gives it for a batch of K."""
 
     name: str
     kind: str  # "block", "cond", "compliance", "deflection", "entry"
@@ -71,7 +71,7 @@ class Metric:
     length: float = 1.0  # the characteristic length of ``cond`` (m)
 
     def values(self, K: np.ndarray, axes: tuple) -> np.ndarray:
-        """The metric of every K of a stack (N x n x n) whose axes are ``axes``."""
+        """The metric of every K of a batch (N x n x n) whose axes are ``axes``."""
         axes = tuple(axes)
         if self.kind == "entry":
             return K[:, axes.index(self.entry[0]), axes.index(self.entry[1])].copy()
@@ -184,7 +184,7 @@ def _relative(K: np.ndarray, axes: tuple, block: str) -> np.ndarray:
 
 
 def _solve(K: np.ndarray, rhs: np.ndarray):
-    """K^-1 rhs for each K of a stack (rhs: n, or n x m), by the pseudo-inverse; ``ok`` where the
+    """K^-1 rhs for each K of a batch (rhs: n, or n x m), by the pseudo-inverse; ``ok`` where the
     answer is defined: rhs orthogonal to K's free directions on both sides (within FREE_TOL)."""
     U, s, Vt = np.linalg.svd(K)
     scale = s[:, :1]

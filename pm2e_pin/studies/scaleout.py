@@ -235,16 +235,16 @@ def dask_client(workers: int | None, scheduler: str | None, tasks: int | None = 
         logging.getLogger(name).setLevel(logging.ERROR)
     if workers is not None:
         workers = worker_count(workers, workers if tasks is None else tasks)
-        with contextlib.ExitStack() as stack:
+        with contextlib.ExitStack() as batch:
             with _sigint_ignored():
                 try:
-                    cluster = stack.enter_context(distributed.LocalCluster(
+                    cluster = batch.enter_context(distributed.LocalCluster(
                         n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
                         scheduler_kwargs=NO_DASHBOARD, silence_logs=WORKER_LOGS))
                 except (RuntimeError, OSError) as exc:
                     raise ScaleOutError(None, "--workers", f"cannot start a Dask LocalCluster of {workers} worker "
                                         f"processes ({_first_line(exc)})") from None
-                client = stack.enter_context(distributed.Client(cluster))
+                client = batch.enter_context(distributed.Client(cluster))
             yield client
         return
     address, security = check_scheduler(scheduler)

@@ -122,7 +122,7 @@ def parse_displacements(mech: Mechanism, text: str) -> list[Displacement]:
 
 
 def displacement_twist(mech: Mechanism, cfg, d: Displacement) -> np.ndarray:
-    """The displacement as twists at the reference points, world axes (all end-effectors stacked).
+    """The displacement as twists at the reference points, world axes (all end-effectors batched).
     With ``about_midpoint`` each end-effector's rotation turns about the parallel axis through the
     middle of the reference points: its reference point moves along the arc (the chord is added
     to its translation)."""

@@ -5,13 +5,13 @@ from __future__ import annotations
 import numpy as np
 
 from pm2e_pin.kinematics.assembly import home_configuration
-from pm2e_pin.kinematics.batched import StackedMechanism, State
+from pm2e_pin.kinematics.batched import BatchedMechanism, State
 from pm2e_pin.kinematics.batched_assembly import solve, wrap_angles
 from pm2e_pin.model.mechanism import wrap_angle
 
 
-def test_solve_converges_to_the_single_pose_assembly_from_perturbed_seeds(stacked_model):
-    mech, kin = stacked_model
+def test_solve_converges_to_the_single_pose_assembly_from_perturbed_seeds(batched_model):
+    mech, kin = batched_model
     cfg = home_configuration(mech)
     base = kin.state_of(cfg)
     rng = np.random.default_rng(2)
@@ -30,7 +30,7 @@ def test_solve_converges_to_the_single_pose_assembly_from_perturbed_seeds(stacke
 
 
 def test_a_pose_out_of_reach_is_returned_as_not_assembled(mech_I):
-    kin = StackedMechanism(mech_I)
+    kin = BatchedMechanism(mech_I)
     cfg = home_configuration(mech_I)
     s = kin.state_of(cfg)
     far = {n: (M.rotation[None], M.translation[None] + np.array([[5.0, 0.0, 0.0]])) for n, M in cfg.ee.items()}
@@ -38,7 +38,7 @@ def test_a_pose_out_of_reach_is_returned_as_not_assembled(mech_I):
     assert not sol.ok[0]
 
 
-def test_wrap_angles_is_wrap_angle_stacked():
+def test_wrap_angles_is_wrap_angle_batched():
     rng = np.random.default_rng(3)
     q = rng.normal(size=(50, 3)) * 10
     limits = np.array([[-np.pi, np.pi], [0.0, 2 * np.pi], [-20.0, 20.0]])

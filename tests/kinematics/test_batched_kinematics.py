@@ -1,4 +1,4 @@
-"""The stacked kinematics of many poses (pm2e_pin.kinematics.batched): forward kinematics and joint
+"""The batched kinematics of many poses (pm2e_pin.kinematics.batched): forward kinematics and joint
 twists against Pinocchio at random configurations, on every bundled model."""
 from __future__ import annotations
 
@@ -11,8 +11,8 @@ from pm2e_pin.kinematics.batched import State
 from pm2e_pin.kinematics.jacobians import spatial_twists
 
 
-def test_forward_kinematics_and_twists_match_pinocchio_at_random_configurations(stacked_model):
-    mech, kin = stacked_model
+def test_forward_kinematics_and_twists_match_pinocchio_at_random_configurations(batched_model):
+    mech, kin = batched_model
     cfg = home_configuration(mech)
     rng = np.random.default_rng(1)
     base = kin.state_of(cfg)

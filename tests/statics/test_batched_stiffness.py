@@ -1,4 +1,4 @@
-"""The stacked Eq. 2.43 / 6.2 (pm2e_pin.statics.batched) is the single-pose analysis, pose by pose."""
+"""The batched Eq. 2.43 / 6.2 (pm2e_pin.statics.batched) is the single-pose analysis, pose by pose."""
 from __future__ import annotations
 
 import numpy as np
@@ -7,9 +7,9 @@ from conftest import model_path
 
 import pm2e_pin
 from pm2e_pin.errors import SingularityError
-from pm2e_pin.kinematics.batched import NotStackable, StackedMechanism, State
+from pm2e_pin.kinematics.batched import NotBatchable, BatchedMechanism, State
 from pm2e_pin.kinematics.batched_assembly import assembled
-from pm2e_pin.statics.batched import StackedAnalysis, check_stackable
+from pm2e_pin.statics.batched import BatchedAnalysis, check_batchable
 from pm2e_pin.statics.loads import Loads
 
 CASES = {  # model: the frames it is analysed in
@@ -20,8 +20,8 @@ CASES = {  # model: the frames it is analysed in
 }
 
 
-def stacked_poses(mech, kin, names):
-    """Every named pose assembled, as one stack, with its configuration and whether the single-pose
+def batched_poses(mech, kin, names):
+    """Every named pose assembled, as one batch, with its configuration and whether the single-pose
     API refuses its K as singular (``SingularityError``): a named pose that does not assemble fails."""
     cfgs, singular = [], []
     for name in names:
@@ -41,21 +41,21 @@ def stacked_poses(mech, kin, names):
 
 
 def variants(mech, model):
-    """(loading, moment arm, structural, frame) of every analysis the stacked route covers."""
+    """(loading, moment arm, structural, frame) of every analysis the batched route covers."""
     arms = ("ee", "base") if len(mech.end_effectors) == 1 else ("ee",)
     return [(loading, arm, structural, frame) for loading in ("thesis", "none") for structural in (True, False)
             for frame in CASES[model] for arm in (arms if loading == "thesis" else ("ee",))]
 
 
 @pytest.mark.parametrize("model", sorted(CASES))
-def test_stacked_analysis_equals_the_single_pose_analysis_at_every_named_pose(model):
+def test_batched_analysis_equals_the_single_pose_analysis_at_every_named_pose(model):
     mech = pm2e_pin.load_mechanism(model_path(model))
-    kin = StackedMechanism(mech)
-    cfgs, state, ees, singular = stacked_poses(mech, kin, list(mech.poses))
+    kin = BatchedMechanism(mech)
+    cfgs, state, ees, singular = batched_poses(mech, kin, list(mech.poses))
     assert len(cfgs) == len(mech.poses) and (~singular).any()  # every named pose compared or refused by both
     P = kin.placements(state)
     for loading, arm, structural, frame in variants(mech, model):
-        out = StackedAnalysis(kin, loading, arm, structural, None, frame)(P, state, ees)
+        out = BatchedAnalysis(kin, loading, arm, structural, None, frame)(P, state, ees)
         assert not out.ok[singular].any(), "a pose the single-pose API refuses as singular is analysed"
         assert out.ok[~singular].all()
         for k in np.flatnonzero(~singular):
@@ -72,14 +72,14 @@ def test_stacked_analysis_equals_the_single_pose_analysis_at_every_named_pose(mo
     ("mechanism_I.urdf", "thesis", Loads({"ee": np.array([0, 0, 0, 1.0, 0, 0])}), "loads"),
     ("delta.urdf", "thesis", None, "declared end-effector directions"),
 ])
-def test_what_the_stacked_analysis_does_not_cover_is_said(model, loading, loads, why):
+def test_what_the_batched_analysis_does_not_cover_is_said(model, loading, loads, why):
     mech = pm2e_pin.load_mechanism(model_path(model))
-    with pytest.raises(NotStackable, match=why):
-        check_stackable(mech, loading, "ee", loads)
+    with pytest.raises(NotBatchable, match=why):
+        check_batchable(mech, loading, "ee", loads)
 
 
 def test_a_singular_pose_is_not_ok(ur10):
-    kin = StackedMechanism(ur10)
+    kin = BatchedMechanism(ur10)
     cfg = pm2e_pin.assemble(ur10, "ready")
     singular = pm2e_pin.assemble(ur10, "wrist-singular")
     with pytest.raises(pm2e_pin.SingularityError):
@@ -89,5 +89,5 @@ def test_a_singular_pose_is_not_ok(ur10):
     state = State(*(np.concatenate([getattr(s, a) for s in states]) for a in ("qj", "Rb", "pb")))
     ees = {n: (np.array([c.ee[n].rotation for c in cfgs]), np.array([c.ee[n].translation for c in cfgs]))
            for n in ur10.end_effectors}
-    out = StackedAnalysis(kin)(kin.placements(state), state, ees)
+    out = BatchedAnalysis(kin)(kin.placements(state), state, ees)
     assert list(out.ok) == [True, False]

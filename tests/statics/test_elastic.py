@@ -1,4 +1,4 @@
-"""The elastic model's deformed kinematics (statics/elastic.py: the tree and its closures, a stack
+"""The elastic model's deformed kinematics (statics/elastic.py: the tree and its closures, a batch
 of poses at once) against the product of the element displacements computed here chain by chain
 with Pinocchio's SE3 algebra, J_r by central differences of log(exp)."""
 from __future__ import annotations
@@ -38,7 +38,7 @@ def mechanism_IV_end_body_element(tmp_path):
 
 
 def deformed_at_random(model, pose, seed):
-    """A model and a stack of one state with every element deformed at random (1e-3 rad or m)."""
+    """A model and a batch of one state with every element deformed at random (1e-3 rad or m)."""
     mech = pm2e_pin.load_mechanism(model)
     cfg = pm2e_pin.assemble(mech, pose)
     em = elastic_model(mech)

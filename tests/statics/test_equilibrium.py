@@ -1,5 +1,5 @@
 """The equilibrium equations of the elastic model (statics/equilibrium.py) and their solve
-(statics/newton.py): the Jacobian against central differences of the equations, a stack of poses
+(statics/newton.py): the Jacobian against central differences of the equations, a batch of poses
 against the poses one by one, and the error of a singular system.
 
 What ``exact`` is and what is proven about its K (finite differences, the symmetry law, ...) is in
@@ -108,8 +108,8 @@ def test_couplings_and_tendon_springs_are_in_the_jacobian():
 
 
 def test_a_stack_of_poses_is_the_poses_one_by_one():
-    """The equilibrium of a stack of poses (Mechanism IV at every named pose, solved together) equals
-    each pose's alone: the stacked Newton steps do not mix poses, and a pose that has converged
+    """The equilibrium of a batch of poses (Mechanism IV at every named pose, solved together) equals
+    each pose's alone: the batched Newton steps do not mix poses, and a pose that has converged
     stays where it is while the others go on."""
     mech = pm2e_pin.load_mechanism(MODELS / "mechanism_IV.urdf")
     em = elastic_model(mech)

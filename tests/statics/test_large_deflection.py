@@ -97,8 +97,8 @@ def convergence(mech, cfg, w: dict, scales=(1.0, 0.5, 0.25)) -> list:
     """|dx(s w) - K^-1 s w| / |K^-1 s w| for each scale s: O(s) for a second-order agreement."""
     K = stiffness(mech, cfg, "exact").K.values
     rows = [2, 3, 4] if mech.planar else list(range(6))
-    stacked = np.concatenate([w[e][rows] for e in mech.end_effectors])
-    linear = np.linalg.solve(K, stacked)
+    batched = np.concatenate([w[e][rows] for e in mech.end_effectors])
+    linear = np.linalg.solve(K, batched)
     out = []
     for s in scales:
         d = deflect(mech, cfg, Loads({e: s * v for e, v in w.items()}), steps=1)

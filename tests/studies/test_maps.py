@@ -87,7 +87,7 @@ def test_the_base_point_moment_arm_is_batched(gd_3rpr):
 @pytest.mark.parametrize("fixture, spec", [("mech_I", ("x=0.16:0.2:3,y=0.13:0.15:2", "rz=0")),
                                             ("mech_IV", ("dx=0.09:0.16:3,z=0.185:0.23:2", None))])
 def test_the_exact_variant_is_batched_and_gives_the_single_pose_numbers(fixture, spec, request):
-    """``exact`` by the stacked elastic equilibrium (statics/tangent_stack.py): every pose but the
+    """``exact`` by the batched elastic equilibrium (statics/batched_tangent.py): every pose but the
     chunk's first (the single-pose API, the seed) by the batched route."""
     mech = request.getfixturevalue(fixture)
     grid = make_grid(mech, *spec)

@@ -1,4 +1,4 @@
-"""``exact`` on a stack of poses (statics/tangent_stack.py) equals ``exact`` pose by pose."""
+"""``exact`` on a batch of poses (statics/batched_tangent.py) equals ``exact`` pose by pose."""
 from __future__ import annotations
 
 import numpy as np
@@ -6,10 +6,10 @@ import pytest
 from conftest import MODELS
 
 import pm2e_pin
-from pm2e_pin.statics.batched import NotStackable, check_stack_covers
+from pm2e_pin.statics.batched import NotBatchable, check_batch_covers
 from pm2e_pin.statics.cartesian import stiffness
 from pm2e_pin.statics.loads import Loads
-from pm2e_pin.statics.tangent_stack import StackedTangent
+from pm2e_pin.statics.batched_tangent import BatchedTangent
 
 #: the bundled models whose every named pose is reached by its end-effector placements and has a finite exact K
 STACKED = ["griffis_duffy_3rpr.urdf", "griffis_duffy_6ups.urdf", "mechanism_I.urdf", "mechanism_II.urdf",
@@ -22,7 +22,7 @@ def test_the_stack_of_every_named_pose_gives_each_pose_s_exact_k_and_wrench(mode
     """Measured: 8e-14 of max |K| at most (Mechanism I), the wrench alike."""
     mech = pm2e_pin.load_mechanism(MODELS / model)
     cfgs = [pm2e_pin.assemble(mech, p) for p in mech.poses]
-    out = StackedTangent(mech, frame=frame)(np.array([c.q for c in cfgs]),
+    out = BatchedTangent(mech, frame=frame)(np.array([c.q for c in cfgs]),
                                             {n: (np.array([c.ee[n].rotation for c in cfgs]),
                                                  np.array([c.ee[n].translation for c in cfgs]))
                                              for n in mech.end_effectors}, cfgs[0].reference_local)
@@ -35,8 +35,8 @@ def test_the_stack_of_every_named_pose_gives_each_pose_s_exact_k_and_wrench(mode
 
 
 def test_what_the_stack_does_not_cover_is_said(mech_I):
-    with pytest.raises(NotStackable, match="loads"):
-        check_stack_covers(mech_I, Loads({"ee": np.array([0, 0, 0.01, 1.0, 0, 0])}))
+    with pytest.raises(NotBatchable, match="loads"):
+        check_batch_covers(mech_I, Loads({"ee": np.array([0, 0, 0.01, 1.0, 0, 0])}))
     arm = pm2e_pin.load_mechanism(MODELS / "delta.urdf")  # declares its end-effector's directions
-    with pytest.raises(NotStackable, match="declared"):
-        StackedTangent(arm)
+    with pytest.raises(NotBatchable, match="declared"):
+        BatchedTangent(arm)

@@ -1,13 +1,14 @@
-"""Stacked screws (pm2e_pin.kinematics.stacked) for the elastic model: the right Jacobian of SE(3)'s
+"""Batched screws (pm2e_pin.kinematics.batched_screws) for the elastic model: the right Jacobian of SE(3)'s
 exponential and its derivative, adjoints and inverses of many placements at once."""
 from __future__ import annotations
 
 import numpy as np
 import pinocchio as pin
 
-from pm2e_pin.kinematics import stacked
+from pm2e_pin.kinematics import batched_screws
 from pm2e_pin.kinematics.screws import ad, adjoint, from_pinocchio, to_pinocchio
-from pm2e_pin.kinematics.stacked import adjoint_to, right_jacobian_form_derivatives, right_jacobians, se3_inverses
+from pm2e_pin.kinematics.batched_screws import (adjoint_to, right_jacobian_form_derivatives, right_jacobians,
+                                               se3_inverses)
 
 
 def _series_by_fractions(xi: np.ndarray, terms: int = 12) -> np.ndarray:
@@ -58,7 +59,7 @@ def test_right_jacobian_form_derivatives_equal_central_differences():
             assert np.abs(N[:, c] - fd).max() < 2e-9 * np.abs(mus).max()  # measured: 1.4e-10
 
 
-def test_stacked_adjoints_and_inverses_are_those_of_each_placement():
+def test_batched_adjoints_and_inverses_are_those_of_each_placement():
     rng = np.random.default_rng(5)
     placements = [pin.SE3.Random() for _ in range(4)]
     H = np.array([M.homogeneous for M in placements])
@@ -74,19 +75,19 @@ def random_rotations(rng, n):
     return np.array([pin.exp3(rng.normal(size=3) * s) for s in np.geomspace(1e-7, 3.1, n)])
 
 
-def test_stacked_rotations_match_pinocchio():
+def test_batched_rotations_match_pinocchio():
     rng = np.random.default_rng(0)
     R = random_rotations(rng, 40)
-    phi = stacked.log3(R)
-    assert np.abs(stacked.exp3(phi) - R).max() < 1e-14
+    phi = batched_screws.log3(R)
+    assert np.abs(batched_screws.exp3(phi) - R).max() < 1e-14
     assert np.abs(phi - np.array([pin.log3(r) for r in R])).max() < 1e-11
     small = phi[np.linalg.norm(phi, axis=1) < 3.0]
-    J = stacked.jlog3(small)
+    J = batched_screws.jlog3(small)
     assert np.abs(J - np.array([pin.Jlog3(pin.exp3(p)) for p in small])).max() < 1e-8
-    q = stacked.quaternions(R)
+    q = batched_screws.quaternions(R)
     ref = np.array([pin.SE3ToXYZQUAT(pin.SE3(r, np.zeros(3)))[3:] for r in R])
     ref = np.where(ref[:, 3:] < 0, -ref, ref)
     assert np.abs(q - ref).max() < 1e-15
     rpy = rng.normal(size=(30, 3)) * 2
-    M = stacked.rpy_matrices(*rpy.T)
+    M = batched_screws.rpy_matrices(*rpy.T)
     assert np.abs(M - np.array([pin.rpy.rpyToMatrix(*r) for r in rpy])).max() < 1e-15

@@ -1,6 +1,6 @@
 """Rotations and screws of many configurations at once: arrays with a leading axis of N poses.
 
-The stacked forms of what :mod:`.screws` and Pinocchio do for one configuration, for the batched
+The batched forms of what :mod:`.screws` and Pinocchio do for one configuration, for the batched
 engine of maps (:mod:`.batched`, :mod:`pm2e_pin.statics.batched`): every function takes arrays
 whose first axis runs over the poses and works with one numpy call per operation, whatever N.
 Twists stay ``[rotation; translation]`` (thesis order), wrenches ``[m; f]``.
@@ -38,8 +38,8 @@ def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 
 def times(A: np.ndarray, C: np.ndarray) -> np.ndarray:
-    """``A @ C`` for a stack A (... x m x k) and one matrix or vector C (k x l or k): a single BLAS call,
-    several times faster than numpy's stacked matmul."""
+    """``A @ C`` for a batch A (... x m x k) and one matrix or vector C (k x l or k): a single BLAS call,
+    several times faster than numpy's batched matmul."""
     out = A.reshape(-1, A.shape[-1]) @ C
     return out.reshape(A.shape[:-1] + C.shape[1:])
 
@@ -92,7 +92,7 @@ def jlog3(phi: np.ndarray) -> np.ndarray:
 
 def twists_at(S: np.ndarray, d: np.ndarray) -> np.ndarray:
     """Twists ``S`` (N x 6 x C) given at a point A, expressed at A + d (d: N x 3): v' = v - d x w
-    (:func:`pm2e_pin.kinematics.screws.twists_at`, stacked)."""
+    (:func:`pm2e_pin.kinematics.screws.twists_at`, batched)."""
     out = S.copy()
     out[:, 3:] -= np.einsum("nab,nbc->nac", skew(d), S[:, :3])
     return out
@@ -100,7 +100,7 @@ def twists_at(S: np.ndarray, d: np.ndarray) -> np.ndarray:
 
 def bracket_form(W: np.ndarray) -> np.ndarray:
     """6x6 matrices M with W . [a, b] = a^T M b for wrenches ``W`` (N x 6)
-    (:func:`pm2e_pin.kinematics.screws.bracket_form`, stacked)."""
+    (:func:`pm2e_pin.kinematics.screws.bracket_form`, batched)."""
     M = np.zeros((len(W), 6, 6))
     M[:, :3, :3] = -skew(W[:, :3])
     M[:, :3, 3:] = M[:, 3:, :3] = -skew(W[:, 3:])
@@ -109,7 +109,7 @@ def bracket_form(W: np.ndarray) -> np.ndarray:
 
 def adjoint_to(R: np.ndarray, p: np.ndarray, r: np.ndarray) -> np.ndarray:
     """6x6 maps of twists in frames (R, p) (their origin, their axes) to twists at the world points
-    ``r``, world axes (:func:`pm2e_pin.kinematics.screws.adjoint_to`, stacked): N x 6 x 6."""
+    ``r``, world axes (:func:`pm2e_pin.kinematics.screws.adjoint_to`, batched): N x 6 x 6."""
     Ad = np.zeros((len(R), 6, 6))
     Ad[:, :3, :3] = Ad[:, 3:, 3:] = R
     Ad[:, 3:, :3] = skew(p - r) @ R
@@ -159,7 +159,7 @@ def se3_inverses(H: np.ndarray) -> np.ndarray:
 
 def exps(xis: np.ndarray) -> np.ndarray:
     """exp of each twist of ``xis`` (N x 6, thesis order) as a homogeneous matrix (N x 4 x 4): Pinocchio's
-    exp6, row by row (it is faster than a stacked formula for the few elements of a mechanism)."""
+    exp6, row by row (it is faster than a batched formula for the few elements of a mechanism)."""
     motions = to_pinocchio(np.asarray(xis, dtype=float).T).T
     return np.array([pin.exp6(x).homogeneous for x in motions]).reshape(-1, 4, 4)
 
@@ -168,7 +168,7 @@ _AD_MAP = np.array([ad(e).ravel() for e in np.eye(6)])  # ad(xi).ravel() == xi @
 
 
 def ads(xis: np.ndarray) -> np.ndarray:
-    """ad(xi) of each row of ``xis`` (N x 6): N x 6 x 6 (:func:`pm2e_pin.kinematics.screws.ad`, stacked)."""
+    """ad(xi) of each row of ``xis`` (N x 6): N x 6 x 6 (:func:`pm2e_pin.kinematics.screws.ad`, batched)."""
     return (xis @ _AD_MAP).reshape(-1, 6, 6)
 
 
