@@ -32,7 +32,7 @@ each model's pose chart, by the sequential route of the
 single-pose API (``assemble`` from the previous pose of a serpentine traversal, then
 ``stiffness``; the first poses of the grid) and by ``pm2e_pin.stiffness_map`` (the whole grid),
 and their ratio; ``memory``: the peak resident memory of a process that maps 10,000 poses (100 x
-100) of Mechanism IV; ``startup``: the wall time of the whole process ``pm2e stiffness
+100) of Mechanism IV, ``thesis`` and ``exact``; ``startup``: the wall time of the whole process ``pm2e stiffness
 models/mechanism_I.urdf --pose I-a`` (the median of its runs, with Python's bytecode cache as an
 installation has it, whatever PYTHONDONTWRITEBYTECODE says).
 ``design`` (``--designs-only``: these alone): the wall time of the two designs of docs/design.md
@@ -97,7 +97,7 @@ import pm2e_pin
 from pm2e_pin.studies.grids import make_grid
 mech = pm2e_pin.load_mechanism(sys.argv[1])
 m = pm2e_pin.stiffness_map(mech, make_grid(mech, "dx=0.09:0.16:100,z=0.185:0.23:100"), metrics=["e1.kmin-trans"],
-                           progress=False)
+                           loading=sys.argv[2], progress=False)
 assert len(m) == 10000
 print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, int(m.reachable.sum()))
 """
@@ -303,11 +303,16 @@ def design_times() -> dict:
 
 
 def memory_mb() -> dict:
-    """Peak resident memory (MB) of a process that maps 10,000 poses of Mechanism IV."""
-    out = subprocess.run([sys.executable, "-c", MEMORY_SCRIPT, str(ROOT / "models" / "mechanism_IV.urdf")],
-                         capture_output=True, text=True, check=True, cwd=ROOT)
-    rss, reachable = out.stdout.split()
-    return {"mechanism_IV_10000_poses_peak_rss_mb": float(rss), "reachable": int(reachable)}
+    """Peak resident memory (MB) of a process that maps 10,000 poses of Mechanism IV, ``thesis`` and
+    ``exact`` (each in a process of its own)."""
+    out = {}
+    for loading, key in (("thesis", ""), ("exact", "exact_")):
+        run = subprocess.run([sys.executable, "-c", MEMORY_SCRIPT, str(ROOT / "models" / "mechanism_IV.urdf"), loading],
+                             capture_output=True, text=True, check=True, cwd=ROOT)
+        rss, reachable = run.stdout.split()
+        out[f"mechanism_IV_10000_poses_{key}peak_rss_mb"] = float(rss)
+        out[f"{key}reachable"] = int(reachable)
+    return out
 
 
 def startup_s(runs: int = 15) -> dict:
@@ -381,7 +386,8 @@ def main(argv=None) -> int:
           f"({exact_grid['thesis_ms_per_pose']:.2f} ms a pose)")
     print(limit_text(limit))
     print(f"\npeak resident memory, 10,000-pose map of Mechanism IV: "
-          f"{memory['mechanism_IV_10000_poses_peak_rss_mb']:.0f} MB")
+          f"{memory['mechanism_IV_10000_poses_peak_rss_mb']:.0f} MB (thesis), "
+          f"{memory['mechanism_IV_10000_poses_exact_peak_rss_mb']:.0f} MB (exact)")
     print(f"pm2e stiffness models/mechanism_I.urdf --pose I-a: {startup['pm2e_stiffness_I_a_median_s']:.3f} s "
           f"(median of {startup['runs']} runs, fastest {startup['min_s']:.3f} s)")
     print("\n" + design_table(designs))
