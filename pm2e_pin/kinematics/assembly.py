@@ -405,6 +405,20 @@ def _continuation(mech, q, start_ee, targets, closures, unknown, steps):
     return q, res
 
 
+def also_open(others: list) -> str:
+    """The other loops left open where the assembly stopped, largest first (at most three): which loop
+    is named first depends on where the solve stops when several cannot close."""
+    open_ = [(cl, e) for cl, e in others if np.abs(e[list(cl.rows)]).max() > POSITION_TOL]
+    if not open_:
+        return ""
+    def size(cl, e) -> str:  # apart in position, and in rotation where the closure holds one
+        turned = np.linalg.norm(e[3:]) if any(r >= 3 for r in cl.rows) else 0.0
+        return f"{np.linalg.norm(e[:3]):.3g} m" + (f" and {turned:.3g} rad" if turned > ROTATION_TOL else "")
+    shown = ", ".join(f"'{cl.name}' {size(cl, e)}" for cl, e in open_[:3])
+    more = f" (and {len(open_) - 3} more loops)" if len(open_) > 3 else ""
+    return f"; also open where the assembly stopped: {shown}{more}"
+
+
 def _finish(mech, pose, q, targets, closures, res, reference) -> Configuration:
     model = mech.model
     data = pin.Data(model)
@@ -416,10 +430,11 @@ def _finish(mech, pose, q, targets, closures, res, reference) -> Configuration:
     rot = max((np.linalg.norm(e[3:]) for e in errs), default=0.0)
     enforced = max((np.abs(e[list(cl.rows)]).max() for cl, e in zip(closures, errs)), default=0.0)
     if enforced > POSITION_TOL or not np.isfinite(enforced):
-        worst = max(zip(closures, errs), key=lambda ce: np.abs(ce[1][list(ce[0].rows)]).max())
+        ranked = sorted(zip(closures, errs), key=lambda ce: -np.abs(ce[1][list(ce[0].rows)]).max())
+        worst = ranked[0]
         raise PoseError(mech.files, pose.label, f"unreachable: loop '{worst[0].name}' cannot close: its frames"
                         f"{frames_text(mech, worst[0])} stay {np.linalg.norm(worst[1][:3]):.3g} m apart "
-                        f"({residual_text(*worst)})")
+                        f"({residual_text(*worst)}){also_open(ranked[1:])}")
     if mech.couplings:
         g = np.abs(coupling_equations(mech, q)[0])
         if not g.max() <= POSITION_TOL:

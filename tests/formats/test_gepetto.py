@@ -291,3 +291,21 @@ def test_a_closed_linkage_that_reaches_the_end_effector_only_through_the_base_is
     C = np.array(data["C"])
     rz = data["axes"].index("rz")
     assert np.isclose(C[rz, rz], 1 / 40.0, rtol=1e-12, atol=0)
+
+
+def test_every_loop_left_open_is_named_not_only_the_worst(tmp_path, capfd):
+    """Two frames off the five-bar's plane, 1 m and 0.5 m: the error names the worse loop first and the
+    other one, with its distance, where the assembly stopped (which loop is worst depends on where the
+    solve stops when several cannot close)."""
+    urdf = copy(tmp_path, FIVE)
+    text = urdf.read_text().replace("</robot>", "".join(
+        f'<link name="{n}"/>\n<joint name="{n}_frame" type="fixed">\n  <origin xyz="0 0.5 {z}" rpy="0 0 0"/>\n'
+        f'  <parent link="base"/>\n  <child link="{n}"/>\n</joint>\n' for n, z in (("far", 1), ("near", 0.5)))
+        + "</robot>")
+    urdf.write_text(text)
+    (urdf.parent / "robot.yaml").write_text("closed_loop: [['closedloop1_A', 'far'], ['closedloop1_B', 'near']]\n"
+                                            "type: ['3d', '3d']\nname_mot: ['mot1', 'mot2']\n")
+    code, out, err = pm2e(capfd, "stiffness", urdf, "--joint-stiffness", "mot1=100,mot2=100", "--loading", "none")
+    assert code == 2 and len(err) == 1
+    assert "loop 'closedloop1_A__far' cannot close" in err[0] and " stay 1 m apart " in err[0]
+    assert "; also open where the assembly stopped: 'closedloop1_B__near' 0.5 m" in err[0]
