@@ -219,12 +219,33 @@ def pose_args(p: argparse.ArgumentParser, frame: bool = True) -> None:
     p.add_argument("--joints", metavar="SPEC", help="NAME=VALUE,... joint values: the pose of a serial arm; alone, "
                    "the pose of a parallel mechanism by its (actuated) joints, by forward kinematics from the home "
                    "pose (with --pose NAME: from that pose); with --ee, seeds that pick the assembly branch")
-    if not frame:
-        return
+    if frame:
+        frame_arg(p)
+
+
+def frame_arg(p: argparse.ArgumentParser) -> None:
+    """--frame: where K and the wrenches are expressed (Eq. 6.26), for every command that analyses."""
     p.add_argument("--frame", choices=FRAMES, default="ee", help="matrices and wrenches at the EE "
                    "reference point(s) with world axes (ee, default), in the model's measurement frame(s) "
                    "(measurement: the sensor frames, Eq. 6.26) or at the point(s) coinciding with the world "
                    "origin (world)")
+
+
+def analysis_args(p: argparse.ArgumentParser, moment_arm: bool = True, torsion: bool = True) -> None:
+    """The analysis options, declared once for every command that analyses: --loading, --moment-arm,
+    --structural / --no-structural and --torsion (the options of pm2e_pin.stiffness)."""
+    from ..model.extension import TORSION_RULES
+    from ..statics.loading import LOADINGS, MOMENT_ARMS
+    p.add_argument("--loading", choices=LOADINGS, default="thesis", help="loading term (default: thesis)")
+    if moment_arm:
+        p.add_argument("--moment-arm", choices=MOMENT_ARMS, default="ee",
+                       help="'base': spring moment arm from the base point (Griffis-Duffy, Sect. 4.2.3)")
+    p.add_argument("--structural", action=argparse.BooleanOptionalAction, default=True,
+                   help="structural compliance of links and flexures (default on; off: zero stiffness in the "
+                        "constrained directions, Eq. 3.18)")
+    if torsion:
+        p.add_argument("--torsion", choices=TORSION_RULES, help="override the beams' torsion rule: 'polar' "
+                       "(Eq. 3.12 as printed) or 'saint-venant' (the rectangle's torsion constant)")
 
 
 #: JSON keys whose lists run along the result's axes (entries are named by axis label)

@@ -12,8 +12,17 @@ import sys
 
 from ..errors import Pm2eError
 from ..files import write_each
-from ..model.extension import TORSION_RULES
-from .common import LOADING_HELP, check_output_paths, finite, load_args, load_model, loads_from_args, model_args
+from .common import (
+    LOADING_HELP,
+    analysis_args,
+    check_output_paths,
+    finite,
+    frame_arg,
+    load_args,
+    load_model,
+    loads_from_args,
+    model_args,
+)
 
 EXIT_INTERRUPTED = 130
 
@@ -32,15 +41,8 @@ def add_study_args(p: argparse.ArgumentParser, grid: bool = True) -> None:
     p.add_argument("--metric", required=grid, metavar="LIST", help="comma-separated: kmin-trans kmax-trans kmin-rot "
                    "kmax-rot cond-trans cond-rot cond compliance-along=fx deflection:fx=1,fz=-2 deflection-rot:... "
                    "K[x,x]; a PM2E's block metrics e1./e2./rel. (e.g. rel.kmin-trans)")
-    p.add_argument("--loading", choices=("thesis", "exact", "none"), default="thesis",
-                   help="loading term (default: thesis)")
-    p.add_argument("--moment-arm", choices=("ee", "base"), default="ee",
-                   help="'base': spring moment arm from the base point (Sect. 4.2.3)")
-    p.add_argument("--structural", action=argparse.BooleanOptionalAction, default=True,
-                   help="structural compliance of links and flexures (default on)")
-    p.add_argument("--torsion", choices=TORSION_RULES, help="override the beams' torsion rule")
-    p.add_argument("--frame", choices=("ee", "measurement", "world"), default="ee",
-                   help="PM2E: K at the EE reference points (default), the measurement frames or the world origin")
+    analysis_args(p)
+    frame_arg(p)
     load_args(p)
     p.add_argument("--workers", type=int, metavar="N", help="run on a Dask LocalCluster of N worker processes "
                    "(pip install 'pm2e-pin[dask]')")

@@ -7,12 +7,19 @@ manufacturing tolerances propagated to the spread of K (:func:`pm2e_pin.studies.
 """
 from __future__ import annotations
 
-import argparse
 import json
 
 from ..errors import Pm2eError
-from ..model.extension import TORSION_RULES
-from .common import finite, load_args, load_model_design, loads_from_args, model_args, pose_args, pose_from_args
+from .common import (
+    analysis_args,
+    finite,
+    load_args,
+    load_model_design,
+    loads_from_args,
+    model_args,
+    pose_args,
+    pose_from_args,
+)
 
 
 def run(args) -> int:
@@ -94,11 +101,7 @@ def add_parser(sub) -> None:
                    "parameter (its unit): its spread of K, first order and by Monte-Carlo; repeat for more")
     p.add_argument("--samples", type=int, default=100, metavar="N", help="Monte-Carlo designs (default 100)")
     p.add_argument("--seed", type=int, default=0, metavar="S", help="the Monte-Carlo seed (default 0)")
-    p.add_argument("--loading", choices=("thesis", "exact", "none"), default="thesis", help="loading term")
-    p.add_argument("--moment-arm", choices=("ee", "base"), default="ee", help="spring moment arm (Sect. 4.2.3)")
-    p.add_argument("--structural", action=argparse.BooleanOptionalAction, default=True,
-                   help="structural compliance of links and flexures (default on)")
-    p.add_argument("--torsion", choices=TORSION_RULES, help="override the beams' torsion rule")
+    analysis_args(p)
     load_args(p)
     p.add_argument("--json", action="store_true", help="print the result as one JSON object")
     p.set_defaults(func=run)

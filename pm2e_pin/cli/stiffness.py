@@ -1,16 +1,13 @@
 """``pm2e stiffness``: K at a pose (Eqs. 2.43, 6.2), as labelled text or JSON."""
 from __future__ import annotations
 
-import argparse
 import json
 import sys
 
 from ..errors import PoseError
-from ..model.extension import TORSION_RULES
 from ..statics.cartesian import stiffness
 from ..statics.deflection import stiffness_warning
 from ..statics.finite_difference import stiffness_fd
-from ..statics.loading import LOADINGS, MOMENT_ARMS
 from ..statics.loads import loads_text
 from ..statics.subspace import (
     RestrictedStiffness,
@@ -22,6 +19,7 @@ from ..statics.subspace import (
 )
 from .common import (
     LOADING_HELP,
+    analysis_args,
     configuration_from_args,
     finite,
     frame_line,
@@ -179,14 +177,7 @@ def add_parser(sub) -> None:
     p = sub.add_parser("stiffness", help="Cartesian stiffness matrix K at a pose (Eqs. 2.43, 6.2)")
     model_args(p)
     pose_args(p)
-    p.add_argument("--loading", choices=LOADINGS, default="thesis", help="loading term (default: thesis)")
-    p.add_argument("--moment-arm", choices=MOMENT_ARMS, default="ee",
-                   help="'base': spring moment arm from the base point (Griffis-Duffy, Sect. 4.2.3)")
-    p.add_argument("--structural", action=argparse.BooleanOptionalAction, default=True,
-                   help="structural compliance of links and flexures (default on; off: zero stiffness in the "
-                        "constrained directions, Eq. 3.18)")
-    p.add_argument("--torsion", choices=TORSION_RULES, help="override the beams' torsion rule: 'polar' "
-                   "(Eq. 3.12 as printed) or 'saint-venant' (the rectangle's torsion constant)")
+    analysis_args(p)
     p.add_argument("--finite-differences", action="store_true",
                    help="also give K by central finite differences of the equilibrium wrench (of the elastic model "
                         "with structural compliance)")

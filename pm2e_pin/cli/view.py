@@ -1,13 +1,11 @@
 """``pm2e view``: the meshcat scene of a mechanism, live or as a static page (docs/viewer.md)."""
 from __future__ import annotations
 
-import argparse
 import math
 import sys
 
 from ..errors import Pm2eError
-from ..statics.loading import LOADINGS
-from .common import check_output_paths, load_model, model_args
+from .common import analysis_args, check_output_paths, load_model, model_args
 
 
 def run(args) -> int:
@@ -67,9 +65,7 @@ def add_parser(sub) -> None:
     p.add_argument("--ee2-wrench", metavar="SPEC", help="a PM2E: wrench on the second end-effector (as --ee1-wrench)")
     p.add_argument("--scale", type=float, help="amplification of the drawn deflection (default: the largest "
                    "displacement drawn as a tenth of the mechanism's size)")
-    p.add_argument("--loading", choices=LOADINGS, default="thesis", help="loading term (default: thesis)")
-    p.add_argument("--structural", action=argparse.BooleanOptionalAction, default=True,
-                   help="structural compliance of links and flexures (default on)")
+    analysis_args(p, moment_arm=False, torsion=False)
     p.add_argument("--nonlinear", action="store_true", help="draw the solved large deflection under the wrench "
                    "(the elastic model's equilibrium, in increments, as pm2e deflect) instead of the amplified "
                    "linear dx = K^-1 w")
