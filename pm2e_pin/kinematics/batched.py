@@ -94,6 +94,23 @@ class State:
 
 
 @dataclass(frozen=True, eq=False)
+class ClosureErrors:
+    """Every closure of N states (N x m x ...): its chain's tip point p1, what it meets (p2), the
+    relative rotation R1 R2^T of the two frames and the 6 errors [position (world); log3(R1 R2^T)]: the residual, and
+    what its Jacobian is made from."""
+
+    P: "Placements"
+    p1: np.ndarray
+    p2: np.ndarray
+    Rrel: np.ndarray
+    e: np.ndarray  # N x m x 6
+
+    def take(self, index) -> "ClosureErrors":
+        return ClosureErrors(Placements(self.P.R[index], self.P.p[index]), self.p1[index], self.p2[index],
+                             self.Rrel[index], self.e[index])
+
+
+@dataclass(frozen=True, eq=False)
 class Placements:
     """World placements of every joint of the model for N configurations (index 0: the universe)."""
 
@@ -275,23 +292,35 @@ class BatchedMechanism:
 
     def errors(self, P: Placements, targets: dict) -> list[np.ndarray]:
         """Per closure: N x 6 errors [position (world); log3(R1 R2^T)], as assembly's ``_errors``."""
+        e = self.closure_errors(P, targets).e
+        return [e[:, i] for i in range(e.shape[1])]
+
+    def closure_errors(self, P: Placements, targets: dict) -> ClosureErrors:
+        """The errors of every closure at the placements ``P`` (:class:`ClosureErrors`)."""
         R1, p1, R2, p2 = self._all_ends(P, targets)
         N, m = p1.shape[:2]
-        e_r = log3((R1 @ np.swapaxes(R2, 2, 3)).reshape(-1, 3, 3)).reshape(N, m, 3)
-        e = np.concatenate((p1 - p2, e_r), axis=2)
-        return [e[:, i] for i in range(m)]
+        Rrel = R1 @ np.swapaxes(R2, 2, 3)
+        e_r = log3(Rrel.reshape(-1, 3, 3)).reshape(N, m, 3)
+        return ClosureErrors(P, p1, p2, Rrel, np.concatenate((p1 - p2, e_r), axis=2))
+
+    def residual(self, ce: ClosureErrors) -> np.ndarray:
+        """The enforced closure rows (N x R) of the errors ``ce``."""
+        return ce.e.reshape(len(ce.e), -1)[:, self._tables["residual"]]
 
     def residual_and_jacobian(self, state: State, targets: dict):
         """The enforced closure rows (N x R) and, per group of :attr:`groups`, their Jacobian in the
         group's unknowns (N x R_g x U_g), all closures at once (as assembly's ``_residual_and_jacobian``
         forms them from the frames' world Jacobians)."""
+        ce = self.closure_errors(self.placements(state), targets)
+        return self.residual(ce), self.jacobian(state, ce)
+
+    def jacobian(self, state: State, ce: ClosureErrors) -> list[np.ndarray]:
+        """Per group of :attr:`groups`, the Jacobian of the enforced closure rows in the group's unknowns
+        (N x R_g x U_g) at ``state``, whose closure errors are ``ce``."""
         t = self._tables
-        P = self.placements(state)
+        P, p1, p2, Rrel = ce.P, ce.p1, ce.p2, ce.Rrel
         N, m = len(state), len(self.closures)
-        R1, p1, R2, p2 = self._all_ends(P, targets)
-        Rrel = R1 @ np.swapaxes(R2, 2, 3)
-        e_r = log3(Rrel.reshape(-1, 3, 3)).reshape(N, m, 3)
-        e = np.concatenate((p1 - p2, e_r), axis=2)
+        e_r = ce.e[:, :, 3:]
         Jl = jlog3(e_r.reshape(-1, 3)).reshape(N, m, 3, 3) @ np.swapaxes(Rrel, 2, 3)  # d log3 = Jlog3 R^T (w1 - R w2)
         # the chains' joints: [v + w x p1; Jl w] for twists [w; v] at the world origin
         d = np.einsum("nmcij,mcj->nmci", P.R[:, t["joints"]], t["axes"])
@@ -310,7 +339,6 @@ class BatchedMechanism:
             full[:, :, :3, 3:] = -skew(point - state.pb[:, bodies])  # v_b + w_b x (point - p_b)
             full[:, :, 3:, 3:] = Jl[:, sel] if side == "start" else Jl[:, sel] @ Rrel[:, sel]
             blocks[side] = sign * full.reshape(N, -1)
-        r = e.reshape(N, -1)[:, t["residual"]]
         jacobians = []
         for (_, rows_g, cols_g), scatter in zip(self.groups, t["scatter"]):
             A = np.zeros((N, len(rows_g) * len(cols_g)))
@@ -319,7 +347,7 @@ class BatchedMechanism:
                 if side in blocks and len(scatter[side][0]):
                     A[:, scatter[side][0]] += blocks[side][:, scatter[side][1]]
             jacobians.append(A.reshape(N, len(rows_g), len(cols_g)))
-        return r, jacobians
+        return jacobians
 
     def _all_ends(self, P: Placements, targets: dict):
         """(R1, p1, R2, p2) of every closure (N x m x ...): its chain's tip frame and what it meets."""

@@ -43,10 +43,16 @@ class Solution:
 def solve(kin: BatchedMechanism, seeds: State, targets: dict, max_iter: int = MAX_ITER) -> Solution:
     """Close every loop of N poses from the seeds (the end-effector bodies are set to ``targets``,
     end-effector name -> (R: N x 3 x 3, p: N x 3)). Returns every pose, with ``ok`` where it is
-    assembled (converged, closed in every checked coordinate, joints within their limits)."""
+    assembled (converged, closed in every checked coordinate, joints within their limits).
+
+    A trial step's residual is evaluated for every pose it moves; its Jacobian only for the poses
+    that accept the step and have not converged (the last step of a pose needs none)."""
     state = kin.targets_state(seeds, targets)
+    state = State(state.qj.copy(), state.Rb, state.pb)
     N = len(state)
-    r, A = kin.residual_and_jacobian(state, targets)
+    ce = kin.closure_errors(kin.placements(state), targets)
+    r = kin.residual(ce)
+    A = kin.jacobian(state, ce)
     norm = np.linalg.norm(r, axis=1)
     stuck = np.zeros(N, dtype=bool)
     it = 0
@@ -63,31 +69,37 @@ def solve(kin: BatchedMechanism, seeds: State, targets: dict, max_iter: int = MA
             idx = active[pending]
             sub_t = {k: (v[0][idx], v[1][idx]) for k, v in targets.items()}
             trial = kin.step(state.take(idx), step[pending, None] * dx[pending])
-            r_t, A_t = kin.residual_and_jacobian(trial, sub_t)
+            ce_t = kin.closure_errors(kin.placements(trial), sub_t)
+            r_t = kin.residual(ce_t)
             n_t = np.linalg.norm(r_t, axis=1)
             better = n_t < norm[idx]
             good = idx[better]
             state.qj[good], state.Rb[good], state.pb[good] = trial.qj[better], trial.Rb[better], trial.pb[better]
             r[good], norm[good] = r_t[better], n_t[better]
-            for A_g, A_tg in zip(A, A_t):
-                A_g[good] = A_tg[better]
+            ce.e[good] = ce_t.e[better]
+            going = better & (np.abs(r_t).max(axis=1, initial=0.0) >= NEWTON_TOL)
+            if going.any():  # the Jacobian where Newton goes on
+                for A_g, A_tg in zip(A, kin.jacobian(trial.take(going), ce_t.take(going))):
+                    A_g[idx[going]] = A_tg
             pending = pending[~better]
             if not len(pending):
                 break
             step[pending] *= 0.5
         stuck[active[pending]] = True
     converged = np.abs(r).max(axis=1, initial=0.0) < NEWTON_TOL
-    return assembled(kin, state, targets, converged, it + 1)
+    return assembled(kin, state, targets, converged, it + 1, ce.e)
 
 
 def assembled(kin: BatchedMechanism, state: State, targets: dict, converged: np.ndarray,
-              iterations: int) -> Solution:
+              iterations: int, errors: np.ndarray | None = None) -> Solution:
     """The single-pose assembly's checks, batched: every closure closed in its checked coordinates,
-    the revolute joints wrapped (rest-centred) and within their limits."""
-    errs = kin.errors(kin.placements(state), targets)
+    the revolute joints wrapped (rest-centred) and within their limits. ``errors``: the closures'
+    errors at ``state`` (N x m x 6), if known."""
+    if errors is None:
+        errors = kin.closure_errors(kin.placements(state), targets).e
     N = len(state)
     pos, rot, enforced = np.zeros(N), np.zeros(N), np.zeros(N)
-    for cl, e in zip(kin.closures, errs):
+    for cl, e in zip(kin.closures, np.swapaxes(errors, 0, 1)):
         checked = np.zeros(6, dtype=bool)
         checked[list(cl.checked)] = True
         ec = np.where(checked, e, 0.0)

@@ -192,21 +192,27 @@ class Grid:
 
     def neighbours(self) -> list[np.ndarray]:
         """For every grid point (flat index) the flat indices of the points one step away along an axis."""
-        shape = self.shape
-        idx = np.arange(self.size).reshape(shape)
-        out = [[] for _ in range(self.size)]
-        for ax in range(len(shape)):
-            a = np.moveaxis(idx, ax, 0)
-            for lo, hi in zip(a[:-1].ravel(), a[1:].ravel()):
-                out[lo].append(hi)
-                out[hi].append(lo)
-        return [np.array(sorted(n), dtype=int) for n in out]
+        return grid_neighbours(self.shape)
 
     def describe(self) -> str:
         parts = [f"{a.name}={a.text}" for a in self.axes]
         fixed = ",".join(f"{k}={v:g}" for k, v in self.fixed.items())
         return ",".join(parts) + (f" (fixed {fixed})" if fixed else "") + \
             (f", other coordinates from pose '{self.base.name}'" if self.base is not None and self.base.name else "")
+
+
+def grid_neighbours(shape: tuple) -> list[np.ndarray]:
+    """For every point of a grid of ``shape`` (flat C-order index) the sorted flat indices of the
+    points one step away along an axis."""
+    from scipy.sparse import coo_matrix
+    n = int(np.prod(shape))
+    idx = np.arange(n).reshape(shape)
+    pairs = [np.stack([np.take(idx, range(s - 1), ax).ravel(), np.take(idx, range(1, s), ax).ravel()])
+             for ax, s in enumerate(shape) if s > 1]
+    lo, hi = np.concatenate(pairs, axis=1) if pairs else np.zeros((2, 0), dtype=int)
+    A = coo_matrix((np.ones(2 * len(lo)), (np.concatenate([lo, hi]), np.concatenate([hi, lo]))), shape=(n, n)).tocsr()
+    A.sort_indices()
+    return np.split(A.indices.astype(int), A.indptr[1:-1])
 
 
 def parse_axes(text: str, chart: PoseChart, where: str = "--grid") -> tuple:

@@ -13,7 +13,7 @@ import numpy as np
 
 from ..kinematics.assembly import Configuration
 from ..model.mechanism import Mechanism
-from .grids import Grid
+from .grids import Grid, grid_neighbours
 
 
 CHUNK = {"batched": 2048, "per-pose": 128}  # poses per chunk: a task, and the unit of a partial result
@@ -38,6 +38,7 @@ class MapJob:
     nearest_coarse: np.ndarray | None = None  # local index of each point's nearest coarse point
     coarse_neighbours: list | None = None  # the coarse points' neighbours on the coarse sub-grid
     poses: list | None = None  # the poses themselves, where they are given by joint values
+    keys: np.ndarray | None = None  # the poses in pose space (pose_keys), where given by placements
 
 
 @dataclass(frozen=True, eq=False)
@@ -52,32 +53,38 @@ class ChunkResult:
 
 def make_chunks(mech, grid: Grid | None, targets: dict | None, listed: list | None, N: int, route: str, options: dict,
             home: Configuration, size: float, chunk_size: int | None) -> list[MapJob]:
-    """The map cut into jobs: slabs of whole grid rows (along the first axis), or runs of poses."""
+    """The map cut into jobs: slabs of whole grid rows (along the first axis); listed poses in slabs
+    along their principal direction in pose space (:func:`listed_order`), or runs of poses given by
+    joint values."""
     per = chunk_size or CHUNK[route]
     steps = _home_steps(targets, home, size) if targets is not None else np.arange(N, dtype=float)
+    order = np.arange(N)
     if grid is not None and len(grid.shape) > 1:
         layer = int(np.prod(grid.shape[1:]))
         rows = max(1, per // layer)
         bounds = [(a * layer, min(grid.shape[0], a + rows) * layer) for a in range(0, grid.shape[0], rows)]
     else:
         bounds = [(a, min(N, a + per)) for a in range(0, N, per)]
-    neighbours = grid.neighbours() if grid is not None else None
+        if grid is None and targets is not None:
+            order = listed_order(pose_keys(targets, size))
     jobs = []
     for lo, hi in bounds:
-        index = np.arange(lo, hi)
-        local = {g: k for k, g in enumerate(index)}
-        part = {k: (v[0][lo:hi], v[1][lo:hi]) for k, v in targets.items()} if targets is not None else None
-        if neighbours is not None:
-            nb = [np.array([local[g] for g in neighbours[i] if lo <= g < hi], dtype=int) for i in index]
+        index = order[lo:hi]
+        part = {k: (v[0][index], v[1][index]) for k, v in targets.items()} if targets is not None else None
+        coarse = (None, None, None)
+        if grid is not None:  # a slab of whole rows: a grid itself
+            nb = grid_neighbours(((hi - lo) // int(np.prod(grid.shape[1:])),) + tuple(grid.shape[1:]))
+            if route == "batched":
+                coarse = _coarse(grid, lo, hi, size)
         elif part is not None:
-            nb = _nearest_neighbours(part, size)
+            nb = nearest_neighbours(pose_keys(part, size))
+            if route == "batched":
+                coarse = landmarks(pose_keys(part, size))
         else:  # poses by joint values: each from the one before it
             nb = [np.array([j for j in (k - 1, k + 1) if 0 <= j < hi - lo], dtype=int) for k in range(hi - lo)]
-        coarse = (None, None, None)
-        if grid is not None and route == "batched":
-            coarse = _coarse(grid, lo, hi, size)
-        jobs.append(MapJob(mech, options, route, index, part, nb, steps[lo:hi], *coarse,
-                           listed[lo:hi] if targets is None else None))
+        jobs.append(MapJob(mech, options, route, index, part, nb, steps[index], *coarse,
+                           [listed[k] for k in index] if targets is None else None,
+                           pose_keys(part, size) if part is not None else None))
     return jobs
 
 
@@ -93,26 +100,76 @@ def _home_steps(targets: dict, home: Configuration, size: float) -> np.ndarray:
     return out
 
 
-def _nearest_neighbours(targets: dict, size: float, k: int = 4) -> list:
-    """For poses given as a sequence: each pose's k nearest others (in continuation steps) and the
-    previous and next pose, both ways."""
+def pose_keys(targets: dict, size: float) -> np.ndarray:
+    """Each pose as a point whose distances count continuation steps: the end-effectors' positions
+    per step length and their rotation matrices' entries per step rotation (n x 12 per end-effector)."""
     keys = []
     for R, p in targets.values():
         keys.append(p / (STEP_LENGTH * size))
         keys.append(R.reshape(len(R), 9) / STEP_ROTATION)
-    X = np.concatenate(keys, axis=1)
-    n = len(X)
-    out = [set() for _ in range(n)]
-    for i in range(n):
-        d = np.linalg.norm(X - X[i], axis=1)
-        d[i] = np.inf
-        for j in np.argsort(d)[:min(k, n - 1)]:
-            out[i].add(int(j))
-            out[int(j)].add(i)
-        if i + 1 < n:
-            out[i].add(i + 1)
-            out[i + 1].add(i)
-    return [np.array(sorted(s), dtype=int) for s in out]
+    return np.concatenate(keys, axis=1)
+
+
+def listed_order(keys: np.ndarray) -> np.ndarray:
+    """Listed poses sorted along their principal direction in pose space (the first right singular
+    vector of the centred keys; ties by list order), so that a chunk holds poses near each other."""
+    X = keys - keys.mean(axis=0)
+    if len(X) < 2 or not np.abs(X).max(initial=0.0) > 0:
+        return np.arange(len(keys))
+    axis = np.linalg.svd(X, full_matrices=False)[2][0]
+    return np.argsort(X @ axis, kind="stable")
+
+
+def nearest_neighbours(keys: np.ndarray, k: int = 6) -> list:
+    """For poses given as a sequence: each pose's k nearest others in pose space (:func:`pose_keys`,
+    scipy's k-d tree), both ways."""
+    from scipy.sparse import coo_matrix
+    from scipy.spatial import cKDTree
+    n = len(keys)
+    if n < 2:
+        return [np.zeros(0, dtype=int) for _ in range(n)]
+    _, idx = cKDTree(keys).query(keys, k=min(k, n - 1) + 1)
+    rows, cols = np.repeat(np.arange(n), idx.shape[1]), idx.ravel()
+    A = coo_matrix((np.ones(len(rows)), (rows, cols)), shape=(n, n)).tocsr()
+    A = (A + A.T).tocsr()
+    A.setdiag(0)
+    A.eliminate_zeros()
+    A.sort_indices()
+    return np.split(A.indices.astype(int), A.indptr[1:-1])
+
+
+def landmarks(keys: np.ndarray) -> tuple[np.ndarray, np.ndarray, list]:
+    """The listed poses' coarse set, as :func:`_coarse` is a grid's: pose space cut into cubes whose
+    diagonal is one continuation step, the pose nearest each occupied cube's centre its landmark, so
+    that every pose is within one step of its nearest landmark. The landmarks' graph joins each to its
+    nearest landmarks and holds their minimum spanning tree (so that it is connected). Returns the
+    mask, each pose's nearest landmark and the landmarks' neighbours (local indices)."""
+    from scipy.sparse.csgraph import minimum_spanning_tree
+    from scipy.spatial import cKDTree
+    from scipy.spatial.distance import pdist, squareform
+    n = len(keys)
+    moving = np.ptp(keys, axis=0) > 1e-12
+    X = keys[:, moving]
+    h = 1.0 / math.sqrt(max(1, X.shape[1]))
+    cells = np.floor(X / h)
+    _, cell = np.unique(cells, axis=0, return_inverse=True)
+    cell = cell.ravel()
+    off = np.linalg.norm(X - (cells + 0.5) * h, axis=1)
+    by = np.lexsort((np.arange(n), off, cell))
+    first = by[np.r_[True, cell[by][1:] != cell[by][:-1]]]
+    mark = np.sort(first)
+    mask = np.zeros(n, dtype=bool)
+    mask[mark] = True
+    nearest = mark[cKDTree(keys[mark]).query(keys)[1]] if len(mark) else np.arange(n)
+    graph = [set() for _ in range(n)]
+    if len(mark) > 1:
+        for i, js in enumerate(nearest_neighbours(keys[mark], k=4)):
+            graph[mark[i]].update(int(mark[j]) for j in js)
+        tree = minimum_spanning_tree(squareform(pdist(keys[mark]))).tocoo()
+        for i, j in zip(tree.row, tree.col):
+            graph[mark[i]].add(int(mark[j]))
+            graph[mark[j]].add(int(mark[i]))
+    return mask, nearest, [np.array(sorted(g), dtype=int) for g in graph]
 
 
 def _coarse(grid: Grid, lo: int, hi: int, size: float) -> tuple[np.ndarray, np.ndarray, list]:

@@ -59,10 +59,12 @@ class _Chunk:
             return self.job.poses[k]
         return Pose({name: pin.SE3(R[k], p[k]) for name, (R, p) in self.job.targets.items()})
 
-    def _store(self, k: int, K: np.ndarray, W: np.ndarray, residual: float, q: np.ndarray, route: int) -> None:
+    def _store(self, k, K: np.ndarray, W: np.ndarray, residual, q: np.ndarray, route: int) -> None:
+        """The results of pose k (or of the poses of the index array k: K, W, residual and q stacked)."""
         if self.K is None:
-            self.K = np.full((self.n,) + K.shape, np.nan)
-            self.W = np.full((self.n,) + W.shape, np.nan)
+            shape = K.shape[1:] if np.ndim(k) else K.shape
+            self.K = np.full((self.n,) + shape, np.nan)
+            self.W = np.full((self.n,) + shape[:1], np.nan)
         self.K[k], self.W[k], self.residual[k], self.q[k] = K, W, residual, q
         self.routes[k] = route
         self.done[k] = True
@@ -183,12 +185,13 @@ class _Chunk:
         candidates = candidates.copy()
         while True:
             frontier, seeds = [], []
+            keys = self.job.keys
             for k in np.flatnonzero(candidates):
                 nb = graph[k]
                 good = nb[self.seed[nb]] if len(nb) else nb
-                if len(good):
+                if len(good):  # the nearest solved neighbour in pose space
                     frontier.append(k)
-                    seeds.append(int(good[0]))
+                    seeds.append(int(good[np.argmin(np.linalg.norm(keys[good] - keys[k], axis=1))]))
             if not frontier:
                 return
             frontier, seeds = np.array(frontier), np.array(seeds)
@@ -226,8 +229,8 @@ class _Chunk:
             ees = {k: (R[i], p[i]) for k, (R, p) in self.job.targets.items()}
             out = (analysis(q, ees, self.reference_local) if isinstance(analysis, BatchedTangent) else
                    analysis(self.kin.placements(st), st, ees))
-            for good in np.flatnonzero(out.ok):
-                self._store(i[good], out.K[good], out.wrench[good], self.res[i[good]], q[good], BATCHED)
+            good = np.flatnonzero(out.ok)
+            self._store(i[good], out.K[good], out.wrench[good], self.res[i[good]], q[good], BATCHED)
             for k in i[~out.ok]:
                 self.single(k)
 
