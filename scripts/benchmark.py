@@ -24,7 +24,10 @@ runs as the ``pm2e`` command does, with one BLAS thread (``pm2e_pin.threads``).
 
 ``limit``: Mechanism I's thesis K at 10,000 poses (a 100 x 100 grid) in closed form, vectorised numpy
 with the inverse kinematics (:func:`closed_form_K`, the geometry read from the model file), checked
-against the package's map of the same poses to 1e-9, and the map's time per pose against it.
+against the package's map of the same poses to 1e-9, and the map's time per pose against it: by the grid,
+and by a plain list of the same poses in shuffled order (``list_over_limit``).
+``latency``: the N = 1 latency of Mechanism IV, as a stiffness-aware controller asks at every tick: a pose
+0.1 mm from the last assembled from the last configuration, then its K (thesis, exact).
 ``map_exact``: ``exact`` over a 12 x 10 grid of Mechanism IV by ``stiffness_map`` (the batched route:
 batches of poses, ``statics.batched_tangent``), and its ratio to the ``thesis`` map of the same grid.
 ``map`` (in the JSON, and a second table): per pose, assembly and K (thesis) over a 40 x 40 grid of
@@ -267,10 +270,36 @@ def limit_row(rounds: int) -> dict:
     diff = float(np.abs(m.K[ok] - K[ok]).max() / np.abs(K[ok]).max())
     if not diff < 1e-9:
         raise AssertionError(f"the closed form differs from the package's K by {diff:.3g} (relative)")
+    (name, (R_all, p_all)), = grid.placements().items()
+    shuffled = np.random.default_rng(19).permutation(grid.size)  # a plain list in no order of pose space
+    listed = [Pose({name: pin.SE3(R_all[k], p_all[k])}) for k in shuffled]
+    m_list = pm2e_pin.stiffness_map(mech, listed, progress=False)
+    ok_list = m_list.reachable & ok[shuffled]
+    diff_list = float(np.abs(m_list.K[ok_list] - K[shuffled][ok_list]).max() / np.abs(K[ok]).max())
+    if not diff_list < 1e-9:
+        raise AssertionError(f"the closed form differs from the listed map's K by {diff_list:.3g} (relative)")
     us = best_ms(lambda: closed_form_K(geometry, p[:, 0], p[:, 1], phi), 1, rounds) * 1e3 / grid.size
     mapped = best_ms(lambda: pm2e_pin.stiffness_map(mech, grid, progress=False), 1, rounds) * 1e3 / grid.size
+    by_list = best_ms(lambda: pm2e_pin.stiffness_map(mech, listed, progress=False), 1, rounds) * 1e3 / grid.size
     return {"poses": grid.size, "reachable": int(ok.sum()), "closed_form_us_per_pose": us,
-            "relative_difference": diff, "thesis_map_us_per_pose": mapped, "map_over_limit": mapped / us}
+            "relative_difference": diff, "thesis_map_us_per_pose": mapped, "map_over_limit": mapped / us,
+            "list_reachable": int(m_list.reachable.sum()), "list_relative_difference": diff_list,
+            "thesis_list_us_per_pose": by_list, "list_over_limit": by_list / us}
+
+
+def latency(rounds: int) -> dict:
+    """The N = 1 latency of Mechanism IV (microseconds, the best of ``rounds`` x 50 calls): a pose 0.1 mm
+    from the last one, assembled from the last configuration, and its K, as a stiffness-aware controller
+    would ask for it at every tick; per variant (thesis, exact), with the two steps apart."""
+    mech = pm2e_pin.load_mechanism(ROOT / "models" / "mechanism_IV.urdf")
+    cfg = pm2e_pin.assemble(mech, "IV-a")
+    pose = Pose({n: pin.SE3(M.rotation, M.translation + np.array([0.0, 0.0, 1e-4])) for n, M in cfg.ee.items()})
+    out = {"assemble_us": best_ms(lambda: pm2e_pin.assemble(mech, pose, start=cfg), 50, rounds) * 1e3}
+    near = pm2e_pin.assemble(mech, pose, start=cfg)
+    for v in ("thesis", "exact"):
+        out[f"{v}_stiffness_us"] = best_ms(lambda v=v: stiffness(mech, near, v), 50, rounds) * 1e3
+        out[f"{v}_us"] = out["assemble_us"] + out[f"{v}_stiffness_us"]
+    return out
 
 
 def exact_map(rounds: int) -> dict:
@@ -337,13 +366,14 @@ def main(argv=None) -> int:
     ap.add_argument("--repeat", type=int, default=200, help="K evaluations per round")
     ap.add_argument("--map-rounds", type=int, default=3, help="rounds of each map timing")
     ap.add_argument("--designs-only", action="store_true", help="time the designs of docs/design.md only")
-    ap.add_argument("--limit-only", action="store_true", help="the closed-form limit row only")
+    ap.add_argument("--limit-only", action="store_true", help="the closed-form limit and latency rows only")
     args = ap.parse_args(argv)
     from pm2e_pin.threads import one_thread_per_process
     one_thread_per_process()
     if args.limit_only:
-        limit = limit_row(args.map_rounds)
-        print(json.dumps(limit) if args.json else limit_text(limit))
+        limit, lat = limit_row(args.map_rounds), latency(args.map_rounds)
+        text = limit_text(limit) + "\n" + latency_text(lat)
+        print(json.dumps({"limit": limit, "latency": lat}) if args.json else text)
         return 0
     if args.designs_only:
         designs = design_times()
@@ -353,6 +383,7 @@ def main(argv=None) -> int:
     maps = map_times(args.map_rounds)
     exact_grid = exact_map(args.map_rounds)
     limit = limit_row(args.map_rounds)
+    lat = latency(args.map_rounds)
     memory, startup = memory_mb(), startup_s()
     designs = design_times()
     if args.json:
@@ -363,6 +394,7 @@ def main(argv=None) -> int:
                                                  for k, v in startup.items()}
         out["map_exact"] = {k: round(v, 4) for k, v in exact_grid.items()}
         out["limit"] = limit
+        out["latency"] = lat
         out["design"] = designs
         print(json.dumps(out))
         return 0
@@ -385,6 +417,7 @@ def main(argv=None) -> int:
           f"{exact_grid['ms_per_pose']:.2f} ms a pose, {exact_grid['exact_over_thesis']:.1f}x its thesis map "
           f"({exact_grid['thesis_ms_per_pose']:.2f} ms a pose)")
     print(limit_text(limit))
+    print(latency_text(lat))
     print(f"\npeak resident memory, 10,000-pose map of Mechanism IV: "
           f"{memory['mechanism_IV_10000_poses_peak_rss_mb']:.0f} MB (thesis), "
           f"{memory['mechanism_IV_10000_poses_exact_peak_rss_mb']:.0f} MB (exact)")
@@ -397,8 +430,15 @@ def main(argv=None) -> int:
 def limit_text(limit: dict) -> str:
     return (f"limit: Mechanism I's thesis K in closed form, {limit['poses']} poses: "
             f"{limit['closed_form_us_per_pose']:.2f} us a pose (equal to the package's to "
-            f"{limit['relative_difference']:.1e}); stiffness_map: {limit['thesis_map_us_per_pose']:.1f} us a pose, "
-            f"{limit['map_over_limit']:.0f}x the limit")
+            f"{limit['relative_difference']:.1e}); stiffness_map: {limit['thesis_map_us_per_pose']:.1f} us a pose "
+            f"by the grid, {limit['map_over_limit']:.0f}x the limit; {limit['thesis_list_us_per_pose']:.1f} us a pose "
+            f"by a shuffled plain list of the same poses, {limit['list_over_limit']:.0f}x")
+
+
+def latency_text(lat: dict) -> str:
+    return (f"N = 1 latency, Mechanism IV, a pose 0.1 mm above the last: assemble {lat['assemble_us']:.0f} us; "
+            f"+ thesis K {lat['thesis_stiffness_us']:.0f} us = {lat['thesis_us']:.0f} us; "
+            f"+ exact K {lat['exact_stiffness_us']:.0f} us = {lat['exact_us']:.0f} us")
 
 
 def design_table(designs: dict) -> str:

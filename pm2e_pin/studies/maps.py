@@ -15,7 +15,9 @@ Two routes compute the same numbers:
     a coarse sub-grid is solved first by waves from the pose nearest the home pose (its points are
     at most one continuation step apart), then every other point from its nearest coarse point
     (within one continuation step of it, which :func:`pm2e_pin.kinematics.assembly.assemble` would
-    take in one Newton solve), then by waves from solved neighbours. ``exact`` without loads goes
+    take in one Newton solve), then by waves from solved neighbours (each pose from the nearest). A
+    list of poses goes the same way, its neighbours and landmarks found in pose space
+    (:mod:`.map_chunks`). ``exact`` without loads goes
     the same way, K from the elastic equilibrium of a batch of poses solved together
     (:mod:`pm2e_pin.statics.batched_tangent`).
 ``per-pose``
