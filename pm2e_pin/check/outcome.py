@@ -31,7 +31,8 @@ class Outcome:
     def line(self) -> str:
         """One line naming the model, the pose, the check and the detail (file names in it
         :func:`~pm2e_pin.errors.printable`)."""
-        where = self.model if self.pose is None else f"{self.model}: pose '{self.pose}'"
+        model = printable(self.model)  # a newline in a file name would break the line
+        where = model if self.pose is None else f"{model}: pose '{printable(self.pose)}'"
         line = f"{where}: {self.detail}" if self.check == "model" else f"{where}: {self.check}: {self.detail}"
         return printable(line, keep_spaces=True)
 

@@ -8,6 +8,7 @@ from dataclasses import asdict
 
 import numpy as np
 
+from ..errors import printable
 from .outcome import FAIL, PASS, SKIP, ModelReport, Outcome
 from .pose_analysis import POSE_CHECKS
 
@@ -25,12 +26,12 @@ def summary_lines(report: ModelReport) -> list[str]:
     for pose in poses:
         outcomes = [o for o in report.outcomes if o.pose == pose]
         if not any(o.status == FAIL for o in outcomes):
-            lines.append(_pose_line(report.model, pose, outcomes))
+            lines.append(_pose_line(printable(report.model), printable(pose), outcomes))
         for o in (o for o in outcomes if o.status == FAIL and (o.check, o.detail) not in shown):
             shown.add((o.check, o.detail))
             same = [f"'{x.pose}'" for x in failures if (x.check, x.detail) == (o.check, o.detail)]
             where = f"pose {same[0]}" if len(same) == 1 else f"poses {', '.join(same)}"
-            lines.append(f"FAIL  {report.model}: {where}: {o.check}: {o.detail}")
+            lines.append(f"FAIL  {printable(report.model)}: {printable(where)}: {o.check}: {o.detail}")
     if report.written:
         kept = (f" (pose{'s' if len(report.kept) > 1 else ''} {', '.join(repr(p) for p in report.kept)} did not "
                 "compute: kept unchanged)" if report.kept else "")
