@@ -1,10 +1,11 @@
 """A map cut into chunks (pm2e_pin.studies.map_chunks): the chunks cover every pose exactly once,
 whole grid rows at a time; each pose's neighbours are its grid neighbours inside the chunk (or, for a
-sequence of poses, its nearest ones, both ways); the coarse sub-grid seeds every point; and how the
-map is cut does not change it."""
+list of poses, its nearest ones in pose space, both ways); the coarse sub-grid (a list's landmarks)
+seeds every point; and how the map is cut does not change it."""
 from __future__ import annotations
 
 import numpy as np
+import pinocchio as pin
 import pytest
 
 import pm2e_pin
@@ -80,21 +81,76 @@ def test_the_coarse_sub_grid_is_connected_and_within_a_continuation_step(mech_I)
     assert 0 < far <= 0.1 * size
 
 
-def test_a_sequence_of_poses_has_its_previous_next_and_nearest_poses_as_neighbours(mech_I):
-    names = ["I-c", "I-a", "I-b", "I-h", "I-d", "I-e", "I-f", "I-g"]
-    poses = [pm2e_pin.named_pose(mech_I, n) for n in names]
-    home = home_configuration(mech_I)
-    R = np.array([p.ee["ee"].rotation for p in poses])
-    t = np.array([p.ee["ee"].translation for p in poses])
-    for size in (3, 8):
-        jobs = make_chunks(mech_I, None, {"ee": (R, t)}, poses, len(poses), "per-pose", OPTIONS, home,
-                           mechanism_size(mech_I, home.q), size)
-        assert np.array_equal(np.concatenate([j.index for j in jobs]), np.arange(len(poses)))
-        for j in jobs:
-            n = len(j.index)
-            for k, nb in enumerate(j.neighbours):
-                assert ({k - 1, k + 1} & set(range(n))) <= set(nb.tolist()) and k not in nb
-                assert len(nb) >= min(4, n - 1) and all(k in j.neighbours[i] for i in nb)
+def listed_jobs(mech, n: int, size: int, route: str, seed: int = 0):
+    """A shuffled plain list of n poses of Mechanism I's workspace, cut into chunks of ``size``."""
+    grid = make_grid(mech, "x=0.13:0.23:30,y=0.11:0.19:30", "rz=0.1")
+    (R, t), = grid.placements().values()
+    pick = np.random.default_rng(seed).permutation(grid.size)[:n]
+    home = home_configuration(mech)
+    scale = mechanism_size(mech, home.q)
+    return make_chunks(mech, None, {"ee": (R[pick], t[pick])}, None, n, route, OPTIONS, home, scale, size), scale
+
+
+@pytest.mark.parametrize("n,size", [(8, 3), (300, 64), (500, 2048)])
+def test_a_list_is_cut_along_its_principal_direction_and_each_pose_knows_its_nearest(mech_I, n, size):
+    """Listed poses: every pose in exactly one chunk, the chunks slabs along the list's principal
+    direction in pose space (not runs of list order), and each pose's neighbours its nearest poses
+    in pose space (the 6 nearest, both ways, never itself)."""
+    jobs, _ = listed_jobs(mech_I, n, size, "per-pose")
+    assert np.array_equal(np.sort(np.concatenate([j.index for j in jobs])), np.arange(n))
+    assert all(len(j.index) == min(size, n - size * i) for i, j in enumerate(jobs))
+    keys = np.concatenate([j.keys for j in jobs])
+    X = keys - keys.mean(axis=0)
+    along = X @ np.linalg.svd(X, full_matrices=False)[2][0]
+    steps = np.diff(along * np.sign(along[-1] - along[0]))  # the singular vector's sign is arbitrary
+    assert np.all(steps >= -1e-12)  # the slabs follow one another along the principal direction
+    for j in jobs:
+        m = len(j.index)
+        d = np.linalg.norm(j.keys[:, None] - j.keys[None], axis=2)
+        np.fill_diagonal(d, np.inf)
+        for k, nb in enumerate(j.neighbours):
+            assert k not in nb and all(k in j.neighbours[i] for i in nb)
+            nearest = np.argsort(d[k], kind="stable")[:min(6, m - 1)]
+            assert d[k, nearest].max() <= d[k, nb].max() + 1e-12 and len(nb) >= min(6, m - 1)
+            assert d[k].argmin() in nb
+
+
+def test_a_lists_landmarks_are_connected_and_within_a_continuation_step(mech_I):
+    """The batched route's coarse set of a list: landmarks fewer than the poses, every pose within one
+    continuation step of its nearest landmark (in pose space, the steps of :func:`pose_keys`), and the
+    landmarks' graph connected (their minimum spanning tree is in it)."""
+    (job,), _ = listed_jobs(mech_I, 900, 2048, "batched")
+    marks = np.flatnonzero(job.coarse)
+    assert 4 <= len(marks) < len(job.index) / 4
+    assert job.coarse[job.nearest_coarse].all()
+    far = np.linalg.norm(job.keys - job.keys[job.nearest_coarse], axis=1)
+    assert 0 < far.max() <= 1.0
+    d = np.linalg.norm(job.keys[:, None] - job.keys[marks][None], axis=2)
+    assert np.allclose(far, d.min(axis=1), rtol=0, atol=1e-12)  # the nearest landmark indeed
+    seen, todo = {int(marks[0])}, [int(marks[0])]
+    while todo:
+        for k in job.coarse_neighbours[todo.pop()]:
+            assert job.coarse[k]
+            if int(k) not in seen:
+                seen.add(int(k))
+                todo.append(int(k))
+    assert seen == set(marks.tolist())
+
+
+def test_a_shuffled_list_maps_as_the_grid_of_its_poses(mech_I):
+    """The same poses as a grid and as a shuffled list: K and q equal pose by pose (a list seeds each
+    pose from its nearest solved neighbour, the grid from its grid neighbours)."""
+    grid = make_grid(mech_I, "x=0.13:0.23:12,y=0.11:0.19:10", "rz=0")
+    (R, t), = grid.placements().values()
+    order = np.random.default_rng(3).permutation(grid.size)
+    listed = [pm2e_pin.Pose({"ee": pin.SE3(R[k], t[k])}) for k in order]
+    by_grid = stiffness_map(mech_I, grid, progress=False)
+    by_list = stiffness_map(mech_I, listed, progress=False, chunk_size=50)
+    assert by_grid.reachable.all() and by_list.reachable.all()
+    assert (by_list.routes == 1).sum() >= grid.size - 3  # batched, but for each chunk's first pose
+    scale = np.abs(by_grid.K).max()
+    assert np.abs(by_list.K - by_grid.K[order]).max() < 1e-11 * scale  # measured 3e-14
+    assert np.abs(by_list.q - by_grid.q[order]).max() < 1e-10
 
 
 @pytest.mark.parametrize("route", ["batched", "per-pose"])
