@@ -7,11 +7,14 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from hypothesis.extra.numpy import arrays
 
 import pm2e_pin
 from pm2e_pin.kinematics.assembly import home_configuration, mechanism_size
 from pm2e_pin.studies.grids import make_grid
-from pm2e_pin.studies.map_chunks import CHUNK, make_chunks
+from pm2e_pin.studies.map_chunks import CHUNK, landmarks, make_chunks, nearest_neighbours
 from pm2e_pin.studies.maps import stiffness_map
 
 OPTIONS = {"loading": "thesis", "moment_arm": "ee", "structural": True, "torsion": None, "frame": "ee",
@@ -165,3 +168,31 @@ def test_cutting_a_map_into_chunks_of_any_size_does_not_change_it(mech_I, route)
         # measured: up to 2.7e-14 of max |K|, 5.1e-14 rad or m in q (a pose's seed differs with its chunk)
         assert np.nanmax(np.abs(m.K - ref.K)) <= 1e-12 * scale
         assert np.nanmax(np.abs(m.q - ref.q)) <= 5e-12
+
+
+@settings(max_examples=60, deadline=None)
+@given(points=arrays(np.float64, st.tuples(st.integers(1, 60), st.integers(1, 4)),
+                     elements=st.floats(-5, 5, allow_nan=False)))
+def test_neighbours_and_landmarks_of_any_point_set(points):
+    """For any points (duplicates included): each point's neighbours are its nearest others, both ways,
+    never itself; every point is within one step of its nearest landmark, which is a landmark; the
+    landmarks' graph joins landmarks only and is connected."""
+    n = len(points)
+    nb = nearest_neighbours(points)
+    d = np.linalg.norm(points[:, None] - points[None], axis=2)
+    np.fill_diagonal(d, np.inf)
+    for k in range(n):
+        assert k not in nb[k] and all(k in nb[i] for i in nb[k]) and len(nb[k]) >= min(6, n - 1)
+        assert d[k, nb[k]].min() <= d[k].min() + 1e-12
+    mask, nearest, graph = landmarks(points)
+    assert mask[nearest].all() and mask.any()
+    assert np.linalg.norm(points - points[nearest], axis=1).max() <= 1.0 + 1e-12
+    marks = np.flatnonzero(mask)
+    seen, todo = {int(marks[0])}, [int(marks[0])]
+    while todo:
+        for k in graph[todo.pop()]:
+            assert mask[k]
+            if int(k) not in seen:
+                seen.add(int(k))
+                todo.append(int(k))
+    assert seen == set(marks.tolist())
