@@ -183,7 +183,7 @@ def test_neighbours_and_landmarks_of_any_point_set(points):
     np.fill_diagonal(d, np.inf)
     for k in range(n):
         assert k not in nb[k] and all(k in nb[i] for i in nb[k]) and len(nb[k]) >= min(6, n - 1)
-        assert d[k, nb[k]].min() <= d[k].min() + 1e-12
+        assert n == 1 or d[k, nb[k]].min() <= d[k].min() + 1e-12
     mask, nearest, graph = landmarks(points)
     assert mask[nearest].all() and mask.any()
     assert np.linalg.norm(points - points[nearest], axis=1).max() <= 1.0 + 1e-12
