@@ -37,14 +37,14 @@ def test_pose_text_round_trip_spatial_and_planar():
         xyz, rpy = RNG.uniform(-1, 1, 3), RNG.uniform(-1.5, 1.5, 3)  # |pitch| < pi/2: one rpy per rotation
         M = placement(xyz, rpy)
         d = pose_dict(M, planar=False)
-        assert np.abs(np.array([d[k] for k in ("roll", "pitch", "yaw")]) - rpy).max() < 1e-12  # measured 1e-15
+        assert np.abs(np.array([d[k] for k in ("roll", "pitch", "yaw")]) - rpy).max() < 1e-13  # measured: 2e-15
         back = parse_pose_text(",".join(f"{k}={v!r}" for k, v in d.items()), planar=False)
-        assert np.abs(back.homogeneous - M.homogeneous).max() < 1e-12
+        assert np.abs(back.homogeneous - M.homogeneous).max() < 1e-13
         printed = parse_pose_text(pose_text(M, planar=False), planar=False)
         assert np.abs(printed.homogeneous - M.homogeneous).max() < 1e-5  # 6 significant digits
         planar = placement((xyz[0], xyz[1], 0.0), (0.0, 0.0, rpy[2]))
         dp = pose_dict(planar, planar=True)
-        assert set(dp) == {"x", "y", "rz"} and abs(dp["rz"] - rpy[2]) < 1e-12
+        assert set(dp) == {"x", "y", "rz"} and abs(dp["rz"] - rpy[2]) < 1e-13
         assert np.abs(parse_pose_text(pose_text(planar, True), True).homogeneous - planar.homogeneous).max() < 1e-5
 
 
@@ -64,7 +64,7 @@ def test_named_pose_is_what_the_file_declares():
             xyz = [float(v) for v in ee_el.get("xyz").split()]
             rpy = [float(v) for v in (ee_el.get("rpy") or "0 0 0").split()]
             assert np.abs(M.translation - xyz).max() < 1e-15
-            assert np.abs(pin.rpy.matrixToRpy(M.rotation) - rpy).max() < 1e-12
+            assert np.abs(pin.rpy.matrixToRpy(M.rotation) - rpy).max() < 1e-13
 
 
 @pytest.mark.parametrize("text, problem", [
@@ -94,13 +94,13 @@ def test_displaced_inverts_to_its_twist():
         twist = np.concatenate([RNG.uniform(-1, 1, 3) * RNG.uniform(0, 1) / np.sqrt(3), RNG.uniform(-1, 1, 3)])
         r = RNG.uniform(-1, 1, 3)
         Md = displaced(M, twist, r)
-        assert np.abs(pin.log3(Md.rotation @ M.rotation.T) - twist[:3]).max() < 1e-12  # measured: 5e-16
+        assert np.abs(pin.log3(Md.rotation @ M.rotation.T) - twist[:3]).max() < 5e-14  # measured: 5e-16
         # a point rigidly attached to M at r moves to r + dp
         local = M.actInv(r)
-        assert np.abs(Md.act(local) - (r + twist[3:])).max() < 1e-12
+        assert np.abs(Md.act(local) - (r + twist[3:])).max() < 1e-13  # measured: 1.7e-15
         # the inverse displacement undoes it
         back = displaced(Md, np.concatenate([-twist[:3], -twist[3:]]), r + twist[3:])
-        assert np.abs(back.homogeneous - M.homogeneous).max() < 1e-12
+        assert np.abs(back.homogeneous - M.homogeneous).max() < 5e-14  # measured: 6e-16
 
 
 def test_displaced_derivative_at_zero_is_the_twist():
@@ -112,7 +112,7 @@ def test_displaced_derivative_at_zero_is_the_twist():
         t, r, p = RNG.standard_normal(6), RNG.uniform(-1, 1, 3), RNG.uniform(-1, 1, 3)
         local = M.actInv(p)
         v = (displaced(M, h * t, r).act(local) - displaced(M, -h * t, r).act(local)) / (2 * h)
-        assert np.abs(v - (t[3:] + np.cross(t[:3], p - r))).max() < 1e-8  # measured: 1e-10
+        assert np.abs(v - (t[3:] + np.cross(t[:3], p - r))).max() < 1e-8  # measured: 3.4e-10 (h = 1e-6)
         dR = (displaced(M, h * t, r).rotation - displaced(M, -h * t, r).rotation) / (2 * h)
         assert np.abs(dR @ M.rotation.T - pin.skew(t[:3])).max() < 1e-8
 
