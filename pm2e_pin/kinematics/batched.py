@@ -27,6 +27,7 @@ import pinocchio as pin
 from ..model.mechanism import Mechanism
 from .assembly import Configuration
 from .loop_closure import CLOSURE_ROWS
+from . import compiled
 from .batched_screws import cross, exp3, jlog3, log3, quaternions, skew, times
 
 PLANAR_BODY = (0, 1, 5)  # a planar body's unknowns among [vx vy vz wx wy wz]
@@ -235,6 +236,8 @@ class BatchedMechanism:
         """World placements of every joint (the batched forwardKinematics), one tree depth at a time:
         each joint (Rp, pp) (R0, p0) (Rot(axis, q), axis q), Rodrigues for a revolute joint."""
         N = len(state)
+        if compiled.wanted(N):
+            return Placements(*compiled.kernels().placements(state.qj, state.Rb, state.pb, *self._tree))
         R = np.empty((N, self.njoints, 3, 3))
         p = np.empty((N, self.njoints, 3))
         R[:, 0], p[:, 0] = np.eye(3), 0.0
@@ -266,6 +269,14 @@ class BatchedMechanism:
                            np.array([j.R0K[1] if r else zero for j, r in zip(js, rev)]),
                            np.array([np.zeros(3) if r else j.R0 @ j.axis for j, r in zip(js, rev)])))
         self._levels = tuple(levels)
+        tree = [j for d in sorted({depth[j.id] for j in self.joints if j.kind != "body"})
+                for j in self.joints if j.kind != "body" and depth[j.id] == d]
+        ints = {"dtype": np.int64}
+        self._tree = (np.array([j.id for j in tree], **ints), np.array([j.parent for j in tree], **ints),
+                      np.array([j.kind == "revolute" for j in tree]), np.array([j.index for j in tree], **ints),
+                      np.array([j.R0 for j in tree]).reshape(-1, 3, 3), np.array([j.p0 for j in tree]).reshape(-1, 3),
+                      np.array([j.axis for j in tree]).reshape(-1, 3), self._body_ids.astype(np.int64),
+                      self._body_index.astype(np.int64), self.mech.model.njoints)  # the compiled kernel's tables
         self._chain_axes = []
         for c in self.mech.chains:
             ids = np.array([j.joint_id for j in c.joints], dtype=int)
@@ -297,6 +308,13 @@ class BatchedMechanism:
 
     def closure_errors(self, P: Placements, targets: dict) -> ClosureErrors:
         """The errors of every closure at the placements ``P`` (:class:`ClosureErrors`)."""
+        if compiled.wanted(len(P.R)):
+            t = self._tables
+            names = self._target_names
+            TR = np.stack([targets[k][0] for k in names], axis=1) if names else np.zeros((len(P.R), 0, 3, 3))
+            Tp = np.stack([targets[k][1] for k in names], axis=1) if names else np.zeros((len(P.R), 0, 3))
+            return ClosureErrors(P, *compiled.kernels().closure_errors(P.R, P.p, *t["tip"], *t["to"],
+                                                                      self._target_of, TR, Tp))
         R1, p1, R2, p2 = self._all_ends(P, targets)
         N, m = p1.shape[:2]
         Rrel = R1 @ np.swapaxes(R2, 2, 3)
@@ -320,6 +338,10 @@ class BatchedMechanism:
         t = self._tables
         P, p1, p2, Rrel = ce.P, ce.p1, ce.p2, ce.Rrel
         N, m = len(state), len(self.closures)
+        if compiled.wanted(N):
+            JB, start, end = compiled.kernels().jacobian_parts(P.R, P.p, p1, p2, Rrel, ce.e, t["joints"], t["axes"],
+                                                                t["revolute"], *t["start"], *t["end"], state.pb)
+            return self._scatter(N, JB.reshape(N, -1), {"start": start.reshape(N, -1), "end": end.reshape(N, -1)})
         e_r = ce.e[:, :, 3:]
         Jl = jlog3(e_r.reshape(-1, 3)).reshape(N, m, 3, 3) @ np.swapaxes(Rrel, 2, 3)  # d log3 = Jlog3 R^T (w1 - R w2)
         # the chains' joints: [v + w x p1; Jl w] for twists [w; v] at the world origin
@@ -339,6 +361,11 @@ class BatchedMechanism:
             full[:, :, :3, 3:] = -skew(point - state.pb[:, bodies])  # v_b + w_b x (point - p_b)
             full[:, :, 3:, 3:] = Jl[:, sel] if side == "start" else Jl[:, sel] @ Rrel[:, sel]
             blocks[side] = sign * full.reshape(N, -1)
+        return self._scatter(N, JB, blocks)
+
+    def _scatter(self, N: int, JB: np.ndarray, blocks: dict) -> list[np.ndarray]:
+        """The joint columns JB (N x (closure, row, joint)) and the body blocks in each group's matrix."""
+        t = self._tables
         jacobians = []
         for (_, rows_g, cols_g), scatter in zip(self.groups, t["scatter"]):
             A = np.zeros((N, len(rows_g) * len(cols_g)))
@@ -379,6 +406,9 @@ class BatchedMechanism:
             return (np.array([f.joint if f else 0 for f in fs], dtype=int),
                     np.array([f.R if f else np.eye(3) for f in fs]), np.array([f.p if f else np.zeros(3) for f in fs]))
 
+        self._target_names = tuple(dict.fromkeys(cl.ee for cl in self.closures if cl.to is None))
+        self._target_of = np.array([self._target_names.index(cl.ee) if cl.to is None else -1 for cl in self.closures],
+                                   dtype=np.int64)
         t = {"tip": frames(lambda cl: cl.tip), "to": frames(lambda cl: cl.to),
              "targets": [(i, cl.ee) for i, cl in enumerate(self.closures) if cl.to is None],
              "joints": joints, "axes": axes, "revolute": revolute}

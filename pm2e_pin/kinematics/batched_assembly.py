@@ -21,6 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import compiled
 from .batched import BatchedMechanism, State
 from .loop_closure import NEWTON_TOL, POSITION_TOL, ROTATION_TOL
 
@@ -117,6 +118,8 @@ def assembled(kin: BatchedMechanism, state: State, targets: dict, converged: np.
 def gauss_newton_step(A: np.ndarray, r: np.ndarray) -> np.ndarray:
     """-(A^T A + mu I)^-1 A^T r for each pose: the least-squares step, with a damping mu far below
     the scale of A^T A so that directions the closures leave free (none, or an idle joint) stay put."""
+    if compiled.wanted(len(A)):
+        return compiled.kernels().gauss_newton_steps(np.ascontiguousarray(A), np.ascontiguousarray(r), DAMPING)
     AtA = np.einsum("nrk,nrl->nkl", A, A)
     mu = DAMPING * np.maximum(np.diagonal(AtA, axis1=1, axis2=2).max(axis=1, initial=0.0), 1e-300)
     AtA = AtA + mu[:, None, None] * np.eye(A.shape[2])
