@@ -118,11 +118,12 @@ def test_ctrl_c_writes_what_is_done_marked_partial(tmp_path):
 
 @pytest.mark.parametrize("model, pose, loading", [("mechanism_I", "I-a", "thesis"), ("mechanism_IV", "IV-a", "exact")])
 def test_stiffness_does_not_import_what_it_does_not_need(model, pose, loading):
-    """``pm2e stiffness`` starts fast: no scipy.linalg, matplotlib, Dask, tqdm or viewer libraries,
+    """``pm2e stiffness`` starts fast: no scipy.linalg, matplotlib, Dask, tqdm, numba or viewer libraries,
     with the elastic model's solve (``exact``, structure on) either."""
     code = ("import sys; from pm2e_pin.cli import main; "
             "main(['stiffness', sys.argv[1], '--pose', sys.argv[2], '--loading', sys.argv[3]]); "
-            "heavy = ('scipy', 'matplotlib', 'dask', 'distributed', 'tqdm', 'yourdfpy', 'meshcat', 'trimesh'); "
+            "heavy = ('scipy', 'matplotlib', 'dask', 'distributed', 'tqdm', 'yourdfpy', 'meshcat', 'trimesh', "
+            "'numba'); "
             "print(sorted({m.split('.')[0] for m in sys.modules if m.split('.')[0] in heavy}))")
     out = subprocess.run([sys.executable, "-c", code, str(MODELS / f"{model}.urdf"), pose, loading],
                          capture_output=True, text=True, check=True, env={**os.environ, "PYTHONDONTWRITEBYTECODE": "1"})
