@@ -17,7 +17,7 @@ import importlib.util
 import os
 from functools import cache
 
-MIN_POSES = 128  # a batch from this size runs compiled (a 15 x 15 design map: 15 % faster, import included)
+MIN_POSES = 128  # a batch from this size runs compiled (the fill of a 15 x 15 design map does)
 ENVIRONMENT = "PM2E_COMPILED"  # "0": never
 
 
