@@ -27,10 +27,13 @@ from lxml import etree
 
 from ..errors import ModelError
 from ..model.urdf import read_numbers
-from .mjcf_schema import ORIENTATIONS, TINY, where
+from .mjcf_schema import ORIENTATIONS, where
 
 #: MuJoCo's actuator elements: each sets the one actuator default of its class (in a <default>)
 ACTUATORS = ("motor", "position", "velocity", "general", "intvelocity", "damper", "cylinder", "muscle", "adhesion")
+#: MuJoCo's compiler takes a ``zaxis`` (or ``fromto``) direction within this sine of +-z as +-z
+#: (measured against ``mujoco`` 4.2: ``|z x v| < 1e-7`` gives the identity or the half turn about x)
+PARALLEL = 1e-7
 AXES = {"x": np.array([1.0, 0, 0]), "y": np.array([0, 1.0, 0]), "z": np.array([0, 0, 1.0])}
 
 
@@ -141,12 +144,12 @@ def quaternion_rotation(quat) -> np.ndarray:
 
 
 def z_to(vector) -> np.ndarray:
-    """MuJoCo's ``zaxis``: the smallest rotation taking z to ``vector`` (a half turn about x if
-    ``vector`` is -z)."""
+    """MuJoCo's ``zaxis``: the smallest rotation taking z to ``vector`` (the identity if ``vector`` is
+    within :data:`PARALLEL` of z, a half turn about x if within it of -z, as MuJoCo)."""
     v = np.asarray(vector, dtype=float) / np.linalg.norm(vector)
     axis = np.cross([0.0, 0.0, 1.0], v)
     s = np.linalg.norm(axis)
-    if s < TINY:
+    if s < PARALLEL:
         return np.eye(3) if v[2] >= 0 else np.diag([1.0, -1.0, -1.0])
     return axis_rotation(axis, np.arctan2(s, v[2]))
 
