@@ -128,9 +128,10 @@ def _wxyz(R) -> tuple:
 
 
 def ball_angles(R) -> tuple[float, float, float]:
-    """(a, b, c) with ``R = Rx(a) Ry(b) Rz(c)``: a ball joint's rotation as its three revolutes."""
-    b = float(np.arcsin(np.clip(R[0, 2], -1.0, 1.0)))
-    return float(np.arctan2(-R[1, 2], R[2, 2])), b, float(np.arctan2(-R[0, 1], R[0, 0]))
+    """(a, b, c) with ``R = Rx(a) Ry(b) Rz(c)``: a ball joint's rotation as its three revolutes
+    (``R^T = Rz(-c) Ry(-b) Rx(-a)``: Pinocchio's roll-pitch-yaw of ``R^T``, which holds at b = +-90 deg)."""
+    a, b, c = -pin.rpy.matrixToRpy(np.asarray(R).T)
+    return float(a), float(b), float(c)
 
 
 def read_tree(doc: etree._Element, compiler: Compiler, defaults: Defaults, path: str) -> MjTree:
