@@ -15,14 +15,16 @@ with G_i[j, k] = W_i . dt_j/dq_k. How dT_i/dq_k is formed is the ``loading`` cho
 ``exact``
     The consistent derivative: the reference point is fixed on the end-effector body and
     moves with it. This is what central finite differences of the assembled equilibrium
-    wrench give (:mod:`pm2e_pin.finite_difference`).
+    wrench give (:mod:`pm2e_pin.finite_difference`). ``thesis`` and ``exact`` differ only in the
+    rotational block, by sum_i [(F_i . a_i) I - a_i F_i^T] (docs/loading-term.md).
 ``none``
     No loading term, Eq. 2.59.
 
 ``moment_arm="base"`` (with ``thesis``) differentiates at the chain's base point B_i (its
 first joint, fixed in space) instead of A_i: the spring's moment arm b_i of Griffis and
-Duffy, the inconsistent model of Sect. 4.2.3 that gives the asymmetric Eqs. 4.33 / 4.35.
-The two K differ only in the rotational block, by sum_i [(F_i . a_i) I - a_i F_i^T].
+Duffy, the inconsistent model of Sect. 4.2.3 that gives the asymmetric Eqs. 4.33 / 4.35. It
+changes each chain's moment rows (the moments of its force about B_i instead of A_i), in their
+rotation and translation columns.
 """
 from __future__ import annotations
 
