@@ -4,7 +4,7 @@
   held (-dW_i/dx), against central differences of the re-assembled chain;
 - ``thesis`` differs from it by sum_i [(F_i . a_i) I - a_i F_i^T] in the rotation block only
   (docs/loading-term.md), a_i the chain's attachment point from the reference point, F_i its force;
-- ``moment_arm="base"`` changes the rotation block only (Sect. 4.2.3);
+- ``moment_arm="base"`` changes each chain's moment rows only (Sect. 4.2.3);
 - unknown options are refused by name.
 Mechanism I at its eight poses and the 6-UPS at GD and nearby poses (spring preload: tau != 0)."""
 from __future__ import annotations
