@@ -4,6 +4,8 @@
     mech = pm.load_mechanism("models/mechanism_I.urdf")
     cfg = pm.assemble(mech, "I-a")
     K = pm.stiffness(mech, cfg, loading="thesis").K      # labelled 3x3, rz x y
+    exact = pm.AnalysisOptions(loading="exact", structural=False)   # the options as one object
+    K = pm.stiffness(mech, cfg, exact).K
     m = pm.stiffness_map(mech, pm.make_grid(mech, "x=0.12:0.24:61,y=0.10:0.20:51", "rz=0"),
                          metrics=["kmin-trans"])          # m.K: 3111 x 3 x 3, m["kmin-trans"], m.reachable
 
@@ -39,6 +41,7 @@ API = {
     "named_pose": "model.poses",
     "parse_pose_text": "model.poses",
     "stiffness": "statics.cartesian",
+    "AnalysisOptions": "statics.options",
     "net_wrench": "statics.cartesian",
     "StiffnessResult": "statics.result",
     "stiffness_fd": "statics.finite_difference",

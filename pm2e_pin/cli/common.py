@@ -231,12 +231,15 @@ def frame_arg(p: argparse.ArgumentParser) -> None:
                    "origin (world)")
 
 
-def analysis_args(p: argparse.ArgumentParser, moment_arm: bool = True, torsion: bool = True) -> None:
+def analysis_args(p: argparse.ArgumentParser, moment_arm: bool = True, torsion: bool = True,
+                  loading: bool = True) -> None:
     """The analysis options, declared once for every command that analyses: --loading, --moment-arm,
-    --structural / --no-structural and --torsion (the options of pm2e_pin.stiffness)."""
+    --structural / --no-structural and --torsion (the options of pm2e_pin.stiffness); read back as
+    one object by :func:`analysis_options`."""
     from ..model.extension import TORSION_RULES
     from ..statics.loading import LOADINGS, MOMENT_ARMS
-    p.add_argument("--loading", choices=LOADINGS, default="thesis", help="loading term (default: thesis)")
+    if loading:
+        p.add_argument("--loading", choices=LOADINGS, default="thesis", help="loading term (default: thesis)")
     if moment_arm:
         p.add_argument("--moment-arm", choices=MOMENT_ARMS, default="ee",
                        help="'base': spring moment arm from the base point (Griffis-Duffy, Sect. 4.2.3)")
@@ -246,6 +249,20 @@ def analysis_args(p: argparse.ArgumentParser, moment_arm: bool = True, torsion: 
     if torsion:
         p.add_argument("--torsion", choices=TORSION_RULES, help="override the beams' torsion rule: 'polar' "
                        "(Eq. 3.12 as printed) or 'saint-venant' (the rectangle's torsion constant)")
+
+
+#: the analysis options of the command line (analysis_args, frame_arg, load_args' --hold), by their
+#: names in argparse's namespace and in pm2e_pin.AnalysisOptions
+ANALYSIS_OPTIONS = ("loading", "moment_arm", "structural", "torsion", "frame", "hold")
+
+
+def analysis_options(args, loads=None, **changes):
+    """The :class:`~pm2e_pin.statics.options.AnalysisOptions` of the command line: the options the
+    command declared (:func:`analysis_args`, :func:`frame_arg`, :func:`load_args`), the others at
+    their defaults, with ``loads`` (:func:`loads_from_args`) and ``changes``."""
+    from ..statics.options import AnalysisOptions
+    given = {name: getattr(args, name) for name in ANALYSIS_OPTIONS if hasattr(args, name)}
+    return AnalysisOptions(**{**given, "loads": loads, **changes})
 
 
 #: JSON keys whose lists run along the result's axes (entries are named by axis label)

@@ -1,14 +1,14 @@
 """``pm2e deflect``: where a load takes the mechanism (large deflections, in increments), and K there."""
 from __future__ import annotations
 
-import argparse
 import json
 
 from ..errors import Pm2eError
-from ..model.extension import TORSION_RULES
 from ..statics.large_deflection import DEFAULT_STEPS, MAX_STEPS, deflect
 from ..statics.subspace import constrained_text
 from .common import (
+    analysis_args,
+    analysis_options,
     configuration_from_args,
     finite,
     joint_values,
@@ -81,7 +81,8 @@ def run(args) -> int:
     if not loads:
         raise Pm2eError(None, "--load", "give a load to deflect the mechanism with: --load (a PM2E: --ee1-load, "
                         "--ee2-load), --gravity or --torques")
-    d = deflect(mech, cfg, loads, args.steps, args.structural, args.torsion)
+    options = analysis_options(args, loads)
+    d = deflect(mech, cfg, loads, args.steps, options.structural, options.torsion)
     data = finite(deflect_json(mech, d), mech.files)
     print(json.dumps(data, indent=2, allow_nan=False) if args.json else deflect_text(mech, d))
     return 0
@@ -95,8 +96,6 @@ def add_parser(sub) -> None:
     load_args(p, hold=False)  # the end-effectors are free: the load deflects them
     p.add_argument("--steps", type=int, default=DEFAULT_STEPS, help=f"load increments (default {DEFAULT_STEPS}, "
                    f"at most {MAX_STEPS})")
-    p.add_argument("--structural", action=argparse.BooleanOptionalAction, default=True,
-                   help="structural compliance of links and flexures (default on)")
-    p.add_argument("--torsion", choices=TORSION_RULES, help="override the beams' torsion rule")
+    analysis_args(p, moment_arm=False, loading=False)  # K at the deflected equilibrium is exact's
     p.add_argument("--json", action="store_true", help="one JSON object instead of text")
     p.set_defaults(func=run)

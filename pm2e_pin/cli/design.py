@@ -14,7 +14,7 @@ import json
 import sys
 
 from ..errors import Pm2eError
-from .common import check_output_paths, finite, load_model_design, loads_from_args, model_args
+from .common import analysis_options, check_output_paths, finite, load_model_design, loads_from_args, model_args
 from .map import EXIT_INTERRUPTED, add_study_args, check_outputs
 
 EXIT_INFEASIBLE = 1
@@ -44,9 +44,8 @@ def run(args) -> int:
     if args.starts < 1:
         raise Pm2eError(None, "--starts", f"{args.starts}: give at least 1 start")
     problem = make_problem(design, args.vary, args.over, args.objective, args.constraint or (), args.fixed,
-                           args.pose, base, loading=args.loading, structural=args.structural,
-                           loads=loads_from_args(mech, args), moment_arm=args.moment_arm, torsion=args.torsion,
-                           frame=args.frame, hold=args.hold, route=args.route, chunk_size=args.chunk_size)
+                           args.pose, base, analysis_options(args, loads_from_args(mech, args)),
+                           route=args.route, chunk_size=args.chunk_size)
     if len(problem.objectives) == 2:
         return run_pareto(args, mech, problem)
     if args.csv:

@@ -15,6 +15,7 @@ from ..files import write_each
 from .common import (
     LOADING_HELP,
     analysis_args,
+    analysis_options,
     check_output_paths,
     finite,
     frame_arg,
@@ -73,8 +74,7 @@ def run(args) -> int:
     if args.plot and len(grid.shape) > 3:
         raise Pm2eError(None, "--plot", f"a plot shows 1-, 2- or 3-dimensional grids; --grid has {len(grid.shape)} "
                         "coordinates (write --csv or --out instead)")
-    m = stiffness_map(mech, grid, args.loading, args.structural, loads_from_args(mech, args), names,
-                      moment_arm=args.moment_arm, torsion=args.torsion, frame=args.frame, hold=args.hold,
+    m = stiffness_map(mech, grid, analysis_options(args, loads_from_args(mech, args)), metrics=names,
                       route=args.route, workers=args.workers, scheduler=args.scheduler, chunk_size=args.chunk_size)
     summary = map_summary(mech, m, names)
     if not m.reachable.any() and not m.partial:

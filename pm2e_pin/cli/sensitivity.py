@@ -12,6 +12,7 @@ import json
 from ..errors import Pm2eError
 from .common import (
     analysis_args,
+    analysis_options,
     finite,
     load_args,
     load_model_design,
@@ -30,26 +31,25 @@ def run(args) -> int:
                         "lists them)")
     design, base = load_model_design(args)
     mech = design.mechanism(base)
-    options = {"loading": args.loading, "structural": args.structural, "moment_arm": args.moment_arm,
-               "torsion": args.torsion, "frame": args.frame, "loads": loads_from_args(mech, args), "hold": args.hold}
+    options = analysis_options(args, loads_from_args(mech, args))
     if args.over:
         if any(getattr(args, k) for k in ("ee", "ee1", "ee2", "joints")):
             raise Pm2eError(None, "--over", "a grid takes --pose NAME for its other coordinates, not --ee/--joints")
         s = sensitivity(design, args.params, args.pose, args.over, args.metric, args.aggregate, args.fixed, base,
-                        args.tolerance, args.samples, args.seed, **options)
+                        args.tolerance, args.samples, args.seed, options)
     else:
         if args.fixed:
             raise Pm2eError(None, "--fixed", "--fixed holds coordinates of a grid: give --over")
         explicit = any(getattr(args, k) for k in ("ee", "ee1", "ee2", "joints"))
         pose = pose_from_args(mech, args) if explicit else args.pose  # a name: each design's own named pose
         s = sensitivity(design, args.params, pose, None, args.metric, "worst", None, base, args.tolerance,
-                        args.samples, args.seed, **options)
+                        args.samples, args.seed, options)
     j = {"model": mech.files, **s.as_json()}
     if args.json:
         print(json.dumps(finite(j, mech.files), indent=2, allow_nan=False))
         return 0
     finite(j, mech.files)
-    lines = [f"{mech.name}  sensitivities at {s.where} ({args.loading} loading; central differences, step 1e-4 of "
+    lines = [f"{mech.name}  sensitivities at {s.where} ({options.loading} loading; central differences, step 1e-4 of "
              f"each value, {s.evaluations} analyses)"]
     if s.K is not None:
         lines.append(LabelledMatrix(s.K, s.axes, s.axes).to_text("K:"))

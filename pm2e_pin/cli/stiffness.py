@@ -20,6 +20,7 @@ from ..statics.subspace import (
 from .common import (
     LOADING_HELP,
     analysis_args,
+    analysis_options,
     configuration_from_args,
     finite,
     frame_line,
@@ -135,13 +136,13 @@ def compliance_text(mech, result) -> str:
     return "\n".join(lines)
 
 
-def run_compliance(args, mech, cfg, loads) -> int:
+def run_compliance(args, mech, cfg, options) -> int:
     from ..statics.compliance import compliance
-    if args.loading not in ("exact", "none"):
-        raise PoseError(None, "--compliance", f"is taken with --loading exact or none, not {args.loading}")
-    if args.finite_differences or args.frame != "ee" or args.moment_arm != "ee":
+    if options.loading not in ("exact", "none"):
+        raise PoseError(None, "--compliance", f"is taken with --loading exact or none, not {options.loading}")
+    if args.finite_differences or options.frame != "ee" or options.moment_arm != "ee":
         raise PoseError(None, "--compliance", "takes no --finite-differences, --frame or --moment-arm")
-    result = compliance(mech, cfg, args.loading, args.structural, args.torsion, loads)
+    result = compliance(mech, cfg, options.loading, options.structural, options.torsion, options.loads)
     data = finite(compliance_json(mech, result), mech.files)
     print(json.dumps(data, indent=2, allow_nan=False) if args.json else compliance_text(mech, result))
     return 0
@@ -150,21 +151,22 @@ def run_compliance(args, mech, cfg, loads) -> int:
 def run(args) -> int:
     mech = load_model(args)
     cfg = configuration_from_args(mech, args)
-    loads = loads_from_args(mech, args)
+    options = analysis_options(args, loads_from_args(mech, args))
     if args.compliance:
-        return run_compliance(args, mech, cfg, loads)
-    structural, note = args.structural, None
-    if structural and rigid_constraints(mech):  # K on all axes is infinite: on the freedoms instead
-        (mech, note), structural = on_freedoms(mech, cfg), False
-    result = stiffness(mech, cfg, args.loading, args.moment_arm, structural, args.torsion, args.frame, loads,
-                       args.hold)
+        return run_compliance(args, mech, cfg, options)
+    note = None
+    if options.structural and rigid_constraints(mech):  # K on all axes is infinite: on the freedoms instead
+        (mech, note), options = on_freedoms(mech, cfg), options.replace(structural=False)
+    result = stiffness(mech, cfg, options)
     if note:
         result = with_note(result, note)
-    if args.finite_differences and args.frame != "ee":
+    if args.finite_differences and options.frame != "ee":
         raise PoseError(None, "--finite-differences", "finite differences are taken at the EE reference points "
                         "(--frame ee)")
-    fd = restrict_matrix(mech, stiffness_fd(mech, cfg, structural=structural, torsion=args.torsion, loads=loads,
-                                            hold=args.hold)) if args.finite_differences else None
+    fd = None
+    if args.finite_differences:
+        fd = restrict_matrix(mech, stiffness_fd(mech, cfg, structural=options.structural, torsion=options.torsion,
+                                                loads=options.loads, hold=options.hold))
     warning = stiffness_warning(mech, result)
     if warning:
         print(f"pm2e: warning: {warning}", file=sys.stderr)

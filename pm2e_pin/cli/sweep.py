@@ -13,7 +13,7 @@ import numpy as np
 
 from ..errors import Pm2eError
 from ..files import write_each
-from .common import check_output_paths, finite, load_model_design, loads_from_args, model_args
+from .common import analysis_options, check_output_paths, finite, load_model_design, loads_from_args, model_args
 from .map import EXIT_INTERRUPTED, add_study_args, check_outputs
 
 
@@ -33,9 +33,8 @@ def run(args) -> int:
     mech = design.mechanism(base)
     check_output_paths(args, mech)
     s = design_sweep(design, args.vary, args.over, args.metric, args.fixed, args.pose, base, args.workers,
-                     args.scheduler, loading=args.loading, structural=args.structural,
-                     loads=loads_from_args(mech, args), moment_arm=args.moment_arm, torsion=args.torsion,
-                     frame=args.frame, hold=args.hold, route=args.route, chunk_size=args.chunk_size)
+                     args.scheduler, options=analysis_options(args, loads_from_args(mech, args)),
+                     route=args.route, chunk_size=args.chunk_size)
     if not s.reachable.any() and not s.partial:
         first = next((r for r in s.reason if r), "")
         raise Pm2eError(mech.files, "--over", f"no design reaches any grid point (first design: {first})")

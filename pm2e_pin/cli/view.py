@@ -5,7 +5,7 @@ import math
 import sys
 
 from ..errors import Pm2eError
-from .common import analysis_args, check_output_paths, load_model, model_args
+from .common import analysis_args, analysis_options, check_output_paths, load_model, model_args
 
 
 def run(args) -> int:
@@ -28,8 +28,9 @@ def run(args) -> int:
     if args.nonlinear and not (args.wrench or args.ee1_wrench or args.ee2_wrench):
         raise Pm2eError(None, "--nonlinear", "give the wrench to deflect the mechanism with (--wrench, a PM2E: "
                         "--ee1-wrench, --ee2-wrench)")
-    v = viz.view(mech, args.pose, args.wrench, (args.ee1_wrench, args.ee2_wrench), args.scale, args.loading,
-                 args.structural, args.chain, nonlinear=args.nonlinear)
+    options = analysis_options(args)
+    v = viz.view(mech, args.pose, args.wrench, (args.ee1_wrench, args.ee2_wrench), args.scale, options.loading,
+                 options.structural, args.chain, nonlinear=args.nonlinear)
     for m in v.messages:
         print(f"pm2e: {m.level}: {m.text}", file=sys.stderr)
     if v.deflection is not None:

@@ -36,6 +36,7 @@ from ..kinematics.batched_screws import adjoint_to, bracket_form, cross, skew, t
 from ..labelled import analysis_rows
 from ..model.graph import mechanism_graph
 from ..model.poses import placement
+from .options import AnalysisOptions
 from .pm2e_jacobian import pm2e_axes
 from .redundant import is_redundant_arm
 
@@ -74,6 +75,11 @@ def check_batch_covers(mech, loads=None) -> None:
 
 class BatchedAnalysis:
     """The plan of the batched analysis of one mechanism (its graph, chains, elements), made once."""
+
+    @classmethod
+    def of(cls, kin: BatchedMechanism, options: AnalysisOptions) -> BatchedAnalysis:
+        """The plan for the analysis ``options`` (without loads: :func:`check_batchable`)."""
+        return cls(kin, options.loading, options.moment_arm, options.structural, options.torsion, options.frame)
 
     def __init__(self, kin: BatchedMechanism, loading: str = "thesis", moment_arm: str = "ee",
                  structural: bool = True, torsion: str | None = None, frame: str = "ee"):

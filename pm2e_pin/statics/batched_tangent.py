@@ -29,6 +29,7 @@ from .batched import BatchedStiffness, check_batch_covers
 from .elastic import elastic_model, rest_array, rest_values, rigid_states
 from .frames import check_frame, frame_adjoint, frame_points, moment_arm_term
 from .newton import equilibrium
+from .options import AnalysisOptions
 
 
 class BatchedTangent:
@@ -36,6 +37,11 @@ class BatchedTangent:
 
     #: poses solved together: the Newton system is N x size x size (Mechanism IV: 128 poses, about 20 MB)
     batch = 128
+
+    @classmethod
+    def of(cls, mech: Mechanism, options: AnalysisOptions) -> BatchedTangent:
+        """The batched ``exact`` analysis of ``options`` (without loads: :func:`.batched.check_batch_covers`)."""
+        return cls(mech, options.structural, options.torsion, options.frame)
 
     def __init__(self, mech: Mechanism, structural: bool = True, torsion: str | None = None, frame: str = "ee"):
         check_batch_covers(mech)

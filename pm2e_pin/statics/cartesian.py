@@ -17,8 +17,8 @@ from ..kinematics.assembly import Configuration, attached
 from ..labelled import LabelledVector
 from ..model.mechanism import Mechanism
 from .equilibrium import RigidChainError
-from .loading import check_options
-from .loads import HOLDS, NO_LOADS, Loads, check_loads
+from .loads import check_loads
+from .options import AnalysisOptions, analysis_options
 from .pm2e import graph_stiffness, static_wrenches
 from .redundant import is_redundant_arm, redundant_net_wrench, redundant_stiffness
 from .result import StiffnessResult
@@ -62,21 +62,24 @@ def stiffest_hint(mech: Mechanism) -> str:
     return f"; the stiffest joint is '{stiffest.name}' at {stiffest.role.stiffness:g} {unit} ({stiffest.role.where})"
 
 
-def stiffness(mech: Mechanism, cfg: Configuration, loading: str = "thesis", moment_arm: str = "ee",
-              structural: bool = True, torsion: str | None = None, frame: str = "ee",
-              loads: Loads | None = None, hold: str = "actuators") -> StiffnessResult:
-    """Cartesian stiffness matrix K at ``cfg`` (Eq. 2.43; a PM2E: Eq. 6.2), see :func:`analyse`;
-    a result that overflows is refused (:func:`check_finite`); an end-effector that declares its
-    directions gets K, the wrench and the parts on them (:mod:`.subspace`, the block P^T K P)."""
+def stiffness(mech: Mechanism, cfg: Configuration, options: AnalysisOptions | str | None = None,
+              **keywords) -> StiffnessResult:
+    """Cartesian stiffness matrix K at ``cfg`` (Eq. 2.43; a PM2E: Eq. 6.2), see :func:`analyse`.
+
+    ``options``: an :class:`~pm2e_pin.statics.options.AnalysisOptions`; or, as a shorthand, its
+    options as keywords (``loading="exact", loads=...``) and the loading as a string
+    (``stiffness(mech, cfg, "exact")``); not both. A result that overflows is refused
+    (:func:`check_finite`); an end-effector that declares its directions gets K, the wrench and the
+    parts on them (:mod:`.subspace`, the block P^T K P)."""
+    options = analysis_options(options, **keywords)
     with np.errstate(over="ignore", invalid="ignore"):
-        result = check_finite(mech, analyse(mech, cfg, loading, moment_arm, structural, torsion, frame, loads, hold))
+        result = check_finite(mech, analyse(mech, cfg, options))
     return restrict(mech, cfg, result)
 
 
-def analyse(mech: Mechanism, cfg: Configuration, loading: str = "thesis", moment_arm: str = "ee",
-            structural: bool = True, torsion: str | None = None, frame: str = "ee",
-            loads: Loads | None = None, hold: str = "actuators") -> StiffnessResult:
-    """Cartesian stiffness matrix K at ``cfg`` (Eq. 2.43; a PM2E: Eq. 6.2).
+def analyse(mech: Mechanism, cfg: Configuration, options: AnalysisOptions) -> StiffnessResult:
+    """Cartesian stiffness matrix K at ``cfg`` (Eq. 2.43; a PM2E: Eq. 6.2) with ``options``
+    (:class:`~pm2e_pin.statics.options.AnalysisOptions`).
 
     Twists and wrenches are at the end-effector reference point(s), world axes (``frame``: ``ee``,
     ``measurement`` or ``world``, Eq. 6.26). ``structural`` selects the structural compliance of
@@ -89,14 +92,13 @@ def analyse(mech: Mechanism, cfg: Configuration, loading: str = "thesis", moment
     of the chains and the two parts of K, all labelled. A redundant serial arm gets the compliance
     route for ``thesis`` and ``none`` (:mod:`.redundant`; the elastic model covers it for ``exact``).
     """
-    check_options(loading, moment_arm, torsion)
+    o = options
+    loading, moment_arm, structural, torsion, frame, loads, hold = (o.loading, o.moment_arm, o.structural,
+                                                                    o.torsion, o.frame, o.loads, o.hold)
     cfg = attached(mech, cfg)
-    if hold not in HOLDS:
-        raise StiffnessError(None, "hold", f"'{hold}' is not one of {', '.join(HOLDS)}")
-    loads = loads or NO_LOADS
     check_loads(mech, loads)
     if not mech.has_legs:
-        return _without_legs(mech, cfg, loading, moment_arm, structural, torsion, frame, loads, hold)
+        return _without_legs(mech, cfg, options)
     if not loads:
         if loading == "exact":
             try:
@@ -136,13 +138,14 @@ def analyse(mech: Mechanism, cfg: Configuration, loading: str = "thesis", moment
     return replace(_with(result, loads, notes), hold=hold, joint_torques=eq.joint_torques()[0])
 
 
-def _without_legs(mech: Mechanism, cfg: Configuration, loading: str, moment_arm: str, structural: bool, torsion,
-                  frame: str, loads: Loads, hold: str) -> StiffnessResult:
+def _without_legs(mech: Mechanism, cfg: Configuration, options: AnalysisOptions) -> StiffnessResult:
     """A mechanism that is no set of legs (closures between moving links, joints in several loops):
     the elastic model, ``exact`` or its elastic part (``none``); the analyses of legs by name."""
+    loading, structural, torsion, frame, loads, hold = (options.loading, options.structural, options.torsion,
+                                                        options.frame, options.loads, options.hold)
     if loading == "thesis":
         mech.require_legs("loading thesis")
-    if moment_arm != "ee":
+    if options.moment_arm != "ee":
         mech.require_legs("the base-point moment arm")
     rest, notes = None, ()
     if loads and hold == "actuators":

@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..errors import LoadError
+from ..errors import LoadError, StiffnessError
 from ..labelled import SPATIAL_AXES, axes_for
 from ..model.mechanism import Mechanism
 from ..model.poses import parse_assignments
@@ -44,6 +44,15 @@ class Loads:
 
     def __bool__(self) -> bool:
         return bool(self.wrenches) or self.gravity is not None or bool(self.torques)
+
+    def __eq__(self, other) -> bool:
+        """The same sources with the same values (the arrays compared whole, not element by element)."""
+        if not isinstance(other, Loads):
+            return NotImplemented
+        same_gravity = (self.gravity is None) == (other.gravity is None) and (
+            self.gravity is None or np.array_equal(self.gravity, other.gravity))
+        return (self.wrenches.keys() == other.wrenches.keys() and same_gravity and self.torques == other.torques
+                and all(np.array_equal(w, other.wrenches[ee]) for ee, w in self.wrenches.items()))
 
     def describe(self, planar: bool | None = None) -> dict:
         """Each source as given, for output (JSON ``loads``): with ``planar`` known, every component
@@ -113,6 +122,12 @@ def body_weight(mech: Mechanism, data, body, gravity) -> tuple | None:
 #: who holds the pose against the loads: the mechanism's actuated joints (servos), or a clamp on the
 #: end-effectors (the thesis's measurements)
 HOLDS = ("actuators", "fixture")
+
+
+def check_hold(hold: str) -> None:
+    """Raise :class:`StiffnessError` for who holds the pose, if it is not one of :data:`HOLDS`."""
+    if hold not in HOLDS:
+        raise StiffnessError(None, "hold", f"'{hold}' is not one of {', '.join(HOLDS)}")
 
 
 def parse_wrench_text(mech: Mechanism, text: str, where: str) -> np.ndarray:

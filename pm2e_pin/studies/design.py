@@ -23,6 +23,7 @@ import numpy as np
 
 from ..model.mechanism import Mechanism
 from ..model.overrides import Design, ParameterError
+from ..statics.options import AnalysisOptions, analysis_options
 from .design_problem import (ACTIVE, MAX_ITERATIONS, TOLERANCE, Bound, DesignError, Evaluation, Goal, Problem,
                              aggregates, better, parse_bound, parse_constraint, parse_objective, violation)
 from .gradients import central_differences
@@ -342,9 +343,12 @@ def num(v):
 
 
 def make_problem(design: Design, vary, over, objective, constraints=(), fixed=None, pose=None, base=None,
-                 **options) -> Problem:
+                 options: AnalysisOptions | None = None, route: str = "auto", chunk_size: int | None = None,
+                 **keywords) -> Problem:
     """The design problem of the command line's options (``vary``: ``["NAME=LO:HI", ...]``, ``over``: the
-    grid, ``objective``: one or two ``'max worst kmin-trans'``, ``constraints``: ``'worst M >= V'``)."""
+    grid, ``objective``: one or two ``'max worst kmin-trans'``, ``constraints``: ``'worst M >= V'``;
+    ``options``: an :class:`~pm2e_pin.statics.options.AnalysisOptions`, or its keywords)."""
+    options = analysis_options(options, **keywords)
     base = dict(base or {})
     if isinstance(vary, str):
         vary = [vary]
@@ -360,7 +364,7 @@ def make_problem(design: Design, vary, over, objective, constraints=(), fixed=No
     if isinstance(constraints, str):
         constraints = [constraints]
     cons = tuple(c if isinstance(c, Goal) else parse_constraint(mech, c) for c in constraints)
-    return Problem(design, bounds, over, goals, cons, fixed, pose, base, options)
+    return Problem(design, bounds, over, goals, cons, fixed, pose, base, options, route, chunk_size)
 
 
 def as_design(model) -> Design:
@@ -409,16 +413,19 @@ def _start_points(problem: Problem, starts: int, seed: int) -> tuple[np.ndarray,
 def design(model, vary=(), over=None, objective=None, constraints=(), fixed: str | None = None,
            pose: str | None = None, base: dict | None = None, starts: int = 4, seed: int = 0,
            workers: int | None = None, scheduler: str | None = None, progress: bool = True,
-           problem: Problem | None = None, **options) -> DesignResult:
+           problem: Problem | None = None, options: AnalysisOptions | None = None, route: str = "auto",
+           chunk_size: int | None = None, **keywords) -> DesignResult:
     """The best design (module docstring). ``model``: a mechanism, a :class:`Design` or a model file;
     ``vary``: ``["NAME=LO:HI", ...]``; ``over``: the workspace grid (``--grid`` syntax, or a Grid);
     ``objective``: ``'max worst kmin-trans'``; ``constraints``: ``['worst cond-trans <= 20', ...]``;
-    the other options are those of :func:`.maps.stiffness_map` (``loading=``, ``loads=``, ...)."""
+    ``options`` (an :class:`~pm2e_pin.statics.options.AnalysisOptions`, or its keywords: ``loading=``,
+    ``loads=``, ...), ``route`` and ``chunk_size`` are those of :func:`.maps.stiffness_map`."""
     if problem is None:
         if over is None or objective is None:
             raise DesignError(None, "--over" if over is None else "--objective", "give the workspace grid and the "
                               "objective")
-        problem = make_problem(as_design(model), vary, over, objective, constraints, fixed, pose, base, **options)
+        problem = make_problem(as_design(model), vary, over, objective, constraints, fixed, pose, base, options,
+                               route, chunk_size, **keywords)
     if not isinstance(starts, int) or starts < 1:
         raise DesignError(None, "--starts", f"{starts}: give at least 1 start")
     x0, points = _start_points(problem, starts, seed)

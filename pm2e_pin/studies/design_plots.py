@@ -63,7 +63,8 @@ def _map_png(problem, x, names: list, model_name: str, title: str) -> bytes | No
     grid = problem.make_grid(mech)
     if len(grid.shape) > 3:
         return None
-    m = stiffness_map(mech, grid, metrics=names, progress=False, **problem.options)
+    m = stiffness_map(mech, grid, problem.options, metrics=names, route=problem.route,
+                      chunk_size=problem.chunk_size, progress=False)
     with tempfile.TemporaryDirectory() as tmp:
         path = os.path.join(tmp, "map.png")
         plot_map(m, path, names, f"{model_name} ({title})", grid.chart.describe())

@@ -31,6 +31,7 @@ import numpy as np
 
 from ..errors import ModelError, Pm2eError
 from ..model.overrides import Design, ParameterError
+from ..statics.options import AnalysisOptions
 from .grids import Grid, GridError, make_grid
 from .maps import stiffness_map
 from .metrics import Metric, MetricError, parse_metrics
@@ -180,7 +181,9 @@ class Problem:
     fixed: str | None = None
     pose: str | None = None
     base: dict = field(default_factory=dict)
-    options: dict = field(default_factory=dict)  # of stiffness_map
+    options: AnalysisOptions = field(default_factory=AnalysisOptions)  # the analysis of each map
+    route: str = "auto"  # of each map (stiffness_map)
+    chunk_size: int | None = None
 
     @property
     def metric_names(self) -> tuple:
@@ -220,6 +223,11 @@ class Problem:
             return self.grid
         return make_grid(mech, self.grid, self.fixed, self.pose, "--over", len(self.metric_names))
 
+    def stiffness_map(self, mech, grid: Grid):
+        """The map of one design over the grid, with the problem's metrics, options and route."""
+        return stiffness_map(mech, grid, self.options, metrics=list(self.metric_names), route=self.route,
+                             chunk_size=self.chunk_size, progress=False)
+
     def evaluate(self, x: np.ndarray, strict: bool = False) -> Evaluation:
         """Design x analysed whole (its map over the grid). A design that cannot be built or analysed is
         an Evaluation with a reason (``strict``: an error, as for the file's design). A map cut short
@@ -229,7 +237,7 @@ class Problem:
         try:
             mech = self.design.mechanism(self.assignments(x))
             grid = self.make_grid(mech)
-            m = stiffness_map(mech, grid, metrics=names, progress=False, **self.options)
+            m = self.stiffness_map(mech, grid)
         except (GridError, MetricError):
             raise
         except Pm2eError as exc:

@@ -13,6 +13,7 @@ import numpy as np
 
 from ..kinematics.assembly import Configuration
 from ..model.mechanism import Mechanism
+from ..statics.options import AnalysisOptions
 from .grids import Grid
 
 
@@ -28,7 +29,7 @@ class MapJob:
     neighbours (local indices), the coarse points and how the chunk is computed. Picklable."""
 
     mech: Mechanism
-    options: dict
+    options: AnalysisOptions
     route: str
     index: np.ndarray
     targets: dict | None  # ee -> (R: n x 3 x 3, p: n x 3); None: the poses below
@@ -50,8 +51,8 @@ class ChunkResult:
     routes: np.ndarray
 
 
-def make_chunks(mech, grid: Grid | None, targets: dict | None, listed: list | None, N: int, route: str, options: dict,
-            home: Configuration, size: float, chunk_size: int | None) -> list[MapJob]:
+def make_chunks(mech, grid: Grid | None, targets: dict | None, listed: list | None, N: int, route: str,
+                options: AnalysisOptions, home: Configuration, size: float, chunk_size: int | None) -> list[MapJob]:
     """The map cut into jobs: slabs of whole grid rows (along the first axis), or runs of poses."""
     per = chunk_size or CHUNK[route]
     steps = _home_steps(targets, home, size) if targets is not None else np.arange(N, dtype=float)

@@ -80,7 +80,7 @@ class _Chunk:
                 if start is None:
                     raise
                 cfg = assemble(self.mech, pose)
-            res = stiffness(self.mech, cfg, **self.job.options)
+            res = stiffness(self.mech, cfg, self.job.options)
         except Pm2eError as exc:
             self.reason[k] = exc.problem if exc.element in (None, "the given pose") else f"{exc.element}: {exc.problem}"
             self.routes[k] = PER_POSE
@@ -146,10 +146,9 @@ class _Chunk:
 
     def _batched(self) -> None:
         job, mech, n = self.job, self.mech, self.n
-        o = job.options
         self.kin = kin = BatchedMechanism(mech)
-        analysis = (BatchedTangent(mech, o["structural"], o["torsion"], o["frame"]) if o["loading"] == "exact" else
-                    BatchedAnalysis(kin, o["loading"], o["moment_arm"], o["structural"], o["torsion"], o["frame"]))
+        analysis = (BatchedTangent.of(mech, job.options) if job.options.loading == "exact" else
+                    BatchedAnalysis.of(kin, job.options))
         self.state = State(np.zeros((n, len(kin.coordinates))), np.zeros((n, len(kin.bodies), 3, 3)),
                            np.zeros((n, len(kin.bodies), 3)))
         self.seed = np.zeros(n, dtype=bool)  # a solved configuration, usable as a seed

@@ -45,6 +45,7 @@ from ..model.poses import Pose, named_pose
 from ..statics.batched import BatchedAnalysis, check_batch_covers, check_batchable
 from ..statics.batched_tangent import BatchedTangent
 from ..statics.cartesian import stiffness
+from ..statics.options import AnalysisOptions, analysis_options
 from .grids import Grid
 from .metrics import evaluate, parse_metrics
 from .scaleout import progress_bar, run_chunks
@@ -103,24 +104,23 @@ class StiffnessMap:
                 "batched": int((self.routes == BATCHED).sum()), "per_pose": int((self.routes == PER_POSE).sum())}
 
 
-def stiffness_map(mech: Mechanism, poses, loading: str = "thesis", structural: bool = True, loads=None,
-                  metrics=(), moment_arm: str = "ee", torsion: str | None = None, frame: str = "ee",
-                  hold: str = "actuators", route: str = "auto", workers: int | None = None,
-                  scheduler: str | None = None, progress: bool = True, chunk_size: int | None = None
-                  ) -> StiffnessMap:
+def stiffness_map(mech: Mechanism, poses, options: AnalysisOptions | str | None = None, *, metrics=(),
+                  route: str = "auto", workers: int | None = None, scheduler: str | None = None,
+                  progress: bool = True, chunk_size: int | None = None, **keywords) -> StiffnessMap:
     """K, the wrench and ``metrics`` (names, :mod:`.metrics`) at every pose of ``poses``: a
     :class:`~pm2e_pin.studies.grids.Grid` or a sequence of :class:`~pm2e_pin.model.poses.Pose`
-    (or pose names), with the options of :func:`pm2e_pin.statics.cartesian.stiffness`.
+    (or pose names), with the ``options`` of :func:`pm2e_pin.statics.cartesian.stiffness` (an
+    :class:`~pm2e_pin.statics.options.AnalysisOptions`, or as a shorthand its keywords:
+    ``loading="exact", loads=...``; not both).
 
     ``route``: ``auto`` (batched where it covers the analysis), ``batched`` (an error where it
     does not) or ``per-pose``. ``workers``/``scheduler``: run the chunks on Dask
     (:mod:`.scaleout`). A KeyboardInterrupt returns the chunks done so far, ``partial=True``.
     """
+    options = analysis_options(options, **keywords)
     if route not in ROUTES:
         raise Pm2eError(None, "route", f"'{route}' is not one of {', '.join(ROUTES)}")
     specs = parse_metrics(mech, metrics)
-    options = {"loading": loading, "moment_arm": moment_arm, "structural": structural, "torsion": torsion,
-               "frame": frame, "loads": loads, "hold": hold}
     chosen, why = _choose_route(mech, options, route)
     grid = poses if isinstance(poses, Grid) else None
     listed = None
@@ -145,19 +145,18 @@ def stiffness_map(mech: Mechanism, poses, loading: str = "thesis", structural: b
     return _assemble_map(mech, axes, jobs, outcome, N, specs, grid, options, chosen, why)
 
 
-def _choose_route(mech, options: dict, route: str) -> tuple[str, str]:
+def _choose_route(mech, options: AnalysisOptions, route: str) -> tuple[str, str]:
     if route == "per-pose":
         return "per-pose", "asked for"
     try:
-        if options["loading"] == "exact":
-            check_batch_covers(mech, options["loads"])
-            BatchedTangent(mech, options["structural"], options["torsion"], options["frame"])
+        if options.loading == "exact":
+            check_batch_covers(mech, options.loads)
+            BatchedTangent.of(mech, options)
             BatchedMechanism(mech)
             return "batched", ("the poses assembled together, the elastic equilibrium solved for a batch of them "
                                "(exact)")
-        check_batchable(mech, options["loading"], options["moment_arm"], options["loads"], options["frame"])
-        BatchedAnalysis(BatchedMechanism(mech), options["loading"], options["moment_arm"], options["structural"],
-                        options["torsion"], options["frame"])
+        check_batchable(mech, options.loading, options.moment_arm, options.loads, options.frame)
+        BatchedAnalysis.of(BatchedMechanism(mech), options)
     except NotBatchable as exc:
         if route == "batched":
             raise Pm2eError(mech.files, "route", f"the batched route does not cover this analysis: {exc}") from None
@@ -165,12 +164,12 @@ def _choose_route(mech, options: dict, route: str) -> tuple[str, str]:
     return "batched", "the batched Eq. 2.43 / 6.2 (thesis and none variants)"
 
 
-def _probe(mech: Mechanism, pose: Pose, options: dict) -> tuple:
+def _probe(mech: Mechanism, pose: Pose, options: AnalysisOptions) -> tuple:
     """The analysis at one pose through the single-pose API, before any map: what is wrong with the
     model or the options (not with a pose) is raised here, once. Returns K's axes."""
     try:
         cfg = assemble(mech, pose)
-        return tuple(stiffness(mech, cfg, **options).axes)
+        return tuple(stiffness(mech, cfg, options).axes)
     except (PoseError, SingularityError):  # the base pose itself may be out of reach: the axes without it
         return probe_axes(mech)
 
@@ -205,11 +204,11 @@ def _assemble_map(mech, axes, jobs, outcome, N, specs, grid, options, route, why
     for k in np.flatnonzero(reachable):
         reason[k] = ""
     values, units = evaluate(specs, K, reachable, mech, axes)
-    loads = options["loads"].describe() if options["loads"] else {}
+    loads = options.loads.describe() if options.loads else {}
     text = f"{route} ({why})"
     notes = ()
     if outcome.partial:
         notes = (f"partial: interrupted after {int((routes != NOT_COMPUTED).sum())} of {N} poses",)
     return StiffnessMap(mech.files, tuple(axes), K, W, residual, q, reachable, tuple(reason), values, units, routes,
-                        text, options["loading"], options["structural"], options["frame"], loads, options["hold"], grid,
+                        text, options.loading, options.structural, options.frame, loads, options.hold, grid,
                         grid.coordinates() if grid is not None else {}, outcome.partial, notes)

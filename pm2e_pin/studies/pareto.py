@@ -3,7 +3,7 @@
 by epsilon, epsilon from the second's value at the first's optimum to its own optimum."""
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -40,8 +40,7 @@ def pareto(problem: Problem, points: int = 5, starts: int = 4, seed: int = 0, wo
     if points < 2:
         raise DesignError(None, "--pareto-points", f"{points}: give at least 2 points")
     f1, f2 = problem.objectives
-    only = [Problem(problem.design, problem.bounds, problem.grid, goals, problem.constraints, problem.fixed,
-                    problem.pose, problem.base, problem.options) for goals in ((f1, f2), (f2, f1))]
+    only = [replace(problem, objectives=goals) for goals in ((f1, f2), (f2, f1))]
     results, epsilons = [], []
     try:
         a = design(None, problem=only[0], starts=starts, seed=seed, workers=workers, scheduler=scheduler,
@@ -59,8 +58,7 @@ def pareto(problem: Problem, points: int = 5, starts: int = 4, seed: int = 0, wo
         for eps in epsilons[1:]:
             bound = Goal(f"{f2.aggregate} {f2.metric.name} {op} {eps:.9g}", f2.aggregate, f2.metric, op=op,
                          value=float(eps))
-            sub = Problem(problem.design, problem.bounds, problem.grid, (f1, f2), problem.constraints + (bound,),
-                          problem.fixed, problem.pose, problem.base, problem.options)
+            sub = replace(problem, objectives=(f1, f2), constraints=problem.constraints + (bound,))
             results.append(design(None, problem=sub, starts=starts, seed=seed, workers=workers,
                                   scheduler=scheduler, progress=progress))
             if results[-1].status == "stopped":

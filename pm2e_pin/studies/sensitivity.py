@@ -25,6 +25,7 @@ import numpy as np
 
 from ..errors import Pm2eError
 from ..model.overrides import Design, ParameterError
+from ..statics.options import AnalysisOptions, analysis_options
 from .design_problem import STEP, Goal
 from .gradients import central_differences
 
@@ -145,9 +146,11 @@ def _vector(K, m):
 
 def sensitivity(model, params, pose=None, over=None, metric: str | None = None, aggregate: str = "worst",
                 fixed: str | None = None, base: dict | None = None, tolerance=None, samples: int = 100,
-                seed: int = 0, **options) -> Sensitivity:
+                seed: int = 0, options: AnalysisOptions | None = None, **keywords) -> Sensitivity:
     """dK/dp and d(metric)/dp at ``pose`` (a name or a Pose), or d(worst|mean metric)/dp over the grid
-    ``over``; ``tolerance``: ``{NAME: T}`` or ``["NAME=+-T", ...]`` (module docstring)."""
+    ``over``; ``tolerance``: ``{NAME: T}`` or ``["NAME=+-T", ...]`` (module docstring); ``options``: an
+    :class:`~pm2e_pin.statics.options.AnalysisOptions`, or its keywords (``loading="exact"``, ...)."""
+    options = analysis_options(options, **keywords)
     from ..kinematics.assembly import home_configuration, mechanism_size
     from .design import as_design
     design = as_design(model)
@@ -247,7 +250,7 @@ def _at_pose(design, base, pose, metric, options, mech0):
         mech = design.mechanism(values)
         p = named_pose(mech, pose if pose is not None else mech.home_pose) if pose is None or isinstance(pose, str) \
             else pose
-        res = stiffness(mech, assemble(mech, p), **options)
+        res = stiffness(mech, assemble(mech, p), options)
         K = res.K.values
         analyse.axes = tuple(res.K.rows)
         m = float(spec.values(K[None], analyse.axes)[0]) if spec is not None else None
@@ -276,10 +279,8 @@ def _over_grid(design, base, over, fixed, pose, metric, aggregate, options):
 
 
 def _evaluate(problem, values: dict) -> np.ndarray:
-    from .maps import stiffness_map
     mech = problem.design.mechanism(values)
-    m = stiffness_map(mech, problem.make_grid(mech), metrics=list(problem.metric_names), progress=False,
-                      **problem.options)
+    m = problem.stiffness_map(mech, problem.make_grid(mech))
     name = problem.metric_names[0]
     if not m.reachable.all() or not np.isfinite(m.metrics[name]).all():
         raise Pm2eError(mech.files, "--over", f"{int((~m.reachable).sum())} of {len(m)} poses unreachable or "

@@ -16,6 +16,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import Pm2eError
+from ..statics.options import AnalysisOptions, analysis_options
 from ..model.overrides import Design, ParameterError
 from .grids import check_size, make_grid, parse_range
 from .maps import stiffness_map
@@ -68,7 +69,9 @@ class SweepJob:
     fixed: str | None
     pose: str | None
     metrics: tuple
-    options: dict
+    options: AnalysisOptions
+    route: str = "auto"  # of the map (stiffness_map)
+    chunk_size: int | None = None
 
 
 @dataclass(frozen=True)
@@ -85,7 +88,8 @@ def sweep_design(job: SweepJob, progress=None) -> DesignResult:
     try:
         mech = job.design.mechanism(job.values)
         grid = make_grid(mech, job.grid, job.fixed, job.pose, "--over", len(job.metrics))
-        m = stiffness_map(mech, grid, metrics=list(job.metrics), progress=False, **job.options)
+        m = stiffness_map(mech, grid, job.options, metrics=list(job.metrics), route=job.route,
+                          chunk_size=job.chunk_size, progress=False)
     except Pm2eError as exc:
         if isinstance(exc, (ParameterError, MetricError)):  # the options, not the design
             raise
@@ -167,9 +171,13 @@ def check_varied_once(names: list) -> None:
 
 def design_sweep(design: Design, varied: list, grid: str, metrics, fixed: str | None = None, pose: str | None = None,
                  base: dict | None = None, workers: int | None = None, scheduler: str | None = None,
-                 progress: bool = True, **options) -> Sweep:
+                 progress: bool = True, options: AnalysisOptions | None = None, route: str = "auto",
+                 chunk_size: int | None = None, **keywords) -> Sweep:
     """Map every design of the varied parameters (``["NAME=START:STOP:N", ...]`` or :class:`Varied`)
-    over ``grid`` (``--grid`` syntax), with the options of :func:`.maps.stiffness_map`."""
+    over ``grid`` (``--grid`` syntax), with the ``options`` (an
+    :class:`~pm2e_pin.statics.options.AnalysisOptions`, or its keywords), ``route`` and
+    ``chunk_size`` of :func:`.maps.stiffness_map`."""
+    options = analysis_options(options, **keywords)
     base = dict(base or {})
     params = tuple(v if isinstance(v, Varied) else parse_vary(design, v, base) for v in varied)
     if not params:
@@ -188,7 +196,7 @@ def design_sweep(design: Design, varied: list, grid: str, metrics, fixed: str | 
         v = dict(base)
         for p in params:
             v.update({n: float(values[p.name][k]) for n in p.names})
-        jobs.append(SweepJob(design, v, grid, fixed, pose, metric_names, options))
+        jobs.append(SweepJob(design, v, grid, fixed, pose, metric_names, options, route, chunk_size))
     with progress_bar(progress, D, "design", "sweep") as bar:
         outcome = run_chunks(sweep_design, jobs, [1] * D, workers, scheduler, bar)
     worst = {n: np.full(D, np.nan) for n in metric_names}
@@ -214,5 +222,5 @@ def design_sweep(design: Design, varied: list, grid: str, metrics, fixed: str | 
             else:
                 best = candidates[int(np.argmin(np.abs(score) if first.better == "magnitude" else score))]
     return Sweep(params, values, {p.name: p.values for p in params}, metric_names, {s.name: s.unit for s in specs},
-                 worst, mean, reachable, grid0.size, tuple(reason), best, options.get("loading", "thesis"),
+                 worst, mean, reachable, grid0.size, tuple(reason), best, options.loading,
                  grid0.describe(), grid0.chart.describe(), base, outcome.partial)

@@ -55,11 +55,12 @@ def test_batched_analysis_equals_the_single_pose_analysis_at_every_named_pose(mo
     assert len(cfgs) == len(mech.poses) and (~singular).any()  # every named pose compared or refused by both
     P = kin.placements(state)
     for loading, arm, structural, frame in variants(mech, model):
-        out = BatchedAnalysis(kin, loading, arm, structural, None, frame)(P, state, ees)
+        options = pm2e_pin.AnalysisOptions(loading=loading, moment_arm=arm, structural=structural, frame=frame)
+        out = BatchedAnalysis.of(kin, options)(P, state, ees)
         assert not out.ok[singular].any(), "a pose the single-pose API refuses as singular is analysed"
         assert out.ok[~singular].all()
         for k in np.flatnonzero(~singular):
-            ref = pm2e_pin.stiffness(mech, cfgs[k], loading, arm, structural, frame=frame)
+            ref = pm2e_pin.stiffness(mech, cfgs[k], options)
             assert out.axes == ref.axes
             scale = np.abs(ref.K.values).max()
             assert np.abs(out.K[k] - ref.K.values).max() <= 1e-12 * scale, (loading, structural, frame)
