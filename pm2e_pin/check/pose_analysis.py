@@ -15,6 +15,7 @@ from ..kinematics.jacobians import chain_length, chain_screws, condition_number,
 from ..labelled import LabelledMatrix, LabelledVector, is_rotational, twist_unit, unit_of, wrench_unit
 from ..model.mechanism import Mechanism
 from ..statics.cartesian import stiffness
+from ..statics.options import AnalysisOptions
 from ..statics.deflection import deflection
 from ..statics.pm2e_jacobian import pm2e_jacobian
 from .expectations import BLOCKS, ExpectationError, Quantity
@@ -92,14 +93,19 @@ def _conditions(mech: Mechanism, cfg) -> dict:
     return out
 
 
+def options_of(settings: dict) -> AnalysisOptions:
+    """The analysis of an expectation file's settings: its loading and structural compliance."""
+    return AnalysisOptions(loading=settings["loading"], structural=settings["structural"])
+
+
 def _stiffness(mech: Mechanism, cfg, settings: dict) -> Stiffness:
     conditions = _conditions(mech, cfg)
-    return Stiffness(stiffness(mech, cfg, settings["loading"], structural=settings["structural"]), conditions)
+    return Stiffness(stiffness(mech, cfg, options_of(settings)), conditions)
 
 
 def _unloaded_eigenvalues(mech: Mechanism, cfg, settings: dict) -> np.ndarray:
     """Eigenvalues of K with ``loading="none"``; raises unless it is symmetric PSD."""
-    K = stiffness(mech, cfg, "none", structural=settings["structural"]).K.values
+    K = stiffness(mech, cfg, options_of(settings).replace(loading="none")).K.values
     scale = max(float(np.abs(K).max(initial=0.0)), np.finfo(float).tiny)
     asymmetry = float(np.abs(K - K.T).max(initial=0.0)) / scale
     if asymmetry > SYMMETRY_TOL:

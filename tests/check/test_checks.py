@@ -203,9 +203,9 @@ def test_problems_in_the_expectation_file_are_checks_that_fail(tmp_path, capsys)
 def test_an_unloaded_K_that_is_not_symmetric_fails(tmp_path, monkeypatch):
     import pm2e_pin.check.pose_analysis as check
 
-    def skewed(mech, cfg, loading="thesis", **kwargs):
-        result = pm2e_pin.stiffness(mech, cfg, loading, **kwargs)
-        if loading != "none":
+    def skewed(mech, cfg, options):
+        result = pm2e_pin.stiffness(mech, cfg, options)
+        if options.loading != "none":
             return result
         K = result.K.values.copy()
         K[0, 1] += 1.0
