@@ -18,7 +18,7 @@ from ..labelled import LabelledVector
 from ..model.mechanism import Mechanism
 from .equilibrium import RigidChainError
 from .loads import check_loads
-from .options import AnalysisOptions, analysis_options
+from .options import AnalysisOptions, options_or_keywords
 from .pm2e import graph_stiffness, static_wrenches
 from .redundant import is_redundant_arm, redundant_net_wrench, redundant_stiffness
 from .result import StiffnessResult
@@ -71,7 +71,7 @@ def stiffness(mech: Mechanism, cfg: Configuration, options: AnalysisOptions | st
     (``stiffness(mech, cfg, "exact")``); not both. A result that overflows is refused
     (:func:`check_finite`); an end-effector that declares its directions gets K, the wrench and the
     parts on them (:mod:`.subspace`, the block P^T K P)."""
-    options = analysis_options(options, **keywords)
+    options = options_or_keywords(options, **keywords)
     with np.errstate(over="ignore", invalid="ignore"):
         result = check_finite(mech, analyse(mech, cfg, options))
     return restrict(mech, cfg, result)

@@ -64,7 +64,7 @@ class AnalysisOptions:
         return replace(self, **changes)
 
 
-def analysis_options(options: AnalysisOptions | str | None = None, **keywords) -> AnalysisOptions:
+def options_or_keywords(options: AnalysisOptions | str | None = None, **keywords) -> AnalysisOptions:
     """The options of an entry point that takes ``options`` or, as a shorthand, the options as
     keywords (``loading="exact", loads=...``: an :class:`AnalysisOptions` built from them); a string
     for ``options`` is the loading variant (``stiffness(mech, cfg, "exact")``). Both at once: a

@@ -23,7 +23,7 @@ import numpy as np
 
 from ..model.mechanism import Mechanism
 from ..model.overrides import Design, ParameterError
-from ..statics.options import AnalysisOptions, analysis_options
+from ..statics.options import AnalysisOptions, options_or_keywords
 from .design_problem import (ACTIVE, MAX_ITERATIONS, TOLERANCE, Bound, DesignError, Evaluation, Goal, Problem,
                              aggregates, better, parse_bound, parse_constraint, parse_objective, violation)
 from .gradients import central_differences
@@ -348,7 +348,7 @@ def make_problem(design: Design, vary, over, objective, constraints=(), fixed=No
     """The design problem of the command line's options (``vary``: ``["NAME=LO:HI", ...]``, ``over``: the
     grid, ``objective``: one or two ``'max worst kmin-trans'``, ``constraints``: ``'worst M >= V'``;
     ``options``: an :class:`~pm2e_pin.statics.options.AnalysisOptions`, or its keywords)."""
-    options = analysis_options(options, **keywords)
+    options = options_or_keywords(options, **keywords)
     base = dict(base or {})
     if isinstance(vary, str):
         vary = [vary]

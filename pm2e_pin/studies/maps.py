@@ -45,7 +45,7 @@ from ..model.poses import Pose, named_pose
 from ..statics.batched import BatchedAnalysis, check_batch_covers, check_batchable
 from ..statics.batched_tangent import BatchedTangent
 from ..statics.cartesian import stiffness
-from ..statics.options import AnalysisOptions, analysis_options
+from ..statics.options import AnalysisOptions, options_or_keywords
 from .grids import Grid
 from .metrics import evaluate, parse_metrics
 from .scaleout import progress_bar, run_chunks
@@ -117,7 +117,7 @@ def stiffness_map(mech: Mechanism, poses, options: AnalysisOptions | str | None 
     does not) or ``per-pose``. ``workers``/``scheduler``: run the chunks on Dask
     (:mod:`.scaleout`). A KeyboardInterrupt returns the chunks done so far, ``partial=True``.
     """
-    options = analysis_options(options, **keywords)
+    options = options_or_keywords(options, **keywords)
     if route not in ROUTES:
         raise Pm2eError(None, "route", f"'{route}' is not one of {', '.join(ROUTES)}")
     specs = parse_metrics(mech, metrics)

@@ -25,7 +25,7 @@ import numpy as np
 
 from ..errors import Pm2eError
 from ..model.overrides import Design, ParameterError
-from ..statics.options import AnalysisOptions, analysis_options
+from ..statics.options import AnalysisOptions, options_or_keywords
 from .design_problem import STEP, Goal
 from .gradients import central_differences
 
@@ -150,7 +150,7 @@ def sensitivity(model, params, pose=None, over=None, metric: str | None = None, 
     """dK/dp and d(metric)/dp at ``pose`` (a name or a Pose), or d(worst|mean metric)/dp over the grid
     ``over``; ``tolerance``: ``{NAME: T}`` or ``["NAME=+-T", ...]`` (module docstring); ``options``: an
     :class:`~pm2e_pin.statics.options.AnalysisOptions`, or its keywords (``loading="exact"``, ...)."""
-    options = analysis_options(options, **keywords)
+    options = options_or_keywords(options, **keywords)
     from ..kinematics.assembly import home_configuration, mechanism_size
     from .design import as_design
     design = as_design(model)

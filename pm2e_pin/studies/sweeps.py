@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import Pm2eError
-from ..statics.options import AnalysisOptions, analysis_options
+from ..statics.options import AnalysisOptions, options_or_keywords
 from ..model.overrides import Design, ParameterError
 from .grids import check_size, make_grid, parse_range
 from .maps import stiffness_map
@@ -177,7 +177,7 @@ def design_sweep(design: Design, varied: list, grid: str, metrics, fixed: str | 
     over ``grid`` (``--grid`` syntax), with the ``options`` (an
     :class:`~pm2e_pin.statics.options.AnalysisOptions`, or its keywords), ``route`` and
     ``chunk_size`` of :func:`.maps.stiffness_map`."""
-    options = analysis_options(options, **keywords)
+    options = options_or_keywords(options, **keywords)
     base = dict(base or {})
     params = tuple(v if isinstance(v, Varied) else parse_vary(design, v, base) for v in varied)
     if not params:
