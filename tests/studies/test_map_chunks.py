@@ -12,13 +12,13 @@ from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
 import pm2e_pin
+from pm2e_pin.statics.options import AnalysisOptions
 from pm2e_pin.kinematics.assembly import home_configuration, mechanism_size
 from pm2e_pin.studies.grids import make_grid
 from pm2e_pin.studies.map_chunks import CHUNK, landmarks, make_chunks, nearest_neighbours
 from pm2e_pin.studies.maps import stiffness_map
 
-OPTIONS = {"loading": "thesis", "moment_arm": "ee", "structural": True, "torsion": None, "frame": "ee",
-           "loads": None, "hold": "actuators"}
+OPTIONS = AnalysisOptions()  # thesis, at the EE reference points, no loads
 
 
 def chunks_of(mech, grid, route, chunk_size):

@@ -10,14 +10,14 @@ import pytest
 from conftest import model_path
 
 import pm2e_pin
+from pm2e_pin.statics.options import AnalysisOptions
 from pm2e_pin.kinematics.assembly import home_configuration, mechanism_size
 from pm2e_pin.studies import map_routes
 from pm2e_pin.studies.grids import make_grid
 from pm2e_pin.studies.map_chunks import make_chunks
 from pm2e_pin.studies.map_routes import BATCHED, PER_POSE, compute_chunk, probe_axes
 
-OPTIONS = {"loading": "thesis", "moment_arm": "ee", "structural": True, "torsion": None, "frame": "ee",
-           "loads": None, "hold": "actuators"}
+OPTIONS = AnalysisOptions()  # thesis, at the EE reference points, no loads
 
 GRIDS = {  # model: grid, fixed coordinates
     "mechanism_I.urdf": ("x=0.12:0.24:5,y=0.10:0.20:4", "rz=0.1"),
@@ -32,7 +32,7 @@ GRIDS = {  # model: grid, fixed coordinates
 
 def one_chunk(mech, grid, route, **options):
     home = home_configuration(mech)
-    (job,) = make_chunks(mech, grid, grid.placements(), None, grid.size, route, {**OPTIONS, **options}, home,
+    (job,) = make_chunks(mech, grid, grid.placements(), None, grid.size, route, OPTIONS.replace(**options), home,
                          mechanism_size(mech, home.q), grid.size)
     return job
 
