@@ -126,9 +126,11 @@ class Placements:
 class BatchedMechanism:
     """The batched kinematics of a mechanism: built once, then used for any number of poses."""
 
-    def __init__(self, mech: Mechanism):
+    def __init__(self, mech: Mechanism, may_compile: bool = True):
+        """``may_compile``: large batches may run numba's kernels (:mod:`.compiled`)."""
         model = mech.model
         self.mech = mech
+        self.may_compile = may_compile
         self.coordinates = tuple(j for c in mech.chains for j in c.joints)
         column = {j.joint_id: k for k, j in enumerate(self.coordinates)}
         self.bodies = tuple(b for b in mech.bodies.values() if not b.is_base)
@@ -173,6 +175,10 @@ class BatchedMechanism:
         self.rest = np.array([j.role.rest if (j.kind == "revolute" and j.role.elastic and j.role.rest is not None)
                               else 0.0 for j in self.coordinates])
         self.revolute = np.array([j.kind == "revolute" for j in self.coordinates])
+
+    def compiles(self, poses: int) -> bool:
+        """Whether a batch of ``poses`` runs the compiled kernels (:func:`.compiled.wanted`)."""
+        return self.may_compile and compiled.wanted(poses)
 
     def _closure(self, k: int, c, body_index: dict) -> _Closure:
         model = self.mech.model
@@ -236,7 +242,7 @@ class BatchedMechanism:
         """World placements of every joint (the batched forwardKinematics), one tree depth at a time:
         each joint (Rp, pp) (R0, p0) (Rot(axis, q), axis q), Rodrigues for a revolute joint."""
         N = len(state)
-        if compiled.wanted(N):
+        if self.compiles(N):
             return Placements(*compiled.kernels().placements(state.qj, state.Rb, state.pb, *self._tree))
         R = np.empty((N, self.njoints, 3, 3))
         p = np.empty((N, self.njoints, 3))
@@ -308,7 +314,7 @@ class BatchedMechanism:
 
     def closure_errors(self, P: Placements, targets: dict) -> ClosureErrors:
         """The errors of every closure at the placements ``P`` (:class:`ClosureErrors`)."""
-        if compiled.wanted(len(P.R)):
+        if self.compiles(len(P.R)):
             t = self._tables
             names = self._target_names
             TR = np.stack([targets[k][0] for k in names], axis=1) if names else np.zeros((len(P.R), 0, 3, 3))
@@ -338,7 +344,7 @@ class BatchedMechanism:
         t = self._tables
         P, p1, p2, Rrel = ce.P, ce.p1, ce.p2, ce.Rrel
         N, m = len(state), len(self.closures)
-        if compiled.wanted(N):
+        if self.compiles(N):
             JB, start, end = compiled.kernels().jacobian_parts(P.R, P.p, p1, p2, Rrel, ce.e, t["joints"], t["axes"],
                                                                 t["revolute"], *t["start"], *t["end"], state.pb)
             return self._scatter(N, JB.reshape(N, -1), {"start": start.reshape(N, -1), "end": end.reshape(N, -1)})

@@ -63,7 +63,7 @@ def solve(kin: BatchedMechanism, seeds: State, targets: dict, max_iter: int = MA
             break
         dx = np.zeros((len(active), kin.n_unknowns))
         for (_, rows_g, cols_g), A_g in zip(kin.groups, A):
-            dx[:, cols_g] = gauss_newton_step(A_g[active], r[active][:, rows_g])
+            dx[:, cols_g] = gauss_newton_step(A_g[active], r[active][:, rows_g], kin.compiles(len(active)))
         step = np.ones(len(active))
         pending = np.arange(len(active))
         for _ in range(HALVINGS):
@@ -115,10 +115,10 @@ def assembled(kin: BatchedMechanism, state: State, targets: dict, converged: np.
     return Solution(State(qj, state.Rb, state.pb), ok, pos, rot, iterations)
 
 
-def gauss_newton_step(A: np.ndarray, r: np.ndarray) -> np.ndarray:
+def gauss_newton_step(A: np.ndarray, r: np.ndarray, compiles: bool | None = None) -> np.ndarray:
     """-(A^T A + mu I)^-1 A^T r for each pose: the least-squares step, with a damping mu far below
     the scale of A^T A so that directions the closures leave free (none, or an idle joint) stay put."""
-    if compiled.wanted(len(A)):
+    if compiled.wanted(len(A)) if compiles is None else compiles:
         return compiled.kernels().gauss_newton_steps(np.ascontiguousarray(A), np.ascontiguousarray(r), DAMPING)
     AtA = np.einsum("nrk,nrl->nkl", A, A)
     mu = DAMPING * np.maximum(np.diagonal(AtA, axis1=1, axis2=2).max(axis=1, initial=0.0), 1e-300)

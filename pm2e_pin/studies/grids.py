@@ -204,15 +204,14 @@ class Grid:
 def grid_neighbours(shape: tuple) -> list[np.ndarray]:
     """For every point of a grid of ``shape`` (flat C-order index) the sorted flat indices of the
     points one step away along an axis."""
-    from scipy.sparse import coo_matrix
     n = int(np.prod(shape))
     idx = np.arange(n).reshape(shape)
     pairs = [np.stack([np.take(idx, range(s - 1), ax).ravel(), np.take(idx, range(1, s), ax).ravel()])
              for ax, s in enumerate(shape) if s > 1]
     lo, hi = np.concatenate(pairs, axis=1) if pairs else np.zeros((2, 0), dtype=int)
-    A = coo_matrix((np.ones(2 * len(lo)), (np.concatenate([lo, hi]), np.concatenate([hi, lo]))), shape=(n, n)).tocsr()
-    A.sort_indices()
-    return np.split(A.indices.astype(int), A.indptr[1:-1])
+    rows, cols = np.concatenate([lo, hi]), np.concatenate([hi, lo])
+    order = np.lexsort((cols, rows))
+    return np.split(cols[order], np.searchsorted(rows[order], np.arange(1, n)))
 
 
 def parse_axes(text: str, chart: PoseChart, where: str = "--grid") -> tuple:

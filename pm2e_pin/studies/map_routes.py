@@ -148,7 +148,9 @@ class _Chunk:
 
     def _batched(self) -> None:
         job, mech, n = self.job, self.mech, self.n
-        self.kin = kin = BatchedMechanism(mech)
+        # exact: the elastic equilibria take the time, and numba's hundred megabytes of code would take a
+        # 10,000-pose exact map over its memory budget (docs/maps.md); the assembly stays with numpy
+        self.kin = kin = BatchedMechanism(mech, may_compile=job.options.loading != "exact")
         analysis = (BatchedTangent.of(mech, job.options) if job.options.loading == "exact" else
                     BatchedAnalysis.of(kin, job.options))
         self.state = State(np.zeros((n, len(kin.coordinates))), np.zeros((n, len(kin.bodies), 3, 3)),
