@@ -24,6 +24,7 @@ ARM = """<?xml version="1.0"?>
 <mujoco model="arm">
   <compiler angle="degree" eulerseq="xyz"/>
   <default>
+    <joint armature="0.01"/>
     <default class="spring">
       <joint stiffness="250" springref="5"/>
     </default>
@@ -190,7 +191,7 @@ def test_a_spring_that_is_no_hinge_or_slide_attribute_is_refused_by_name(arm, tm
 def test_a_joint_without_a_stiffness_attribute_is_refused_by_name(arm, tmp_path):
     path, d = arm
     doc = etree.parse(str(path))
-    with pytest.raises(Pm2eError, match=r"arm\.xml: line 21: <joint name=\"twist\">: --out: 'twist\.stiffness': "
+    with pytest.raises(Pm2eError, match=r"arm\.xml: line 22: <joint name=\"twist\">: --out: 'twist\.stiffness': "
                        "the joint has no stiffness attribute"):
         edit_mjcf(str(path), doc, [("twist.stiffness", "stiffness", "twist", "stiffness", 10.0)], {},
                   str(tmp_path / "best.xml"))
