@@ -35,9 +35,10 @@ each model's pose chart, by the sequential route of the
 single-pose API (``assemble`` from the previous pose of a serpentine traversal, then
 ``stiffness``; the first poses of the grid) and by ``pm2e_pin.stiffness_map`` (the whole grid),
 and their ratio; ``memory``: the peak resident memory of a process that maps 10,000 poses (100 x
-100) of Mechanism IV, ``thesis`` and ``exact``; ``startup``: the wall time of the whole process ``pm2e stiffness
-models/mechanism_I.urdf --pose I-a`` (the median of its runs, with Python's bytecode cache as an
-installation has it, whatever PYTHONDONTWRITEBYTECODE says).
+100) of Mechanism IV, ``thesis`` (with and without the compiled kernels) and ``exact`` (its own peak,
+VmHWM); ``startup``: the wall time of the whole process ``pm2e stiffness models/mechanism_I.urdf
+--pose I-a`` (the median of its runs, with Python's bytecode cache as an installation has it,
+whatever PYTHONDONTWRITEBYTECODE says).
 ``design`` (``--designs-only``: these alone): the wall time of the two designs of docs/design.md
 (DESIGN_CASES, 4 starts each, run once), their analyses and SLSQP iterations, against the designs
 a sweep of 11 values a parameter would map.
@@ -95,14 +96,16 @@ DESIGN_CASES = {
 DESIGN_STARTS = 4
 SEQUENTIAL_POSES = 120  # poses of the serpentine traversal timed by the sequential route
 MEMORY_SCRIPT = """
-import resource, sys
+import sys
 import pm2e_pin
 from pm2e_pin.studies.grids import make_grid
 mech = pm2e_pin.load_mechanism(sys.argv[1])
 m = pm2e_pin.stiffness_map(mech, make_grid(mech, "dx=0.09:0.16:100,z=0.185:0.23:100"), metrics=["e1.kmin-trans"],
                            loading=sys.argv[2], progress=False)
 assert len(m) == 10000
-print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, int(m.reachable.sum()))
+# VmHWM, this process's own peak: ru_maxrss keeps the peak of the process it was forked from across exec
+peak = next(int(line.split()[1]) for line in open("/proc/self/status") if line.startswith("VmHWM:"))
+print(peak / 1024, int(m.reachable.sum()))
 """
 
 
@@ -332,12 +335,14 @@ def design_times() -> dict:
 
 
 def memory_mb() -> dict:
-    """Peak resident memory (MB) of a process that maps 10,000 poses of Mechanism IV, ``thesis`` and
-    ``exact`` (each in a process of its own)."""
+    """Peak resident memory (MB) of a process that maps 10,000 poses of Mechanism IV, ``thesis`` (with
+    the compiled kernels where numba is installed, and without: ``PM2E_COMPILED=0``) and ``exact``
+    (each in a process of its own)."""
     out = {}
-    for loading, key in (("thesis", ""), ("exact", "exact_")):
+    for loading, key, compiled in (("thesis", "", "1"), ("thesis", "numpy_", "0"), ("exact", "exact_", "1")):
         run = subprocess.run([sys.executable, "-c", MEMORY_SCRIPT, str(ROOT / "models" / "mechanism_IV.urdf"), loading],
-                             capture_output=True, text=True, check=True, cwd=ROOT)
+                             capture_output=True, text=True, check=True, cwd=ROOT,
+                             env={**os.environ, "PM2E_COMPILED": compiled})
         rss, reachable = run.stdout.split()
         out[f"mechanism_IV_10000_poses_{key}peak_rss_mb"] = float(rss)
         out[f"{key}reachable"] = int(reachable)
@@ -419,7 +424,8 @@ def main(argv=None) -> int:
     print(limit_text(limit))
     print(latency_text(lat))
     print(f"\npeak resident memory, 10,000-pose map of Mechanism IV: "
-          f"{memory['mechanism_IV_10000_poses_peak_rss_mb']:.0f} MB (thesis), "
+          f"{memory['mechanism_IV_10000_poses_peak_rss_mb']:.0f} MB (thesis; "
+          f"{memory['mechanism_IV_10000_poses_numpy_peak_rss_mb']:.0f} MB without the compiled kernels), "
           f"{memory['mechanism_IV_10000_poses_exact_peak_rss_mb']:.0f} MB (exact)")
     print(f"pm2e stiffness models/mechanism_I.urdf --pose I-a: {startup['pm2e_stiffness_I_a_median_s']:.3f} s "
           f"(median of {startup['runs']} runs, fastest {startup['min_s']:.3f} s)")
