@@ -25,7 +25,8 @@ runs as the ``pm2e`` command does, with one BLAS thread (``pm2e_pin.threads``).
 ``limit``: Mechanism I's thesis K at 10,000 poses (a 100 x 100 grid) in closed form, vectorised numpy
 with the inverse kinematics (:func:`closed_form_K`, the geometry read from the model file), checked
 against the package's map of the same poses to 1e-9, and the map's time per pose against it: by the grid,
-and by a plain list of the same poses in shuffled order (``list_over_limit``).
+and by a plain list of the same poses in shuffled order (``list_over_limit``), and by the grid with numpy
+alone (``PM2E_COMPILED=0``, as without numba: ``numpy_over_limit``).
 ``latency``: the N = 1 latency of Mechanism IV, as a stiffness-aware controller asks at every tick: a pose
 0.1 mm from the last assembled from the last configuration, then its K (thesis, exact).
 ``map_exact``: ``exact`` over a 12 x 10 grid of Mechanism IV by ``stiffness_map`` (the batched route:
@@ -284,10 +285,16 @@ def limit_row(rounds: int) -> dict:
     us = best_ms(lambda: closed_form_K(geometry, p[:, 0], p[:, 1], phi), 1, rounds) * 1e3 / grid.size
     mapped = best_ms(lambda: pm2e_pin.stiffness_map(mech, grid, progress=False), 1, rounds) * 1e3 / grid.size
     by_list = best_ms(lambda: pm2e_pin.stiffness_map(mech, listed, progress=False), 1, rounds) * 1e3 / grid.size
+    os.environ["PM2E_COMPILED"] = "0"  # the numpy route alone, as without numba
+    try:
+        numpy_only = best_ms(lambda: pm2e_pin.stiffness_map(mech, grid, progress=False), 1, rounds) * 1e3 / grid.size
+    finally:
+        del os.environ["PM2E_COMPILED"]
     return {"poses": grid.size, "reachable": int(ok.sum()), "closed_form_us_per_pose": us,
             "relative_difference": diff, "thesis_map_us_per_pose": mapped, "map_over_limit": mapped / us,
             "list_reachable": int(m_list.reachable.sum()), "list_relative_difference": diff_list,
-            "thesis_list_us_per_pose": by_list, "list_over_limit": by_list / us}
+            "thesis_list_us_per_pose": by_list, "list_over_limit": by_list / us,
+            "thesis_map_numpy_us_per_pose": numpy_only, "numpy_over_limit": numpy_only / us}
 
 
 def latency(rounds: int) -> dict:
@@ -438,7 +445,9 @@ def limit_text(limit: dict) -> str:
             f"{limit['closed_form_us_per_pose']:.2f} us a pose (equal to the package's to "
             f"{limit['relative_difference']:.1e}); stiffness_map: {limit['thesis_map_us_per_pose']:.1f} us a pose "
             f"by the grid, {limit['map_over_limit']:.0f}x the limit; {limit['thesis_list_us_per_pose']:.1f} us a pose "
-            f"by a shuffled plain list of the same poses, {limit['list_over_limit']:.0f}x")
+            f"by a shuffled plain list of the same poses, {limit['list_over_limit']:.0f}x; "
+            f"{limit['thesis_map_numpy_us_per_pose']:.1f} us a pose by the grid without the compiled kernels, "
+            f"{limit['numpy_over_limit']:.0f}x")
 
 
 def latency_text(lat: dict) -> str:
