@@ -72,3 +72,17 @@ def batched_model(request):
     from pm2e_pin.kinematics.batched import BatchedMechanism
     mech = pm2e_pin.load_mechanism(model_path(request.param))
     return mech, BatchedMechanism(mech)
+
+
+@pytest.fixture
+def drawn(monkeypatch):
+    """The matplotlib figures the code under test saves, in order (Figure.savefig recorded)."""
+    from matplotlib.figure import Figure
+    figures = []
+    save = Figure.savefig
+
+    def record(fig, *args, **kw):
+        figures.append(fig)
+        return save(fig, *args, **kw)
+    monkeypatch.setattr(Figure, "savefig", record)
+    return figures

@@ -99,6 +99,15 @@ def _log3(Rr, out):
 
 
 @njit(cache=True)
+def _placed(Rj, pj, fR, fp, R_out, p_out):
+    """A frame fixed in a joint's frame, in the world: R_out = Rj fR, p_out = pj + Rj fp."""
+    for a in range(3):
+        for b in range(3):
+            R_out[a, b] = Rj[a, 0] * fR[0, b] + Rj[a, 1] * fR[1, b] + Rj[a, 2] * fR[2, b]
+        p_out[a] = pj[a] + Rj[a, 0] * fp[0] + Rj[a, 1] * fp[1] + Rj[a, 2] * fp[2]
+
+
+@njit(cache=True)
 def closure_errors(R, p, tip_joint, tip_R, tip_p, to_joint, to_R, to_p, target_of, TR, Tp):
     """p1, p2 (N x m x 3), R1 R2^T (N x m x 3 x 3) and the errors [p1 - p2; log3(R1 R2^T)] (N x m x 6)
     of every closure: its chain's tip frame, and what it meets (a joint's frame, or the end-effector
@@ -112,26 +121,14 @@ def closure_errors(R, p, tip_joint, tip_R, tip_p, to_joint, to_R, to_p, target_o
     R2 = np.empty((3, 3))
     for n in range(N):
         for i in range(m):
-            j = tip_joint[i]
-            for a in range(3):
-                for b in range(3):
-                    R1[a, b] = R[n, j, a, 0] * tip_R[i, 0, b] + R[n, j, a, 1] * tip_R[i, 1, b] + \
-                        R[n, j, a, 2] * tip_R[i, 2, b]
-                p1[n, i, a] = p[n, j, a] + R[n, j, a, 0] * tip_p[i, 0] + R[n, j, a, 1] * tip_p[i, 1] + \
-                    R[n, j, a, 2] * tip_p[i, 2]
+            _placed(R[n, tip_joint[i]], p[n, tip_joint[i]], tip_R[i], tip_p[i], R1, p1[n, i])
             if target_of[i] >= 0:
                 for a in range(3):
                     for b in range(3):
                         R2[a, b] = TR[n, target_of[i], a, b]
                     p2[n, i, a] = Tp[n, target_of[i], a]
             else:
-                j = to_joint[i]
-                for a in range(3):
-                    for b in range(3):
-                        R2[a, b] = R[n, j, a, 0] * to_R[i, 0, b] + R[n, j, a, 1] * to_R[i, 1, b] + \
-                            R[n, j, a, 2] * to_R[i, 2, b]
-                    p2[n, i, a] = p[n, j, a] + R[n, j, a, 0] * to_p[i, 0] + R[n, j, a, 1] * to_p[i, 1] + \
-                        R[n, j, a, 2] * to_p[i, 2]
+                _placed(R[n, to_joint[i]], p[n, to_joint[i]], to_R[i], to_p[i], R2, p2[n, i])
             for a in range(3):
                 for b in range(3):
                     Rrel[n, i, a, b] = R1[a, 0] * R2[b, 0] + R1[a, 1] * R2[b, 1] + R1[a, 2] * R2[b, 2]

@@ -10,7 +10,6 @@ import json
 import numpy as np
 import pytest
 from conftest import MODELS
-from matplotlib.figure import Figure
 
 import pm2e_pin as pm
 from pm2e_pin.formats import load_design
@@ -36,19 +35,6 @@ def front():
     problem = make_problem(load_design(MODELS / "mechanism_I.urdf"), [VARY], "x=0.15:0.21:2,y=0.12:0.17:2",
                            ["max worst kmin-trans", "min mean kmax-trans"], fixed=FIXED)
     return pareto(problem, points=3, starts=1, progress=False)
-
-
-@pytest.fixture
-def drawn(monkeypatch):
-    """The figures the module saves, in order."""
-    figures = []
-    save = Figure.savefig
-
-    def record(fig, *args, **kw):
-        figures.append(fig)
-        return save(fig, *args, **kw)
-    monkeypatch.setattr(Figure, "savefig", record)
-    return figures
 
 
 def test_the_convergence_plot_draws_each_starts_history(result, drawn, tmp_path):

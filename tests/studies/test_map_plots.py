@@ -9,7 +9,6 @@ import numpy as np
 import pytest
 from conftest import MODELS
 from matplotlib.contour import ContourSet
-from matplotlib.figure import Figure
 from PIL import Image
 
 import pm2e_pin as pm
@@ -32,19 +31,6 @@ def _map(mech, over, fixed=None):
     m = stiffness_map(mech, make_grid(mech, over, fixed), metrics=METRICS, progress=False)
     assert m.units == UNITS
     return m
-
-
-@pytest.fixture
-def drawn(monkeypatch):
-    """The figures the module saves, in order."""
-    figures = []
-    save = Figure.savefig
-
-    def record(fig, *args, **kw):
-        figures.append(fig)
-        return save(fig, *args, **kw)
-    monkeypatch.setattr(Figure, "savefig", record)
-    return figures
 
 
 def _panels(fig):
