@@ -179,21 +179,16 @@ def _refused(path, d, values, tmp_path, match):
         _edit(path, d, values, tmp_path / "best.xml")
 
 
-def test_a_spring_that_is_no_hinge_or_slide_attribute_is_refused_by_name(arm, tmp_path):
+@pytest.mark.parametrize("joint, problem", [
+    ("wrist", r"arm\.xml: --out: 'wrist\.stiffness' is not the spring of an MJCF hinge or slide"),
+    ("twist", r"arm\.xml: line 22: <joint name=\"twist\">: --out: 'twist\.stiffness': the joint has no stiffness "
+              "attribute")])
+def test_a_spring_the_file_cannot_hold_is_refused_by_name(arm, tmp_path, joint, problem):
+    """A ball joint's spring (no hinge or slide attribute), a hinge without a stiffness attribute."""
     path, d = arm
     doc = etree.parse(str(path))
-    with pytest.raises(Pm2eError, match=r"arm\.xml: --out: 'wrist\.stiffness' is not the spring of an MJCF "
-                       "hinge or slide"):
-        edit_mjcf(str(path), doc, [("wrist.stiffness", "stiffness", "wrist", "stiffness", 10.0)], {},
-                  str(tmp_path / "best.xml"))
-
-
-def test_a_joint_without_a_stiffness_attribute_is_refused_by_name(arm, tmp_path):
-    path, d = arm
-    doc = etree.parse(str(path))
-    with pytest.raises(Pm2eError, match=r"arm\.xml: line 22: <joint name=\"twist\">: --out: 'twist\.stiffness': "
-                       "the joint has no stiffness attribute"):
-        edit_mjcf(str(path), doc, [("twist.stiffness", "stiffness", "twist", "stiffness", 10.0)], {},
+    with pytest.raises(Pm2eError, match=problem):
+        edit_mjcf(str(path), doc, [(f"{joint}.stiffness", "stiffness", joint, "stiffness", 10.0)], {},
                   str(tmp_path / "best.xml"))
 
 
