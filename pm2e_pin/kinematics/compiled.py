@@ -23,7 +23,14 @@ ENVIRONMENT = "PM2E_COMPILED"  # "0": never
 
 @cache
 def _installed() -> bool:
-    return importlib.util.find_spec("numba") is not None
+    """numba is there and imports (a broken installation leaves the numpy route, not an error)."""
+    if importlib.util.find_spec("numba") is None:
+        return False
+    try:
+        kernels()
+    except Exception:  # noqa: BLE001 - any failure to import numba means: run numpy
+        return False
+    return True
 
 
 def wanted(poses: int) -> bool:

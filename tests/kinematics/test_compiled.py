@@ -132,3 +132,22 @@ def test_small_batches_and_the_switch_stay_with_numpy(monkeypatch):
     st, targets = random_states(kin)
     sol = solve(kin, st.take(np.arange(8)), {k: (R[:8], p[:8]) for k, (R, p) in targets.items()})
     assert sol.state.qj.shape == (8, st.qj.shape[1])
+
+
+def test_a_numba_that_does_not_import_leaves_numpy(monkeypatch):
+    """A broken numba installation (its import raises): large batches run numpy, no error."""
+    import builtins
+    real = builtins.__import__
+
+    def broken(name, *args, **kw):
+        if name == "numba" or name.startswith("numba."):
+            raise ImportError("numba is broken here")
+        return real(name, *args, **kw)
+    monkeypatch.setattr(compiled, "_installed", compiled._installed.__wrapped__)
+    import sys
+    import pm2e_pin.kinematics
+    monkeypatch.delitem(sys.modules, "pm2e_pin.kinematics.compiled_kernels", raising=False)
+    monkeypatch.delattr(pm2e_pin.kinematics, "compiled_kernels", raising=False)
+    monkeypatch.setattr(builtins, "__import__", broken)
+    monkeypatch.setenv(compiled.ENVIRONMENT, "1")
+    assert not compiled.wanted(10 ** 6)
