@@ -30,7 +30,8 @@ alone (``PM2E_COMPILED=0``, as without numba: ``numpy_over_limit``).
 ``latency``: the N = 1 latency of Mechanism IV, as a stiffness-aware controller asks at every tick: a pose
 0.1 mm from the last assembled from the last configuration, then its K (thesis, exact).
 ``map_exact``: ``exact`` over a 12 x 10 grid of Mechanism IV by ``stiffness_map`` (the batched route:
-batches of poses, ``statics.batched_tangent``), and its ratio to the ``thesis`` map of the same grid.
+batches of poses, ``statics.batched_tangent``), and its ratio to the ``thesis`` map of the same grid;
+``models``: the same ratio on the 40 x 40 grid of every ``map`` case (the best of two rounds).
 ``map`` (in the JSON, and a second table): per pose, assembly and K (thesis) over a 40 x 40 grid of
 each model's pose chart, by the sequential route of the
 single-pose API (``assemble`` from the previous pose of a serpentine traversal, then
@@ -320,8 +321,17 @@ def exact_map(rounds: int) -> dict:
     grid = make_grid(mech, "dx=0.09:0.16:12,z=0.185:0.23:10")
     ms = {v: best_ms(lambda v=v: pm2e_pin.stiffness_map(mech, grid, loading=v, metrics=["e1.kmin-trans"],
                                                         progress=False), 1, rounds) for v in ("exact", "thesis")}
-    return {"poses": grid.size, "total_s": ms["exact"] / 1e3, "ms_per_pose": ms["exact"] / grid.size,
-            "thesis_ms_per_pose": ms["thesis"] / grid.size, "exact_over_thesis": ms["exact"] / ms["thesis"]}
+    out = {"poses": grid.size, "total_s": ms["exact"] / 1e3, "ms_per_pose": ms["exact"] / grid.size,
+           "thesis_ms_per_pose": ms["thesis"] / grid.size, "exact_over_thesis": ms["exact"] / ms["thesis"]}
+    out["models"] = {}  # every map case, its 40 x 40 grid: exact over thesis per pose
+    for name, (file, axes, fixed) in MAP_CASES.items():
+        mech = pm2e_pin.load_mechanism(ROOT / "models" / file)
+        grid = make_grid(mech, axes, fixed)
+        t = {v: best_ms(lambda v=v: pm2e_pin.stiffness_map(mech, grid, loading=v, progress=False), 1, 2) / grid.size
+             for v in ("exact", "thesis")}
+        out["models"][name] = {"exact_ms_per_pose": t["exact"], "thesis_ms_per_pose": t["thesis"],
+                               "exact_over_thesis": t["exact"] / t["thesis"]}
+    return out
 
 
 def design_times() -> dict:
@@ -404,7 +414,7 @@ def main(argv=None) -> int:
                       for m, row in maps.items()}
         out["memory"], out["startup"] = memory, {k: round(v, 4) if isinstance(v, float) else v
                                                  for k, v in startup.items()}
-        out["map_exact"] = {k: round(v, 4) for k, v in exact_grid.items()}
+        out["map_exact"] = {k: round(v, 4) if isinstance(v, float) else v for k, v in exact_grid.items()}
         out["limit"] = limit
         out["latency"] = lat
         out["design"] = designs
@@ -427,7 +437,8 @@ def main(argv=None) -> int:
               f"{row['stiffness_map_ms_per_pose']:>22.4f} {row['ratio']:>5.0f}x")
     print(f"map (exact) mechanism_IV {exact_grid['poses']} poses: {exact_grid['total_s']:.2f} s, "
           f"{exact_grid['ms_per_pose']:.2f} ms a pose, {exact_grid['exact_over_thesis']:.1f}x its thesis map "
-          f"({exact_grid['thesis_ms_per_pose']:.2f} ms a pose)")
+          f"({exact_grid['thesis_ms_per_pose']:.2f} ms a pose); 40 x 40: " +
+          ", ".join(f"{m} {r['exact_over_thesis']:.1f}x" for m, r in exact_grid["models"].items()))
     print(limit_text(limit))
     print(latency_text(lat))
     print(f"\npeak resident memory, 10,000-pose map of Mechanism IV: "
