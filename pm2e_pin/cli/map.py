@@ -1,6 +1,7 @@
-"""``pm2e map``: a workspace stiffness map over a grid of poses (:func:`pm2e_pin.studies.maps.stiffness_map`).
+"""``pm2e map``: a stiffness map over a grid or a list of poses (:func:`pm2e_pin.studies.maps.stiffness_map`).
 
     pm2e map MODEL --grid x=0.12:0.24:61,y=0.10:0.20:51 --fixed rz=0 --metric kmin-trans,cond
+    pm2e map MODEL --poses path.csv --fixed rz=0 --metric kmin-trans --csv along.csv
               [--loading thesis|exact|none] [--out map.npz] [--csv map.csv] [--plot map.png]
               [--workers N | --scheduler ADDRESS]
 """
@@ -32,10 +33,14 @@ def add_study_args(p: argparse.ArgumentParser, grid: bool = True) -> None:
     """The options a map and a sweep share: the grid (``grid``: a map's --grid; a sweep has --over), the
     metrics, the analysis, scale-out."""
     if grid:
-        p.add_argument("--grid", required=True, metavar="SPEC",
-                       help="NAME=START:STOP:N,... the grid's coordinates of the pose chart (N >= 2 points from "
-                       "START to STOP, both included): x y rz (planar), x y z roll pitch yaw; a PM2E: e1.x ... "
-                       "e2.yaw, the midpoint x y z and the opening dx dy dz = EE2 - EE1")
+        where = p.add_mutually_exclusive_group(required=True)
+        where.add_argument("--grid", metavar="SPEC",
+                           help="NAME=START:STOP:N,... the grid's coordinates of the pose chart (N >= 2 points from "
+                           "START to STOP, both included): x y rz (planar), x y z roll pitch yaw; a PM2E: e1.x ... "
+                           "e2.yaw, the midpoint x y z and the opening dx dy dz = EE2 - EE1")
+        where.add_argument("--poses", metavar="FILE.csv",
+                           help="a list of poses (a trajectory, samples): a CSV table whose header names coordinates "
+                           "of the pose chart (m, rad), one pose a row, mapped in the file's order")
     p.add_argument("--fixed", metavar="SPEC", help="NAME=VALUE,... coordinates held at a value (others: the base pose)")
     p.add_argument("--pose", metavar="NAME", help="the base pose that gives the coordinates neither --grid nor "
                    "--fixed sets (default: the home pose)")
@@ -69,7 +74,14 @@ def run(args) -> int:
     mech = load_model(args)
     check_output_paths(args, mech)
     names = split_metrics(args.metric)
-    grid = make_grid(mech, args.grid, args.fixed, args.pose, metrics=len(names))
+    if args.poses is not None:
+        from ..studies.pose_lists import read_pose_list
+        if args.plot:
+            raise Pm2eError(None, "--plot", "a plot shows a grid; a list of poses (--poses) is written by --csv or "
+                            "--out")
+        grid = read_pose_list(mech, args.poses, args.fixed, args.pose, metrics=len(names))
+    else:
+        grid = make_grid(mech, args.grid, args.fixed, args.pose, metrics=len(names))
     parse_metrics(mech, names)  # an unknown metric before any work
     if args.plot and len(grid.shape) > 3:
         raise Pm2eError(None, "--plot", f"a plot shows 1-, 2- or 3-dimensional grids; --grid has {len(grid.shape)} "
@@ -79,7 +91,8 @@ def run(args) -> int:
     summary = map_summary(mech, m, names)
     if not m.reachable.any() and not m.partial:
         first = next((r for r in m.reason if r), "")
-        raise Pm2eError(mech.files, "--grid", f"every one of the {len(m)} poses is unreachable (first: {first})")
+        raise Pm2eError(mech.files, "--poses" if args.poses is not None else "--grid",
+                        f"every one of the {len(m)} poses is unreachable (first: {first})")
     written = write_outputs(mech, m, names, args)
     summary["written"] = written
     if args.json:
@@ -103,7 +116,14 @@ def write_outputs(mech, m, names, args) -> list[str]:
 
 
 def _where(m, k: int) -> str:
-    return ",".join(f"{a.name}={m.coordinates[a.name][k]:.6g}" for a in m.grid.axes)
+    where = ",".join(f"{name}={m.coordinates[name][k]:.6g}" for name in m.grid.varied)
+    return f"pose {k + 1} ({where})" if args_listed(m) else where
+
+
+def args_listed(m) -> bool:
+    """Whether the map is of a list of poses (its extremes are named by their row too)."""
+    from ..studies.pose_lists import PoseList
+    return isinstance(m.grid, PoseList)
 
 
 def map_summary(mech, m, names) -> dict:
@@ -155,7 +175,7 @@ def map_text(mech, m, names, s) -> str:
 
 
 def add_parser(sub) -> None:
-    p = sub.add_parser("map", help="workspace stiffness map over a grid of poses: metrics, CSV, NPZ, plot")
+    p = sub.add_parser("map", help="workspace stiffness map over a grid or a list of poses: metrics, CSV, NPZ, plot")
     model_args(p)
     add_study_args(p)
     p.add_argument("--out", metavar="FILE.npz", help="every array of the map (K, wrench, q, metrics, reasons)")

@@ -175,6 +175,11 @@ class Grid:
         return math.prod(self.shape)  # a Python int: no overflow, however large the grid
 
     @property
+    def varied(self) -> tuple[str, ...]:
+        """The coordinates that vary from pose to pose (a map's minimum and maximum say where)."""
+        return tuple(a.name for a in self.axes)
+
+    @property
     def names(self) -> tuple[str, ...]:
         """The coordinate columns of a map's table: the grid's, then the fixed ones."""
         return tuple(a.name for a in self.axes) + tuple(self.fixed)
@@ -315,12 +320,12 @@ def _bytes(n: int) -> str:
     return f"{n} bytes"
 
 
-def parse_fixed(text: str | None, chart: PoseChart, taken: tuple = ()) -> dict:
-    """``NAME=VALUE,...``: coordinates held at a value (not in the grid)."""
+def parse_fixed(text: str | None, chart: PoseChart, taken: tuple = (), by: str = "an axis of the grid") -> dict:
+    """``NAME=VALUE,...``: coordinates held at a value (not in the grid, or not a column of a pose list: ``by``)."""
     values = parse_assignments(text or "", chart.names, "--fixed", "coordinate", GridError)
     clash = [name for name in values if name in taken]
     if clash:
-        raise GridError(None, "--fixed", f"coordinate '{clash[0]}' is already an axis of the grid")
+        raise GridError(None, "--fixed", f"coordinate '{clash[0]}' is already {by}")
     return values
 
 
@@ -332,15 +337,21 @@ def make_grid(mech: Mechanism, grid: str, fixed: str | None = None, base: str | 
     chart = pose_chart(mech)
     axes = parse_axes(grid, chart, where)
     fixed_values = parse_fixed(fixed, chart, tuple(a.name for a in axes))
+    g = Grid(chart, axes, fixed_values, base_pose(mech, base, where))
+    check_size(g.size, pose_bytes(mech, len(g.names), metrics), where, "pose")
+    g.chart.placements(g.base.ee, {k: np.zeros(1) for k in g.names}, 1, where)  # conflicts between coordinates
+    return g
+
+
+def base_pose(mech: Mechanism, base: str | Pose | None, where: str) -> Pose:
+    """The pose that gives the coordinates a grid or a pose list leaves out: ``base`` (a pose name or
+    Pose; default: the home pose), its end-effector placements (a pose by joint values: where it puts them)."""
     if base is None:
         if mech.home_pose is None:
             raise GridError(mech.files, where, "the model has no named pose to take the other coordinates from")
         base = mech.home_pose
     pose = named_pose(mech, base) if isinstance(base, str) else base
-    if any(n not in pose.ee for n in mech.end_effectors):  # a pose given by joint values: where it puts them
+    if any(n not in pose.ee for n in mech.end_effectors):
         from ..kinematics.assembly import assemble
         pose = Pose(dict(assemble(mech, pose).ee), pose.name)
-    g = Grid(chart, axes, fixed_values, pose)
-    check_size(g.size, pose_bytes(mech, len(g.names), metrics), where, "pose")
-    g.chart.placements(pose.ee, {k: np.zeros(1) for k in g.names}, 1, where)  # conflicts between coordinates
-    return g
+    return pose

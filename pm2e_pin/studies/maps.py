@@ -49,6 +49,7 @@ from ..statics.batched_tangent import BatchedTangent
 from ..statics.cartesian import stiffness
 from ..statics.options import AnalysisOptions, options_or_keywords
 from .grids import Grid
+from .pose_lists import PoseList
 from .metrics import evaluate, parse_metrics
 from .scaleout import progress_bar, run_chunks
 from .map_chunks import make_chunks
@@ -79,8 +80,8 @@ class StiffnessMap:
     frame: str
     loads: dict = field(default_factory=dict)
     hold: str = "actuators"  # with loads: who holds the pose (statics.cartesian.HOLDS)
-    grid: Grid | None = None
-    coordinates: dict = field(default_factory=dict)  # name -> (N) chart coordinates (a grid's)
+    grid: Grid | PoseList | None = None  # the grid or the pose list mapped (None: Pose objects)
+    coordinates: dict = field(default_factory=dict)  # name -> (N) chart coordinates (a grid's, a list's)
     partial: bool = False
     notes: tuple = ()
 
@@ -110,8 +111,9 @@ def stiffness_map(mech: Mechanism, poses, options: AnalysisOptions | str | None 
                   route: str = "auto", workers: int | None = None, scheduler: str | None = None,
                   progress: bool = True, chunk_size: int | None = None, **keywords) -> StiffnessMap:
     """K, the wrench and ``metrics`` (names, :mod:`.metrics`) at every pose of ``poses``: a
-    :class:`~pm2e_pin.studies.grids.Grid` or a sequence of :class:`~pm2e_pin.model.poses.Pose`
-    (or pose names), with the ``options`` of :func:`pm2e_pin.statics.cartesian.stiffness` (an
+    :class:`~pm2e_pin.studies.grids.Grid`, a :class:`~pm2e_pin.studies.pose_lists.PoseList` (poses by
+    coordinates, ``pm2e map --poses``) or a sequence of :class:`~pm2e_pin.model.poses.Pose` (or pose
+    names), with the ``options`` of :func:`pm2e_pin.statics.cartesian.stiffness` (an
     :class:`~pm2e_pin.statics.options.AnalysisOptions`, or as a shorthand its keywords:
     ``loading="exact", loads=...``; not both).
 
@@ -129,6 +131,9 @@ def stiffness_map(mech: Mechanism, poses, options: AnalysisOptions | str | None 
     if grid is not None:
         targets = grid.placements()
         N = grid.size
+    elif isinstance(poses, PoseList):  # poses by coordinates, as listed (pm2e map --poses)
+        targets = poses.placements()
+        N = poses.size
     else:
         listed = [named_pose(mech, p) if isinstance(p, str) else p for p in poses]
         N = len(listed)
@@ -138,13 +143,14 @@ def stiffness_map(mech: Mechanism, poses, options: AnalysisOptions | str | None 
     if N == 0:
         raise Pm2eError(mech.files, "poses", "no pose to map")
     home = home_configuration(mech)
-    probe = grid.base if grid is not None else listed[0]
+    probe = grid.base if grid is not None else poses.pose(0) if isinstance(poses, PoseList) else listed[0]
     axes = _probe(mech, probe, options)
     size = mechanism_size(mech, home.q)
     jobs = make_chunks(mech, grid, targets, listed, N, chosen, options, home, size, chunk_size)
     with progress_bar(progress, N, "pose", "map") as bar:
         outcome = run_chunks(compute_chunk, jobs, [len(j.index) for j in jobs], workers, scheduler, bar)
-    return _assemble_map(mech, axes, jobs, outcome, N, specs, grid, options, chosen, why)
+    return _assemble_map(mech, axes, jobs, outcome, N, specs, poses if isinstance(poses, PoseList) else grid,
+                         options, chosen, why)
 
 
 def _choose_route(mech, options: AnalysisOptions, route: str) -> tuple[str, str]:

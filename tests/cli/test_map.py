@@ -128,3 +128,28 @@ def test_stiffness_does_not_import_what_it_does_not_need(model, pose, loading):
     out = subprocess.run([sys.executable, "-c", code, str(MODELS / f"{model}.urdf"), pose, loading],
                          capture_output=True, text=True, check=True, env={**os.environ, "PYTHONDONTWRITEBYTECODE": "1"})
     assert out.stdout.strip().splitlines()[-1] == "[]"
+
+
+def test_a_list_of_poses_maps_row_by_row(tmp_path):
+    """``--poses FILE.csv``: one CSV row a listed pose, in the file's order, with its coordinates and the
+    metric the single-pose API gives there; --plot and --grid with it are refused."""
+    listed = tmp_path / "path.csv"
+    listed.write_text("# a pick-and-place path\nx,y\n0.15,0.12\n0.2,0.18\n0.16,0.13\n")
+    table = tmp_path / "along.csv"
+    out = run("map", MODELS / "mechanism_I.urdf", "--poses", listed, "--fixed", "rz=0", "--metric", "kmin-trans",
+              "--csv", table).stdout
+    assert "map over 3 poses of" in out and "3 reachable" in out and "at pose 1 (x=0.15,y=0.12)" in out
+    rows = list(csv.reader(io.StringIO(table.read_text())))
+    assert rows[0] == ["x", "y", "rz", "kmin-trans", "reachable", "reason"]
+    assert [r[:3] for r in rows[1:]] == [["0.15", "0.12", "0"], ["0.2", "0.18", "0"], ["0.16", "0.13", "0"]]
+    mech = pm2e_pin.load_mechanism(MODELS / "mechanism_I.urdf")
+    for r in rows[1:]:
+        cfg = pm2e_pin.assemble(mech, pm2e_pin.Pose({"ee": pm2e_pin.parse_pose_text(f"x={r[0]},y={r[1]},rz=0", True)}))
+        K = pm2e_pin.stiffness(mech, cfg).K.values[1:, 1:]
+        assert abs(float(r[3]) - np.linalg.eigvalsh(K).min()) < 1e-8 * float(r[3])  # 10 digits in the CSV
+    plot = run("map", MODELS / "mechanism_I.urdf", "--poses", listed, "--metric", "kmin-trans", "--plot",
+               tmp_path / "a.png", check=False)
+    assert plot.returncode == 2 and "--plot: a plot shows a grid" in plot.stderr and not (tmp_path / "a.png").exists()
+    both = run("map", MODELS / "mechanism_I.urdf", "--poses", listed, "--grid", "x=0.1:0.2:3", "--metric",
+               "kmin-trans", check=False)
+    assert both.returncode == 2 and "not allowed with argument" in both.stderr
