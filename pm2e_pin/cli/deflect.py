@@ -82,7 +82,7 @@ def run(args) -> int:
         raise Pm2eError(None, "--load", "give a load to deflect the mechanism with: --load (a PM2E: --ee1-load, "
                         "--ee2-load), --gravity or --torques")
     options = analysis_options(args, loads)
-    d = deflect(mech, cfg, loads, args.steps, options.structural, options.torsion)
+    d = deflect(mech, cfg, options, args.steps)
     data = finite(deflect_json(mech, d), mech.files)
     print(json.dumps(data, indent=2, allow_nan=False) if args.json else deflect_text(mech, d))
     return 0

@@ -142,7 +142,7 @@ def run_compliance(args, mech, cfg, options) -> int:
         raise PoseError(None, "--compliance", f"is taken with --loading exact or none, not {options.loading}")
     if args.finite_differences or options.frame != "ee" or options.moment_arm != "ee":
         raise PoseError(None, "--compliance", "takes no --finite-differences, --frame or --moment-arm")
-    result = compliance(mech, cfg, options.loading, options.structural, options.torsion, options.loads)
+    result = compliance(mech, cfg, options)
     data = finite(compliance_json(mech, result), mech.files)
     print(json.dumps(data, indent=2, allow_nan=False) if args.json else compliance_text(mech, result))
     return 0
@@ -165,8 +165,7 @@ def run(args) -> int:
                         "(--frame ee)")
     fd = None
     if args.finite_differences:
-        fd = restrict_matrix(mech, stiffness_fd(mech, cfg, structural=options.structural, torsion=options.torsion,
-                                                loads=options.loads, hold=options.hold))
+        fd = restrict_matrix(mech, stiffness_fd(mech, cfg, options))
     warning = stiffness_warning(mech, result)
     if warning:
         print(f"pm2e: warning: {warning}", file=sys.stderr)

@@ -36,7 +36,7 @@ from ..kinematics.batched_screws import adjoint_to, bracket_form, cross, skew, t
 from ..labelled import analysis_rows
 from ..model.graph import mechanism_graph
 from ..model.poses import placement
-from .options import AnalysisOptions
+from .options import DEFAULT_OPTIONS, AnalysisOptions
 from .pm2e_jacobian import pm2e_axes
 from .redundant import is_redundant_arm
 
@@ -54,12 +54,13 @@ class BatchedStiffness:
     axes: tuple
 
 
-def check_batchable(mech, loading: str, moment_arm: str, loads=None, frame: str = "ee") -> None:
-    """Raise :class:`NotBatchable`, saying why, for an analysis the batched route does not cover."""
-    if loading not in LOADINGS:
-        raise NotBatchable(f"loading '{loading}' is the elastic model's (statics/batched_tangent.py)")
-    check_batch_covers(mech, loads)
-    if moment_arm != "ee" and len(mech.end_effectors) != 1:
+def check_batchable(mech, options: AnalysisOptions) -> None:
+    """Raise :class:`NotBatchable`, saying why, for an analysis (``options``,
+    :class:`~pm2e_pin.statics.options.AnalysisOptions`) the batched route does not cover."""
+    if options.loading not in LOADINGS:
+        raise NotBatchable(f"loading '{options.loading}' is the elastic model's (statics/batched_tangent.py)")
+    check_batch_covers(mech, options.loads)
+    if options.moment_arm != "ee" and len(mech.end_effectors) != 1:
         raise NotBatchable("the base-point moment arm of a PM2E")
 
 
@@ -76,18 +77,14 @@ def check_batch_covers(mech, loads=None) -> None:
 class BatchedAnalysis:
     """The plan of the batched analysis of one mechanism (its graph, chains, elements), made once."""
 
-    @classmethod
-    def of(cls, kin: BatchedMechanism, options: AnalysisOptions) -> BatchedAnalysis:
+    def __init__(self, kin: BatchedMechanism, options: AnalysisOptions = DEFAULT_OPTIONS):
         """The plan for the analysis ``options`` (without loads: :func:`check_batchable`)."""
-        return cls(kin, options.loading, options.moment_arm, options.structural, options.torsion, options.frame)
-
-    def __init__(self, kin: BatchedMechanism, loading: str = "thesis", moment_arm: str = "ee",
-                 structural: bool = True, torsion: str | None = None, frame: str = "ee"):
         mech = kin.mech
-        check_batchable(mech, loading, moment_arm, None, frame)
-        self.kin, self.mech = kin, mech
-        self.loading, self.moment_arm, self.structural, self.torsion, self.frame = (loading, moment_arm,
-                                                                                     structural, torsion, frame)
+        check_batchable(mech, options)
+        self.kin, self.mech, self.options = kin, mech, options
+        self.loading, self.moment_arm, self.structural, self.torsion, self.frame = (
+            options.loading, options.moment_arm, options.structural, options.torsion, options.frame)
+        structural, torsion, frame = options.structural, options.torsion, options.frame
         self.graph = mechanism_graph(mech)
         self.one = self.graph.ee2 is None
         #: intermediate terminal link -> (its end-effector serial chain, the steps before it)

@@ -27,9 +27,9 @@ from ..kinematics.assembly import Configuration
 from ..model.mechanism import Mechanism
 from .batched import BatchedStiffness, check_batch_covers
 from .elastic import elastic_model, rest_array, rest_values, rigid_states
-from .frames import check_frame, frame_adjoint, frame_points, moment_arm_term
+from .frames import frame_adjoint, frame_points, moment_arm_term
 from .newton import equilibrium
-from .options import AnalysisOptions
+from .options import DEFAULT_OPTIONS, AnalysisOptions
 
 
 class BatchedTangent:
@@ -38,16 +38,12 @@ class BatchedTangent:
     #: poses solved together: the Newton system is N x size x size (Mechanism IV: 128 poses, about 20 MB)
     batch = 128
 
-    @classmethod
-    def of(cls, mech: Mechanism, options: AnalysisOptions) -> BatchedTangent:
-        """The batched ``exact`` analysis of ``options`` (without loads: :func:`.batched.check_batch_covers`)."""
-        return cls(mech, options.structural, options.torsion, options.frame)
-
-    def __init__(self, mech: Mechanism, structural: bool = True, torsion: str | None = None, frame: str = "ee"):
-        check_batch_covers(mech)
-        check_frame(frame)
-        self.mech, self.frame = mech, frame
-        self.em = elastic_model(mech, structural, torsion)
+    def __init__(self, mech: Mechanism, options: AnalysisOptions = DEFAULT_OPTIONS):
+        """The batched ``exact`` analysis of ``options`` (:class:`~pm2e_pin.statics.options.AnalysisOptions`:
+        its structural compliance, torsion rule and frame; without loads: :func:`.batched.check_batch_covers`)."""
+        check_batch_covers(mech, options.loads)
+        self.mech, self.frame = mech, options.frame
+        self.em = elastic_model(mech, options)
 
     def __call__(self, q: np.ndarray, ees: dict, reference_local: dict) -> BatchedStiffness:
         """K and the wrench at the poses with joint values ``q`` (N x nq); ``ees``: end-effector name ->

@@ -92,9 +92,8 @@ def analyse(mech: Mechanism, cfg: Configuration, options: AnalysisOptions) -> St
     of the chains and the two parts of K, all labelled. A redundant serial arm gets the compliance
     route for ``thesis`` and ``none`` (:mod:`.redundant`; the elastic model covers it for ``exact``).
     """
-    o = options
-    loading, moment_arm, structural, torsion, frame, loads, hold = (o.loading, o.moment_arm, o.structural,
-                                                                    o.torsion, o.frame, o.loads, o.hold)
+    loading, moment_arm, structural, loads, hold = (options.loading, options.moment_arm, options.structural,
+                                                    options.loads, options.hold)
     cfg = attached(mech, cfg)
     check_loads(mech, loads)
     if not mech.has_legs:
@@ -102,27 +101,26 @@ def analyse(mech: Mechanism, cfg: Configuration, options: AnalysisOptions) -> St
     if not loads:
         if loading == "exact":
             try:
-                return elastic_stiffness(mech, cfg, structural, torsion, frame)
+                return elastic_stiffness(mech, cfg, options)
             except RigidChainError:
                 if structural:
                     raise
-            return _with(graph_stiffness(mech, cfg, loading, moment_arm, structural, torsion, frame), None,
-                         (RIGID_EXACT_NOTE,))
+            return _with(graph_stiffness(mech, cfg, options), None, (RIGID_EXACT_NOTE,))
         if is_redundant_arm(mech):
-            return redundant_stiffness(mech, cfg, loading, moment_arm, structural, torsion)
-        return graph_stiffness(mech, cfg, loading, moment_arm, structural, torsion, frame)
+            return redundant_stiffness(mech, cfg, options)
+        return graph_stiffness(mech, cfg, options)
     if moment_arm != "ee":
         raise StiffnessError(None, "moment arm", "the base-point moment arm takes no loads")
     if hold == "actuators":
-        eq, rest = loaded_equilibrium(mech, cfg, loads, structural, torsion)
+        eq, rest = loaded_equilibrium(mech, cfg, options)
         at, notes = equilibrium_configuration(mech, eq, cfg), holding_notes(mech, cfg, eq, loading)
     else:
-        eq = held_equilibrium(mech, cfg, structural, torsion, loads)
+        eq = held_equilibrium(mech, cfg, options)
         at, rest, notes = cfg, None, ("the end-effectors are clamped at the pose: the loads on the links go to "
                                       "the clamp, which also takes the wrenches on the end-effectors",)
     if loading == "exact":
         try:
-            return replace(elastic_stiffness(mech, at, structural, torsion, frame, loads, rest, notes), hold=hold)
+            return replace(elastic_stiffness(mech, at, options, rest, notes), hold=hold)
         except RigidChainError:
             if structural:
                 raise
@@ -132,8 +130,7 @@ def analyse(mech: Mechanism, cfg: Configuration, options: AnalysisOptions) -> St
     if is_redundant_arm(mech):
         raise StiffnessError(mech.files, "loads", f"the {loading} variant of a redundant arm takes no loads: use "
                              "loading exact (the elastic model)")
-    result = graph_stiffness(mech, cfg, loading, moment_arm, structural, torsion, frame,
-                             wrenches=eq.closure_wrenches(), gravity=loads.gravity)
+    result = graph_stiffness(mech, cfg, options, wrenches=eq.closure_wrenches(), gravity=loads.gravity)
     # every joint's torque is the statics of the equilibrium (the legs' weights included)
     return replace(_with(result, loads, notes), hold=hold, joint_torques=eq.joint_torques()[0])
 
@@ -141,20 +138,19 @@ def analyse(mech: Mechanism, cfg: Configuration, options: AnalysisOptions) -> St
 def _without_legs(mech: Mechanism, cfg: Configuration, options: AnalysisOptions) -> StiffnessResult:
     """A mechanism that is no set of legs (closures between moving links, joints in several loops):
     the elastic model, ``exact`` or its elastic part (``none``); the analyses of legs by name."""
-    loading, structural, torsion, frame, loads, hold = (options.loading, options.structural, options.torsion,
-                                                        options.frame, options.loads, options.hold)
+    loading, loads, hold = options.loading, options.loads, options.hold
     if loading == "thesis":
         mech.require_legs("loading thesis")
     if options.moment_arm != "ee":
         mech.require_legs("the base-point moment arm")
     rest, notes = None, ()
     if loads and hold == "actuators":
-        eq, rest = loaded_equilibrium(mech, cfg, loads, structural, torsion)
+        eq, rest = loaded_equilibrium(mech, cfg, options)
         cfg, notes = equilibrium_configuration(mech, eq, cfg), holding_notes(mech, cfg, eq, loading)
     elif loads:
         notes = ("the end-effectors are clamped at the pose: the loads on the links go to the clamp, which also "
                  "takes the wrenches on the end-effectors",)
-    result = elastic_stiffness(mech, cfg, structural, torsion, frame, loads, rest, notes)
+    result = elastic_stiffness(mech, cfg, options, rest, notes)
     if loading == "none":
         zero = replace(result.K, values=np.zeros_like(result.K.values))
         result = replace(result, K=result.elastic_part, loading_part=zero, loading="none")

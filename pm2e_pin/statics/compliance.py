@@ -29,8 +29,8 @@ from .deflection import length_scaling
 from .elastic import elastic_model, rest_array, rest_values, rigid_states
 from .large_deflection import holding_wrenches
 from .limits import limit_notes
-from .loads import NO_LOADS, Loads
 from .newton import equilibrium
+from .options import AnalysisOptions
 from .tangent import equilibrium_configuration, held_equilibrium
 
 RANK_TOL = 1e-9  # an eigenvalue of C (unit-scaled) below this, relative to the largest, is no freedom
@@ -56,21 +56,23 @@ class ComplianceResult:
         return self.freedoms.values.shape[1]
 
 
-def compliance(mech: Mechanism, cfg: Configuration, loading: str = "exact", structural: bool = True,
-               torsion: str | None = None, loads: Loads = NO_LOADS, rest: dict | None = None,
+def compliance(mech: Mechanism, cfg: Configuration, options: AnalysisOptions, rest: dict | None = None,
                notes: tuple = ()) -> ComplianceResult:
-    """C of the end-effectors at ``cfg`` (see the module docstring): ``exact`` or ``none``."""
+    """C of the end-effectors at ``cfg`` (see the module docstring) with ``options``
+    (:class:`~pm2e_pin.statics.options.AnalysisOptions`): its loading ``exact`` or ``none``, the
+    elastic model of its structural compliance and torsion rule, its loads."""
+    loading, loads = options.loading, options.loads
     if loading not in ("exact", "none"):
         raise StiffnessError(None, "--compliance", f"is taken with loading exact or none, not {loading}")
     cfg = attached(mech, cfg)
-    em = elastic_model(mech, structural, torsion)
+    em = elastic_model(mech, options)
     settles = bool(cfg.posed_joints)  # posed by its joints: nothing holds the end-effectors, the mechanism settles
     if settles:  # the posed joints' servos have their set points at the posed values
         rest = dict(rest or rest_values(mech, cfg))
         rest.update({n: cfg.joint_value(mech, n) for n in cfg.posed_joints if n in rest})
         start, rest_y, dead = rigid_states(em, [cfg]), rest_array(em, [rest]), loads
     else:  # held where the pose puts them (with fewer freedoms too: the wrench along them)
-        held = held_equilibrium(mech, cfg, structural, torsion, loads, rest, strict=False)
+        held = held_equilibrium(mech, cfg, options, rest, strict=False)
         hold = holding_wrenches(mech, held, cfg)  # what keeps each end-effector at the pose
         dead = replace(loads, wrenches={n: hold[n] + np.asarray(loads.wrenches.get(n, np.zeros(6)), dtype=float)
                                         for n in mech.end_effectors})

@@ -47,6 +47,7 @@ from ..model.elements import StructuralElement, chain_items
 from ..model.mechanism import Mechanism
 from ..model.topology import Chain
 from .closures import Closure, joint_couplings, leg_closures, tendon_springs, tree_closures
+from .options import DEFAULT_OPTIONS, AnalysisOptions
 from .structural import element_carrier, element_placement
 
 #: the compliance of an element below this fraction of its largest is a rigid direction
@@ -237,12 +238,13 @@ class ElementPlan:
 _MODELS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 
-def elastic_model(mech: Mechanism, structural: bool = True, torsion: str | None = None) -> ElasticModel:
-    """The coordinates of the elastic model (cached per mechanism and options)."""
+def elastic_model(mech: Mechanism, options: AnalysisOptions = DEFAULT_OPTIONS) -> ElasticModel:
+    """The coordinates of the elastic model with ``options``' structural compliance and torsion rule
+    (:class:`~pm2e_pin.statics.options.AnalysisOptions`; cached per mechanism and those two)."""
     cache = _MODELS.setdefault(mech, {})
-    key = (structural, torsion)
+    key = (options.structural, options.torsion)
     if key not in cache:
-        cache[key] = _build(mech, structural, torsion)
+        cache[key] = _build(mech, options)
     return cache[key]
 
 
@@ -261,8 +263,8 @@ def _chain_elements(mech: Mechanism, structural: bool) -> tuple[dict, dict]:
     return before, at_end
 
 
-def _build(mech: Mechanism, structural: bool, torsion) -> ElasticModel:
-    model = mech.model
+def _build(mech: Mechanism, options: AnalysisOptions) -> ElasticModel:
+    model, structural, torsion = mech.model, options.structural, options.torsion
     rows = tuple(analysis_rows(mech.planar))
     nodes: list[Node] = []
     node_of_joint: dict[int, int] = {}

@@ -22,6 +22,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
+from ..errors import StiffnessError
 from ..kinematics.assembly import Configuration, assemble, attached
 from ..labelled import LabelledMatrix, analysis_rows, ee_axes
 from ..model.mechanism import Mechanism
@@ -29,41 +30,48 @@ from ..model.poses import Pose, displaced
 from .cartesian import net_wrench
 from .elastic import ElasticState
 from .frames import frame_adjoint, frame_points
-from .loads import NO_LOADS, Loads
 from .newton import equilibrium
+from .options import DEFAULT_OPTIONS, AnalysisOptions, options_or_keywords
 from .redundant import is_redundant_arm
 from .tangent import equilibrium_configuration, held_equilibrium, loaded_equilibrium
 
 
-def stiffness_fd(mech: Mechanism, cfg: Configuration, step: float = 1e-6, structural: bool = True,
-                 torsion: str | None = None, loads: Loads = NO_LOADS, hold: str = "actuators") -> LabelledMatrix:
+def stiffness_fd(mech: Mechanism, cfg: Configuration, options: AnalysisOptions | None = None, step: float = 1e-6,
+                 **keywords) -> LabelledMatrix:
     """K by central differences of the equilibrium wrench (steps: ``step`` rad or m): of the elastic
     model where the analysis has structural elements, or loads (held as
     :func:`pm2e_pin.statics.cartesian.stiffness` holds them: by the actuated joints where the
     mechanism settles, or ``hold="fixture"``, clamped at the pose), of the re-assembled rigid
-    chains otherwise (see the module docstring)."""
+    chains otherwise (see the module docstring).
+
+    ``options``: an :class:`~pm2e_pin.statics.options.AnalysisOptions` (its structural compliance,
+    torsion rule, loads and hold; the differences are the exact derivative whatever its loading,
+    at the reference points: a frame other than ``ee`` is refused), or its options as keywords
+    (``structural=False, loads=...``)."""
+    options = options_or_keywords(options, **keywords)
+    if options.frame != "ee":
+        raise StiffnessError(None, "frame", "finite differences are taken at the EE reference points (frame ee)")
     cfg = attached(mech, cfg)
-    if loads and hold == "actuators":
-        eq, rest = loaded_equilibrium(mech, cfg, loads, structural, torsion)
-        return elastic_stiffness_fd(mech, equilibrium_configuration(mech, eq, cfg), step, structural, torsion, loads,
-                                    rest)
-    if loads:
-        return elastic_stiffness_fd(mech, cfg, step, structural, torsion, loads)
+    if options.loads and options.hold == "actuators":
+        eq, rest = loaded_equilibrium(mech, cfg, options)
+        return elastic_stiffness_fd(mech, equilibrium_configuration(mech, eq, cfg), options, step, rest)
+    if options.loads:
+        return elastic_stiffness_fd(mech, cfg, options, step)
     # the elastic model's equilibrium: with structure (a re-assembly cannot see it deform), a redundant arm
     # (re-assembly leaves its self-motion open) and any mechanism that is not legs (the rigid wrench is the legs')
-    if (structural and mech.elements) or is_redundant_arm(mech) or not mech.has_legs:
-        return elastic_stiffness_fd(mech, cfg, step, structural, torsion)
+    if (options.structural and mech.elements) or is_redundant_arm(mech) or not mech.has_legs:
+        return elastic_stiffness_fd(mech, cfg, options, step)
     return _columns(mech, cfg, step, lambda moved: net_wrench(mech, assemble(mech, moved, start=cfg,
                                                                              reference=cfg.reference_local)).values)
 
 
-def elastic_stiffness_fd(mech: Mechanism, cfg: Configuration, step: float = 1e-6, structural: bool = True,
-                         torsion: str | None = None, loads: Loads = NO_LOADS,
-                         rest: dict | None = None) -> LabelledMatrix:
-    """K by central differences of the elastic model's equilibrium wrench, the end-effectors held at
-    each displaced pose (the wrench on them: the chains' and their own weights'); ``loads``' wrenches
-    on the end-effectors act on the hold and are left out, as in ``exact``."""
-    base = held_equilibrium(mech, cfg, structural, torsion, loads, rest, geometric=False)
+def elastic_stiffness_fd(mech: Mechanism, cfg: Configuration, options: AnalysisOptions = DEFAULT_OPTIONS,
+                         step: float = 1e-6, rest: dict | None = None) -> LabelledMatrix:
+    """K by central differences of the elastic model's equilibrium wrench (Eq. 2.23), the elastic
+    model of ``options`` (:class:`~pm2e_pin.statics.options.AnalysisOptions`), the end-effectors held
+    at each displaced pose (the wrench on them: the chains' and their own weights'); ``options``'
+    loads' wrenches on the end-effectors act on the hold and are left out, as in ``exact``."""
+    base = held_equilibrium(mech, cfg, options, rest, geometric=False)
     em, interior = base.model, base.loads
 
     def wrench(moved: Pose) -> np.ndarray:

@@ -15,6 +15,7 @@ from ..kinematics.assembly import Configuration
 from ..kinematics.jacobians import ChainScrews
 from ..model.mechanism import Mechanism
 from ..model.topology import Chain
+from .options import DEFAULT_OPTIONS, AnalysisOptions
 from .structural import chain_compliance
 
 
@@ -50,16 +51,17 @@ def kinematic_compliance(screws: ChainScrews) -> np.ndarray:
     return np.diag(real + [0.0] * (len(screws.rows) - screws.connectivity))
 
 
-def elastic_joint_stiffness(mech: Mechanism, cfg: Configuration, screws: ChainScrews, structural: bool = True,
-                            torsion: str | None = None) -> np.ndarray:
-    """K_qe,i: the chain's stiffness in elastic joint space.
+def elastic_joint_stiffness(mech: Mechanism, cfg: Configuration, screws: ChainScrews,
+                            options: AnalysisOptions = DEFAULT_OPTIONS) -> np.ndarray:
+    """K_qe,i: the chain's stiffness in elastic joint space, with ``options``' structural
+    compliance and torsion rule (:class:`~pm2e_pin.statics.options.AnalysisOptions`).
 
     ``structural=False``: the joint stiffnesses, and zero in the virtual joints (Eq. 3.18:
     the constrained directions carry nothing). ``structural=True``: the inverse of the
     kinematic compliance plus the chain's structural compliance mapped to elastic joint space,
     K_qe,i^-1 = K_qe,k,i^-1 + J_e,i^-1 C_s,i J_e,i^-T (Eqs. 2.36-2.39), inverted numerically.
     """
-    chain = screws.chain
+    chain, structural = screws.chain, options.structural
     n_virtual = len(screws.rows) - screws.connectivity
     elements = mech.elements_of(chain) if structural else ()
     if not elements:
@@ -71,7 +73,7 @@ def elastic_joint_stiffness(mech: Mechanism, cfg: Configuration, screws: ChainSc
                                  "(zero stiffness in the constrained directions, Eq. 3.18)")
         return np.diag([j.role.stiffness for j in chain.joints if j.role.elastic] + [0.0] * n_virtual)
     rows = list(screws.rows)
-    Cs = chain_compliance(mech.model, cfg.data, elements, screws.reference, torsion)[np.ix_(rows, rows)]
+    Cs = chain_compliance(mech.model, cfg.data, elements, screws.reference, options.torsion)[np.ix_(rows, rows)]
     Je = screws.elastic_inverse_jacobian
     Cq = kinematic_compliance(screws) + Je @ Cs @ Je.T  # Eq. 2.39
     try:

@@ -25,6 +25,7 @@ from .elastic import elastic_model, rest_array, rest_values, rigid_states
 from .equilibrium import RigidChainError
 from .loads import NO_LOADS, Loads, check_loads
 from .newton import equilibrium
+from .options import AnalysisOptions, options_or_keywords
 from .result import StiffnessResult
 from .subspace import restrict, restrict_matrix, split_vector
 from .tangent import equilibrium_configuration, state_configuration, tangent_result
@@ -129,9 +130,15 @@ def _increment(mech, em, cfg, state, rest, applied, s0: float, s1: float, where:
     return state, iterations, float(sol.solution.residual[0]), parts
 
 
-def deflect(mech: Mechanism, cfg: Configuration, loads: Loads, steps: int = DEFAULT_STEPS, structural: bool = True,
-            torsion: str | None = None) -> LargeDeflection:
+def deflect(mech: Mechanism, cfg: Configuration, loads: Loads | AnalysisOptions, steps: int = DEFAULT_STEPS,
+            **keywords) -> LargeDeflection:
     """Apply ``loads`` at ``cfg`` in ``steps`` increments (see the module docstring).
+
+    ``loads``: a :class:`~pm2e_pin.statics.loads.Loads`, with the elastic model's options as
+    keywords (``structural=False``, ``torsion=...``); or an
+    :class:`~pm2e_pin.statics.options.AnalysisOptions` with the loads in it. The elastic model is
+    that of its structural compliance and torsion rule; K at the deflected equilibrium is
+    ``exact``'s at the reference points (a frame or moment arm other than ``ee`` is refused).
 
     Where the equilibrium reached is unstable although the start was stable (load control jumped
     a limit point onto a saddle), the load is applied again in 4 and 16 times as many increments;
@@ -140,9 +147,15 @@ def deflect(mech: Mechanism, cfg: Configuration, loads: Loads, steps: int = DEFA
     if isinstance(steps, bool) or not isinstance(steps, numbers.Integral) or not 1 <= steps <= MAX_STEPS:
         raise StiffnessError(None, "--steps", f"{steps!r} is not a whole number of increments from 1 to {MAX_STEPS}")
     steps = int(steps)
+    options = (options_or_keywords(loads, **keywords) if isinstance(loads, AnalysisOptions) else
+               options_or_keywords(None, loads=loads, **keywords))
+    if options.frame != "ee" or options.moment_arm != "ee":
+        raise StiffnessError(None, "deflect", "the displacement and K are taken at the reference points (frame and "
+                             "moment arm ee)")
+    loads = options.loads
     check_loads(mech, loads)
     cfg = attached(mech, cfg)
-    em = elastic_model(mech, structural, torsion)
+    em = elastic_model(mech, options)
     rest = rest_array(em, [rest_values(mech, cfg)])
     start = rigid_states(em, [cfg])
     try:

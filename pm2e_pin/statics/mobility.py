@@ -21,6 +21,7 @@ from ..model.mechanism import Mechanism
 from .elastic import elastic_model, rest_array, rest_values, rigid_states
 from .equilibrium import evaluate, jacobian, problem
 from .loads import NO_LOADS
+from .options import RIGID_OPTIONS
 
 RANK_TOL = 1e-9  # a singular value of C (unit-scaled) below this, relative to the largest, is zero
 
@@ -34,7 +35,7 @@ def mobility(mech: Mechanism, cfg: Configuration) -> Mobility:
 
 def closure_mobility(mech: Mechanism, cfg: Configuration) -> Mobility:
     """The mobility from the closures' first order at ``cfg`` (any topology)."""
-    em = elastic_model(mech, structural=False)
+    em = elastic_model(mech, RIGID_OPTIONS)
     pb = problem(em, free_ees=True)
     ev = evaluate(pb, rigid_states(em, [cfg]), rest_array(em, [rest_values(mech, cfg)]), NO_LOADS, cfg.reference_local,
                   pin.Data(mech.model))

@@ -64,6 +64,12 @@ class AnalysisOptions:
         return replace(self, **changes)
 
 
+#: the options of an analysis asked nothing: ``thesis``, structural compliance, the ``ee`` frame, no loads
+DEFAULT_OPTIONS = AnalysisOptions()
+#: the same without structural compliance (rigid links, Eq. 3.18)
+RIGID_OPTIONS = AnalysisOptions(structural=False)
+
+
 def options_or_keywords(options: AnalysisOptions | str | None = None, **keywords) -> AnalysisOptions:
     """The options of an entry point that takes ``options`` or, as a shorthand, the options as
     keywords (``loading="exact", loads=...``: an :class:`AnalysisOptions` built from them); a string

@@ -21,7 +21,7 @@ from ..kinematics.screws import brackets, skew, twist_shift, twists_at, wrench_s
 from ..labelled import LabelledMatrix, LabelledVector, analysis_rows
 from ..model.elements import chain_items
 from ..model.mechanism import Mechanism
-from .frames import check_frame, frame_adjoint, frame_points, moment_arm_term
+from .frames import frame_adjoint, frame_points, moment_arm_term
 from .joint_space import chain_torques, elastic_joint_stiffness
 from .loading import (
     EXACT,
@@ -30,11 +30,11 @@ from .loading import (
     THESIS_BASE_ARM,
     DerivativeRule,
     chain_loading_term,
-    check_options,
     complement_derivative,
     twist_derivatives,
 )
 from .loads import body_weight, weight_rate
+from .options import DEFAULT_OPTIONS, AnalysisOptions
 from .pm2e_jacobian import (
     ORIGIN,
     EndEffectorChainScrews,
@@ -73,11 +73,12 @@ def differential_wrench(mech: Mechanism, before: Configuration, after: Configura
 # ----------------------------------------------------------------------------- stiffness
 
 
-def graph_stiffness(mech: Mechanism, cfg: Configuration, loading: str = "thesis", moment_arm: str = "ee",
-                    structural: bool = True, torsion: str | None = None, frame: str = "ee",
+def graph_stiffness(mech: Mechanism, cfg: Configuration, options: AnalysisOptions = DEFAULT_OPTIONS,
                     torques: dict | None = None, wrenches: dict | None = None,
                     gravity: np.ndarray | None = None) -> StiffnessResult:
-    """K of Eq. 2.43 (one end-effector) or Eq. 6.2 (a PM2E) from the Jacobian of the graph, in ``frame``.
+    """K of Eq. 2.43 (one end-effector) or Eq. 6.2 (a PM2E) from the Jacobian of the graph, with
+    ``options`` (:class:`~pm2e_pin.statics.options.AnalysisOptions`: loading, moment arm,
+    structural, torsion, frame; its loads enter through ``wrenches`` and ``gravity`` below).
 
     ``thesis``: the twists of each leg are differentiated at its attachment point (the vector a_i
     held constant) and those of each end-effector serial chain at its end on EE2 (held constant,
@@ -93,8 +94,8 @@ def graph_stiffness(mech: Mechanism, cfg: Configuration, loading: str = "thesis"
     change of the gravity torques with the joints, J^-T (dg/dq) J^-1 (Eq. 2.25, dg/dq from
     Pinocchio), and the bodies' weights, their moment arms about points fixed in space.
     """
-    check_options(loading, moment_arm, torsion)
-    check_frame(frame)
+    loading, moment_arm, structural, torsion, frame = (options.loading, options.moment_arm, options.structural,
+                                                       options.torsion, options.frame)
     one = len(mech.end_effectors) == 1
     if moment_arm != "ee" and not one:
         raise StiffnessError(None, "moment arm", "the base-point moment arm is for single end-effector PMs")
@@ -102,7 +103,7 @@ def graph_stiffness(mech: Mechanism, cfg: Configuration, loading: str = "thesis"
     if wrenches is not None:
         torques = leg_torques(mech, jac, wrenches)
     n = len(mech.end_effectors) * mech.dim
-    elastic = _elastic_part(mech, cfg, jac, structural, torsion)
+    elastic = _elastic_part(mech, cfg, jac, options)
     W_n = leg_wrenches(cfg, jac, torques)
     weights = terminal_weights(mech, cfg, jac, gravity) if gravity is not None else {}
     rows = list(analysis_rows(mech.planar))
@@ -227,14 +228,14 @@ def joint_torques(mech, jac: Pm2eJacobian, cfg, torques) -> dict:
     return out
 
 
-def _elastic_part(mech, cfg, jac: Pm2eJacobian, structural: bool, torsion) -> np.ndarray:
+def _elastic_part(mech, cfg, jac: Pm2eJacobian, options: AnalysisOptions) -> np.ndarray:
     """J_e^-T K_qe J_e^-1 with J_e^-1 = J_n,e^-1 M_t (Eqs. 6.10, 6.19, 6.22)."""
     n = len(mech.end_effectors) * mech.dim
     K = np.zeros((n, n))
     for _, s, B in jac.leg_items():
         Je = s.elastic_inverse_jacobian @ B
-        K += Je.T @ elastic_joint_stiffness(mech, cfg, s, structural, torsion) @ Je
-    if not structural:
+        K += Je.T @ elastic_joint_stiffness(mech, cfg, s, options) @ Je
+    if not options.structural:
         return K
     for k, ks in zip(jac.graph.ee_chains, jac.ee_chains):
         if ks.wrenches_of_constraint.shape[0] == 0:

@@ -38,7 +38,8 @@ from ..kinematics.screws import twists_at
 from ..labelled import LabelledMatrix, LabelledVector, analysis_rows
 from ..model.mechanism import Mechanism
 from .joint_space import spring_torques
-from .loading import EXACT, THESIS, THESIS_BASE_ARM, check_options, loading_form
+from .loading import EXACT, THESIS, THESIS_BASE_ARM, loading_form
+from .options import DEFAULT_OPTIONS, AnalysisOptions
 from .result import StiffnessResult
 
 BALANCE_TOL = 1e-9  # relative: joint torques along the self-motion above this are unbalanced
@@ -86,11 +87,12 @@ def redundant_net_wrench(mech: Mechanism, cfg: Configuration) -> LabelledVector:
     return LabelledVector(balancing_wrench(mech, cfg, J), mech.axes)
 
 
-def redundant_stiffness(mech: Mechanism, cfg: Configuration, loading: str = "thesis", moment_arm: str = "ee",
-                        structural: bool = True, torsion: str | None = None) -> StiffnessResult:
-    """K = (J (K_q + G)^-1 J^T)^-1 of a redundant serial arm (module docstring); ``elastic_part``
-    is (J K_q^-1 J^T)^-1 and ``loading_part`` the difference K - elastic_part."""
-    check_options(loading, moment_arm, torsion)
+def redundant_stiffness(mech: Mechanism, cfg: Configuration,
+                        options: AnalysisOptions = DEFAULT_OPTIONS) -> StiffnessResult:
+    """K = (J (K_q + G)^-1 J^T)^-1 of a redundant serial arm (module docstring) with ``options``'
+    loading, moment arm and structural compliance (:class:`~pm2e_pin.statics.options.AnalysisOptions`);
+    ``elastic_part`` is (J K_q^-1 J^T)^-1 and ``loading_part`` the difference K - elastic_part."""
+    loading, moment_arm, structural, torsion = options.loading, options.moment_arm, options.structural, options.torsion
     chain = mech.chains[0]
     if structural and mech.elements_of(chain):
         raise StiffnessError(mech.files, f"chain '{chain.name}'", "structural compliance on a redundant arm is not "

@@ -29,37 +29,39 @@ from ..labelled import LabelledMatrix, LabelledVector, ee_axes
 from ..model.mechanism import Mechanism
 from .deformed import end_effector_placements
 from .elastic import elastic_model, rest_array, rest_values, rigid_states
-from .frames import check_frame, frame_adjoint, frame_points, moment_arm_term
+from .frames import frame_adjoint, frame_points, moment_arm_term
 from .limits import limit_notes
 from .loads import NO_LOADS, Loads
 from .mobility import mobility
 from .newton import Equilibrium, equilibrium
+from .options import DEFAULT_OPTIONS, AnalysisOptions
 from .result import StiffnessResult
 
 
-def held_equilibrium(mech: Mechanism, cfg: Configuration, structural: bool = True, torsion: str | None = None,
-                     loads: Loads = NO_LOADS, rest: dict | None = None, geometric: bool = True,
-                     strict: bool = True) -> Equilibrium:
+def held_equilibrium(mech: Mechanism, cfg: Configuration, options: AnalysisOptions = DEFAULT_OPTIONS,
+                     rest: dict | None = None, geometric: bool = True, strict: bool = True) -> Equilibrium:
     """The elastic equilibrium with the end-effectors held at ``cfg`` (every other coordinate and free
-    body settles), from the rigid assembly; loads on the end-effectors themselves act on the hold
-    (``strict`` False: end-effectors with fewer freedoms may be held, for their compliance)."""
-    em = elastic_model(mech, structural, torsion)
+    body settles), from the rigid assembly, of the elastic model of ``options``
+    (:class:`~pm2e_pin.statics.options.AnalysisOptions`) under its loads; loads on the end-effectors
+    themselves act on the hold (``strict`` False: end-effectors with fewer freedoms may be held, for
+    their compliance)."""
+    em = elastic_model(mech, options)
     rest = rest_values(mech, cfg) if rest is None else rest
-    return equilibrium(em, rigid_states(em, [cfg]), rest_array(em, [rest]), replace(loads, wrenches={}),
+    return equilibrium(em, rigid_states(em, [cfg]), rest_array(em, [rest]), replace(options.loads, wrenches={}),
                        cfg.reference_local, geometric=geometric, strict=strict)
 
 
-def elastic_stiffness(mech: Mechanism, cfg: Configuration, structural: bool = True, torsion: str | None = None,
-                      frame: str = "ee", loads: Loads = NO_LOADS, rest: dict | None = None,
-                      notes: tuple = ()) -> StiffnessResult:
-    """``exact``: K of the elastic model at its equilibrium with the end-effectors held at ``cfg``.
+def elastic_stiffness(mech: Mechanism, cfg: Configuration, options: AnalysisOptions = DEFAULT_OPTIONS,
+                      rest: dict | None = None, notes: tuple = ()) -> StiffnessResult:
+    """``exact``: K of the elastic model at its equilibrium with the end-effectors held at ``cfg``,
+    with ``options``' structural compliance, torsion rule, frame (Eq. 6.26) and loads
+    (:class:`~pm2e_pin.statics.options.AnalysisOptions`).
 
     ``rest``: the joints' rest values (default: the model's; a loaded equilibrium passes the
     actuators' moved set points). Loads on the end-effectors themselves act on the hold, not on
     the mechanism, and add nothing to K at the body-fixed reference point.
     """
-    check_frame(frame)
-    return tangent_result(mech, held_equilibrium(mech, cfg, structural, torsion, loads, rest), cfg, frame, loads,
+    return tangent_result(mech, held_equilibrium(mech, cfg, options, rest), cfg, options.frame, options.loads,
                           notes)
 
 
@@ -128,18 +130,18 @@ def actuated_joints(mech: Mechanism) -> frozenset:
     return frozenset(j.name for j in mech.joints if j.role is not None and j.role.role == "actuated")
 
 
-def loaded_equilibrium(mech: Mechanism, cfg: Configuration, loads: Loads, structural: bool = True,
-                       torsion: str | None = None) -> tuple[Equilibrium, dict]:
-    """The mechanism holding ``loads`` at ``cfg``: the actuated joints kept at their values (servos
-    holding position), every other coordinate, the free bodies and the end-effectors settling
-    (the equilibrium equations of :mod:`.equilibrium` with the servo coordinates' balances
-    replaced by dy = 0; their torques are then tau = -t_k . Lambda_k, Eq. 2.10).
+def loaded_equilibrium(mech: Mechanism, cfg: Configuration, options: AnalysisOptions) -> tuple[Equilibrium, dict]:
+    """The mechanism holding ``options``' loads at ``cfg`` (the elastic model of its structural
+    compliance and torsion rule, :class:`~pm2e_pin.statics.options.AnalysisOptions`): the actuated
+    joints kept at their values (servos holding position), every other coordinate, the free bodies
+    and the end-effectors settling (the equilibrium equations of :mod:`.equilibrium` with the servo
+    coordinates' balances replaced by dy = 0; their torques are then tau = -t_k . Lambda_k, Eq. 2.10).
 
     Returns the equilibrium and the rest values that make it an equilibrium of the springs (the
     actuators' set points moved by their torque over their stiffness). A mechanism without an
     actuated joint cannot hold an arbitrary load at a pose: :class:`StiffnessError`.
     """
-    em = elastic_model(mech, structural, torsion)
+    em, loads = elastic_model(mech, options), options.loads
     held = actuated_joints(mech)
     pose = cfg.label
     if not held:

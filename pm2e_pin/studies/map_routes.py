@@ -151,8 +151,8 @@ class _Chunk:
         # exact: the elastic equilibria take the time, and numba's hundred megabytes of code would take a
         # 10,000-pose exact map over its memory budget (docs/maps.md); the assembly stays with numpy
         self.kin = kin = BatchedMechanism(mech, may_compile=job.options.loading != "exact")
-        analysis = (BatchedTangent.of(mech, job.options) if job.options.loading == "exact" else
-                    BatchedAnalysis.of(kin, job.options))
+        analysis = (BatchedTangent(mech, job.options) if job.options.loading == "exact" else
+                    BatchedAnalysis(kin, job.options))
         self.state = State(np.zeros((n, len(kin.coordinates))), np.zeros((n, len(kin.bodies), 3, 3)),
                            np.zeros((n, len(kin.bodies), 3)))
         self.seed = np.zeros(n, dtype=bool)  # a solved configuration, usable as a seed

@@ -44,7 +44,7 @@ from ..kinematics.assembly import assemble, home_configuration, mechanism_size
 from ..kinematics.batched import NotBatchable, BatchedMechanism
 from ..model.mechanism import Mechanism
 from ..model.poses import Pose, named_pose
-from ..statics.batched import BatchedAnalysis, check_batch_covers, check_batchable
+from ..statics.batched import BatchedAnalysis, check_batchable
 from ..statics.batched_tangent import BatchedTangent
 from ..statics.cartesian import stiffness
 from ..statics.options import AnalysisOptions, options_or_keywords
@@ -152,13 +152,12 @@ def _choose_route(mech, options: AnalysisOptions, route: str) -> tuple[str, str]
         return "per-pose", "asked for"
     try:
         if options.loading == "exact":
-            check_batch_covers(mech, options.loads)
-            BatchedTangent.of(mech, options)
+            BatchedTangent(mech, options)
             BatchedMechanism(mech)
             return "batched", ("the poses assembled together, the elastic equilibrium solved for a batch of them "
                                "(exact)")
-        check_batchable(mech, options.loading, options.moment_arm, options.loads, options.frame)
-        BatchedAnalysis.of(BatchedMechanism(mech), options)
+        check_batchable(mech, options)
+        BatchedAnalysis(BatchedMechanism(mech), options)
     except NotBatchable as exc:
         if route == "batched":
             raise Pm2eError(mech.files, "route", f"the batched route does not cover this analysis: {exc}") from None

@@ -23,6 +23,7 @@ from ..kinematics.assembly import assemble
 from ..labelled import unit_of, wrench_unit
 from ..model.mechanism import Mechanism, load_native_mechanism
 from ..statics.cartesian import stiffness
+from ..statics.options import AnalysisOptions
 from ..statics.pm2e import static_wrenches
 from . import published as P
 from .thresholds import minimum_diagonal, thresholds
@@ -30,6 +31,8 @@ from .thresholds import minimum_diagonal, thresholds
 ROUND_OFF = 1e-12  # relative to a matrix's largest entry: what is shown as 0
 
 STATUSES = ("reproduced", "documented-difference", "regressed")
+THESIS = AnalysisOptions()  # the thesis's analysis: loading thesis, structural compliance, at the EE
+EXACT = AnalysisOptions(loading="exact")
 
 
 @dataclass
@@ -120,15 +123,17 @@ class Models:
             self._cfg[name, pose] = assemble(self.mech(name), pose)
         return self._cfg[name, pose]
 
-    def K(self, name: str, pose: str, loading: str, **kw):
-        return stiffness(self.mech(name), self.cfg(name, pose), loading, **kw).K
+    def K(self, name: str, pose: str, options: AnalysisOptions):
+        """K of the model ``name`` at its pose ``pose`` with ``options`` (:class:`AnalysisOptions`)."""
+        return stiffness(self.mech(name), self.cfg(name, pose), options).K
 
 
 # ----------------------------------------------------------------------------- items
 
 
 def matrix_item(models: Models, pm: P.PrintedMatrix) -> Item:
-    K = models.K(pm.model, pm.pose, pm.loading, structural=pm.structural, moment_arm=pm.moment_arm, frame=pm.frame)
+    K = models.K(pm.model, pm.pose, AnalysisOptions(loading=pm.loading, structural=pm.structural,
+                                                    moment_arm=pm.moment_arm, frame=pm.frame))
     printed = pm.rows
     zeros = P.finest_decimals(printed)
     item = Item(pm.item, f"`{pm.model}`, pose `{pm.pose}`, `{pm.options}`",
@@ -142,7 +147,7 @@ def matrix_item(models: Models, pm: P.PrintedMatrix) -> Item:
 
 
 def _note_3_28(models: Models, item: Item) -> None:
-    exact = models.K("mechanism_I.urdf", "I-a", "exact")["rz", "rz"]
+    exact = models.K("mechanism_I.urdf", "I-a", EXACT)["rz", "rz"]
     item.entries.append(Entry("K[rz,rz], loading exact", exact, "N m/rad"))
     item.note = (f"The thesis's loading term differentiates each leg's wrench with its attachment vector a_i held "
                  f"constant (docs/loading-term.md); the exact derivative of the equilibrium wrench gives "
@@ -158,8 +163,8 @@ def _note_3_29(models: Models, item: Item) -> None:
 
 def _note_3_30(models: Models, item: Item) -> None:
     mech, cfg = models.mech("mechanism_II.urdf"), models.cfg("mechanism_II.urdf", "II-a")
-    polar = stiffness(mech, cfg, "thesis").K["y", "y"]
-    venant = stiffness(mech, cfg, "thesis", torsion="saint-venant").K["y", "y"]
+    polar = stiffness(mech, cfg, THESIS).K["y", "y"]
+    venant = stiffness(mech, cfg, THESIS.replace(torsion="saint-venant")).K["y", "y"]
     item.entries.append(Entry("K[y,y], torsion saint-venant", venant, "N/m"))
     item.note = (f"The links' torsion with the polar moment I_x, as Eq. 3.12 prints it (`torsion=\"polar\"`); with "
                  f"the Saint-Venant torsion constant of the 3 x 16 mm bar, the physical value, K[y,y] is "
@@ -178,7 +183,7 @@ def _note_4_35(models: Models, item: Item) -> None:
         f = Path(d) / "griffis_duffy_6ups.urdf"
         f.write_text(edited)
         mech = load_native_mechanism(f)
-        K = stiffness(mech, assemble(mech, "GD"), "thesis", moment_arm="base").K
+        K = stiffness(mech, assemble(mech, "GD"), THESIS.replace(moment_arm="base")).K
     value = K["rx", "y"]
     item.entries.append(Entry("K[rx,y] with b_4,y = b_5,y = u sin 60 deg", value, "N m/m"))
     printed = next(e for e in item.entries if e.name == "K[rx,y]")
@@ -196,7 +201,7 @@ def chopped(value: float, scale: float) -> float:
 
 
 def _note_6_34(models: Models, item: Item) -> None:
-    exact = models.K("mechanism_III.urdf", "III-a", "exact", frame="measurement")
+    exact = models.K("mechanism_III.urdf", "III-a", EXACT.replace(frame="measurement"))
     pairs = [("e1.x", "e1.x"), ("e1.x", "e2.x"), ("e1.y", "e1.y"), ("e1.y", "e2.y"), ("e1.rz", "e1.rz")]
     scale = float(np.abs(exact.values).max())
     for r, c in pairs:
@@ -277,7 +282,7 @@ def joint_items(models: Models) -> list[Item]:
 
 def thresholds_item(models: Models, pt: P.PrintedThresholds) -> Item:
     mech = models.mech(pt.model)
-    Ks = [(p, stiffness(mech, models.cfg(pt.model, p), "thesis", frame=pt.frame).K) for p in pt.poses]
+    Ks = [(p, stiffness(mech, models.cfg(pt.model, p), THESIS.replace(frame=pt.frame)).K) for p in pt.poses]
     scale = max(float(np.abs(K.values).max()) for _, K in Ks)
     Ks = [(p, replace(K, values=np.where(np.abs(K.values) <= ROUND_OFF * scale, 0.0, K.values))) for p, K in Ks]
     low = minimum_diagonal(Ks)  # a tie of computed zeros goes to the first pose, not to the round-off

@@ -56,7 +56,6 @@ from .wrench_changes import (
     measured_change,
     predicted_change,
     static_prediction,
-    variant,
 )
 
 LOADINGS = ("none", "thesis", "exact")
@@ -227,13 +226,12 @@ def check_ignore(mech: Mechanism, ignore) -> None:
 def sensor_minimum(mech: Mechanism, poses: Poses, sensed: list, threshold_stiffness: str):
     """k_phi,min and k_p,min (Eqs. 3.24-3.25) over ``(record, cfg, F)``: the diagonal of the record's
     end-effector's block of K (the ``threshold_stiffness`` variant), mapped to its frame F."""
-    loading, structural = variant(threshold_stiffness)
     axes = sensor_axes(mech)
     Ks = []
     for r, cfg, F in sensed:
         i = ee_index(mech, r.ee)
-        K = poses.result(cfg, loading, structural).K.values[i * mech.dim:(i + 1) * mech.dim,
-                                                              i * mech.dim:(i + 1) * mech.dim]
+        K = poses.result(cfg, threshold_stiffness).K.values[i * mech.dim:(i + 1) * mech.dim,
+                                                            i * mech.dim:(i + 1) * mech.dim]
         X = twist_map(mech, [F], [frame_points(mech, cfg, "ee")[i]])
         Ks.append((f"{r.pose.name} {r.ee}", LabelledMatrix(X.T @ K @ X, axes, axes)))
     return minimum_diagonal(Ks)

@@ -25,6 +25,7 @@ from ..kinematics.assembly import Configuration, assemble
 from ..model.mechanism import Mechanism
 from ..model.poses import Pose, displaced
 from ..statics.cartesian import stiffness
+from ..statics.options import AnalysisOptions
 from ..statics.frames import frame_adjoint, frame_points, moment_arm_term, twist_map, wrench_map
 from . import differential as diff
 from .measurements import MeasurementError, Record, sensor_frame
@@ -32,10 +33,11 @@ from .measurements import MeasurementError, Record, sensor_frame
 DOF_TOL = 1e-6  # relative residual below which a displacement is a motion the joints allow
 
 
-def variant(name: str) -> tuple[str, bool]:
-    """(loading, structural) of a K model name: ``exact-rigid`` -> (exact, False)."""
+def variant(name: str) -> AnalysisOptions:
+    """The analysis options of a K model name: ``exact-rigid`` -> loading exact, without structural
+    compliance (:class:`~pm2e_pin.statics.options.AnalysisOptions`)."""
     base, _, rigid = name.partition("-")
-    return base, not rigid
+    return AnalysisOptions(loading=base, structural=not rigid)
 
 
 class Unavailable(Exception):
@@ -62,10 +64,11 @@ class Poses:
                 raise MeasurementError(self.file, where, exc.problem) from None
         return self._cfg[key]
 
-    def result(self, cfg: Configuration, loading: str, structural: bool):
-        key = (id(cfg), loading, structural)
+    def result(self, cfg: Configuration, model: str):
+        """The stiffness result of the K model named ``model`` (:func:`variant`) at ``cfg``, computed once."""
+        key = (id(cfg), model)
         if key not in self._K:
-            self._K[key] = stiffness(self.mech, cfg, loading, structural=structural)
+            self._K[key] = stiffness(self.mech, cfg, variant(model))
         return self._K[key]
 
     def after(self, cfg: Configuration, twist: np.ndarray) -> Configuration:
@@ -141,10 +144,9 @@ def predicted_change(mech: Mechanism, poses: Poses, cfg: Configuration, record: 
     if model == "differential":
         dW = diff.differential_wrench(mech, cfg, poses.after(cfg, twist), P).values  # at the fixed points P
     else:
-        loading, structural = variant(model)
-        res = poses.result(cfg, loading, structural)
+        res = poses.result(cfg, model)
         K = res.K.values
-        if loading == "exact":  # the reference points move with the end-effectors; P does not
+        if res.loading == "exact":  # the reference points move with the end-effectors; P does not
             W_origin = np.linalg.solve(frame_adjoint(mech, P).T, res.wrench.values)
             K = K - moment_arm_term(mech, P, W_origin)
         dW = -K @ twist

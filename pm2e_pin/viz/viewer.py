@@ -60,6 +60,7 @@ from ..statics.deflection import (
     ee_screw,
 )
 from ..statics.ellipsoids import stiffness_ellipsoids
+from ..statics.options import AnalysisOptions
 from ..statics.result import StiffnessResult
 from .scene import (
     Scene,
@@ -160,14 +161,15 @@ def view(mech: Mechanism, pose: str | Pose | None = None, wrench: str | Labelled
     if chain is not None:
         _guard(messages, lambda: draw_screws(v.scene, f"{ROOT}/screws/{chain}", mech, cfg, _chain(mech, chain), size))
     if pose_ok:
-        v.result = _guard(messages, lambda: stiffness(mech, cfg, loading, structural=structural))
+        options = _guard(messages, lambda: AnalysisOptions(loading=loading, structural=structural))
+        v.result = None if options is None else _guard(messages, lambda: stiffness(mech, cfg, options))
         w = _guard(messages, lambda: _wrench(mech, wrench, ee_wrenches))
         if v.result is not None:
             v.ellipsoids = {ee: stiffness_ellipsoids(v.result.K, ee_prefix(mech, ee), size)
                             for ee in mech.end_effectors}
             draw_ellipsoids(v.scene, f"{ROOT}/ellipsoids", cfg, v.ellipsoids, size)
             if w is not None:
-                _deflect(v, w, scale, size, frames, nonlinear, structural)
+                _deflect(v, w, scale, size, frames, nonlinear, options)
     draw_legend(v)
     set_camera(v.scene, mech, size, centre)
     return v
@@ -205,14 +207,14 @@ def _wrench(mech: Mechanism, wrench, ee_wrenches) -> LabelledVector | None:
     return applied_wrench(mech, wrench, tuple(ee_wrenches))
 
 
-def _deflect(v: View, w: LabelledVector, scale: float | None, size: float, frames: int, nonlinear: bool = False,
-             structural: bool = True) -> None:
+def _deflect(v: View, w: LabelledVector, scale: float | None, size: float, frames: int, nonlinear: bool,
+             options: AnalysisOptions) -> None:
     mech, cfg = v.mechanism, v.configuration
     d = _guard(v.messages, lambda: deflection(mech, v.result, w))
     if d is None:
         return
     if nonlinear:
-        solved = _guard(v.messages, lambda: _solved(mech, cfg, w, frames, structural))
+        solved = _guard(v.messages, lambda: _solved(mech, cfg, w, frames, options))
         if solved is None:
             return
         d, v.deflected, v.scale = replace(d, twist=solved.displacement, solved=True), solved.path, 1.0
@@ -229,12 +231,14 @@ def _deflect(v: View, w: LabelledVector, scale: float | None, size: float, frame
     draw_deflected(v.scene, f"{ROOT}/deflected", mech, cfg, d, v.scale, v.deflected, size, frames)
 
 
-def _solved(mech: Mechanism, cfg: Configuration, w: LabelledVector, frames: int, structural: bool):
-    """The large deflection under ``w`` in ``frames`` increments, its path with kinematics to draw."""
+def _solved(mech: Mechanism, cfg: Configuration, w: LabelledVector, frames: int, options: AnalysisOptions):
+    """The large deflection under ``w`` in ``frames`` increments (the elastic model of ``options``),
+    its path with kinematics to draw."""
     from ..kinematics.assembly import with_kinematics
     from ..statics.large_deflection import deflect
     from ..statics.loads import Loads
-    d = deflect(mech, cfg, Loads({ee: ee_screw(mech, w, ee) for ee in mech.end_effectors}), frames, structural)
+    loads = Loads({ee: ee_screw(mech, w, ee) for ee in mech.end_effectors})
+    d = deflect(mech, cfg, options.replace(loads=loads), frames)
     return replace(d, path=tuple(with_kinematics(mech, c) for c in d.path))
 
 

@@ -11,6 +11,7 @@ from pm2e_pin.formats import load_mechanism
 from pm2e_pin.kinematics.assembly import Pose, assemble, home_configuration
 from pm2e_pin.model.extension import JointRole
 from pm2e_pin.statics.compliance import compliance
+from pm2e_pin.statics.options import AnalysisOptions
 
 TESTS = Path(__file__).resolve().parents[1]
 GRIPPER = TESTS / "formats" / "mjcf" / "gripper_2f85.xml"
@@ -32,7 +33,7 @@ def test_a_compliance_posed_by_joints_prints_the_settled_pose_and_says_so(capfd)
                                                                              "left_coupler_joint")})
     posed = assemble(mech, Pose({}, None, {"right_driver_joint": 0.3, "left_driver_joint": 0.3}),
                      start=home_configuration(mech))
-    result = compliance(mech, posed, "none")
+    result = compliance(mech, posed, AnalysisOptions(loading="none"))
     assert 1e-5 < data["settled"] == result.settled
     for name, M in result.configuration.ee.items():
         shown = np.array([data["pose"][name][a] for a in ("x", "y", "z")])

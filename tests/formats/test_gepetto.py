@@ -26,6 +26,7 @@ from pm2e_pin.model.extension import JointRole
 from pm2e_pin.model.poses import Pose
 from pm2e_pin.statics.compliance import compliance
 from pm2e_pin.statics.mobility import mobility
+from pm2e_pin.statics.options import AnalysisOptions
 
 HERE = Path(__file__).parent / "gepetto"
 FIVE = HERE / "five_bar" / "robot.urdf"  # 6d weld between two joint frames, planar loop
@@ -113,8 +114,8 @@ def test_the_gepetto_five_bar_has_the_compliance_of_the_same_plain_planar_model(
     cp = at(plain, {n: cg.joint_value(gep, n) for n in ("mot1", "mot2")})  # home: where the import's home put them
     ee = "effector"
     assert np.allclose(cg.reference_point(ee), cp.reference_point(ee), atol=1e-12)
-    Cg = compliance(gep, cg, "none").C
-    Cp = compliance(plain, cp, "none").C
+    Cg = compliance(gep, cg, AnalysisOptions(loading="none")).C
+    Cp = compliance(plain, cp, AnalysisOptions(loading="none")).C
     rows = [Cg.rows.index(a) for a in Cp.rows]  # rz x y
     scale = np.abs(Cp.values).max()
     assert np.abs(Cg.values[np.ix_(rows, rows)] - Cp.values).max() < 1e-9 * scale
@@ -144,7 +145,7 @@ def _fd_compliance(mech, cfg, k: dict) -> np.ndarray:
 def test_the_compliance_is_the_motors_compliance_through_the_assembly(model, joints):
     mech = load_mechanism(model, joint_stiffness=motors(MOTOR_K))
     cfg = at(mech, joints)
-    result = compliance(mech, cfg, "none")
+    result = compliance(mech, cfg, AnalysisOptions(loading="none"))
     C = result.C.values
     assert result.rank == 2 and np.isfinite(C).all()
     assert np.abs(C - _fd_compliance(mech, cfg, MOTOR_K)).max() < 1e-8 * np.abs(C).max()
@@ -170,8 +171,8 @@ def test_stiffness_of_a_gepetto_model_on_the_command_line_gives_its_compliance(c
     data = json.loads("\n".join(out))
     C = np.array(data["C"])
     mech = load_mechanism(FIVE, joint_stiffness=motors(MOTOR_K))
-    assert C.shape == (6, 6) and np.abs(C - compliance(mech, home_configuration(mech), "none").C.values).max() \
-        < 1e-12 * np.abs(C).max()
+    reference = compliance(mech, home_configuration(mech), AnalysisOptions(loading="none")).C.values
+    assert C.shape == (6, 6) and np.abs(C - reference).max() < 1e-12 * np.abs(C).max()
 
 
 def test_a_pair_that_cannot_close_names_both_frames_and_their_distance(tmp_path, capfd):

@@ -13,6 +13,7 @@ from pm2e_pin.errors import ModelError
 from pm2e_pin.model.extension import JointRole
 from pm2e_pin.model.poses import Pose
 from pm2e_pin.statics.compliance import compliance
+from pm2e_pin.statics.options import AnalysisOptions
 
 HERE = Path(__file__).parent
 URDF = HERE / "onshape" / "fourbar.urdf"
@@ -33,8 +34,8 @@ def test_the_urdf_closing_frames_close_the_loop_the_mjcf_export_closes():
     for crank in (-0.2, 0.0, 0.3):
         pose = Pose({}, None, {"crank": crank})
         for loading in ("exact", "none"):
-            a = compliance(urdf, pm2e_pin.assemble(urdf, pose), loading).C.values
-            b = compliance(mjcf, pm2e_pin.assemble(mjcf, pose), loading).C.values
+            a = compliance(urdf, pm2e_pin.assemble(urdf, pose), AnalysisOptions(loading=loading)).C.values
+            b = compliance(mjcf, pm2e_pin.assemble(mjcf, pose), AnalysisOptions(loading=loading)).C.values
             assert np.abs(a - b).max() < 1e-12 * np.abs(b).max(), (crank, loading)
 
 

@@ -11,6 +11,7 @@ from pm2e_pin.kinematics.batched import NotBatchable, BatchedMechanism, State
 from pm2e_pin.kinematics.batched_assembly import assembled
 from pm2e_pin.statics.batched import BatchedAnalysis, check_batchable
 from pm2e_pin.statics.loads import Loads
+from pm2e_pin.statics.options import AnalysisOptions
 
 CASES = {  # model: the frames it is analysed in
     "mechanism_I.urdf": ("ee",), "griffis_duffy_3rpr.urdf": ("ee",), "griffis_duffy_6ups.urdf": ("ee",),
@@ -56,7 +57,7 @@ def test_batched_analysis_equals_the_single_pose_analysis_at_every_named_pose(mo
     P = kin.placements(state)
     for loading, arm, structural, frame in variants(mech, model):
         options = pm2e_pin.AnalysisOptions(loading=loading, moment_arm=arm, structural=structural, frame=frame)
-        out = BatchedAnalysis.of(kin, options)(P, state, ees)
+        out = BatchedAnalysis(kin, options)(P, state, ees)
         assert not out.ok[singular].any(), "a pose the single-pose API refuses as singular is analysed"
         assert out.ok[~singular].all()
         for k in np.flatnonzero(~singular):
@@ -76,7 +77,7 @@ def test_batched_analysis_equals_the_single_pose_analysis_at_every_named_pose(mo
 def test_what_the_batched_analysis_does_not_cover_is_said(model, loading, loads, why):
     mech = pm2e_pin.load_mechanism(model_path(model))
     with pytest.raises(NotBatchable, match=why):
-        check_batchable(mech, loading, "ee", loads)
+        check_batchable(mech, AnalysisOptions(loading=loading, loads=loads))
 
 
 def test_a_singular_pose_is_not_ok(ur10):

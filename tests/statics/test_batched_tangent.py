@@ -10,6 +10,7 @@ from pm2e_pin.statics.batched import NotBatchable, check_batch_covers
 from pm2e_pin.statics.cartesian import stiffness
 from pm2e_pin.statics.loads import Loads
 from pm2e_pin.statics.batched_tangent import BatchedTangent
+from pm2e_pin.statics.options import AnalysisOptions
 
 #: the bundled models whose every named pose is reached by its end-effector placements and has a finite exact K
 STACKED = ["griffis_duffy_3rpr.urdf", "griffis_duffy_6ups.urdf", "mechanism_I.urdf", "mechanism_II.urdf",
@@ -22,7 +23,7 @@ def test_the_stack_of_every_named_pose_gives_each_pose_s_exact_k_and_wrench(mode
     """Measured: 8e-14 of max |K| at most (Mechanism I), the wrench alike."""
     mech = pm2e_pin.load_mechanism(MODELS / model)
     cfgs = [pm2e_pin.assemble(mech, p) for p in mech.poses]
-    out = BatchedTangent(mech, frame=frame)(np.array([c.q for c in cfgs]),
+    out = BatchedTangent(mech, AnalysisOptions(frame=frame))(np.array([c.q for c in cfgs]),
                                             {n: (np.array([c.ee[n].rotation for c in cfgs]),
                                                  np.array([c.ee[n].translation for c in cfgs]))
                                              for n in mech.end_effectors}, cfgs[0].reference_local)

@@ -14,6 +14,7 @@ from pm2e_pin.model.extension import NS
 from pm2e_pin.statics.cartesian import stiffness
 from pm2e_pin.statics.joint_space import spring_torques
 from pm2e_pin.studies.published import RESOLUTIONS, TABLE_3_2
+from pm2e_pin.statics.options import AnalysisOptions
 
 # ----------------------------------------------------------------------------- published matrices
 
@@ -293,7 +294,7 @@ def test_mechanism_II_K_is_full_rank_although_each_leg_is_singular(mech_II):
     for chain in mech_II.chains:
         s = chain_screws(mech_II, cfg, chain)
         Je = s.elastic_inverse_jacobian
-        K_leg = Je.T @ elastic_joint_stiffness(mech_II, cfg, s, True) @ Je
+        K_leg = Je.T @ elastic_joint_stiffness(mech_II, cfg, s, AnalysisOptions(structural=True)) @ Je
         assert np.linalg.matrix_rank(K_leg, tol=1e-9 * np.abs(K_leg).max()) == 4  # 6 - Z_i, Z_i = 2
 
 

@@ -10,6 +10,7 @@ import pm2e_pin
 from pm2e_pin.errors import StiffnessError
 from pm2e_pin.statics.cartesian import stiffness
 from pm2e_pin.statics.compliance import compliance
+from pm2e_pin.statics.options import AnalysisOptions
 
 GENERAL = ROOT / "tests" / "model" / "general"
 FULL_MOBILITY = [("mechanism_I.urdf", "I-b"), ("griffis_duffy_6ups.urdf", "GD"), ("mechanism_II.urdf", "II-c"),
@@ -25,7 +26,7 @@ def test_where_k_is_finite_c_is_its_inverse(model, pose):
     mech = pm2e_pin.load_mechanism(MODELS / model)
     cfg = pm2e_pin.assemble(mech, pose)
     K = stiffness(mech, cfg, "exact").K.values
-    C = compliance(mech, cfg, "exact").C.values
+    C = compliance(mech, cfg, AnalysisOptions(loading="exact")).C.values
     assert np.abs(C @ K - np.eye(len(K))).max() < 1e-10, model
 
 
@@ -36,7 +37,7 @@ def test_an_end_effector_with_fewer_freedoms_has_a_compliance_of_their_rank(mode
     mech = pm2e_pin.load_mechanism(MODELS / model)
     cfg = pm2e_pin.assemble(mech, pose)
     for loading in ("exact", "none"):
-        res = compliance(mech, cfg, loading)
+        res = compliance(mech, cfg, AnalysisOptions(loading=loading))
         K = stiffness(mech, cfg, loading).K
         assert res.rank == len(K.rows), (model, loading)
         idx = [res.C.rows.index(a) for a in K.rows]
@@ -56,8 +57,8 @@ def test_a_motion_nothing_resists_is_refused_not_given_a_huge_number():
     mech = pm2e_pin.load_mechanism(MODELS / "mechanism_I.urdf")
     cfg = pm2e_pin.assemble(mech, "I-a")
     with pytest.raises(StiffnessError, match=r"the compliance \(none\) is not bounded"):
-        compliance(mech, cfg, "none")
-    assert compliance(mech, cfg, "exact").rank == 3
+        compliance(mech, cfg, AnalysisOptions(loading="none"))
+    assert compliance(mech, cfg, AnalysisOptions(loading="exact")).rank == 3
 
 
 def test_a_tree_mechanism_has_the_compliance_of_the_same_mechanism_as_legs():
@@ -67,8 +68,8 @@ def test_a_tree_mechanism_has_the_compliance_of_the_same_mechanism_as_legs():
     legs = pm2e_pin.load_mechanism(MODELS / "five_bar.urdf")
     for pose in legs.poses:
         for loading in ("exact", "none"):
-            a = compliance(tree, pm2e_pin.assemble(tree, pose), loading).C.values
-            b = compliance(legs, pm2e_pin.assemble(legs, pose), loading).C.values
+            a = compliance(tree, pm2e_pin.assemble(tree, pose), AnalysisOptions(loading=loading)).C.values
+            b = compliance(legs, pm2e_pin.assemble(legs, pose), AnalysisOptions(loading=loading)).C.values
             assert np.abs(a - b).max() < 1e-12 * np.abs(b).max(), (pose, loading)
 
 
@@ -98,7 +99,7 @@ def imported(name, moved: dict | None = None):
 def settled_twists(mech, cfg, loads):
     """The end-effectors' placements at the equilibrium under ``loads`` (posed by the motors, nothing else
     holding them), as twists from ``cfg``'s: rotation vector, then the reference point's displacement."""
-    at = compliance(mech, cfg, "exact", loads=loads).configuration
+    at = compliance(mech, cfg, AnalysisOptions(loading="exact", loads=loads)).configuration
     out = []
     for n in mech.end_effectors:
         R = at.ee[n].rotation @ cfg.ee[n].rotation.T
@@ -114,7 +115,7 @@ def test_an_imported_mechanism_has_the_compliance_of_its_loaded_equilibria(name)
     (1 and 2); where the preload is not zero (the gripper), ``none`` differs from it by the preload's term.
     Measured: 1e-9 relative to max |C| (gripper), 2e-10 (leg)."""
     mech, cfg, rank = imported(name)
-    res = compliance(mech, cfg, "exact")
+    res = compliance(mech, cfg, AnalysisOptions(loading="exact"))
     C = res.C.values
     assert res.rank == rank
     base, at = settled_twists(mech, cfg, pm2e_pin.Loads())
@@ -130,7 +131,7 @@ def test_an_imported_mechanism_has_the_compliance_of_its_loaded_equilibria(name)
         d = (settled_twists(mech, cfg, pm2e_pin.Loads(plus))[0] - settled_twists(mech, cfg, pm2e_pin.Loads(minus))[0])
         worst = max(worst, float(np.abs(d / (2 * h) - C[:, col]).max()))
     assert worst < 1e-8 * np.abs(C).max(), (name, worst)
-    none = compliance(mech, cfg, "none").C.values
+    none = compliance(mech, cfg, AnalysisOptions(loading="none")).C.values
     moved = np.abs(none - C).max() / np.abs(C).max()
     if name == "gripper":  # the spring links' preload turns the twists (measured: 1.2e-4 of max |C|)
         assert 1e-5 < moved < 1e-3, moved
@@ -143,7 +144,7 @@ def test_a_locked_joint_on_its_limit_is_said_with_its_reaction():
     """The gripper's couplers, locked, rest on their upper limit (0 rad), pushed there by the spring links'
     preload: the note names each with the lock's reaction, negative (what an upper limit can supply)."""
     mech, cfg, _ = imported("gripper")
-    notes = [n for n in compliance(mech, cfg, "exact").notes if "limit" in n]
+    notes = [n for n in compliance(mech, cfg, AnalysisOptions(loading="exact")).notes if "limit" in n]
     assert len(notes) == 2
     for name, note in zip(("left_coupler_joint", "right_coupler_joint"), notes):
         assert note.startswith(f"joint '{name}' (locked) rests on its upper limit 0 rad, the lock's reaction -")
@@ -160,7 +161,7 @@ def test_the_legs_compliance_is_the_springs_through_the_kinematics(moved):
     achilles rod is held by a joint chosen at each)."""
     from pm2e_pin.model.poses import Pose
     mech, cfg, _ = imported("cassie", moved)
-    res = compliance(mech, cfg, "none")
+    res = compliance(mech, cfg, AnalysisOptions(loading="none"))
     at = res.configuration
     springs = [mech.joint(n) for n in ("shin", "heel_spring")]
     motors = {**IMPORTED["cassie"][3], **moved}
@@ -195,7 +196,7 @@ def test_an_onshape_to_robot_four_bar_has_the_compliance_of_its_energy():
     crank, rocker = mech.joint("crank"), mech.joint("rocker")
     drawn = pm2e_pin.assemble(mech, "home")
     cfg = pm2e_pin.assemble(mech, Pose({}, None, {"crank": float(drawn.q[crank.idx_q])}))  # posed by its motor
-    res = compliance(mech, cfg, "exact")
+    res = compliance(mech, cfg, AnalysisOptions(loading="exact"))
     assert res.rank == 1 and any("the springs settled" in n for n in res.notes)
     t0, (kc, kr, psi0) = float(cfg.q[crank.idx_q]), (crank.role.stiffness, rocker.role.stiffness, rocker.role.rest)
     at = res.configuration
@@ -212,5 +213,5 @@ def test_an_onshape_to_robot_four_bar_has_the_compliance_of_its_energy():
     V2 = kc + kr * d_psi ** 2 + kr * (psi - psi0) * dd_psi
     C = np.outer(x1, x1) / V2
     assert np.abs(res.C.values - C).max() < 1e-6 * np.abs(C).max()
-    none = compliance(mech, cfg, "none").C.values
+    none = compliance(mech, cfg, AnalysisOptions(loading="none")).C.values
     assert 0.03 < np.abs(none - C).max() / np.abs(C).max() < 0.07

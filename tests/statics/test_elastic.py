@@ -19,6 +19,7 @@ from pm2e_pin.model.elements import chain_items
 from pm2e_pin.statics.deformed import deformed_kinematics, rigid_data
 from pm2e_pin.statics.elastic import ElasticState, elastic_model, rigid_states
 from pm2e_pin.statics.structural import element_placement
+from pm2e_pin.statics.options import AnalysisOptions
 
 # elements on chain links and start bodies (II, IV, the 1-DoF RRR), with ball closures (3-RPS); a
 # serial arm closing on its target (UR10); point closures without elements (Delta)
@@ -242,7 +243,7 @@ def rigid_elastic_part(mech, cfg) -> np.ndarray:
     from pm2e_pin.statics.elastic import rest_array, rest_values
     from pm2e_pin.statics.loads import NO_LOADS
     from pm2e_pin.statics.newton import Equilibrium, Solution
-    em = elastic_model(mech, True, None)
+    em = elastic_model(mech, AnalysisOptions(structural=True, torsion=None))
     pb = problem(em)
     state, rest = rigid_states(em, [cfg]), rest_array(em, [rest_values(mech, cfg)])
     ev = evaluate(pb, state, rest, NO_LOADS, cfg.reference_local, pin.Data(mech.model))
@@ -253,7 +254,7 @@ def rigid_elastic_part(mech, cfg) -> np.ndarray:
 
 def legs_none(mech, cfg, structural=True):
     from pm2e_pin.statics.pm2e import graph_stiffness
-    return graph_stiffness(mech, cfg, "none", structural=structural)
+    return graph_stiffness(mech, cfg, AnalysisOptions(loading="none", structural=structural))
 
 
 @pytest.mark.parametrize("model", WITH_ELEMENTS)
@@ -376,7 +377,7 @@ def test_the_general_route_gives_the_legs_numbers_on_the_freedoms(model):
             for loading in ("none", "exact"):
                 with pytest.raises(StiffnessError, match="no structural compliance"):
                     pm2e_pin.stiffness(mech, cfg, loading)
-        c = compliance(mech, cfg, "none", structural=False)
+        c = compliance(mech, cfg, AnalysisOptions(loading="none", structural=False))
         assert c.settled == 0.0 and c.rank == {"three_rps": 3, "mechanism_II": 1, "rrr_1dof": 1,
                                                "mechanism_IV": 2}[model.split(".")[0].removesuffix("_gepetto")]
         F = c.freedoms.values

@@ -20,6 +20,7 @@ from pm2e_pin.statics import newton
 from pm2e_pin.statics.elastic import ElasticState, elastic_model, rest_array, rest_values, rigid_states
 from pm2e_pin.statics.loads import Loads
 from pm2e_pin.statics.tangent import actuated_joints
+from pm2e_pin.statics.options import AnalysisOptions
 
 BUNDLED = sorted(p.name for p in MODELS.glob("*.urdf"))
 
@@ -152,7 +153,7 @@ def _five_bar_problem(free: bool):
     roles = {n: JointRole(n, "actuated", 100.0) for n in ("mot1", "mot2")}
     mech = load_mechanism(GEPETTO_FIVE_BAR, joint_stiffness=roles)
     cfg = pm2e_pin.assemble(mech, "home")
-    em = elastic_model(mech, structural=False)
+    em = elastic_model(mech, AnalysisOptions(structural=False))
     pb = eq.problem(em, free_ees=free)
     ev = eq.evaluate(pb, rigid_states(em, [cfg]), rest_array(em, [rest_values(mech, cfg)]), Loads(),
                      cfg.reference_local, pin.Data(mech.model))

@@ -15,6 +15,7 @@ from pm2e_pin.model.extension import NS
 from pm2e_pin.statics.joint_space import (chain_torques, elastic_joint_stiffness, kinematic_compliance,
                                           spring_torques)
 from pm2e_pin.statics.structural import chain_compliance
+from pm2e_pin.statics.options import AnalysisOptions
 
 
 def declared_joints(path):
@@ -69,7 +70,7 @@ def test_stiffness_without_elements_is_diag_k(model):
         assert k and None not in k
         nv = len(screws.rows) - screws.connectivity
         for structural in (False, True):
-            K = elastic_joint_stiffness(mech, cfg, screws, structural=structural)
+            K = elastic_joint_stiffness(mech, cfg, screws, AnalysisOptions(structural=structural))
             assert np.array_equal(K, np.diag(k + [0.0] * nv))
         assert np.array_equal(kinematic_compliance(screws), np.diag([1 / v for v in k] + [0.0] * nv))
 
@@ -95,7 +96,7 @@ def test_structural_compliance_in_series(model):
             series = np.linalg.inv(K) - kinematic_compliance(screws)
             mapped = Je @ Cs @ Je.T
             assert np.abs(series - mapped).max() < 1e-13 * np.abs(mapped).max()  # measured: 4e-15 relative
-            rigid = elastic_joint_stiffness(mech, cfg, screws, structural=False)
+            rigid = elastic_joint_stiffness(mech, cfg, screws, AnalysisOptions(structural=False))
             assert not rigid[:, -nv:].any() and not rigid[-nv:].any()
 
 

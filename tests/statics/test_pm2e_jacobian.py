@@ -15,6 +15,7 @@ from pm2e_pin.model.poses import Pose, displaced
 from pm2e_pin.statics.pm2e_jacobian import (analysis_point, ee_wrenches_at_origin, leg_wrenches, pm2e_axes,
                                             pm2e_inverse_jacobian, pm2e_jacobian)
 from pm2e_pin.statics.tangent import held_equilibrium
+from pm2e_pin.statics.options import AnalysisOptions
 
 H = 1e-6
 #: full-mobility internal loops (M_t is kinematic), and the relative error of central differences of the
@@ -108,7 +109,7 @@ def test_ee_wrenches_are_the_elastic_models_at_the_rigid_assembly(rigid_pm2e):
         jac = pm2e_jacobian(mech, cfg)
         assert not analysis_point(mech, cfg).any()  # a PM2E's screws at the world origin
         W = ee_wrenches_at_origin(jac, leg_wrenches(cfg, jac))
-        eq = held_equilibrium(mech, cfg, structural=False)
+        eq = held_equilibrium(mech, cfg, AnalysisOptions(structural=False))
         W_el = eq.wrenches()[0]
         assert np.abs(W - W_el).max() < 1e-13 * np.abs(W).max(), (W, W_el)  # measured: 8e-15
 

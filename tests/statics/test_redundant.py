@@ -12,6 +12,7 @@ from pm2e_pin.model.extension import JointRole
 from pm2e_pin.model.file_format import example_robot_data_dir
 from pm2e_pin.statics.cartesian import net_wrench, stiffness
 from pm2e_pin.statics.finite_difference import stiffness_fd
+from pm2e_pin.statics.options import AnalysisOptions
 
 PANDA = f"{example_robot_data_dir()}/panda_description/urdf/panda.urdf"
 JOINTS = [f"panda_joint{i}" for i in range(1, 8)]
@@ -151,5 +152,6 @@ def test_the_compliance_route_of_a_non_redundant_arm_is_eq_2_43(ur10, loading):
     from pm2e_pin.statics.pm2e import graph_stiffness
     from pm2e_pin.statics.redundant import redundant_stiffness
     cfg = pm2e_pin.assemble(ur10, "loaded")
-    a, b = redundant_stiffness(ur10, cfg, loading).K.values, graph_stiffness(ur10, cfg, loading).K.values
+    options = AnalysisOptions(loading=loading)
+    a, b = redundant_stiffness(ur10, cfg, options).K.values, graph_stiffness(ur10, cfg, options).K.values
     assert np.abs(a - b).max() <= 1e-12 * np.abs(b).max()

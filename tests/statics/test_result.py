@@ -9,6 +9,7 @@ import pm2e_pin
 from pm2e_pin.statics.cartesian import stiffness
 from pm2e_pin.statics.compliance import compliance
 from pm2e_pin.statics.loads import Loads
+from pm2e_pin.statics.options import AnalysisOptions
 
 
 @pytest.mark.parametrize("loading", ["thesis", "none", "exact"])
@@ -22,7 +23,7 @@ def test_a_stiffness_result_keeps_no_data_and_its_configuration_analyses_again(m
 
 def test_compliance_and_deflection_results_keep_no_data(mech_I):
     cfg = pm2e_pin.assemble(mech_I, "I-a")
-    assert compliance(mech_I, cfg, "exact").configuration.data is None
+    assert compliance(mech_I, cfg, AnalysisOptions(loading="exact")).configuration.data is None
     d = pm2e_pin.deflect(mech_I, cfg, Loads({"ee": np.array([0.0, 0.0, 0.01, 1.0, 0.0, 0.0])}), steps=2)
     assert d.configuration.data is None and d.start.data is None
     assert d.stiffness.configuration.data is None

@@ -32,6 +32,7 @@ from pm2e_pin.statics.finite_difference import elastic_stiffness_fd
 from pm2e_pin.statics.loads import Loads
 from pm2e_pin.statics.pm2e import graph_stiffness
 from pm2e_pin.statics.pm2e_jacobian import analysis_point
+from pm2e_pin.statics.options import AnalysisOptions
 
 
 def full(result):
@@ -56,7 +57,7 @@ def test_without_structure_exact_is_the_rigid_legs_derivative_of_eq_2_43(model, 
     for pose in poses:
         cfg = pm2e_pin.assemble(mech, pose)
         elastic = stiffness(mech, cfg, "exact").K
-        rigid = graph_stiffness(mech, cfg, "exact", structural=False).K
+        rigid = graph_stiffness(mech, cfg, AnalysisOptions(loading="exact", structural=False)).K
         assert scaled_error(mech, cfg, elastic, rigid) < 2e-12, pose
 
 
@@ -116,7 +117,7 @@ def test_exact_with_gravity_equals_finite_differences(tmp_path):
         mech = pm2e_pin.load_mechanism(with_inertials(MODELS / name, tmp_path))
         cfg = pm2e_pin.assemble(mech, pose)
         K = stiffness(mech, cfg, "exact", loads=loads, hold="fixture").K
-        assert scaled_error(mech, cfg, K, elastic_stiffness_fd(mech, cfg, loads=loads)) < 1e-6, name
+        assert scaled_error(mech, cfg, K, elastic_stiffness_fd(mech, cfg, AnalysisOptions(loads=loads))) < 1e-6, name
 
 
 # ----------------------------------------------------------------------------- twists of restriction
@@ -303,7 +304,7 @@ def rigid_limit_errors(model: str, pose: str, folder, factors) -> list[float]:
     if not mech.planar:
         point = analysis_point(mech, cfg)
         T = np.vstack([twists_at(T[6 * k:6 * k + 6], point) for k in range(len(mech.end_effectors))])
-    rigid = T.T @ graph_stiffness(mech, cfg, "exact", structural=False).K.values @ T
+    rigid = T.T @ graph_stiffness(mech, cfg, AnalysisOptions(loading="exact", structural=False)).K.values @ T
     errors = []
     for s in factors:
         stiff = pm2e_pin.load_mechanism(stiffened(MODELS / model, folder, s))

@@ -138,7 +138,8 @@ def test_the_power_of_an_experiment(mech_III, tmp_path):
 def test_model_names():
     assert V.model_names(None) == ["none", "thesis", "exact", "differential"]
     assert V.model_names("thesis,exact-rigid") == ["thesis", "exact-rigid"]
-    assert W.variant("exact-rigid") == ("exact", False) and W.variant("thesis") == ("thesis", True)
+    assert W.variant("exact-rigid") == pm2e_pin.AnalysisOptions(loading="exact", structural=False)
+    assert W.variant("thesis") == pm2e_pin.AnalysisOptions(loading="thesis", structural=True)
     with pytest.raises(pm2e_pin.Pm2eError, match="unknown model 'exactt'"):
         V.model_names("exactt")
 
