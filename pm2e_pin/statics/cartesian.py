@@ -107,6 +107,10 @@ def analyse(mech: Mechanism, cfg: Configuration, options: AnalysisOptions) -> St
                     raise
             return _with(graph_stiffness(mech, cfg, options), None, (RIGID_EXACT_NOTE,))
         if is_redundant_arm(mech):
+            if options.frame != "ee":  # the compliance route gives K at the reference point only
+                raise StiffnessError(mech.files, "frame", f"the {loading} variant of a redundant arm gives K at the "
+                                     f"end-effector's reference point (frame ee), not in the {options.frame} frame: "
+                                     "use loading exact (the elastic model) for that frame")
             return redundant_stiffness(mech, cfg, options)
         return graph_stiffness(mech, cfg, options)
     if moment_arm != "ee":

@@ -155,3 +155,14 @@ def test_the_compliance_route_of_a_non_redundant_arm_is_eq_2_43(ur10, loading):
     options = AnalysisOptions(loading=loading)
     a, b = redundant_stiffness(ur10, cfg, options).K.values, graph_stiffness(ur10, cfg, options).K.values
     assert np.abs(a - b).max() <= 1e-12 * np.abs(b).max()
+
+
+@pytest.mark.parametrize("loading", ["thesis", "none"])
+def test_the_compliance_route_refuses_another_frame_by_name(loading):
+    """The compliance route's K is at the hand's reference point: the world frame is refused by name (it
+    was labelled ee and given silently), and exact gives it."""
+    mech = panda()
+    cfg = pm2e_pin.assemble(mech, pm2e_pin.Pose({}, joints=POSE))
+    with pytest.raises(StiffnessError, match="redundant arm gives K at the end-effector's reference point"):
+        stiffness(mech, cfg, loading=loading, frame="world")
+    assert stiffness(mech, cfg, loading="exact", frame="world").frame == "world"
