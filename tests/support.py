@@ -233,3 +233,15 @@ def validation_record(mech, pose, ee, disp, before, after, sensor=None, eps=None
     return M.Record(1, "r", pm2e_pin.named_pose(mech, pose), ee, eps or S.parse_resolutions(None),
                     displacement=twist, sensor=sensor, before=np.asarray(before, float),
                     after=np.asarray(after, float)), cfg
+
+
+def markdown_rows(text: str, head: str) -> list[list[str]]:
+    """The rows of the markdown table whose header line starts with ``head`` (cells stripped)."""
+    lines = text.splitlines()
+    start = next(k for k, line in enumerate(lines) if line.startswith(head))
+    rows = []
+    for line in lines[start + 2:]:
+        if not line.startswith("|"):
+            break
+        rows.append([c.strip() for c in line.strip().strip("|").split(" | ")])
+    return rows

@@ -8,6 +8,8 @@ import re
 import pytest
 from conftest import model_path
 
+from support import markdown_rows
+
 import pm2e_pin
 from pm2e_pin.studies import measurements as M
 from pm2e_pin.studies import plots
@@ -38,18 +40,6 @@ def _pct(cell: str) -> float:
     return float(cell[:-2]) / 100
 
 
-def _md_rows(md: str, head: str) -> list[list[str]]:
-    """The rows of the markdown table whose header starts with ``head``."""
-    lines = md.splitlines()
-    start = next(k for k, line in enumerate(lines) if line.startswith(head))
-    rows = []
-    for line in lines[start + 2:]:
-        if not line.startswith("|"):
-            break
-        rows.append([c.strip() for c in line.strip("|").split(" | ")])
-    return rows
-
-
 def _same_stats(cells: list[str], s) -> None:
     """A row of the table of normalised errors against BoxStats: to the printed 0.1 % (half a unit: 5e-4)."""
     n, median, q1, q3, notch, p_zero, median_abs = cells
@@ -63,11 +53,11 @@ def _same_stats(cells: list[str], s) -> None:
 
 def test_the_markdown_tables_are_the_reports_statistics(rep):
     md = R.report_markdown(rep, {})
-    rows = _md_rows(md, "| model | n | median |")
+    rows = markdown_rows(md, "| model | n | median |")
     assert [r[0] for r in rows] == MODELS
     for r in rows:
         _same_stats(r[1:], rep.stats(r[0], "dof"))
-    tests = _md_rows(md, "| pool | a | b | p | p_abs |")
+    tests = markdown_rows(md, "| pool | a | b | p | p_abs |")
     assert [(t[0], t[1], t[2]) for t in tests] == [(t["pool"], t["a"], t["b"]) for t in rep.tests()]
     for cells, t in zip(tests, rep.tests()):
         for cell, p in zip(cells[3:], (t["p"], t["p_abs"])):
@@ -75,7 +65,7 @@ def test_the_markdown_tables_are_the_reports_statistics(rep):
             assert cell.endswith(" *") == (p < 0.05)
     assert f"- dof: {', '.join(rep.ranking()['dof'])}" in md.splitlines()
     r2 = rep.r2()
-    for cells in _md_rows(md, "| set |"):
+    for cells in markdown_rows(md, "| set |"):
         for m, cell in zip(MODELS, cells[1:]):
             got = re.fullmatch(r"(\S+) \(slope (\S+), n (\d+)\)", cell)
             want = r2[m][cells[0]]

@@ -9,6 +9,7 @@ import re
 
 import pytest
 from conftest import MODELS
+from support import markdown_rows
 
 from pm2e_pin.studies import published as P
 from pm2e_pin.studies import reproduction as R
@@ -28,17 +29,6 @@ def sections(items):
     return md, {p.split("\n", 1)[0]: p.split("\n", 1)[1] for p in parts[1:]}
 
 
-def _table(text: str, head: str) -> list[list[str]]:
-    lines = text.splitlines()
-    start = next(k for k, line in enumerate(lines) if line.startswith(head))
-    rows = []
-    for line in lines[start + 2:]:
-        if not line.startswith("|"):
-            break
-        rows.append([c.strip() for c in line.strip().strip("|").split(" | ")])
-    return rows
-
-
 def _shows(shown: str, computed: float) -> bool:
     """``shown`` is ``computed`` to its last digit (half a unit)."""
     decimals = len(shown.split(".")[1]) if "." in shown else 0
@@ -47,7 +37,7 @@ def _shows(shown: str, computed: float) -> bool:
 
 def test_one_summary_row_per_item_with_its_status(items, sections):
     md, _ = sections
-    rows = _table(md, "| item | model, pose, options | agreement | status |")
+    rows = markdown_rows(md, "| item | model, pose, options | agreement | status |")
     assert len(rows) == len(items) == 19
     for (link, source, agree, status), i in zip(rows, items):
         assert re.fullmatch(rf"\[{re.escape(i.item)}\]\(#[a-z0-9-]+\)", link)
@@ -72,7 +62,7 @@ def test_every_matrix_cell_is_the_items_entry(items, sections):
     assert len(matrices) == 10
     for i in matrices:
         entries = {e.name: e for e in i.entries}
-        rows = _table(by[i.item], "| printed / computed |")
+        rows = markdown_rows(by[i.item], "| printed / computed |")
         assert [r[0] for r in rows] == [f"**{r}**" for r in i.layout["rows"]]
         for r, cells in zip(i.layout["rows"], rows):
             for c, cell in zip(i.layout["cols"], cells[1:]):
@@ -91,7 +81,7 @@ def test_every_list_and_joint_value_is_the_items_entry(items, sections):
         kind = i.layout.get("kind")
         listed = i.entries if kind in (None, "list") else [e for e in i.entries if e.printed is None]
         if kind in (None, "list", "matrix") and listed:  # a matrix's entries computed for comparison: a list
-            rows = _table(by[i.item], "| entry | printed | computed | unit | agrees |")
+            rows = markdown_rows(by[i.item], "| entry | printed | computed | unit | agrees |")
             assert [r[0] for r in rows] == [e.name for e in listed]
             for (name, printed, shown, unit, agrees), e in zip(rows, listed):
                 assert printed == (e.printed or "") and unit == e.unit and _shows(shown, e.computed), (i.item, name)
@@ -99,7 +89,7 @@ def test_every_list_and_joint_value_is_the_items_entry(items, sections):
                                   "no" if e.agrees is False else "")
                 checked += 1
         elif kind == "joints":
-            rows = _table(by[i.item], "| pose | chain |")
+            rows = markdown_rows(by[i.item], "| pose | chain |")
             by_name = {e.name: e for e in i.entries}
             assert len(rows) * len(i.layout["cols"]) == len(i.entries)
             for pose, chain, *cells in rows:
@@ -116,7 +106,7 @@ def test_every_list_and_joint_value_is_the_items_entry(items, sections):
 def test_the_predicted_wrenches_are_the_table_5_1_items(items, sections):
     _, by = sections
     item = next(i for i in items if i.item == "Table 5.1")
-    rows = _table(by[item.item], "| pose | e1.rx |")
+    rows = markdown_rows(by[item.item], "| pose | e1.rx |")
     values = [e for e in item.entries if e.printed is None]
     assert len(rows) * 12 == len(values) == 216
     shown = {f"{r[0]} {axis}": cell for r in rows for axis, cell in zip(
@@ -150,7 +140,8 @@ def test_a_regressed_entry_is_marked_in_its_cell_and_its_row(items):
     e.agrees = P.agrees(e.computed, e.printed)
     R.judge(item)
     md = RR.to_markdown([item])
-    assert _table(md, "| item |")[0][2:] == ["8 of 9 entries to the printed digits; differs: K[x,x]", "regressed"]
-    row = next(r for r in _table(md, "| printed / computed |") if r[0] == "**x**")
+    summary = markdown_rows(md, "| item |")[0][2:]
+    assert summary == ["8 of 9 entries to the printed digits; differs: K[x,x]", "regressed"]
+    row = next(r for r in markdown_rows(md, "| printed / computed |") if r[0] == "**x**")
     assert row[2] == f"{e.printed} / {e.computed:.0f} **(differs)**"
     assert json.loads(json.dumps(RR.to_json([item])))[0]["status"] == "regressed"
