@@ -337,7 +337,7 @@ OUTPUT_OPTIONS = {"out": "--out", "csv": "--csv", "plot": "--plot", "output": "-
 
 def input_files(args, mech: Mechanism | None = None) -> list[tuple[str, str]]:
     """What a command reads, as ``(what, path)``: the model's files (those it was read from, with
-    ``mech``), the expectation file beside the model, the data file."""
+    ``mech``), the expectation file beside the model, the data file, the pose list (``map --poses``)."""
     from ..check.checks import expectation_path
     model = getattr(args, "model", None)
     inputs = [("the model file" if f == model else "a file of the model", f)
@@ -346,6 +346,8 @@ def input_files(args, mech: Mechanism | None = None) -> list[tuple[str, str]]:
         inputs.append(("the model's expectation file", str(expectation_path(model))))
     if getattr(args, "data", None):
         inputs.append(("the data file", args.data))
+    if getattr(args, "poses", None):
+        inputs.append(("the pose list", args.poses))
     return inputs
 
 

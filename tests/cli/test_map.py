@@ -153,3 +153,14 @@ def test_a_list_of_poses_maps_row_by_row(tmp_path):
     both = run("map", MODELS / "mechanism_I.urdf", "--poses", listed, "--grid", "x=0.1:0.2:3", "--metric",
                "kmin-trans", check=False)
     assert both.returncode == 2 and "not allowed with argument" in both.stderr
+
+
+def test_the_pose_list_is_never_an_output(tmp_path):
+    """``--csv`` naming the ``--poses`` file is refused before any work, the list unchanged."""
+    listed = tmp_path / "path.csv"
+    text = "x,y\n0.15,0.12\n0.16,0.13\n"
+    listed.write_text(text)
+    out = run("map", MODELS / "mechanism_I.urdf", "--poses", listed, "--fixed", "rz=0", "--metric", "kmin-trans",
+              "--csv", listed, check=False)
+    assert out.returncode == 2 and "the pose list" in out.stderr and len(out.stderr.strip().splitlines()) == 1
+    assert listed.read_text() == text
