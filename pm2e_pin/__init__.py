@@ -51,6 +51,7 @@ API = {
     "stiffness_map": "studies.maps",
     "StiffnessMap": "studies.maps",
     "make_grid": "studies.grids",
+    "read_pose_list": "studies.pose_lists",
     "design_sweep": "studies.sweeps",
     "design": "studies.design",
     "DesignResult": "studies.design",
